@@ -1,0 +1,243 @@
+//! The genetic operators of canonical GEP (Ferreira 2001), as the paper configures them:
+//! random chromosomes, per-allele mutation, one- and two-point recombination, gene
+//! transposition and root (RIS) transposition. Every operator keeps the chromosome's
+//! shape and its tails terminal-only.
+
+use rand::RngExt;
+use serde::{Deserialize, Serialize};
+
+use super::rng::Rng;
+use crate::genome::{Allele, Chromosome, Shape, Symbol};
+use crate::layout;
+
+/// How random alleles are drawn.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Alphabet {
+    /// Chance that a random head allele is a function (else a terminal).
+    pub head_function_prob: f64,
+    /// Smallest random constant.
+    pub const_min: f64,
+    /// Largest random constant.
+    pub const_max: f64,
+}
+
+impl Default for Alphabet {
+    fn default() -> Self {
+        Alphabet {
+            head_function_prob: 0.5,
+            const_min: -100.0,
+            const_max: 600.0,
+        }
+    }
+}
+
+/// The ± step of a constant's mutation, in thousandths (0.1).
+pub const CONST_STEP_MILLI: i32 = 100;
+
+impl Alphabet {
+    /// Checks the settings, naming the first bad one.
+    pub fn validate(&self) -> Result<(), String> {
+        if !(0.0..=1.0).contains(&self.head_function_prob) {
+            return Err(format!(
+                "head_function_prob = {} is out of range: it must be between 0 and 1",
+                self.head_function_prob
+            ));
+        }
+        let lim = f64::from(layout::MAX_CONST_MILLI) / 1000.0;
+        for (n, v) in [("const_min", self.const_min), ("const_max", self.const_max)] {
+            if !v.is_finite() || v.abs() > lim {
+                return Err(format!(
+                    "{n} = {v} is out of range: |c| must be at most {lim}"
+                ));
+            }
+        }
+        if self.const_min > self.const_max {
+            return Err(format!(
+                "const_min = {} is above const_max = {}",
+                self.const_min, self.const_max
+            ));
+        }
+        Ok(())
+    }
+
+    /// A random constant, in tenths as the paper writes them, held in thousandths.
+    pub fn constant(&self, rng: &mut Rng) -> i32 {
+        let lo = (self.const_min * 10.0).ceil() as i32;
+        let hi = (self.const_max * 10.0).floor() as i32;
+        rng.random_range(lo..=hi.max(lo)) * 100
+    }
+
+    /// A random terminal (a constant gets a fresh value).
+    pub fn terminal(&self, rng: &mut Rng) -> Allele {
+        let s = Symbol::TERMINALS[rng.random_range(0..Symbol::TERMINALS.len())];
+        if s == Symbol::X {
+            Allele::constant(self.constant(rng))
+        } else {
+            Allele::symbol(s)
+        }
+    }
+
+    /// A random head allele: a function with probability `head_function_prob`.
+    pub fn head(&self, rng: &mut Rng) -> Allele {
+        if rng.random_bool(self.head_function_prob) {
+            Allele::symbol(Symbol::FUNCTIONS[rng.random_range(0..2)])
+        } else {
+            self.terminal(rng)
+        }
+    }
+
+    /// A random chromosome.
+    pub fn chromosome(&self, shape: Shape, rng: &mut Rng) -> Chromosome {
+        let alleles = (0..shape.len())
+            .map(|i| {
+                if shape.is_head(i) {
+                    self.head(rng)
+                } else {
+                    self.terminal(rng)
+                }
+            })
+            .collect();
+        Chromosome::from_alleles(shape, alleles).expect("drawn within the shape")
+    }
+}
+
+/// Per-allele mutation: each allele, with probability `rate`, is replaced by a random
+/// symbol (a function or terminal in a head, a terminal in a tail). When a constant is
+/// replaced by a constant, its value is either regenerated or moved by ±0.1, with equal
+/// chance. Returns the number of alleles mutated.
+pub fn mutate(c: &mut Chromosome, rate: f64, alphabet: &Alphabet, rng: &mut Rng) -> usize {
+    if rate <= 0.0 {
+        return 0;
+    }
+    let shape = c.shape();
+    let mut n = 0;
+    for (i, a) in c.alleles_mut().iter_mut().enumerate() {
+        if !rng.random_bool(rate.min(1.0)) {
+            continue;
+        }
+        n += 1;
+        let new = if shape.is_head(i) {
+            alphabet.head(rng)
+        } else {
+            alphabet.terminal(rng)
+        };
+        *a = if new.symbol == Symbol::X && a.symbol == Symbol::X {
+            if rng.random_bool(0.5) {
+                Allele::constant(alphabet.constant(rng))
+            } else {
+                let step = if rng.random_bool(0.5) {
+                    CONST_STEP_MILLI
+                } else {
+                    -CONST_STEP_MILLI
+                };
+                Allele::constant(
+                    (a.constant + step).clamp(-layout::MAX_CONST_MILLI, layout::MAX_CONST_MILLI),
+                )
+            }
+        } else {
+            new
+        };
+    }
+    n
+}
+
+/// The recombination operator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Recombination {
+    /// One-point recombination.
+    #[serde(rename = "one-point", alias = "One Point", alias = "one_point")]
+    OnePoint,
+    /// Two-point recombination.
+    #[serde(rename = "two-point", alias = "Two Point", alias = "two_point")]
+    TwoPoint,
+}
+
+/// Exchanges the alleles of two chromosomes after one random point (one-point) or between
+/// two (two-point). Alleles stay at their positions, so each gene keeps its place.
+/// Returns the exchanged range.
+pub fn recombine(
+    a: &mut Chromosome,
+    b: &mut Chromosome,
+    op: Recombination,
+    rng: &mut Rng,
+) -> (usize, usize) {
+    let len = a.shape().len();
+    assert_eq!(a.shape(), b.shape());
+    if len < 2 {
+        return (0, 0);
+    }
+    let (from, to) = match op {
+        Recombination::OnePoint => (rng.random_range(1..len), len),
+        Recombination::TwoPoint if len >= 3 => {
+            let p = rng.random_range(1..len);
+            let mut q = rng.random_range(1..len - 1);
+            if q >= p {
+                q += 1;
+            }
+            (p.min(q), p.max(q))
+        }
+        Recombination::TwoPoint => (1, len),
+    };
+    a.alleles_mut()[from..to].swap_with_slice(&mut b.alleles_mut()[from..to]);
+    (from, to)
+}
+
+/// The transposition operator.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Transposition {
+    /// Gene transposition: a gene moves to the front.
+    #[serde(rename = "gene", alias = "Gene")]
+    Gene,
+    /// Root (RIS) transposition: a sequence starting with a function is copied to the
+    /// root of its gene.
+    #[serde(rename = "root", alias = "Root", alias = "ris")]
+    Root,
+}
+
+/// Lengths a root-insertion sequence may have.
+pub const RIS_LENGTHS: [usize; 3] = [1, 2, 3];
+
+/// Gene transposition (Ferreira): a random gene other than the first is moved to the
+/// front of the chromosome and deleted where it was; the genes before it shift back one
+/// place. Returns the gene moved, if any.
+pub fn transpose_gene(c: &mut Chromosome, rng: &mut Rng) -> Option<usize> {
+    let genes = c.shape().genes();
+    if genes < 2 {
+        return None;
+    }
+    let g = rng.random_range(1..genes);
+    let n = c.shape().gene_len();
+    c.alleles_mut()[..(g + 1) * n].rotate_right(n);
+    Some(g)
+}
+
+/// Root transposition (RIS, Ferreira): in a random gene, scan the head from a random
+/// point for a function; the sequence of 1–3 alleles that starts there is inserted at the
+/// root, the head shifting right and losing its last alleles; the tail is untouched.
+/// Returns (gene, start of the sequence, its length), or `None` when the scan finds no
+/// function.
+pub fn transpose_root(c: &mut Chromosome, rng: &mut Rng) -> Option<(usize, usize, usize)> {
+    let shape = c.shape();
+    let (h, n) = (shape.head(), shape.gene_len());
+    let g = rng.random_range(0..shape.genes());
+    let from = rng.random_range(0..h);
+    let len = RIS_LENGTHS[rng.random_range(0..RIS_LENGTHS.len())];
+    let gene = c.gene_mut(g);
+    let start = (from..h).find(|&i| gene[i].symbol.is_function())?;
+    let seq: Vec<Allele> = gene[start..(start + len).min(n)].to_vec();
+    let keep = h.saturating_sub(seq.len());
+    let mut head: Vec<Allele> = seq.clone();
+    head.extend_from_slice(&gene[..keep]);
+    head.truncate(h);
+    gene[..h].copy_from_slice(&head);
+    Some((g, start, seq.len()))
+}
+
+/// Applies `op`.
+pub fn transpose(c: &mut Chromosome, op: Transposition, rng: &mut Rng) -> bool {
+    match op {
+        Transposition::Gene => transpose_gene(c, rng).is_some(),
+        Transposition::Root => transpose_root(c, rng).is_some(),
+    }
+}

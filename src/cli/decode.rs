@@ -1,0 +1,68 @@
+//! `immunooptidrone decode KEXPR [--head H] [--json]`.
+
+use clap::Args;
+
+use super::CliError;
+use crate::genome::karva::{decode_gene, Decoded};
+use crate::genome::kexpr::{parse_alleles, parse_chromosome};
+
+/// Arguments of `decode`.
+#[derive(Debug, Args)]
+pub struct DecodeArgs {
+    /// The K-expression, e.g. `IhIIG(25.1)jhhekccixhcifkcfab` (constants in parentheses;
+    /// genes may be separated by spaces).
+    pub kexpr: String,
+    /// Head length: the text must then be whole genes of h + 3h + 1 symbols with functions
+    /// only in the heads. Without it, the text is one gene of any length.
+    #[arg(long)]
+    pub head: Option<usize>,
+    /// Print JSON: an object with `orf`, `orf_length` and `tree` for one gene, an array of
+    /// them (each with its `gene` number) for several.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(serde::Serialize)]
+struct Numbered<'a> {
+    gene: usize,
+    #[serde(flatten)]
+    decoded: &'a Decoded,
+}
+
+/// Runs `decode`.
+pub fn decode(args: &DecodeArgs) -> Result<(), CliError> {
+    let genes: Vec<Decoded> = match args.head {
+        Some(h) => {
+            let c = parse_chromosome(&args.kexpr, h)?;
+            c.genes().map(decode_gene).collect::<Result<_, _>>()?
+        }
+        None => vec![decode_gene(&parse_alleles(&args.kexpr)?)?],
+    };
+    if args.json {
+        let text = if genes.len() == 1 {
+            serde_json::to_string_pretty(&genes[0])
+        } else {
+            let v: Vec<Numbered> = genes
+                .iter()
+                .enumerate()
+                .map(|(i, d)| Numbered {
+                    gene: i + 1,
+                    decoded: d,
+                })
+                .collect();
+            serde_json::to_string_pretty(&v)
+        }
+        .map_err(CliError::new)?;
+        println!("{text}");
+    } else {
+        for (i, d) in genes.iter().enumerate() {
+            if genes.len() > 1 {
+                println!("gene {}", i + 1);
+            }
+            println!("orf:        {}", d.orf);
+            println!("orf length: {}", d.orf_length);
+            println!("tree:       {}", d.tree);
+        }
+    }
+    Ok(())
+}

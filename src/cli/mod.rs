@@ -1,0 +1,97 @@
+//! The command line: clap subcommands, exit codes, progress and output directories.
+//!
+//! Exit codes: 0 on success, 2 on usage errors (clap's), 1 with one line on stderr for
+//! any other error, 130 when a run is interrupted by Ctrl-C (143 for SIGTERM) after its
+//! checkpoint is written.
+
+mod decode;
+mod gpu;
+mod run;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// An error for the user: one line, and the exit code.
+#[derive(Debug)]
+pub struct CliError {
+    /// The message (one line).
+    pub message: String,
+    /// The process exit code.
+    pub code: u8,
+}
+
+impl CliError {
+    /// A failure with exit code 1.
+    pub fn new(message: impl std::fmt::Display) -> CliError {
+        CliError {
+            message: message.to_string().replace('\n', " "),
+            code: 1,
+        }
+    }
+}
+
+impl<E: std::error::Error> From<E> for CliError {
+    fn from(e: E) -> Self {
+        CliError::new(e)
+    }
+}
+
+/// Evolves drone controllers with moGEP and re-uses the drones as lymphocytes of a
+/// clonal-selection optimiser. With no subcommand, runs the default experiment.
+#[derive(Debug, Parser)]
+#[command(name = "immunooptidrone", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Option<Command>,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Runs one experiment (GEP or clonal selection) and writes a run directory.
+    Run(run::RunArgs),
+    /// Decodes a K-expression: open reading frame, its length and the expression tree.
+    Decode(decode::DecodeArgs),
+    /// Flies random chromosomes on the CPU reference and on a wgpu backend and compares
+    /// every result bit for bit.
+    Verify(gpu::VerifyArgs),
+    /// Measures drone, node and drone-cycle evaluations per second on every backend.
+    Bench(gpu::BenchArgs),
+    /// Lists the adapters wgpu sees.
+    Adapters,
+}
+
+/// Parses the arguments and runs the command.
+pub fn main() -> ExitCode {
+    init_logging();
+    let cli = Cli::parse();
+    let result = match cli.command {
+        None => run::default_experiment(),
+        Some(Command::Run(args)) => run::run(&args),
+        Some(Command::Decode(args)) => decode::decode(&args),
+        Some(Command::Verify(args)) => gpu::verify(&args),
+        Some(Command::Bench(args)) => gpu::bench(&args),
+        Some(Command::Adapters) => gpu::adapters(),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {}", e.message);
+            ExitCode::from(e.code)
+        }
+    }
+}
+
+/// Logs go to stderr at `warn`, with wgpu and naga quiet unless `RUST_LOG` asks for them.
+fn init_logging() {
+    let mut b = env_logger::Builder::new();
+    b.filter_level(log::LevelFilter::Warn)
+        .filter_module("wgpu", log::LevelFilter::Error)
+        .filter_module("wgpu_core", log::LevelFilter::Error)
+        .filter_module("wgpu_hal", log::LevelFilter::Off)
+        .filter_module("naga", log::LevelFilter::Error);
+    if let Ok(spec) = std::env::var("RUST_LOG") {
+        b.parse_filters(&spec);
+    }
+    let _ = b.try_init();
+}

@@ -1,0 +1,270 @@
+//! Every `#[repr(C)]` type and opcode constant shared between the Rust host and the WGSL
+//! shaders lives here, and only here.
+//!
+//! The shaders in `shaders/` declare the same structs and constants by the same names; the
+//! test `tests/layout.rs` parses the WGSL with naga and checks sizes, member offsets and
+//! constant values against this module, so the two sides cannot drift apart silently.
+//!
+//! ## Node words
+//!
+//! A chromosome is flattened into one `u32` word per allele. The low [`OP_BITS`] bits hold
+//! the opcode ([`OP_L`] … [`OP_G`]); for a constant terminal ([`OP_X`]) the upper bits
+//! hold the constant in thousandths, as a signed two's-complement number recovered with an
+//! arithmetic shift (`(word as i32) >> OP_BITS`). Terminals have opcodes below
+//! [`OP_FIRST_FUNCTION`]; their opcode is also the index of their sensor reading.
+
+use bytemuck::{Pod, Zeroable};
+
+/// Arity of both functions, I and G (equations 2 and 3): `n` in t = h(n − 1) + 1.
+pub const ARITY: u32 = 4;
+/// Bits of a node word that hold the opcode.
+pub const OP_BITS: u32 = 4;
+/// Mask selecting the opcode of a node word.
+pub const OP_MASK: u32 = (1 << OP_BITS) - 1;
+
+/// `l`: ascent vector; true: ascend, false: descend.
+pub const OP_L: u32 = 0;
+/// `f`: facing angle; true: rotate left, false: rotate right.
+pub const OP_F: u32 = 1;
+/// `k`: velocity; true: accelerate, false: decelerate.
+pub const OP_K: u32 = 2;
+/// `a`: X coordinate.
+pub const OP_A: u32 = 3;
+/// `b`: Y coordinate.
+pub const OP_B: u32 = 4;
+/// `c`: altitude (Z coordinate).
+pub const OP_C: u32 = 5;
+/// `d`: power remaining.
+pub const OP_D: u32 = 6;
+/// `e`: structural integrity.
+pub const OP_E: u32 = 7;
+/// `g`: angle to the highest detected temperature; true: rotate to face it.
+pub const OP_GT: u32 = 8;
+/// `h`: angle to detected movement; true: rotate to face it.
+pub const OP_H: u32 = 9;
+/// `i`: distance to the highest detected temperature; true: rotate to face it.
+pub const OP_IT: u32 = 10;
+/// `j`: distance to detected movement; true: rotate to face it.
+pub const OP_J: u32 = 11;
+/// `x`: a constant carried in the node word.
+pub const OP_X: u32 = 12;
+/// Number of sensor readings (terminals other than `x`).
+pub const NUM_SENSORS: u32 = 12;
+/// `I`: "if less than or equal" (equation 2).
+pub const OP_I: u32 = 13;
+/// `G`: "if greater than or equal" (equation 3).
+pub const OP_G: u32 = 14;
+/// Opcodes at or above this are functions.
+pub const OP_FIRST_FUNCTION: u32 = 13;
+
+/// Longest head supported; a gene's functions are counted in one 32-bit mask.
+pub const MAX_HEAD: u32 = 32;
+/// Longest gene: head plus tail, h + h(n − 1) + 1 with h = [`MAX_HEAD`].
+pub const MAX_GENE_LEN: u32 = MAX_HEAD * ARITY + 1;
+/// Largest constant magnitude, in thousandths (|c| ≤ 100 000.000).
+pub const MAX_CONST_MILLI: i32 = 100_000_000;
+
+/// Fixed-point scale of every sensor value, constant and state component: thousandths.
+pub const MILLI: i32 = 1000;
+/// Heading resolution: whole degrees, an index into the sine and cosine tables.
+pub const HEADING_STEPS: u32 = 360;
+/// Fixed-point scale of the sine and cosine tables (Q14).
+pub const TRIG_SHIFT: u32 = 14;
+/// Entries of the arctangent table, one per 1/1024 of the ratio min/max (plus one).
+pub const ATAN_STEPS: u32 = 1024;
+/// Offset of the cosine table in the shared tables buffer.
+pub const TABLE_COS: u32 = 0;
+/// Offset of the sine table in the shared tables buffer.
+pub const TABLE_SIN: u32 = HEADING_STEPS;
+/// Offset of the arctangent table (millidegrees, 0 ..= 45 000) in the tables buffer.
+pub const TABLE_ATAN: u32 = 2 * HEADING_STEPS;
+/// Length of the shared tables buffer in `i32` words.
+pub const TABLES_LEN: u32 = TABLE_ATAN + ATAN_STEPS + 1;
+/// Sensor distances are computed in tenths of a metre: millimetres divided by this.
+pub const SENSOR_UNIT_MM: i32 = 100;
+/// Largest sensor range or target-reach radius, in millimetres (3 km), so that the squared
+/// distance in sensor units fits in a `u32`.
+pub const MAX_SENSOR_RANGE_MM: i32 = 3_000_000;
+
+/// The drone is still flying.
+pub const END_NONE: u32 = 0;
+/// Lifespan (control cycles) used up.
+pub const END_LIFESPAN: u32 = 1;
+/// Power exhausted.
+pub const END_POWER: u32 = 2;
+/// Structural integrity reached zero.
+pub const END_DESTROYED: u32 = 3;
+/// Came within the reach radius of the target.
+pub const END_TARGET: u32 = 4;
+/// Tried to leave the landscape's domain.
+pub const END_DOMAIN: u32 = 5;
+
+/// Goal: the fixed target (search and rescue).
+pub const GOAL_TARGET: u32 = 0;
+/// Goal: the landscape's highest point (function maximisation).
+pub const GOAL_HIGHEST: u32 = 1;
+/// Goal: the landscape's lowest point (function minimisation).
+pub const GOAL_LOWEST: u32 = 2;
+
+/// Invocations per workgroup of the flight shader.
+pub const WORKGROUP_SIZE: u32 = 64;
+
+/// Everything about the world a flight needs, in integers. The same bytes are read by the
+/// CPU reference evaluator and uploaded as the shader's uniform buffer.
+///
+/// Lengths are millimetres, speeds millimetres per control cycle, power and integrity
+/// thousandths of a unit, headings whole degrees.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct FlightParams {
+    /// Heightmap columns (x).
+    pub grid_w: u32,
+    /// Heightmap rows (y).
+    pub grid_h: u32,
+    /// Spacing of heightmap columns, mm.
+    pub cell_x: i32,
+    /// Spacing of heightmap rows, mm.
+    pub cell_y: i32,
+    /// Domain in x is `0 ..= domain_x`, mm.
+    pub domain_x: i32,
+    /// Domain in y is `0 ..= domain_y`, mm.
+    pub domain_y: i32,
+    /// Lowest altitude inside the domain, mm.
+    pub domain_z_min: i32,
+    /// Highest altitude inside the domain, mm.
+    pub domain_z_max: i32,
+    /// Control cycles a drone may live.
+    pub lifespan: u32,
+    /// Start position x, mm.
+    pub start_x: i32,
+    /// Start position y, mm.
+    pub start_y: i32,
+    /// Start altitude, mm.
+    pub start_z: i32,
+    /// Start heading, degrees.
+    pub start_heading: i32,
+    /// Highest horizontal speed, mm/cycle.
+    pub v_max: i32,
+    /// Speed change of accelerate and decelerate, mm/cycle.
+    pub accel_step: i32,
+    /// Rotation of rotate left and rotate right, degrees.
+    pub turn_step: i32,
+    /// Change of the ascent vector by ascend and descend, mm/cycle.
+    pub ascent_step: i32,
+    /// Largest magnitude of the ascent vector, mm/cycle.
+    pub ascent_max: i32,
+    /// Power at the start, thousandths.
+    pub power_start: i32,
+    /// Power used every cycle, thousandths.
+    pub power_idle: i32,
+    /// Power per cycle per m/cycle of speed, thousandths.
+    pub power_per_speed: i32,
+    /// Power per cycle per m/cycle of ascent or descent, thousandths.
+    pub power_per_climb: i32,
+    /// 1 when collisions damage the drone (physical constraints on), 0 when it flies
+    /// through the terrain.
+    pub constraints: u32,
+    /// Integrity lost per collision, thousandths of a percentage point.
+    pub damage_base: i32,
+    /// Further integrity lost per collision per m/cycle of impact speed, thousandths.
+    pub damage_per_speed: i32,
+    /// 1 when a heat source (the target) can be sensed.
+    pub heat_present: u32,
+    /// Heat source x, mm.
+    pub heat_x: i32,
+    /// Heat source y, mm.
+    pub heat_y: i32,
+    /// Heat source altitude, mm.
+    pub heat_z: i32,
+    /// Range of the heat sensor, mm.
+    pub heat_range: i32,
+    /// 1 when a moving object exists.
+    pub move_present: u32,
+    /// Centre of the moving object's circle, x, mm.
+    pub move_cx: i32,
+    /// Centre of the moving object's circle, y, mm.
+    pub move_cy: i32,
+    /// Radius of the moving object's circle, mm.
+    pub move_radius: i32,
+    /// Angular speed of the moving object, degrees per cycle.
+    pub move_speed: i32,
+    /// Angle of the moving object at cycle 0, degrees.
+    pub move_phase: i32,
+    /// Height of the moving object above the ground, mm.
+    pub move_height: i32,
+    /// Range of the movement sensor, mm.
+    pub move_range: i32,
+    /// [`GOAL_TARGET`], [`GOAL_HIGHEST`] or [`GOAL_LOWEST`].
+    pub goal: u32,
+    /// A drone within this distance of the target ends its flight (0: never), mm.
+    pub reach: i32,
+}
+
+/// The shape of one dispatch's population, uploaded beside [`FlightParams`].
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Pod, Zeroable)]
+pub struct BatchParams {
+    /// Drones in this dispatch.
+    pub n_drones: u32,
+    /// Genes per chromosome.
+    pub n_genes: u32,
+    /// Alleles per gene (head plus tail): the stride between genes.
+    pub gene_len: u32,
+    /// Workgroups along x of a 2-D dispatch (drone index = (y · groups_x + x) · size + local).
+    pub groups_x: u32,
+}
+
+/// A drone's final state, as written by the shader and by the CPU reference evaluator.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Pod, Zeroable)]
+pub struct DroneResult {
+    /// Final x, mm.
+    pub x: i32,
+    /// Final y, mm.
+    pub y: i32,
+    /// Final altitude, mm.
+    pub z: i32,
+    /// Final heading, degrees.
+    pub heading: i32,
+    /// Final horizontal speed, mm/cycle.
+    pub velocity: i32,
+    /// Final ascent vector, mm/cycle.
+    pub ascent: i32,
+    /// Power remaining, thousandths.
+    pub power: i32,
+    /// Structural integrity remaining, thousandths of a percentage point (100 000 = 100 %).
+    pub integrity: i32,
+    /// Control cycles used.
+    pub cycles: u32,
+    /// Why the flight ended: one of the `END_*` constants.
+    pub end: u32,
+}
+
+// Every opcode fits the opcode bits, and a gene's functions (at most one per head
+// position) fit one u32 mask.
+const _: () = assert!(OP_G <= OP_MASK);
+const _: () = assert!(MAX_HEAD <= 32);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn uniform_structs_are_multiples_of_16_bytes() {
+        assert_eq!(std::mem::size_of::<FlightParams>() % 16, 0);
+        assert_eq!(std::mem::size_of::<BatchParams>() % 16, 0);
+    }
+
+    #[test]
+    fn constants_fit_the_node_word() {
+        let c = MAX_CONST_MILLI;
+        let w = ((c as u32) << OP_BITS) | OP_X;
+        assert_eq!((w as i32) >> OP_BITS, c);
+        let w = (((-c) as u32) << OP_BITS) | OP_X;
+        assert_eq!((w as i32) >> OP_BITS, -c);
+        assert!(i64::from(MAX_CONST_MILLI) < (1i64 << (31 - OP_BITS)));
+        // Squared sensor distance fits a u32.
+        let r = u64::from((MAX_SENSOR_RANGE_MM / SENSOR_UNIT_MM) as u32);
+        assert!(3 * r * r <= u64::from(u32::MAX));
+    }
+}

@@ -1,0 +1,296 @@
+//! Run configs: TOML files with unknown keys rejected, overridden by command-line flags,
+//! and written back fully resolved into every run directory.
+//!
+//! ```toml
+//! algorithm = "gep"        # or "clonal"
+//! seed = 1
+//! generations = 50
+//! pSize = 30               # population size
+//! nGenes = 30
+//! hLength = 5
+//!
+//! [gep]                    # Table 2's parameters
+//! mRate = 0.02
+//! rOp = "two-point"        # or "one-point"
+//! rRate = 1.0
+//! tOp = "gene"             # or "root"
+//! tRate = 0.01
+//!
+//! [clonal]                 # Table 3's parameters
+//! portion = 4
+//! mFactor = 12             # equation 6's mRate
+//! cRate = 0.1
+//!
+//! [scenario]               # see world::ScenarioConfig
+//! landscape = "sar"
+//!
+//! [fitness]                # equation 4's weights
+//! dWeight = 10.0
+//! ```
+//!
+//! Relative landscape paths in a file are relative to that file's folder.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use crate::algo::clonal::ClonalConfig;
+use crate::algo::gep::GepConfig;
+use crate::algo::operators::Alphabet;
+use crate::genome::Shape;
+use crate::world::{ScenarioConfig, Source, Weights};
+
+/// Largest population a config may ask for.
+pub const MAX_POPULATION: usize = 10_000_000;
+/// Most generations a config may ask for.
+pub const MAX_GENERATIONS: u64 = 10_000_000;
+
+/// Which algorithm a run uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum AlgorithmKind {
+    /// Canonical GEP (sections IV–V).
+    Gep,
+    /// ImmunoOptiDrone's clonal selection (sections VI–VIII).
+    Clonal,
+}
+
+impl AlgorithmKind {
+    /// The name in configs and summaries.
+    pub fn name(self) -> &'static str {
+        match self {
+            AlgorithmKind::Gep => "gep",
+            AlgorithmKind::Clonal => "clonal",
+        }
+    }
+}
+
+/// Which row of the paper a config reproduces.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PaperRow {
+    /// 2 or 3.
+    pub table: u8,
+    /// The test number in that table.
+    pub test: u8,
+}
+
+/// A whole run's configuration.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct RunConfig {
+    /// The algorithm.
+    pub algorithm: AlgorithmKind,
+    /// The seed every random draw comes from.
+    pub seed: u64,
+    /// Generations after the initial population.
+    pub generations: u64,
+    /// Population size (`pSize`).
+    #[serde(rename = "pSize", alias = "population")]
+    pub population: usize,
+    /// Genes per chromosome (`nGenes`).
+    #[serde(rename = "nGenes")]
+    pub genes: usize,
+    /// Head length (`hLength`).
+    #[serde(rename = "hLength")]
+    pub head: usize,
+    /// The paper's row this config reproduces, if any.
+    pub paper: Option<PaperRow>,
+    /// How random alleles are drawn.
+    pub genome: Alphabet,
+    /// GEP's settings.
+    pub gep: GepConfig,
+    /// Clonal selection's settings.
+    pub clonal: ClonalConfig,
+    /// The scenario.
+    pub scenario: ScenarioConfig,
+    /// Equation 4's weights.
+    pub fitness: Weights,
+}
+
+impl Default for RunConfig {
+    /// The default experiment: Table 2, Test 6 on the default terrain.
+    fn default() -> Self {
+        RunConfig {
+            algorithm: AlgorithmKind::Gep,
+            seed: 1,
+            generations: 50,
+            population: 30,
+            genes: 30,
+            head: 5,
+            paper: Some(PaperRow { table: 2, test: 6 }),
+            genome: Alphabet::default(),
+            gep: GepConfig::default(),
+            clonal: ClonalConfig::default(),
+            scenario: ScenarioConfig::default(),
+            fitness: Weights::default(),
+        }
+    }
+}
+
+/// Why a config is unusable.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum ConfigError {
+    /// The file could not be read.
+    #[error("cannot read config {path}: {source}")]
+    Read {
+        /// The file.
+        path: String,
+        /// What the system said.
+        source: std::io::Error,
+    },
+    /// TOML syntax, a wrong type or an unknown key.
+    #[error("invalid config {path}: {message}")]
+    Parse {
+        /// The file.
+        path: String,
+        /// Where and what, in one line.
+        message: String,
+    },
+    /// A value out of range.
+    #[error("invalid config{}: {message}", .path.as_ref().map(|p| format!(" {p}")).unwrap_or_default())]
+    Invalid {
+        /// The file, if the config came from one.
+        path: Option<String>,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// One line from a TOML error: `line L, column C: message`.
+fn toml_message(text: &str, e: &toml::de::Error) -> String {
+    let msg = e.message().replace('\n', " ");
+    match e.span() {
+        Some(span) => {
+            let before = &text[..span.start.min(text.len())];
+            let line = before.matches('\n').count() + 1;
+            let col = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
+            format!("line {line}, column {col}: {msg}")
+        }
+        None => msg,
+    }
+}
+
+impl RunConfig {
+    /// Parses TOML text; `path` names it in messages and anchors relative landscape paths.
+    pub fn from_toml(text: &str, path: Option<&Path>) -> Result<RunConfig, ConfigError> {
+        let name = path.map_or_else(|| "<text>".to_string(), |p| p.display().to_string());
+        let mut cfg: RunConfig = toml::from_str(text).map_err(|e| ConfigError::Parse {
+            path: name.clone(),
+            message: toml_message(text, &e),
+        })?;
+        if let (Some(dir), Ok(Source::Png(p) | Source::Csv(p))) = (
+            path.and_then(Path::parent),
+            Source::parse(&cfg.scenario.landscape),
+        ) {
+            if p.is_relative() && !dir.as_os_str().is_empty() {
+                cfg.scenario.landscape = dir.join(p).display().to_string();
+            }
+        }
+        cfg.validate().map_err(|message| ConfigError::Invalid {
+            path: Some(name),
+            message,
+        })?;
+        Ok(cfg)
+    }
+
+    /// Reads a TOML file.
+    pub fn load(path: &Path) -> Result<RunConfig, ConfigError> {
+        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+            path: path.display().to_string(),
+            source,
+        })?;
+        Self::from_toml(&text, Some(path))
+    }
+
+    /// Checks every value that can be checked without building the world.
+    pub fn validate(&self) -> Result<(), String> {
+        if self.population == 0 || self.population > MAX_POPULATION {
+            return Err(format!(
+                "pSize = {} is out of range: the population must be 1 to {MAX_POPULATION}",
+                self.population
+            ));
+        }
+        if self.generations > MAX_GENERATIONS {
+            return Err(format!(
+                "generations = {} exceeds the limit of {MAX_GENERATIONS}",
+                self.generations
+            ));
+        }
+        Shape::new(self.genes, self.head).map_err(|e| e.to_string())?;
+        self.genome.validate()?;
+        self.gep.validate()?;
+        if self.algorithm == AlgorithmKind::Clonal {
+            self.clonal.validate(self.population)?;
+        }
+        Ok(())
+    }
+
+    /// The chromosome shape.
+    pub fn shape(&self) -> Shape {
+        Shape::new(self.genes, self.head).expect("validated")
+    }
+
+    /// The algorithm's default for physical constraints: on for GEP, off for clonal
+    /// selection.
+    pub fn default_constraints(&self) -> bool {
+        self.algorithm == AlgorithmKind::Gep
+    }
+
+    /// The config as TOML.
+    pub fn to_toml(&self) -> String {
+        toml::to_string_pretty(self).expect("a config always serialises")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn default_round_trips_through_toml() {
+        let c = RunConfig::default();
+        let back = RunConfig::from_toml(&c.to_toml(), None).unwrap();
+        assert_eq!(back, c);
+    }
+
+    #[test]
+    fn bad_configs_get_one_line() {
+        for (text, needle) in [
+            ("pSize = 0", "pSize = 0"),
+            ("hLength = 0", "head length 0"),
+            ("nGenes = 0", "number of genes 0"),
+            ("[gep]\nmRate = 1.5", "mRate = 1.5"),
+            ("[gep]\nrRate = -0.1", "rRate = -0.1"),
+            ("colour = 3", "unknown field `colour`"),
+            ("[scenario]\nlifespn = 3", "unknown field `lifespn`"),
+            ("pSize = \"thirty\"", "line 1, column 9"),
+            ("seed = 1\ngenerations = -5", "line 2"),
+            (
+                "algorithm = \"clonal\"\n[clonal]\nportion = 0",
+                "portion = 0",
+            ),
+            ("[gep]\nrOp = \"three-point\"", "three-point"),
+        ] {
+            let e = RunConfig::from_toml(text, None).unwrap_err().to_string();
+            assert!(e.contains(needle), "{text:?}: {e}");
+            assert!(!e.contains('\n'), "{e}");
+        }
+    }
+
+    #[test]
+    fn paper_keys_are_accepted() {
+        let c = RunConfig::from_toml(
+            "pSize = 20\nnGenes = 20\nhLength = 6\nalgorithm = \"clonal\"\n[clonal]\nportion = 5\nmRate = 14\ncRate = 0.3\n[gep]\nrOp = \"One Point\"\ntOp = \"Root\"",
+            None,
+        )
+        .unwrap();
+        assert_eq!(c.population, 20);
+        assert_eq!(c.clonal.m_factor, 14.0);
+        assert_eq!(
+            c.gep.recombination,
+            crate::algo::operators::Recombination::OnePoint
+        );
+    }
+}

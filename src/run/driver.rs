@@ -1,0 +1,306 @@
+//! The generation loop: builds the algorithm for a config, runs it generation after
+//! generation, records the history and tells observers (progress, printing, checkpoints).
+//!
+//! Nothing here knows which backend evaluates: the loop takes any
+//! [`Evaluator`](crate::eval::Evaluator).
+
+use std::sync::atomic::{AtomicBool, Ordering};
+
+use serde::{Deserialize, Serialize};
+
+use super::config::{AlgorithmKind, RunConfig};
+use crate::algo::clonal::Clonal;
+use crate::algo::gep::Gep;
+use crate::algo::{Algorithm, Context, Member, Population, Streams};
+use crate::eval::Evaluator;
+use crate::genome::kexpr::format_chromosome;
+use crate::layout;
+use crate::world::{Components, World};
+
+/// One generation's line of `history.csv`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HistoryRow {
+    /// 0 for the initial population.
+    pub generation: u64,
+    /// Members this generation.
+    pub population: usize,
+    /// Lowest fitness (affinity).
+    pub best: f64,
+    /// Mean fitness.
+    pub average: f64,
+    /// Highest fitness.
+    pub worst: f64,
+    /// The best member's distance component.
+    pub best_distance: f64,
+    /// The best member's health component.
+    pub best_health: f64,
+    /// The best member's power component.
+    pub best_power: f64,
+    /// The best member's cycles component.
+    pub best_cycles: f64,
+}
+
+impl HistoryRow {
+    /// The row of `pop` at `generation`.
+    pub fn of(generation: u64, pop: &Population) -> HistoryRow {
+        let best = pop.best();
+        let c = best.eval.components;
+        HistoryRow {
+            generation,
+            population: pop.members.len(),
+            best: best.eval.fitness,
+            average: pop.average(),
+            worst: pop.worst(),
+            best_distance: c.distance,
+            best_health: c.health,
+            best_power: c.power,
+            best_cycles: c.cycles,
+        }
+    }
+}
+
+/// The header of `history.csv`.
+pub const HISTORY_HEADER: &str =
+    "generation,population,best,average,worst,best_distance,best_health,best_power,best_cycles";
+
+/// `history.csv`: a header and one line per generation, floats in shortest round-trip form.
+pub fn history_csv(rows: &[HistoryRow]) -> String {
+    let mut s = String::from(HISTORY_HEADER);
+    s.push('\n');
+    for r in rows {
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{}\n",
+            r.generation,
+            r.population,
+            r.best,
+            r.average,
+            r.worst,
+            r.best_distance,
+            r.best_health,
+            r.best_power,
+            r.best_cycles
+        ));
+    }
+    s
+}
+
+/// Everything a run has so far: enough to continue it exactly.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunState {
+    /// The last generation completed.
+    pub generation: u64,
+    /// Its population.
+    pub population: Population,
+    /// One row per generation so far, from 0.
+    pub history: Vec<HistoryRow>,
+    /// The best member seen in any generation.
+    pub best_ever: Member,
+    /// Drone evaluations so far.
+    pub evaluations: u64,
+    /// Node evaluations so far.
+    pub node_evaluations: u64,
+}
+
+/// Told about every generation as it completes.
+pub trait Observer {
+    /// Generation `state.generation` is complete.
+    fn generation(&mut self, state: &RunState) -> Result<(), super::RunError>;
+}
+
+impl<F: FnMut(&RunState) -> Result<(), super::RunError>> Observer for F {
+    fn generation(&mut self, state: &RunState) -> Result<(), super::RunError> {
+        self(state)
+    }
+}
+
+/// The algorithm a config asks for.
+pub fn algorithm(cfg: &RunConfig) -> Box<dyn Algorithm> {
+    match cfg.algorithm {
+        AlgorithmKind::Gep => Box::new(Gep {
+            config: cfg.gep.clone(),
+            alphabet: cfg.genome,
+            population: cfg.population,
+        }),
+        AlgorithmKind::Clonal => {
+            Box::new(Clonal::new(cfg.clonal.clone(), cfg.genome, cfg.population))
+        }
+    }
+}
+
+/// Runs `cfg` from its initial population (or from `resume`) until generation
+/// `cfg.generations`, or until `stop` is raised, which is checked after each generation.
+pub fn execute(
+    cfg: &RunConfig,
+    world: &World,
+    evaluator: &mut dyn Evaluator,
+    resume: Option<RunState>,
+    stop: &AtomicBool,
+    observer: &mut dyn Observer,
+) -> Result<RunState, super::RunError> {
+    let mut alg = algorithm(cfg);
+    let mut ctx = Context::new(world, evaluator, Streams::new(cfg.seed), cfg.shape());
+    let mut state = match resume {
+        Some(s) => s,
+        None => {
+            let population = alg.init(&mut ctx)?;
+            let s = RunState {
+                generation: 0,
+                history: vec![HistoryRow::of(0, &population)],
+                best_ever: population.best().clone(),
+                population,
+                evaluations: ctx.drone_evals,
+                node_evaluations: ctx.node_evals,
+            };
+            observer.generation(&s)?;
+            s
+        }
+    };
+    while state.generation < cfg.generations && !stop.load(Ordering::SeqCst) {
+        let (drones, nodes) = (ctx.drone_evals, ctx.node_evals);
+        let g = state.generation + 1;
+        alg.step(g, &mut state.population, &mut ctx)?;
+        state.generation = g;
+        state.history.push(HistoryRow::of(g, &state.population));
+        let best = state.population.best();
+        if best.eval.fitness < state.best_ever.eval.fitness {
+            state.best_ever = best.clone();
+        }
+        state.evaluations += ctx.drone_evals - drones;
+        state.node_evaluations += ctx.node_evals - nodes;
+        observer.generation(&state)?;
+    }
+    Ok(state)
+}
+
+/// Where the best lymphocyte ended, as a point of the function being optimised.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FunctionResult {
+    /// The point, in the function's coordinates (metres for a map).
+    pub point: [f64; 2],
+    /// The landscape's value there.
+    pub value: f64,
+    /// The known optimum value (a map's true extreme).
+    pub optimum: f64,
+    /// |value − optimum|.
+    pub error: f64,
+}
+
+/// `summary.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Summary {
+    /// `gep` or `clonal`.
+    pub algorithm: String,
+    /// `cpu`, `software` or `gpu`.
+    pub backend: String,
+    /// What evaluated the drones.
+    pub adapter: String,
+    /// The seed.
+    pub seed: u64,
+    /// Generations completed.
+    pub generations: u64,
+    /// pSize.
+    pub p_size: usize,
+    /// Final population size.
+    pub population: usize,
+    /// nGenes.
+    pub genes: usize,
+    /// hLength.
+    pub head: usize,
+    /// The landscape.
+    pub landscape: String,
+    /// Best fitness of the final generation.
+    pub best: f64,
+    /// Mean fitness of the final generation.
+    pub average: f64,
+    /// Worst fitness of the final generation.
+    pub worst: f64,
+    /// Best fitness of any generation (equal to `best` with elitism).
+    pub best_ever: f64,
+    /// The best-ever chromosome in K-expression notation.
+    pub best_chromosome: String,
+    /// Its fitness components.
+    pub best_components: Components,
+    /// Why its flight ended.
+    pub best_end: String,
+    /// Where it ended, metres.
+    pub best_position: [f64; 3],
+    /// For function optimisation: the best point, its value and the error.
+    pub function: Option<FunctionResult>,
+    /// The paper's row, if the config names one.
+    pub paper: Option<super::config::PaperRow>,
+    /// Drone evaluations.
+    pub evaluations: u64,
+    /// Node evaluations.
+    pub node_evaluations: u64,
+    /// Wall-clock seconds.
+    pub elapsed_s: f64,
+}
+
+/// The name of a flight's end reason.
+pub fn end_name(end: u32) -> &'static str {
+    match end {
+        layout::END_LIFESPAN => "lifespan",
+        layout::END_POWER => "power exhausted",
+        layout::END_DESTROYED => "destroyed",
+        layout::END_TARGET => "target reached",
+        layout::END_DOMAIN => "left the domain",
+        _ => "flying",
+    }
+}
+
+impl Summary {
+    /// The summary of a finished (or stopped) run.
+    pub fn of(
+        cfg: &RunConfig,
+        world: &World,
+        evaluator: &dyn Evaluator,
+        state: &RunState,
+        elapsed_s: f64,
+    ) -> Summary {
+        let last = state
+            .history
+            .last()
+            .expect("generation 0 is always recorded");
+        let b = &state.best_ever;
+        let r = &b.eval.result;
+        let function = world.goal_extreme().map(|optimum| {
+            let (u, v) = world.to_function_coords(r.x, r.y);
+            let value = world.value_at(r.x, r.y);
+            FunctionResult {
+                point: [u, v],
+                value,
+                optimum,
+                error: (value - optimum).abs(),
+            }
+        });
+        Summary {
+            algorithm: cfg.algorithm.name().into(),
+            backend: evaluator.backend().into(),
+            adapter: evaluator.adapter(),
+            seed: cfg.seed,
+            generations: state.generation,
+            p_size: cfg.population,
+            population: last.population,
+            genes: cfg.genes,
+            head: cfg.head,
+            landscape: world.source.to_string(),
+            best: last.best,
+            average: last.average,
+            worst: last.worst,
+            best_ever: b.eval.fitness,
+            best_chromosome: format_chromosome(&b.chromosome),
+            best_components: b.eval.components,
+            best_end: end_name(r.end).into(),
+            best_position: [
+                f64::from(r.x) / 1000.0,
+                f64::from(r.y) / 1000.0,
+                f64::from(r.z) / 1000.0,
+            ],
+            function,
+            paper: cfg.paper,
+            evaluations: state.evaluations,
+            node_evaluations: state.node_evaluations,
+            elapsed_s,
+        }
+    }
+}

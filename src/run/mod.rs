@@ -1,0 +1,30 @@
+//! Runs: configs (TOML plus flags), the generation loop driver and its observers, run
+//! directories. This layer does not know which backend evaluates.
+
+pub mod config;
+pub mod driver;
+pub mod output;
+
+pub use config::{AlgorithmKind, ConfigError, RunConfig};
+pub use driver::{execute, HistoryRow, RunState, Summary};
+
+/// Why a run failed.
+#[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
+pub enum RunError {
+    /// The config is unusable.
+    #[error(transparent)]
+    Config(#[from] ConfigError),
+    /// The world could not be built.
+    #[error(transparent)]
+    World(#[from] crate::world::WorldError),
+    /// The backend failed.
+    #[error(transparent)]
+    Eval(#[from] crate::eval::EvalError),
+    /// The run directory could not be written.
+    #[error("{0}")]
+    Output(String),
+    /// Anything else, in one line.
+    #[error("{0}")]
+    Other(String),
+}

@@ -1,0 +1,92 @@
+//! The fitness of equation 4, minimised:
+//!
+//! `fitness = dWeight · distance + hWeight · health + pWeight · power + cWeight · cycles`
+//!
+//! with, for a drone's final state:
+//! - `distance`: metres from the goal. For the target goal, the straight-line 3-D distance
+//!   from the drone to the target; for the highest (lowest) point, the height of that
+//!   point minus (over) the ground under the drone, in metres.
+//! - `health`: structural integrity lost, in percentage points (0 ..= 100).
+//! - `power`: power used, in units.
+//! - `cycles`: control cycles used.
+//!
+//! The host computes these from the final integers, so every backend gives the same
+//! floats.
+
+use super::World;
+use crate::layout::{DroneResult, GOAL_HIGHEST, GOAL_LOWEST, GOAL_TARGET, MILLI};
+
+/// The weights of equation 4.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Weights {
+    /// Weight of the distance to the goal (paper: 10).
+    #[serde(rename = "dWeight")]
+    pub distance: f64,
+    /// Weight of the damage taken (paper: 2).
+    #[serde(rename = "hWeight")]
+    pub health: f64,
+    /// Weight of the power used (paper: 1).
+    #[serde(rename = "pWeight")]
+    pub power: f64,
+    /// Weight of the control cycles used (paper: 0.5).
+    #[serde(rename = "cWeight")]
+    pub cycles: f64,
+}
+
+impl Default for Weights {
+    fn default() -> Self {
+        Weights {
+            distance: 10.0,
+            health: 2.0,
+            power: 1.0,
+            cycles: 0.5,
+        }
+    }
+}
+
+/// The four components of equation 4 for one drone.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Components {
+    /// Metres from the goal.
+    pub distance: f64,
+    /// Integrity lost, percentage points.
+    pub health: f64,
+    /// Power used, units.
+    pub power: f64,
+    /// Control cycles used.
+    pub cycles: f64,
+}
+
+impl Components {
+    /// The components of a drone's final state in `world`.
+    pub fn of(world: &World, r: &DroneResult) -> Components {
+        let p = &world.params;
+        let milli = f64::from(MILLI);
+        let distance = match p.goal {
+            GOAL_TARGET => {
+                let dx = f64::from(r.x) - f64::from(p.heat_x);
+                let dy = f64::from(r.y) - f64::from(p.heat_y);
+                let dz = f64::from(r.z) - f64::from(p.heat_z);
+                (dx * dx + dy * dy + dz * dz).sqrt() / milli
+            }
+            GOAL_HIGHEST => f64::from(world.max_height - world.ground(r.x, r.y)) / milli,
+            GOAL_LOWEST => f64::from(world.ground(r.x, r.y) - world.min_height) / milli,
+            _ => unreachable!("goal is one of the GOAL_* constants"),
+        };
+        Components {
+            distance,
+            health: f64::from(100 * MILLI - r.integrity) / milli,
+            power: f64::from(p.power_start - r.power) / milli,
+            cycles: f64::from(r.cycles),
+        }
+    }
+
+    /// Equation 4.
+    pub fn fitness(&self, w: &Weights) -> f64 {
+        w.distance * self.distance
+            + w.health * self.health
+            + w.power * self.power
+            + w.cycles * self.cycles
+    }
+}
