@@ -1,6 +1,6 @@
 //! The algorithms: canonical GEP ([`gep`]) and ImmunoOptiDrone's clonal selection
 //! ([`clonal`]), with their operators. Algorithms are generic over the
-//! [`Evaluator`](crate::eval::Evaluator) boundary and never touch wgpu.
+//! [`crate::eval::Evaluator`] boundary and never touch wgpu.
 //!
 //! An algorithm implements one step (argmin's shape): given the population of generation
 //! g − 1 it produces generation g. The driver in [`crate::run`] owns the generation count,

@@ -2,7 +2,7 @@
 //! generation, records the history and tells observers (progress, printing, checkpoints).
 //!
 //! Nothing here knows which backend evaluates: the loop takes any
-//! [`Evaluator`](crate::eval::Evaluator).
+//! [`crate::eval::Evaluator`].
 
 use std::sync::atomic::{AtomicBool, Ordering};
 

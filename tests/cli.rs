@@ -1,0 +1,375 @@
+//! The command line, end to end: `decode`, `run` with configs, and every kind of bad
+//! input, which must give one clear line on stderr and a non-zero exit, never a panic.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_immunooptidrone"));
+    c.env_remove("RUST_LOG");
+    c
+}
+
+fn run(args: &[&str]) -> Output {
+    bin().args(args).output().unwrap()
+}
+
+/// Asserts a clean failure: non-zero exit, no panic, one `error:` line on stderr.
+fn assert_refused(out: &Output, needle: &str) {
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "expected failure, stderr: {err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let lines: Vec<&str> = err.lines().collect();
+    assert_eq!(lines.len(), 1, "one line expected: {err}");
+    assert!(lines[0].starts_with("error: "), "{err}");
+    assert!(err.contains(needle), "{needle:?} not in {err}");
+}
+
+#[test]
+fn decode_prints_figure_3() {
+    let out = run(&["decode", "IhIIG(25.1)jhhekccixhcifkcfab"]);
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.contains("orf length: 17"), "{text}");
+    assert!(
+        text.contains("I(h, I(25.1, j, h, h), I(e, k, c, c), G(i, 0, h, c))"),
+        "{text}"
+    );
+
+    let out = run(&["decode", "--json", "IhIIG(25.1)jhhekccixhcifkcfab"]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["orf_length"], 17);
+    assert_eq!(v["orf"], "IhIIG(25.1)jhhekcci(0)hc");
+    assert!(v["tree"]
+        .as_str()
+        .unwrap()
+        .starts_with("I(h, I(25.1, j, h, h), "));
+
+    let out = run(&["decode", "--json", "--head", "1", "Iabcd kbcde"]);
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v[0]["tree"], "I(a, b, c, d)");
+    assert_eq!(v[1]["orf_length"], 1);
+}
+
+#[test]
+fn malformed_kexpressions_are_refused() {
+    for (text, head, needle) in [
+        ("Ihqa", None, "unknown symbol 'q'"),
+        ("IabcdIabcd", Some("2"), "wrong length for head 2"),
+        ("IabcdIabc", Some("2"), "in the tail"),
+        ("Iab(1.5cd", None, "unbalanced parentheses"),
+        ("Iab1.5)cd", None, "unknown symbol '1'"),
+        ("Iabc)d", None, "unbalanced parentheses"),
+        ("Iab(inf)d", None, "bad constant"),
+        ("Iab(NaN)d", None, "bad constant"),
+        ("Iab(1e9)d", None, "out of range"),
+        ("IaGbc", None, "incomplete gene"),
+        ("a", Some("0"), "head length 0"),
+        ("", None, "empty"),
+    ] {
+        let mut args = vec!["decode", text];
+        if let Some(h) = head {
+            args.extend(["--head", h]);
+        }
+        assert_refused(&run(&args), needle);
+    }
+}
+
+fn write(dir: &Path, name: &str, bytes: &[u8]) -> String {
+    let p = dir.join(name);
+    std::fs::write(&p, bytes).unwrap();
+    p.display().to_string()
+}
+
+#[test]
+fn invalid_configs_are_refused() {
+    let t = tempfile::tempdir().unwrap();
+    for (text, needle) in [
+        ("pSize = 0", "pSize = 0"),
+        ("hLength = 0", "head length 0"),
+        ("nGenes = 0", "number of genes 0"),
+        ("[gep]\nmRate = 2.0", "mRate = 2"),
+        ("[gep]\ntRate = -1.0", "tRate = -1"),
+        ("bogus = 1", "unknown field `bogus`"),
+        ("pSize = \"many\"", "invalid type"),
+        ("[scenario]\nlifespan = 0", "lifespan 0"),
+        (
+            "[scenario]\nlandscape = \"moon\"",
+            "unknown landscape 'moon'",
+        ),
+        ("pSize = 100000000", "population must be 1 to"),
+        ("hLength = 99", "head length 99"),
+        ("seed = ", "line 1"),
+    ] {
+        let cfg = write(t.path(), "bad.toml", text.as_bytes());
+        let out_dir = t.path().join("out").display().to_string();
+        assert_refused(
+            &run(&[
+                "run",
+                "--config",
+                &cfg,
+                "--out",
+                &out_dir,
+                "--backend",
+                "cpu",
+            ]),
+            needle,
+        );
+        assert!(!t.path().join("out").join("summary.json").exists());
+    }
+    assert_refused(
+        &run(&["run", "--config", "/nonexistent/x.toml"]),
+        "cannot read config",
+    );
+}
+
+#[test]
+fn broken_heightmaps_are_refused() {
+    let t = tempfile::tempdir().unwrap();
+    let cases: Vec<(String, &str)> = vec![
+        (
+            write(t.path(), "text.png", b"this is not a png"),
+            "not a PNG",
+        ),
+        (write(t.path(), "empty.png", b""), "empty"),
+        (
+            write(t.path(), "trunc.png", b"\x89PNG\r\n\x1a\n\0\0"),
+            "broken PNG",
+        ),
+        (write(t.path(), "empty.csv", b""), "no values"),
+        (write(t.path(), "ragged.csv", b"1,2,3\n4,5\n"), "ragged"),
+        (
+            write(t.path(), "word.csv", b"1,2\n3,hill\n"),
+            "not a number",
+        ),
+        (
+            write(t.path(), "nan.csv", b"1,2\n3,NaN\n"),
+            "not a finite number",
+        ),
+        (write(t.path(), "one.csv", b"5\n"), "at least 2"),
+        (
+            t.path().join("missing.csv").display().to_string(),
+            "cannot read",
+        ),
+    ];
+    let rgb = t.path().join("rgb.png");
+    image::RgbImage::new(4, 4).save(&rgb).unwrap();
+    let one = t.path().join("one.png");
+    image::GrayImage::new(1, 1).save(&one).unwrap();
+    let mut cases = cases;
+    cases.push((rgb.display().to_string(), "grayscale"));
+    cases.push((one.display().to_string(), "below the minimum of 2"));
+    for (map, needle) in cases {
+        let out = t.path().join("out").display().to_string();
+        assert_refused(
+            &run(&[
+                "run",
+                "--landscape",
+                &map,
+                "--out",
+                &out,
+                "--backend",
+                "cpu",
+                "--generations",
+                "1",
+            ]),
+            needle,
+        );
+    }
+}
+
+#[test]
+fn grayscale_maps_of_both_depths_run() {
+    let t = tempfile::tempdir().unwrap();
+    let g8 = t.path().join("g8.png");
+    image::GrayImage::from_fn(32, 24, |x, y| image::Luma([(x * 7 + y * 3) as u8]))
+        .save(&g8)
+        .unwrap();
+    let g16 = t.path().join("g16.png");
+    image::ImageBuffer::<image::Luma<u16>, Vec<u16>>::from_fn(20, 20, |x, y| {
+        image::Luma([(x * 3000 + y * 100) as u16])
+    })
+    .save(&g16)
+    .unwrap();
+    let csv = write(t.path(), "m.csv", b"-1.5, 2, 3.25\n0, -4, 1\n2, 2, 2\n");
+    for map in [g8.display().to_string(), g16.display().to_string(), csv] {
+        let out = t.path().join(format!("run-{}", map.len()));
+        let o = run(&[
+            "run",
+            "--landscape",
+            &map,
+            "--out",
+            &out.display().to_string(),
+            "--backend",
+            "cpu",
+            "--generations",
+            "2",
+            "--population",
+            "6",
+            "--quiet",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert!(out.join("summary.json").exists());
+    }
+}
+
+#[test]
+fn output_directories_are_protected() {
+    let t = tempfile::tempdir().unwrap();
+    let dir = t.path().join("run");
+    let d = dir.display().to_string();
+    let ok = run(&[
+        "run",
+        "--out",
+        &d,
+        "--backend",
+        "cpu",
+        "--generations",
+        "2",
+        "--quiet",
+    ]);
+    assert!(ok.status.success());
+    let before = std::fs::read(dir.join("history.csv")).unwrap();
+    // A second run into the same directory is refused and leaves it as it was.
+    assert_refused(
+        &run(&[
+            "run",
+            "--out",
+            &d,
+            "--backend",
+            "cpu",
+            "--generations",
+            "3",
+            "--quiet",
+        ]),
+        "--force",
+    );
+    assert_eq!(std::fs::read(dir.join("history.csv")).unwrap(), before);
+    // With --force it is overwritten.
+    let forced = run(&[
+        "run",
+        "--out",
+        &d,
+        "--backend",
+        "cpu",
+        "--generations",
+        "3",
+        "--quiet",
+        "--force",
+    ]);
+    assert!(forced.status.success());
+    assert_ne!(std::fs::read(dir.join("history.csv")).unwrap(), before);
+    // A directory that cannot be created.
+    let file = write(t.path(), "plain", b"x");
+    assert_refused(
+        &run(&[
+            "run",
+            "--out",
+            &format!("{file}/sub"),
+            "--backend",
+            "cpu",
+            "--generations",
+            "1",
+        ]),
+        "cannot create output directory",
+    );
+}
+
+#[test]
+fn run_writes_a_complete_directory_and_json() {
+    let t = tempfile::tempdir().unwrap();
+    let dir = t.path().join("run");
+    let out = run(&[
+        "run",
+        "--out",
+        &dir.display().to_string(),
+        "--backend",
+        "cpu",
+        "--generations",
+        "4",
+        "--seed",
+        "9",
+        "--json",
+    ]);
+    assert!(out.status.success());
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    for key in [
+        "algorithm",
+        "backend",
+        "seed",
+        "generations",
+        "best",
+        "average",
+        "best_chromosome",
+    ] {
+        assert!(!v[key].is_null(), "{key} missing");
+    }
+    assert_eq!(v["algorithm"], "gep");
+    assert_eq!(v["backend"], "cpu");
+    assert_eq!(v["seed"], 9);
+    assert_eq!(v["generations"], 4);
+    let history = std::fs::read_to_string(dir.join("history.csv")).unwrap();
+    assert_eq!(history.lines().count(), 6);
+    assert!(history.starts_with("generation,population,best,average,worst,best_distance"));
+    // The best chromosome parses back with the run's head length.
+    let kexpr = std::fs::read_to_string(dir.join("best.kexpr")).unwrap();
+    let c = immunooptidrone::genome::kexpr::parse_chromosome(kexpr.trim(), 5).unwrap();
+    assert_eq!(c.shape().genes(), 30);
+    assert_eq!(kexpr.trim(), v["best_chromosome"]);
+    // The resolved config re-runs to the same result.
+    let cfg = dir.join("config.toml").display().to_string();
+    let again = run(&[
+        "run",
+        "--config",
+        &cfg,
+        "--out",
+        &t.path().join("again").display().to_string(),
+        "--backend",
+        "cpu",
+        "--json",
+    ]);
+    let w: serde_json::Value = serde_json::from_slice(&again.stdout).unwrap();
+    assert_eq!(w["best"], v["best"]);
+    assert_eq!(w["best_chromosome"], v["best_chromosome"]);
+}
+
+#[test]
+fn every_table_2_config_runs() {
+    let t = tempfile::tempdir().unwrap();
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/table2");
+    let mut n = 0;
+    for entry in std::fs::read_dir(root).unwrap() {
+        let p = entry.unwrap().path();
+        let out = t.path().join(p.file_stem().unwrap());
+        let o = run(&[
+            "run",
+            "--config",
+            &p.display().to_string(),
+            "--out",
+            &out.display().to_string(),
+            "--backend",
+            "cpu",
+            "--json",
+            "--quiet",
+        ]);
+        assert!(
+            o.status.success(),
+            "{}: {}",
+            p.display(),
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        assert_eq!(v["generations"], 50);
+        assert_eq!(v["paper"]["table"], 2);
+        n += 1;
+    }
+    assert_eq!(n, 10);
+}
+
+#[test]
+fn usage_errors_exit_2() {
+    let out = run(&["run", "--population", "lots"]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = run(&["frobnicate"]);
+    assert_eq!(out.status.code(), Some(2));
+}

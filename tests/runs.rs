@@ -1,0 +1,88 @@
+//! Whole runs through the library: the same seed gives the same history whatever the
+//! thread count, and GEP's best improves over 50 generations.
+
+use std::sync::atomic::AtomicBool;
+
+use immunooptidrone::eval::CpuEvaluator;
+use immunooptidrone::run::driver::{history_csv, RunState};
+use immunooptidrone::run::{execute, AlgorithmKind, RunConfig, RunError};
+use immunooptidrone::world::World;
+
+fn run(cfg: &RunConfig, threads: usize) -> RunState {
+    let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.fitness).unwrap();
+    let mut eval = CpuEvaluator::with_threads(threads).unwrap();
+    let mut nothing = |_: &RunState| -> Result<(), RunError> { Ok(()) };
+    execute(
+        cfg,
+        &world,
+        &mut eval,
+        None,
+        &AtomicBool::new(false),
+        &mut nothing,
+    )
+    .unwrap()
+}
+
+#[test]
+fn same_seed_same_history_on_any_thread_count() {
+    for algorithm in [AlgorithmKind::Gep, AlgorithmKind::Clonal] {
+        let cfg = RunConfig {
+            algorithm,
+            generations: 15,
+            seed: 11,
+            ..RunConfig::default()
+        };
+        let a = run(&cfg, 1);
+        let b = run(&cfg, 2);
+        let c = run(&cfg, 3);
+        assert_eq!(history_csv(&a.history), history_csv(&b.history));
+        assert_eq!(history_csv(&a.history), history_csv(&c.history));
+        assert_eq!(a.best_ever.chromosome, c.best_ever.chromosome);
+        let other = run(
+            &RunConfig {
+                seed: 12,
+                ..cfg.clone()
+            },
+            2,
+        );
+        assert_ne!(history_csv(&a.history), history_csv(&other.history));
+    }
+}
+
+#[test]
+fn gep_improves_over_50_generations() {
+    let cfg = RunConfig {
+        seed: 3,
+        ..RunConfig::default()
+    };
+    let s = run(&cfg, 2);
+    let h = &s.history;
+    assert_eq!(h.len(), 51);
+    // Elitism: the best never gets worse; over 50 generations it improves, and the average
+    // falls toward it.
+    for w in h.windows(2) {
+        assert!(w[1].best <= w[0].best);
+    }
+    assert!(
+        h[50].best < h[0].best * 0.9,
+        "{} vs {}",
+        h[50].best,
+        h[0].best
+    );
+    assert!(h[50].average < h[0].average);
+    assert!(h[50].average - h[50].best < h[0].average - h[0].best);
+}
+
+#[test]
+fn gep_keeps_its_population_size_and_counts_evaluations() {
+    let cfg = RunConfig {
+        generations: 5,
+        population: 7,
+        ..RunConfig::default()
+    };
+    let s = run(&cfg, 2);
+    assert!(s.history.iter().all(|r| r.population == 7));
+    // 7 initial drones and 7 children per generation.
+    assert_eq!(s.evaluations, 7 * 6);
+    assert!(s.node_evaluations > s.evaluations);
+}
