@@ -9,7 +9,12 @@ use immunooptidrone::run::{execute, AlgorithmKind, RunConfig, RunError};
 use immunooptidrone::world::World;
 
 fn run(cfg: &RunConfig, threads: usize) -> RunState {
-    let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.fitness).unwrap();
+    let world = World::build(
+        &cfg.scenario,
+        cfg.default_constraints(),
+        cfg.weights().unwrap(),
+    )
+    .unwrap();
     let mut eval = CpuEvaluator::with_threads(threads).unwrap();
     let mut nothing = |_: &RunState| -> Result<(), RunError> { Ok(()) };
     execute(

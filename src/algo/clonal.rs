@@ -17,10 +17,11 @@
 //!    sexual-reproduction machinery of GEP, are off; recombining siblings brings in no
 //!    material from another lymphocyte.
 //! 4. **Merge** the evaluated clones with the population and **keep the best**: under
-//!    [`PopulationRule::Fluctuating`] (the paper's observation) every member of the merged
-//!    set whose affinity is at most the merged set's mean survives, bounded to
-//!    `[⌈pSize/2⌉, 2·pSize]` by taking the best; under [`PopulationRule::Fixed`] the best
-//!    `pSize − r` survive.
+//!    [`PopulationRule::Fixed`] the best `pSize`; under [`PopulationRule::Fluctuating`]
+//!    (the paper's observation, the default) the best `pSize + m`, where m is the number
+//!    of clones whose affinity beat their parent's (successful maturations), at most
+//!    `2·pSize`. The size so moves between `pSize` and `2·pSize`: up in a generation of
+//!    good maturation, back to `pSize` in one without.
 //! 5. **Replace** the `r` worst survivors (r = `replace`, by default `round(pSize · cRate)`,
 //!    at least one) with new random lymphocytes.
 //!
@@ -50,8 +51,8 @@ pub enum CloneCount {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum PopulationRule {
-    /// Survivors are those at least as good as the merged set's mean, within
-    /// `[⌈pSize/2⌉, 2·pSize]` (default).
+    /// The best `pSize + m` survive, m the clones that beat their parent, at most
+    /// `2·pSize` (default).
     Fluctuating,
     /// The size stays `pSize`.
     Fixed,
@@ -168,6 +169,8 @@ pub struct Bookkeeping {
     pub dropped: Vec<u64>,
     /// New random lymphocytes.
     pub added: Vec<u64>,
+    /// Clones whose affinity beat their parent's.
+    pub matured: usize,
 }
 
 /// Clonal selection.
@@ -279,9 +282,13 @@ impl Algorithm for Clonal {
         let chromosomes: Vec<Chromosome> = clones.iter().map(|(_, c)| c.clone()).collect();
         let evals = ctx.evaluate(&chromosomes)?;
         let mut merged: Vec<Member> = ranked.clone();
-        for (chromosome, eval) in chromosomes.into_iter().zip(evals) {
+        let mut matured = 0;
+        for ((parent, chromosome), eval) in
+            clones.into_iter().map(|(s, c)| (selected[s], c)).zip(evals)
+        {
             let id = pop.take_id();
             book.clones.push(id);
+            matured += usize::from(eval.fitness < parent.eval.fitness);
             merged.push(Member {
                 id,
                 chromosome,
@@ -298,13 +305,10 @@ impl Algorithm for Clonal {
         let r = cfg.replacements(self.p_size);
         let keep = match cfg.population_rule {
             PopulationRule::Fixed => self.p_size,
-            PopulationRule::Fluctuating => {
-                let mean = merged.iter().map(|m| m.eval.fitness).sum::<f64>() / merged.len() as f64;
-                let above = merged.iter().filter(|m| m.eval.fitness <= mean).count();
-                above.clamp(self.p_size.div_ceil(2), 2 * self.p_size)
-            }
+            PopulationRule::Fluctuating => (self.p_size + matured).min(2 * self.p_size),
         }
         .min(merged.len());
+        book.matured = matured;
         let dropped = merged.split_off(keep);
         book.dropped = dropped.iter().map(|m| m.id).collect();
         // 5. Replace the worst with new random lymphocytes.

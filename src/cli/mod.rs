@@ -6,6 +6,8 @@
 
 mod decode;
 mod gpu;
+mod plot;
+mod reproduce;
 mod run;
 
 use std::process::ExitCode;
@@ -59,6 +61,11 @@ enum Command {
     Bench(gpu::BenchArgs),
     /// Lists the adapters wgpu sees.
     Adapters,
+    /// Draws a run directory's pictures: fitness per generation and the landscape with the
+    /// best drones' flights.
+    Plot(plot::PlotArgs),
+    /// Runs the paper's Tables 2 and 3 over several seeds and checks its conclusions.
+    Reproduce(reproduce::ReproduceArgs),
 }
 
 /// Parses the arguments and runs the command.
@@ -72,6 +79,8 @@ pub fn main() -> ExitCode {
         Some(Command::Verify(args)) => gpu::verify(&args),
         Some(Command::Bench(args)) => gpu::bench(&args),
         Some(Command::Adapters) => gpu::adapters(),
+        Some(Command::Plot(args)) => plot::plot(&args),
+        Some(Command::Reproduce(args)) => reproduce::reproduce(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -14,7 +14,7 @@ use crate::run::config::AlgorithmKind;
 use crate::run::driver::{history_csv, RunState, Summary};
 use crate::run::output::{default_run_dir, RunDir};
 use crate::run::{execute, RunConfig};
-use crate::world::World;
+use crate::world::{Source, World};
 
 /// Arguments of `run`.
 #[derive(Debug, Args, Default)]
@@ -52,6 +52,9 @@ pub struct RunArgs {
     /// Print nothing but errors (and the JSON summary with --json).
     #[arg(long)]
     pub quiet: bool,
+    /// Do not draw the PNG plots.
+    #[arg(long)]
+    pub no_plots: bool,
 }
 
 /// The config `args` describe: the file (or the default), then the flags.
@@ -86,14 +89,112 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
     run_config(&cfg, args).map(|_| ())
 }
 
-/// The default experiment: Table 2's Test 6 on the default terrain.
+/// The default experiment, the paper in miniature: GEP (Table 2, Test 6) and then
+/// ImmunoOptiDrone (Table 3, Test 2) on the default terrain, side by side.
 pub fn default_experiment() -> Result<(), CliError> {
-    let args = RunArgs {
-        backend: BackendKind::Auto,
-        ..RunArgs::default()
-    };
-    let cfg = RunConfig::default();
-    run_config(&cfg, &args).map(|_| ())
+    let root = default_run_dir("default", 1);
+    let runs = [
+        (
+            "GEP, Table 2 Test 6",
+            crate::paper::TABLE2[5].config(),
+            "gep",
+        ),
+        (
+            "ImmunoOptiDrone, Table 3 Test 2",
+            crate::paper::TABLE3[1].config(),
+            "clonal",
+        ),
+    ];
+    println!("ImmunoOptiDrone: the paper in miniature, on the default search-and-rescue terrain");
+    let mut done = Vec::new();
+    for (name, cfg, sub) in runs {
+        println!(
+            "running {name} ({} drones, {} generations) …",
+            cfg.population, cfg.generations
+        );
+        let args = RunArgs {
+            out: Some(root.join(sub)),
+            quiet: true,
+            ..RunArgs::default()
+        };
+        let (summary, state) = run_config(&cfg, &args)?;
+        done.push((name, cfg, summary, state));
+    }
+    let (g, c) = (&done[0], &done[1]);
+    println!();
+    println!(
+        "{:>4}  {:>24}  {:>36}",
+        "", "GEP (fitness)", "ImmunoOptiDrone (affinity)"
+    );
+    println!(
+        "{:>4}  {:>11} {:>12}  {:>11} {:>12} {:>11}",
+        "gen", "best", "average", "best", "average", "population"
+    );
+    for (a, b) in g.3.history.iter().zip(&c.3.history) {
+        println!(
+            "{:>4}  {:>11.2} {:>12.2}  {:>11.2} {:>12.2} {:>11}",
+            a.generation, a.best, a.average, b.best, b.average, b.population
+        );
+    }
+    println!();
+    println!(
+        "{:<34} {:>10} {:>10}   {:>10} {:>10}",
+        "final generation", "best", "average", "paper best", "average"
+    );
+    let mut rows = Vec::new();
+    for (name, cfg, s, state) in &done {
+        let (pb, pa) = cfg
+            .paper
+            .and_then(crate::paper::reported)
+            .expect("a paper row");
+        println!(
+            "{name:<34} {:>10.2} {:>10.2}   {pb:>10.2} {pa:>10.2}",
+            s.best, s.average
+        );
+        let (first, last) = (
+            &state.history[0],
+            state.history.last().expect("generation 0"),
+        );
+        let row = cfg.paper.expect("a paper row");
+        rows.push(crate::run::reproduce::RowResult {
+            table: row.table,
+            test: row.test,
+            algorithm: cfg.algorithm.name().into(),
+            paper_best: pb,
+            paper_average: pa,
+            best_mean: last.best,
+            best_sd: 0.0,
+            average_mean: last.average,
+            average_sd: 0.0,
+            seeds: vec![crate::run::reproduce::SeedResult {
+                seed: cfg.seed,
+                best: last.best,
+                average: last.average,
+                best_0: first.best,
+                average_0: first.average,
+                population: last.population,
+            }],
+        });
+    }
+    println!();
+    println!("the paper's conclusions on these two runs (seed 1; `immunooptidrone reproduce` runs every row over several seeds):");
+    for c in crate::run::reproduce::conclusions(&rows) {
+        println!(
+            "- [{}] {}: {}",
+            if c.holds { "holds" } else { "does not hold" },
+            c.claim,
+            c.evidence
+        );
+    }
+    println!();
+    println!(
+        "evaluated on {} ({}); run directories: {} and {}",
+        g.2.backend,
+        g.2.adapter,
+        root.join("gep").display(),
+        root.join("clonal").display()
+    );
+    Ok(())
 }
 
 /// Prints a line to stdout, or to stderr when stdout carries JSON; nothing when quiet.
@@ -121,11 +222,13 @@ impl Printer<'_> {
     }
 }
 
-/// Runs a resolved config into a run directory; returns the summary.
-pub fn run_config(cfg: &RunConfig, args: &RunArgs) -> Result<Summary, CliError> {
-    let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.fitness)?;
+/// Runs a resolved config into a run directory; returns the summary and the final state.
+pub fn run_config(cfg: &RunConfig, args: &RunArgs) -> Result<(Summary, RunState), CliError> {
+    let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
     let mut cfg = cfg.clone();
     cfg.scenario = world.config.clone();
+    cfg.fitness = Some(world.weights);
+    absolute_landscape(&mut cfg);
     let (mut evaluator, note) = make_evaluator(args.backend)?;
     let out = args
         .out
@@ -187,6 +290,26 @@ pub fn run_config(cfg: &RunConfig, args: &RunArgs) -> Result<Summary, CliError> 
         "best.kexpr",
         format!("{}\n", format_chromosome(&state.best_ever.chromosome)).as_bytes(),
     )?;
+    let top: Vec<_> = state
+        .population
+        .ranked()
+        .into_iter()
+        .take(TOP)
+        .map(|m| m.chromosome.clone())
+        .collect();
+    let top_text: String = top
+        .iter()
+        .map(|c| format!("{}\n", format_chromosome(c)))
+        .collect();
+    dir.write(TOP_FILE, top_text.as_bytes())?;
+    if !args.no_plots {
+        for (name, png) in
+            crate::plot::run_pictures(cfg.algorithm.name(), &world, &state.history, &top)
+                .map_err(|e| CliError::new(format!("cannot draw the plots: {e}")))?
+        {
+            dir.write(name, &png)?;
+        }
+    }
     let json = serde_json::to_string_pretty(&summary).map_err(CliError::new)?;
     dir.write("summary.json", format!("{json}\n").as_bytes())?;
     if args.json {
@@ -194,7 +317,22 @@ pub fn run_config(cfg: &RunConfig, args: &RunArgs) -> Result<Summary, CliError> 
     } else {
         print_summary(&printer, &summary, &dir);
     }
-    Ok(summary)
+    Ok((summary, state))
+}
+
+/// How many of the final generation's best chromosomes `top.kexpr` keeps (and the
+/// landscape picture draws).
+pub const TOP: usize = 5;
+/// The file of the final generation's best chromosomes, best first, one per line.
+pub const TOP_FILE: &str = "top.kexpr";
+
+/// Makes a file landscape's path absolute, so the resolved config works from anywhere.
+fn absolute_landscape(cfg: &mut RunConfig) {
+    if let Ok(Source::Png(p) | Source::Csv(p)) = Source::parse(&cfg.scenario.landscape) {
+        if let Ok(abs) = std::fs::canonicalize(&p) {
+            cfg.scenario.landscape = abs.display().to_string();
+        }
+    }
 }
 
 fn print_summary(p: &Printer<'_>, s: &Summary, dir: &RunDir) {

@@ -24,8 +24,8 @@
 //! [scenario]               # see world::ScenarioConfig
 //! landscape = "sar"
 //!
-//! [fitness]                # equation 4's weights
-//! dWeight = 10.0
+//! [fitness]                # equation 4's weights (default: the paper's for a target,
+//! dWeight = 10.0           # the distance term alone for a highest/lowest goal)
 //! ```
 //!
 //! Relative landscape paths in a file are relative to that file's folder.
@@ -104,8 +104,8 @@ pub struct RunConfig {
     pub clonal: ClonalConfig,
     /// The scenario.
     pub scenario: ScenarioConfig,
-    /// Equation 4's weights.
-    pub fitness: Weights,
+    /// Equation 4's weights; none: the goal's defaults ([`Weights::for_goal`]).
+    pub fitness: Option<Weights>,
 }
 
 impl Default for RunConfig {
@@ -123,7 +123,7 @@ impl Default for RunConfig {
             gep: GepConfig::default(),
             clonal: ClonalConfig::default(),
             scenario: ScenarioConfig::default(),
-            fitness: Weights::default(),
+            fitness: None,
         }
     }
 }
@@ -236,6 +236,16 @@ impl RunConfig {
     /// selection.
     pub fn default_constraints(&self) -> bool {
         self.algorithm == AlgorithmKind::Gep
+    }
+
+    /// Equation 4's weights: the config's, or the defaults for the scenario's goal.
+    pub fn weights(&self) -> Result<Weights, crate::world::WorldError> {
+        match self.fitness {
+            Some(w) => Ok(w),
+            None => Ok(Weights::for_goal(
+                self.scenario.resolved()?.goal.expect("resolved"),
+            )),
+        }
     }
 
     /// The config as TOML.

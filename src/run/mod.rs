@@ -4,6 +4,7 @@
 pub mod config;
 pub mod driver;
 pub mod output;
+pub mod reproduce;
 
 pub use config::{AlgorithmKind, ConfigError, RunConfig};
 pub use driver::{execute, HistoryRow, RunState, Summary};

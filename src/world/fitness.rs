@@ -45,6 +45,22 @@ impl Default for Weights {
     }
 }
 
+impl Weights {
+    /// The default weights for a goal: the paper's for the target; for the highest or
+    /// lowest point (function optimisation) the distance term alone keeps its weight, since
+    /// the power and cycles a lymphocyte spends are no part of the function optimised.
+    pub fn for_goal(goal: super::Goal) -> Weights {
+        match goal {
+            super::Goal::Target => Weights::default(),
+            super::Goal::Highest | super::Goal::Lowest => Weights {
+                power: 0.0,
+                cycles: 0.0,
+                ..Weights::default()
+            },
+        }
+    }
+}
+
 /// The four components of equation 4 for one drone.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Components {

@@ -1,0 +1,63 @@
+//! `immunooptidrone plot RUN_DIR`: redraws a run directory's pictures.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use super::run::TOP_FILE;
+use super::CliError;
+use crate::genome::kexpr::parse_chromosome;
+use crate::run::output::RunDir;
+use crate::run::{HistoryRow, RunConfig};
+use crate::world::World;
+
+/// Arguments of `plot`.
+#[derive(Debug, Args)]
+pub struct PlotArgs {
+    /// A run directory written by `run`.
+    pub run_dir: PathBuf,
+}
+
+/// Runs `plot`.
+pub fn plot(args: &PlotArgs) -> Result<(), CliError> {
+    let dir = RunDir::open(&args.run_dir)?;
+    let cfg = RunConfig::load(&dir.file("config.toml"))?;
+    let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
+    let history_path = dir.file("history.csv");
+    let mut reader = csv::Reader::from_path(&history_path)
+        .map_err(|e| CliError::new(format!("cannot read {}: {e}", history_path.display())))?;
+    let history: Vec<HistoryRow> = reader
+        .deserialize()
+        .collect::<Result<_, _>>()
+        .map_err(|e| CliError::new(format!("bad {}: {e}", history_path.display())))?;
+    if history.is_empty() {
+        return Err(CliError::new(format!(
+            "{} holds no generations",
+            history_path.display()
+        )));
+    }
+    let top_path = [dir.file(TOP_FILE), dir.file("best.kexpr")]
+        .into_iter()
+        .find(|p| p.exists())
+        .ok_or_else(|| {
+            CliError::new(format!(
+                "{} holds no {TOP_FILE} or best.kexpr",
+                dir.path().display()
+            ))
+        })?;
+    let text = std::fs::read_to_string(&top_path)
+        .map_err(|e| CliError::new(format!("cannot read {}: {e}", top_path.display())))?;
+    let best = text
+        .lines()
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| parse_chromosome(l, cfg.head))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(|e| CliError::new(format!("bad {}: {e}", top_path.display())))?;
+    for (name, png) in crate::plot::run_pictures(cfg.algorithm.name(), &world, &history, &best)
+        .map_err(|e| CliError::new(format!("cannot draw the plots: {e}")))?
+    {
+        dir.write(name, &png)?;
+        println!("{}", dir.file(name).display());
+    }
+    Ok(())
+}

@@ -1,0 +1,96 @@
+//! `immunooptidrone reproduce [table2|table3|all]`: the paper's rows over several seeds,
+//! side by side with its numbers, and its conclusions checked.
+
+use std::io::IsTerminal;
+use std::path::PathBuf;
+
+use clap::Args;
+
+use super::CliError;
+use crate::eval::backend::{make_evaluator, BackendKind};
+use crate::run::output::{default_run_dir, RunDir};
+use crate::run::reproduce::{reproduce as run_rows, rows, Tables};
+
+/// Arguments of `reproduce`.
+#[derive(Debug, Args)]
+pub struct ReproduceArgs {
+    /// Which table(s).
+    #[arg(value_enum, default_value = "all")]
+    pub tables: Tables,
+    /// Seeds per row (1 to N).
+    #[arg(long, default_value_t = 5)]
+    pub seeds: u64,
+    /// Where to evaluate.
+    #[arg(long, value_enum, default_value = "auto")]
+    pub backend: BackendKind,
+    /// Where to write report.md and report.csv; default: a new folder under `runs/`.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Overwrite an existing report directory.
+    #[arg(long)]
+    pub force: bool,
+    /// Print the report as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `reproduce`.
+pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
+    if args.seeds == 0 || args.seeds > 1000 {
+        return Err(CliError::new(format!(
+            "--seeds {} must be 1 to 1000",
+            args.seeds
+        )));
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| default_run_dir("reproduce", 1));
+    let dir = RunDir::create(&out, args.force)?;
+    let (mut evaluator, note) = make_evaluator(args.backend)?;
+    if let Some(n) = note {
+        eprintln!("note: {n}");
+    }
+    let configs = rows(args.tables);
+    let bar = std::io::stderr().is_terminal().then(|| {
+        let b = indicatif::ProgressBar::new((configs.len() as u64) * args.seeds);
+        b.set_style(
+            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs {elapsed}")
+                .expect("a valid template"),
+        );
+        b
+    });
+    let report = run_rows(&configs, args.seeds, evaluator.as_mut(), &mut |done, _| {
+        if let Some(b) = &bar {
+            b.set_position(done as u64);
+        }
+    })?;
+    if let Some(b) = &bar {
+        b.finish_and_clear();
+    }
+    dir.write("report.md", report.markdown().as_bytes())?;
+    dir.write("report.csv", report.csv().as_bytes())?;
+    let json = serde_json::to_string_pretty(&report).map_err(CliError::new)?;
+    dir.write("report.json", format!("{json}\n").as_bytes())?;
+    if args.json {
+        println!("{json}");
+        return Ok(());
+    }
+    for l in report.table_lines() {
+        println!("{l}");
+    }
+    println!();
+    println!("The paper's conclusions, checked on our data:");
+    for l in report.conclusion_lines() {
+        println!("{l}");
+    }
+    println!();
+    println!(
+        "{} runs on {} ({}); report: {}",
+        configs.len() as u64 * args.seeds,
+        report.backend,
+        evaluator.adapter(),
+        dir.file("report.md").display()
+    );
+    Ok(())
+}

@@ -1,0 +1,209 @@
+//! Clonal selection: population bookkeeping by id, the domain-exit rule for lymphocytes,
+//! function optimisation to a stated error, and the paper's tables in the report.
+
+use std::collections::HashSet;
+
+use immunooptidrone::algo::clonal::{Clonal, ClonalConfig, PopulationRule};
+use immunooptidrone::algo::operators::Alphabet;
+use immunooptidrone::algo::{Algorithm, Context, Streams};
+use immunooptidrone::eval::CpuEvaluator;
+use immunooptidrone::genome::kexpr::parse_chromosome;
+use immunooptidrone::layout::END_DOMAIN;
+use immunooptidrone::paper::{TABLE2, TABLE3};
+use immunooptidrone::run::reproduce::{reproduce, rows, Tables};
+use immunooptidrone::run::{AlgorithmKind, RunConfig};
+use immunooptidrone::world::{ScenarioConfig, Weights, World};
+
+fn bookkeeping(rule: PopulationRule) {
+    let world = World::build(&ScenarioConfig::default(), false, Weights::default()).unwrap();
+    let mut eval = CpuEvaluator::new();
+    let shape = immunooptidrone::genome::Shape::new(20, 6).unwrap();
+    let mut ctx = Context::new(&world, &mut eval, Streams::new(5), shape);
+    let config = ClonalConfig {
+        population_rule: rule,
+        clone_rate: 0.2,
+        ..ClonalConfig::default()
+    };
+    let mut alg = Clonal::new(config.clone(), Alphabet::default(), 30);
+    let mut pop = alg.init(&mut ctx).unwrap();
+    for g in 1..=12 {
+        let before: HashSet<u64> = pop.members.iter().map(|m| m.id).collect();
+        assert_eq!(before.len(), pop.members.len(), "ids are unique");
+        let size = pop.members.len();
+        let (best_before, best_fitness) = (pop.best().id, pop.best().eval.fitness);
+        alg.step(g, &mut pop, &mut ctx).unwrap();
+        assert!(pop.best().eval.fitness <= best_fitness);
+        let b = &alg.last;
+        // The best ⌊size/portion⌋ were cloned, each numClones times.
+        assert_eq!(b.cloned.len(), size / 4);
+        assert_eq!(b.clones.len(), b.cloned.len() * config.num_clones(30));
+        assert!(b.cloned.iter().all(|id| before.contains(id)));
+        // Every member of the merged set ends exactly once: kept, replaced or dropped.
+        let merged: HashSet<u64> = before
+            .iter()
+            .copied()
+            .chain(b.clones.iter().copied())
+            .collect();
+        assert_eq!(merged.len(), before.len() + b.clones.len());
+        let mut ends: Vec<u64> = b
+            .kept
+            .iter()
+            .chain(&b.replaced)
+            .chain(&b.dropped)
+            .copied()
+            .collect();
+        ends.sort_unstable();
+        let mut want: Vec<u64> = merged.into_iter().collect();
+        want.sort_unstable();
+        assert_eq!(ends, want);
+        // The new population is the kept plus the new random lymphocytes.
+        let after: HashSet<u64> = pop.members.iter().map(|m| m.id).collect();
+        let expect: HashSet<u64> = b.kept.iter().chain(&b.added).copied().collect();
+        assert_eq!(after, expect);
+        assert_eq!(b.added.len(), b.replaced.len());
+        assert!(b
+            .added
+            .iter()
+            .all(|id| !before.contains(id) && !b.clones.contains(id)));
+        // The size rule.
+        match rule {
+            PopulationRule::Fixed => assert_eq!(pop.members.len(), 30),
+            PopulationRule::Fluctuating => {
+                assert_eq!(pop.members.len(), (30 + b.matured).min(60));
+            }
+        }
+        // Keeping the best never loses the best lymphocyte.
+        assert!(b.kept.contains(&best_before) || pop.best().eval.fitness < best_fitness);
+    }
+}
+
+#[test]
+fn every_lymphocyte_is_accounted_for_fluctuating() {
+    bookkeeping(PopulationRule::Fluctuating);
+}
+
+#[test]
+fn every_lymphocyte_is_accounted_for_fixed() {
+    bookkeeping(PopulationRule::Fixed);
+}
+
+#[test]
+fn lymphocytes_fly_through_terrain_and_end_at_the_domain_edge() {
+    let world = World::build(&ScenarioConfig::default(), false, Weights::default()).unwrap();
+    assert_eq!(world.params.constraints, 0);
+    // G(d, 1000, l, l): power 300 ≥ 1000 is false, so l descends every cycle: down through
+    // the terrain unharmed, until the next step would leave the domain 100 m below the
+    // lowest ground.
+    let c = parse_chromosome("Gd(1000)ll", 1).unwrap();
+    let (r, path) = immunooptidrone::eval::cpu::trace(&world, &c);
+    assert_eq!(r.end, END_DOMAIN);
+    assert_eq!(r.integrity, 100_000);
+    assert!(r.z >= world.params.domain_z_min);
+    assert_eq!(r.ascent, -2000);
+    assert!(
+        r.z + r.ascent < world.params.domain_z_min,
+        "the next step would leave"
+    );
+    assert!(
+        path.iter().any(|p| p[2] < world.ground(p[0], p[1])),
+        "it went underground"
+    );
+}
+
+fn function_run(landscape: &str, seed: u64, generations: u64) -> immunooptidrone::run::RunState {
+    let mut cfg = RunConfig {
+        algorithm: AlgorithmKind::Clonal,
+        generations,
+        seed,
+        ..RunConfig::default()
+    };
+    cfg.scenario.landscape = landscape.into();
+    immunooptidrone::run::reproduce::run_one(&cfg, &mut CpuEvaluator::new()).unwrap()
+}
+
+#[test]
+fn clonal_selection_finds_himmelblaus_minimum() {
+    // Stated error: within 0.05 of Himmelblau's minimum (0) in 60 generations.
+    let state = function_run("himmelblau", 1, 60);
+    let world = World::build(
+        &ScenarioConfig {
+            landscape: "himmelblau".into(),
+            ..ScenarioConfig::default()
+        },
+        false,
+        Weights::default(),
+    )
+    .unwrap();
+    let r = state.best_ever.eval.result;
+    let value = world.value_at(r.x, r.y);
+    assert!(
+        value < 0.05,
+        "value {value} at {:?}",
+        world.to_function_coords(r.x, r.y)
+    );
+    // And the history improved on the random start.
+    assert!(state.history.last().unwrap().best < state.history[0].best);
+}
+
+#[test]
+fn the_report_carries_the_papers_numbers() {
+    // Typed in again from the paper's text, independently of src/paper.rs.
+    let table2 = [
+        (1, 1836.56, 3204.14),
+        (2, 1905.25, 2204.65),
+        (3, 2456.15, 3360.75),
+        (4, 2304.54, 2980.5),
+        (5, 1950.15, 2845.32),
+        (6, 1450.31, 2745.34),
+        (7, 2285.31, 3047.51),
+        (8, 1845.65, 2403.54),
+        (9, 2206.45, 3014.68),
+        (10, 2050.49, 3405.95),
+    ];
+    let table3 = [
+        (1, 2952.48, 5046.53),
+        (2, 1909.05, 4951.18),
+        (3, 3032.0, 4882.0),
+        (4, 3035.0, 4827.0),
+        (5, 2718.0, 4773.0),
+        (7, 2444.0, 7428.0),
+        (8, 2337.0, 5048.0),
+        (9, 2425.0, 4642.0),
+        (10, 2672.0, 4743.0),
+    ];
+    let mut configs = rows(Tables::All);
+    for c in &mut configs {
+        c.generations = 2; // the paper columns do not depend on the run's length
+    }
+    let report = reproduce(&configs, 1, &mut CpuEvaluator::new(), &mut |_, _| {}).unwrap();
+    let got: Vec<(u8, u8, f64, f64)> = report
+        .rows
+        .iter()
+        .map(|r| (r.table, r.test, r.paper_best, r.paper_average))
+        .collect();
+    let want: Vec<(u8, u8, f64, f64)> = table2
+        .iter()
+        .map(|&(t, b, a)| (2, t, b, a))
+        .chain(table3.iter().map(|&(t, b, a)| (3, t, b, a)))
+        .collect();
+    assert_eq!(got, want);
+    assert_eq!(report.conclusions.len(), 4);
+    let md = report.markdown();
+    assert!(md.contains("| 2 | 6 | gep | 1450.31 |"), "{md}");
+    assert!(md.contains("| 3 | 2 | clonal | 1909.05 |"), "{md}");
+    let csv = report.csv();
+    assert_eq!(csv.lines().count(), 1 + 19);
+}
+
+#[test]
+fn fixtures_match_the_papers_rows() {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures");
+    for row in TABLE2 {
+        let cfg = RunConfig::load(&root.join(format!("table2/test{:02}.toml", row.test))).unwrap();
+        assert_eq!(cfg, row.config(), "Table 2 Test {}", row.test);
+    }
+    for row in TABLE3 {
+        let cfg = RunConfig::load(&root.join(format!("table3/test{:02}.toml", row.test))).unwrap();
+        assert_eq!(cfg, row.config(), "Table 3 Test {}", row.test);
+    }
+}
