@@ -216,7 +216,19 @@ pub struct BatchParams {
 
 /// A drone's final state, as written by the shader and by the CPU reference evaluator.
 #[repr(C)]
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Pod, Zeroable)]
+#[derive(
+    Clone,
+    Copy,
+    Debug,
+    Default,
+    PartialEq,
+    Eq,
+    Hash,
+    Pod,
+    Zeroable,
+    serde::Serialize,
+    serde::Deserialize,
+)]
 pub struct DroneResult {
     /// Final x, mm.
     pub x: i32,

@@ -71,7 +71,9 @@ fn descending_into_the_ground_costs_integrity() {
     assert_eq!((r.z, r.ascent), (0, 0));
     // Power: 0.2 + 0.2 × |ascent| per cycle: 0.3 + 0.4 + 0.3.
     assert_eq!(r.power, 300_000 - 1000);
-    let e = CpuEvaluator::new().evaluate(&w, std::slice::from_ref(&c)).unwrap()[0];
+    let e = CpuEvaluator::new()
+        .evaluate(&w, std::slice::from_ref(&c))
+        .unwrap()[0];
     assert_eq!(e.components.health, 23.0);
     assert!((e.fitness - (2.0 * 23.0 + 1.0 + 0.5 * 3.0)).abs() < 1e-12);
 

@@ -2,7 +2,8 @@
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
-use std::sync::atomic::AtomicBool;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::{Arc, OnceLock};
 use std::time::Instant;
 
 use clap::Args;
@@ -10,6 +11,7 @@ use clap::Args;
 use super::CliError;
 use crate::eval::backend::{make_evaluator, BackendKind};
 use crate::genome::kexpr::format_chromosome;
+use crate::run::checkpoint;
 use crate::run::config::AlgorithmKind;
 use crate::run::driver::{history_csv, RunState, Summary};
 use crate::run::output::{default_run_dir, RunDir};
@@ -55,6 +57,13 @@ pub struct RunArgs {
     /// Do not draw the PNG plots.
     #[arg(long)]
     pub no_plots: bool,
+    /// Write a checkpoint every N generations (and always at the end).
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
+    pub checkpoint_every: u64,
+    /// Continue the run in this directory from its checkpoint (with its own config;
+    /// `--generations` may extend it).
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "seed", "population", "algorithm", "landscape", "out", "force"])]
+    pub resume: Option<PathBuf>,
 }
 
 /// The config `args` describe: the file (or the default), then the flags.
@@ -85,6 +94,9 @@ pub fn resolve_config(args: &RunArgs) -> Result<RunConfig, CliError> {
 
 /// Runs `run`.
 pub fn run(args: &RunArgs) -> Result<(), CliError> {
+    if let Some(dir) = &args.resume {
+        return resume(dir, args);
+    }
     let cfg = resolve_config(args)?;
     run_config(&cfg, args).map(|_| ())
 }
@@ -115,6 +127,7 @@ pub fn default_experiment() -> Result<(), CliError> {
         let args = RunArgs {
             out: Some(root.join(sub)),
             quiet: true,
+            checkpoint_every: 10,
             ..RunArgs::default()
         };
         let (summary, state) = run_config(&cfg, &args)?;
@@ -222,21 +235,72 @@ impl Printer<'_> {
     }
 }
 
-/// Runs a resolved config into a run directory; returns the summary and the final state.
+/// Runs a resolved config into a new run directory; returns the summary and the final
+/// state.
 pub fn run_config(cfg: &RunConfig, args: &RunArgs) -> Result<(Summary, RunState), CliError> {
     let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
     let mut cfg = cfg.clone();
     cfg.scenario = world.config.clone();
     cfg.fitness = Some(world.weights);
     absolute_landscape(&mut cfg);
-    let (mut evaluator, note) = make_evaluator(args.backend)?;
     let out = args
         .out
         .clone()
         .unwrap_or_else(|| default_run_dir(cfg.algorithm.name(), cfg.seed));
     let dir = RunDir::create(&out, args.force)?;
     dir.write("config.toml", cfg.to_toml().as_bytes())?;
+    run_in_dir(&cfg, &world, &dir, None, args)
+}
 
+/// `run --resume RUN_DIR [--generations M]`: continues a run from its checkpoint.
+fn resume(path: &std::path::Path, args: &RunArgs) -> Result<(), CliError> {
+    let dir = RunDir::open(path)?;
+    dir.remove_stale_temporaries();
+    let mut cfg = RunConfig::load(&dir.file("config.toml"))?;
+    if let Some(g) = args.generations {
+        cfg.generations = g;
+    }
+    cfg.validate()
+        .map_err(|m| CliError::new(format!("invalid config: {m}")))?;
+    let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
+    let state = checkpoint::load(&dir, &cfg, &world)?;
+    if args.generations.is_some() {
+        dir.write("config.toml", cfg.to_toml().as_bytes())?;
+    }
+    run_in_dir(&cfg, &world, &dir, Some(state), args).map(|_| ())
+}
+
+/// The process's signal flags: `stop` is raised by SIGINT or SIGTERM (a second one ends
+/// the process at once), `which` holds the last signal's number.
+fn signals() -> &'static (Arc<AtomicBool>, Arc<AtomicUsize>) {
+    static FLAGS: OnceLock<(Arc<AtomicBool>, Arc<AtomicUsize>)> = OnceLock::new();
+    FLAGS.get_or_init(|| {
+        let stop = Arc::new(AtomicBool::new(false));
+        let which = Arc::new(AtomicUsize::new(0));
+        #[cfg(unix)]
+        for (sig, code) in [
+            (signal_hook::consts::SIGINT, 130),
+            (signal_hook::consts::SIGTERM, 143),
+        ] {
+            let _ = signal_hook::flag::register_conditional_shutdown(sig, code, Arc::clone(&stop));
+            let _ = signal_hook::flag::register_usize(sig, Arc::clone(&which), sig as usize);
+            let _ = signal_hook::flag::register(sig, Arc::clone(&stop));
+        }
+        (stop, which)
+    })
+}
+
+/// Runs (or continues) a run in its directory: checkpoints every `--checkpoint-every`
+/// generations and at the end, and on SIGINT or SIGTERM finishes the generation in flight,
+/// writes a checkpoint and exits 130 (143).
+fn run_in_dir(
+    cfg: &RunConfig,
+    world: &World,
+    dir: &RunDir,
+    resume: Option<RunState>,
+    args: &RunArgs,
+) -> Result<(Summary, RunState), CliError> {
+    let (mut evaluator, note) = make_evaluator(args.backend)?;
     let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
         let b = indicatif::ProgressBar::new(cfg.generations);
         b.set_style(
@@ -249,8 +313,9 @@ pub fn run_config(cfg: &RunConfig, args: &RunArgs) -> Result<(Summary, RunState)
     if let Some(n) = note {
         printer.line(&format!("note: {n}"));
     }
+    let from = resume.as_ref().map_or(0, |s| s.generation);
     printer.line(&format!(
-        "{} on {} ({}), {} drones × {} genes, head {}, seed {}, {} generations",
+        "{} on {} ({}), {} drones × {} genes, head {}, seed {}, {} generations{}",
         cfg.algorithm.name(),
         world.source,
         evaluator.adapter(),
@@ -258,10 +323,16 @@ pub fn run_config(cfg: &RunConfig, args: &RunArgs) -> Result<(Summary, RunState)
         cfg.genes,
         cfg.head,
         cfg.seed,
-        cfg.generations
+        cfg.generations,
+        if resume.is_some() {
+            format!(", resumed at generation {from}")
+        } else {
+            String::new()
+        }
     ));
+    let every = args.checkpoint_every.max(1);
     let started = Instant::now();
-    let stop = AtomicBool::new(false);
+    let (stop, which) = signals();
     let mut observe = |s: &RunState| -> Result<(), crate::run::RunError> {
         let r = s.history.last().expect("a row per generation");
         printer.line(&format!(
@@ -272,19 +343,24 @@ pub fn run_config(cfg: &RunConfig, args: &RunArgs) -> Result<(Summary, RunState)
             b.set_position(s.generation);
             b.set_message(format!("best {:.2}", r.best));
         }
+        if s.generation > from && s.generation % every == 0 {
+            checkpoint::save(dir, cfg, s)?;
+            dir.write("history.csv", history_csv(&s.history).as_bytes())?;
+        }
         Ok(())
     };
-    let state = execute(&cfg, &world, evaluator.as_mut(), None, &stop, &mut observe)?;
+    let state = execute(cfg, world, evaluator.as_mut(), resume, stop, &mut observe)?;
     if let Some(b) = &printer.bar {
         b.finish_and_clear();
     }
     let summary = Summary::of(
-        &cfg,
-        &world,
+        cfg,
+        world,
         evaluator.as_ref(),
         &state,
         started.elapsed().as_secs_f64(),
     );
+    checkpoint::save(dir, cfg, &state)?;
     dir.write("history.csv", history_csv(&state.history).as_bytes())?;
     dir.write(
         "best.kexpr",
@@ -302,20 +378,35 @@ pub fn run_config(cfg: &RunConfig, args: &RunArgs) -> Result<(Summary, RunState)
         .map(|c| format!("{}\n", format_chromosome(c)))
         .collect();
     dir.write(TOP_FILE, top_text.as_bytes())?;
+    let json = serde_json::to_string_pretty(&summary).map_err(CliError::new)?;
+    dir.write("summary.json", format!("{json}\n").as_bytes())?;
+    if state.generation < cfg.generations && stop.load(Ordering::SeqCst) {
+        let (name, code) = match which.load(Ordering::SeqCst) {
+            #[cfg(unix)]
+            s if s == signal_hook::consts::SIGTERM as usize => ("SIGTERM", 143),
+            _ => ("SIGINT", 130),
+        };
+        return Err(CliError {
+            message: format!(
+                "interrupted by {name} after generation {}; checkpoint written; continue with: immunooptidrone run --resume {}",
+                state.generation,
+                dir.path().display()
+            ),
+            code,
+        });
+    }
     if !args.no_plots {
         for (name, png) in
-            crate::plot::run_pictures(cfg.algorithm.name(), &world, &state.history, &top)
+            crate::plot::run_pictures(cfg.algorithm.name(), world, &state.history, &top)
                 .map_err(|e| CliError::new(format!("cannot draw the plots: {e}")))?
         {
             dir.write(name, &png)?;
         }
     }
-    let json = serde_json::to_string_pretty(&summary).map_err(CliError::new)?;
-    dir.write("summary.json", format!("{json}\n").as_bytes())?;
     if args.json {
         println!("{json}");
     } else {
-        print_summary(&printer, &summary, &dir);
+        print_summary(&printer, &summary, dir);
     }
     Ok((summary, state))
 }

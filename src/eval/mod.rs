@@ -7,6 +7,7 @@
 
 pub mod backend;
 pub mod cpu;
+pub mod fallback;
 pub mod gpu;
 
 use crate::genome::{Chromosome, Shape};

@@ -1,6 +1,7 @@
 //! Runs: configs (TOML plus flags), the generation loop driver and its observers, run
 //! directories. This layer does not know which backend evaluates.
 
+pub mod checkpoint;
 pub mod config;
 pub mod driver;
 pub mod output;
@@ -25,6 +26,9 @@ pub enum RunError {
     /// The run directory could not be written.
     #[error("{0}")]
     Output(String),
+    /// A checkpoint is unusable.
+    #[error("{0}")]
+    Checkpoint(String),
     /// Anything else, in one line.
     #[error("{0}")]
     Other(String),

@@ -106,6 +106,18 @@ impl RunDir {
         })
     }
 
+    /// Removes temporary files left by a writer killed before its rename.
+    pub fn remove_stale_temporaries(&self) {
+        if let Ok(entries) = fs::read_dir(&self.path) {
+            for e in entries.flatten() {
+                let name = e.file_name().to_string_lossy().into_owned();
+                if name.starts_with('.') && name.contains(".tmp-") {
+                    let _ = fs::remove_file(e.path());
+                }
+            }
+        }
+    }
+
     /// The folder.
     pub fn path(&self) -> &Path {
         &self.path

@@ -1,0 +1,112 @@
+//! Falling back to the CPU: with `--backend auto`, a GPU fault (device lost, out of
+//! memory, a failed dispatch) becomes a warning, and the batch that failed and every later
+//! one are flown by the CPU reference instead. The failed call returned no results, so no
+//! generation is lost or evaluated twice, and since the backends agree bit for bit the run
+//! goes on exactly as it would have.
+
+use super::{CpuEvaluator, EvalError, Evaluator};
+use crate::genome::{Chromosome, Shape};
+use crate::layout::DroneResult;
+use crate::world::World;
+
+/// A primary evaluator with the CPU reference behind it.
+pub struct Fallback {
+    primary: Option<Box<dyn Evaluator>>,
+    cpu: CpuEvaluator,
+    warned: Option<String>,
+}
+
+impl Fallback {
+    /// Falls back from `primary` to the CPU on its first error.
+    pub fn new(primary: Box<dyn Evaluator>) -> Fallback {
+        Fallback {
+            primary: Some(primary),
+            cpu: CpuEvaluator::new(),
+            warned: None,
+        }
+    }
+
+    /// The error that caused the fall back, if one happened.
+    pub fn fault(&self) -> Option<&str> {
+        self.warned.as_deref()
+    }
+}
+
+impl Evaluator for Fallback {
+    fn backend(&self) -> &'static str {
+        match &self.primary {
+            Some(p) => p.backend(),
+            None => self.cpu.backend(),
+        }
+    }
+
+    fn adapter(&self) -> String {
+        match &self.primary {
+            Some(p) => p.adapter(),
+            None => format!("{} (after a GPU fault)", self.cpu.adapter()),
+        }
+    }
+
+    fn fly(
+        &mut self,
+        world: &World,
+        shape: Shape,
+        population: &[Chromosome],
+    ) -> Result<Vec<DroneResult>, EvalError> {
+        if let Some(p) = &mut self.primary {
+            match p.fly(world, shape, population) {
+                Ok(r) => return Ok(r),
+                Err(e) => {
+                    log::warn!(
+                        "the {} backend failed ({e}); evaluating on the CPU for the rest of the run",
+                        p.backend()
+                    );
+                    eprintln!(
+                        "warning: the {} backend failed ({e}); evaluating on the CPU for the rest of the run",
+                        p.backend()
+                    );
+                    self.warned = Some(e.to_string());
+                    self.primary = None;
+                }
+            }
+        }
+        self.cpu.fly(world, shape, population)
+    }
+}
+
+/// An evaluator that fails on its `n`-th call (counting from 1) and every call after,
+/// delegating to an inner one before: for testing the fault paths.
+pub struct FailAfter<E> {
+    /// The evaluator before the fault.
+    pub inner: E,
+    /// The failing call.
+    pub n: usize,
+    /// Calls so far.
+    pub calls: usize,
+}
+
+impl<E: Evaluator> Evaluator for FailAfter<E> {
+    fn backend(&self) -> &'static str {
+        self.inner.backend()
+    }
+
+    fn adapter(&self) -> String {
+        self.inner.adapter()
+    }
+
+    fn fly(
+        &mut self,
+        world: &World,
+        shape: Shape,
+        population: &[Chromosome],
+    ) -> Result<Vec<DroneResult>, EvalError> {
+        self.calls += 1;
+        if self.calls >= self.n {
+            return Err(EvalError::Backend(format!(
+                "injected fault: device lost on call {}",
+                self.calls
+            )));
+        }
+        self.inner.fly(world, shape, population)
+    }
+}

@@ -1,0 +1,278 @@
+//! Runs that survive: a run killed with SIGKILL and resumed from its checkpoint gives the
+//! same history and best chromosome as an uninterrupted run; SIGINT and SIGTERM leave a
+//! usable checkpoint; bad checkpoints are refused whole.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_immunooptidrone"));
+    c.env_remove("RUST_LOG");
+    c
+}
+
+fn args<'a>(algorithm: &'a str, generations: &'a str, out: &'a str) -> Vec<&'a str> {
+    vec![
+        "run",
+        "--algorithm",
+        algorithm,
+        "--generations",
+        generations,
+        "--seed",
+        "4",
+        "--out",
+        out,
+        "--backend",
+        "cpu",
+        "--quiet",
+        "--no-plots",
+        "--checkpoint-every",
+        "1",
+    ]
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+/// Starts a run, waits until it has written a checkpoint past generation 3, and stops it
+/// with `signal` (or SIGKILL); returns the process's output.
+fn interrupt(algorithm: &str, generations: &str, dir: &Path, signal: &str) -> Output {
+    let d = dir.display().to_string();
+    let mut child = bin()
+        .args(args(algorithm, generations, &d))
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    loop {
+        if let Ok(h) = std::fs::read_to_string(dir.join("history.csv")) {
+            if h.lines().count() > 5 {
+                break;
+            }
+        }
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run finished before it could be interrupted"
+        );
+        assert!(started.elapsed() < Duration::from_secs(60));
+        std::thread::sleep(Duration::from_millis(2));
+    }
+    assert!(
+        child.try_wait().unwrap().is_none(),
+        "the run finished before it could be interrupted"
+    );
+    let pid = child.id().to_string();
+    assert!(Command::new("kill")
+        .args([signal, &pid])
+        .status()
+        .unwrap()
+        .success());
+    child.wait_with_output().unwrap()
+}
+
+fn resume(dir: &Path) -> Output {
+    bin()
+        .args([
+            "run",
+            "--resume",
+            &dir.display().to_string(),
+            "--backend",
+            "cpu",
+            "--quiet",
+            "--no-plots",
+        ])
+        .output()
+        .unwrap()
+}
+
+fn uninterrupted(algorithm: &str, generations: &str, dir: &Path) -> PathBuf {
+    let d = dir.display().to_string();
+    let o = bin()
+        .args(args(algorithm, generations, &d))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    dir.to_path_buf()
+}
+
+fn killed_and_resumed_matches(algorithm: &str, generations: &str) {
+    let t = tempfile::tempdir().unwrap();
+    let whole = uninterrupted(algorithm, generations, &t.path().join("whole"));
+    let part = t.path().join("part");
+    let out = interrupt(algorithm, generations, &part, "-KILL");
+    assert!(!out.status.success());
+    // A kill leaves no truncated file: what is there parses.
+    let h = read(&part.join("history.csv"));
+    let rows = h.lines().count() - 1;
+    assert!(
+        rows >= 5 && rows < generations.parse::<usize>().unwrap() + 1,
+        "{rows} rows"
+    );
+    let r = resume(&part);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    assert_eq!(
+        read(&part.join("history.csv")),
+        read(&whole.join("history.csv"))
+    );
+    assert_eq!(
+        read(&part.join("best.kexpr")),
+        read(&whole.join("best.kexpr"))
+    );
+    assert_eq!(
+        read(&part.join("top.kexpr")),
+        read(&whole.join("top.kexpr"))
+    );
+    assert!(!std::fs::read_dir(&part).unwrap().any(|e| e
+        .unwrap()
+        .file_name()
+        .to_string_lossy()
+        .contains(".tmp-")));
+}
+
+#[test]
+fn gep_killed_and_resumed_gives_the_same_run() {
+    killed_and_resumed_matches("gep", "800");
+}
+
+#[test]
+fn clonal_killed_and_resumed_gives_the_same_run() {
+    killed_and_resumed_matches("clonal", "300");
+}
+
+#[test]
+fn sigint_and_sigterm_leave_a_usable_checkpoint() {
+    for (signal, code) in [("-INT", 130), ("-TERM", 143)] {
+        let t = tempfile::tempdir().unwrap();
+        let whole = uninterrupted("gep", "800", &t.path().join("whole"));
+        let part = t.path().join("part");
+        let out = interrupt("gep", "800", &part, signal);
+        assert_eq!(
+            out.status.code(),
+            Some(code),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            err.contains("checkpoint written") && err.contains("--resume"),
+            "{err}"
+        );
+        // The checkpoint and the history agree on where the run stopped.
+        let h = read(&part.join("history.csv"));
+        let summary: serde_json::Value =
+            serde_json::from_str(&read(&part.join("summary.json"))).unwrap();
+        assert_eq!(
+            summary["generations"].as_u64().unwrap() as usize,
+            h.lines().count() - 2
+        );
+        let r = resume(&part);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        assert_eq!(
+            read(&part.join("history.csv")),
+            read(&whole.join("history.csv"))
+        );
+    }
+}
+
+#[test]
+fn resume_can_extend_a_finished_run() {
+    let t = tempfile::tempdir().unwrap();
+    let whole = uninterrupted("clonal", "30", &t.path().join("whole"));
+    let short = uninterrupted("clonal", "12", &t.path().join("short"));
+    let o = bin()
+        .args([
+            "run",
+            "--resume",
+            &short.display().to_string(),
+            "--generations",
+            "30",
+            "--backend",
+            "cpu",
+            "--quiet",
+            "--no-plots",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        read(&short.join("history.csv")),
+        read(&whole.join("history.csv"))
+    );
+}
+
+fn refused(dir: &Path, needle: &str) {
+    let before = read(&dir.join("history.csv"));
+    let o = resume(dir);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains(needle), "{needle:?} not in {err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert_eq!(
+        read(&dir.join("history.csv")),
+        before,
+        "nothing is overwritten"
+    );
+}
+
+#[test]
+fn bad_checkpoints_are_refused() {
+    let t = tempfile::tempdir().unwrap();
+    let good = uninterrupted("gep", "6", &t.path().join("good"));
+    let original = std::fs::read(good.join("checkpoint.json")).unwrap();
+    let cases: Vec<(Vec<u8>, &str)> = vec![
+        (
+            original[..original.len() / 2].to_vec(),
+            "corrupt or truncated",
+        ),
+        (original[..20].to_vec(), "truncated or not a checkpoint"),
+        (b"".to_vec(), "truncated or not a checkpoint"),
+        (
+            {
+                let mut v = original.clone();
+                let i = v.len() - 10;
+                v[i] ^= 0x01;
+                v
+            },
+            "corrupt or truncated",
+        ),
+        (
+            String::from_utf8(original.clone())
+                .unwrap()
+                .replacen(
+                    "immunooptidrone-checkpoint 1 ",
+                    "immunooptidrone-checkpoint 2 ",
+                    1,
+                )
+                .into_bytes(),
+            "format version 2",
+        ),
+        (
+            b"{\"hello\": 1}\n".to_vec(),
+            "not an immunooptidrone checkpoint",
+        ),
+    ];
+    for (bytes, needle) in cases {
+        std::fs::write(good.join("checkpoint.json"), &bytes).unwrap();
+        refused(&good, needle);
+    }
+    // A checkpoint from another config.
+    std::fs::write(good.join("checkpoint.json"), &original).unwrap();
+    let cfg = read(&good.join("config.toml")).replace("seed = 4", "seed = 5");
+    std::fs::write(good.join("config.toml"), cfg).unwrap();
+    refused(&good, "different config");
+    // No checkpoint at all.
+    std::fs::remove_file(good.join("checkpoint.json")).unwrap();
+    refused(&good, "cannot read checkpoint");
+}
+
+#[test]
+fn resume_takes_the_runs_own_config() {
+    let o = bin()
+        .args(["run", "--resume", "x", "--seed", "3"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+}
