@@ -57,6 +57,13 @@ pub const OP_G: u32 = 14;
 /// Opcodes at or above this are functions.
 pub const OP_FIRST_FUNCTION: u32 = 13;
 
+/// Words of a compiled gene's header (see `genome::program`).
+pub const GENE_HEADER_WORDS: u32 = 2;
+/// The register of a compiled gene's first constant: the sensors come first.
+pub const REG_CONSTANTS: u32 = NUM_SENSORS;
+/// Registers a compiled gene may use: 12 sensors, up to 3h + 1 constants, up to h
+/// function results, for h = [`MAX_HEAD`] (rounded up to a multiple of 4).
+pub const MAX_REGS: u32 = 144;
 /// Longest head supported; a gene's functions are counted in one 32-bit mask.
 pub const MAX_HEAD: u32 = 32;
 /// Longest gene: head plus tail, h + h(n − 1) + 1 with h = [`MAX_HEAD`].
@@ -256,6 +263,8 @@ pub struct DroneResult {
 // position) fit one u32 mask.
 const _: () = assert!(OP_G <= OP_MASK);
 const _: () = assert!(MAX_HEAD <= 32);
+// Register numbers fit a byte, and the register file holds every register.
+const _: () = assert!(NUM_SENSORS + 3 * MAX_HEAD + 1 + MAX_HEAD <= MAX_REGS && MAX_REGS <= 256);
 
 #[cfg(test)]
 mod tests {

@@ -100,6 +100,15 @@ fn invalid_configs_are_refused() {
         ("pSize = 100000000", "population must be 1 to"),
         ("hLength = 99", "head length 99"),
         ("seed = ", "line 1"),
+        (
+            "pSize = 9000000\nnGenes = 1000\nhLength = 32",
+            "exceeds the limit of 1073741824",
+        ),
+        (
+            "[scenario]\nlifespan = 100001",
+            "lifespan 100001 is out of range: it must be 1 to 100000",
+        ),
+        ("[scenario]\nresolution = 9000", "exceeds the limit of 8192"),
     ] {
         let cfg = write(t.path(), "bad.toml", text.as_bytes());
         let out_dir = t.path().join("out").display().to_string();

@@ -4,10 +4,10 @@
 
 use immunooptidrone::eval::cpu::{eval_gene, trace};
 use immunooptidrone::eval::{CpuEvaluator, Evaluator};
-use immunooptidrone::genome::flat::encode;
 use immunooptidrone::genome::kexpr::{parse_alleles, parse_chromosome};
+use immunooptidrone::genome::program::{compile_gene, gene_stride};
 use immunooptidrone::layout::*;
-use immunooptidrone::world::drone::{start_drone, Senses};
+use immunooptidrone::world::drone::{read_sensors, start_drone, Senses};
 use immunooptidrone::world::{Goal, ScenarioConfig, Weights, World};
 
 /// A flat world at height 0: 11 × 11 samples over 100 m × 100 m (10 m cells).
@@ -159,12 +159,10 @@ fn figure_3_gene_acts_as_the_paper_describes() {
     // movement when its distance j is at least 25.1 m; the root compares h with the
     // value h returned by that branch (equal, so true) and executes I(e, k, c, c), whose
     // false branch c has no action. G(i, …) is not executed.
-    let gene: Vec<u32> = parse_alleles("IhIIG(25.1)jhhekccixhcifkcfab")
-        .unwrap()
-        .iter()
-        .map(encode)
-        .collect();
-    let mut vals = [0i32; MAX_GENE_LEN as usize];
+    let alleles = parse_alleles("IhIIG(25.1)jhhekccixhcifkcfab").unwrap();
+    let mut gene = vec![0u32; gene_stride(6)];
+    compile_gene(&alleles, 6, &mut gene);
+    let mut regs = [0i32; MAX_REGS as usize];
     for (dist, want_heading) in [(40_000, 90), (25_100, 90), (20_000, 0)] {
         let sn = Senses {
             move_found: true,
@@ -173,7 +171,12 @@ fn figure_3_gene_acts_as_the_paper_describes() {
             ..Senses::default()
         };
         let mut s = start_drone(p);
-        eval_gene(p, &gene, 17, &sn, &mut s, &mut vals);
+        regs[..12].copy_from_slice(&read_sensors(&s, &sn));
+        let acted = eval_gene(p, &gene, &sn, &mut s, &mut regs);
+        assert!(
+            acted,
+            "h is executed in either branch (its false action does nothing)"
+        );
         assert_eq!(s.heading, want_heading, "movement {dist} mm away");
         assert_eq!((s.velocity, s.ascent), (0, 0));
     }

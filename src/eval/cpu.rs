@@ -2,23 +2,28 @@
 //! parallel over drones with rayon. Each drone's flight is independent, so the results do
 //! not depend on the thread count.
 //!
-//! Twin: `shaders/fly.wgsl` (`fly` and `eval_gene` there). The gene interpreter runs in
-//! two passes over the open reading frame (see `docs/model.md`):
+//! Twin: `shaders/fly.wgsl` (`fly` and `eval_gene` there). Both interpret genes compiled
+//! by [`crate::genome::program`]: every value has a register (sensors, constants,
+//! function results) and each function is one word naming its four arguments' registers.
+//! A gene is evaluated in two passes over its functions (see `docs/model.md`):
 //!
-//! 1. *values*, back to front: a terminal's value is its sensor reading (or constant); a
-//!    function compares its first two arguments' values and takes the value of its third
-//!    (true) or fourth (false) argument. Each function's outcome is kept as one bit, by the
-//!    function's ordinal (at most 32 functions, since they stand only in the head).
-//! 2. *actions*, front to back: the root is executed; an executed function executes its
-//!    first two arguments and the argument its outcome chose. An executed terminal in a
-//!    true (3rd) or false (4th) position performs that position's action.
+//! 1. *values*, last function first: the sensor snapshot fills registers 0–11 and the
+//!    constants follow; each function compares its first two arguments and writes the
+//!    value of its third (true) or fourth (false) argument to its register, keeping its
+//!    outcome as bit `j` of a mask;
+//! 2. *actions*, first function first: the root is executed; an executed function
+//!    executes its first two arguments and the argument its outcome chose; an executed
+//!    sensor terminal in the true (3rd) or false (4th) position performs that position's
+//!    action. Functions are numbered breadth-first, so actions happen in K-expression
+//!    order.
 //!
-//! The argument block of the j-th function (counting from 0) starts at position 4j + 1.
+//! A gene whose root is a terminal does nothing and is skipped. The sensor registers are
+//! refilled from the drone's state only when a gene has acted since they were last read.
 
 use rayon::prelude::*;
 
 use super::{EvalError, Evaluator};
-use crate::genome::flat::DroneMajor;
+use crate::genome::program::Programs;
 use crate::genome::{Chromosome, Shape};
 use crate::layout::*;
 use crate::world::drone::{act, read_sensors, sense_cycle, start_drone, step, DroneState, Senses};
@@ -56,8 +61,8 @@ impl CpuEvaluator {
     }
 }
 
-/// Flies every drone of a drone-major batch.
-pub fn fly_batch(world: &World, batch: &DroneMajor) -> Vec<DroneResult> {
+/// Flies every drone of a compiled batch.
+pub fn fly_batch(world: &World, batch: &Programs) -> Vec<DroneResult> {
     (0..batch.len())
         .into_par_iter()
         .with_min_len(16)
@@ -66,9 +71,8 @@ pub fn fly_batch(world: &World, batch: &DroneMajor) -> Vec<DroneResult> {
                 &world.params,
                 &world.tables,
                 &world.heights,
-                batch.gene_len,
-                batch.drone_nodes(d),
-                batch.drone_orf(d),
+                batch.stride,
+                batch.drone(d),
                 &mut |_| {},
             )
         })
@@ -90,7 +94,7 @@ impl Evaluator for CpuEvaluator {
         shape: Shape,
         population: &[Chromosome],
     ) -> Result<Vec<DroneResult>, EvalError> {
-        let batch = DroneMajor::new(shape, population);
+        let batch = Programs::new(shape, population);
         Ok(match &self.pool {
             Some(pool) => pool.install(|| fly_batch(world, &batch)),
             None => fly_batch(world, &batch),
@@ -100,7 +104,7 @@ impl Evaluator for CpuEvaluator {
 
 /// Flies one chromosome and records its position at the start and after every cycle.
 pub fn trace(world: &World, chromosome: &Chromosome) -> (DroneResult, Vec<[i32; 3]>) {
-    let batch = DroneMajor::new(chromosome.shape(), std::slice::from_ref(chromosome));
+    let batch = Programs::new(chromosome.shape(), std::slice::from_ref(chromosome));
     let mut path = vec![[
         world.params.start_x,
         world.params.start_y,
@@ -110,43 +114,44 @@ pub fn trace(world: &World, chromosome: &Chromosome) -> (DroneResult, Vec<[i32; 
         &world.params,
         &world.tables,
         &world.heights,
-        batch.gene_len,
-        batch.drone_nodes(0),
-        batch.drone_orf(0),
+        batch.stride,
+        batch.drone(0),
         &mut |s| path.push([s.x, s.y, s.z]),
     );
     (r, path)
 }
 
-/// Flies one drone whose genes are `nodes` (`orf.len()` genes of `gene_len` words) from
-/// the start to the end of its flight. `on_step` sees the state after every cycle.
-#[allow(
-    clippy::needless_range_loop,
-    reason = "keeps the code comparable to the shader"
-)]
+/// Flies one drone whose compiled genes are `program` (genes of `stride` words) from the
+/// start to the end of its flight. `on_step` sees the state after every cycle.
 pub fn fly(
     p: &FlightParams,
     t: &Tables,
     heights: &[i32],
-    gene_len: usize,
-    nodes: &[u32],
-    orf: &[u32],
+    stride: usize,
+    program: &[u32],
     on_step: &mut dyn FnMut(&DroneState),
 ) -> DroneResult {
     let mut s = start_drone(p);
-    let mut vals = [0i32; MAX_GENE_LEN as usize];
+    let mut regs = [0i32; MAX_REGS as usize];
+    let n_genes = program.len() / stride;
     while s.end == END_NONE {
         let sn = sense_cycle(p, t, heights, &s);
-        for g in 0..orf.len() {
-            let base = g * gene_len;
-            eval_gene(
-                p,
-                &nodes[base..base + gene_len],
-                orf[g],
-                &sn,
-                &mut s,
-                &mut vals,
-            );
+        // The sensor registers hold the snapshot of the state the next gene reads; they
+        // are read again only after a gene has acted.
+        let mut fresh = false;
+        for g in 0..n_genes {
+            let base = g * stride;
+            let gene = &program[base..base + stride];
+            if gene[0] & 0xff == 0 {
+                continue; // a terminal at the root: no value used, no action taken
+            }
+            if !fresh {
+                regs[..NUM_SENSORS as usize].copy_from_slice(&read_sensors(&s, &sn));
+                fresh = true;
+            }
+            if eval_gene(p, gene, &sn, &mut s, &mut regs) {
+                fresh = false;
+            }
         }
         step(p, t, heights, &mut s);
         on_step(&s);
@@ -154,64 +159,54 @@ pub fn fly(
     s
 }
 
-/// Evaluates one gene's open reading frame of `len` nodes against the sensor snapshot
-/// taken now, performing its actions on `s`.
+/// Evaluates one compiled gene (with at least one function) against the sensor snapshot
+/// in `regs[0 .. 12]`, performing its actions on `s`. Returns whether it acted.
 #[inline]
 pub fn eval_gene(
     p: &FlightParams,
-    nodes: &[u32],
-    len: u32,
+    gene: &[u32],
     sn: &Senses,
     s: &mut DroneState,
-    vals: &mut [i32; MAX_GENE_LEN as usize],
-) {
-    let sensors = read_sensors(s, sn);
-    let n_fn = (len - 1) / ARITY;
-    // Pass 1: values, back to front.
+    regs: &mut [i32; MAX_REGS as usize],
+) -> bool {
+    let header = gene[0];
+    let n_fn = header & 0xff;
+    let n_const = (header >> 8) & 0xff;
+    let first_const = (header >> 16) as usize;
+    let results = REG_CONSTANTS + n_const;
+    for i in 0..n_const as usize {
+        regs[REG_CONSTANTS as usize + i] = gene[first_const + i] as i32;
+    }
+    // Pass 1: values, last function first (arguments have higher numbers).
     let mut cond = 0u32;
-    let mut seen = 0u32; // functions at positions after k
-    let mut k = len;
-    while k > 0 {
-        k -= 1;
-        let w = nodes[k as usize];
-        let op = w & OP_MASK;
-        if op < OP_FIRST_FUNCTION {
-            vals[k as usize] = if op == OP_X {
-                (w as i32) >> OP_BITS
-            } else {
-                sensors[op as usize]
-            };
-        } else {
-            let j = n_fn - seen - 1;
-            let c = (ARITY * j + 1) as usize;
-            let a = vals[c];
-            let b = vals[c + 1];
-            let truth = if op == OP_I { a <= b } else { a >= b };
-            vals[k as usize] = if truth { vals[c + 2] } else { vals[c + 3] };
-            cond |= u32::from(truth) << j;
-            seen += 1;
-        }
+    let mut j = n_fn;
+    while j > 0 {
+        j -= 1;
+        let w = gene[(GENE_HEADER_WORDS + j) as usize];
+        let truth = regs[(w & 0xff) as usize] <= regs[((w >> 8) & 0xff) as usize];
+        let taken = (w >> (24 - 8 * u32::from(truth))) & 0xff;
+        regs[(results + j) as usize] = regs[taken as usize];
+        cond |= u32::from(truth) << j;
     }
-    // Pass 2: actions, front to back.
-    let mut exec = 0u32;
-    let mut before = 0u32; // functions at positions before k
-    for k in 0..len {
-        let op = nodes[k as usize] & OP_MASK;
-        let mut live = true;
-        let mut slot = 0u32;
-        if k > 0 {
-            let j = (k - 1) / ARITY;
-            slot = (k - 1) % ARITY;
-            let t = (cond >> j) & 1 == 1;
-            live = (exec >> j) & 1 == 1 && (slot < 2 || (slot == 2 && t) || (slot == 3 && !t));
+    // Pass 2: actions, first function first.
+    let mut exec = 1u32;
+    let mut acted = false;
+    for j in 0..n_fn {
+        if (exec >> j) & 1 == 0 {
+            continue;
         }
-        if op >= OP_FIRST_FUNCTION {
-            if live {
-                exec |= 1 << before;
+        let w = gene[(GENE_HEADER_WORDS + j) as usize];
+        let truth = (cond >> j) & 1 == 1;
+        let taken = (w >> (24 - 8 * u32::from(truth))) & 0xff;
+        for arg in [w & 0xff, (w >> 8) & 0xff, taken] {
+            if arg >= results {
+                exec |= 1 << (arg - results);
             }
-            before += 1;
-        } else if live && slot >= 2 {
-            act(p, sn, s, op, slot == 2);
+        }
+        if taken < NUM_SENSORS {
+            act(p, sn, s, taken, truth);
+            acted = true;
         }
     }
+    acted
 }

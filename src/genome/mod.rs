@@ -9,6 +9,7 @@
 pub mod flat;
 pub mod karva;
 pub mod kexpr;
+pub mod program;
 pub mod symbol;
 
 mod chromosome;

@@ -42,6 +42,9 @@ use crate::world::{ScenarioConfig, Source, Weights};
 
 /// Largest population a config may ask for.
 pub const MAX_POPULATION: usize = 10_000_000;
+/// Most alleles a population may hold in all (pSize × nGenes × gene length): about 8 GiB
+/// of host memory for the chromosomes.
+pub const MAX_TOTAL_ALLELES: u64 = 1 << 30;
 /// Most generations a config may ask for.
 pub const MAX_GENERATIONS: u64 = 10_000_000;
 
@@ -218,7 +221,16 @@ impl RunConfig {
                 self.generations
             ));
         }
-        Shape::new(self.genes, self.head).map_err(|e| e.to_string())?;
+        let shape = Shape::new(self.genes, self.head).map_err(|e| e.to_string())?;
+        let total = self.population as u64 * shape.len() as u64;
+        if total > MAX_TOTAL_ALLELES {
+            return Err(format!(
+                "pSize × nGenes × gene length = {} × {} × {} = {total} alleles exceeds the limit of {MAX_TOTAL_ALLELES}",
+                self.population,
+                self.genes,
+                shape.gene_len()
+            ));
+        }
         self.genome.validate()?;
         self.gep.validate()?;
         if self.algorithm == AlgorithmKind::Clonal {

@@ -132,14 +132,16 @@ pub fn wrap_mdeg(a: i32) -> i32 {
     a.rem_euclid(360_000)
 }
 
-/// Wraps millidegrees into `-180 000 <.. 180 000`.
+/// Wraps millidegrees in `-360 000 <.. 360 000` (a bearing minus a heading) into
+/// `-180 000 <.. 180 000`.
 #[inline]
 pub fn wrap_mdeg_signed(a: i32) -> i32 {
-    let w = wrap_mdeg(a);
-    if w > 180_000 {
-        w - 360_000
+    if a > 180_000 {
+        a - 360_000
+    } else if a <= -180_000 {
+        a + 360_000
     } else {
-        w
+        a
     }
 }
 
@@ -223,6 +225,9 @@ mod tests {
         assert_eq!(wrap_mdeg(-1), 359_999);
         assert_eq!(wrap_mdeg_signed(270_000), -90_000);
         assert_eq!(wrap_mdeg_signed(180_000), 180_000);
+        assert_eq!(wrap_mdeg_signed(-180_000), 180_000);
+        assert_eq!(wrap_mdeg_signed(-359_000), 1_000);
+        assert_eq!(wrap_mdeg_signed(359_999), -1);
         assert_eq!(wrap_deg(-15), 345);
         assert_eq!(mdeg_to_deg(359_600), 0);
         assert_eq!(mdeg_to_deg(44_499), 44);

@@ -122,49 +122,57 @@ pub fn sample_builtin(b: Builtin, side: usize) -> Result<Heightfield, WorldError
 
 /// Reads an 8- or 16-bit grayscale PNG, normalised to `0 ..= 1`.
 pub fn load_png(path: &Path) -> Result<Heightfield, WorldError> {
-    use image::ImageDecoder;
     let bytes = std::fs::read(path).map_err(|e| WorldError::io(path, e))?;
+    parse_png(&bytes).map_err(|problem| WorldError::Heightmap {
+        path: path.to_path_buf(),
+        problem,
+    })
+}
+
+/// Parses PNG bytes into a heightfield; the error is a one-line description. The size is
+/// checked from the header before any pixel is decoded.
+pub fn parse_png(bytes: &[u8]) -> Result<Heightfield, String> {
+    use image::ImageDecoder;
     if bytes.is_empty() {
-        return Err(WorldError::Heightmap {
-            path: path.to_path_buf(),
-            problem: "the file is empty".into(),
-        });
+        return Err("the file is empty".into());
     }
     if !bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
-        return Err(WorldError::Heightmap {
-            path: path.to_path_buf(),
-            problem: "not a PNG file (no PNG signature)".into(),
-        });
+        return Err("not a PNG file (no PNG signature)".into());
     }
-    let bad = |e: image::ImageError| WorldError::Heightmap {
-        path: path.to_path_buf(),
-        problem: format!("broken PNG: {e}"),
-    };
-    let decoder = image::codecs::png::PngDecoder::new(std::io::Cursor::new(&bytes)).map_err(bad)?;
+    let bad = |e: image::ImageError| format!("broken PNG: {e}");
+    let decoder = image::codecs::png::PngDecoder::new(std::io::Cursor::new(bytes)).map_err(bad)?;
     let (w, h) = decoder.dimensions();
-    check_side("width", w as usize)?;
-    check_side("height", h as usize)?;
+    check_side("width", w as usize).map_err(|e| e.to_string())?;
+    check_side("height", h as usize).map_err(|e| e.to_string())?;
     let color = decoder.color_type();
+    if !matches!(color, image::ColorType::L8 | image::ColorType::L16) {
+        return Err(format!(
+            "expected an 8- or 16-bit grayscale PNG, found {color:?}"
+        ));
+    }
     let (w, h) = (w as usize, h as usize);
     let img = image::DynamicImage::from_decoder(decoder).map_err(bad)?;
-    let values: Vec<f64> = match (color, img) {
-        (image::ColorType::L8, image::DynamicImage::ImageLuma8(g)) => g
+    let values: Vec<f64> = match img {
+        image::DynamicImage::ImageLuma8(g) => g
             .into_raw()
             .into_iter()
             .map(|v| f64::from(v) / 255.0)
             .collect(),
-        (image::ColorType::L16, image::DynamicImage::ImageLuma16(g)) => g
+        image::DynamicImage::ImageLuma16(g) => g
             .into_raw()
             .into_iter()
             .map(|v| f64::from(v) / 65535.0)
             .collect(),
-        (other, _) => {
-            return Err(WorldError::Heightmap {
-                path: path.to_path_buf(),
-                problem: format!("expected an 8- or 16-bit grayscale PNG, found {other:?}"),
-            })
+        other => {
+            return Err(format!(
+                "expected an 8- or 16-bit grayscale PNG, found {:?}",
+                other.color()
+            ))
         }
     };
+    if values.len() != w * h {
+        return Err("broken PNG: pixel count does not match its size".into());
+    }
     Ok(north_up(w, h, values))
 }
 
