@@ -22,9 +22,16 @@ fn main() {
         .map(|i| Alphabet::default().chromosome(shape, &mut s.rng(0, i, Op::Init)))
         .collect();
     let mut e = CpuEvaluator::with_threads(threads).unwrap();
+    let reps: usize = std::env::args()
+        .nth(3)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(1);
     let t = std::time::Instant::now();
-    let r = e.evaluate(&world, &pop).unwrap();
-    let secs = t.elapsed().as_secs_f64();
+    let mut r = Vec::new();
+    for _ in 0..reps {
+        r = e.evaluate(&world, &pop).unwrap();
+    }
+    let secs = t.elapsed().as_secs_f64() / reps as f64;
     let nodes: u64 = r.iter().map(|x| x.nodes).sum();
     let cycles: u64 = r.iter().map(|x| u64::from(x.result.cycles)).sum();
     let orf: usize = pop.iter().map(|c| c.expressed_nodes()).sum();

@@ -61,9 +61,10 @@ pub const OP_FIRST_FUNCTION: u32 = 13;
 pub const GENE_HEADER_WORDS: u32 = 2;
 /// The register of a compiled gene's first constant: the sensors come first.
 pub const REG_CONSTANTS: u32 = NUM_SENSORS;
-/// Registers a compiled gene may use: 12 sensors, up to 3h + 1 constants, up to h
-/// function results, for h = [`MAX_HEAD`] (rounded up to a multiple of 4).
-pub const MAX_REGS: u32 = 144;
+/// Size of the register file: every register number is one byte, so 256 (a compiled gene
+/// uses at most 12 sensors, 3h + 1 constants and h function results, 141 for h =
+/// [`MAX_HEAD`]; a file of 256 lets the CPU index it by any byte without a bounds check).
+pub const MAX_REGS: u32 = 256;
 /// Longest head supported; a gene's functions are counted in one 32-bit mask.
 pub const MAX_HEAD: u32 = 32;
 /// Longest gene: head plus tail, h + h(n − 1) + 1 with h = [`MAX_HEAD`].

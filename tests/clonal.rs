@@ -146,6 +146,32 @@ fn clonal_selection_finds_himmelblaus_minimum() {
 }
 
 #[test]
+fn clonal_selection_reaches_rastrigins_central_basins() {
+    // Stated error: within 1.1 of Rastrigin's minimum (0): the global minimum's basin or
+    // one of its four nearest neighbours (value ≈ 0.995), in 200 generations of 60.
+    for seed in 1..=3 {
+        let mut cfg = RunConfig {
+            algorithm: AlgorithmKind::Clonal,
+            generations: 200,
+            population: 60,
+            seed,
+            ..RunConfig::default()
+        };
+        cfg.scenario.landscape = "rastrigin".into();
+        let world = World::build(&cfg.scenario, false, cfg.weights().unwrap()).unwrap();
+        let state =
+            immunooptidrone::run::reproduce::run_one(&cfg, &mut CpuEvaluator::new()).unwrap();
+        let r = state.best_ever.eval.result;
+        let value = world.value_at(r.x, r.y);
+        assert!(
+            value < 1.1,
+            "seed {seed}: value {value} at {:?}",
+            world.to_function_coords(r.x, r.y)
+        );
+    }
+}
+
+#[test]
 fn the_report_carries_the_papers_numbers() {
     // Typed in again from the paper's text, independently of src/paper.rs.
     let table2 = [

@@ -172,11 +172,9 @@ fn figure_3_gene_acts_as_the_paper_describes() {
         };
         let mut s = start_drone(p);
         regs[..12].copy_from_slice(&read_sensors(&s, &sn));
-        let acted = eval_gene(p, &gene, &sn, &mut s, &mut regs);
-        assert!(
-            acted,
-            "h is executed in either branch (its false action does nothing)"
-        );
+        eval_gene(p, &gene, &sn, &mut s, &mut regs);
+        // The readings stay those of the new state.
+        assert_eq!(&regs[..12], &read_sensors(&s, &sn));
         assert_eq!(s.heading, want_heading, "movement {dist} mm away");
         assert_eq!((s.velocity, s.ascent), (0, 0));
     }

@@ -18,7 +18,7 @@
 //!    order.
 //!
 //! A gene whose root is a terminal does nothing and is skipped. The sensor registers are
-//! refilled from the drone's state only when a gene has acted since they were last read.
+//! filled once per cycle; an action updates the readings it changes.
 
 use rayon::prelude::*;
 
@@ -26,7 +26,9 @@ use super::{EvalError, Evaluator};
 use crate::genome::program::Programs;
 use crate::genome::{Chromosome, Shape};
 use crate::layout::*;
-use crate::world::drone::{act, read_sensors, sense_cycle, start_drone, step, DroneState, Senses};
+use crate::world::drone::{
+    act, read_sensors, reread_after, sense_cycle, start_drone, step, DroneState, Senses,
+};
 use crate::world::fixed::Tables;
 use crate::world::World;
 
@@ -136,22 +138,12 @@ pub fn fly(
     let n_genes = program.len() / stride;
     while s.end == END_NONE {
         let sn = sense_cycle(p, t, heights, &s);
-        // The sensor registers hold the snapshot of the state the next gene reads; they
-        // are read again only after a gene has acted.
-        let mut fresh = false;
+        // The sensor registers hold the state's readings; an action updates those it
+        // changes, so each gene reads the state left by the genes before it.
+        regs[..NUM_SENSORS as usize].copy_from_slice(&read_sensors(&s, &sn));
         for g in 0..n_genes {
             let base = g * stride;
-            let gene = &program[base..base + stride];
-            if gene[0] & 0xff == 0 {
-                continue; // a terminal at the root: no value used, no action taken
-            }
-            if !fresh {
-                regs[..NUM_SENSORS as usize].copy_from_slice(&read_sensors(&s, &sn));
-                fresh = true;
-            }
-            if eval_gene(p, gene, &sn, &mut s, &mut regs) {
-                fresh = false;
-            }
+            eval_gene(p, &program[base..base + stride], &sn, &mut s, &mut regs);
         }
         step(p, t, heights, &mut s);
         on_step(&s);
@@ -159,8 +151,19 @@ pub fn fly(
     s
 }
 
-/// Evaluates one compiled gene (with at least one function) against the sensor snapshot
-/// in `regs[0 .. 12]`, performing its actions on `s`. Returns whether it acted.
+/// The bit of function `reg − results` when register `reg` is a function's result, else 0.
+#[inline]
+fn result_bit(reg: u32, results: u32) -> u32 {
+    let f = reg.wrapping_sub(results);
+    if f < 32 {
+        1 << f
+    } else {
+        0
+    }
+}
+
+/// Evaluates one compiled gene against the sensor readings in `regs[0 .. 12]`, performing
+/// its actions on `s` and updating the readings they change.
 #[inline]
 pub fn eval_gene(
     p: &FlightParams,
@@ -168,9 +171,12 @@ pub fn eval_gene(
     sn: &Senses,
     s: &mut DroneState,
     regs: &mut [i32; MAX_REGS as usize],
-) -> bool {
+) {
     let header = gene[0];
     let n_fn = header & 0xff;
+    if n_fn == 0 {
+        return; // a terminal at the root: no value used, no action taken
+    }
     let n_const = (header >> 8) & 0xff;
     let first_const = (header >> 16) as usize;
     let results = REG_CONSTANTS + n_const;
@@ -190,7 +196,6 @@ pub fn eval_gene(
     }
     // Pass 2: actions, first function first.
     let mut exec = 1u32;
-    let mut acted = false;
     for j in 0..n_fn {
         if (exec >> j) & 1 == 0 {
             continue;
@@ -198,15 +203,12 @@ pub fn eval_gene(
         let w = gene[(GENE_HEADER_WORDS + j) as usize];
         let truth = (cond >> j) & 1 == 1;
         let taken = (w >> (24 - 8 * u32::from(truth))) & 0xff;
-        for arg in [w & 0xff, (w >> 8) & 0xff, taken] {
-            if arg >= results {
-                exec |= 1 << (arg - results);
-            }
-        }
+        exec |= result_bit(w & 0xff, results)
+            | result_bit((w >> 8) & 0xff, results)
+            | result_bit(taken, results);
         if taken < NUM_SENSORS {
             act(p, sn, s, taken, truth);
-            acted = true;
+            reread_after(taken, s, sn, &mut regs[..NUM_SENSORS as usize]);
         }
     }
-    acted
 }

@@ -93,19 +93,20 @@ pub fn sense_cycle(p: &FlightParams, t: &Tables, heights: &[i32], s: &DroneState
     out
 }
 
+/// The reading of an angle sensor: the bearing relative to the heading, or 0 when nothing
+/// is found.
+#[inline]
+pub fn relative_angle(found: bool, bearing: i32, s: &DroneState) -> i32 {
+    if found {
+        wrap_mdeg_signed(bearing - s.heading * MILLI)
+    } else {
+        0
+    }
+}
+
 /// The value every sensor terminal returns, indexed by opcode (`OP_L` … `OP_J`).
 #[inline]
 pub fn read_sensors(s: &DroneState, sn: &Senses) -> [i32; NUM_SENSORS as usize] {
-    let heat_angle = if sn.heat_found {
-        wrap_mdeg_signed(sn.heat_bearing - s.heading * MILLI)
-    } else {
-        0
-    };
-    let move_angle = if sn.move_found {
-        wrap_mdeg_signed(sn.move_bearing - s.heading * MILLI)
-    } else {
-        0
-    };
     [
         s.ascent,
         s.heading * MILLI,
@@ -115,11 +116,27 @@ pub fn read_sensors(s: &DroneState, sn: &Senses) -> [i32; NUM_SENSORS as usize] 
         s.z,
         s.power,
         s.integrity,
-        heat_angle,
-        move_angle,
+        relative_angle(sn.heat_found, sn.heat_bearing, s),
+        relative_angle(sn.move_found, sn.move_bearing, s),
         sn.heat_dist,
         sn.move_dist,
     ]
+}
+
+/// Re-reads into `sensors` the readings the action of terminal `op` may have changed, so
+/// that `sensors` stays equal to [`read_sensors`] of the new state.
+#[inline]
+pub fn reread_after(op: u32, s: &DroneState, sn: &Senses, sensors: &mut [i32]) {
+    match op {
+        OP_L => sensors[OP_L as usize] = s.ascent,
+        OP_K => sensors[OP_K as usize] = s.velocity,
+        OP_F | OP_GT | OP_IT | OP_H | OP_J => {
+            sensors[OP_F as usize] = s.heading * MILLI;
+            sensors[OP_GT as usize] = relative_angle(sn.heat_found, sn.heat_bearing, s);
+            sensors[OP_H as usize] = relative_angle(sn.move_found, sn.move_bearing, s);
+        }
+        _ => {}
+    }
 }
 
 /// Performs the action of terminal `op` in a function's true (3rd argument) or false (4th
