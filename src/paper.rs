@@ -56,7 +56,10 @@ pub struct Table3Row {
 use Recombination::{OnePoint, TwoPoint};
 use Transposition::{Gene, Root};
 
-#[allow(clippy::too_many_arguments, reason = "one argument per column of the table")]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "one argument per column of the table"
+)]
 const fn t2(
     test: u8,
     genes: usize,
@@ -97,7 +100,10 @@ pub const TABLE2: [Table2Row; 10] = [
     t2(10, 20, 6, 0.04, TwoPoint, 0.8, Root, 0.02, 2050.49, 3405.95),
 ];
 
-#[allow(clippy::too_many_arguments, reason = "one argument per column of the table")]
+#[allow(
+    clippy::too_many_arguments,
+    reason = "one argument per column of the table"
+)]
 const fn t3(
     test: u8,
     p_size: usize,

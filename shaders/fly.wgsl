@@ -1,0 +1,148 @@
+//! The flight kernel: one invocation per drone, its whole life inside one dispatch.
+//!
+//! Twin: `src/eval/cpu.rs` (`fly` and `eval_gene` there), the same functions under the same
+//! names with the same loop shape. Both interpret genes compiled by `genome::program`:
+//! every value has a register (sensors, constants, function results) and each function is
+//! one word naming its four arguments' registers. Where the Rust takes a slice of a
+//! drone's gene, here a gene is named by `base`, the index of its word 0 in the node-major
+//! `programs` binding; word `w` lies at `base + w * n_drones`. A gene is evaluated in two
+//! passes over its functions (see `docs/model.md`):
+//!
+//! 1. *values*, last function first: the sensor snapshot fills registers 0-11 and the
+//!    constants follow; each function compares its first two arguments and writes the
+//!    value of its third (true) or fourth (false) argument to its register, keeping its
+//!    outcome as bit `j` of a mask;
+//! 2. *actions*, first function first: the root is executed; an executed function
+//!    executes its first two arguments and the argument its outcome chose; an executed
+//!    sensor terminal in the true (3rd) or false (4th) position performs that position's
+//!    action.
+//!
+//! A gene whose root is a terminal does nothing and is skipped. The sensor registers are
+//! filled once per cycle; an action updates the readings it changes.
+//!
+//! One difference from the Rust: `fly` starts from a given state and flies at most
+//! `MAX_CYCLES_PER_DISPATCH` cycles. On a hardware GPU that bound is `u32::MAX` (it never
+//! binds: a lifespan is at most 100 000 cycles) and one dispatch flies every drone's whole
+//! life. Mesa's llvmpipe and lavapipe end every loop of a shader invocation once 65 535 loop
+//! iterations have run, counted over all its loops together (gallivm's
+//! `LP_MAX_TGSI_LOOP_ITERATIONS`), which would silently cut a long flight short; on such a
+//! CPU adapter the host sets the bound so that one dispatch stays inside that count, and
+//! dispatches again, each dispatch resuming every unfinished drone from its state in
+//! `results`. The flight is the same sequence of cycles either way, so the results are too.
+
+/// Most control cycles one dispatch flies (see above); set by the host per pipeline.
+override MAX_CYCLES_PER_DISPATCH: u32 = 4294967295u;
+
+/// Word `w` of the gene whose word 0 is at `base`.
+fn gene_word(base: u32, w: u32) -> u32 {
+    return programs[base + w * batch.n_drones];
+}
+
+/// Flies drone `d` from state `start` to the end of its flight, or for at most
+/// `MAX_CYCLES_PER_DISPATCH` cycles. A gene's stride, `genome::program::gene_stride`, is
+/// `gene_len + GENE_HEADER_WORDS` words.
+fn fly(d: u32, start: DroneState) -> DroneResult {
+    var s = start;
+    var regs: array<i32, MAX_REGS>;
+    let stride = batch.gene_len + GENE_HEADER_WORDS;
+    let n_genes = batch.n_genes;
+    var left = MAX_CYCLES_PER_DISPATCH;
+    while (s.end == END_NONE && left > 0u) {
+        let sn = sense_cycle(s);
+        // The sensor registers hold the state's readings; an action updates those it
+        // changes, so each gene reads the state left by the genes before it.
+        var sensors = read_sensors(s, sn);
+        for (var i = 0u; i < NUM_SENSORS; i += 1u) {
+            regs[i] = sensors[i];
+        }
+        for (var g = 0u; g < n_genes; g += 1u) {
+            let base = g * stride * batch.n_drones + d;
+            eval_gene(base, sn, &s, &regs);
+        }
+        step(&s);
+        left -= 1u;
+    }
+    return s;
+}
+
+/// The bit of function `reg - results` when register `reg` is a function's result, else 0.
+fn result_bit(reg: u32, results: u32) -> u32 {
+    let f = reg - results;
+    if (f < 32u) {
+        return 1u << f;
+    } else {
+        return 0u;
+    }
+}
+
+/// Evaluates one compiled gene against the sensor readings in `regs[0 .. 12]`, performing
+/// its actions on `s` and updating the readings they change.
+fn eval_gene(
+    base: u32,
+    sn: Senses,
+    s: ptr<function, DroneState>,
+    regs: ptr<function, array<i32, MAX_REGS>>,
+) {
+    let header = gene_word(base, 0u);
+    let n_fn = header & 0xffu;
+    if (n_fn == 0u) {
+        return; // a terminal at the root: no value used, no action taken
+    }
+    let n_const = (header >> 8u) & 0xffu;
+    let first_const = header >> 16u;
+    let results = REG_CONSTANTS + n_const;
+    for (var i = 0u; i < n_const; i += 1u) {
+        (*regs)[REG_CONSTANTS + i] = bitcast<i32>(gene_word(base, first_const + i));
+    }
+    // Pass 1: values, last function first (arguments have higher numbers).
+    var cond = 0u;
+    var j = n_fn;
+    while (j > 0u) {
+        j -= 1u;
+        let w = gene_word(base, GENE_HEADER_WORDS + j);
+        let truth = (*regs)[w & 0xffu] <= (*regs)[(w >> 8u) & 0xffu];
+        let taken = (w >> (24u - 8u * u32(truth))) & 0xffu;
+        (*regs)[results + j] = (*regs)[taken];
+        cond |= u32(truth) << j;
+    }
+    // Pass 2: actions, first function first.
+    var exec = 1u;
+    for (var j = 0u; j < n_fn; j += 1u) {
+        if (((exec >> j) & 1u) == 0u) {
+            continue;
+        }
+        let w = gene_word(base, GENE_HEADER_WORDS + j);
+        let truth = ((cond >> j) & 1u) == 1u;
+        let taken = (w >> (24u - 8u * u32(truth))) & 0xffu;
+        exec |= result_bit(w & 0xffu, results)
+            | result_bit((w >> 8u) & 0xffu, results)
+            | result_bit(taken, results);
+        if (taken < NUM_SENSORS) {
+            act(sn, s, taken, truth);
+            reread_after(taken, *s, sn, regs);
+        }
+    }
+}
+
+/// The entry point: drone `(wg.y * groups_x + wg.x) * WORKGROUP_SIZE + local_index` of a
+/// possibly 2-D dispatch; invocations past the last drone return at once. The host clears
+/// `results` before a batch's first dispatch, so a state of 0 cycles is a drone not yet
+/// started; a finished drone is left as it is.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn fly_drones(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(local_invocation_index) local_index: u32,
+) {
+    let d = (wg.y * batch.groups_x + wg.x) * WORKGROUP_SIZE + local_index;
+    if (d >= batch.n_drones) {
+        return;
+    }
+    var s = results[d];
+    if (s.cycles == 0u) {
+        s = start_drone();
+    }
+    if (s.end != END_NONE) {
+        return;
+    }
+    results[d] = fly(d, s);
+}

@@ -1,0 +1,116 @@
+//! Helpers shared by the GPU test suites (`tests/gpu_*.rs`): the adapter policy, random
+//! populations, worlds and the bit-for-bit comparison with the CPU reference.
+//!
+//! Adapter policy: the suites run on a software (CPU) adapter, lavapipe or llvmpipe. Where
+//! there is none, a test fails when the environment variable `CI` is set, and otherwise
+//! prints one line, `skipping: no software adapter`, and passes. (`WGPU_BACKEND=metal` on
+//! Linux hides every adapter and shows the skip.)
+
+#![allow(dead_code, reason = "each test binary uses a part of these helpers")]
+
+use std::io::Write;
+
+use immunooptidrone::algo::operators::Alphabet;
+use immunooptidrone::algo::rng::{Op, Streams};
+use immunooptidrone::eval::gpu::{adapter_available, AdapterChoice, GpuEvaluator, GpuLimits};
+use immunooptidrone::eval::{CpuEvaluator, Evaluator};
+use immunooptidrone::genome::kexpr::format_chromosome;
+use immunooptidrone::genome::{Chromosome, Shape};
+use immunooptidrone::world::{ScenarioConfig, Weights, World};
+
+/// A software evaluator with `limits`, or `None` (after the policy's line) when this
+/// machine has no software adapter.
+pub fn software_with_limits(limits: GpuLimits) -> Option<GpuEvaluator> {
+    if !adapter_available(AdapterChoice::Software) {
+        if std::env::var_os("CI").is_some() {
+            panic!("no software adapter (lavapipe or llvmpipe), and CI is set");
+        }
+        // Straight to the process's stderr, past the test harness's capture of `println!`,
+        // so that the skip is visible in a passing run.
+        let _ = writeln!(std::io::stderr(), "skipping: no software adapter");
+        return None;
+    }
+    Some(
+        GpuEvaluator::with_limits(AdapterChoice::Software, limits)
+            .unwrap_or_else(|e| panic!("a software adapter exists but does not open: {e}")),
+    )
+}
+
+/// A software evaluator with the device's own limits, or `None` (see the policy above).
+pub fn software() -> Option<GpuEvaluator> {
+    software_with_limits(GpuLimits::default())
+}
+
+/// `n` random chromosomes of `shape` from the `Init` streams of `seed`, as `verify`
+/// draws them.
+pub fn population(shape: Shape, n: usize, seed: u64) -> Vec<Chromosome> {
+    population_with(&Alphabet::default(), shape, n, seed)
+}
+
+/// `n` random chromosomes drawn with `alphabet`.
+pub fn population_with(alphabet: &Alphabet, shape: Shape, n: usize, seed: u64) -> Vec<Chromosome> {
+    let streams = Streams::new(seed);
+    (0..n)
+        .map(|i| alphabet.chromosome(shape, &mut streams.rng(0, i as u64, Op::Init)))
+        .collect()
+}
+
+/// A shape, which must be valid.
+pub fn shape(genes: usize, head: usize) -> Shape {
+    Shape::new(genes, head).expect("a valid shape")
+}
+
+/// The world of `cfg` with physical constraints on or off.
+pub fn world(cfg: &ScenarioConfig, constraints: bool) -> World {
+    let cfg = ScenarioConfig {
+        physical_constraints: Some(constraints),
+        ..cfg.clone()
+    };
+    World::build(&cfg, constraints, Weights::default())
+        .unwrap_or_else(|e| panic!("cannot build the world of {}: {e}", cfg.landscape))
+}
+
+/// The default scenario on `landscape`.
+pub fn scenario(landscape: &str) -> ScenarioConfig {
+    ScenarioConfig {
+        landscape: landscape.into(),
+        ..ScenarioConfig::default()
+    }
+}
+
+/// The path of a fixture map, as a landscape spec.
+pub fn fixture_map(name: &str) -> String {
+    format!("{}/fixtures/maps/{name}", env!("CARGO_MANIFEST_DIR"))
+}
+
+/// Flies `population` on the CPU reference and on `gpu` and asserts that every final state
+/// agrees bit for bit; the message names the first drone that differs.
+pub fn crosscheck(gpu: &mut GpuEvaluator, world: &World, population: &[Chromosome]) {
+    let Some(first) = population.first() else {
+        return;
+    };
+    let shape = first.shape();
+    let want = CpuEvaluator::new()
+        .fly(world, shape, population)
+        .expect("the CPU reference flies");
+    let got = gpu
+        .fly(world, shape, population)
+        .unwrap_or_else(|e| panic!("the GPU evaluator failed: {e}"));
+    assert_eq!(got.len(), want.len(), "one result per drone");
+    let bad: Vec<usize> = (0..want.len()).filter(|&i| got[i] != want[i]).collect();
+    if let Some(&i) = bad.first() {
+        panic!(
+            "{} of {} drones differ on {} (constraints {}, {} genes, head {}); first, drone \
+             {i}: {}\n  cpu: {:?}\n  gpu: {:?}",
+            bad.len(),
+            want.len(),
+            world.config.landscape,
+            world.params.constraints,
+            shape.genes(),
+            shape.head(),
+            format_chromosome(&population[i]),
+            want[i],
+            got[i]
+        );
+    }
+}

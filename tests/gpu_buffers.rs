@@ -1,0 +1,144 @@
+//! The GPU evaluator's host side on a software adapter: batches split into chunks when a
+//! buffer would exceed the binding limit, chunks dispatched in 2-D when they need more
+//! workgroups than one dimension allows, one evaluator reused across worlds and growing and
+//! shrinking populations, and errors instead of panics. Every result is checked against
+//! the CPU reference, bit for bit.
+
+mod common;
+
+use common::{crosscheck, fixture_map, population, scenario, shape, world};
+use immunooptidrone::eval::gpu::GpuLimits;
+use immunooptidrone::eval::Evaluator;
+use immunooptidrone::genome::program::gene_stride;
+use immunooptidrone::genome::Shape;
+use immunooptidrone::layout::WORKGROUP_SIZE;
+
+/// Bytes of one drone's compiled genes.
+fn bytes(s: Shape) -> u64 {
+    (s.genes() * gene_stride(s.head()) * 4) as u64
+}
+
+#[test]
+fn a_small_binding_limit_splits_the_batch_into_chunks() {
+    let s = shape(20, 6); // 20 genes of 27 words: 2160 bytes a drone
+    assert_eq!(bytes(s), 2160);
+    let Some(mut gpu) = common::software_with_limits(GpuLimits {
+        max_binding_bytes: Some(48_000),
+        max_groups_per_dim: None,
+    }) else {
+        return;
+    };
+    assert_eq!(gpu.chunk_len(s).unwrap(), 22);
+    let sar = world(&scenario("sar"), true);
+    crosscheck(&mut gpu, &sar, &population(s, 500, 21));
+    let (chunks, two_d) = gpu.dispatch_counts();
+    assert_eq!(chunks, 500_u64.div_ceil(22));
+    assert_eq!(two_d, 0);
+    // One gene with a head of 1 compiles to fewer bytes than its result: the results
+    // buffer sets the chunk.
+    let tiny = shape(1, 1);
+    assert!(bytes(tiny) < 40);
+    assert_eq!(gpu.chunk_len(tiny).unwrap(), 48_000 / 40);
+    crosscheck(&mut gpu, &sar, &population(tiny, 3000, 22));
+}
+
+#[test]
+fn few_groups_per_dimension_dispatch_in_two_dimensions() {
+    let s = shape(25, 5);
+    let Some(mut gpu) = common::software_with_limits(GpuLimits {
+        max_binding_bytes: None,
+        max_groups_per_dim: Some(3),
+    }) else {
+        return;
+    };
+    // 3 × 3 workgroups of 64 drones at most per chunk.
+    assert_eq!(gpu.chunk_len(s).unwrap(), 9 * WORKGROUP_SIZE as usize);
+    let w = world(&scenario("ackley"), false);
+    // 1500 drones: chunks of 576, 576 and 348 (6 groups: 3 × 2); 2-D every time.
+    crosscheck(&mut gpu, &w, &population(s, 1500, 31));
+    assert_eq!(gpu.dispatch_counts(), (3, 3));
+    // A chunk whose groups do not fill the last row: 5 groups as 3 × 2.
+    crosscheck(&mut gpu, &w, &population(s, 300, 32));
+    assert_eq!(gpu.dispatch_counts(), (4, 4));
+    // A chunk of one group is 1-D.
+    crosscheck(&mut gpu, &w, &population(s, 64, 33));
+    assert_eq!(gpu.dispatch_counts(), (5, 4));
+}
+
+#[test]
+fn both_limits_at_once() {
+    let s = shape(20, 5); // 20 genes of 23 words: 1840 bytes a drone
+    let Some(mut gpu) = common::software_with_limits(GpuLimits {
+        max_binding_bytes: Some(bytes(s) * 200),
+        max_groups_per_dim: Some(2),
+    }) else {
+        return;
+    };
+    // The binding allows 200 drones, the groups 2 × 2 × 64 = 256: 200 (4 groups, 2-D).
+    assert_eq!(gpu.chunk_len(s).unwrap(), 200);
+    let w = world(&scenario(&fixture_map("hills8.png")), true);
+    crosscheck(&mut gpu, &w, &population(s, 1000, 41));
+    assert_eq!(gpu.dispatch_counts(), (5, 5));
+}
+
+#[test]
+fn one_evaluator_serves_many_worlds_and_population_sizes() {
+    let Some(mut gpu) = common::software() else {
+        return;
+    };
+    let sar = world(&scenario("sar"), true);
+    let schwefel = world(&scenario("schwefel"), false);
+    let csv = world(&scenario(&fixture_map("basin.csv")), true);
+    let png = world(&scenario(&fixture_map("dunes16.png")), false);
+    let s = shape(20, 6);
+    // Growing populations, alternating worlds (different grid sizes re-create the
+    // heightmap texture; the same size re-uses it), then shrinking again, and a new shape.
+    crosscheck(&mut gpu, &sar, &population(s, 10, 51));
+    crosscheck(&mut gpu, &schwefel, &population(s, 300, 52));
+    crosscheck(&mut gpu, &csv, &population(s, 1200, 53));
+    crosscheck(&mut gpu, &sar, &population(s, 2500, 54));
+    crosscheck(&mut gpu, &png, &population(s, 700, 55));
+    crosscheck(&mut gpu, &sar, &population(s, 1, 56));
+    crosscheck(&mut gpu, &schwefel, &population(shape(30, 5), 900, 57));
+    crosscheck(&mut gpu, &csv, &population(shape(2, 3), 2000, 58));
+    // The same world twice in a row flies the same.
+    let pop = population(s, 400, 59);
+    let a = gpu.fly(&sar, s, &pop).unwrap();
+    let b = gpu.fly(&sar, s, &pop).unwrap();
+    assert_eq!(a, b);
+}
+
+#[test]
+fn an_empty_batch_and_a_mixed_batch() {
+    let Some(mut gpu) = common::software() else {
+        return;
+    };
+    assert_eq!(gpu.backend(), "software");
+    assert!(!gpu.adapter().is_empty());
+    let sar = world(&scenario("sar"), true);
+    assert!(gpu.fly(&sar, shape(20, 6), &[]).unwrap().is_empty());
+    assert!(gpu.evaluate(&sar, &[]).unwrap().is_empty());
+    let mut mixed = population(shape(20, 6), 3, 61);
+    mixed.extend(population(shape(20, 5), 1, 62));
+    let e = gpu.fly(&sar, shape(20, 6), &mixed).unwrap_err().to_string();
+    assert!(e.contains("chromosome 3"), "{e}");
+    // The evaluator still works after the refusal.
+    crosscheck(&mut gpu, &sar, &population(shape(20, 6), 100, 63));
+}
+
+#[test]
+fn a_binding_too_small_for_one_chromosome_is_an_error() {
+    let Some(mut gpu) = common::software_with_limits(GpuLimits {
+        max_binding_bytes: Some(1000),
+        max_groups_per_dim: None,
+    }) else {
+        return;
+    };
+    let sar = world(&scenario("sar"), true);
+    let s = shape(20, 6);
+    let e = gpu
+        .fly(&sar, s, &population(s, 2, 71))
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("2160 bytes"), "{e}");
+}

@@ -1,0 +1,159 @@
+//! The GPU commands end to end: `adapters` lists what wgpu sees, `verify` compares a
+//! software adapter with the CPU reference (text and JSON), `bench` reports every backend
+//! side by side, and bad requests fail with one line, never a panic.
+
+mod common;
+
+use std::process::{Command, Output};
+
+use immunooptidrone::eval::gpu::{adapter_available, AdapterChoice};
+
+fn run(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_immunooptidrone"))
+        .env_remove("RUST_LOG")
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+fn stdout(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stdout).into_owned()
+}
+
+fn stderr(out: &Output) -> String {
+    String::from_utf8_lossy(&out.stderr).into_owned()
+}
+
+#[test]
+fn adapters_lists_and_succeeds() {
+    let out = run(&["adapters"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(
+        text.contains("software backend:") || text.contains("no adapters"),
+        "{text}"
+    );
+    if adapter_available(AdapterChoice::Software) {
+        assert!(text.contains("Cpu"), "{text}");
+    }
+    assert!(!stderr(&out).contains("panicked"));
+}
+
+#[test]
+fn verify_reports_no_mismatches_in_text_and_json() {
+    if common::software().is_none() {
+        return;
+    }
+    let out = run(&["verify", "--population", "300", "--landscape", "rastrigin"]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    assert!(
+        stdout(&out).contains("compared 300, mismatches 0"),
+        "{}",
+        stdout(&out)
+    );
+
+    let map = common::fixture_map("basin.csv");
+    let out = run(&[
+        "verify",
+        "--population",
+        "250",
+        "--landscape",
+        &map,
+        "--constraints",
+        "off",
+        "--genes",
+        "3",
+        "--head",
+        "32",
+        "--seed",
+        "9",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
+    assert_eq!(v["compared"], 250);
+    assert_eq!(v["mismatches"], 0);
+    assert_eq!(v["backend"], "software");
+    assert_eq!(v["landscape"], map.as_str());
+    assert_eq!(v["constraints"], false);
+    assert_eq!(v["head"], 32);
+    assert!(v["first_mismatch"].is_null());
+    assert!(v["adapter"].as_str().is_some_and(|a| !a.is_empty()));
+}
+
+#[test]
+fn bench_measures_every_backend_side_by_side() {
+    if common::software().is_none() {
+        return;
+    }
+    let out = run(&[
+        "bench",
+        "--population",
+        "200",
+        "--repeats",
+        "1",
+        "--genes",
+        "5",
+        "--head",
+        "5",
+        "--json",
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
+    let results = v["results"].as_array().expect("results");
+    let backends: Vec<&str> = results
+        .iter()
+        .map(|r| r["backend"].as_str().unwrap())
+        .collect();
+    assert_eq!(backends[0], "cpu");
+    assert!(backends.contains(&"software"), "{backends:?}");
+    for r in results {
+        assert_eq!(r["population"], 200);
+        assert_eq!(r["matches_cpu"], true);
+        for key in [
+            "drone_evals_per_s",
+            "node_evals_per_s",
+            "drone_cycles_per_s",
+        ] {
+            assert!(r[key].as_f64().is_some_and(|x| x > 0.0), "{key}: {r}");
+        }
+    }
+    assert_eq!(results[0]["ratio_to_cpu"], 1.0);
+}
+
+#[test]
+fn bad_requests_fail_with_one_line() {
+    for (args, needle) in [
+        (
+            &["verify", "--backend", "cpu"][..],
+            "choose --backend software",
+        ),
+        (&["verify", "--head", "40"][..], "invalid shape"),
+        (&["bench", "--genes", "0"][..], "invalid shape"),
+        (
+            &["verify", "--landscape", "nowhere.png", "--population", "5"][..],
+            "nowhere.png",
+        ),
+    ] {
+        let out = run(args);
+        let err = stderr(&out);
+        assert!(!out.status.success(), "{args:?} succeeded");
+        assert!(!err.contains("panicked"), "{err}");
+        let last = err.lines().last().unwrap_or("");
+        assert!(last.starts_with("error: "), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {needle:?} not in {err}");
+    }
+}
+
+#[test]
+fn verify_on_a_missing_gpu_names_the_adapters_found() {
+    if adapter_available(AdapterChoice::Hardware) {
+        return; // this machine has a GPU; the error cannot be shown here
+    }
+    let out = run(&["verify", "--backend", "gpu", "--population", "10"]);
+    assert!(!out.status.success());
+    let err = stderr(&out);
+    assert!(err.contains("no hardware GPU adapter"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+}
