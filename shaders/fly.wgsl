@@ -12,13 +12,14 @@
 //!    constants follow; each function compares its first two arguments and writes the
 //!    value of its third (true) or fourth (false) argument to its register, keeping its
 //!    outcome as bit `j` of a mask;
-//! 2. *actions*, first function first: the root is executed; an executed function
-//!    executes its first two arguments and the argument its outcome chose; an executed
-//!    sensor terminal in the true (3rd) or false (4th) position performs that position's
-//!    action.
+//! 2. *actions*, in K-expression order: each action site (a sensor terminal with an
+//!    action in a function's true or false argument) fires when its function took that
+//!    branch and every function on the path from the root to it took the branch the path
+//!    goes through (two precompiled masks checked against the outcomes).
 //!
-//! A gene whose root is a terminal does nothing and is skipped. The sensor registers are
-//! filled once per cycle; an action updates the readings it changes.
+//! A gene whose root is a terminal, or which has no action site, does nothing and is
+//! skipped. The sensor registers are filled once per cycle; an action updates the
+//! readings it changes.
 //!
 //! One difference from the Rust: `fly` starts from a given state and flies at most
 //! `MAX_CYCLES_PER_DISPATCH` cycles. On a hardware GPU that bound is `u32::MAX` (it never
@@ -39,12 +40,11 @@ fn gene_word(base: u32, w: u32) -> u32 {
 }
 
 /// Flies drone `d` from state `start` to the end of its flight, or for at most
-/// `MAX_CYCLES_PER_DISPATCH` cycles. A gene's stride, `genome::program::gene_stride`, is
-/// `gene_len + GENE_HEADER_WORDS` words.
+/// `MAX_CYCLES_PER_DISPATCH` cycles.
 fn fly(d: u32, start: DroneState) -> DroneResult {
     var s = start;
     var regs: array<i32, MAX_REGS>;
-    let stride = batch.gene_len + GENE_HEADER_WORDS;
+    let stride = batch.gene_stride;
     let n_genes = batch.n_genes;
     var left = MAX_CYCLES_PER_DISPATCH;
     while (s.end == END_NONE && left > 0u) {
@@ -65,16 +65,6 @@ fn fly(d: u32, start: DroneState) -> DroneResult {
     return s;
 }
 
-/// The bit of function `reg - results` when register `reg` is a function's result, else 0.
-fn result_bit(reg: u32, results: u32) -> u32 {
-    let f = reg - results;
-    if (f < 32u) {
-        return 1u << f;
-    } else {
-        return 0u;
-    }
-}
-
 /// Evaluates one compiled gene against the sensor readings in `regs[0 .. 12]`, performing
 /// its actions on `s` and updating the readings they change.
 fn eval_gene(
@@ -86,10 +76,14 @@ fn eval_gene(
     let header = gene_word(base, 0u);
     let n_fn = header & 0xffu;
     if (n_fn == 0u) {
-        return; // a terminal at the root: no value used, no action taken
+        return; // nothing this gene computes is ever used
     }
     let n_const = (header >> 8u) & 0xffu;
-    let first_const = header >> 16u;
+    let n_sites = (header >> 16u) & 0xffu;
+    let head = header >> 24u;
+    let first_mask = GENE_HEADER_WORDS + head;
+    let first_const = GENE_HEADER_WORDS + 3u * head;
+    let first_site = GENE_HEADER_WORDS + 6u * head + 1u;
     let results = REG_CONSTANTS + n_const;
     for (var i = 0u; i < n_const; i += 1u) {
         (*regs)[REG_CONSTANTS + i] = bitcast<i32>(gene_word(base, first_const + i));
@@ -105,21 +99,18 @@ fn eval_gene(
         (*regs)[results + j] = (*regs)[taken];
         cond |= u32(truth) << j;
     }
-    // Pass 2: actions, first function first.
-    var exec = 1u;
-    for (var j = 0u; j < n_fn; j += 1u) {
-        if (((exec >> j) & 1u) == 0u) {
-            continue;
-        }
-        let w = gene_word(base, GENE_HEADER_WORDS + j);
-        let truth = ((cond >> j) & 1u) == 1u;
-        let taken = (w >> (24u - 8u * u32(truth))) & 0xffu;
-        exec |= result_bit(w & 0xffu, results)
-            | result_bit((w >> 8u) & 0xffu, results)
-            | result_bit(taken, results);
-        if (taken < NUM_SENSORS) {
-            act(sn, s, taken, truth);
-            reread_after(taken, *s, sn, regs);
+    // Pass 2: actions, in K-expression order. A site fires when every function on the
+    // path to it took the branch the path goes through.
+    for (var i = 0u; i < n_sites; i += 1u) {
+        let site = gene_word(base, first_site + i);
+        let op = site & 0xffu;
+        let f = (site >> 8u) & 0xffu;
+        let want = (site >> 16u) & 1u;
+        let need_true = gene_word(base, first_mask + 2u * f) | (want << f);
+        let need_false = gene_word(base, first_mask + 2u * f + 1u) | ((want ^ 1u) << f);
+        if ((need_true & ~cond) == 0u && (need_false & cond) == 0u) {
+            act(sn, s, op, want == 1u);
+            reread_after(op, *s, sn, regs);
         }
     }
 }

@@ -10,10 +10,6 @@
 
 /// Arity of both functions, I and G.
 const ARITY: u32 = 4u;
-/// Bits of a node word that hold the opcode.
-const OP_BITS: u32 = 4u;
-/// Mask selecting the opcode of a node word.
-const OP_MASK: u32 = (1u << OP_BITS) - 1u;
 
 const OP_L: u32 = 0u;
 const OP_F: u32 = 1u;
@@ -40,7 +36,7 @@ const GENE_HEADER_WORDS: u32 = 2u;
 /// The register of a compiled gene's first constant: the sensors come first.
 const REG_CONSTANTS: u32 = NUM_SENSORS;
 /// Size of the register file: every register number is one byte.
-const MAX_REGS: u32 = 256u;
+const MAX_REGS: u32 = 144u;
 
 /// Longest head supported.
 const MAX_HEAD: u32 = 32u;
@@ -138,7 +134,7 @@ struct FlightParams {
 struct BatchParams {
     n_drones: u32,
     n_genes: u32,
-    gene_len: u32,
+    gene_stride: u32,
     groups_x: u32,
 }
 
@@ -167,8 +163,8 @@ struct DroneResult {
 /// The heightmap in millimetres, texel (ix, iy) = sample `iy * grid_w + ix`.
 @group(0) @binding(3) var heights: texture_2d<i32>;
 /// The compiled genes (`genome::program`), node-major: word w of gene g of drone d at
-/// `(g * stride + w) * n_drones + d`, where a gene's stride is `gene_len + GENE_HEADER_WORDS`
-/// words (`genome::program::gene_stride`: 2 + h + 3h + 1 for a gene of 4h + 1 alleles).
+/// `(g * stride + w) * n_drones + d`, where a gene's stride is `batch.gene_stride` words
+/// (`genome::program::gene_stride`: 2 + 8h + 1 for heads of h).
 @group(0) @binding(4) var<storage, read> programs: array<u32>;
 /// One state per drone: cleared before a batch, the final state after it.
 @group(0) @binding(5) var<storage, read_write> results: array<DroneResult>;

@@ -5,22 +5,18 @@
 //! test `tests/layout.rs` parses the WGSL with naga and checks sizes, member offsets and
 //! constant values against this module, so the two sides cannot drift apart silently.
 //!
-//! ## Node words
+//! ## Compiled genes
 //!
-//! A chromosome is flattened into one `u32` word per allele. The low [`OP_BITS`] bits hold
-//! the opcode ([`OP_L`] … [`OP_G`]); for a constant terminal ([`OP_X`]) the upper bits
-//! hold the constant in thousandths, as a signed two's-complement number recovered with an
-//! arithmetic shift (`(word as i32) >> OP_BITS`). Terminals have opcodes below
-//! [`OP_FIRST_FUNCTION`]; their opcode is also the index of their sensor reading.
+//! Both evaluators read genes compiled by `genome::program`: a header word, one word per
+//! function naming its four arguments' registers, two path-mask words per function, the
+//! constants, and the action sites. Registers 0–11 are the sensor readings, indexed by
+//! the terminals' opcodes ([`OP_L`] … [`OP_J`]); the constants and the functions' results
+//! follow.
 
 use bytemuck::{Pod, Zeroable};
 
 /// Arity of both functions, I and G (equations 2 and 3): `n` in t = h(n − 1) + 1.
 pub const ARITY: u32 = 4;
-/// Bits of a node word that hold the opcode.
-pub const OP_BITS: u32 = 4;
-/// Mask selecting the opcode of a node word.
-pub const OP_MASK: u32 = (1 << OP_BITS) - 1;
 
 /// `l`: ascent vector; true: ascend, false: descend.
 pub const OP_L: u32 = 0;
@@ -61,10 +57,10 @@ pub const OP_FIRST_FUNCTION: u32 = 13;
 pub const GENE_HEADER_WORDS: u32 = 2;
 /// The register of a compiled gene's first constant: the sensors come first.
 pub const REG_CONSTANTS: u32 = NUM_SENSORS;
-/// Size of the register file: every register number is one byte, so 256 (a compiled gene
-/// uses at most 12 sensors, 3h + 1 constants and h function results, 141 for h =
-/// [`MAX_HEAD`]; a file of 256 lets the CPU index it by any byte without a bounds check).
-pub const MAX_REGS: u32 = 256;
+/// Registers a compiled gene may use: 12 sensors, up to 3h + 1 constants and up to h
+/// function results, 141 for h = [`MAX_HEAD`], rounded up to a multiple of 4. (The CPU
+/// evaluator's own file has 256, so that any byte indexes it without a bounds check.)
+pub const MAX_REGS: u32 = 144;
 /// Longest head supported; a gene's functions are counted in one 32-bit mask.
 pub const MAX_HEAD: u32 = 32;
 /// Longest gene: head plus tail, h + h(n − 1) + 1 with h = [`MAX_HEAD`].
@@ -216,8 +212,8 @@ pub struct BatchParams {
     pub n_drones: u32,
     /// Genes per chromosome.
     pub n_genes: u32,
-    /// Alleles per gene (head plus tail): the stride between genes.
-    pub gene_len: u32,
+    /// Words per compiled gene (`genome::program::gene_stride`): the stride between genes.
+    pub gene_stride: u32,
     /// Workgroups along x of a 2-D dispatch (drone index = (y · groups_x + x) · size + local).
     pub groups_x: u32,
 }
@@ -260,12 +256,13 @@ pub struct DroneResult {
     pub end: u32,
 }
 
-// Every opcode fits the opcode bits, and a gene's functions (at most one per head
+// A gene's functions (at most one per head
 // position) fit one u32 mask.
-const _: () = assert!(OP_G <= OP_MASK);
 const _: () = assert!(MAX_HEAD <= 32);
 // Register numbers fit a byte, and the register file holds every register.
 const _: () = assert!(NUM_SENSORS + 3 * MAX_HEAD + 1 + MAX_HEAD <= MAX_REGS && MAX_REGS <= 256);
+// A gene's action sites (at most two per function) fit its header's byte.
+const _: () = assert!(2 * MAX_HEAD <= 255);
 
 #[cfg(test)]
 mod tests {
@@ -278,13 +275,7 @@ mod tests {
     }
 
     #[test]
-    fn constants_fit_the_node_word() {
-        let c = MAX_CONST_MILLI;
-        let w = ((c as u32) << OP_BITS) | OP_X;
-        assert_eq!((w as i32) >> OP_BITS, c);
-        let w = (((-c) as u32) << OP_BITS) | OP_X;
-        assert_eq!((w as i32) >> OP_BITS, -c);
-        assert!(i64::from(MAX_CONST_MILLI) < (1i64 << (31 - OP_BITS)));
+    fn squared_sensor_distances_fit_a_u32() {
         // Squared sensor distance fits a u32.
         let r = u64::from((MAX_SENSOR_RANGE_MM / SENSOR_UNIT_MM) as u32);
         assert!(3 * r * r <= u64::from(u32::MAX));

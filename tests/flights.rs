@@ -162,7 +162,7 @@ fn figure_3_gene_acts_as_the_paper_describes() {
     let alleles = parse_alleles("IhIIG(25.1)jhhekccixhcifkcfab").unwrap();
     let mut gene = vec![0u32; gene_stride(6)];
     compile_gene(&alleles, 6, &mut gene);
-    let mut regs = [0i32; MAX_REGS as usize];
+    let mut regs = [0i32; immunooptidrone::eval::cpu::REG_FILE];
     for (dist, want_heading) in [(40_000, 90), (25_100, 90), (20_000, 0)] {
         let sn = Senses {
             move_found: true,

@@ -20,25 +20,24 @@ fn bytes(s: Shape) -> u64 {
 
 #[test]
 fn a_small_binding_limit_splits_the_batch_into_chunks() {
-    let s = shape(20, 6); // 20 genes of 27 words: 2160 bytes a drone
-    assert_eq!(bytes(s), 2160);
+    let s = shape(20, 6); // 20 genes of 51 words: 4080 bytes a drone
+    assert_eq!(bytes(s), 4080);
     let Some(mut gpu) = common::software_with_limits(GpuLimits {
         max_binding_bytes: Some(48_000),
         max_groups_per_dim: None,
     }) else {
         return;
     };
-    assert_eq!(gpu.chunk_len(s).unwrap(), 22);
+    assert_eq!(gpu.chunk_len(s).unwrap(), 11);
     let sar = world(&scenario("sar"), true);
     crosscheck(&mut gpu, &sar, &population(s, 500, 21));
     let (chunks, two_d) = gpu.dispatch_counts();
-    assert_eq!(chunks, 500_u64.div_ceil(22));
+    assert_eq!(chunks, 500_u64.div_ceil(11));
     assert_eq!(two_d, 0);
-    // One gene with a head of 1 compiles to fewer bytes than its result: the results
-    // buffer sets the chunk.
+    // One gene with a head of 1 compiles to 11 words, 44 bytes.
     let tiny = shape(1, 1);
-    assert!(bytes(tiny) < 40);
-    assert_eq!(gpu.chunk_len(tiny).unwrap(), 48_000 / 40);
+    assert_eq!(bytes(tiny), 44);
+    assert_eq!(gpu.chunk_len(tiny).unwrap(), 48_000 / 44);
     crosscheck(&mut gpu, &sar, &population(tiny, 3000, 22));
 }
 
@@ -140,5 +139,5 @@ fn a_binding_too_small_for_one_chromosome_is_an_error() {
         .fly(&sar, s, &population(s, 2, 71))
         .unwrap_err()
         .to_string();
-    assert!(e.contains("2160 bytes"), "{e}");
+    assert!(e.contains("4080 bytes"), "{e}");
 }

@@ -118,8 +118,6 @@ fn shader_parses_and_validates() {
 fn every_constant_matches_layout_rs() {
     let rust = constants![
         ARITY,
-        OP_BITS,
-        OP_MASK,
         OP_L,
         OP_F,
         OP_K,
@@ -245,7 +243,7 @@ fn every_struct_matches_layout_rs() {
         fields!(BatchParams {
             n_drones,
             n_genes,
-            gene_len,
+            gene_stride,
             groups_x,
         }),
         fields!(DroneResult {

@@ -11,13 +11,13 @@
 //!    constants follow; each function compares its first two arguments and writes the
 //!    value of its third (true) or fourth (false) argument to its register, keeping its
 //!    outcome as bit `j` of a mask;
-//! 2. *actions*, first function first: the root is executed; an executed function
-//!    executes its first two arguments and the argument its outcome chose; an executed
-//!    sensor terminal in the true (3rd) or false (4th) position performs that position's
-//!    action. Functions are numbered breadth-first, so actions happen in K-expression
-//!    order.
+//! 2. *actions*, in K-expression order: each action site (a sensor terminal with an
+//!    action in a function's true or false argument) fires when its function took that
+//!    branch and every function on the path from the root to it took the branch the path
+//!    goes through (two precompiled masks checked against the outcomes).
 //!
-//! A gene whose root is a terminal does nothing and is skipped. The sensor registers are
+//! A gene whose root is a terminal, or which has no action site, does nothing and is
+//! skipped. The sensor registers are
 //! filled once per cycle; an action updates the readings it changes.
 
 use rayon::prelude::*;
@@ -31,6 +31,10 @@ use crate::world::drone::{
 };
 use crate::world::fixed::Tables;
 use crate::world::World;
+
+/// Size of the CPU's register file: 256, so that any register byte indexes it without a
+/// bounds check (a gene uses at most [`MAX_REGS`]).
+pub const REG_FILE: usize = 256;
 
 /// The reference evaluator.
 #[derive(Debug, Default)]
@@ -134,7 +138,7 @@ pub fn fly(
     on_step: &mut dyn FnMut(&DroneState),
 ) -> DroneResult {
     let mut s = start_drone(p);
-    let mut regs = [0i32; MAX_REGS as usize];
+    let mut regs = [0i32; REG_FILE];
     let n_genes = program.len() / stride;
     while s.end == END_NONE {
         let sn = sense_cycle(p, t, heights, &s);
@@ -151,17 +155,6 @@ pub fn fly(
     s
 }
 
-/// The bit of function `reg − results` when register `reg` is a function's result, else 0.
-#[inline]
-fn result_bit(reg: u32, results: u32) -> u32 {
-    let f = reg.wrapping_sub(results);
-    if f < 32 {
-        1 << f
-    } else {
-        0
-    }
-}
-
 /// Evaluates one compiled gene against the sensor readings in `regs[0 .. 12]`, performing
 /// its actions on `s` and updating the readings they change.
 #[inline]
@@ -170,18 +163,22 @@ pub fn eval_gene(
     gene: &[u32],
     sn: &Senses,
     s: &mut DroneState,
-    regs: &mut [i32; MAX_REGS as usize],
+    regs: &mut [i32; REG_FILE],
 ) {
     let header = gene[0];
     let n_fn = header & 0xff;
     if n_fn == 0 {
-        return; // a terminal at the root: no value used, no action taken
+        return; // nothing this gene computes is ever used
     }
     let n_const = (header >> 8) & 0xff;
-    let first_const = (header >> 16) as usize;
+    let n_sites = (header >> 16) & 0xff;
+    let head = header >> 24;
+    let first_mask = GENE_HEADER_WORDS + head;
+    let first_const = GENE_HEADER_WORDS + 3 * head;
+    let first_site = GENE_HEADER_WORDS + 6 * head + 1;
     let results = REG_CONSTANTS + n_const;
-    for i in 0..n_const as usize {
-        regs[REG_CONSTANTS as usize + i] = gene[first_const + i] as i32;
+    for i in 0..n_const {
+        regs[(REG_CONSTANTS + i) as usize] = gene[(first_const + i) as usize] as i32;
     }
     // Pass 1: values, last function first (arguments have higher numbers).
     let mut cond = 0u32;
@@ -194,21 +191,18 @@ pub fn eval_gene(
         regs[(results + j) as usize] = regs[taken as usize];
         cond |= u32::from(truth) << j;
     }
-    // Pass 2: actions, first function first.
-    let mut exec = 1u32;
-    for j in 0..n_fn {
-        if (exec >> j) & 1 == 0 {
-            continue;
-        }
-        let w = gene[(GENE_HEADER_WORDS + j) as usize];
-        let truth = (cond >> j) & 1 == 1;
-        let taken = (w >> (24 - 8 * u32::from(truth))) & 0xff;
-        exec |= result_bit(w & 0xff, results)
-            | result_bit((w >> 8) & 0xff, results)
-            | result_bit(taken, results);
-        if taken < NUM_SENSORS {
-            act(p, sn, s, taken, truth);
-            reread_after(taken, s, sn, &mut regs[..NUM_SENSORS as usize]);
+    // Pass 2: actions, in K-expression order. A site fires when every function on the
+    // path to it took the branch the path goes through.
+    for i in 0..n_sites {
+        let site = gene[(first_site + i) as usize];
+        let op = site & 0xff;
+        let f = (site >> 8) & 0xff;
+        let want = (site >> 16) & 1;
+        let need_true = gene[(first_mask + 2 * f) as usize] | want << f;
+        let need_false = gene[(first_mask + 2 * f + 1) as usize] | (want ^ 1) << f;
+        if need_true & !cond == 0 && need_false & cond == 0 {
+            act(p, sn, s, op, want == 1);
+            reread_after(op, s, sn, &mut regs[..NUM_SENSORS as usize]);
         }
     }
 }

@@ -75,13 +75,13 @@ const LOOP_BUDGET: u64 = 60_000;
 /// longest lane): the cycle loop once; the copy of the 12 sensor registers; the gene loop
 /// once per gene and once more; `isqrt`'s two loops (at most 16 passes each, plus the
 /// exit) for the heat sensor, the movement sensor and the reach test; and per gene with
-/// heads of h, the at most 3h + 1 constants and both passes over the at most h functions,
-/// each loop plus its exit.
+/// heads of h, the at most 3h + 1 constants, the pass over the at most h functions and
+/// the pass over the at most 2h action sites, each loop plus its exit.
 pub fn loop_iterations_per_cycle(shape: Shape) -> u64 {
     let isqrt = 2 * (16 + 1);
     let (genes, h) = (shape.genes() as u64, shape.head() as u64);
     let sensors = u64::from(NUM_SENSORS) + 1;
-    let gene = (3 * h + 2) + 2 * (h + 1);
+    let gene = (3 * h + 2) + (h + 1) + (2 * h + 1);
     1 + sensors + (genes + 1) + 3 * isqrt + genes * gene
 }
 
@@ -768,7 +768,7 @@ impl GpuEvaluator {
         let batch = BatchParams {
             n_drones: len as u32,
             n_genes: shape.genes() as u32,
-            gene_len: shape.gene_len() as u32,
+            gene_stride: gene_stride(shape.head()) as u32,
             groups_x,
         };
         let result_bytes = len as u64 * RESULT_BYTES;
@@ -1089,7 +1089,6 @@ mod tests {
     use crate::algo::operators::Alphabet;
     use crate::algo::rng::{Op, Streams};
     use crate::genome::program::write_node_major;
-    use crate::layout::GENE_HEADER_WORDS;
 
     #[test]
     fn the_parallel_layout_equals_write_node_major() {
@@ -1116,25 +1115,13 @@ mod tests {
     }
 
     #[test]
-    fn the_stride_is_the_gene_length_and_the_header() {
-        // The shader derives a compiled gene's stride from BatchParams::gene_len.
-        for head in 1..=crate::layout::MAX_HEAD as usize {
-            let shape = Shape::new(1, head).unwrap();
-            assert_eq!(
-                gene_stride(head),
-                shape.gene_len() + GENE_HEADER_WORDS as usize
-            );
-        }
-    }
-
-    #[test]
     fn the_loop_bound_grows_with_the_program() {
         let a = loop_iterations_per_cycle(Shape::new(20, 6).unwrap());
         let b = loop_iterations_per_cycle(Shape::new(21, 6).unwrap());
         let c = loop_iterations_per_cycle(Shape::new(20, 7).unwrap());
         assert!(a < b && a < c);
-        // 1 + 13 + 21 + 102 + 20 · (20 + 14)
-        assert_eq!(a, 817);
+        // 1 + 13 + 21 + 102 + 20 · (20 + 7 + 13)
+        assert_eq!(a, 937);
     }
 
     #[test]

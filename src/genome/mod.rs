@@ -1,12 +1,11 @@
-//! Genomes: symbols, genes, chromosomes, K-expression text, Karva decoding and the flat
-//! buffer layout that the evaluators read.
+//! Genomes: symbols, genes, chromosomes, K-expression text, Karva decoding and the
+//! compiled programs that the evaluators read.
 //!
 //! A chromosome holds `nGenes` genes of equal shape: a head of `h` alleles that may be
 //! functions (I, G) or terminals, and a tail of `t = h(n − 1) + 1` alleles (n = 4) that
 //! are terminals only (equation 1). This layer knows nothing about drones: a terminal is a
 //! symbol, and what it senses or does is the world's business.
 
-pub mod flat;
 pub mod karva;
 pub mod kexpr;
 pub mod program;

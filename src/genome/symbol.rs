@@ -2,7 +2,7 @@
 
 use crate::layout;
 
-/// One symbol of a K-expression. The discriminant is the opcode of the flat layout.
+/// One symbol of a K-expression. The discriminant is its opcode ([`crate::layout`]).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 #[repr(u8)]
 pub enum Symbol {
@@ -58,7 +58,7 @@ impl Symbol {
     /// The functions, both of arity 4.
     pub const FUNCTIONS: [Symbol; 2] = [Symbol::I, Symbol::G];
 
-    /// The symbol's opcode in the flat layout.
+    /// The symbol's opcode: for a sensor terminal, its sensor register.
     pub fn opcode(self) -> u32 {
         self as u32
     }
