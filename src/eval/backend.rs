@@ -1,5 +1,7 @@
 //! Choosing a backend: `auto`, `cpu`, `gpu` or `software`.
 
+use super::fallback::{FailAfter, Fallback};
+use super::gpu::{AdapterChoice, GpuEvaluator};
 use super::{CpuEvaluator, EvalError, Evaluator};
 
 /// The backend a command evaluates on.
@@ -28,32 +30,44 @@ pub enum BackendKind {
     Software,
 }
 
-/// An evaluator of `kind`, and a note for the user when `auto` fell back to the CPU.
+/// The environment variable that injects a GPU fault for testing: with `N`, every wgpu
+/// evaluator a command opens fails on its N-th batch and every batch after (a device
+/// lost), so the error path and `auto`'s fall back to the CPU can be exercised on a
+/// software adapter.
+pub const INJECT_FAULT_ENV: &str = "IMMUNOOPTIDRONE_INJECT_GPU_FAULT";
+
+fn injected(g: GpuEvaluator) -> Box<dyn Evaluator> {
+    match std::env::var(INJECT_FAULT_ENV)
+        .ok()
+        .and_then(|v| v.parse::<usize>().ok())
+    {
+        Some(n) => Box::new(FailAfter {
+            inner: g,
+            n: n.max(1),
+            calls: 0,
+        }),
+        None => Box::new(g),
+    }
+}
+
+/// An evaluator of `kind`, and a note for the user when `auto` found no hardware GPU.
+///
+/// With `auto` and a hardware GPU, a GPU fault later in the run becomes a warning and the
+/// rest of the run is evaluated on the CPU ([`Fallback`]); with `gpu` or `software` it is
+/// an error.
 pub fn make_evaluator(
     kind: BackendKind,
 ) -> Result<(Box<dyn Evaluator>, Option<String>), EvalError> {
     match kind {
         BackendKind::Cpu => Ok((Box::new(CpuEvaluator::new()), None)),
-        BackendKind::Auto => {
-            match super::gpu::GpuEvaluator::new(super::gpu::AdapterChoice::Hardware) {
-                Ok(g) => Ok((Box::new(g), None)),
-                Err(e) => Ok((
-                    Box::new(CpuEvaluator::new()),
-                    Some(format!("no hardware GPU ({e}); evaluating on the CPU")),
-                )),
-            }
-        }
-        BackendKind::Gpu => Ok((
-            Box::new(super::gpu::GpuEvaluator::new(
-                super::gpu::AdapterChoice::Hardware,
-            )?),
-            None,
-        )),
-        BackendKind::Software => Ok((
-            Box::new(super::gpu::GpuEvaluator::new(
-                super::gpu::AdapterChoice::Software,
-            )?),
-            None,
-        )),
+        BackendKind::Auto => match GpuEvaluator::new(AdapterChoice::Hardware) {
+            Ok(g) => Ok((Box::new(Fallback::new(injected(g))), None)),
+            Err(e) => Ok((
+                Box::new(CpuEvaluator::new()),
+                Some(format!("no hardware GPU ({e}); evaluating on the CPU")),
+            )),
+        },
+        BackendKind::Gpu => Ok((injected(GpuEvaluator::new(AdapterChoice::Hardware)?), None)),
+        BackendKind::Software => Ok((injected(GpuEvaluator::new(AdapterChoice::Software)?), None)),
     }
 }

@@ -57,10 +57,6 @@ impl Evaluator for Fallback {
             match p.fly(world, shape, population) {
                 Ok(r) => return Ok(r),
                 Err(e) => {
-                    log::warn!(
-                        "the {} backend failed ({e}); evaluating on the CPU for the rest of the run",
-                        p.backend()
-                    );
                     eprintln!(
                         "warning: the {} backend failed ({e}); evaluating on the CPU for the rest of the run",
                         p.backend()
