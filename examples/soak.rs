@@ -3,7 +3,7 @@
 //!
 //! ```sh
 //! cargo run --release --example soak -- [--backend cpu|software|gpu] [--algorithm gep|clonal]
-//!     [--population N] [--generations G]
+//!     [--population N] [--generations G] [--clones per-selected|total]
 //! ```
 //!
 //! Prints, per generation, the population size, the best and average fitness, the
@@ -49,12 +49,19 @@ fn main() {
         "clonal" => AlgorithmKind::Clonal,
         _ => AlgorithmKind::Gep,
     };
-    let cfg = RunConfig {
+    let mut cfg = RunConfig {
         algorithm,
         population: arg(&args, "--population", 100_000usize),
         generations: arg(&args, "--generations", 10u64),
         ..RunConfig::default()
     };
+    if arg(&args, "--clones", "per-selected".to_string()) == "total" {
+        cfg.clonal.clones = immunooptidrone::algo::clonal::CloneCount::Total;
+    }
+    if let Err(e) = cfg.validate() {
+        eprintln!("error: invalid config: {e}");
+        std::process::exit(1);
+    }
     let world = World::build(
         &cfg.scenario,
         cfg.default_constraints(),

@@ -37,6 +37,9 @@ use super::{random_members, Algorithm, Context, Member, Population};
 use crate::eval::EvalError;
 use crate::genome::Chromosome;
 
+/// Most clones one generation may make.
+pub const MAX_CLONES_PER_GENERATION: u64 = 10_000_000;
+
 /// How equation 5's clone count is applied.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -120,6 +123,15 @@ impl ClonalConfig {
             return Err(format!(
                 "affinity_scale = {} must be a positive number",
                 self.affinity_scale
+            ));
+        }
+        let per_generation = match self.clones {
+            CloneCount::PerSelected => (2 * p_size / self.portion).max(1) as u64 * self.num_clones(p_size) as u64,
+            CloneCount::Total => self.num_clones(p_size) as u64,
+        };
+        if per_generation > MAX_CLONES_PER_GENERATION {
+            return Err(format!(
+                "up to {per_generation} clones a generation (⌊2·pSize / portion⌋ × round(pSize · cRate)) exceeds the limit of {MAX_CLONES_PER_GENERATION}; lower cRate or use clones = \"total\""
             ));
         }
         if let Some(r) = self.replace {
