@@ -33,7 +33,7 @@ use serde::{Deserialize, Serialize};
 
 use super::operators::{self, Alphabet, Recombination};
 use super::rng::Op;
-use super::{random_members, Algorithm, Context, Member, Population};
+use super::{initial_population, random_members, Algorithm, Context, Member, Population};
 use crate::eval::EvalError;
 use crate::genome::Chromosome;
 
@@ -126,7 +126,9 @@ impl ClonalConfig {
             ));
         }
         let per_generation = match self.clones {
-            CloneCount::PerSelected => (2 * p_size / self.portion).max(1) as u64 * self.num_clones(p_size) as u64,
+            CloneCount::PerSelected => {
+                (2 * p_size / self.portion).max(1) as u64 * self.num_clones(p_size) as u64
+            }
             CloneCount::Total => self.num_clones(p_size) as u64,
         };
         if per_generation > MAX_CLONES_PER_GENERATION {
@@ -268,12 +270,7 @@ impl Algorithm for Clonal {
     }
 
     fn init(&mut self, ctx: &mut Context<'_>) -> Result<Population, EvalError> {
-        let mut pop = Population {
-            members: Vec::new(),
-            next_id: 0,
-        };
-        pop.members = random_members(ctx, &self.alphabet, 0, self.p_size, &mut pop)?;
-        Ok(pop)
+        initial_population(ctx, &self.alphabet, self.p_size)
     }
 
     fn step(

@@ -21,7 +21,7 @@ use serde::{Deserialize, Serialize};
 use super::operators::{self, Alphabet, Recombination, Transposition};
 use super::rng::Op;
 use super::selection::roulette;
-use super::{random_members, Algorithm, Context, Member, Population};
+use super::{initial_population, Algorithm, Context, Member, Population};
 use crate::eval::EvalError;
 use crate::genome::Chromosome;
 
@@ -138,12 +138,7 @@ impl Algorithm for Gep {
     }
 
     fn init(&mut self, ctx: &mut Context<'_>) -> Result<Population, EvalError> {
-        let mut pop = Population {
-            members: Vec::new(),
-            next_id: 0,
-        };
-        pop.members = random_members(ctx, &self.alphabet, 0, self.population, &mut pop)?;
-        Ok(pop)
+        initial_population(ctx, &self.alphabet, self.population)
     }
 
     fn step(

@@ -166,3 +166,17 @@ pub fn random_members(
         })
         .collect())
 }
+
+/// Generation 0: `n` random members with ids `0 … n − 1`, evaluated as one batch.
+pub fn initial_population(
+    ctx: &mut Context<'_>,
+    alphabet: &operators::Alphabet,
+    n: usize,
+) -> Result<Population, EvalError> {
+    let mut pop = Population {
+        members: Vec::new(),
+        next_id: 0,
+    };
+    pop.members = random_members(ctx, alphabet, 0, n, &mut pop)?;
+    Ok(pop)
+}

@@ -238,13 +238,17 @@ pub fn conclusions(rows: &[RowResult]) -> Vec<Conclusion> {
         out.push(Conclusion {
             claim: "The clonal model's average affinity is consistently higher than GEP's average fitness".into(),
             holds: c_min > g_max,
-            evidence: format!(
-                "Table 3 rows' mean averages {c_min:.1} to {:.1}; Table 2 rows' {:.1} to {g_max:.1} (means {:.1} vs {:.1})",
-                c_avg.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-                g_avg.iter().copied().fold(f64::INFINITY, f64::min),
-                mean(c_avg.clone()),
-                mean(g_avg.clone())
-            ),
+            evidence: if c_avg.len() == 1 && g_avg.len() == 1 {
+                format!("clonal average {c_min:.1}, GEP average {g_max:.1}")
+            } else {
+                format!(
+                    "Table 3 rows' mean averages {c_min:.1} to {:.1}; Table 2 rows' {:.1} to {g_max:.1} (means {:.1} vs {:.1})",
+                    c_avg.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+                    g_avg.iter().copied().fold(f64::INFINITY, f64::min),
+                    mean(c_avg.clone()),
+                    mean(g_avg.clone())
+                )
+            },
         });
         let g_best = mean(gep.iter().map(|r| r.best_mean).collect());
         let c_best = mean(clonal.iter().map(|r| r.best_mean).collect());
