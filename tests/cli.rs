@@ -109,7 +109,10 @@ fn invalid_configs_are_refused() {
             "lifespan 100001 is out of range: it must be 1 to 100000",
         ),
         ("[scenario]\nresolution = 9000", "exceeds the limit of 8192"),
-        ("algorithm = \"clonal\"\npSize = 100000", "exceeds the limit of 10000000"),
+        (
+            "algorithm = \"clonal\"\npSize = 100000",
+            "exceeds the limit of 10000000",
+        ),
     ] {
         let cfg = write(t.path(), "bad.toml", text.as_bytes());
         let out_dir = t.path().join("out").display().to_string();

@@ -12,12 +12,24 @@ fn run(config: &str, backend: &str, out: &Path) {
     let o = Command::new(env!("CARGO_BIN_EXE_immunooptidrone"))
         .args(["run", "--config"])
         .arg(root.join(config))
-        .args(["--backend", backend, "--seed", "3", "--quiet", "--no-plots", "--out"])
+        .args([
+            "--backend",
+            backend,
+            "--seed",
+            "3",
+            "--quiet",
+            "--no-plots",
+            "--out",
+        ])
         .arg(out)
         .env_remove("RUST_LOG")
         .output()
         .unwrap();
-    assert!(o.status.success(), "{backend}: {}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        o.status.success(),
+        "{backend}: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
 }
 
 fn same_run_on_cpu_and_software(config: &str) {
@@ -39,7 +51,14 @@ fn same_run_on_cpu_and_software(config: &str) {
     let (a, b) = (summary(&cpu), summary(&sw));
     assert_eq!(a["backend"], "cpu");
     assert_eq!(b["backend"], "software");
-    for key in ["best", "average", "best_ever", "best_chromosome", "evaluations", "node_evaluations"] {
+    for key in [
+        "best",
+        "average",
+        "best_ever",
+        "best_chromosome",
+        "evaluations",
+        "node_evaluations",
+    ] {
         assert_eq!(a[key], b[key], "{config}: {key}");
     }
 }
