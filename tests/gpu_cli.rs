@@ -131,6 +131,30 @@ fn bad_requests_fail_with_one_line() {
         (&["verify", "--head", "40"][..], "invalid shape"),
         (&["bench", "--genes", "0"][..], "invalid shape"),
         (
+            &["verify", "--population", "0"][..],
+            "must be 1 to 10000000",
+        ),
+        (
+            &["verify", "--population", "99999999999"][..],
+            "must be 1 to 10000000",
+        ),
+        (
+            &["bench", "--population", "20000000"][..],
+            "must be 1 to 10000000",
+        ),
+        (
+            &[
+                "verify",
+                "--population",
+                "5000000",
+                "--genes",
+                "1000",
+                "--head",
+                "32",
+            ][..],
+            "beyond the limit of 1073741824",
+        ),
+        (
             &["verify", "--landscape", "nowhere.png", "--population", "5"][..],
             "nowhere.png",
         ),

@@ -99,6 +99,27 @@ fn shape_of(genes: usize, head: usize) -> Result<Shape, CliError> {
     })
 }
 
+/// Checks a `--population` against the limits a run config has, before anything is
+/// allocated.
+fn check_population(population: usize, shape: Shape) -> Result<(), CliError> {
+    use crate::run::config::{MAX_POPULATION, MAX_TOTAL_ALLELES};
+    let usage = |message: String| CliError { message, code: 2 };
+    if population == 0 || population > MAX_POPULATION {
+        return Err(usage(format!(
+            "--population {population} is out of range: it must be 1 to {MAX_POPULATION}"
+        )));
+    }
+    let total = population as u64 * shape.len() as u64;
+    if total > MAX_TOTAL_ALLELES {
+        return Err(usage(format!(
+            "--population {population} of {} genes × {} alleles is {total} alleles, beyond the limit of {MAX_TOTAL_ALLELES}",
+            shape.genes(),
+            shape.gene_len()
+        )));
+    }
+    Ok(())
+}
+
 fn result_json(r: &DroneResult) -> Value {
     json!({
         "x": r.x, "y": r.y, "z": r.z, "heading": r.heading, "velocity": r.velocity,
@@ -154,6 +175,7 @@ fn open_wgpu(kind: BackendKind) -> Result<GpuEvaluator, CliError> {
 /// Runs `verify`.
 pub fn verify(args: &VerifyArgs) -> Result<(), CliError> {
     let shape = shape_of(args.genes, args.head)?;
+    check_population(args.population, shape)?;
     let cfg = ScenarioConfig {
         landscape: args.landscape.clone(),
         physical_constraints: Some(args.constraints == OnOff::On),
@@ -336,12 +358,7 @@ fn si(x: f64) -> String {
 /// Runs `bench`.
 pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let shape = shape_of(args.genes, args.head)?;
-    if args.population == 0 {
-        return Err(CliError {
-            message: "--population must be at least 1".into(),
-            code: 2,
-        });
-    }
+    check_population(args.population, shape)?;
     let world = World::build(&ScenarioConfig::default(), true, Weights::default())?;
     let population = random_population(shape, args.population, args.seed);
     let orf_sums: Vec<u64> = population
