@@ -110,37 +110,34 @@ fn lymphocytes_fly_through_terrain_and_end_at_the_domain_edge() {
     );
 }
 
-fn function_run(landscape: &str, seed: u64, generations: u64) -> immunooptidrone::run::RunState {
+/// A clonal run on a function landscape; returns the run and the landscape's value (and
+/// the point) where its best-ever lymphocyte ended.
+fn function_run(
+    landscape: &str,
+    seed: u64,
+    generations: u64,
+    population: usize,
+) -> (immunooptidrone::run::RunState, f64, (f64, f64)) {
     let mut cfg = RunConfig {
         algorithm: AlgorithmKind::Clonal,
         generations,
+        population,
         seed,
         ..RunConfig::default()
     };
     cfg.scenario.landscape = landscape.into();
-    immunooptidrone::run::reproduce::run_one(&cfg, &mut CpuEvaluator::new()).unwrap()
+    let world = World::build(&cfg.scenario, false, cfg.weights().unwrap()).unwrap();
+    let state = immunooptidrone::run::reproduce::run_one(&cfg, &mut CpuEvaluator::new()).unwrap();
+    let r = state.best_ever.eval.result;
+    let (value, point) = (world.value_at(r.x, r.y), world.to_function_coords(r.x, r.y));
+    (state, value, point)
 }
 
 #[test]
 fn clonal_selection_finds_himmelblaus_minimum() {
     // Stated error: within 0.05 of Himmelblau's minimum (0) in 60 generations.
-    let state = function_run("himmelblau", 1, 60);
-    let world = World::build(
-        &ScenarioConfig {
-            landscape: "himmelblau".into(),
-            ..ScenarioConfig::default()
-        },
-        false,
-        Weights::default(),
-    )
-    .unwrap();
-    let r = state.best_ever.eval.result;
-    let value = world.value_at(r.x, r.y);
-    assert!(
-        value < 0.05,
-        "value {value} at {:?}",
-        world.to_function_coords(r.x, r.y)
-    );
+    let (state, value, point) = function_run("himmelblau", 1, 60, 30);
+    assert!(value < 0.05, "value {value} at {point:?}");
     // And the history improved on the random start.
     assert!(state.history.last().unwrap().best < state.history[0].best);
 }
@@ -150,24 +147,8 @@ fn clonal_selection_reaches_rastrigins_central_basins() {
     // Stated error: within 1.1 of Rastrigin's minimum (0): the global minimum's basin or
     // one of its four nearest neighbours (value ≈ 0.995), in 200 generations of 60.
     for seed in 1..=3 {
-        let mut cfg = RunConfig {
-            algorithm: AlgorithmKind::Clonal,
-            generations: 200,
-            population: 60,
-            seed,
-            ..RunConfig::default()
-        };
-        cfg.scenario.landscape = "rastrigin".into();
-        let world = World::build(&cfg.scenario, false, cfg.weights().unwrap()).unwrap();
-        let state =
-            immunooptidrone::run::reproduce::run_one(&cfg, &mut CpuEvaluator::new()).unwrap();
-        let r = state.best_ever.eval.result;
-        let value = world.value_at(r.x, r.y);
-        assert!(
-            value < 1.1,
-            "seed {seed}: value {value} at {:?}",
-            world.to_function_coords(r.x, r.y)
-        );
+        let (_, value, point) = function_run("rastrigin", seed, 200, 60);
+        assert!(value < 1.1, "seed {seed}: value {value} at {point:?}");
     }
 }
 
