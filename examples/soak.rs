@@ -87,10 +87,10 @@ fn main() {
     let started = Instant::now();
     let mut observe = |s: &RunState| -> Result<(), RunError> {
         let r = s.history.last().unwrap();
-        let mut ids: Vec<u64> = s.population.members.iter().map(|m| m.id).collect();
+        let mut ids: Vec<u64> = s.population.ids.clone();
         ids.sort_unstable();
         ids.dedup();
-        if ids.len() != s.population.members.len() {
+        if ids.len() != s.population.len() {
             failures.push(format!("generation {}: repeated ids", s.generation));
         }
         if ids.last().is_some_and(|&m| m >= s.population.next_id) {
@@ -99,7 +99,7 @@ fn main() {
                 s.generation
             ));
         }
-        let n = s.population.members.len();
+        let n = s.population.len();
         let ok = match algorithm {
             AlgorithmKind::Gep => n == cfg.population,
             AlgorithmKind::Clonal => n >= cfg.population && n <= 2 * cfg.population,

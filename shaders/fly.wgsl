@@ -4,8 +4,8 @@
 //! names with the same loop shape. Both interpret genes compiled by `genome::program`:
 //! every value has a register (sensors, constants, function results) and each function is
 //! one word naming its four arguments' registers. Where the Rust takes a slice of a
-//! drone's gene, here a gene is named by `base`, the index of its word 0 in the node-major
-//! `programs` binding; word `w` lies at `base + w * n_drones`. A gene is evaluated in two
+//! drone's program, here a program is named by `base`, the index of its word 0 in the
+//! `programs` binding; word `k` lies at `base + k * batch.interleave`. A gene is evaluated in two
 //! passes over its functions (see `docs/model.md`):
 //!
 //! 1. *values*, last function first: the sensor snapshot fills registers 0-11 and the
@@ -17,8 +17,8 @@
 //!    branch and every function on the path from the root to it took the branch the path
 //!    goes through (two precompiled masks checked against the outcomes).
 //!
-//! A gene whose root is a terminal, or which has no action site, does nothing and is
-//! skipped. The sensor registers are filled once per cycle; an action updates the
+//! A gene whose root is a terminal, or which has no action site, does nothing and has no
+//! record. The sensor registers are filled once per cycle; an action updates the
 //! readings it changes.
 //!
 //! One difference from the Rust: `fly` starts from a given state and flies at most
@@ -34,9 +34,9 @@
 /// Most control cycles one dispatch flies (see above); set by the host per pipeline.
 override MAX_CYCLES_PER_DISPATCH: u32 = 4294967295u;
 
-/// Word `w` of the gene whose word 0 is at `base`.
-fn gene_word(base: u32, w: u32) -> u32 {
-    return programs[base + w * batch.n_drones];
+/// Word `k` of the program of the drone whose word 0 is at `base`.
+fn prog_word(base: u32, k: u32) -> u32 {
+    return programs[base + k * batch.interleave];
 }
 
 /// Flies drone `d` from state `start` to the end of its flight, or for at most
@@ -44,8 +44,8 @@ fn gene_word(base: u32, w: u32) -> u32 {
 fn fly(d: u32, start: DroneState) -> DroneResult {
     var s = start;
     var regs: array<i32, MAX_REGS>;
-    let stride = batch.gene_stride;
-    let n_genes = batch.n_genes;
+    let base = programs[d];
+    let n_records = prog_word(base, 0u);
     var left = MAX_CYCLES_PER_DISPATCH;
     while (s.end == END_NONE && left > 0u) {
         let sn = sense_cycle(s);
@@ -55,9 +55,9 @@ fn fly(d: u32, start: DroneState) -> DroneResult {
         for (var i = 0u; i < NUM_SENSORS; i += 1u) {
             regs[i] = sensors[i];
         }
-        for (var g = 0u; g < n_genes; g += 1u) {
-            let base = g * stride * batch.n_drones + d;
-            eval_gene(base, sn, &s, &regs);
+        var at = DRONE_HEADER_WORDS;
+        for (var r = 0u; r < n_records; r += 1u) {
+            at += eval_gene(base, at, sn, &s, &regs);
         }
         step(&s);
         left -= 1u;
@@ -65,35 +65,34 @@ fn fly(d: u32, start: DroneState) -> DroneResult {
     return s;
 }
 
-/// Evaluates one compiled gene against the sensor readings in `regs[0 .. 12]`, performing
-/// its actions on `s` and updating the readings they change.
+/// Evaluates the compiled gene record at word `at` of the program at `base` against the
+/// sensor readings in `regs[0 .. 12]`, performing its actions on `s` and updating the
+/// readings they change. Returns the record's length in words.
 fn eval_gene(
     base: u32,
+    at: u32,
     sn: Senses,
     s: ptr<function, DroneState>,
     regs: ptr<function, array<i32, MAX_REGS>>,
-) {
-    let header = gene_word(base, 0u);
+) -> u32 {
+    let header = prog_word(base, at);
     let n_fn = header & 0xffu;
-    if (n_fn == 0u) {
-        return; // nothing this gene computes is ever used
-    }
     let n_const = (header >> 8u) & 0xffu;
     let n_sites = (header >> 16u) & 0xffu;
-    let head = header >> 24u;
-    let first_mask = GENE_HEADER_WORDS + head;
-    let first_const = GENE_HEADER_WORDS + 3u * head;
-    let first_site = GENE_HEADER_WORDS + 6u * head + 1u;
+    let wide = n_fn > 16u;
+    let first_mask = at + 1u + n_fn;
+    let first_const = first_mask + select(n_fn, 2u * n_fn, wide);
+    let first_site = first_const + n_const;
     let results = REG_CONSTANTS + n_const;
     for (var i = 0u; i < n_const; i += 1u) {
-        (*regs)[REG_CONSTANTS + i] = bitcast<i32>(gene_word(base, first_const + i));
+        (*regs)[REG_CONSTANTS + i] = bitcast<i32>(prog_word(base, first_const + i));
     }
     // Pass 1: values, last function first (arguments have higher numbers).
     var cond = 0u;
     var j = n_fn;
     while (j > 0u) {
         j -= 1u;
-        let w = gene_word(base, GENE_HEADER_WORDS + j);
+        let w = prog_word(base, at + 1u + j);
         let truth = (*regs)[w & 0xffu] <= (*regs)[(w >> 8u) & 0xffu];
         let taken = (w >> (24u - 8u * u32(truth))) & 0xffu;
         (*regs)[results + j] = (*regs)[taken];
@@ -102,17 +101,28 @@ fn eval_gene(
     // Pass 2: actions, in K-expression order. A site fires when every function on the
     // path to it took the branch the path goes through.
     for (var i = 0u; i < n_sites; i += 1u) {
-        let site = gene_word(base, first_site + i);
-        let op = site & 0xffu;
-        let f = (site >> 8u) & 0xffu;
-        let want = (site >> 16u) & 1u;
-        let need_true = gene_word(base, first_mask + 2u * f) | (want << f);
-        let need_false = gene_word(base, first_mask + 2u * f + 1u) | ((want ^ 1u) << f);
+        let site = (prog_word(base, first_site + i / 2u) >> (16u * (i & 1u))) & 0xffffu;
+        let op = site & 0x1fu;
+        let f = (site >> 5u) & 0x1fu;
+        let want = (site >> 10u) & 1u;
+        var t: u32;
+        var fm: u32;
+        if (wide) {
+            t = prog_word(base, first_mask + 2u * f);
+            fm = prog_word(base, first_mask + 2u * f + 1u);
+        } else {
+            let m = prog_word(base, first_mask + f);
+            t = m & 0xffffu;
+            fm = m >> 16u;
+        }
+        let need_true = t | (want << f);
+        let need_false = fm | ((want ^ 1u) << f);
         if ((need_true & ~cond) == 0u && (need_false & cond) == 0u) {
             act(sn, s, op, want == 1u);
             reread_after(op, *s, sn, regs);
         }
     }
+    return first_site - at + (n_sites + 1u) / 2u;
 }
 
 /// The entry point: drone `(wg.y * groups_x + wg.x) * WORKGROUP_SIZE + local_index` of a

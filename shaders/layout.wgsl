@@ -31,11 +31,14 @@ const OP_G: u32 = 14u;
 /// Opcodes at or above this are functions.
 const OP_FIRST_FUNCTION: u32 = 13u;
 
-/// Words of a compiled gene's header (see `genome::program`).
-const GENE_HEADER_WORDS: u32 = 2u;
+/// Words of a compiled drone program before its first gene record: the record count (see
+/// `genome::program`).
+const DRONE_HEADER_WORDS: u32 = 1u;
 /// The register of a compiled gene's first constant: the sensors come first.
 const REG_CONSTANTS: u32 = NUM_SENSORS;
-/// Size of the register file: every register number is one byte.
+/// Size of the register file: every register number is one byte. The host builds each
+/// pipeline with this line rewritten to the population's own count
+/// (`genome::program::registers`: 12 + 4h + 1, rounded up to a multiple of 4).
 const MAX_REGS: u32 = 144u;
 
 /// Longest head supported.
@@ -134,7 +137,7 @@ struct FlightParams {
 struct BatchParams {
     n_drones: u32,
     n_genes: u32,
-    gene_stride: u32,
+    interleave: u32,
     groups_x: u32,
 }
 
@@ -162,9 +165,9 @@ struct DroneResult {
 @group(0) @binding(2) var<storage, read> tables: array<i32>;
 /// The heightmap in millimetres, texel (ix, iy) = sample `iy * grid_w + ix`.
 @group(0) @binding(3) var heights: texture_2d<i32>;
-/// The compiled genes (`genome::program`), node-major: word w of gene g of drone d at
-/// `(g * stride + w) * n_drones + d`, where a gene's stride is `batch.gene_stride` words
-/// (`genome::program::gene_stride`: 2 + 8h + 1 for heads of h).
+/// The compiled programs (`genome::program`): first one word per drone, the index of the
+/// drone's word 0 here; then the programs, interleaved in groups of `batch.interleave`
+/// drones: word k of drone d at `programs[d] + k * batch.interleave`.
 @group(0) @binding(4) var<storage, read> programs: array<u32>;
 /// One state per drone: cleared before a batch, the final state after it.
 @group(0) @binding(5) var<storage, read_write> results: array<DroneResult>;

@@ -53,13 +53,16 @@ pub const OP_G: u32 = 14;
 /// Opcodes at or above this are functions.
 pub const OP_FIRST_FUNCTION: u32 = 13;
 
-/// Words of a compiled gene's header (see `genome::program`).
-pub const GENE_HEADER_WORDS: u32 = 2;
+/// Words of a compiled drone program before its first gene record: the record count (see
+/// `genome::program`).
+pub const DRONE_HEADER_WORDS: u32 = 1;
 /// The register of a compiled gene's first constant: the sensors come first.
 pub const REG_CONSTANTS: u32 = NUM_SENSORS;
 /// Registers a compiled gene may use: 12 sensors, up to 3h + 1 constants and up to h
-/// function results, 141 for h = [`MAX_HEAD`], rounded up to a multiple of 4. (The CPU
-/// evaluator's own file has 256, so that any byte indexes it without a bounds check.)
+/// function results, 141 for h = [`MAX_HEAD`], rounded up to a multiple of 4. The shader
+/// is built with the population's own count (`genome::program::registers`); this is the
+/// most. (The CPU evaluator's own file has 256, so that any byte indexes it without a
+/// bounds check.)
 pub const MAX_REGS: u32 = 144;
 /// Longest head supported; a gene's functions are counted in one 32-bit mask.
 pub const MAX_HEAD: u32 = 32;
@@ -212,8 +215,9 @@ pub struct BatchParams {
     pub n_drones: u32,
     /// Genes per chromosome.
     pub n_genes: u32,
-    /// Words per compiled gene (`genome::program::gene_stride`): the stride between genes.
-    pub gene_stride: u32,
+    /// Drones whose programs are interleaved word by word: word k of a drone's program lies
+    /// `k · interleave` words after its word 0 (1: programs end to end).
+    pub interleave: u32,
     /// Workgroups along x of a 2-D dispatch (drone index = (y · groups_x + x) · size + local).
     pub groups_x: u32,
 }

@@ -27,9 +27,9 @@ fn bookkeeping(rule: PopulationRule) {
     let mut alg = Clonal::new(config.clone(), Alphabet::default(), 30);
     let mut pop = alg.init(&mut ctx).unwrap();
     for g in 1..=12 {
-        let before: HashSet<u64> = pop.members.iter().map(|m| m.id).collect();
-        assert_eq!(before.len(), pop.members.len(), "ids are unique");
-        let size = pop.members.len();
+        let before: HashSet<u64> = pop.ids.iter().copied().collect();
+        assert_eq!(before.len(), pop.len(), "ids are unique");
+        let size = pop.len();
         let (best_before, best_fitness) = (pop.best().id, pop.best().eval.fitness);
         alg.step(g, &mut pop, &mut ctx).unwrap();
         assert!(pop.best().eval.fitness <= best_fitness);
@@ -57,7 +57,7 @@ fn bookkeeping(rule: PopulationRule) {
         want.sort_unstable();
         assert_eq!(ends, want);
         // The new population is the kept plus the new random lymphocytes.
-        let after: HashSet<u64> = pop.members.iter().map(|m| m.id).collect();
+        let after: HashSet<u64> = pop.ids.iter().copied().collect();
         let expect: HashSet<u64> = b.kept.iter().chain(&b.added).copied().collect();
         assert_eq!(after, expect);
         assert_eq!(b.added.len(), b.replaced.len());
@@ -67,9 +67,9 @@ fn bookkeeping(rule: PopulationRule) {
             .all(|id| !before.contains(id) && !b.clones.contains(id)));
         // The size rule.
         match rule {
-            PopulationRule::Fixed => assert_eq!(pop.members.len(), 30),
+            PopulationRule::Fixed => assert_eq!(pop.len(), 30),
             PopulationRule::Fluctuating => {
-                assert_eq!(pop.members.len(), (30 + b.matured).min(60));
+                assert_eq!(pop.len(), (30 + b.matured).min(60));
             }
         }
         // Keeping the best never loses the best lymphocyte.

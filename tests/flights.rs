@@ -5,7 +5,7 @@
 use immunooptidrone::eval::cpu::{eval_gene, trace};
 use immunooptidrone::eval::{CpuEvaluator, Evaluator};
 use immunooptidrone::genome::kexpr::{parse_alleles, parse_chromosome};
-use immunooptidrone::genome::program::{compile_gene, gene_stride};
+use immunooptidrone::genome::program::compile_gene;
 use immunooptidrone::layout::*;
 use immunooptidrone::world::drone::{read_sensors, start_drone, Senses};
 use immunooptidrone::world::{Goal, ScenarioConfig, Weights, World};
@@ -160,8 +160,8 @@ fn figure_3_gene_acts_as_the_paper_describes() {
     // value h returned by that branch (equal, so true) and executes I(e, k, c, c), whose
     // false branch c has no action. G(i, …) is not executed.
     let alleles = parse_alleles("IhIIG(25.1)jhhekccixhcifkcfab").unwrap();
-    let mut gene = vec![0u32; gene_stride(6)];
-    compile_gene(&alleles, 6, &mut gene);
+    let mut gene = Vec::new();
+    assert_eq!(compile_gene(&alleles, &mut gene), (17, true));
     let mut regs = [0i32; immunooptidrone::eval::cpu::REG_FILE];
     for (dist, want_heading) in [(40_000, 90), (25_100, 90), (20_000, 0)] {
         let sn = Senses {
@@ -172,7 +172,7 @@ fn figure_3_gene_acts_as_the_paper_describes() {
         };
         let mut s = start_drone(p);
         regs[..12].copy_from_slice(&read_sensors(&s, &sn));
-        eval_gene(p, &gene, &sn, &mut s, &mut regs);
+        assert_eq!(eval_gene(p, &gene, &sn, &mut s, &mut regs), gene.len());
         // The readings stay those of the new state.
         assert_eq!(&regs[..12], &read_sensors(&s, &sn));
         assert_eq!(s.heading, want_heading, "movement {dist} mm away");

@@ -9,36 +9,44 @@ mod common;
 use common::{crosscheck, fixture_map, population, scenario, shape, world};
 use immunooptidrone::eval::gpu::GpuLimits;
 use immunooptidrone::eval::Evaluator;
-use immunooptidrone::genome::program::gene_stride;
-use immunooptidrone::genome::Shape;
 use immunooptidrone::layout::WORKGROUP_SIZE;
 
-/// Bytes of one drone's compiled genes.
-fn bytes(s: Shape) -> u64 {
-    (s.genes() * gene_stride(s.head()) * 4) as u64
+/// Checks that the chunks flown since `before` were many enough for `bytes` of programs
+/// within `limit` bytes each, and returns how many there were.
+fn chunks_within(
+    gpu: &immunooptidrone::eval::gpu::GpuEvaluator,
+    before: (u64, u64),
+    limit: u64,
+) -> u64 {
+    let (chunks, bytes) = (
+        gpu.dispatch_counts().0 - before.0,
+        gpu.uploaded_bytes() - before.1,
+    );
+    assert!(
+        chunks >= bytes.div_ceil(limit),
+        "{chunks} chunks for {bytes} bytes"
+    );
+    chunks
 }
 
 #[test]
 fn a_small_binding_limit_splits_the_batch_into_chunks() {
-    let s = shape(20, 6); // 20 genes of 51 words: 4080 bytes a drone
-    assert_eq!(bytes(s), 4080);
+    let s = shape(20, 6);
     let Some(mut gpu) = common::software_with_limits(GpuLimits {
         max_binding_bytes: Some(48_000),
         max_groups_per_dim: None,
     }) else {
         return;
     };
-    assert_eq!(gpu.chunk_len(s).unwrap(), 11);
+    // The results (40 bytes a drone) allow 1200 drones; the programs far fewer.
+    assert_eq!(gpu.chunk_len(s).unwrap(), 1200);
     let sar = world(&scenario("sar"), true);
     crosscheck(&mut gpu, &sar, &population(s, 500, 21));
-    let (chunks, two_d) = gpu.dispatch_counts();
-    assert_eq!(chunks, 500_u64.div_ceil(11));
-    assert_eq!(two_d, 0);
-    // One gene with a head of 1 compiles to 11 words, 44 bytes.
-    let tiny = shape(1, 1);
-    assert_eq!(bytes(tiny), 44);
-    assert_eq!(gpu.chunk_len(tiny).unwrap(), 48_000 / 44);
-    crosscheck(&mut gpu, &sar, &population(tiny, 3000, 22));
+    assert!(chunks_within(&gpu, (0, 0), 48_000) > 1);
+    assert_eq!(gpu.dispatch_counts().1, 0);
+    let before = (gpu.dispatch_counts().0, gpu.uploaded_bytes());
+    crosscheck(&mut gpu, &sar, &population(shape(1, 1), 3000, 22));
+    chunks_within(&gpu, before, 48_000);
 }
 
 #[test]
@@ -66,18 +74,19 @@ fn few_groups_per_dimension_dispatch_in_two_dimensions() {
 
 #[test]
 fn both_limits_at_once() {
-    let s = shape(20, 5); // 20 genes of 23 words: 1840 bytes a drone
+    let s = shape(20, 5);
     let Some(mut gpu) = common::software_with_limits(GpuLimits {
-        max_binding_bytes: Some(bytes(s) * 200),
+        max_binding_bytes: Some(200_000),
         max_groups_per_dim: Some(2),
     }) else {
         return;
     };
-    // The binding allows 200 drones, the groups 2 × 2 × 64 = 256: 200 (4 groups, 2-D).
-    assert_eq!(gpu.chunk_len(s).unwrap(), 200);
+    // The groups allow 2 × 2 × 64 = 256 drones a chunk; the binding about 200 of these.
+    assert_eq!(gpu.chunk_len(s).unwrap(), 256);
     let w = world(&scenario(&fixture_map("hills8.png")), true);
     crosscheck(&mut gpu, &w, &population(s, 1000, 41));
-    assert_eq!(gpu.dispatch_counts(), (5, 5));
+    let chunks = chunks_within(&gpu, (0, 0), 200_000);
+    assert!(chunks >= 4, "{chunks}");
 }
 
 #[test]
@@ -128,7 +137,7 @@ fn an_empty_batch_and_a_mixed_batch() {
 #[test]
 fn a_binding_too_small_for_one_chromosome_is_an_error() {
     let Some(mut gpu) = common::software_with_limits(GpuLimits {
-        max_binding_bytes: Some(1000),
+        max_binding_bytes: Some(400),
         max_groups_per_dim: None,
     }) else {
         return;
@@ -139,5 +148,5 @@ fn a_binding_too_small_for_one_chromosome_is_an_error() {
         .fly(&sar, s, &population(s, 2, 71))
         .unwrap_err()
         .to_string();
-    assert!(e.contains("4080 bytes"), "{e}");
+    assert!(e.contains("more than the 400 bytes"), "{e}");
 }

@@ -135,7 +135,7 @@ fn every_constant_matches_layout_rs() {
         OP_I,
         OP_G,
         OP_FIRST_FUNCTION,
-        GENE_HEADER_WORDS,
+        DRONE_HEADER_WORDS,
         REG_CONSTANTS,
         MAX_REGS,
         MAX_HEAD,
@@ -243,7 +243,7 @@ fn every_struct_matches_layout_rs() {
         fields!(BatchParams {
             n_drones,
             n_genes,
-            gene_stride,
+            interleave,
             groups_x,
         }),
         fields!(DroneResult {

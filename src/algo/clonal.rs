@@ -31,11 +31,13 @@
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
+use rayon::prelude::*;
+
 use super::operators::{self, Alphabet, Recombination};
 use super::rng::Op;
-use super::{initial_population, random_members, Algorithm, Context, Member, Population};
-use crate::eval::EvalError;
-use crate::genome::Chromosome;
+use super::{initial_population, Algorithm, Context, Population};
+use crate::eval::{EvalError, Evaluation};
+use crate::genome::store::{Genomes, Origin, SEGMENT};
 
 /// Most clones one generation may make.
 pub const MAX_CLONES_PER_GENERATION: u64 = 10_000_000;
@@ -198,6 +200,55 @@ pub struct Clonal {
     pub p_size: usize,
     /// What the last step did.
     pub last: Bookkeeping,
+    /// Stores reused from generation to generation: clones, new lymphocytes, the next
+    /// population.
+    spare: Option<[Genomes; 3]>,
+}
+
+/// One piece of cloning work: one clone, or two sibling clones that recombine.
+#[derive(Clone, Copy, Debug)]
+struct Unit {
+    /// Index of the parent among the selected.
+    parent: u32,
+    /// The first clone's index among all clones.
+    first: u64,
+    /// 1 or 2.
+    count: u8,
+}
+
+/// The units of cloning work for broods of `counts` clones, and segments of at most
+/// [`SEGMENT`] clones made of whole units: (units, clones per segment, first unit of
+/// each segment).
+fn units(counts: &[usize]) -> (Vec<Unit>, Vec<usize>, Vec<usize>) {
+    let mut units = Vec::new();
+    let mut clone = 0u64;
+    for (s, &k) in counts.iter().enumerate() {
+        for p in (0..k).step_by(2) {
+            let count = (k - p).min(2) as u8;
+            units.push(Unit {
+                parent: s as u32,
+                first: clone,
+                count,
+            });
+            clone += u64::from(count);
+        }
+    }
+    let (mut lens, mut firsts) = (Vec::new(), Vec::new());
+    let mut cur = 0;
+    for (i, u) in units.iter().enumerate() {
+        if cur == 0 {
+            firsts.push(i);
+        }
+        cur += usize::from(u.count);
+        if cur >= SEGMENT - 1 {
+            lens.push(cur);
+            cur = 0;
+        }
+    }
+    if cur > 0 {
+        lens.push(cur);
+    }
+    (units, lens, firsts)
 }
 
 impl Clonal {
@@ -208,60 +259,127 @@ impl Clonal {
             alphabet,
             p_size,
             last: Bookkeeping::default(),
+            spare: None,
         }
     }
 
-    /// The clones of the selected lymphocytes, hypermutated, as `(parent index in
-    /// `selected`, chromosome)`. The clones will get the ids `first_id, first_id + 1, …`
-    /// in order, and each clone's random streams are keyed by its id.
+    /// How many clones each of `selected` lymphocytes gets.
+    pub fn clone_counts(&self, selected: usize) -> Vec<usize> {
+        let k = self.config.num_clones(self.p_size);
+        match self.config.clones {
+            CloneCount::PerSelected => vec![k; selected],
+            CloneCount::Total => (0..selected)
+                .map(|i| k / selected + usize::from(i < k % selected))
+                .collect(),
+        }
+    }
+
+    /// The clones of the selected lymphocytes (indices into `pop`), hypermutated, into
+    /// `out`, brood after brood. Clone `c` will get the id `first_id + c`; it is mutated
+    /// and then transposed from stream ([`Op::Hypermutate`], its id), and sibling clones
+    /// `2i`, `2i + 1` of a brood recombine from stream ([`Op::Recombine`], the first's
+    /// id). In parallel over segments of whole pairs. Returns each clone's parent index.
     pub fn hypermutate(
         &self,
         generation: u64,
-        selected: &[&Member],
+        pop: &Population,
+        selected: &[usize],
         first_id: u64,
         ctx: &Context<'_>,
-    ) -> Vec<(usize, Chromosome)> {
-        let k = self.config.num_clones(self.p_size);
-        // How many clones each selected lymphocyte gets.
-        let counts: Vec<usize> = match self.config.clones {
-            CloneCount::PerSelected => vec![k; selected.len()],
-            CloneCount::Total => (0..selected.len())
-                .map(|i| k / selected.len() + usize::from(i < k % selected.len()))
-                .collect(),
-        };
-        let mut out = Vec::new();
-        for (s, (parent, &count)) in selected.iter().zip(&counts).enumerate() {
-            let rate = self.config.mutation_rate(parent.eval.fitness);
-            let mut brood: Vec<Chromosome> =
-                (0..count).map(|_| parent.chromosome.clone()).collect();
-            let base = first_id + out.len() as u64;
-            let key = |c: usize| base + c as u64;
-            for (c, clone) in brood.iter_mut().enumerate() {
-                let mut rng = ctx.streams.rng(generation, key(c), Op::Hypermutate);
-                operators::mutate(clone, rate, &self.alphabet, &mut rng);
-            }
-            for pair in 0..count / 2 {
-                let mut rng = ctx.streams.rng(generation, key(2 * pair), Op::Recombine);
-                if rng.random_bool(rate) {
-                    let (a, b) = brood.split_at_mut(2 * pair + 1);
-                    operators::recombine(
-                        &mut a[2 * pair],
-                        &mut b[0],
-                        Recombination::OnePoint,
-                        &mut rng,
+        out: &mut Genomes,
+    ) -> Vec<usize> {
+        let counts = self.clone_counts(selected.len());
+        let (units, lens, firsts) = units(&counts);
+        let shape = pop.genomes.shape();
+        let (n, genes) = (shape.gene_len(), shape.genes());
+        let streams = ctx.streams;
+        let source = &pop.genomes;
+        let cfg = &self.config;
+        out.rebuild(&lens, |k, _, w| {
+            let mut base = Vec::with_capacity(shape.len());
+            let mut last_parent = usize::MAX;
+            let mut kids = [
+                Vec::with_capacity(shape.len()),
+                Vec::with_capacity(shape.len()),
+            ];
+            let mut origins = [vec![Origin::CHANGED; genes], vec![Origin::CHANGED; genes]];
+            let end = firsts.get(k + 1).copied().unwrap_or(units.len());
+            for u in &units[firsts[k]..end] {
+                let p = selected[u.parent as usize];
+                if p != last_parent {
+                    source.decode(p, &mut base);
+                    last_parent = p;
+                }
+                let rate = cfg.mutation_rate(pop.evals[p].fitness);
+                let count = usize::from(u.count);
+                let mut rngs = [0, 1]
+                    .map(|c| streams.rng(generation, first_id + u.first + c, Op::Hypermutate));
+                for c in 0..count {
+                    kids[c].clear();
+                    kids[c].extend_from_slice(&base);
+                    let o = &mut origins[c];
+                    for (g, x) in o.iter_mut().enumerate() {
+                        *x = Origin::of(p, g);
+                    }
+                    operators::mutate_alleles(
+                        &mut kids[c],
+                        shape,
+                        rate,
+                        &self.alphabet,
+                        &mut rngs[c],
+                        |i| o[i / n] = Origin::CHANGED,
                     );
                 }
-            }
-            for (c, clone) in brood.iter_mut().enumerate() {
-                let mut rng = ctx.streams.rng(generation, key(c), Op::Transpose);
-                if rng.random_bool(rate) {
-                    operators::transpose_gene(clone, &mut rng);
+                if count == 2 {
+                    let mut rng = streams.rng(generation, first_id + u.first, Op::Recombine);
+                    if rng.random_bool(rate) {
+                        let [a, b] = &mut kids;
+                        let (from, to) =
+                            operators::recombine_alleles(a, b, Recombination::OnePoint, &mut rng);
+                        let [oa, ob] = &mut origins;
+                        for g in 0..genes {
+                            let (s, e) = (g * n, (g + 1) * n);
+                            if from <= s && e <= to {
+                                std::mem::swap(&mut oa[g], &mut ob[g]);
+                            } else if from < e && s < to {
+                                oa[g] = Origin::CHANGED;
+                                ob[g] = Origin::CHANGED;
+                            }
+                        }
+                    }
+                }
+                for c in 0..count {
+                    if rngs[c].random_bool(rate) {
+                        if let Some(g) =
+                            operators::transpose_gene_alleles(&mut kids[c], shape, &mut rngs[c])
+                        {
+                            origins[c][..=g].rotate_right(1);
+                        }
+                    }
+                    w.push(&kids[c], &origins[c], Some(source));
                 }
             }
-            out.extend(brood.into_iter().map(|c| (s, c)));
-        }
-        out
+        });
+        counts
+            .iter()
+            .enumerate()
+            .flat_map(|(s, &k)| std::iter::repeat_n(selected[s], k))
+            .collect()
     }
+}
+
+/// Where a member of the merged set is: the population (0) or the clones (1), and its
+/// index there.
+#[derive(Clone, Copy)]
+struct Entry {
+    fitness: f64,
+    id: u64,
+    clone: bool,
+    index: usize,
+}
+
+fn entry_cmp(a: &Entry, b: &Entry) -> std::cmp::Ordering {
+    a.fitness.total_cmp(&b.fitness).then(a.id.cmp(&b.id))
 }
 
 impl Algorithm for Clonal {
@@ -280,37 +398,47 @@ impl Algorithm for Clonal {
         ctx: &mut Context<'_>,
     ) -> Result<(), EvalError> {
         let cfg = self.config.clone();
+        let shape = pop.genomes.shape();
+        let [mut clones, mut fresh, mut next] = self
+            .spare
+            .take()
+            .filter(|s| s[0].shape() == shape)
+            .unwrap_or_else(|| [0, 1, 2].map(|_| Genomes::new(shape)));
         let mut book = Bookkeeping::default();
         // 1. Select.
-        let ranked: Vec<Member> = pop.ranked().into_iter().cloned().collect();
+        let ranked = pop.ranked();
         let n = (ranked.len() / cfg.portion).max(1);
-        let selected: Vec<&Member> = ranked.iter().take(n).collect();
-        book.cloned = selected.iter().map(|m| m.id).collect();
+        let selected = &ranked[..n];
+        book.cloned = selected.iter().map(|&i| pop.ids[i]).collect();
         // 2–3. Clone and hypermutate, then evaluate.
-        let clones = self.hypermutate(generation, &selected, pop.next_id, ctx);
-        let chromosomes: Vec<Chromosome> = clones.iter().map(|(_, c)| c.clone()).collect();
-        let evals = ctx.evaluate(&chromosomes)?;
-        let mut merged: Vec<Member> = ranked.clone();
-        let mut matured = 0;
-        for ((parent, chromosome), eval) in
-            clones.into_iter().map(|(s, c)| (selected[s], c)).zip(evals)
-        {
-            let id = pop.take_id();
-            book.clones.push(id);
-            matured += usize::from(eval.fitness < parent.eval.fitness);
-            merged.push(Member {
-                id,
-                chromosome,
-                eval,
-            });
-        }
-        // 4. Keep the best.
-        merged.sort_by(|a, b| {
-            a.eval
-                .fitness
-                .total_cmp(&b.eval.fitness)
-                .then(a.id.cmp(&b.id))
-        });
+        let first_id = pop.next_id;
+        let parents = self.hypermutate(generation, pop, selected, first_id, ctx, &mut clones);
+        let clone_evals = ctx.evaluate_genomes(&clones)?;
+        // Ids are handed out only once every evaluation of the step has succeeded, so a
+        // failed step leaves `pop` as it was.
+        book.clones = (0..parents.len() as u64).map(|c| first_id + c).collect();
+        let matured = parents
+            .iter()
+            .zip(&clone_evals)
+            .filter(|(&p, e)| e.fitness < pop.evals[p].fitness)
+            .count();
+        // 4. Keep the best of the population and the clones.
+        let mut merged: Vec<Entry> = ranked
+            .iter()
+            .map(|&i| Entry {
+                fitness: pop.evals[i].fitness,
+                id: pop.ids[i],
+                clone: false,
+                index: i,
+            })
+            .chain(clone_evals.iter().enumerate().map(|(c, e)| Entry {
+                fitness: e.fitness,
+                id: first_id + c as u64,
+                clone: true,
+                index: c,
+            }))
+            .collect();
+        merged.par_sort_unstable_by(entry_cmp);
         let r = cfg.replacements(self.p_size);
         let keep = match cfg.population_rule {
             PopulationRule::Fixed => self.p_size,
@@ -318,17 +446,56 @@ impl Algorithm for Clonal {
         }
         .min(merged.len());
         book.matured = matured;
-        let dropped = merged.split_off(keep);
-        book.dropped = dropped.iter().map(|m| m.id).collect();
+        book.dropped = merged[keep..].iter().map(|m| m.id).collect();
         // 5. Replace the worst with new random lymphocytes.
-        let r = r.min(merged.len().saturating_sub(1));
-        let replaced = merged.split_off(merged.len() - r);
-        book.replaced = replaced.iter().map(|m| m.id).collect();
-        let fresh = random_members(ctx, &self.alphabet, generation, r, pop)?;
-        book.kept = merged.iter().map(|m| m.id).collect();
-        book.added = fresh.iter().map(|m| m.id).collect();
-        merged.extend(fresh);
-        pop.members = merged;
+        let r = r.min(keep.saturating_sub(1));
+        let kept = keep - r;
+        book.replaced = merged[kept..keep].iter().map(|m| m.id).collect();
+        book.kept = merged[..kept].iter().map(|m| m.id).collect();
+        let fresh_first = first_id + parents.len() as u64;
+        super::random_genomes(
+            ctx.streams,
+            &self.alphabet,
+            generation,
+            fresh_first,
+            r,
+            &mut fresh,
+        );
+        let fresh_evals = ctx.evaluate_genomes(&fresh)?;
+        book.added = (0..r as u64).map(|i| fresh_first + i).collect();
+
+        let merged = &merged[..kept];
+        {
+            let (old, cl, fr) = (&pop.genomes, &clones, &fresh);
+            next.rebuild(&Genomes::segment_lens(kept + r), |_, first, w| {
+                let len = (kept + r - first).min(SEGMENT);
+                for d in first..first + len {
+                    match merged.get(d) {
+                        Some(m) if m.clone => w.copy(cl, m.index),
+                        Some(m) => w.copy(old, m.index),
+                        None => w.copy(fr, d - kept),
+                    }
+                }
+            });
+        }
+        let mut ids: Vec<u64> = merged.iter().map(|m| m.id).collect();
+        ids.extend(&book.added);
+        let mut evals: Vec<Evaluation> = merged
+            .iter()
+            .map(|m| {
+                if m.clone {
+                    clone_evals[m.index]
+                } else {
+                    pop.evals[m.index]
+                }
+            })
+            .collect();
+        evals.extend(fresh_evals);
+        pop.next_id = fresh_first + r as u64;
+        std::mem::swap(&mut pop.genomes, &mut next);
+        pop.ids = ids;
+        pop.evals = evals;
+        self.spare = Some([clones, fresh, next]);
         self.last = book;
         Ok(())
     }

@@ -13,17 +13,15 @@
 //! 4. Elitism (Ferreira's canonical GEP, on by default): if the generation's best
 //!    individual did not survive, it replaces the new generation's worst.
 
-use std::collections::HashSet;
-
 use rand::RngExt;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::operators::{self, Alphabet, Recombination, Transposition};
-use super::rng::Op;
-use super::selection::roulette;
-use super::{initial_population, Algorithm, Context, Member, Population};
-use crate::eval::EvalError;
-use crate::genome::Chromosome;
+use super::rng::{Op, Rng};
+use super::{initial_population, Algorithm, Context, Population};
+use crate::eval::{EvalError, Evaluation};
+use crate::genome::store::{Genomes, Origin, SEGMENT};
 
 /// GEP's settings: the paper's tuple P less nGenes and hLength, which are the shape's.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -89,47 +87,137 @@ pub struct Gep {
     pub alphabet: Alphabet,
     /// Drones per generation.
     pub population: usize,
+    /// The children's store, reused from generation to generation.
+    children: Option<Genomes>,
+}
+
+/// Draws one index from the wheel whose cumulative weights are `cumulative`.
+fn spin(cumulative: &[f64], rng: &mut Rng) -> usize {
+    let total = *cumulative.last().expect("a population is never empty");
+    let r = rng.random::<f64>() * total;
+    cumulative
+        .partition_point(|&c| c <= r)
+        .min(cumulative.len() - 1)
+}
+
+/// Marks the genes that recombination over `from .. to` changed: a gene wholly inside
+/// the range now holds the other parent's gene (origins exchanged), a gene the range cuts
+/// through must be compiled.
+fn recombined_origins(oa: &mut [Origin], ob: &mut [Origin], n: usize, from: usize, to: usize) {
+    for g in 0..oa.len() {
+        let (s, e) = (g * n, (g + 1) * n);
+        if from <= s && e <= to {
+            std::mem::swap(&mut oa[g], &mut ob[g]);
+        } else if from < e && s < to {
+            oa[g] = Origin::CHANGED;
+            ob[g] = Origin::CHANGED;
+        }
+    }
 }
 
 impl Gep {
-    /// The children of every family, before evaluation: recombined, mutated, transposed.
+    /// GEP with these settings and `population` drones.
+    pub fn new(config: GepConfig, alphabet: Alphabet, population: usize) -> Gep {
+        Gep {
+            config,
+            alphabet,
+            population,
+            children: None,
+        }
+    }
+
+    /// The parents of generation `generation`: `n` spins of the wheel over `pop`, spin
+    /// `i` from stream ([`Op::Select`], `i`); consecutive spins form families.
+    pub fn parents(&self, generation: u64, pop: &Population, ctx: &Context<'_>) -> Vec<usize> {
+        let mut cumulative = Vec::with_capacity(pop.len());
+        let mut total = 0.0;
+        for e in &pop.evals {
+            total += 1.0 / (1.0 + e.fitness.max(0.0));
+            cumulative.push(total);
+        }
+        let streams = ctx.streams;
+        (0..pop.len() as u64)
+            .into_par_iter()
+            .map(|i| spin(&cumulative, &mut streams.rng(generation, i, Op::Select)))
+            .collect()
+    }
+
+    /// The children of every family, before evaluation, into `out`: copied from the
+    /// parents, recombined (stream ([`Op::Recombine`], family)), then each child mutated
+    /// and transposed (stream ([`Op::Mutate`], child)). In parallel over segments of whole
+    /// families; genes the operators left alone keep their parent's compiled record.
     pub fn breed(
         &self,
         generation: u64,
         pop: &Population,
         parents: &[usize],
         ctx: &Context<'_>,
-    ) -> Vec<Chromosome> {
+        out: &mut Genomes,
+    ) {
         let cfg = &self.config;
-        let mut children = Vec::with_capacity(parents.len());
-        for (f, family) in parents.chunks(2).enumerate() {
-            let mut kids: Vec<Chromosome> = family
-                .iter()
-                .map(|&i| pop.members[i].chromosome.clone())
-                .collect();
-            if let [a, b] = kids.as_mut_slice() {
-                let mut rng = ctx.streams.rng(generation, f as u64, Op::Recombine);
-                if rng.random_bool(cfg.recombination_rate) {
-                    operators::recombine(a, b, cfg.recombination, &mut rng);
+        let shape = pop.genomes.shape();
+        let (n, genes) = (shape.gene_len(), shape.genes());
+        let streams = ctx.streams;
+        let source = &pop.genomes;
+        out.rebuild(&Genomes::segment_lens(parents.len()), |_, first, w| {
+            let len = (parents.len() - first).min(SEGMENT);
+            let mut kids = [
+                Vec::with_capacity(shape.len()),
+                Vec::with_capacity(shape.len()),
+            ];
+            let mut origins = [vec![Origin::CHANGED; genes], vec![Origin::CHANGED; genes]];
+            for fam in parents[first..first + len].chunks(2) {
+                let f = (first / 2 + (w.len() / 2)) as u64;
+                for (c, &p) in fam.iter().enumerate() {
+                    source.decode(p, &mut kids[c]);
+                    for (g, o) in origins[c].iter_mut().enumerate() {
+                        *o = Origin::of(p, g);
+                    }
+                }
+                if fam.len() == 2 {
+                    let mut rng = streams.rng(generation, f, Op::Recombine);
+                    if rng.random_bool(cfg.recombination_rate) {
+                        let [a, b] = &mut kids;
+                        let (from, to) =
+                            operators::recombine_alleles(a, b, cfg.recombination, &mut rng);
+                        let [oa, ob] = &mut origins;
+                        recombined_origins(oa, ob, n, from, to);
+                    }
+                }
+                for c in 0..fam.len() {
+                    let (kid, o) = (&mut kids[c], &mut origins[c]);
+                    let mut rng = streams.rng(generation, 2 * f + c as u64, Op::Mutate);
+                    operators::mutate_alleles(
+                        kid,
+                        shape,
+                        cfg.mutation_rate,
+                        &self.alphabet,
+                        &mut rng,
+                        |i| o[i / n] = Origin::CHANGED,
+                    );
+                    if rng.random_bool(cfg.transposition_rate) {
+                        match cfg.transposition {
+                            Transposition::Gene => {
+                                if let Some(g) =
+                                    operators::transpose_gene_alleles(kid, shape, &mut rng)
+                                {
+                                    o[..=g].rotate_right(1);
+                                }
+                            }
+                            Transposition::Root => {
+                                if let Some((g, _, _)) =
+                                    operators::transpose_root_alleles(kid, shape, &mut rng)
+                                {
+                                    o[g] = Origin::CHANGED;
+                                }
+                            }
+                        }
+                    }
+                    w.push(kid, o, Some(source));
                 }
             }
-            for (c, kid) in kids.iter_mut().enumerate() {
-                let who = (2 * f + c) as u64;
-                let mut rng = ctx.streams.rng(generation, who, Op::Mutate);
-                operators::mutate(kid, cfg.mutation_rate, &self.alphabet, &mut rng);
-                let mut rng = ctx.streams.rng(generation, who, Op::Transpose);
-                if rng.random_bool(cfg.transposition_rate) {
-                    operators::transpose(kid, cfg.transposition, &mut rng);
-                }
-            }
-            children.extend(kids);
-        }
-        children
+        });
     }
-}
-
-fn better(a: &Member, b: &Member) -> bool {
-    a.eval.fitness < b.eval.fitness
 }
 
 impl Algorithm for Gep {
@@ -147,62 +235,93 @@ impl Algorithm for Gep {
         pop: &mut Population,
         ctx: &mut Context<'_>,
     ) -> Result<(), EvalError> {
-        let n = pop.members.len();
-        let fitness: Vec<f64> = pop.members.iter().map(|m| m.eval.fitness).collect();
-        let parents = roulette(&fitness, n, &mut ctx.streams.rng(generation, 0, Op::Select));
-        let children = self.breed(generation, pop, &parents, ctx);
-        let evals = ctx.evaluate(&children)?;
-        let mut kids: Vec<Member> = Vec::with_capacity(n);
-        for (chromosome, eval) in children.into_iter().zip(evals) {
-            kids.push(Member {
-                id: pop.take_id(),
-                chromosome,
-                eval,
+        let n = pop.len();
+        let shape = pop.genomes.shape();
+        let parents = self.parents(generation, pop, ctx);
+        let mut kids = self
+            .children
+            .take()
+            .filter(|k| k.shape() == shape)
+            .unwrap_or_else(|| Genomes::new(shape));
+        self.breed(generation, pop, &parents, ctx, &mut kids);
+        let kid_evals = ctx.evaluate_genomes(&kids)?;
+        let first_kid = pop.take_ids(n);
+
+        // Parent-offspring competition, family by family: the strong parent (a copy, with
+        // a new id if it already survived in an earlier family) then the best child.
+        let better = |a: &Evaluation, b: &Evaluation| a.fitness < b.fitness;
+        let mut used = vec![false; n];
+        let mut ids = Vec::with_capacity(n);
+        let mut evals = Vec::with_capacity(n);
+        // Per family: the strong parent (if two) and the best child's index.
+        let mut picks: Vec<(Option<usize>, usize)> = Vec::with_capacity(n.div_ceil(2));
+        for (f, family) in parents.chunks(2).enumerate() {
+            let k0 = 2 * f;
+            let best_kid = if family.len() == 2 && better(&kid_evals[k0 + 1], &kid_evals[k0]) {
+                k0 + 1
+            } else {
+                k0
+            };
+            let strong = if let [p, q] = *family {
+                let s = if better(&pop.evals[q], &pop.evals[p]) {
+                    q
+                } else {
+                    p
+                };
+                let id = if used[s] { pop.take_id() } else { pop.ids[s] };
+                used[s] = true;
+                ids.push(id);
+                evals.push(pop.evals[s]);
+                Some(s)
+            } else {
+                None
+            };
+            ids.push(first_kid + best_kid as u64);
+            evals.push(kid_evals[best_kid]);
+            picks.push((strong, best_kid));
+        }
+        debug_assert_eq!(ids.len(), n);
+        {
+            let source = &pop.genomes;
+            let picks = &picks;
+            kids.rewrite(|_, first, w, old| {
+                for &(strong, kid) in &picks[first / 2..(first + old.len()).div_ceil(2)] {
+                    if let Some(s) = strong {
+                        w.copy(source, s);
+                    }
+                    old.copy_to(kid - first, w);
+                }
             });
         }
 
-        let mut next: Vec<Member> = Vec::with_capacity(n);
-        let mut ids = HashSet::new();
-        for (family, brood) in parents.chunks(2).zip(kids.chunks(2)) {
-            let best_kid = brood
-                .iter()
-                .reduce(|a, b| if better(b, a) { b } else { a })
-                .expect("a family has a child");
-            if let [p, q] = family {
-                let (p, q) = (&pop.members[*p], &pop.members[*q]);
-                let mut strong = if better(q, p) { q.clone() } else { p.clone() };
-                if !ids.insert(strong.id) {
-                    strong.id = pop.take_id();
-                    ids.insert(strong.id);
-                }
-                next.push(strong);
-            }
-            ids.insert(best_kid.id);
-            next.push(best_kid.clone());
-        }
-        // Families of two keep two and a lone parent's family keeps its child: n in all.
-        debug_assert_eq!(next.len(), n);
-
+        // Elitism: the generation's best survives, replacing the new worst.
         if self.config.elitism {
-            let elite = pop.best().clone();
-            if !next.iter().any(|m| m.chromosome == elite.chromosome) {
-                let worst = (0..next.len())
+            let elite = pop.best_index();
+            let present = (0..n)
+                .into_par_iter()
+                .any(|d| kids.same(d, &pop.genomes, elite));
+            if !present {
+                let worst = (0..n)
                     .max_by(|&a, &b| {
-                        next[a]
-                            .eval
+                        evals[a]
                             .fitness
-                            .total_cmp(&next[b].eval.fitness)
-                            .then(next[b].id.cmp(&next[a].id))
+                            .total_cmp(&evals[b].fitness)
+                            .then(ids[b].cmp(&ids[a]))
                     })
                     .expect("non-empty");
-                let mut elite = elite;
-                if ids.contains(&elite.id) {
-                    elite.id = pop.take_id();
-                }
-                next[worst] = elite;
+                kids.replace(worst, &pop.genomes, elite);
+                ids[worst] = if used[elite] {
+                    pop.take_id()
+                } else {
+                    pop.ids[elite]
+                };
+                evals[worst] = pop.evals[elite];
             }
         }
-        pop.members = next;
+        std::mem::swap(&mut pop.genomes, &mut kids);
+        pop.ids = ids;
+        pop.evals = evals;
+        self.children = Some(kids);
         Ok(())
     }
 }

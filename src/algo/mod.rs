@@ -18,7 +18,15 @@ use crate::world::World;
 
 pub use rng::Streams;
 
-/// One individual: a drone (GEP) or a lymphocyte (clonal selection).
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+
+use crate::genome::store::{all_changed, Genomes};
+
+/// One individual, materialised: a drone (GEP) or a lymphocyte (clonal selection). The
+/// population itself keeps its members in a [`Genomes`] store; a `Member` is a copy of
+/// one of them, for reports and the best drone of a run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Member {
     /// Unique within a run; clones and children get new ids.
@@ -29,43 +37,112 @@ pub struct Member {
     pub eval: Evaluation,
 }
 
-/// A population and the id counter of its run.
+/// A population and the id counter of its run: member `i` is chromosome `i` of
+/// `genomes`, with id `ids[i]` and evaluation `evals[i]`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Population {
-    /// The members.
-    pub members: Vec<Member>,
+    /// The chromosomes and their compiled programs.
+    pub genomes: Genomes,
+    /// Each member's id.
+    pub ids: Vec<u64>,
+    /// Each member's flight and fitness.
+    pub evals: Vec<Evaluation>,
     /// The next id to hand out.
     pub next_id: u64,
 }
 
+/// Orders members by fitness, then id: best first.
+fn by_fitness(a: (f64, u64), b: (f64, u64)) -> std::cmp::Ordering {
+    a.0.total_cmp(&b.0).then(a.1.cmp(&b.1))
+}
+
 impl Population {
-    /// Members in order of fitness, best first (ties by id).
-    pub fn ranked(&self) -> Vec<&Member> {
-        let mut v: Vec<&Member> = self.members.iter().collect();
-        v.sort_by(|a, b| {
-            a.eval
-                .fitness
-                .total_cmp(&b.eval.fitness)
-                .then(a.id.cmp(&b.id))
+    /// An empty population of `shape`.
+    pub fn new(shape: Shape) -> Population {
+        Population {
+            genomes: Genomes::new(shape),
+            ids: Vec::new(),
+            evals: Vec::new(),
+            next_id: 0,
+        }
+    }
+
+    /// A population of `members` (all of `shape`), compiled into a store.
+    pub fn from_members(shape: Shape, members: &[Member], next_id: u64) -> Population {
+        let mut genomes = Genomes::new(shape);
+        let origins = all_changed(shape.genes());
+        genomes.rebuild(&Genomes::segment_lens(members.len()), |_, first, w| {
+            let len = (members.len() - first).min(crate::genome::store::SEGMENT);
+            for m in &members[first..first + len] {
+                w.push(m.chromosome.alleles(), &origins, None);
+            }
         });
+        Population {
+            genomes,
+            ids: members.iter().map(|m| m.id).collect(),
+            evals: members.iter().map(|m| m.eval).collect(),
+            next_id,
+        }
+    }
+
+    /// Members.
+    pub fn len(&self) -> usize {
+        self.ids.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.ids.is_empty()
+    }
+
+    /// Member `i`, materialised.
+    pub fn member(&self, i: usize) -> Member {
+        Member {
+            id: self.ids[i],
+            chromosome: self.genomes.chromosome(i),
+            eval: self.evals[i],
+        }
+    }
+
+    /// Every member, materialised (for small populations: tests and reports).
+    pub fn members(&self) -> Vec<Member> {
+        (0..self.len()).map(|i| self.member(i)).collect()
+    }
+
+    fn key(&self, i: usize) -> (f64, u64) {
+        (self.evals[i].fitness, self.ids[i])
+    }
+
+    /// Member indices in order of fitness, best first (ties by id).
+    pub fn ranked(&self) -> Vec<usize> {
+        let mut v: Vec<usize> = (0..self.len()).collect();
+        v.par_sort_unstable_by(|&a, &b| by_fitness(self.key(a), self.key(b)));
         v
     }
 
-    /// The best member (lowest fitness, ties by id).
-    pub fn best(&self) -> &Member {
-        self.ranked()[0]
+    /// The index of the best member (lowest fitness, ties by id).
+    pub fn best_index(&self) -> usize {
+        (0..self.len())
+            .into_par_iter()
+            .min_by(|&a, &b| by_fitness(self.key(a), self.key(b)))
+            .expect("a population is never empty")
+    }
+
+    /// The best member (lowest fitness, ties by id), materialised.
+    pub fn best(&self) -> Member {
+        self.member(self.best_index())
     }
 
     /// Mean fitness.
     pub fn average(&self) -> f64 {
-        self.members.iter().map(|m| m.eval.fitness).sum::<f64>() / self.members.len() as f64
+        self.evals.iter().map(|e| e.fitness).sum::<f64>() / self.len() as f64
     }
 
     /// Highest (worst) fitness.
     pub fn worst(&self) -> f64 {
-        self.members
+        self.evals
             .iter()
-            .map(|m| m.eval.fitness)
+            .map(|e| e.fitness)
             .fold(f64::NEG_INFINITY, f64::max)
     }
 
@@ -73,6 +150,13 @@ impl Population {
     pub fn take_id(&mut self) -> u64 {
         let id = self.next_id;
         self.next_id += 1;
+        id
+    }
+
+    /// Hands out `n` fresh ids; returns the first.
+    pub fn take_ids(&mut self, n: usize) -> u64 {
+        let id = self.next_id;
+        self.next_id += n as u64;
         id
     }
 }
@@ -89,8 +173,12 @@ pub struct Context<'a> {
     pub shape: Shape,
     /// Drone evaluations through [`Context::evaluate`] so far.
     pub drone_evals: u64,
-    /// Node evaluations through [`Context::evaluate`] so far.
+    /// Node evaluations (ORF-counted) through [`Context::evaluate`] so far.
     pub node_evals: u64,
+    /// Node evaluations of live genes only (genes compiled away not counted).
+    pub executed_node_evals: u64,
+    /// Time spent in evaluator calls.
+    pub eval_time: Duration,
 }
 
 impl<'a> Context<'a> {
@@ -108,14 +196,33 @@ impl<'a> Context<'a> {
             shape,
             drone_evals: 0,
             node_evals: 0,
+            executed_node_evals: 0,
+            eval_time: Duration::ZERO,
         }
+    }
+
+    fn count(&mut self, evals: &[Evaluation], t: Instant) {
+        self.eval_time += t.elapsed();
+        self.drone_evals += evals.len() as u64;
+        self.node_evals += evals.iter().map(|e| e.nodes).sum::<u64>();
+        self.executed_node_evals += evals.iter().map(|e| e.executed_nodes).sum::<u64>();
     }
 
     /// Evaluates chromosomes as one batch.
     pub fn evaluate(&mut self, chromosomes: &[Chromosome]) -> Result<Vec<Evaluation>, EvalError> {
+        let t = Instant::now();
         let evals = self.evaluator.evaluate(self.world, chromosomes)?;
-        self.drone_evals += evals.len() as u64;
-        self.node_evals += evals.iter().map(|e| e.nodes).sum::<u64>();
+        self.count(&evals, t);
+        Ok(evals)
+    }
+
+    /// Evaluates a store's chromosomes, through their kept programs, as one batch.
+    pub fn evaluate_genomes(&mut self, genomes: &Genomes) -> Result<Vec<Evaluation>, EvalError> {
+        let t = Instant::now();
+        let evals = self
+            .evaluator
+            .evaluate_programs(self.world, genomes.shape(), genomes)?;
+        self.count(&evals, t);
         Ok(evals)
     }
 }
@@ -137,34 +244,36 @@ pub trait Algorithm {
     ) -> Result<(), EvalError>;
 }
 
-/// `n` random chromosomes for `generation` (stream [`rng::Op::Init`] per individual for
-/// generation 0, [`rng::Op::Replace`] afterwards), evaluated as one batch.
-pub fn random_members(
-    ctx: &mut Context<'_>,
+/// Fills `out` with `n` random chromosomes for `generation`, the `i`-th drawn from the
+/// stream of individual `first_id + i` ([`rng::Op::Init`] for generation 0,
+/// [`rng::Op::Replace`] afterwards), in parallel.
+pub fn random_genomes(
+    streams: Streams,
     alphabet: &operators::Alphabet,
     generation: u64,
+    first_id: u64,
     n: usize,
-    pop: &mut Population,
-) -> Result<Vec<Member>, EvalError> {
+    out: &mut Genomes,
+) {
     let op = if generation == 0 {
         rng::Op::Init
     } else {
         rng::Op::Replace
     };
-    let first = pop.next_id;
-    let chromosomes: Vec<Chromosome> = (0..n as u64)
-        .map(|i| alphabet.chromosome(ctx.shape, &mut ctx.streams.rng(generation, first + i, op)))
-        .collect();
-    let evals = ctx.evaluate(&chromosomes)?;
-    Ok(chromosomes
-        .into_iter()
-        .zip(evals)
-        .map(|(chromosome, eval)| Member {
-            id: pop.take_id(),
-            chromosome,
-            eval,
-        })
-        .collect())
+    let shape = out.shape();
+    let origins = all_changed(shape.genes());
+    out.rebuild(&Genomes::segment_lens(n), |_, first, w| {
+        let mut a = Vec::with_capacity(shape.len());
+        let len = (n - first).min(crate::genome::store::SEGMENT);
+        for i in first..first + len {
+            alphabet.alleles(
+                shape,
+                &mut streams.rng(generation, first_id + i as u64, op),
+                &mut a,
+            );
+            w.push(&a, &origins, None);
+        }
+    });
 }
 
 /// Generation 0: `n` random members with ids `0 … n − 1`, evaluated as one batch.
@@ -173,10 +282,10 @@ pub fn initial_population(
     alphabet: &operators::Alphabet,
     n: usize,
 ) -> Result<Population, EvalError> {
-    let mut pop = Population {
-        members: Vec::new(),
-        next_id: 0,
-    };
-    pop.members = random_members(ctx, alphabet, 0, n, &mut pop)?;
+    let mut pop = Population::new(ctx.shape);
+    random_genomes(ctx.streams, alphabet, 0, 0, n, &mut pop.genomes);
+    pop.evals = ctx.evaluate_genomes(&pop.genomes)?;
+    pop.ids = (0..n as u64).collect();
+    pop.next_id = n as u64;
     Ok(pop)
 }

@@ -89,34 +89,63 @@ impl Alphabet {
 
     /// A random chromosome.
     pub fn chromosome(&self, shape: Shape, rng: &mut Rng) -> Chromosome {
-        let alleles = (0..shape.len())
-            .map(|i| {
-                if shape.is_head(i) {
-                    self.head(rng)
-                } else {
-                    self.terminal(rng)
-                }
-            })
-            .collect();
+        let mut alleles = Vec::with_capacity(shape.len());
+        self.alleles(shape, rng, &mut alleles);
         Chromosome::from_alleles(shape, alleles).expect("drawn within the shape")
+    }
+
+    /// A random chromosome's alleles, into `out`.
+    pub fn alleles(&self, shape: Shape, rng: &mut Rng, out: &mut Vec<Allele>) {
+        out.clear();
+        out.extend((0..shape.len()).map(|i| {
+            if shape.is_head(i) {
+                self.head(rng)
+            } else {
+                self.terminal(rng)
+            }
+        }));
+    }
+}
+
+/// Alleles passed over before the next one a per-allele chance of `rate` hits: geometric
+/// on {0, 1, …}, drawn from one uniform with `ln_keep` = ln(1 − rate). (The same law as
+/// one Bernoulli draw per allele, with one draw per hit instead; `libm`'s logarithm, so
+/// the count is the same on every platform.)
+fn skip(rng: &mut Rng, ln_keep: f64) -> usize {
+    let u = 1.0 - rng.random::<f64>(); // (0, 1]
+    let k = (libm::log(u) / ln_keep).floor();
+    if k >= usize::MAX as f64 {
+        usize::MAX
+    } else {
+        k as usize
     }
 }
 
 /// Per-allele mutation: each allele, with probability `rate`, is replaced by a random
 /// symbol (a function or terminal in a head, a terminal in a tail). When a constant is
 /// replaced by a constant, its value is either regenerated or moved by ±0.1, with equal
-/// chance. Returns the number of alleles mutated.
-pub fn mutate(c: &mut Chromosome, rate: f64, alphabet: &Alphabet, rng: &mut Rng) -> usize {
-    if rate <= 0.0 {
+/// chance. The alleles hit are found by geometric skips ([`skip`]), one draw per hit;
+/// `hit(i)` is told of each. Returns the number of alleles mutated.
+pub fn mutate_alleles(
+    alleles: &mut [Allele],
+    shape: Shape,
+    rate: f64,
+    alphabet: &Alphabet,
+    rng: &mut Rng,
+    mut hit: impl FnMut(usize),
+) -> usize {
+    if rate.is_nan() || rate <= 0.0 {
         return 0;
     }
-    let shape = c.shape();
+    let every = rate >= 1.0;
+    let ln_keep = libm::log1p(-rate.min(1.0));
+    let next = |rng: &mut Rng| if every { 0 } else { skip(rng, ln_keep) };
     let mut n = 0;
-    for (i, a) in c.alleles_mut().iter_mut().enumerate() {
-        if !rng.random_bool(rate.min(1.0)) {
-            continue;
-        }
+    let mut i = next(rng);
+    while i < alleles.len() {
         n += 1;
+        hit(i);
+        let a = &mut alleles[i];
         let new = if shape.is_head(i) {
             alphabet.head(rng)
         } else {
@@ -138,8 +167,15 @@ pub fn mutate(c: &mut Chromosome, rate: f64, alphabet: &Alphabet, rng: &mut Rng)
         } else {
             new
         };
+        i = i.saturating_add(1).saturating_add(next(rng));
     }
     n
+}
+
+/// [`mutate_alleles`] on a chromosome.
+pub fn mutate(c: &mut Chromosome, rate: f64, alphabet: &Alphabet, rng: &mut Rng) -> usize {
+    let shape = c.shape();
+    mutate_alleles(c.alleles_mut(), shape, rate, alphabet, rng, |_| {})
 }
 
 /// The recombination operator.
@@ -162,8 +198,19 @@ pub fn recombine(
     op: Recombination,
     rng: &mut Rng,
 ) -> (usize, usize) {
-    let len = a.shape().len();
     assert_eq!(a.shape(), b.shape());
+    recombine_alleles(a.alleles_mut(), b.alleles_mut(), op, rng)
+}
+
+/// [`recombine`] on two chromosomes' alleles (of one shape).
+pub fn recombine_alleles(
+    a: &mut [Allele],
+    b: &mut [Allele],
+    op: Recombination,
+    rng: &mut Rng,
+) -> (usize, usize) {
+    let len = a.len();
+    debug_assert_eq!(len, b.len());
     if len < 2 {
         return (0, 0);
     }
@@ -179,7 +226,7 @@ pub fn recombine(
         }
         Recombination::TwoPoint => (1, len),
     };
-    a.alleles_mut()[from..to].swap_with_slice(&mut b.alleles_mut()[from..to]);
+    a[from..to].swap_with_slice(&mut b[from..to]);
     (from, to)
 }
 
@@ -202,13 +249,19 @@ pub const RIS_LENGTHS: [usize; 3] = [1, 2, 3];
 /// front of the chromosome and deleted where it was; the genes before it shift back one
 /// place. Returns the gene moved, if any.
 pub fn transpose_gene(c: &mut Chromosome, rng: &mut Rng) -> Option<usize> {
-    let genes = c.shape().genes();
+    let shape = c.shape();
+    transpose_gene_alleles(c.alleles_mut(), shape, rng)
+}
+
+/// [`transpose_gene`] on a chromosome's alleles.
+pub fn transpose_gene_alleles(c: &mut [Allele], shape: Shape, rng: &mut Rng) -> Option<usize> {
+    let genes = shape.genes();
     if genes < 2 {
         return None;
     }
     let g = rng.random_range(1..genes);
-    let n = c.shape().gene_len();
-    c.alleles_mut()[..(g + 1) * n].rotate_right(n);
+    let n = shape.gene_len();
+    c[..(g + 1) * n].rotate_right(n);
     Some(g)
 }
 
@@ -219,19 +272,31 @@ pub fn transpose_gene(c: &mut Chromosome, rng: &mut Rng) -> Option<usize> {
 /// function.
 pub fn transpose_root(c: &mut Chromosome, rng: &mut Rng) -> Option<(usize, usize, usize)> {
     let shape = c.shape();
+    transpose_root_alleles(c.alleles_mut(), shape, rng)
+}
+
+/// [`transpose_root`] on a chromosome's alleles.
+pub fn transpose_root_alleles(
+    c: &mut [Allele],
+    shape: Shape,
+    rng: &mut Rng,
+) -> Option<(usize, usize, usize)> {
     let (h, n) = (shape.head(), shape.gene_len());
     let g = rng.random_range(0..shape.genes());
     let from = rng.random_range(0..h);
     let len = RIS_LENGTHS[rng.random_range(0..RIS_LENGTHS.len())];
-    let gene = c.gene_mut(g);
+    let gene = &mut c[g * n..(g + 1) * n];
     let start = (from..h).find(|&i| gene[i].symbol.is_function())?;
-    let seq: Vec<Allele> = gene[start..(start + len).min(n)].to_vec();
-    let keep = h.saturating_sub(seq.len());
-    let mut head: Vec<Allele> = seq.clone();
-    head.extend_from_slice(&gene[..keep]);
-    head.truncate(h);
-    gene[..h].copy_from_slice(&head);
-    Some((g, start, seq.len()))
+    let seq_len = len.min(n - start);
+    let mut seq = [gene[start]; 3];
+    seq[..seq_len].copy_from_slice(&gene[start..start + seq_len]);
+    // Shift the head right by the sequence's length (its last alleles fall off), then
+    // put the sequence at the root.
+    let keep = h.saturating_sub(seq_len);
+    gene.copy_within(0..keep, h - keep);
+    let put = seq_len.min(h);
+    gene[..put].copy_from_slice(&seq[..put]);
+    Some((g, start, seq_len))
 }
 
 /// Applies `op`.

@@ -371,7 +371,7 @@ fn run_in_dir(
         .ranked()
         .into_iter()
         .take(TOP)
-        .map(|m| m.chromosome.clone())
+        .map(|i| state.population.genomes.chromosome(i))
         .collect();
     let top_text: String = top
         .iter()

@@ -23,7 +23,7 @@
 use rayon::prelude::*;
 
 use super::{EvalError, Evaluator};
-use crate::genome::program::Programs;
+use crate::genome::program::{ProgramBatch, Programs, DRONE_HEADER_WORDS};
 use crate::genome::{Chromosome, Shape};
 use crate::layout::*;
 use crate::world::drone::{
@@ -68,7 +68,7 @@ impl CpuEvaluator {
 }
 
 /// Flies every drone of a compiled batch.
-pub fn fly_batch(world: &World, batch: &Programs) -> Vec<DroneResult> {
+pub fn fly_batch(world: &World, batch: &dyn Programs) -> Vec<DroneResult> {
     (0..batch.len())
         .into_par_iter()
         .with_min_len(16)
@@ -77,8 +77,7 @@ pub fn fly_batch(world: &World, batch: &Programs) -> Vec<DroneResult> {
                 &world.params,
                 &world.tables,
                 &world.heights,
-                batch.stride,
-                batch.drone(d),
+                batch.program(d),
                 &mut |_| {},
             )
         })
@@ -94,23 +93,22 @@ impl Evaluator for CpuEvaluator {
         format!("rayon, {} threads", self.threads())
     }
 
-    fn fly(
+    fn fly_programs(
         &mut self,
         world: &World,
-        shape: Shape,
-        population: &[Chromosome],
+        _shape: Shape,
+        batch: &dyn Programs,
     ) -> Result<Vec<DroneResult>, EvalError> {
-        let batch = Programs::new(shape, population);
         Ok(match &self.pool {
-            Some(pool) => pool.install(|| fly_batch(world, &batch)),
-            None => fly_batch(world, &batch),
+            Some(pool) => pool.install(|| fly_batch(world, batch)),
+            None => fly_batch(world, batch),
         })
     }
 }
 
 /// Flies one chromosome and records its position at the start and after every cycle.
 pub fn trace(world: &World, chromosome: &Chromosome) -> (DroneResult, Vec<[i32; 3]>) {
-    let batch = Programs::new(chromosome.shape(), std::slice::from_ref(chromosome));
+    let batch = ProgramBatch::new(chromosome.shape(), std::slice::from_ref(chromosome));
     let mut path = vec![[
         world.params.start_x,
         world.params.start_y,
@@ -120,34 +118,32 @@ pub fn trace(world: &World, chromosome: &Chromosome) -> (DroneResult, Vec<[i32; 
         &world.params,
         &world.tables,
         &world.heights,
-        batch.stride,
-        batch.drone(0),
+        batch.program(0),
         &mut |s| path.push([s.x, s.y, s.z]),
     );
     (r, path)
 }
 
-/// Flies one drone whose compiled genes are `program` (genes of `stride` words) from the
-/// start to the end of its flight. `on_step` sees the state after every cycle.
+/// Flies one drone whose compiled program is `program` (see [`crate::genome::program`])
+/// from the start to the end of its flight. `on_step` sees the state after every cycle.
 pub fn fly(
     p: &FlightParams,
     t: &Tables,
     heights: &[i32],
-    stride: usize,
     program: &[u32],
     on_step: &mut dyn FnMut(&DroneState),
 ) -> DroneResult {
     let mut s = start_drone(p);
     let mut regs = [0i32; REG_FILE];
-    let n_genes = program.len() / stride;
+    let n_records = program[0];
     while s.end == END_NONE {
         let sn = sense_cycle(p, t, heights, &s);
         // The sensor registers hold the state's readings; an action updates those it
         // changes, so each gene reads the state left by the genes before it.
         regs[..NUM_SENSORS as usize].copy_from_slice(&read_sensors(&s, &sn));
-        for g in 0..n_genes {
-            let base = g * stride;
-            eval_gene(p, &program[base..base + stride], &sn, &mut s, &mut regs);
+        let mut base = DRONE_HEADER_WORDS;
+        for _ in 0..n_records {
+            base += eval_gene(p, &program[base..], &sn, &mut s, &mut regs);
         }
         step(p, t, heights, &mut s);
         on_step(&s);
@@ -155,8 +151,9 @@ pub fn fly(
     s
 }
 
-/// Evaluates one compiled gene against the sensor readings in `regs[0 .. 12]`, performing
-/// its actions on `s` and updating the readings they change.
+/// Evaluates one compiled gene record (starting at `gene[0]`) against the sensor readings
+/// in `regs[0 .. 12]`, performing its actions on `s` and updating the readings they
+/// change. Returns the record's length in words.
 #[inline]
 pub fn eval_gene(
     p: &FlightParams,
@@ -164,18 +161,15 @@ pub fn eval_gene(
     sn: &Senses,
     s: &mut DroneState,
     regs: &mut [i32; REG_FILE],
-) {
+) -> usize {
     let header = gene[0];
     let n_fn = header & 0xff;
-    if n_fn == 0 {
-        return; // nothing this gene computes is ever used
-    }
     let n_const = (header >> 8) & 0xff;
     let n_sites = (header >> 16) & 0xff;
-    let head = header >> 24;
-    let first_mask = GENE_HEADER_WORDS + head;
-    let first_const = GENE_HEADER_WORDS + 3 * head;
-    let first_site = GENE_HEADER_WORDS + 6 * head + 1;
+    let wide = n_fn > 16;
+    let first_mask = 1 + n_fn;
+    let first_const = first_mask + if wide { 2 * n_fn } else { n_fn };
+    let first_site = first_const + n_const;
     let results = REG_CONSTANTS + n_const;
     for i in 0..n_const {
         regs[(REG_CONSTANTS + i) as usize] = gene[(first_const + i) as usize] as i32;
@@ -185,7 +179,7 @@ pub fn eval_gene(
     let mut j = n_fn;
     while j > 0 {
         j -= 1;
-        let w = gene[(GENE_HEADER_WORDS + j) as usize];
+        let w = gene[(1 + j) as usize];
         let truth = regs[(w & 0xff) as usize] <= regs[((w >> 8) & 0xff) as usize];
         let taken = (w >> (24 - 8 * u32::from(truth))) & 0xff;
         regs[(results + j) as usize] = regs[taken as usize];
@@ -194,15 +188,25 @@ pub fn eval_gene(
     // Pass 2: actions, in K-expression order. A site fires when every function on the
     // path to it took the branch the path goes through.
     for i in 0..n_sites {
-        let site = gene[(first_site + i) as usize];
-        let op = site & 0xff;
-        let f = (site >> 8) & 0xff;
-        let want = (site >> 16) & 1;
-        let need_true = gene[(first_mask + 2 * f) as usize] | want << f;
-        let need_false = gene[(first_mask + 2 * f + 1) as usize] | (want ^ 1) << f;
+        let site = (gene[(first_site + i / 2) as usize] >> (16 * (i & 1))) & 0xffff;
+        let op = site & 0x1f;
+        let f = (site >> 5) & 0x1f;
+        let want = (site >> 10) & 1;
+        let (t, fm) = if wide {
+            (
+                gene[(first_mask + 2 * f) as usize],
+                gene[(first_mask + 2 * f + 1) as usize],
+            )
+        } else {
+            let m = gene[(first_mask + f) as usize];
+            (m & 0xffff, m >> 16)
+        };
+        let need_true = t | want << f;
+        let need_false = fm | (want ^ 1) << f;
         if need_true & !cond == 0 && need_false & cond == 0 {
             act(p, sn, s, op, want == 1);
             reread_after(op, s, sn, &mut regs[..NUM_SENSORS as usize]);
         }
     }
+    (first_site + n_sites.div_ceil(2)) as usize
 }

@@ -5,7 +5,8 @@
 //! goes on exactly as it would have.
 
 use super::{CpuEvaluator, EvalError, Evaluator};
-use crate::genome::{Chromosome, Shape};
+use crate::genome::program::Programs;
+use crate::genome::Shape;
 use crate::layout::DroneResult;
 use crate::world::World;
 
@@ -47,14 +48,14 @@ impl Evaluator for Fallback {
         }
     }
 
-    fn fly(
+    fn fly_programs(
         &mut self,
         world: &World,
         shape: Shape,
-        population: &[Chromosome],
+        batch: &dyn Programs,
     ) -> Result<Vec<DroneResult>, EvalError> {
         if let Some(p) = &mut self.primary {
-            match p.fly(world, shape, population) {
+            match p.fly_programs(world, shape, batch) {
                 Ok(r) => return Ok(r),
                 Err(e) => {
                     eprintln!(
@@ -66,7 +67,7 @@ impl Evaluator for Fallback {
                 }
             }
         }
-        self.cpu.fly(world, shape, population)
+        self.cpu.fly_programs(world, shape, batch)
     }
 }
 
@@ -90,11 +91,11 @@ impl<E: Evaluator> Evaluator for FailAfter<E> {
         self.inner.adapter()
     }
 
-    fn fly(
+    fn fly_programs(
         &mut self,
         world: &World,
         shape: Shape,
-        population: &[Chromosome],
+        batch: &dyn Programs,
     ) -> Result<Vec<DroneResult>, EvalError> {
         self.calls += 1;
         if self.calls >= self.n {
@@ -103,6 +104,6 @@ impl<E: Evaluator> Evaluator for FailAfter<E> {
                 self.calls
             )));
         }
-        self.inner.fly(world, shape, population)
+        self.inner.fly_programs(world, shape, batch)
     }
 }

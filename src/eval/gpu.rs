@@ -3,10 +3,12 @@
 //! The shader is the WGSL twin of the CPU reference ([`super::cpu`], `world::drone`,
 //! `world::fixed`): one invocation per drone flies the drone's whole life inside one
 //! dispatch and writes its final [`DroneResult`], which equals the CPU's bit for bit. It
-//! reads the genes compiled by [`crate::genome::program`], laid out node-major (word `w`
-//! of gene `g` of drone `d` at `(g · stride + w) · n + d`) so that neighbouring
-//! invocations read neighbouring words; the host compiles and lays them out in parallel
-//! ([`lay_out_programs`]).
+//! reads the programs compiled by [`crate::genome::program`] (kept with each chromosome,
+//! live words only), behind a per-drone offset table and interleaved in groups of
+//! [`GpuEvaluator::interleave`] drones, word by word, so that the lanes of a group read
+//! one block; the host lays each chunk out in parallel ([`lay_out_chunk`]). The register
+//! file is sized for the population's heads: each pipeline is built from the shader text
+//! with `MAX_REGS` rewritten ([`shader_source`]).
 //!
 //! [`GpuEvaluator`] follows wgpu's `repeated_compute` example: the device, queue,
 //! pipeline and bind group layout are created once in [`GpuEvaluator::new`]; the
@@ -14,7 +16,7 @@
 //! batch needs more; the world (its [`crate::layout::FlightParams`] uniform, the shared
 //! tables and the heightmap texture) is uploaded once per [`World::id`]. A batch whose
 //! buffers would exceed the device's binding or buffer size is flown in chunks (the host
-//! compiles chunk i + 1 while the device flies chunk i), and a chunk needing more
+//! lays out chunk i + 1 while the device flies chunk i), and a chunk needing more
 //! workgroups than one dispatch dimension allows is dispatched in 2-D.
 //!
 //! On a CPU adapter (llvmpipe, lavapipe) a flight is split over several dispatches of at
@@ -34,8 +36,8 @@ use std::sync::{mpsc, Arc, Mutex, Once};
 use rayon::prelude::*;
 
 use super::{EvalError, Evaluator};
-use crate::genome::program::{compile_gene, gene_stride};
-use crate::genome::{Chromosome, Shape};
+use crate::genome::program::{self, Programs};
+use crate::genome::Shape;
 use crate::layout::{
     BatchParams, DroneResult, FlightParams, NUM_SENSORS, TABLES_LEN, WORKGROUP_SIZE,
 };
@@ -290,10 +292,11 @@ pub struct GpuEvaluator {
     device: wgpu::Device,
     queue: wgpu::Queue,
     layout: wgpu::BindGroupLayout,
-    module: wgpu::ShaderModule,
+    /// Shader modules by their register count.
+    modules: HashMap<u32, wgpu::ShaderModule>,
     pipeline_layout: wgpu::PipelineLayout,
-    /// Pipelines by their `MAX_CYCLES_PER_DISPATCH` (one on a hardware GPU).
-    pipelines: HashMap<u32, wgpu::ComputePipeline>,
+    /// Pipelines by their `MAX_CYCLES_PER_DISPATCH` and register count.
+    pipelines: HashMap<(u32, u32), wgpu::ComputePipeline>,
     params: wgpu::Buffer,
     batch: wgpu::Buffer,
     tables: wgpu::Buffer,
@@ -304,12 +307,13 @@ pub struct GpuEvaluator {
     world: Option<WorldOnDevice>,
     buffers: Option<PopulationBuffers>,
     bind_group: Option<wgpu::BindGroup>,
-    /// The chunk being compiled (drone-major) and laid out (node-major), kept between
-    /// batches.
-    scratch_compiled: Vec<u32>,
+    /// The chunk being flown and the next one, laid out for upload, kept between batches.
     scratch_words: Vec<u32>,
+    scratch_next: Vec<u32>,
+    interleave: usize,
     chunks_flown: u64,
     dispatches_2d: u64,
+    uploaded_bytes: u64,
 }
 
 impl fmt::Debug for GpuEvaluator {
@@ -413,7 +417,7 @@ impl GpuEvaluator {
                 .get_or_insert_with(|| one_line(&format!("{reason:?}: {message}")));
         });
 
-        let (layout, module, pipeline_layout, params, batch, tables) =
+        let (layout, pipeline_layout, params, batch, tables) =
             scoped(&device, "cannot build the flight pipeline", || {
                 build_layout(&device)
             })?;
@@ -434,7 +438,7 @@ impl GpuEvaluator {
             device,
             queue,
             layout,
-            module,
+            modules: HashMap::new(),
             pipeline_layout,
             pipelines: HashMap::new(),
             params,
@@ -447,15 +451,18 @@ impl GpuEvaluator {
             world: None,
             buffers: None,
             bind_group: None,
-            scratch_compiled: Vec::new(),
             scratch_words: Vec::new(),
+            scratch_next: Vec::new(),
+            interleave: 1,
             chunks_flown: 0,
             dispatches_2d: 0,
+            uploaded_bytes: 0,
         };
-        if !e.is_cpu_adapter() {
-            // Compile the only pipeline a hardware GPU needs now, outside any timing.
-            e.pipeline(u32::MAX)?;
-        }
+        e.interleave = if e.is_cpu_adapter() {
+            DEFAULT_INTERLEAVE_CPU
+        } else {
+            DEFAULT_INTERLEAVE_GPU
+        };
         Ok(e)
     }
 
@@ -486,18 +493,30 @@ impl GpuEvaluator {
         Ok(((LOOP_BUDGET - 1) / per_cycle) as u32)
     }
 
-    /// The pipeline whose dispatches fly at most `cycles` cycles, compiled on first use.
-    fn pipeline(&mut self, cycles: u32) -> Result<wgpu::ComputePipeline, EvalError> {
-        if let Some(p) = self.pipelines.get(&cycles) {
+    /// The pipeline whose dispatches fly at most `cycles` cycles with a register file of
+    /// `regs`, compiled on first use.
+    fn pipeline(&mut self, cycles: u32, regs: u32) -> Result<wgpu::ComputePipeline, EvalError> {
+        if let Some(p) = self.pipelines.get(&(cycles, regs)) {
             return Ok(p.clone());
         }
         let device = &self.device;
+        if let std::collections::hash_map::Entry::Vacant(slot) = self.modules.entry(regs) {
+            let text = shader_source(regs);
+            let module = scoped(device, "cannot build the flight shader", || {
+                device.create_shader_module(wgpu::ShaderModuleDescriptor {
+                    label: Some("fly.wgsl"),
+                    source: wgpu::ShaderSource::Wgsl(Cow::Owned(text)),
+                })
+            })?;
+            slot.insert(module);
+        }
+        let module = &self.modules[&regs];
         let constants = [(CYCLES_OVERRIDE, f64::from(cycles))];
         let pipeline = scoped(device, "cannot build the flight pipeline", || {
             device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
                 label: Some("flight"),
                 layout: Some(&self.pipeline_layout),
-                module: &self.module,
+                module,
                 entry_point: Some(ENTRY_POINT),
                 compilation_options: wgpu::PipelineCompilationOptions {
                     constants: &constants,
@@ -506,8 +525,23 @@ impl GpuEvaluator {
                 cache: None,
             })
         })?;
-        self.pipelines.insert(cycles, pipeline.clone());
+        self.pipelines.insert((cycles, regs), pipeline.clone());
         Ok(pipeline)
+    }
+
+    /// Drones whose programs are interleaved word by word in the upload (1: end to end).
+    pub fn interleave(&self) -> usize {
+        self.interleave
+    }
+
+    /// Sets [`GpuEvaluator::interleave`] (at least 1), for measuring the layouts.
+    pub fn set_interleave(&mut self, drones: usize) {
+        self.interleave = drones.clamp(1, 1 << 16);
+    }
+
+    /// Bytes of compiled programs (offset tables included) uploaded so far.
+    pub fn uploaded_bytes(&self) -> u64 {
+        self.uploaded_bytes
     }
 
     /// The adapter this evaluator runs on.
@@ -530,23 +564,62 @@ impl GpuEvaluator {
         (self.chunks_flown, self.dispatches_2d)
     }
 
-    /// Drones one chunk of `shape` may hold: what fits the binding limit in every buffer
-    /// and the workgroup limit in a 2-D dispatch.
+    /// Most drones one chunk of `shape` may hold, whatever their programs: what fits
+    /// the binding limit in the results buffer and the workgroup limit in a 2-D dispatch.
+    /// (Chunks are cut shorter where the programs would not fit one binding.)
     pub fn chunk_len(&self, shape: Shape) -> Result<usize, EvalError> {
-        let per_drone = program_bytes(shape).max(RESULT_BYTES);
-        let by_binding = self.max_binding / per_drone;
-        if by_binding == 0 {
-            return Err(EvalError::Backend(format!(
-                "one chromosome of {} genes with heads of {} compiles to {per_drone} bytes, \
-                 more than the {} bytes a GPU buffer binding may hold",
-                shape.genes(),
-                shape.head(),
-                self.max_binding
-            )));
-        }
+        let _ = shape;
+        let by_binding = self.max_binding / RESULT_BYTES;
         let groups = u64::from(self.max_groups);
         let by_groups = groups * groups * u64::from(WORKGROUP_SIZE);
-        Ok(by_binding.min(by_groups).min(usize::MAX as u64) as usize)
+        let g = self.interleave as u64;
+        let len = by_binding.min(by_groups).min(usize::MAX as u64);
+        Ok((len / g * g).max(g.min(len)) as usize)
+    }
+
+    /// Cuts drones `0 .. batch.len()` into chunks of whole interleave groups, each within
+    /// [`GpuEvaluator::chunk_len`] drones and one binding of program words.
+    fn chunks(&self, shape: Shape, batch: &dyn Programs) -> Result<Vec<(usize, usize)>, EvalError> {
+        let n = batch.len();
+        let g = self.interleave;
+        let most = self.chunk_len(shape)?;
+        let limit = (self.max_binding / 4) as usize;
+        let rows: Vec<usize> = (0..n.div_ceil(g))
+            .into_par_iter()
+            .map(|q| {
+                (q * g..((q + 1) * g).min(n))
+                    .map(|d| batch.program(d).len())
+                    .max()
+                    .unwrap_or(0)
+            })
+            .collect();
+        let mut out = Vec::new();
+        let (mut start, mut words) = (0usize, 0usize);
+        for (q, r) in rows.iter().enumerate() {
+            let lanes = g.min(n - q * g);
+            let need = lanes + r * g;
+            if need > limit {
+                return Err(EvalError::Request(format!(
+                    "{} chromosome(s) of {} genes with heads of {} compile to {} bytes, more \
+                     than the {} bytes a GPU buffer binding may hold",
+                    lanes,
+                    shape.genes(),
+                    shape.head(),
+                    need * 4,
+                    self.max_binding
+                )));
+            }
+            let end = q * g;
+            if end > start && (words + need > limit || end + lanes - start > most) {
+                out.push((start, end));
+                (start, words) = (end, 0);
+            }
+            words += need;
+        }
+        if n > start {
+            out.push((start, n));
+        }
+        Ok(out)
     }
 
     fn check_faults(&self) -> Result<(), EvalError> {
@@ -641,10 +714,11 @@ impl GpuEvaluator {
         Ok(())
     }
 
-    /// Makes sure the population buffers hold a chunk of `len` drones of `shape`.
-    fn ensure_buffers(&mut self, shape: Shape, len: usize) -> Result<(), EvalError> {
+    /// Makes sure the population buffers hold `program_bytes` of programs and the results
+    /// of `len` drones.
+    fn ensure_buffers(&mut self, program_bytes: u64, len: usize) -> Result<(), EvalError> {
         let len = len as u64;
-        let need = [len * program_bytes(shape), len * RESULT_BYTES];
+        let need = [program_bytes.max(4), len * RESULT_BYTES];
         let have = self
             .buffers
             .as_ref()
@@ -748,14 +822,14 @@ impl GpuEvaluator {
         words: &[u32],
     ) -> Result<mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>, EvalError> {
         let cycles = self.cycles_per_dispatch(shape)?;
-        let pipeline = self.pipeline(cycles)?;
+        let pipeline = self.pipeline(cycles, program::registers(shape.head()) as u32)?;
         // Every dispatch flies up to `cycles` cycles, resuming where the last one stopped.
         let passes = if cycles == u32::MAX {
             1
         } else {
             lifespan.div_ceil(cycles)
         };
-        self.ensure_buffers(shape, len)?;
+        self.ensure_buffers(words.len() as u64 * 4, len)?;
         self.ensure_bind_group()?;
         let (Some(b), Some(group)) = (&self.buffers, &self.bind_group) else {
             return Err(EvalError::Backend(
@@ -768,7 +842,7 @@ impl GpuEvaluator {
         let batch = BatchParams {
             n_drones: len as u32,
             n_genes: shape.genes() as u32,
-            gene_stride: gene_stride(shape.head()) as u32,
+            interleave: self.interleave as u32,
             groups_x,
         };
         let result_bytes = len as u64 * RESULT_BYTES;
@@ -805,6 +879,7 @@ impl GpuEvaluator {
                 });
         })?;
         self.chunks_flown += 1;
+        self.uploaded_bytes += words.len() as u64 * 4;
         if groups_y > 1 {
             self.dispatches_2d += 1;
         }
@@ -861,22 +936,16 @@ impl GpuEvaluator {
     }
 }
 
-/// The bind group layout, the shader module, the pipeline layout and the fixed-size
-/// buffers.
+/// The bind group layout, the pipeline layout and the fixed-size buffers.
 fn build_layout(
     device: &wgpu::Device,
 ) -> (
     wgpu::BindGroupLayout,
-    wgpu::ShaderModule,
     wgpu::PipelineLayout,
     wgpu::Buffer,
     wgpu::Buffer,
     wgpu::Buffer,
 ) {
-    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-        label: Some("fly.wgsl"),
-        source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(SHADER_SOURCE)),
-    });
     let uniform = |binding: u32, size: usize| wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,
@@ -945,68 +1014,81 @@ fn build_layout(
         u64::from(TABLES_LEN) * 4,
         wgpu::BufferUsages::STORAGE,
     );
-    (layout, module, pipeline_layout, params, batch, tables)
+    (layout, pipeline_layout, params, batch, tables)
 }
 
-/// Bytes of one drone's compiled genes.
-fn program_bytes(shape: Shape) -> u64 {
-    (shape.genes() * gene_stride(shape.head())) as u64 * 4
+/// The line of [`SHADER_SOURCE`] that sizes the register file.
+const MAX_REGS_LINE: &str = "const MAX_REGS: u32 = 144u;";
+
+/// The flight shader with a register file of `regs` registers.
+pub fn shader_source(regs: u32) -> String {
+    debug_assert!(SHADER_SOURCE.contains(MAX_REGS_LINE));
+    SHADER_SOURCE.replace(MAX_REGS_LINE, &format!("const MAX_REGS: u32 = {regs}u;"))
 }
 
-/// Drones one task of [`lay_out_programs`] compiles.
-const DRONES_PER_TASK: usize = 64;
-/// Rows one task of [`lay_out_programs`] transposes.
-const ROWS_PER_TASK: usize = 16;
+/// Interleave groups on a CPU adapter (lanes are SIMD columns of one core; measured on
+/// lavapipe, see docs/performance.md).
+pub const DEFAULT_INTERLEAVE_CPU: usize = 1;
+/// Interleave groups on a hardware GPU: one NVIDIA warp.
+pub const DEFAULT_INTERLEAVE_GPU: usize = 32;
 
-/// [`crate::genome::program::write_node_major`], in parallel: the same words in the same
-/// places (word `w` of compiled gene `g` of drone `d` at `(g · stride + w) · n + d`). The
-/// chunk is compiled drone-major into `compiled` (in parallel over drones), then
-/// transposed into `words` (in parallel over bands of rows). Both buffers keep their
-/// allocation from batch to batch.
-pub fn lay_out_programs(
-    shape: Shape,
-    population: &[Chromosome],
-    compiled: &mut Vec<u32>,
-    words: &mut Vec<u32>,
-) {
-    let n = population.len();
-    let stride = gene_stride(shape.head());
-    let per = shape.genes() * stride;
-    // Every word is overwritten below (compile_gene fills its whole record), so a buffer
-    // of the right length is not cleared first.
-    for v in [&mut *compiled, &mut *words] {
-        if v.len() != n * per {
-            v.clear();
-            v.resize(n * per, 0);
+/// Groups one task of [`lay_out_chunk`] lays out.
+const GROUPS_PER_TASK: usize = 64;
+
+/// Lays out drones `range` of `batch` for upload into `out`: one word per drone, the
+/// index in `out` of its program's word 0; then the programs, interleaved in groups of
+/// `g` drones (word `k` of lane `l` of a group at the group's first word + `k · g + l`;
+/// a group has as many rows as its longest program, shorter programs padded with
+/// zeros). With `g` = 1 the programs lie end to end. In parallel over bands of groups;
+/// `out` keeps its allocation from batch to batch.
+pub fn lay_out_chunk(batch: &dyn Programs, range: (usize, usize), g: usize, out: &mut Vec<u32>) {
+    let (first, n) = (range.0, range.1 - range.0);
+    let groups = n.div_ceil(g);
+    let rows: Vec<usize> = (0..groups)
+        .into_par_iter()
+        .map(|q| {
+            (q * g..((q + 1) * g).min(n))
+                .map(|i| batch.program(first + i).len())
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let mut bases = Vec::with_capacity(groups + 1);
+    let mut at = n;
+    for r in &rows {
+        bases.push(at);
+        at += r * g;
+    }
+    bases.push(at);
+    out.clear();
+    out.resize(at, 0);
+    let (table, rest) = out.split_at_mut(n);
+    table.par_chunks_mut(g).enumerate().for_each(|(q, t)| {
+        for (l, w) in t.iter_mut().enumerate() {
+            *w = (bases[q] + l) as u32;
         }
+    });
+    // Bands of whole groups.
+    let mut bands = Vec::with_capacity(groups.div_ceil(GROUPS_PER_TASK));
+    let mut rest = rest;
+    for b in (0..groups).step_by(GROUPS_PER_TASK) {
+        let e = (b + GROUPS_PER_TASK).min(groups);
+        let (band, tail) = rest.split_at_mut(bases[e] - bases[b]);
+        bands.push((b, e, band));
+        rest = tail;
     }
-    if n == 0 {
-        return;
-    }
-    compiled
-        .par_chunks_mut(per * DRONES_PER_TASK)
-        .zip(population.par_chunks(DRONES_PER_TASK))
-        .for_each(|(out, drones)| {
-            for (c, rec) in drones.iter().zip(out.chunks_mut(per)) {
-                for (g, o) in c.genes().zip(rec.chunks_mut(stride)) {
-                    compile_gene(g, shape.head(), o);
+    bands.into_par_iter().for_each(|(b, e, band)| {
+        let origin = bases[b];
+        for (q, &base) in bases.iter().enumerate().take(e).skip(b) {
+            for l in 0..g.min(n - q * g) {
+                let prog = batch.program(first + q * g + l);
+                let at = base - origin + l;
+                for (k, w) in prog.iter().enumerate() {
+                    band[at + k * g] = *w;
                 }
             }
-        });
-    let compiled = &compiled[..];
-    words
-        .par_chunks_mut(n * ROWS_PER_TASK)
-        .enumerate()
-        .for_each(|(band, out)| {
-            let first = band * ROWS_PER_TASK;
-            let rows = out.len() / n;
-            for d in 0..n {
-                let rec = &compiled[d * per + first..d * per + first + rows];
-                for (r, w) in rec.iter().enumerate() {
-                    out[r * n + d] = *w;
-                }
-            }
-        });
+        }
+    });
 }
 
 impl Evaluator for GpuEvaluator {
@@ -1018,65 +1100,45 @@ impl Evaluator for GpuEvaluator {
         self.adapter_summary().to_string()
     }
 
-    fn fly(
+    fn fly_programs(
         &mut self,
         world: &World,
         shape: Shape,
-        population: &[Chromosome],
+        batch: &dyn Programs,
     ) -> Result<Vec<DroneResult>, EvalError> {
         self.check_faults()?;
-        if population.is_empty() {
+        if batch.is_empty() {
             return Ok(Vec::new());
         }
-        if let Some((i, c)) = population
-            .iter()
-            .enumerate()
-            .find(|(_, c)| c.shape() != shape)
-        {
-            return Err(EvalError::Backend(format!(
-                "chromosome {i} has {} genes with heads of {}; the batch has {} genes with \
-                 heads of {}",
-                c.shape().genes(),
-                c.shape().head(),
-                shape.genes(),
-                shape.head()
-            )));
-        }
         self.upload_world(world)?;
-        let chunk = self.chunk_len(shape)?;
-        let n = population.len();
-        let mut out = Vec::with_capacity(n);
-        let mut compiled = std::mem::take(&mut self.scratch_compiled);
+        let chunks = self.chunks(shape, batch)?;
+        let g = self.interleave;
+        let mut out = Vec::with_capacity(batch.len());
         let mut words = std::mem::take(&mut self.scratch_words);
-        let mut start = 0;
-        let mut end = chunk.min(n);
-        lay_out_programs(shape, &population[start..end], &mut compiled, &mut words);
-        let result = loop {
-            let lifespan = world.params.lifespan;
+        let mut next = std::mem::take(&mut self.scratch_next);
+        lay_out_chunk(batch, chunks[0], g, &mut words);
+        let lifespan = world.params.lifespan;
+        let mut result = Ok(());
+        for (i, &(start, end)) in chunks.iter().enumerate() {
             let mapped = match self.submit_chunk(shape, lifespan, end - start, &words) {
                 Ok(m) => m,
-                Err(e) => break Err(e),
+                Err(e) => {
+                    result = Err(e);
+                    break;
+                }
             };
-            // Compile the next chunk while the device flies this one.
-            let (next_start, next_end) = (end, (end + chunk).min(n));
-            if next_start < n {
-                lay_out_programs(
-                    shape,
-                    &population[next_start..next_end],
-                    &mut compiled,
-                    &mut words,
-                );
+            // Lay out the next chunk while the device flies this one.
+            if let Some(&c) = chunks.get(i + 1) {
+                lay_out_chunk(batch, c, g, &mut next);
             }
             if let Err(e) = self.finish_chunk(mapped, end - start, &mut out) {
-                break Err(e);
+                result = Err(e);
+                break;
             }
-            if next_start >= n {
-                break Ok(());
-            }
-            (start, end) = (next_start, next_end);
-        };
-        self.scratch_compiled = compiled;
+            std::mem::swap(&mut words, &mut next);
+        }
         self.scratch_words = words;
+        self.scratch_next = next;
         result?;
         self.check_faults()?;
         Ok(out)
@@ -1088,30 +1150,46 @@ mod tests {
     use super::*;
     use crate::algo::operators::Alphabet;
     use crate::algo::rng::{Op, Streams};
-    use crate::genome::program::write_node_major;
+    use crate::genome::program::ProgramBatch;
+    use crate::genome::Chromosome;
 
     #[test]
-    fn the_parallel_layout_equals_write_node_major() {
+    fn every_layout_holds_every_program() {
         let streams = Streams::new(3);
-        let (mut compiled, mut words) = (Vec::new(), Vec::new());
-        for (genes, head, n) in [
-            (20, 6, 37),
-            (1, 1, 5),
-            (3, 32, 200),
-            (30, 5, 1),
-            (7, 2, 130),
-            (20, 6, 37),
+        let mut words = Vec::new();
+        for (genes, head, n, g) in [
+            (20, 6, 37, 1),
+            (20, 6, 37, 8),
+            (1, 1, 5, 32),
+            (3, 32, 200, 4),
+            (30, 5, 1, 32),
+            (7, 2, 130, 3),
         ] {
             let shape = Shape::new(genes, head).unwrap();
             let pop: Vec<Chromosome> = (0..n)
                 .map(|i| Alphabet::default().chromosome(shape, &mut streams.rng(0, i, Op::Init)))
                 .collect();
-            let mut want = Vec::new();
-            write_node_major(shape, &pop, &mut want);
-            // The buffers hold the last shape's words (stale, of another length or not).
-            lay_out_programs(shape, &pop, &mut compiled, &mut words);
-            assert_eq!(want, words, "{genes} × {head}, {n} drones");
+            let batch = ProgramBatch::new(shape, &pop);
+            let (a, b) = (n as usize / 3, n as usize);
+            lay_out_chunk(&batch, (a, b), g, &mut words);
+            for d in a..b {
+                let base = words[d - a] as usize;
+                let prog = batch.program(d);
+                let got: Vec<u32> = (0..prog.len()).map(|k| words[base + k * g]).collect();
+                assert_eq!(got, prog, "{genes} × {head}, drone {d}, interleave {g}");
+            }
+            if g == 1 {
+                let total: usize = (a..b).map(|d| batch.program(d).len()).sum();
+                assert_eq!(words.len(), b - a + total, "end to end, nothing padded");
+            }
         }
+    }
+
+    #[test]
+    fn the_register_file_is_sized_for_the_head() {
+        let text = shader_source(program::registers(5) as u32);
+        assert!(text.contains("const MAX_REGS: u32 = 36u;"));
+        assert!(!text.contains(MAX_REGS_LINE));
     }
 
     #[test]

@@ -10,6 +10,9 @@ pub mod cpu;
 pub mod fallback;
 pub mod gpu;
 
+use rayon::prelude::*;
+
+use crate::genome::program::{Nodes, ProgramBatch, Programs};
 use crate::genome::{Chromosome, Shape};
 use crate::layout::DroneResult;
 use crate::world::{Components, World};
@@ -23,6 +26,9 @@ pub enum EvalError {
     /// The backend failed (device lost, out of memory, a failed dispatch …).
     #[error("{0}")]
     Backend(String),
+    /// The request cannot be met (a batch the backend refuses).
+    #[error("{0}")]
+    Request(String),
 }
 
 /// One drone's evaluation.
@@ -36,17 +42,27 @@ pub struct Evaluation {
     pub fitness: f64,
     /// Node evaluations: control cycles times the summed ORF lengths of the genes.
     pub nodes: u64,
+    /// Node evaluations executed: control cycles times the summed ORF lengths of the genes
+    /// that were not compiled away.
+    pub executed_nodes: u64,
 }
 
 impl Evaluation {
     /// The evaluation of a drone's final state.
     pub fn of(world: &World, chromosome: &Chromosome, result: DroneResult) -> Evaluation {
+        let batch = ProgramBatch::new(chromosome.shape(), std::slice::from_ref(chromosome));
+        Evaluation::with_nodes(world, result, batch.nodes(0))
+    }
+
+    /// The evaluation of a drone's final state, given its node counts per cycle.
+    pub fn with_nodes(world: &World, result: DroneResult, nodes: Nodes) -> Evaluation {
         let components = Components::of(world, &result);
         Evaluation {
             result,
             components,
             fitness: components.fitness(&world.weights),
-            nodes: u64::from(result.cycles) * chromosome.expressed_nodes() as u64,
+            nodes: u64::from(result.cycles) * u64::from(nodes.orf),
+            executed_nodes: u64::from(result.cycles) * u64::from(nodes.live),
         }
     }
 }
@@ -59,13 +75,52 @@ pub trait Evaluator {
     /// What runs the flights (thread count, or the wgpu adapter's name).
     fn adapter(&self) -> String;
 
-    /// Flies every chromosome (all of `shape`) to the end of its life.
+    /// Flies every compiled drone (all of `shape`) to the end of its life.
+    fn fly_programs(
+        &mut self,
+        world: &World,
+        shape: Shape,
+        batch: &dyn Programs,
+    ) -> Result<Vec<DroneResult>, EvalError>;
+
+    /// Compiles and flies chromosomes that must all have `shape`.
     fn fly(
         &mut self,
         world: &World,
         shape: Shape,
         population: &[Chromosome],
-    ) -> Result<Vec<DroneResult>, EvalError>;
+    ) -> Result<Vec<DroneResult>, EvalError> {
+        if let Some((i, c)) = population
+            .iter()
+            .enumerate()
+            .find(|(_, c)| c.shape() != shape)
+        {
+            return Err(EvalError::Request(format!(
+                "chromosome {i} has {} genes with heads of {}; the batch has {} genes with \
+                 heads of {}",
+                c.shape().genes(),
+                c.shape().head(),
+                shape.genes(),
+                shape.head()
+            )));
+        }
+        self.fly_programs(world, shape, &ProgramBatch::new(shape, population))
+    }
+
+    /// Flies and scores compiled drones.
+    fn evaluate_programs(
+        &mut self,
+        world: &World,
+        shape: Shape,
+        batch: &dyn Programs,
+    ) -> Result<Vec<Evaluation>, EvalError> {
+        let results = self.fly_programs(world, shape, batch)?;
+        Ok(results
+            .into_par_iter()
+            .enumerate()
+            .map(|(d, r)| Evaluation::with_nodes(world, r, batch.nodes(d)))
+            .collect())
+    }
 
     /// Flies and scores a population.
     fn evaluate(
@@ -76,12 +131,11 @@ pub trait Evaluator {
         let Some(first) = population.first() else {
             return Ok(Vec::new());
         };
-        let results = self.fly(world, first.shape(), population)?;
-        Ok(population
-            .iter()
-            .zip(results)
-            .map(|(c, r)| Evaluation::of(world, c, r))
-            .collect())
+        let shape = first.shape();
+        if population.iter().any(|c| c.shape() != shape) {
+            return self.fly(world, shape, population).map(|_| Vec::new());
+        }
+        self.evaluate_programs(world, shape, &ProgramBatch::new(shape, population))
     }
 }
 
@@ -92,12 +146,12 @@ impl<E: Evaluator + ?Sized> Evaluator for Box<E> {
     fn adapter(&self) -> String {
         (**self).adapter()
     }
-    fn fly(
+    fn fly_programs(
         &mut self,
         world: &World,
         shape: Shape,
-        population: &[Chromosome],
+        batch: &dyn Programs,
     ) -> Result<Vec<DroneResult>, EvalError> {
-        (**self).fly(world, shape, population)
+        (**self).fly_programs(world, shape, batch)
     }
 }

@@ -9,6 +9,7 @@
 pub mod karva;
 pub mod kexpr;
 pub mod program;
+pub mod store;
 pub mod symbol;
 
 mod chromosome;

@@ -1,5 +1,5 @@
-//! Compiled genes: the form both evaluators interpret, built once per evaluation on the
-//! host.
+//! Compiled genes: the packed form both evaluators interpret, compiled once per
+//! chromosome on the host and kept with it (only genes that change are recompiled).
 //!
 //! A gene's open reading frame of `L = 4F + 1` alleles holds `F` functions (at most one
 //! per head position) and `3F + 1` terminals. Compiling gives every value a *register*:
@@ -8,16 +8,20 @@
 //! and function `j` (counting breadth-first from the root, 0) writes register
 //! `12 + C + j`. Function `j`'s four arguments are the alleles at positions `4j + 1 …
 //! 4j + 4` (Karva order), so each function compiles to one word holding its arguments'
-//! four register numbers, one byte each. A gene record is [`gene_stride`] words:
+//! four register numbers, one byte each.
 //!
-//! | word | holds |
+//! **A drone's program** is one word holding the number of *live* gene records, then the
+//! records, in gene order. A gene that can do nothing (its root is a terminal, or it has no
+//! action site) is compiled away: it has no record. Records are of variable length and
+//! carry only live words; with `M` = 1 mask word per function when `F ≤ 16`, else 2:
+//!
+//! | words | hold |
 //! |---|---|
-//! | 0 | `F \| C << 8 \| S << 16 \| h << 24`: functions, constants, action sites, head |
-//! | 1 | (reserved, 0) |
-//! | 2 … 2 + h − 1 | function `j`'s arguments: `a \| b << 8 \| c << 16 \| d << 24` |
-//! | 2 + h … 2 + 3h − 1 | function `j`'s path masks, two words each (below) |
-//! | 2 + 3h … 2 + 6h | the constants, in thousandths (as `u32` bits) |
-//! | 2 + 6h + 1 … 2 + 8h | the action sites, in K-expression order: `op \| j << 8 \| want << 16` |
+//! | 1 | the header `F \| C << 8 \| S << 16`: functions, constants, action sites |
+//! | F | function `j`'s arguments: `a \| b << 8 \| c << 16 \| d << 24` |
+//! | M·F | function `j`'s path masks (below): `t \| f << 16` (M = 1) or `t`, `f` (M = 2) |
+//! | C | the constants, in thousandths (as `u32` bits) |
+//! | ⌈S/2⌉ | the action sites, in K-expression order, two per word (site `i` in the low half of word `i / 2` when `i` is even): `op \| j << 5 \| want << 10` |
 //!
 //! Every function is compiled to the comparison `value(a) ≤ value(b)`: for G, whose test
 //! is `value(a) ≥ value(b)`, the first two arguments are stored swapped. (Both are value
@@ -32,11 +36,13 @@
 //! arguments are always executed). So with `cond` the mask of outcomes, a site fires when
 //! `(t | want << j) & !cond == 0` and `(f | !want << j) & cond == 0`.
 //!
-//! A gene whose root is a terminal, or which has no action site, has `F = 0` and does
-//! nothing: no value it computes is ever used.
+//! **A batch** ([`Programs`]) is any sequence of drone programs; [`ProgramBatch`] lays them
+//! end to end with an offset table, which is what the GPU upload carries (see
+//! `eval::gpu`), and the population store ([`super::store::Genomes`]) keeps them in
+//! segments that both evaluators read without a copy on the CPU.
 
-use super::{orf_length, Allele, Chromosome, Shape, Symbol};
-use crate::layout::{GENE_HEADER_WORDS, NUM_SENSORS};
+use super::{Allele, Chromosome, Shape, Symbol};
+use crate::layout::{MAX_GENE_LEN, NUM_SENSORS};
 
 /// Whether terminal `s` does something in a function's true (`truth`) or false argument
 /// (Table 1): `l f k` both ways, `g h i j` only when true.
@@ -48,49 +54,98 @@ pub fn has_action(s: Symbol, truth: bool) -> bool {
     }
 }
 
-/// Words per compiled gene for heads of `head` alleles: 2 + h + 2h + (3h + 1) + 2h.
-pub fn gene_stride(head: usize) -> usize {
-    GENE_HEADER_WORDS as usize + 8 * head + 1
+/// Words before a drone's first gene record: the count of live records.
+pub const DRONE_HEADER_WORDS: usize = crate::layout::DRONE_HEADER_WORDS as usize;
+
+/// Path-mask words per function for a record of `n_fn` functions: 1 (two 16-bit masks)
+/// up to 16 functions, else 2.
+pub fn mask_words(n_fn: u32) -> u32 {
+    if n_fn <= 16 {
+        1
+    } else {
+        2
+    }
 }
 
-/// Where the parts of a compiled gene with heads of `head` start: (functions, path masks,
-/// constants, action sites).
-pub fn offsets(head: usize) -> (usize, usize, usize, usize) {
-    let h0 = GENE_HEADER_WORDS as usize;
-    (h0, h0 + head, h0 + 3 * head, h0 + 6 * head + 1)
+/// Where the parts of a record with this header start, from the record's header word:
+/// (functions, path masks, constants, action sites, the record's length).
+pub fn record_parts(header: u32) -> (u32, u32, u32, u32, u32) {
+    let f = header & 0xff;
+    let c = (header >> 8) & 0xff;
+    let s = (header >> 16) & 0xff;
+    let first_mask = 1 + f;
+    let first_const = first_mask + mask_words(f) * f;
+    let first_site = first_const + c;
+    (
+        1,
+        first_mask,
+        first_const,
+        first_site,
+        first_site + s.div_ceil(2),
+    )
 }
 
-/// Compiles one gene (of a chromosome with heads of `head`) into `out`, which must be
-/// [`gene_stride`] words long; unused words are zeroed.
-pub fn compile_gene(gene: &[Allele], head: usize, out: &mut [u32]) {
-    debug_assert_eq!(out.len(), gene_stride(head));
-    out.fill(0);
-    let orf = &gene[..orf_length(gene)];
-    let n_fn = (orf.len() - 1) / 4;
-    let consts: Vec<i32> = orf
-        .iter()
-        .filter(|a| a.symbol == Symbol::X)
-        .map(|a| a.constant)
-        .collect();
-    let (first_fn, first_mask, first_const, first_site) = offsets(head);
-    // The register of each ORF position, and each function's number.
-    let results = NUM_SENSORS as usize + consts.len();
-    let mut reg = Vec::with_capacity(orf.len());
-    let (mut c, mut f) = (0, 0);
-    for a in orf {
-        reg.push(if a.symbol.is_function() {
+/// Words of the record whose header is `header`.
+pub fn record_len(header: u32) -> usize {
+    record_parts(header).4 as usize
+}
+
+/// Most words one gene's record may take with heads of `head` alleles.
+pub fn max_record_len(head: usize) -> usize {
+    let f = head as u32;
+    1 + (f + mask_words(f) * f + 3 * f + 1 + f) as usize
+}
+
+/// Registers a gene with heads of `head` may use: the sensors, then at most `C + F ≤ 4h +
+/// 1` constants and function results. The shader's register file has this many (rounded
+/// up to a multiple of 4).
+pub fn registers(head: usize) -> usize {
+    (NUM_SENSORS as usize + 4 * head + 1).next_multiple_of(4)
+}
+
+/// Compiles one gene and appends its record to `out`. Returns the gene's ORF length and
+/// whether it is live (a gene that can do nothing appends nothing).
+pub fn compile_gene(gene: &[Allele], out: &mut Vec<u32>) -> (usize, bool) {
+    const N: usize = MAX_GENE_LEN as usize;
+    // One pass over the ORF: each position's register, counting functions and constants.
+    let mut reg = [0u8; N];
+    let mut fn_pos = [0u8; N];
+    let (mut n_fn, mut n_const) = (0usize, 0usize);
+    let mut need = 1usize;
+    let mut len = 0usize;
+    while need > 0 {
+        let a = gene[len];
+        need = need - 1 + a.symbol.arity();
+        if a.symbol.is_function() {
+            fn_pos[n_fn] = len as u8;
+            n_fn += 1;
+        } else if a.symbol == Symbol::X {
+            n_const += 1;
+        }
+        len += 1;
+    }
+    let orf = &gene[..len];
+    if n_fn == 0 {
+        return (len, false);
+    }
+    let results = NUM_SENSORS as usize + n_const;
+    let (mut c, mut f) = (0usize, 0usize);
+    for (i, a) in orf.iter().enumerate() {
+        reg[i] = if a.symbol.is_function() {
             f += 1;
-            results + f - 1
+            (results + f - 1) as u8
         } else if a.symbol == Symbol::X {
             c += 1;
-            NUM_SENSORS as usize + c - 1
+            (NUM_SENSORS as usize + c - 1) as u8
         } else {
-            a.symbol.opcode() as usize
-        });
+            a.symbol.opcode() as u8
+        };
     }
-    // Path masks, root first: function j's arguments are at 4j + 1 … 4j + 4.
-    let mut masks = vec![(0u32, 0u32); n_fn];
-    let mut sites = Vec::new();
+    // Path masks, root first: function j's arguments are at 4j + 1 … 4j + 4. Sites come
+    // out in position order, since positions grow with (j, slot).
+    let mut masks = [(0u32, 0u32); N];
+    let mut sites = [0u32; N];
+    let mut n_sites = 0usize;
     for j in 0..n_fn {
         let (t, fm) = masks[j];
         for slot in 0..4 {
@@ -100,114 +155,154 @@ pub fn compile_gene(gene: &[Allele], head: usize, out: &mut [u32]) {
                 3 => (t, fm | 1 << j),
                 _ => (t, fm),
             };
-            if orf[pos].symbol.is_function() {
-                masks[reg[pos] - results] = (ct, cf);
-            } else if slot >= 2 && has_action(orf[pos].symbol, slot == 2) {
-                sites.push((pos, orf[pos].symbol.opcode(), j, u32::from(slot == 2)));
+            let s = orf[pos].symbol;
+            if s.is_function() {
+                masks[reg[pos] as usize - results] = (ct, cf);
+            } else if slot >= 2 && has_action(s, slot == 2) {
+                sites[n_sites] = s.opcode() | (j as u32) << 5 | u32::from(slot == 2) << 10;
+                n_sites += 1;
             }
         }
     }
-    sites.sort_by_key(|s| s.0);
-    if sites.is_empty() {
-        return; // nothing this gene computes is ever used
+    if n_sites == 0 {
+        return (len, false); // nothing this gene computes is ever used
     }
-    out[0] =
-        n_fn as u32 | (consts.len() as u32) << 8 | (sites.len() as u32) << 16 | (head as u32) << 24;
-    for (j, a) in orf.iter().filter(|a| a.symbol.is_function()).enumerate() {
+    out.push(n_fn as u32 | (n_const as u32) << 8 | (n_sites as u32) << 16);
+    // Arguments: function j (the j-th function in position order) takes positions
+    // 4j + 1 … 4j + 4.
+    for (j, &p) in fn_pos[..n_fn].iter().enumerate() {
         let args = 4 * j + 1;
         let mut r = [reg[args], reg[args + 1], reg[args + 2], reg[args + 3]];
-        if a.symbol == Symbol::G {
+        if orf[p as usize].symbol == Symbol::G {
             r.swap(0, 1);
         }
-        out[first_fn + j] = (0..4).fold(0u32, |w, k| w | (r[k] as u32) << (8 * k));
-        out[first_mask + 2 * j] = masks[j].0;
-        out[first_mask + 2 * j + 1] = masks[j].1;
+        out.push((0..4).fold(0u32, |w, k| w | u32::from(r[k]) << (8 * k)));
     }
-    for (i, v) in consts.iter().enumerate() {
-        out[first_const + i] = *v as u32;
+    if mask_words(n_fn as u32) == 1 {
+        out.extend(masks[..n_fn].iter().map(|&(t, f)| t | f << 16));
+    } else {
+        for &(t, f) in &masks[..n_fn] {
+            out.extend([t, f]);
+        }
     }
-    for (i, &(_, op, j, want)) in sites.iter().enumerate() {
-        out[first_site + i] = op | (j as u32) << 8 | want << 16;
+    out.extend(
+        orf.iter()
+            .filter(|a| a.symbol == Symbol::X)
+            .map(|a| a.constant as u32),
+    );
+    for pair in sites[..n_sites].chunks(2) {
+        out.push(pair[0] | pair.get(1).map_or(0, |s| s << 16));
     }
+    (len, true)
 }
 
-/// A population compiled in drone-major order: drone `d`'s gene `g` at
-/// `(d · nGenes + g) · stride`.
+/// What compiling a drone gives besides its words: node counts per control cycle.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Nodes {
+    /// Summed ORF lengths of every gene: the node evaluations a cycle counts (the usual GP
+    /// measure, DESIGN.md's unit).
+    pub orf: u32,
+    /// Summed ORF lengths of the live genes: the nodes a cycle actually executes.
+    pub live: u32,
+}
+
+/// Compiles a drone of `shape` whose alleles are `alleles` and appends its program to
+/// `out`; `gene_at[g]` receives the offset of gene `g`'s record within the program, or 0
+/// when the gene is compiled away.
+pub fn compile_drone(
+    shape: Shape,
+    alleles: &[Allele],
+    out: &mut Vec<u32>,
+    gene_at: &mut [u32],
+) -> Nodes {
+    let start = out.len();
+    out.push(0);
+    let mut nodes = Nodes::default();
+    let mut live = 0;
+    for (g, gene) in alleles.chunks(shape.gene_len()).enumerate() {
+        let at = out.len() - start;
+        let (orf, is_live) = compile_gene(gene, out);
+        nodes.orf += orf as u32;
+        if is_live {
+            nodes.live += orf as u32;
+            live += 1;
+            gene_at[g] = at as u32;
+        } else {
+            gene_at[g] = 0;
+        }
+    }
+    out[start] = live;
+    nodes
+}
+
+/// A batch of compiled drones, as the evaluators read it.
+pub trait Programs: Sync {
+    /// Drones held.
+    fn len(&self) -> usize;
+    /// Whether no drone is held.
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Drone `d`'s program (see the module documentation).
+    fn program(&self, d: usize) -> &[u32];
+    /// Drone `d`'s node counts per cycle.
+    fn nodes(&self, d: usize) -> Nodes;
+}
+
+/// Drone programs end to end, with an offset table.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
-pub struct Programs {
-    /// Genes per chromosome.
-    pub n_genes: usize,
-    /// Words per compiled gene.
-    pub stride: usize,
+pub struct ProgramBatch {
+    /// Where drone `d`'s program starts in `words`; one more entry for the end.
+    pub starts: Vec<usize>,
     /// The words.
     pub words: Vec<u32>,
+    /// Per drone.
+    pub nodes: Vec<Nodes>,
 }
 
-impl Programs {
+impl ProgramBatch {
     /// Compiles chromosomes that all have `shape`.
-    pub fn new(shape: Shape, population: &[Chromosome]) -> Programs {
-        let stride = gene_stride(shape.head());
-        let per = shape.genes() * stride;
-        let mut words = vec![0u32; population.len() * per];
-        for (c, out) in population.iter().zip(words.chunks_mut(per)) {
+    pub fn new(shape: Shape, population: &[Chromosome]) -> ProgramBatch {
+        let mut b = ProgramBatch {
+            starts: vec![0],
+            ..Default::default()
+        };
+        let mut gene_at = vec![0u32; shape.genes()];
+        for c in population {
             assert_eq!(
                 c.shape(),
                 shape,
                 "every chromosome of a batch has one shape"
             );
-            for (g, o) in c.genes().zip(out.chunks_mut(stride)) {
-                compile_gene(g, shape.head(), o);
-            }
+            let n = compile_drone(shape, c.alleles(), &mut b.words, &mut gene_at);
+            b.nodes.push(n);
+            b.starts.push(b.words.len());
         }
-        Programs {
-            n_genes: shape.genes(),
-            stride,
-            words,
-        }
-    }
-
-    /// Drones held.
-    pub fn len(&self) -> usize {
-        self.words
-            .len()
-            .checked_div(self.n_genes * self.stride)
-            .unwrap_or(0)
-    }
-
-    /// Whether no drone is held.
-    pub fn is_empty(&self) -> bool {
-        self.words.is_empty()
-    }
-
-    /// Drone `d`'s compiled genes.
-    pub fn drone(&self, d: usize) -> &[u32] {
-        let n = self.n_genes * self.stride;
-        &self.words[d * n..(d + 1) * n]
+        b
     }
 }
 
-/// Writes `population` compiled in node-major order into `words`: word `w` of gene `g` of
-/// drone `d` at `(g · stride + w) · n + d`, `n = population.len()`, so that neighbouring
-/// GPU invocations read neighbouring words. `words` is resized to fit.
-pub fn write_node_major(shape: Shape, population: &[Chromosome], words: &mut Vec<u32>) {
-    let n = population.len();
-    let stride = gene_stride(shape.head());
-    words.clear();
-    words.resize(n * shape.genes() * stride, 0);
-    let mut rec = vec![0u32; stride];
-    for (d, c) in population.iter().enumerate() {
-        assert_eq!(
-            c.shape(),
-            shape,
-            "every chromosome of a batch has one shape"
-        );
-        for (g, gene) in c.genes().enumerate() {
-            compile_gene(gene, shape.head(), &mut rec);
-            for (w, v) in rec.iter().enumerate() {
-                words[(g * stride + w) * n + d] = *v;
-            }
-        }
+impl Programs for ProgramBatch {
+    fn len(&self) -> usize {
+        self.nodes.len()
     }
+    fn program(&self, d: usize) -> &[u32] {
+        &self.words[self.starts[d]..self.starts[d + 1]]
+    }
+    fn nodes(&self, d: usize) -> Nodes {
+        self.nodes[d]
+    }
+}
+
+/// Every record of a drone program, in order: (offset of its header, header).
+pub fn records(program: &[u32]) -> impl Iterator<Item = (usize, u32)> + '_ {
+    let mut at = DRONE_HEADER_WORDS;
+    (0..program[0]).map(move |_| {
+        let h = program[at];
+        let r = (at, h);
+        at += record_len(h);
+        r
+    })
 }
 
 #[cfg(test)]
@@ -221,31 +316,48 @@ mod tests {
         // constants (25.1 and the bare x), so constants are registers 12, 13 and
         // functions 14 … 17.
         let gene = parse_alleles("IhIIG(25.1)jhhekccixhcifkcfab").unwrap();
-        let mut out = vec![0u32; gene_stride(6)];
-        compile_gene(&gene, 6, &mut out);
+        let mut out = Vec::new();
+        let (orf, live) = compile_gene(&gene, &mut out);
+        assert_eq!((orf, live), (17, true));
         // Action sites: h of function 1 (true; h does nothing when false) and h of
         // function 3 (true); c has no action.
-        assert_eq!(out[0], 4 | 2 << 8 | 2 << 16 | 6 << 24);
-        assert_eq!(out[1], 0);
-        let (first_const, first_site) = (2 + 18, 2 + 18 + 19);
+        assert_eq!(out[0], 4 | 2 << 8 | 2 << 16);
         let w = |a: u32, b: u32, c: u32, d: u32| a | b << 8 | c << 16 | d << 24;
         let (h, j, e, k, c, i) = (9, 11, 7, 2, 5, 10);
-        assert_eq!(out[2], w(h, 15, 16, 17));
-        assert_eq!(out[3], w(12, j, h, h));
-        assert_eq!(out[4], w(e, k, c, c));
+        assert_eq!(out[1], w(h, 15, 16, 17));
+        assert_eq!(out[2], w(12, j, h, h));
+        assert_eq!(out[3], w(e, k, c, c));
         // G(i, 0, h, c) is stored as 0 ≤ i.
-        assert_eq!(out[5], w(13, i, h, c));
-        // Path masks: 1 is the root's second argument (always executed), 2 its true
-        // branch, 3 its false branch.
-        let m = 2 + 6;
-        assert_eq!(&out[m..m + 8], &[0, 0, 0, 0, 0b1, 0, 0, 0b1]);
-        assert_eq!(out[first_const as usize], 25_100);
-        assert_eq!(out[first_const as usize + 1], 0);
-        let s = first_site as usize;
-        assert_eq!(
-            &out[s..s + 3],
-            &[h | 1 << 8 | 1 << 16, h | 3 << 8 | 1 << 16, 0]
-        );
+        assert_eq!(out[4], w(13, i, h, c));
+        // Path masks, one word each (t | f << 16): 1 is the root's second argument
+        // (always executed), 2 its true branch, 3 its false branch.
+        assert_eq!(&out[5..9], &[0, 0, 0b1, 0b1 << 16]);
+        assert_eq!(&out[9..11], &[25_100, 0]);
+        // Two sites in one word.
+        let site = |op: u32, f: u32, want: u32| op | f << 5 | want << 10;
+        assert_eq!(out[11], site(h, 1, 1) | site(h, 3, 1) << 16);
+        assert_eq!(out.len(), 12);
+        assert_eq!(record_len(out[0]), 12);
+    }
+
+    #[test]
+    fn wide_masks_past_16_functions() {
+        // 17 nested I's down the true branch: I(a, b, I(…), k) with k acting when false.
+        let head = 17;
+        let mut text = String::new();
+        text.push_str(&"I".repeat(head));
+        // Tail of 3h + 1 terminals.
+        text.push_str(&"k".repeat(3 * head + 1));
+        let gene = parse_alleles(&text).unwrap();
+        let mut out = Vec::new();
+        let (orf, live) = compile_gene(&gene, &mut out);
+        assert!(live);
+        assert_eq!(orf, 4 * head + 1);
+        let (_, first_mask, first_const, first_site, len) = record_parts(out[0]);
+        assert_eq!(first_const - first_mask, 2 * head as u32);
+        assert_eq!(len as usize, out.len());
+        assert!(first_site <= len);
+        assert!(out.len() <= max_record_len(head));
     }
 
     #[test]
@@ -257,30 +369,35 @@ mod tests {
             ("Iabdg", 1),
         ] {
             let c = parse_chromosome(text, head).unwrap();
-            let p = Programs::new(c.shape(), &[c]);
-            assert!(p.words.iter().all(|&w| w == 0), "{text}");
+            let p = ProgramBatch::new(c.shape(), &[c]);
+            assert_eq!(p.program(0), &[0], "{text}");
         }
         let c = parse_chromosome("Iabkd", 1).unwrap();
-        let p = Programs::new(c.shape(), &[c]);
-        assert_eq!(p.words[0], 1 | 1 << 16 | 1 << 24);
+        let p = ProgramBatch::new(c.shape(), &[c]);
+        assert_eq!(p.program(0)[0], 1);
+        assert_eq!(p.program(0)[1], 1 | 1 << 16);
+        assert_eq!(p.nodes(0), Nodes { orf: 5, live: 5 });
     }
 
     #[test]
-    fn both_orders_hold_the_same_words() {
-        let a = parse_chromosome("Iabcdefgh G(1)bkfefgh", 2).unwrap();
-        let b = parse_chromosome("abcdefgh(3) IIablkefg", 2).unwrap();
-        let pop = vec![a, b];
-        let dm = Programs::new(pop[0].shape(), &pop);
-        let mut nm = Vec::new();
-        write_node_major(pop[0].shape(), &pop, &mut nm);
-        let s = dm.stride;
-        for d in 0..2 {
-            for g in 0..2 {
-                for w in 0..s {
-                    assert_eq!(dm.drone(d)[g * s + w], nm[(g * s + w) * 2 + d]);
-                }
-            }
+    fn records_and_offsets_agree() {
+        let c = parse_chromosome("Iabcdefgh G(1)bkfefgh IIablkefg", 2).unwrap();
+        let mut words = Vec::new();
+        let mut gene_at = vec![9; 3];
+        let n = compile_drone(c.shape(), c.alleles(), &mut words, &mut gene_at);
+        assert_eq!(gene_at[0], 0, "the first gene cannot act");
+        let recs: Vec<usize> = records(&words).map(|r| r.0).collect();
+        assert_eq!(recs, vec![gene_at[1] as usize, gene_at[2] as usize]);
+        assert_eq!(words[0], 2);
+        assert_eq!(n.orf, 5 + 5 + 9);
+        assert_eq!(n.live, 5 + 9);
+    }
+
+    #[test]
+    fn at_most_the_registers_of_the_head() {
+        for h in 1..=32 {
+            assert!(registers(h) > NUM_SENSORS as usize + 4 * h);
+            assert!(registers(h) <= crate::layout::MAX_REGS as usize);
         }
-        assert!(nm.iter().any(|&w| w != 0));
     }
 }

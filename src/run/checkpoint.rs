@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 
 use super::driver::{HistoryRow, RunState};
 use super::output::RunDir;
+use super::timings::TimingRow;
 use super::{RunConfig, RunError};
 use crate::algo::{Member, Population};
 use crate::eval::Evaluation;
@@ -49,6 +50,8 @@ struct Body {
     history: Vec<HistoryRow>,
     evaluations: u64,
     node_evaluations: u64,
+    #[serde(default)]
+    timings: Vec<TimingRow>,
 }
 
 /// FNV-1a, 64 bits.
@@ -85,11 +88,14 @@ pub fn encode(cfg: &RunConfig, state: &RunState) -> Vec<u8> {
         config: identity(cfg),
         generation: state.generation,
         next_id: state.population.next_id,
-        population: state.population.members.iter().map(save_member).collect(),
+        population: (0..state.population.len())
+            .map(|i| save_member(&state.population.member(i)))
+            .collect(),
         best_ever: save_member(&state.best_ever),
         history: state.history.clone(),
         evaluations: state.evaluations,
         node_evaluations: state.node_evaluations,
+        timings: state.timings.clone(),
     };
     let json = serde_json::to_vec(&body).expect("a checkpoint always serialises");
     let mut out = format!("{MAGIC} {VERSION} {:016x}\n", fnv1a(&json)).into_bytes();
@@ -185,14 +191,12 @@ pub fn decode(
     let best_ever = load(b.best_ever)?;
     Ok(RunState {
         generation: b.generation,
-        population: Population {
-            members,
-            next_id: b.next_id,
-        },
+        population: Population::from_members(cfg.shape(), &members, b.next_id),
         history: b.history,
         best_ever,
         evaluations: b.evaluations,
         node_evaluations: b.node_evaluations,
+        timings: b.timings,
     })
 }
 

@@ -5,10 +5,12 @@
 //! [`crate::eval::Evaluator`].
 
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 
 use super::config::{AlgorithmKind, RunConfig};
+use super::timings::{TimingRow, TimingSummary, Timings};
 use crate::algo::clonal::Clonal;
 use crate::algo::gep::Gep;
 use crate::algo::{Algorithm, Context, Member, Population, Streams};
@@ -47,7 +49,7 @@ impl HistoryRow {
         let c = best.eval.components;
         HistoryRow {
             generation,
-            population: pop.members.len(),
+            population: pop.len(),
             best: best.eval.fitness,
             average: pop.average(),
             worst: pop.worst(),
@@ -99,6 +101,9 @@ pub struct RunState {
     pub evaluations: u64,
     /// Node evaluations so far.
     pub node_evaluations: u64,
+    /// Where the time went, one row per generation so far (the last generation's output
+    /// time is added once its observer returns).
+    pub timings: Vec<TimingRow>,
 }
 
 /// Told about every generation as it completes.
@@ -116,11 +121,7 @@ impl<F: FnMut(&RunState) -> Result<(), super::RunError>> Observer for F {
 /// The algorithm a config asks for.
 pub fn algorithm(cfg: &RunConfig) -> Box<dyn Algorithm> {
     match cfg.algorithm {
-        AlgorithmKind::Gep => Box::new(Gep {
-            config: cfg.gep.clone(),
-            alphabet: cfg.genome,
-            population: cfg.population,
-        }),
+        AlgorithmKind::Gep => Box::new(Gep::new(cfg.gep.clone(), cfg.genome, cfg.population)),
         AlgorithmKind::Clonal => {
             Box::new(Clonal::new(cfg.clonal.clone(), cfg.genome, cfg.population))
         }
@@ -137,39 +138,81 @@ pub fn execute(
     stop: &AtomicBool,
     observer: &mut dyn Observer,
 ) -> Result<RunState, super::RunError> {
+    let mut state = resume;
+    execute_into(cfg, world, evaluator, &mut state, stop, observer)?;
+    Ok(state.expect("a run that succeeds has a state"))
+}
+
+/// [`execute`], keeping the state in `state`: when a generation fails (a backend fault),
+/// `state` still holds the last complete generation, so that it can be checkpointed and
+/// continued on another backend.
+pub fn execute_into(
+    cfg: &RunConfig,
+    world: &World,
+    evaluator: &mut dyn Evaluator,
+    state: &mut Option<RunState>,
+    stop: &AtomicBool,
+    observer: &mut dyn Observer,
+) -> Result<(), super::RunError> {
     let mut alg = algorithm(cfg);
     let mut ctx = Context::new(world, evaluator, Streams::new(cfg.seed), cfg.shape());
-    let mut state = match resume {
-        Some(s) => s,
-        None => {
-            let population = alg.init(&mut ctx)?;
-            let s = RunState {
+    if state.is_none() {
+        let t = Instant::now();
+        let population = alg.init(&mut ctx)?;
+        let s = RunState {
+            generation: 0,
+            history: vec![HistoryRow::of(0, &population)],
+            best_ever: population.best(),
+            population,
+            evaluations: ctx.drone_evals,
+            node_evaluations: ctx.node_evals,
+            timings: vec![TimingRow {
                 generation: 0,
-                history: vec![HistoryRow::of(0, &population)],
-                best_ever: population.best().clone(),
-                population,
-                evaluations: ctx.drone_evals,
-                node_evaluations: ctx.node_evals,
-            };
-            observer.generation(&s)?;
-            s
-        }
-    };
+                timings: Timings {
+                    evaluation_s: ctx.eval_time.as_secs_f64(),
+                    host_s: (t.elapsed() - ctx.eval_time).as_secs_f64(),
+                    output_s: 0.0,
+                },
+            }],
+        };
+        observe(observer, state.insert(s))?;
+    }
+    let state = state.as_mut().expect("set above");
     while state.generation < cfg.generations && !stop.load(Ordering::SeqCst) {
-        let (drones, nodes) = (ctx.drone_evals, ctx.node_evals);
+        let t = Instant::now();
+        let (drones, nodes, eval_time) = (ctx.drone_evals, ctx.node_evals, ctx.eval_time);
         let g = state.generation + 1;
         alg.step(g, &mut state.population, &mut ctx)?;
         state.generation = g;
         state.history.push(HistoryRow::of(g, &state.population));
-        let best = state.population.best();
-        if best.eval.fitness < state.best_ever.eval.fitness {
-            state.best_ever = best.clone();
+        let best = state.population.best_index();
+        if state.population.evals[best].fitness < state.best_ever.eval.fitness {
+            state.best_ever = state.population.member(best);
         }
         state.evaluations += ctx.drone_evals - drones;
         state.node_evaluations += ctx.node_evals - nodes;
-        observer.generation(&state)?;
+        let evaluation = ctx.eval_time - eval_time;
+        state.timings.push(TimingRow {
+            generation: g,
+            timings: Timings {
+                evaluation_s: evaluation.as_secs_f64(),
+                host_s: (t.elapsed() - evaluation).as_secs_f64(),
+                output_s: 0.0,
+            },
+        });
+        observe(observer, state)?;
     }
-    Ok(state)
+    Ok(())
+}
+
+/// Tells the observer, and counts its time as the generation's output time.
+fn observe(observer: &mut dyn Observer, state: &mut RunState) -> Result<(), super::RunError> {
+    let t = Instant::now();
+    let r = observer.generation(state);
+    if let Some(row) = state.timings.last_mut() {
+        row.timings.output_s += t.elapsed().as_secs_f64();
+    }
+    r
 }
 
 /// Where the best lymphocyte ended, as a point of the function being optimised.
@@ -234,6 +277,8 @@ pub struct Summary {
     pub node_evaluations: u64,
     /// Wall-clock seconds.
     pub elapsed_s: f64,
+    /// Where the time went, summed over the run (a resumed run's earlier part included).
+    pub timings: TimingSummary,
 }
 
 /// The name of a flight's end reason.
@@ -301,6 +346,7 @@ impl Summary {
             evaluations: state.evaluations,
             node_evaluations: state.node_evaluations,
             elapsed_s,
+            timings: TimingSummary::of(&state.timings),
         }
     }
 }

@@ -6,6 +6,7 @@ pub mod config;
 pub mod driver;
 pub mod output;
 pub mod reproduce;
+pub mod timings;
 
 pub use config::{AlgorithmKind, ConfigError, RunConfig};
 pub use driver::{execute, HistoryRow, RunState, Summary};

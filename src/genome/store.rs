@@ -1,0 +1,646 @@
+//! The population store: every chromosome of a population, with its compiled program, in
+//! a few flat buffers that are reused from generation to generation.
+//!
+//! - **Alleles** live in one flat buffer, 4 bits each (the alphabet has 15 symbols; the
+//!   code of an allele is its symbol's opcode), two to a byte, `⌈L / 2⌉` bytes a drone.
+//! - **Constants** live apart: the values of a drone's `x` alleles, in position order.
+//! - **Programs**: each drone's compiled program ([`super::program`]) is kept with it, and
+//!   the offset of each gene's record within it, so that a child whose gene is unchanged
+//!   copies the record instead of compiling it again.
+//!
+//! Constants and programs have a variable length per drone, so they are kept in
+//! *segments* of about [`SEGMENT`] drones, each with its own buffers: a generation is
+//! built segment by segment in parallel, each segment appending to its own buffers, and a
+//! segment's buffers keep their capacity when it is rebuilt. Nothing is allocated per
+//! drone.
+
+use std::sync::Mutex;
+
+use rayon::prelude::*;
+
+use super::program::{self, compile_gene, Nodes, Programs};
+use super::{orf_length, Allele, Chromosome, Shape, Symbol};
+
+/// Drones per segment (about; segments may be shorter to keep a group together).
+pub const SEGMENT: usize = 1024;
+
+/// Symbols by opcode: the inverse of [`Symbol::opcode`].
+const BY_CODE: [Symbol; 16] = {
+    let mut t = [Symbol::L; 16];
+    let all = [
+        Symbol::L,
+        Symbol::F,
+        Symbol::K,
+        Symbol::A,
+        Symbol::B,
+        Symbol::C,
+        Symbol::D,
+        Symbol::E,
+        Symbol::Gt,
+        Symbol::H,
+        Symbol::It,
+        Symbol::J,
+        Symbol::X,
+        Symbol::I,
+        Symbol::G,
+    ];
+    let mut i = 0;
+    while i < all.len() {
+        t[all[i] as usize] = all[i];
+        i += 1;
+    }
+    t
+};
+
+/// Where a child's gene came from, for reusing its compiled record: the drone and gene of
+/// the source store whose alleles it still holds unchanged, or [`Origin::CHANGED`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Origin(pub u64);
+
+impl Origin {
+    /// A gene that must be compiled.
+    pub const CHANGED: Origin = Origin(u64::MAX);
+
+    /// Gene `gene` of drone `drone` of the source, unchanged.
+    pub fn of(drone: usize, gene: usize) -> Origin {
+        Origin((drone as u64) << 16 | gene as u64)
+    }
+
+    fn parts(self) -> Option<(usize, usize)> {
+        (self != Origin::CHANGED).then_some(((self.0 >> 16) as usize, (self.0 & 0xffff) as usize))
+    }
+}
+
+/// One segment's variable-length data.
+#[derive(Clone, Debug, Default)]
+pub struct Segment {
+    consts: Vec<i32>,
+    const_end: Vec<u32>,
+    words: Vec<u32>,
+    word_end: Vec<u32>,
+    gene_at: Vec<u32>,
+    nodes: Vec<Nodes>,
+}
+
+impl Segment {
+    fn clear(&mut self) {
+        self.consts.clear();
+        self.const_end.clear();
+        self.words.clear();
+        self.word_end.clear();
+        self.gene_at.clear();
+        self.nodes.clear();
+    }
+
+    fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    fn consts(&self, i: usize) -> &[i32] {
+        let a = if i == 0 {
+            0
+        } else {
+            self.const_end[i - 1] as usize
+        };
+        &self.consts[a..self.const_end[i] as usize]
+    }
+
+    fn words(&self, i: usize) -> &[u32] {
+        let a = if i == 0 {
+            0
+        } else {
+            self.word_end[i - 1] as usize
+        };
+        &self.words[a..self.word_end[i] as usize]
+    }
+
+    fn bytes(&self) -> usize {
+        self.consts.capacity() * 4
+            + self.const_end.capacity() * 4
+            + self.words.capacity() * 4
+            + self.word_end.capacity() * 4
+            + self.gene_at.capacity() * 4
+            + self.nodes.capacity() * std::mem::size_of::<Nodes>()
+    }
+}
+
+/// The chromosomes of a population and their compiled programs.
+#[derive(Debug)]
+pub struct Genomes {
+    shape: Shape,
+    bytes_per: usize,
+    codes: Vec<u8>,
+    segs: Vec<Segment>,
+    /// Where each segment starts, and the total at the end.
+    starts: Vec<usize>,
+    /// Spare segments for rebuilding in place.
+    spare: Mutex<Vec<Segment>>,
+}
+
+impl Clone for Genomes {
+    fn clone(&self) -> Self {
+        Genomes {
+            shape: self.shape,
+            bytes_per: self.bytes_per,
+            codes: self.codes.clone(),
+            segs: self.segs.clone(),
+            starts: self.starts.clone(),
+            spare: Mutex::new(Vec::new()),
+        }
+    }
+}
+
+impl PartialEq for Genomes {
+    fn eq(&self, other: &Self) -> bool {
+        self.shape == other.shape
+            && self.len() == other.len()
+            && (0..self.len()).all(|d| self.same(d, other, d))
+    }
+}
+
+/// Appends drones to one segment of a store being built.
+pub struct Writer<'a> {
+    shape: Shape,
+    bytes_per: usize,
+    seg: &'a mut Segment,
+    codes: &'a mut [u8],
+    n: usize,
+}
+
+impl Writer<'_> {
+    /// Drones written so far.
+    pub fn len(&self) -> usize {
+        self.n
+    }
+
+    /// Whether nothing was written yet.
+    pub fn is_empty(&self) -> bool {
+        self.n == 0
+    }
+
+    /// Appends a drone whose alleles are `alleles`. Gene `g` whose `origins[g]` names an
+    /// unchanged gene of `source` reuses its compiled record; the others are compiled.
+    pub fn push(&mut self, alleles: &[Allele], origins: &[Origin], source: Option<&Genomes>) {
+        let shape = self.shape;
+        debug_assert_eq!(alleles.len(), shape.len());
+        // Alleles, two to a byte.
+        let out = &mut self.codes[self.n * self.bytes_per..(self.n + 1) * self.bytes_per];
+        out.fill(0);
+        for (i, a) in alleles.iter().enumerate() {
+            out[i / 2] |= (a.symbol.opcode() as u8) << (4 * (i & 1));
+            if a.symbol == Symbol::X {
+                self.seg.consts.push(a.constant);
+            }
+        }
+        self.seg.const_end.push(self.seg.consts.len() as u32);
+        // The program: copy unchanged records, compile the others.
+        let words = &mut self.seg.words;
+        let start = words.len();
+        words.push(0);
+        let mut nodes = Nodes::default();
+        let mut live = 0;
+        let n = shape.gene_len();
+        for (g, gene) in alleles.chunks(n).enumerate() {
+            let at = (words.len() - start) as u32;
+            let reuse = origins
+                .get(g)
+                .and_then(|o| o.parts())
+                .and_then(|(d, sg)| source.map(|s| (s, d, sg)));
+            let (orf, is_live) = match reuse {
+                Some((src, d, sg)) => {
+                    let (seg, i) = src.locate(d);
+                    let s = &src.segs[seg];
+                    let rec = s.gene_at[i * shape.genes() + sg] as usize;
+                    if rec == 0 {
+                        (orf_length(gene), false)
+                    } else {
+                        let prog = s.words(i);
+                        let len = program::record_len(prog[rec]);
+                        words.extend_from_slice(&prog[rec..rec + len]);
+                        (4 * (prog[rec] & 0xff) as usize + 1, true)
+                    }
+                }
+                None => compile_gene(gene, words),
+            };
+            nodes.orf += orf as u32;
+            if is_live {
+                nodes.live += orf as u32;
+                live += 1;
+                self.seg.gene_at.push(at);
+            } else {
+                self.seg.gene_at.push(0);
+            }
+        }
+        words[start] = live;
+        self.seg.word_end.push(words.len() as u32);
+        self.seg.nodes.push(nodes);
+        self.n += 1;
+    }
+
+    /// Appends a copy of drone `d` of `source` (of the same shape), program included.
+    pub fn copy(&mut self, source: &Genomes, d: usize) {
+        debug_assert_eq!(source.shape, self.shape);
+        let (seg, i) = source.locate(d);
+        let s = &source.segs[seg];
+        let b = self.bytes_per;
+        self.codes[self.n * b..(self.n + 1) * b].copy_from_slice(source.codes(d));
+        self.seg.consts.extend_from_slice(s.consts(i));
+        self.seg.const_end.push(self.seg.consts.len() as u32);
+        self.seg.words.extend_from_slice(s.words(i));
+        self.seg.word_end.push(self.seg.words.len() as u32);
+        let g = self.shape.genes();
+        self.seg
+            .gene_at
+            .extend_from_slice(&s.gene_at[i * g..(i + 1) * g]);
+        self.seg.nodes.push(s.nodes[i]);
+        self.n += 1;
+    }
+}
+
+impl Genomes {
+    /// An empty store for chromosomes of `shape`.
+    pub fn new(shape: Shape) -> Genomes {
+        Genomes {
+            shape,
+            bytes_per: shape.len().div_ceil(2),
+            codes: Vec::new(),
+            segs: Vec::new(),
+            starts: vec![0],
+            spare: Mutex::new(Vec::new()),
+        }
+    }
+
+    /// The shape of every chromosome held.
+    pub fn shape(&self) -> Shape {
+        self.shape
+    }
+
+    /// Chromosomes held.
+    pub fn len(&self) -> usize {
+        *self.starts.last().expect("starts holds the end")
+    }
+
+    /// Whether none is held.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Bytes the store holds on the heap (capacity, not length).
+    pub fn heap_bytes(&self) -> usize {
+        self.codes.capacity()
+            + self.segs.iter().map(Segment::bytes).sum::<usize>()
+            + self.starts.capacity() * 8
+    }
+
+    /// Segment and index within it of drone `d`.
+    fn locate(&self, d: usize) -> (usize, usize) {
+        let s = self.starts.partition_point(|&x| x <= d) - 1;
+        (s, d - self.starts[s])
+    }
+
+    /// Drone `d`'s packed allele codes.
+    pub fn codes(&self, d: usize) -> &[u8] {
+        &self.codes[d * self.bytes_per..(d + 1) * self.bytes_per]
+    }
+
+    /// Drone `d`'s constants, in position order.
+    pub fn constants(&self, d: usize) -> &[i32] {
+        let (s, i) = self.locate(d);
+        self.segs[s].consts(i)
+    }
+
+    /// Writes drone `d`'s alleles into `out` (resized to fit).
+    pub fn decode(&self, d: usize, out: &mut Vec<Allele>) {
+        let len = self.shape.len();
+        out.clear();
+        let codes = self.codes(d);
+        let mut consts = self.constants(d).iter();
+        out.extend((0..len).map(|i| {
+            let s = BY_CODE[usize::from(codes[i / 2] >> (4 * (i & 1)) & 0xf)];
+            if s == Symbol::X {
+                Allele::constant(*consts.next().expect("one constant per x"))
+            } else {
+                Allele::symbol(s)
+            }
+        }));
+    }
+
+    /// Drone `d` as a chromosome.
+    pub fn chromosome(&self, d: usize) -> Chromosome {
+        let mut a = Vec::with_capacity(self.shape.len());
+        self.decode(d, &mut a);
+        Chromosome::from_alleles(self.shape, a).expect("the store holds valid chromosomes")
+    }
+
+    /// Whether drone `d` has the same alleles as drone `e` of `other`.
+    pub fn same(&self, d: usize, other: &Genomes, e: usize) -> bool {
+        self.shape == other.shape
+            && self.codes(d) == other.codes(e)
+            && self.constants(d) == other.constants(e)
+    }
+
+    /// Whether drone `d` holds exactly `c`.
+    pub fn holds(&self, d: usize, c: &Chromosome) -> bool {
+        let mut a = Vec::with_capacity(self.shape.len());
+        self.decode(d, &mut a);
+        a == c.alleles()
+    }
+
+    /// Empties the store and fills it again in segments of `lens` drones, in parallel:
+    /// `fill(segment, first drone, writer)` must write exactly `lens[segment]` drones.
+    /// The buffers keep their capacity.
+    pub fn rebuild<F>(&mut self, lens: &[usize], fill: F)
+    where
+        F: Fn(usize, usize, &mut Writer<'_>) + Sync,
+    {
+        let total: usize = lens.iter().sum();
+        self.starts.clear();
+        self.starts.push(0);
+        for &l in lens {
+            self.starts
+                .push(self.starts.last().copied().unwrap_or(0) + l);
+        }
+        self.codes.resize(total * self.bytes_per, 0);
+        self.segs.resize_with(lens.len(), Segment::default);
+        let mut slices = Vec::with_capacity(lens.len());
+        let mut rest = self.codes.as_mut_slice();
+        for &l in lens {
+            let (a, b) = rest.split_at_mut(l * self.bytes_per);
+            slices.push(a);
+            rest = b;
+        }
+        let (shape, bytes_per) = (self.shape, self.bytes_per);
+        let starts = &self.starts;
+        self.segs
+            .par_iter_mut()
+            .zip(slices)
+            .enumerate()
+            .for_each(|(k, (seg, codes))| {
+                seg.clear();
+                let mut w = Writer {
+                    shape,
+                    bytes_per,
+                    seg,
+                    codes,
+                    n: 0,
+                };
+                fill(k, starts[k], &mut w);
+                assert_eq!(w.n, lens[k], "segment {k} written whole");
+            });
+    }
+
+    /// Rebuilds the segments in place, in parallel: `fill(segment, first drone, writer,
+    /// old)` writes the segment's new drones (as many as it had) given its old contents
+    /// `old` (a store view of that one segment, drone 0 its first). Drone codes are
+    /// written through the writer, so `fill` must read what it needs from `old` and from
+    /// other stores only.
+    pub fn rewrite<F>(&mut self, fill: F)
+    where
+        F: Fn(usize, usize, &mut Writer<'_>, &SegmentView<'_>) + Sync,
+    {
+        let (shape, bytes_per) = (self.shape, self.bytes_per);
+        let lens: Vec<usize> = self.starts.windows(2).map(|w| w[1] - w[0]).collect();
+        let mut slices = Vec::with_capacity(lens.len());
+        let mut rest = self.codes.as_mut_slice();
+        for &l in &lens {
+            let (a, b) = rest.split_at_mut(l * bytes_per);
+            slices.push(a);
+            rest = b;
+        }
+        let spare = &self.spare;
+        let starts = &self.starts;
+        self.segs
+            .par_iter_mut()
+            .zip(slices)
+            .enumerate()
+            .for_each(|(k, (seg, codes))| {
+                let old_codes = codes.to_vec();
+                let mut fresh = spare
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .pop()
+                    .unwrap_or_default();
+                fresh.clear();
+                std::mem::swap(seg, &mut fresh);
+                let old = SegmentView {
+                    shape,
+                    bytes_per,
+                    seg: &fresh,
+                    codes: &old_codes,
+                };
+                let mut w = Writer {
+                    shape,
+                    bytes_per,
+                    seg,
+                    codes,
+                    n: 0,
+                };
+                fill(k, starts[k], &mut w, &old);
+                assert_eq!(w.n, lens[k], "segment {k} rewritten whole");
+                spare.lock().unwrap_or_else(|p| p.into_inner()).push(fresh);
+            });
+    }
+
+    /// Replaces drone `d` with a copy of drone `e` of `source` (rebuilding `d`'s segment).
+    pub fn replace(&mut self, d: usize, source: &Genomes, e: usize) {
+        let (k, i) = self.locate(d);
+        let (shape, bytes_per) = (self.shape, self.bytes_per);
+        let range = self.starts[k] * bytes_per..self.starts[k + 1] * bytes_per;
+        let old_codes = self.codes[range.clone()].to_vec();
+        let old = std::mem::take(&mut self.segs[k]);
+        let view = SegmentView {
+            shape,
+            bytes_per,
+            seg: &old,
+            codes: &old_codes,
+        };
+        let mut w = Writer {
+            shape,
+            bytes_per,
+            seg: &mut self.segs[k],
+            codes: &mut self.codes[range],
+            n: 0,
+        };
+        for j in 0..view.len() {
+            if j == i {
+                w.copy(source, e);
+            } else {
+                view.copy_to(j, &mut w);
+            }
+        }
+    }
+
+    /// The lengths of segments of at most [`SEGMENT`] drones covering `n` drones.
+    pub fn segment_lens(n: usize) -> Vec<usize> {
+        let mut v = vec![SEGMENT; n / SEGMENT];
+        if n % SEGMENT > 0 {
+            v.push(n % SEGMENT);
+        }
+        v
+    }
+}
+
+/// A read-only view of one segment's old contents during [`Genomes::rewrite`].
+pub struct SegmentView<'a> {
+    shape: Shape,
+    bytes_per: usize,
+    seg: &'a Segment,
+    codes: &'a [u8],
+}
+
+impl SegmentView<'_> {
+    /// Copies drone `i` of this view into `w`.
+    pub fn copy_to(&self, i: usize, w: &mut Writer<'_>) {
+        let b = self.bytes_per;
+        w.codes[w.n * b..(w.n + 1) * b].copy_from_slice(&self.codes[i * b..(i + 1) * b]);
+        w.seg.consts.extend_from_slice(self.seg.consts(i));
+        w.seg.const_end.push(w.seg.consts.len() as u32);
+        w.seg.words.extend_from_slice(self.seg.words(i));
+        w.seg.word_end.push(w.seg.words.len() as u32);
+        let g = self.shape.genes();
+        w.seg
+            .gene_at
+            .extend_from_slice(&self.seg.gene_at[i * g..(i + 1) * g]);
+        w.seg.nodes.push(self.seg.nodes[i]);
+        w.n += 1;
+    }
+
+    /// Drones in the view.
+    pub fn len(&self) -> usize {
+        self.seg.len()
+    }
+
+    /// Whether the view is empty.
+    pub fn is_empty(&self) -> bool {
+        self.seg.len() == 0
+    }
+}
+
+impl Programs for Genomes {
+    fn len(&self) -> usize {
+        Genomes::len(self)
+    }
+
+    fn program(&self, d: usize) -> &[u32] {
+        let (s, i) = self.locate(d);
+        self.segs[s].words(i)
+    }
+
+    fn nodes(&self, d: usize) -> Nodes {
+        let (s, i) = self.locate(d);
+        self.segs[s].nodes[i]
+    }
+}
+
+/// Every gene changed: compile the whole drone.
+pub fn all_changed(genes: usize) -> Vec<Origin> {
+    vec![Origin::CHANGED; genes]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::algo::operators::Alphabet;
+    use crate::algo::rng::{Op, Streams};
+    use crate::genome::program::ProgramBatch;
+
+    fn random(shape: Shape, n: usize) -> Vec<Chromosome> {
+        let s = Streams::new(3);
+        (0..n)
+            .map(|i| Alphabet::default().chromosome(shape, &mut s.rng(0, i as u64, Op::Init)))
+            .collect()
+    }
+
+    fn store_of(shape: Shape, pop: &[Chromosome]) -> Genomes {
+        let mut g = Genomes::new(shape);
+        let origins = all_changed(shape.genes());
+        g.rebuild(&Genomes::segment_lens(pop.len()), |_, first, w| {
+            for c in &pop[first..first + w_len(pop.len(), first)] {
+                w.push(c.alleles(), &origins, None);
+            }
+        });
+        g
+    }
+
+    fn w_len(n: usize, first: usize) -> usize {
+        (n - first).min(SEGMENT)
+    }
+
+    #[test]
+    fn round_trips_and_compiles_like_the_batch() {
+        let shape = Shape::new(7, 4).unwrap();
+        let pop = random(shape, 2 * SEGMENT + 17);
+        let g = store_of(shape, &pop);
+        assert_eq!(g.len(), pop.len());
+        let batch = ProgramBatch::new(shape, &pop);
+        for (d, c) in pop.iter().enumerate() {
+            assert_eq!(&g.chromosome(d), c);
+            assert_eq!(g.program(d), batch.program(d));
+            assert_eq!(g.nodes(d), batch.nodes(d));
+        }
+    }
+
+    #[test]
+    fn reused_records_equal_compiled_ones() {
+        let shape = Shape::new(9, 3).unwrap();
+        let pop = random(shape, 300);
+        let src = store_of(shape, &pop);
+        // Each child: drone d's genes in reverse order, records reused by origin.
+        let mut kids = Genomes::new(shape);
+        kids.rebuild(&[pop.len()], |_, _, w| {
+            let n = shape.gene_len();
+            for (d, c) in pop.iter().enumerate() {
+                let mut a = Vec::new();
+                let mut o = Vec::new();
+                for g in (0..shape.genes()).rev() {
+                    a.extend_from_slice(&c.alleles()[g * n..(g + 1) * n]);
+                    o.push(Origin::of(d, g));
+                }
+                w.push(&a, &o, Some(&src));
+            }
+        });
+        for d in 0..pop.len() {
+            let c = kids.chromosome(d);
+            let b = ProgramBatch::new(shape, std::slice::from_ref(&c));
+            assert_eq!(kids.program(d), b.program(0));
+            assert_eq!(kids.nodes(d), b.nodes(0));
+        }
+    }
+
+    #[test]
+    fn rewrite_and_copy_keep_drones_whole() {
+        let shape = Shape::new(5, 5).unwrap();
+        let pop = random(shape, SEGMENT + 5);
+        let mut g = store_of(shape, &pop);
+        let other = g.clone();
+        // Reverse every segment in place.
+        g.rewrite(|_, _, w, old| {
+            for i in (0..old.len()).rev() {
+                old.copy_to(i, w);
+            }
+        });
+        assert_eq!(g.chromosome(0), pop[SEGMENT - 1]);
+        assert_eq!(g.chromosome(SEGMENT), pop[SEGMENT + 4]);
+        assert!(g.same(SEGMENT - 1, &other, 0));
+        assert!(!g.same(0, &other, 0) || pop[0] == pop[SEGMENT - 1]);
+        let mut h = Genomes::new(shape);
+        h.rebuild(&[3], |_, _, w| {
+            for d in [4, 0, SEGMENT + 2] {
+                w.copy(&other, d);
+            }
+        });
+        assert_eq!(h.chromosome(0), pop[4]);
+        assert_eq!(h.program(2), other.program(SEGMENT + 2));
+        assert!(h.holds(1, &pop[0]));
+    }
+
+    #[test]
+    fn compact_at_30_by_5() {
+        // The resident bytes a drone needs at Table 2's shape stay well under 2 KB.
+        let shape = Shape::new(30, 5).unwrap();
+        let pop = random(shape, 4 * SEGMENT);
+        let g = store_of(shape, &pop);
+        let per = g.heap_bytes() / pop.len();
+        assert!(per < 1800, "{per} bytes per drone");
+    }
+}
