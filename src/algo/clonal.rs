@@ -37,7 +37,7 @@ use super::operators::{self, Alphabet, Recombination};
 use super::rng::Op;
 use super::{initial_population, Algorithm, Context, Population};
 use crate::eval::{EvalError, Evaluation};
-use crate::genome::store::{Genomes, Origin, SEGMENT};
+use crate::genome::store::{after_mutation, after_recombination, Genomes, Origin, SEGMENT};
 
 /// Most clones one generation may make.
 pub const MAX_CLONES_PER_GENERATION: u64 = 10_000_000;
@@ -291,7 +291,7 @@ impl Clonal {
         let counts = self.clone_counts(selected.len());
         let (units, lens, firsts) = units(&counts);
         let shape = pop.genomes.shape();
-        let (n, genes) = (shape.gene_len(), shape.genes());
+        let genes = shape.genes();
         let streams = ctx.streams;
         let source = &pop.genomes;
         let cfg = &self.config;
@@ -303,6 +303,7 @@ impl Clonal {
                 Vec::with_capacity(shape.len()),
             ];
             let mut origins = [vec![Origin::CHANGED; genes], vec![Origin::CHANGED; genes]];
+            let mut hits = Vec::new();
             let end = firsts.get(k + 1).copied().unwrap_or(units.len());
             for u in &units[firsts[k]..end] {
                 let p = selected[u.parent as usize];
@@ -317,35 +318,28 @@ impl Clonal {
                 for c in 0..count {
                     kids[c].clear();
                     kids[c].extend_from_slice(&base);
-                    let o = &mut origins[c];
-                    for (g, x) in o.iter_mut().enumerate() {
+                    for (g, x) in origins[c].iter_mut().enumerate() {
                         *x = Origin::of(p, g);
                     }
+                    hits.clear();
                     operators::mutate_alleles(
                         &mut kids[c],
                         shape,
                         rate,
                         &self.alphabet,
                         &mut rngs[c],
-                        |i| o[i / n] = Origin::CHANGED,
+                        |i| hits.push(i as u32),
                     );
+                    after_mutation(&kids[c], shape, &hits, &mut origins[c]);
                 }
                 if count == 2 {
                     let mut rng = streams.rng(generation, first_id + u.first, Op::Recombine);
                     if rng.random_bool(rate) {
                         let [a, b] = &mut kids;
-                        let (from, to) =
+                        let range =
                             operators::recombine_alleles(a, b, Recombination::OnePoint, &mut rng);
                         let [oa, ob] = &mut origins;
-                        for g in 0..genes {
-                            let (s, e) = (g * n, (g + 1) * n);
-                            if from <= s && e <= to {
-                                std::mem::swap(&mut oa[g], &mut ob[g]);
-                            } else if from < e && s < to {
-                                oa[g] = Origin::CHANGED;
-                                ob[g] = Origin::CHANGED;
-                            }
-                        }
+                        after_recombination([a, b], shape, range, [oa, ob]);
                     }
                 }
                 for c in 0..count {

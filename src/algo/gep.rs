@@ -21,7 +21,7 @@ use super::operators::{self, Alphabet, Recombination, Transposition};
 use super::rng::{Op, Rng};
 use super::{initial_population, Algorithm, Context, Population};
 use crate::eval::{EvalError, Evaluation};
-use crate::genome::store::{Genomes, Origin, SEGMENT};
+use crate::genome::store::{after_mutation, after_recombination, Genomes, Origin, SEGMENT};
 
 /// GEP's settings: the paper's tuple P less nGenes and hLength, which are the shape's.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -91,26 +91,52 @@ pub struct Gep {
     children: Option<Genomes>,
 }
 
-/// Draws one index from the wheel whose cumulative weights are `cumulative`.
-fn spin(cumulative: &[f64], rng: &mut Rng) -> usize {
-    let total = *cumulative.last().expect("a population is never empty");
-    let r = rng.random::<f64>() * total;
-    cumulative
-        .partition_point(|&c| c <= r)
-        .min(cumulative.len() - 1)
+/// The roulette wheel as an alias table (Walker, Vose): one draw picks a slot and, by a
+/// comparison with the slot's share, either its own index or its alias, each index with
+/// probability proportional to its weight, in constant time.
+#[derive(Clone, Debug)]
+pub struct Wheel {
+    share: Vec<f64>,
+    alias: Vec<u32>,
 }
 
-/// Marks the genes that recombination over `from .. to` changed: a gene wholly inside
-/// the range now holds the other parent's gene (origins exchanged), a gene the range cuts
-/// through must be compiled.
-fn recombined_origins(oa: &mut [Origin], ob: &mut [Origin], n: usize, from: usize, to: usize) {
-    for g in 0..oa.len() {
-        let (s, e) = (g * n, (g + 1) * n);
-        if from <= s && e <= to {
-            std::mem::swap(&mut oa[g], &mut ob[g]);
-        } else if from < e && s < to {
-            oa[g] = Origin::CHANGED;
-            ob[g] = Origin::CHANGED;
+impl Wheel {
+    /// The wheel for `weights` (positive, finite). Built in one deterministic pass.
+    pub fn new(weights: impl ExactSizeIterator<Item = f64>) -> Wheel {
+        let n = weights.len();
+        let mut share: Vec<f64> = weights.collect();
+        let total: f64 = share.iter().sum();
+        for s in &mut share {
+            *s = *s * n as f64 / total;
+        }
+        let mut alias: Vec<u32> = (0..n as u32).collect();
+        let (mut small, mut large): (Vec<u32>, Vec<u32>) =
+            (0..n as u32).partition(|&i| share[i as usize] < 1.0);
+        while let (Some(&s), Some(&l)) = (small.last(), large.last()) {
+            small.pop();
+            alias[s as usize] = l;
+            share[l as usize] -= 1.0 - share[s as usize];
+            if share[l as usize] < 1.0 {
+                large.pop();
+                small.push(l);
+            }
+        }
+        // What is left is 1 up to rounding.
+        for i in small.into_iter().chain(large) {
+            share[i as usize] = 1.0;
+        }
+        Wheel { share, alias }
+    }
+
+    /// Spins the wheel once.
+    pub fn spin(&self, rng: &mut Rng) -> usize {
+        let n = self.share.len();
+        let u = rng.random::<f64>() * n as f64;
+        let i = (u as usize).min(n - 1);
+        if u - (i as f64) < self.share[i] {
+            i
+        } else {
+            self.alias[i] as usize
         }
     }
 }
@@ -126,26 +152,32 @@ impl Gep {
         }
     }
 
-    /// The parents of generation `generation`: `n` spins of the wheel over `pop`, spin
-    /// `i` from stream ([`Op::Select`], `i`); consecutive spins form families.
+    /// The parents of generation `generation`: `n` spins of the wheel over `pop`, two a
+    /// family (one for the last family when `n` is odd), family `f`'s from its stream
+    /// ([`Op::Select`], `f`), which then goes on to breed the family ([`Gep::breed`]).
     pub fn parents(&self, generation: u64, pop: &Population, ctx: &Context<'_>) -> Vec<usize> {
-        let mut cumulative = Vec::with_capacity(pop.len());
-        let mut total = 0.0;
-        for e in &pop.evals {
-            total += 1.0 / (1.0 + e.fitness.max(0.0));
-            cumulative.push(total);
-        }
+        let wheel = Wheel::new(
+            pop.evals
+                .iter()
+                .map(|e| crate::algo::selection::roulette_weight(e.fitness)),
+        );
         let streams = ctx.streams;
-        (0..pop.len() as u64)
-            .into_par_iter()
-            .map(|i| spin(&cumulative, &mut streams.rng(generation, i, Op::Select)))
-            .collect()
+        let n = pop.len();
+        let mut parents = vec![0; n];
+        parents.par_chunks_mut(2).enumerate().for_each(|(f, fam)| {
+            let mut rng = streams.rng(generation, f as u64, Op::Select);
+            for p in fam {
+                *p = wheel.spin(&mut rng);
+            }
+        });
+        parents
     }
 
     /// The children of every family, before evaluation, into `out`: copied from the
-    /// parents, recombined (stream ([`Op::Recombine`], family)), then each child mutated
-    /// and transposed (stream ([`Op::Mutate`], child)). In parallel over segments of whole
-    /// families; genes the operators left alone keep their parent's compiled record.
+    /// parents, recombined, then each child in turn mutated and transposed, all from the
+    /// family's stream (after its spins). In parallel over segments of whole families;
+    /// genes whose open reading frames the operators left alone keep their parent's
+    /// compiled record.
     pub fn breed(
         &self,
         generation: u64,
@@ -156,7 +188,7 @@ impl Gep {
     ) {
         let cfg = &self.config;
         let shape = pop.genomes.shape();
-        let (n, genes) = (shape.gene_len(), shape.genes());
+        let genes = shape.genes();
         let streams = ctx.streams;
         let source = &pop.genomes;
         out.rebuild(&Genomes::segment_lens(parents.len()), |_, first, w| {
@@ -166,35 +198,41 @@ impl Gep {
                 Vec::with_capacity(shape.len()),
             ];
             let mut origins = [vec![Origin::CHANGED; genes], vec![Origin::CHANGED; genes]];
-            for fam in parents[first..first + len].chunks(2) {
+            let mut hits = Vec::new();
+            let mine = &parents[first..first + len];
+            for (k, fam) in mine.chunks(2).enumerate() {
+                for &p in mine.get(2 * k + 2..2 * k + 4).unwrap_or(&[]) {
+                    source.prefetch(p);
+                }
                 let f = (first / 2 + (w.len() / 2)) as u64;
+                let mut rng = streams.rng(generation, f, Op::Select);
+                for _ in fam {
+                    let _: f64 = rng.random(); // the family's spins (see `parents`)
+                }
                 for (c, &p) in fam.iter().enumerate() {
                     source.decode(p, &mut kids[c]);
                     for (g, o) in origins[c].iter_mut().enumerate() {
                         *o = Origin::of(p, g);
                     }
                 }
-                if fam.len() == 2 {
-                    let mut rng = streams.rng(generation, f, Op::Recombine);
-                    if rng.random_bool(cfg.recombination_rate) {
-                        let [a, b] = &mut kids;
-                        let (from, to) =
-                            operators::recombine_alleles(a, b, cfg.recombination, &mut rng);
-                        let [oa, ob] = &mut origins;
-                        recombined_origins(oa, ob, n, from, to);
-                    }
+                if fam.len() == 2 && rng.random_bool(cfg.recombination_rate) {
+                    let [a, b] = &mut kids;
+                    let range = operators::recombine_alleles(a, b, cfg.recombination, &mut rng);
+                    let [oa, ob] = &mut origins;
+                    after_recombination([a, b], shape, range, [oa, ob]);
                 }
                 for c in 0..fam.len() {
                     let (kid, o) = (&mut kids[c], &mut origins[c]);
-                    let mut rng = streams.rng(generation, 2 * f + c as u64, Op::Mutate);
+                    hits.clear();
                     operators::mutate_alleles(
                         kid,
                         shape,
                         cfg.mutation_rate,
                         &self.alphabet,
                         &mut rng,
-                        |i| o[i / n] = Origin::CHANGED,
+                        |i| hits.push(i as u32),
                     );
+                    after_mutation(kid, shape, &hits, o);
                     if rng.random_bool(cfg.transposition_rate) {
                         match cfg.transposition {
                             Transposition::Gene => {

@@ -12,9 +12,14 @@ use rand::RngExt;
 
 use super::rng::Rng;
 
+/// The wheel's weight for a fitness (minimised, at least 0): `1 / (1 + f)`.
+pub fn roulette_weight(fitness: f64) -> f64 {
+    1.0 / (1.0 + fitness.max(0.0))
+}
+
 /// The wheel's weights for `fitness` (minimised, at least 0): `1 / (1 + f)`.
 pub fn roulette_weights(fitness: &[f64]) -> Vec<f64> {
-    fitness.iter().map(|f| 1.0 / (1.0 + f.max(0.0))).collect()
+    fitness.iter().map(|&f| roulette_weight(f)).collect()
 }
 
 /// Spins the wheel `count` times; returns the indices drawn.

@@ -15,6 +15,7 @@ use crate::run::checkpoint;
 use crate::run::config::AlgorithmKind;
 use crate::run::driver::{history_csv, RunState, Summary};
 use crate::run::output::{default_run_dir, RunDir};
+use crate::run::timings::{timings_csv, TIMINGS_FILE};
 use crate::run::{execute, RunConfig};
 use crate::world::{Source, World};
 
@@ -346,6 +347,7 @@ fn run_in_dir(
         if s.generation > from && s.generation % every == 0 {
             checkpoint::save(dir, cfg, s)?;
             dir.write("history.csv", history_csv(&s.history).as_bytes())?;
+            dir.write(TIMINGS_FILE, timings_csv(&s.timings).as_bytes())?;
         }
         Ok(())
     };
@@ -362,6 +364,7 @@ fn run_in_dir(
     );
     checkpoint::save(dir, cfg, &state)?;
     dir.write("history.csv", history_csv(&state.history).as_bytes())?;
+    dir.write(TIMINGS_FILE, timings_csv(&state.timings).as_bytes())?;
     dir.write(
         "best.kexpr",
         format!("{}\n", format_chromosome(&state.best_ever.chromosome)).as_bytes(),

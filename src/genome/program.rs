@@ -42,7 +42,7 @@
 //! segments that both evaluators read without a copy on the CPU.
 
 use super::{Allele, Chromosome, Shape, Symbol};
-use crate::layout::{MAX_GENE_LEN, NUM_SENSORS};
+use crate::layout::{MAX_GENE_LEN, MAX_HEAD, NUM_SENSORS};
 
 /// Whether terminal `s` does something in a function's true (`truth`) or false argument
 /// (Table 1): `l f k` both ways, `g h i j` only when true.
@@ -107,9 +107,10 @@ pub fn registers(head: usize) -> usize {
 /// whether it is live (a gene that can do nothing appends nothing).
 pub fn compile_gene(gene: &[Allele], out: &mut Vec<u32>) -> (usize, bool) {
     const N: usize = MAX_GENE_LEN as usize;
+    const F: usize = MAX_HEAD as usize;
     // One pass over the ORF: each position's register, counting functions and constants.
     let mut reg = [0u8; N];
-    let mut fn_pos = [0u8; N];
+    let mut fn_pos = [0u8; F];
     let (mut n_fn, mut n_const) = (0usize, 0usize);
     let mut need = 1usize;
     let mut len = 0usize;
@@ -143,8 +144,8 @@ pub fn compile_gene(gene: &[Allele], out: &mut Vec<u32>) -> (usize, bool) {
     }
     // Path masks, root first: function j's arguments are at 4j + 1 … 4j + 4. Sites come
     // out in position order, since positions grow with (j, slot).
-    let mut masks = [(0u32, 0u32); N];
-    let mut sites = [0u32; N];
+    let mut masks = [(0u32, 0u32); F];
+    let mut sites = [0u32; 2 * F];
     let mut n_sites = 0usize;
     for j in 0..n_fn {
         let (t, fm) = masks[j];

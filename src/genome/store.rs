@@ -71,6 +71,58 @@ impl Origin {
     }
 }
 
+/// Updates `origins` after mutation hit the alleles at `hits` (positions in the
+/// chromosome): a gene keeps its origin only if every hit in it lies past its open reading
+/// frame, which then (and so its compiled record) is unchanged.
+pub fn after_mutation(alleles: &[Allele], shape: Shape, hits: &[u32], origins: &mut [Origin]) {
+    let n = shape.gene_len();
+    for &i in hits {
+        let (g, at) = (i as usize / n, i as usize % n);
+        if origins[g] != Origin::CHANGED && at < orf_length(&alleles[g * n..(g + 1) * n]) {
+            origins[g] = Origin::CHANGED;
+        }
+    }
+}
+
+/// Updates the origins of two children after their alleles `from .. to` were exchanged:
+/// a gene wholly inside the range now holds the other parent's gene; a gene the range cuts
+/// through keeps the origin of whichever parent its open reading frame lies with, if it
+/// lies with one, and must be compiled otherwise.
+pub fn after_recombination(
+    children: [&[Allele]; 2],
+    shape: Shape,
+    (from, to): (usize, usize),
+    origins: [&mut [Origin]; 2],
+) {
+    let n = shape.gene_len();
+    let [oa, ob] = origins;
+    for g in 0..shape.genes() {
+        let (s, e) = (g * n, (g + 1) * n);
+        if from <= s && e <= to {
+            std::mem::swap(&mut oa[g], &mut ob[g]);
+        } else if from < e && s < to {
+            // Within the gene, alleles s' .. e' were exchanged.
+            let (cs, ce) = (from.max(s) - s, to.min(e) - s);
+            let (was_a, was_b) = (oa[g], ob[g]);
+            for (c, o) in [(0, &mut oa[g]), (1, &mut ob[g])] {
+                let orf = orf_length(&children[c][s..e]);
+                let (own, other) = if c == 0 {
+                    (was_a, was_b)
+                } else {
+                    (was_b, was_a)
+                };
+                *o = if cs > 0 && orf <= cs {
+                    own
+                } else if cs == 0 && orf <= ce {
+                    other
+                } else {
+                    Origin::CHANGED
+                };
+            }
+        }
+    }
+}
+
 /// One segment's variable-length data.
 #[derive(Clone, Debug, Default)]
 pub struct Segment {
@@ -185,13 +237,22 @@ impl Writer<'_> {
         debug_assert_eq!(alleles.len(), shape.len());
         // Alleles, two to a byte.
         let out = &mut self.codes[self.n * self.bytes_per..(self.n + 1) * self.bytes_per];
-        out.fill(0);
-        for (i, a) in alleles.iter().enumerate() {
-            out[i / 2] |= (a.symbol.opcode() as u8) << (4 * (i & 1));
-            if a.symbol == Symbol::X {
-                self.seg.consts.push(a.constant);
-            }
+        let pairs = alleles.chunks_exact(2);
+        if let ([a], Some(b)) = (pairs.remainder(), out.last_mut()) {
+            *b = a.symbol as u8;
         }
+        for (b, pair) in out.iter_mut().zip(pairs) {
+            *b = pair[0].symbol as u8 | (pair[1].symbol as u8) << 4;
+        }
+        // Branch-free: write every allele's constant, keep those of the x's.
+        let consts = &mut self.seg.consts;
+        let mut k = consts.len();
+        consts.resize(k + alleles.len(), 0);
+        for a in alleles {
+            consts[k] = a.constant;
+            k += usize::from(a.symbol == Symbol::X);
+        }
+        consts.truncate(k);
         self.seg.const_end.push(self.seg.consts.len() as u32);
         // The program: copy unchanged records, compile the others.
         let words = &mut self.seg.words;
@@ -200,6 +261,7 @@ impl Writer<'_> {
         let mut nodes = Nodes::default();
         let mut live = 0;
         let n = shape.gene_len();
+        let mut cached: Option<(usize, (usize, usize))> = None;
         for (g, gene) in alleles.chunks(n).enumerate() {
             let at = (words.len() - start) as u32;
             let reuse = origins
@@ -208,7 +270,14 @@ impl Writer<'_> {
                 .and_then(|(d, sg)| source.map(|s| (s, d, sg)));
             let (orf, is_live) = match reuse {
                 Some((src, d, sg)) => {
-                    let (seg, i) = src.locate(d);
+                    let (seg, i) = match cached {
+                        Some((cd, loc)) if cd == d => loc,
+                        _ => {
+                            let loc = src.locate(d);
+                            cached = Some((d, loc));
+                            loc
+                        }
+                    };
                     let s = &src.segs[seg];
                     let rec = s.gene_at[i * shape.genes() + sg] as usize;
                     if rec == 0 {
@@ -298,6 +367,32 @@ impl Genomes {
         (s, d - self.starts[s])
     }
 
+    /// Asks the processor to start loading drone `d`'s data (codes, constants, program,
+    /// record offsets) into cache, ahead of a [`Genomes::decode`] or a reuse of its records:
+    /// parents are drawn at random, so without it every child waits on memory.
+    pub fn prefetch(&self, d: usize) {
+        #[cfg(target_arch = "x86_64")]
+        {
+            use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+            let (s, i) = self.locate(d);
+            let seg = &self.segs[s];
+            let g = self.shape.genes();
+            let lines = |bytes: &[u8]| {
+                for k in (0..bytes.len()).step_by(64) {
+                    // SAFETY: a prefetch never faults and reads nothing; the address lies
+                    // within a live slice.
+                    unsafe { _mm_prefetch::<_MM_HINT_T0>(bytes.as_ptr().add(k).cast()) };
+                }
+            };
+            lines(self.codes(d));
+            lines(bytemuck::cast_slice(seg.consts(i)));
+            lines(bytemuck::cast_slice(seg.words(i)));
+            lines(bytemuck::cast_slice(&seg.gene_at[i * g..(i + 1) * g]));
+        }
+        #[cfg(not(target_arch = "x86_64"))]
+        let _ = d;
+    }
+
     /// Drone `d`'s packed allele codes.
     pub fn codes(&self, d: usize) -> &[u8] {
         &self.codes[d * self.bytes_per..(d + 1) * self.bytes_per]
@@ -312,17 +407,24 @@ impl Genomes {
     /// Writes drone `d`'s alleles into `out` (resized to fit).
     pub fn decode(&self, d: usize, out: &mut Vec<Allele>) {
         let len = self.shape.len();
-        out.clear();
+        if out.len() != len {
+            out.clear();
+            out.resize(len, Allele::symbol(Symbol::A));
+        }
         let codes = self.codes(d);
-        let mut consts = self.constants(d).iter();
-        out.extend((0..len).map(|i| {
-            let s = BY_CODE[usize::from(codes[i / 2] >> (4 * (i & 1)) & 0xf)];
-            if s == Symbol::X {
-                Allele::constant(*consts.next().expect("one constant per x"))
-            } else {
-                Allele::symbol(s)
+        let consts = self.constants(d);
+        let mut k = 0;
+        for (pair, &b) in out.chunks_mut(2).zip(codes) {
+            for (j, a) in pair.iter_mut().enumerate() {
+                let s = BY_CODE[usize::from(b >> (4 * j) & 0xf)];
+                let x = s == Symbol::X;
+                a.symbol = s;
+                // Branch-free: constants are too irregular to predict.
+                a.constant = consts.get(k).copied().unwrap_or(0) & -i32::from(x);
+                k += usize::from(x);
             }
-        }));
+        }
+        debug_assert_eq!(k, consts.len());
     }
 
     /// Drone `d` as a chromosome.

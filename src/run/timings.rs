@@ -50,6 +50,9 @@ pub struct TimingRow {
     pub timings: Timings,
 }
 
+/// The file of per-generation timings in a run directory.
+pub const TIMINGS_FILE: &str = "timings.csv";
+
 /// The header of `timings.csv`.
 pub const TIMINGS_HEADER: &str = "generation,evaluation_s,host_s,output_s";
 
