@@ -1,0 +1,315 @@
+//! Flying a batch: its layout on the device (node-major compiled genes, laid out in
+//! parallel), its split into chunks and into dispatches of at most so many cycles, the
+//! dispatch itself and the readback of the results.
+
+use std::sync::mpsc;
+
+use rayon::prelude::*;
+
+use super::device::{backend_error, scoped};
+use super::{GpuEvaluator, RESULT_BYTES};
+use crate::eval::EvalError;
+use crate::genome::program::{compile_gene, gene_stride};
+use crate::genome::{Chromosome, Shape};
+use crate::layout::{BatchParams, DroneResult, NUM_SENSORS, WORKGROUP_SIZE};
+
+/// Loop iterations Mesa's llvmpipe and lavapipe allow one shader invocation, counted over
+/// all its loops together (gallivm's `LP_MAX_TGSI_LOOP_ITERATIONS`); past it every loop
+/// breaks at once and a flight silently stops short.
+pub const LLVMPIPE_LOOP_ITERATIONS: u64 = 65_535;
+
+/// The share of [`LLVMPIPE_LOOP_ITERATIONS`] one dispatch may use on a CPU adapter.
+const LOOP_BUDGET: u64 = 60_000;
+
+/// An upper bound on the loop iterations one control cycle of `shape` runs in the shader,
+/// each loop's last, exiting pass included (an invocation group runs as many as its
+/// longest lane): the cycle loop once; the copy of the 12 sensor registers; the gene loop
+/// once per gene and once more; `isqrt`'s two loops (at most 16 passes each, plus the
+/// exit) for the heat sensor, the movement sensor and the reach test; and per gene with
+/// heads of h, the at most 3h + 1 constants, the pass over the at most h functions and
+/// the pass over the at most 2h action sites, each loop plus its exit.
+pub fn loop_iterations_per_cycle(shape: Shape) -> u64 {
+    let isqrt = 2 * (16 + 1);
+    let (genes, h) = (shape.genes() as u64, shape.head() as u64);
+    let sensors = u64::from(NUM_SENSORS) + 1;
+    let gene = (3 * h + 2) + (h + 1) + (2 * h + 1);
+    1 + sensors + (genes + 1) + 3 * isqrt + genes * gene
+}
+
+/// Largest buffer one chunk binds, whatever the device allows: bounds the host memory a
+/// batch holds at once (its compiled genes and wgpu's staging copy of them).
+pub const MAX_CHUNK_BINDING_BYTES: u64 = 1 << 30;
+
+impl GpuEvaluator {
+    /// Whether the adapter is a CPU (software) one, with llvmpipe's loop limit.
+    pub fn is_cpu_adapter(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
+    /// Control cycles one dispatch flies for `shape`: every cycle (`u32::MAX`) on a
+    /// hardware GPU; on a CPU adapter as many as keep one dispatch within llvmpipe's loop
+    /// limit (see [`LLVMPIPE_LOOP_ITERATIONS`]).
+    pub fn cycles_per_dispatch(&self, shape: Shape) -> Result<u32, EvalError> {
+        if !self.is_cpu_adapter() {
+            return Ok(u32::MAX);
+        }
+        let per_cycle = loop_iterations_per_cycle(shape);
+        if per_cycle >= LOOP_BUDGET {
+            return Err(EvalError::Backend(format!(
+                "{} genes with heads of {} need up to {per_cycle} shader loop iterations a \
+                 control cycle, more than the {LLVMPIPE_LOOP_ITERATIONS} a software adapter \
+                 ({}) runs in one dispatch; use fewer or shorter genes, or the cpu backend",
+                shape.genes(),
+                shape.head(),
+                self.info.name
+            )));
+        }
+        // The cycle loop's exiting pass once per dispatch.
+        Ok(((LOOP_BUDGET - 1) / per_cycle) as u32)
+    }
+
+    /// Drones one chunk of `shape` may hold: what fits the binding limit in every buffer
+    /// and the workgroup limit in a 2-D dispatch.
+    pub fn chunk_len(&self, shape: Shape) -> Result<usize, EvalError> {
+        let per_drone = program_bytes(shape).max(RESULT_BYTES);
+        let by_binding = self.max_binding / per_drone;
+        if by_binding == 0 {
+            return Err(EvalError::Backend(format!(
+                "one chromosome of {} genes with heads of {} compiles to {per_drone} bytes, \
+                 more than the {} bytes a GPU buffer binding may hold",
+                shape.genes(),
+                shape.head(),
+                self.max_binding
+            )));
+        }
+        let groups = u64::from(self.max_groups);
+        let by_groups = groups * groups * u64::from(WORKGROUP_SIZE);
+        Ok(by_binding.min(by_groups).min(usize::MAX as u64) as usize)
+    }
+
+    /// Uploads one chunk of `len` drones whose compiled genes are `words` (node-major),
+    /// dispatches it and asks for its results; [`GpuEvaluator::finish_chunk`] collects
+    /// them.
+    pub(super) fn submit_chunk(
+        &mut self,
+        shape: Shape,
+        lifespan: u32,
+        len: usize,
+        words: &[u32],
+    ) -> Result<mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>, EvalError> {
+        let cycles = self.cycles_per_dispatch(shape)?;
+        let pipeline = self.pipeline(cycles)?;
+        // Every dispatch flies up to `cycles` cycles, resuming where the last one stopped.
+        let passes = if cycles == u32::MAX {
+            1
+        } else {
+            lifespan.div_ceil(cycles)
+        };
+        self.ensure_buffers(shape, len)?;
+        self.ensure_bind_group()?;
+        let (Some(b), Some(group)) = (&self.buffers, &self.bind_group) else {
+            return Err(EvalError::Backend(
+                "internal error: no buffers for the chunk".into(),
+            ));
+        };
+        let groups = (len as u64).div_ceil(u64::from(WORKGROUP_SIZE));
+        let groups_x = groups.min(u64::from(self.max_groups)) as u32;
+        let groups_y = groups.div_ceil(u64::from(groups_x)) as u32;
+        let batch = BatchParams {
+            n_drones: len as u32,
+            n_genes: shape.genes() as u32,
+            gene_stride: gene_stride(shape.head()) as u32,
+            groups_x,
+        };
+        let result_bytes = len as u64 * RESULT_BYTES;
+        let (tx, rx) = mpsc::channel();
+        scoped(&self.device, "cannot fly the batch on the GPU", || {
+            self.queue
+                .write_buffer(&self.batch, 0, bytemuck::bytes_of(&batch));
+            self.queue
+                .write_buffer(&b.programs, 0, bytemuck::cast_slice(words));
+            let mut encoder = self
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("flight"),
+                });
+            // A cleared state (0 cycles) is a drone the shader starts.
+            encoder.clear_buffer(&b.results, 0, Some(result_bytes));
+            {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("flight"),
+                    timestamp_writes: None,
+                });
+                pass.set_pipeline(&pipeline);
+                pass.set_bind_group(0, group, &[]);
+                for _ in 0..passes {
+                    pass.dispatch_workgroups(groups_x, groups_y, 1);
+                }
+            }
+            encoder.copy_buffer_to_buffer(&b.results, 0, &b.readback, 0, result_bytes);
+            self.queue.submit([encoder.finish()]);
+            b.readback
+                .slice(..result_bytes)
+                .map_async(wgpu::MapMode::Read, move |r| {
+                    let _ = tx.send(r);
+                });
+        })?;
+        self.chunks_flown += 1;
+        if groups_y > 1 {
+            self.dispatches_2d += 1;
+        }
+        Ok(rx)
+    }
+
+    /// Waits for the chunk `submit_chunk` dispatched and appends its `len` results.
+    pub(super) fn finish_chunk(
+        &mut self,
+        mapped: mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>,
+        len: usize,
+        out: &mut Vec<DroneResult>,
+    ) -> Result<(), EvalError> {
+        let device = &self.device;
+        // wgpu panics inside `poll` when the device is lost; turn that into an error.
+        let polled = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            device.poll(wgpu::PollType::wait_indefinitely())
+        }));
+        self.check_faults()?;
+        match polled {
+            Ok(Ok(_)) => {}
+            Ok(Err(e)) => return Err(backend_error(format!("waiting for the GPU failed: {e}"))),
+            Err(_) => {
+                return Err(EvalError::Backend(
+                    "waiting for the GPU failed: the device stopped responding".into(),
+                ))
+            }
+        }
+        match mapped.try_recv() {
+            Ok(Ok(())) => {}
+            Ok(Err(e)) => return Err(backend_error(format!("cannot read the GPU's results: {e}"))),
+            Err(_) => {
+                return Err(EvalError::Backend(
+                    "cannot read the GPU's results: the map request never completed".into(),
+                ))
+            }
+        }
+        let Some(b) = &self.buffers else {
+            return Err(EvalError::Backend(
+                "internal error: the results buffer vanished".into(),
+            ));
+        };
+        let bytes = len as u64 * RESULT_BYTES;
+        {
+            let view = b
+                .readback
+                .slice(..bytes)
+                .get_mapped_range()
+                .map_err(|e| backend_error(format!("cannot read the GPU's results: {e}")))?;
+            out.extend_from_slice(bytemuck::cast_slice::<u8, DroneResult>(&view));
+        }
+        b.readback.unmap();
+        Ok(())
+    }
+}
+
+/// Bytes of one drone's compiled genes.
+pub(super) fn program_bytes(shape: Shape) -> u64 {
+    (shape.genes() * gene_stride(shape.head())) as u64 * 4
+}
+
+/// Drones one task of [`lay_out_programs`] compiles.
+const DRONES_PER_TASK: usize = 64;
+/// Rows one task of [`lay_out_programs`] transposes.
+const ROWS_PER_TASK: usize = 16;
+
+/// [`crate::genome::program::write_node_major`], in parallel: the same words in the same
+/// places (word `w` of compiled gene `g` of drone `d` at `(g · stride + w) · n + d`). The
+/// chunk is compiled drone-major into `compiled` (in parallel over drones), then
+/// transposed into `words` (in parallel over bands of rows). Both buffers keep their
+/// allocation from batch to batch.
+pub fn lay_out_programs(
+    shape: Shape,
+    population: &[Chromosome],
+    compiled: &mut Vec<u32>,
+    words: &mut Vec<u32>,
+) {
+    let n = population.len();
+    let stride = gene_stride(shape.head());
+    let per = shape.genes() * stride;
+    // Every word is overwritten below (compile_gene fills its whole record), so a buffer
+    // of the right length is not cleared first.
+    for v in [&mut *compiled, &mut *words] {
+        if v.len() != n * per {
+            v.clear();
+            v.resize(n * per, 0);
+        }
+    }
+    if n == 0 {
+        return;
+    }
+    compiled
+        .par_chunks_mut(per * DRONES_PER_TASK)
+        .zip(population.par_chunks(DRONES_PER_TASK))
+        .for_each(|(out, drones)| {
+            for (c, rec) in drones.iter().zip(out.chunks_mut(per)) {
+                for (g, o) in c.genes().zip(rec.chunks_mut(stride)) {
+                    compile_gene(g, shape.head(), o);
+                }
+            }
+        });
+    let compiled = &compiled[..];
+    words
+        .par_chunks_mut(n * ROWS_PER_TASK)
+        .enumerate()
+        .for_each(|(band, out)| {
+            let first = band * ROWS_PER_TASK;
+            let rows = out.len() / n;
+            for d in 0..n {
+                let rec = &compiled[d * per + first..d * per + first + rows];
+                for (r, w) in rec.iter().enumerate() {
+                    out[r * n + d] = *w;
+                }
+            }
+        });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::algo::operators::Alphabet;
+    use crate::algo::rng::{Op, Streams};
+    use crate::genome::program::write_node_major;
+
+    #[test]
+    fn the_parallel_layout_equals_write_node_major() {
+        let streams = Streams::new(3);
+        let (mut compiled, mut words) = (Vec::new(), Vec::new());
+        for (genes, head, n) in [
+            (20, 6, 37),
+            (1, 1, 5),
+            (3, 32, 200),
+            (30, 5, 1),
+            (7, 2, 130),
+            (20, 6, 37),
+        ] {
+            let shape = Shape::new(genes, head).unwrap();
+            let pop: Vec<Chromosome> = (0..n)
+                .map(|i| Alphabet::default().chromosome(shape, &mut streams.rng(0, i, Op::Init)))
+                .collect();
+            let mut want = Vec::new();
+            write_node_major(shape, &pop, &mut want);
+            // The buffers hold the last shape's words (stale, of another length or not).
+            lay_out_programs(shape, &pop, &mut compiled, &mut words);
+            assert_eq!(want, words, "{genes} × {head}, {n} drones");
+        }
+    }
+
+    #[test]
+    fn the_loop_bound_grows_with_the_program() {
+        let a = loop_iterations_per_cycle(Shape::new(20, 6).unwrap());
+        let b = loop_iterations_per_cycle(Shape::new(21, 6).unwrap());
+        let c = loop_iterations_per_cycle(Shape::new(20, 7).unwrap());
+        assert!(a < b && a < c);
+        // 1 + 13 + 21 + 102 + 20 · (20 + 7 + 13)
+        assert_eq!(a, 937);
+    }
+}

@@ -1,0 +1,514 @@
+//! The device and what lives on it: opening a device on an adapter, the shader source and
+//! the pipelines built from it, the error scopes and fault callbacks, the world's
+//! resources, the population buffers and the bind group.
+
+use std::borrow::Cow;
+use std::collections::HashMap;
+use std::fmt;
+use std::num::NonZeroU64;
+use std::sync::{Arc, Mutex};
+
+use super::adapter::{AdapterChoice, AdapterSummary};
+use super::batch::{program_bytes, MAX_CHUNK_BINDING_BYTES};
+use super::{GpuEvaluator, RESULT_BYTES};
+use crate::eval::EvalError;
+use crate::genome::Shape;
+use crate::layout::{BatchParams, FlightParams, TABLES_LEN};
+use crate::world::World;
+
+/// The shader files, in the order they are concatenated into one module.
+pub const SHADER_FILES: [&str; 4] = ["layout.wgsl", "fixed.wgsl", "drone.wgsl", "fly.wgsl"];
+
+/// The flight shader: `shaders/layout.wgsl`, `fixed.wgsl`, `drone.wgsl` and `fly.wgsl`
+/// concatenated. The host compiles exactly this text; `tests/layout.rs` checks it.
+pub const SHADER_SOURCE: &str = concat!(
+    include_str!("../../../shaders/layout.wgsl"),
+    "\n",
+    include_str!("../../../shaders/fixed.wgsl"),
+    "\n",
+    include_str!("../../../shaders/drone.wgsl"),
+    "\n",
+    include_str!("../../../shaders/fly.wgsl"),
+);
+
+/// The compute entry point of [`SHADER_SOURCE`].
+pub const ENTRY_POINT: &str = "fly_drones";
+
+/// The shader's override constant bounding the cycles one dispatch flies.
+pub const CYCLES_OVERRIDE: &str = "MAX_CYCLES_PER_DISPATCH";
+
+/// Limits a test (or a user) imposes below the device's own, so that the chunked and the
+/// 2-D dispatch paths can be exercised with small populations. `None`: the device's.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct GpuLimits {
+    /// Largest buffer one chunk binds, bytes (the compiled genes, the results).
+    pub max_binding_bytes: Option<u64>,
+    /// Most workgroups along one dispatch dimension.
+    pub max_groups_per_dim: Option<u32>,
+}
+
+/// One line, whatever wgpu's message holds.
+pub(super) fn one_line(text: &str) -> String {
+    text.split_whitespace().collect::<Vec<_>>().join(" ")
+}
+
+pub(super) fn backend_error(text: impl fmt::Display) -> EvalError {
+    EvalError::Backend(one_line(&text.to_string()))
+}
+
+/// Runs `f` inside out-of-memory, validation and internal error scopes and turns what
+/// they catch into an error that says `what` failed.
+pub(super) fn scoped<T>(
+    device: &wgpu::Device,
+    what: &str,
+    f: impl FnOnce() -> T,
+) -> Result<T, EvalError> {
+    let internal = device.push_error_scope(wgpu::ErrorFilter::Internal);
+    let validation = device.push_error_scope(wgpu::ErrorFilter::Validation);
+    let oom = device.push_error_scope(wgpu::ErrorFilter::OutOfMemory);
+    let value = f();
+    let oom = pollster::block_on(oom.pop());
+    let validation = pollster::block_on(validation.pop());
+    let internal = pollster::block_on(internal.pop());
+    match (oom, validation, internal) {
+        (Some(e), _, _) => Err(backend_error(format!(
+            "{what}: the GPU is out of memory ({e})"
+        ))),
+        (None, Some(e), _) | (None, None, Some(e)) => Err(backend_error(format!("{what}: {e}"))),
+        (None, None, None) => Ok(value),
+    }
+}
+
+/// The first error the device reported outside an error scope, and whether it was lost.
+#[derive(Debug, Default)]
+pub(super) struct Faults {
+    pub(super) uncaptured: Option<String>,
+    pub(super) lost: Option<String>,
+}
+
+/// The world's resources on the device.
+#[derive(Debug)]
+pub(super) struct WorldOnDevice {
+    pub(super) id: u64,
+    pub(super) grid: (u32, u32),
+    pub(super) texture: wgpu::Texture,
+    pub(super) view: wgpu::TextureView,
+}
+
+/// The population's buffers, reused from batch to batch.
+#[derive(Debug)]
+pub(super) struct PopulationBuffers {
+    pub(super) programs: wgpu::Buffer,
+    pub(super) results: wgpu::Buffer,
+    pub(super) readback: wgpu::Buffer,
+}
+
+impl GpuEvaluator {
+    /// Opens a device on `adapter` and builds the pipeline: a `software` evaluator on a
+    /// CPU adapter, a `gpu` one on any other.
+    pub fn from_adapter(
+        adapter: &wgpu::Adapter,
+        limits: GpuLimits,
+    ) -> Result<GpuEvaluator, EvalError> {
+        let info = adapter.get_info();
+        let choice = if info.device_type == wgpu::DeviceType::Cpu {
+            AdapterChoice::Software
+        } else {
+            AdapterChoice::Hardware
+        };
+        let summary = AdapterSummary::of(&info);
+        let adapter_limits = adapter.limits();
+        let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
+            label: Some("immunooptidrone"),
+            required_features: wgpu::Features::empty(),
+            required_limits: adapter_limits.clone(),
+            memory_hints: wgpu::MemoryHints::Performance,
+            ..Default::default()
+        }))
+        .map_err(|e| backend_error(format!("cannot open a device on {summary}: {e}")))?;
+
+        let faults = Arc::new(Mutex::new(Faults::default()));
+        let sink = Arc::clone(&faults);
+        device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
+            let mut f = sink.lock().unwrap_or_else(|p| p.into_inner());
+            f.uncaptured.get_or_insert_with(|| one_line(&e.to_string()));
+        }));
+        let sink = Arc::clone(&faults);
+        device.set_device_lost_callback(move |reason, message| {
+            let mut f = sink.lock().unwrap_or_else(|p| p.into_inner());
+            f.lost
+                .get_or_insert_with(|| one_line(&format!("{reason:?}: {message}")));
+        });
+
+        let (layout, module, pipeline_layout, params, batch, tables) =
+            scoped(&device, "cannot build the flight pipeline", || {
+                build_layout(&device)
+            })?;
+
+        let max_binding = adapter_limits
+            .max_storage_buffer_binding_size
+            .min(adapter_limits.max_buffer_size)
+            .min(MAX_CHUNK_BINDING_BYTES)
+            .min(limits.max_binding_bytes.unwrap_or(u64::MAX))
+            & !3;
+        let max_groups = adapter_limits
+            .max_compute_workgroups_per_dimension
+            .min(limits.max_groups_per_dim.unwrap_or(u32::MAX))
+            .max(1);
+        let mut e = GpuEvaluator {
+            backend: choice.backend_name(),
+            info,
+            device,
+            queue,
+            layout,
+            module,
+            pipeline_layout,
+            pipelines: HashMap::new(),
+            params,
+            batch,
+            tables,
+            max_binding,
+            max_groups,
+            max_texture_side: adapter_limits.max_texture_dimension_2d,
+            faults,
+            world: None,
+            buffers: None,
+            bind_group: None,
+            scratch_compiled: Vec::new(),
+            scratch_words: Vec::new(),
+            chunks_flown: 0,
+            dispatches_2d: 0,
+        };
+        if !e.is_cpu_adapter() {
+            // Compile the only pipeline a hardware GPU needs now, outside any timing.
+            e.pipeline(u32::MAX)?;
+        }
+        Ok(e)
+    }
+
+    /// The pipeline whose dispatches fly at most `cycles` cycles, compiled on first use.
+    pub(super) fn pipeline(&mut self, cycles: u32) -> Result<wgpu::ComputePipeline, EvalError> {
+        if let Some(p) = self.pipelines.get(&cycles) {
+            return Ok(p.clone());
+        }
+        let device = &self.device;
+        let constants = [(CYCLES_OVERRIDE, f64::from(cycles))];
+        let pipeline = scoped(device, "cannot build the flight pipeline", || {
+            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                label: Some("flight"),
+                layout: Some(&self.pipeline_layout),
+                module: &self.module,
+                entry_point: Some(ENTRY_POINT),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants: &constants,
+                    ..Default::default()
+                },
+                cache: None,
+            })
+        })?;
+        self.pipelines.insert(cycles, pipeline.clone());
+        Ok(pipeline)
+    }
+
+    pub(super) fn check_faults(&self) -> Result<(), EvalError> {
+        let mut f = self.faults.lock().unwrap_or_else(|p| p.into_inner());
+        if let Some(lost) = &f.lost {
+            return Err(EvalError::Backend(format!(
+                "the GPU device ({}) was lost: {lost}",
+                self.info.name
+            )));
+        }
+        if let Some(e) = f.uncaptured.take() {
+            return Err(EvalError::Backend(format!("GPU error: {e}")));
+        }
+        Ok(())
+    }
+
+    /// Uploads `world` unless it is the world already on the device.
+    pub(super) fn upload_world(&mut self, world: &World) -> Result<(), EvalError> {
+        if self.world.as_ref().is_some_and(|w| w.id == world.id) {
+            return Ok(());
+        }
+        let p = &world.params;
+        let grid = (p.grid_w, p.grid_h);
+        if grid.0 > self.max_texture_side || grid.1 > self.max_texture_side {
+            return Err(EvalError::Backend(format!(
+                "the heightmap is {} × {}; this GPU's textures are at most {} on a side",
+                grid.0, grid.1, self.max_texture_side
+            )));
+        }
+        if world.heights.len() != grid.0 as usize * grid.1 as usize
+            || world.tables.words.len() != TABLES_LEN as usize
+        {
+            return Err(EvalError::Backend(
+                "the world's heightmap or tables do not match its parameters".into(),
+            ));
+        }
+        let reuse = self.world.take().filter(|w| w.grid == grid);
+        let device = &self.device;
+        let queue = &self.queue;
+        let on_device = scoped(device, "cannot upload the world", || {
+            let (texture, view) = match reuse {
+                Some(w) => (w.texture, w.view),
+                None => {
+                    let texture = device.create_texture(&wgpu::TextureDescriptor {
+                        label: Some("heightmap"),
+                        size: wgpu::Extent3d {
+                            width: grid.0,
+                            height: grid.1,
+                            depth_or_array_layers: 1,
+                        },
+                        mip_level_count: 1,
+                        sample_count: 1,
+                        dimension: wgpu::TextureDimension::D2,
+                        format: wgpu::TextureFormat::R32Sint,
+                        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+                        view_formats: &[],
+                    });
+                    let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+                    (texture, view)
+                }
+            };
+            queue.write_buffer(&self.params, 0, bytemuck::bytes_of(p));
+            queue.write_buffer(&self.tables, 0, bytemuck::cast_slice(&world.tables.words));
+            queue.write_texture(
+                wgpu::TexelCopyTextureInfo {
+                    texture: &texture,
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                bytemuck::cast_slice(&world.heights),
+                wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(grid.0 * 4),
+                    rows_per_image: Some(grid.1),
+                },
+                wgpu::Extent3d {
+                    width: grid.0,
+                    height: grid.1,
+                    depth_or_array_layers: 1,
+                },
+            );
+            WorldOnDevice {
+                id: world.id,
+                grid,
+                texture,
+                view,
+            }
+        })?;
+        self.world = Some(on_device);
+        self.bind_group = None;
+        Ok(())
+    }
+
+    /// Makes sure the population buffers hold a chunk of `len` drones of `shape`.
+    pub(super) fn ensure_buffers(&mut self, shape: Shape, len: usize) -> Result<(), EvalError> {
+        let len = len as u64;
+        let need = [len * program_bytes(shape), len * RESULT_BYTES];
+        let have = self
+            .buffers
+            .as_ref()
+            .map(|b| [b.programs.size(), b.results.size()]);
+        if let Some(have) = have {
+            if have.iter().zip(&need).all(|(h, n)| h >= n) {
+                return Ok(());
+            }
+        }
+        // Grow to at least twice the old size (within the binding limit), so that a
+        // slowly growing population does not re-create its buffers every batch.
+        let size = |i: usize| -> u64 {
+            let old = have.map_or(0, |h| h[i]);
+            let want = if need[i] <= old {
+                old
+            } else {
+                need[i]
+                    .max(old.saturating_mul(2))
+                    .min(self.max_binding.max(need[i]))
+            };
+            want.max(16).next_multiple_of(8)
+        };
+        let sizes = [size(0), size(1)];
+        self.buffers = None;
+        self.bind_group = None;
+        let device = &self.device;
+        let buffers = scoped(device, "cannot allocate the population buffers", || {
+            let buffer = |label: &str, size: u64, usage: wgpu::BufferUsages| {
+                device.create_buffer(&wgpu::BufferDescriptor {
+                    label: Some(label),
+                    size,
+                    usage,
+                    mapped_at_creation: false,
+                })
+            };
+            use wgpu::BufferUsages as U;
+            PopulationBuffers {
+                programs: buffer("programs", sizes[0], U::STORAGE | U::COPY_DST),
+                results: buffer("results", sizes[1], U::STORAGE | U::COPY_SRC | U::COPY_DST),
+                readback: buffer("results readback", sizes[1], U::MAP_READ | U::COPY_DST),
+            }
+        })?;
+        self.buffers = Some(buffers);
+        Ok(())
+    }
+
+    pub(super) fn ensure_bind_group(&mut self) -> Result<(), EvalError> {
+        if self.bind_group.is_some() {
+            return Ok(());
+        }
+        let (Some(world), Some(b)) = (&self.world, &self.buffers) else {
+            return Err(EvalError::Backend(
+                "internal error: the bind group was needed before its resources".into(),
+            ));
+        };
+        let device = &self.device;
+        let group = scoped(device, "cannot bind the flight resources", || {
+            device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("flight"),
+                layout: &self.layout,
+                entries: &[
+                    wgpu::BindGroupEntry {
+                        binding: 0,
+                        resource: self.params.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 1,
+                        resource: self.batch.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 2,
+                        resource: self.tables.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 3,
+                        resource: wgpu::BindingResource::TextureView(&world.view),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 4,
+                        resource: b.programs.as_entire_binding(),
+                    },
+                    wgpu::BindGroupEntry {
+                        binding: 5,
+                        resource: b.results.as_entire_binding(),
+                    },
+                ],
+            })
+        })?;
+        self.bind_group = Some(group);
+        Ok(())
+    }
+}
+
+/// The bind group layout, the shader module, the pipeline layout and the fixed-size
+/// buffers.
+pub(super) fn build_layout(
+    device: &wgpu::Device,
+) -> (
+    wgpu::BindGroupLayout,
+    wgpu::ShaderModule,
+    wgpu::PipelineLayout,
+    wgpu::Buffer,
+    wgpu::Buffer,
+    wgpu::Buffer,
+) {
+    let module = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("fly.wgsl"),
+        source: wgpu::ShaderSource::Wgsl(Cow::Borrowed(SHADER_SOURCE)),
+    });
+    let uniform = |binding: u32, size: usize| wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: false,
+            min_binding_size: NonZeroU64::new(size as u64),
+        },
+        count: None,
+    };
+    let storage = |binding: u32, read_only: bool, min: u64| wgpu::BindGroupLayoutEntry {
+        binding,
+        visibility: wgpu::ShaderStages::COMPUTE,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Storage { read_only },
+            has_dynamic_offset: false,
+            min_binding_size: NonZeroU64::new(min),
+        },
+        count: None,
+    };
+    let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("flight"),
+        entries: &[
+            uniform(0, std::mem::size_of::<FlightParams>()),
+            uniform(1, std::mem::size_of::<BatchParams>()),
+            storage(2, true, 4),
+            wgpu::BindGroupLayoutEntry {
+                binding: 3,
+                visibility: wgpu::ShaderStages::COMPUTE,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Sint,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            },
+            storage(4, true, 4),
+            storage(5, false, RESULT_BYTES),
+        ],
+    });
+    let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("flight"),
+        bind_group_layouts: &[Some(&layout)],
+        immediate_size: 0,
+    });
+    let buffer = |label: &str, size: u64, usage: wgpu::BufferUsages| {
+        device.create_buffer(&wgpu::BufferDescriptor {
+            label: Some(label),
+            size,
+            usage: usage | wgpu::BufferUsages::COPY_DST,
+            mapped_at_creation: false,
+        })
+    };
+    let params = buffer(
+        "flight params",
+        std::mem::size_of::<FlightParams>() as u64,
+        wgpu::BufferUsages::UNIFORM,
+    );
+    let batch = buffer(
+        "batch params",
+        std::mem::size_of::<BatchParams>() as u64,
+        wgpu::BufferUsages::UNIFORM,
+    );
+    let tables = buffer(
+        "tables",
+        u64::from(TABLES_LEN) * 4,
+        wgpu::BufferUsages::STORAGE,
+    );
+    (layout, module, pipeline_layout, params, batch, tables)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_shader_source_holds_every_file_in_order() {
+        let files = [
+            include_str!("../../../shaders/layout.wgsl"),
+            include_str!("../../../shaders/fixed.wgsl"),
+            include_str!("../../../shaders/drone.wgsl"),
+            include_str!("../../../shaders/fly.wgsl"),
+        ];
+        assert_eq!(files.len(), SHADER_FILES.len());
+        let mut at = 0;
+        for (name, text) in SHADER_FILES.iter().zip(files) {
+            assert!(text.starts_with("//! "), "{name} starts with a //! header");
+            let pos = SHADER_SOURCE[at..]
+                .find(text)
+                .expect("every file, in order")
+                + at;
+            at = pos + text.len();
+        }
+        assert!(SHADER_SOURCE.contains(&format!("fn {ENTRY_POINT}(")));
+        assert!(SHADER_SOURCE.contains(&format!("override {CYCLES_OVERRIDE}:")));
+    }
+}
