@@ -18,20 +18,16 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
-use immunooptidrone::algo::operators::Alphabet;
-use immunooptidrone::algo::rng::{Op, Streams};
 use immunooptidrone::eval::gpu::{adapter_available, AdapterChoice, GpuEvaluator};
 use immunooptidrone::eval::{CpuEvaluator, Evaluator};
 use immunooptidrone::genome::{Chromosome, Shape};
+use immunooptidrone::measure::random_population;
 use immunooptidrone::world::{ScenarioConfig, Weights, World};
 
 const POPULATIONS: [usize; 4] = [1_000, 10_000, 100_000, 1_000_000];
 
 fn population(shape: Shape, n: usize) -> Vec<Chromosome> {
-    let streams = Streams::new(1);
-    (0..n)
-        .map(|i| Alphabet::default().chromosome(shape, &mut streams.rng(0, i as u64, Op::Init)))
-        .collect()
+    random_population(shape, n, 1)
 }
 
 /// The populations `backend` flies by default (see the header), or as the environment says.

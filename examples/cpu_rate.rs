@@ -1,9 +1,8 @@
 //! Quick CPU-evaluator rate check: flies N random drones once and prints node
 //! evaluations per second (see `immunooptidrone bench` for the full comparison).
-use immunooptidrone::algo::operators::Alphabet;
-use immunooptidrone::algo::rng::{Op, Streams};
 use immunooptidrone::eval::{CpuEvaluator, Evaluator};
 use immunooptidrone::genome::Shape;
+use immunooptidrone::measure::random_population;
 use immunooptidrone::world::{ScenarioConfig, Weights, World};
 
 fn main() {
@@ -17,10 +16,7 @@ fn main() {
         .unwrap_or(2);
     let world = World::build(&ScenarioConfig::default(), true, Weights::default()).unwrap();
     let shape = Shape::new(20, 6).unwrap();
-    let s = Streams::new(1);
-    let pop: Vec<_> = (0..n as u64)
-        .map(|i| Alphabet::default().chromosome(shape, &mut s.rng(0, i, Op::Init)))
-        .collect();
+    let pop = random_population(shape, n, 1);
     let mut e = CpuEvaluator::with_threads(threads).unwrap();
     let reps: usize = std::env::args()
         .nth(3)

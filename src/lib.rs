@@ -13,6 +13,7 @@ pub mod cli;
 pub mod eval;
 pub mod genome;
 pub mod layout;
+pub mod measure;
 pub mod paper;
 pub mod plot;
 pub mod run;

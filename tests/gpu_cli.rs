@@ -122,6 +122,57 @@ fn bench_measures_every_backend_side_by_side() {
 }
 
 #[test]
+fn bench_backend_times_one_backend_with_its_kernel_time() {
+    let args = |backend: &'static str| {
+        [
+            "bench",
+            "--backend",
+            backend,
+            "--population",
+            "300",
+            "--repeats",
+            "3",
+            "--genes",
+            "5",
+            "--head",
+            "5",
+            "--json",
+        ]
+    };
+    let rows = |out: &std::process::Output| -> Vec<serde_json::Value> {
+        assert!(out.status.success(), "{}", stderr(out));
+        let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
+        v["results"].as_array().expect("results").clone()
+    };
+    let cpu = rows(&run(&args("cpu")));
+    assert_eq!(cpu.len(), 1);
+    assert_eq!(cpu[0]["backend"], "cpu");
+    assert!(cpu[0]["kernel_s"].is_null());
+    assert_eq!(cpu[0]["timestamps"], false);
+    if common::software().is_none() {
+        return;
+    }
+    let both = rows(&run(&args("software")));
+    let backends: Vec<&str> = both
+        .iter()
+        .map(|r| r["backend"].as_str().unwrap())
+        .collect();
+    assert_eq!(backends, ["cpu", "software"]);
+    let sw = &both[1];
+    assert_eq!(sw["matches_cpu"], true);
+    let seconds = sw["seconds"].as_f64().unwrap();
+    match sw["timestamps"].as_bool() {
+        // Each repeat's kernel time is part of its wall time, so the medians keep order.
+        Some(true) => {
+            let k = sw["kernel_s"].as_f64().expect("kernel_s with timestamps");
+            assert!(k > 0.0 && k <= seconds, "kernel {k} s of {seconds} s");
+        }
+        Some(false) => assert!(sw["kernel_s"].is_null(), "{sw}"),
+        None => panic!("no timestamps key: {sw}"),
+    }
+}
+
+#[test]
 fn bad_requests_fail_with_one_line() {
     for (args, needle) in [
         (
@@ -174,10 +225,15 @@ fn verify_on_a_missing_gpu_names_the_adapters_found() {
     if adapter_available(AdapterChoice::Hardware) {
         return; // this machine has a GPU; the error cannot be shown here
     }
-    let out = run(&["verify", "--backend", "gpu", "--population", "10"]);
-    assert!(!out.status.success());
-    let err = stderr(&out);
-    assert!(err.contains("no hardware GPU adapter"), "{err}");
-    assert!(!err.contains("panicked"), "{err}");
-    assert_eq!(err.lines().count(), 1, "{err}");
+    for args in [
+        &["verify", "--backend", "gpu", "--population", "10"][..],
+        &["bench", "--backend", "gpu", "--population", "10"][..],
+    ] {
+        let out = run(args);
+        assert!(!out.status.success(), "{args:?}");
+        let err = stderr(&out);
+        assert!(err.contains("no hardware GPU adapter"), "{args:?}: {err}");
+        assert!(!err.contains("panicked"), "{err}");
+        assert_eq!(err.lines().count(), 1, "{err}");
+    }
 }

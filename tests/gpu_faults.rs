@@ -1,15 +1,20 @@
-//! GPU faults: a fault injected into the software adapter mid-run becomes, behind
+//! GPU faults: a lost device injected into the software adapter mid-run becomes, behind
 //! `auto`'s [`Fallback`], a warning and a switch to the CPU reference, with no generation
 //! lost or evaluated twice (the history equals a CPU run's); with `--backend software` it
-//! is one clear error line and a non-zero exit.
+//! is one clear error line and a non-zero exit. A bad request (a batch the backend
+//! refuses) is an error behind [`Fallback`] too, never a reason to fall back.
 
 mod common;
 
 use std::sync::atomic::AtomicBool;
 
+use common::{population, scenario, shape, world};
 use immunooptidrone::eval::backend::INJECT_FAULT_ENV;
 use immunooptidrone::eval::fallback::{FailAfter, Fallback};
-use immunooptidrone::eval::{CpuEvaluator, Evaluator};
+use immunooptidrone::eval::gpu::GpuLimits;
+use immunooptidrone::eval::{CpuEvaluator, EvalError, Evaluator};
+use immunooptidrone::genome::{Chromosome, Shape};
+use immunooptidrone::layout::DroneResult;
 use immunooptidrone::run::driver::{history_csv, RunState};
 use immunooptidrone::run::{execute, AlgorithmKind, RunConfig, RunError};
 use immunooptidrone::world::World;
@@ -96,4 +101,99 @@ fn a_fault_on_an_explicit_backend_is_one_clear_error() {
         err.starts_with("error: injected fault: device lost"),
         "{err}"
     );
+}
+
+/// An evaluator that refuses every batch with `error`, counting its calls.
+struct Refuses {
+    error: fn() -> EvalError,
+    calls: usize,
+}
+
+impl Evaluator for Refuses {
+    fn backend(&self) -> &'static str {
+        "software"
+    }
+    fn adapter(&self) -> String {
+        "refuses".into()
+    }
+    fn fly(
+        &mut self,
+        _: &World,
+        _: Shape,
+        _: &[Chromosome],
+    ) -> Result<Vec<DroneResult>, EvalError> {
+        self.calls += 1;
+        Err((self.error)())
+    }
+}
+
+#[test]
+fn only_a_lost_device_falls_back() {
+    let w = world(&scenario("sar"), true);
+    let s = shape(4, 3);
+    let pop = population(s, 30, 1);
+    let want = CpuEvaluator::new().fly(&w, s, &pop).unwrap();
+    // The injected fault is a lost device, and the fall back flies the batch on the CPU.
+    let mut lost = FailAfter {
+        inner: CpuEvaluator::new(),
+        n: 1,
+        calls: 0,
+    };
+    assert!(matches!(
+        lost.fly(&w, s, &pop),
+        Err(EvalError::DeviceLost(_))
+    ));
+    let mut eval = Fallback::new(Box::new(lost));
+    assert_eq!(eval.fly(&w, s, &pop).unwrap(), want);
+    assert!(eval.fault().unwrap().contains("device lost"));
+    assert_eq!(eval.backend(), "cpu");
+    // A refused request and an unusable backend are errors, twice in a row: the primary
+    // stays, nothing is flown on the CPU behind it.
+    for error in [
+        (|| EvalError::Request("too large for a binding".into())) as fn() -> EvalError,
+        || EvalError::Backend("no adapter".into()),
+    ] {
+        let mut eval = Fallback::new(Box::new(Refuses { error, calls: 0 }));
+        for _ in 0..2 {
+            let e = eval.fly(&w, s, &pop).unwrap_err();
+            assert_eq!(e.to_string(), error().to_string());
+            assert!(!e.is_device_lost());
+        }
+        assert!(eval.fault().is_none());
+        assert_eq!(eval.backend(), "software");
+        assert_eq!(eval.adapter(), "refuses");
+    }
+}
+
+#[test]
+fn a_batch_the_gpu_refuses_is_a_request_error_behind_the_fall_back() {
+    let Some(gpu) = common::software_with_limits(GpuLimits {
+        max_binding_bytes: Some(1000),
+        max_groups_per_dim: None,
+    }) else {
+        return;
+    };
+    let w = world(&scenario("sar"), true);
+    let mut eval = Fallback::new(Box::new(gpu));
+    // 20 genes with heads of 6 compile to 4080 bytes a drone, over the 1000-byte binding.
+    let big = shape(20, 6);
+    match eval.fly(&w, big, &population(big, 5, 2)) {
+        Err(EvalError::Request(m)) => assert!(m.contains("4080 bytes"), "{m}"),
+        other => panic!("want a request error, got {other:?}"),
+    }
+    // A batch of mixed shapes is refused as well.
+    let mut mixed = population(shape(1, 1), 3, 3);
+    mixed.extend(population(shape(1, 2), 1, 4));
+    match eval.fly(&w, shape(1, 1), &mixed) {
+        Err(EvalError::Request(m)) => assert!(m.contains("chromosome 3"), "{m}"),
+        other => panic!("want a request error, got {other:?}"),
+    }
+    // No fall back: the software adapter still flies what fits, bit for bit.
+    assert!(eval.fault().is_none());
+    assert_eq!(eval.backend(), "software");
+    let tiny = shape(1, 1); // 44 bytes a drone
+    let pop = population(tiny, 200, 5);
+    let want = CpuEvaluator::new().fly(&w, tiny, &pop).unwrap();
+    assert_eq!(eval.fly(&w, tiny, &pop).unwrap(), want);
+    assert_eq!(eval.backend(), "software");
 }

@@ -2,23 +2,21 @@
 //!
 //! `verify` flies random chromosomes on the CPU reference and on a wgpu backend and
 //! compares every field of every final state; `bench` measures drone, node and
-//! drone-cycle evaluations per second on every backend present, side by side; `adapters`
-//! lists what wgpu sees.
-
-use std::time::{Duration, Instant};
+//! drone-cycle evaluations per second (and the GPU's kernel time) on one backend or every
+//! backend present, beside the CPU reference; `adapters` lists what wgpu sees. The
+//! measuring and comparing is [`crate::measure`]'s; this module parses and prints.
 
 use clap::{Args, ValueEnum};
 use serde_json::{json, Value};
 
 use super::CliError;
-use crate::algo::operators::Alphabet;
-use crate::algo::rng::{Op, Streams};
 use crate::eval::backend::BackendKind;
 use crate::eval::gpu::{adapter_available, list_adapters, AdapterChoice, GpuEvaluator};
 use crate::eval::{CpuEvaluator, Evaluator};
 use crate::genome::kexpr::format_chromosome;
-use crate::genome::{Chromosome, Shape};
+use crate::genome::Shape;
 use crate::layout::DroneResult;
+use crate::measure::{self, crosscheck, random_population, result_fields};
 use crate::world::{ScenarioConfig, Weights, World};
 
 /// Physical constraints on or off.
@@ -78,18 +76,13 @@ pub struct BenchArgs {
     /// The seed of the random chromosomes.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The backend to time beside the CPU reference (`cpu`: the reference alone); without
+    /// it, every backend present.
+    #[arg(long, value_enum)]
+    pub backend: Option<BackendKind>,
     /// Print the rates as JSON.
     #[arg(long)]
     pub json: bool,
-}
-
-/// `population` random chromosomes of `shape`, drawn from the `Init` streams of `seed`.
-pub fn random_population(shape: Shape, population: usize, seed: u64) -> Vec<Chromosome> {
-    let streams = Streams::new(seed);
-    let alphabet = Alphabet::default();
-    (0..population)
-        .map(|i| alphabet.chromosome(shape, &mut streams.rng(0, i as u64, Op::Init)))
-        .collect()
 }
 
 fn shape_of(genes: usize, head: usize) -> Result<Shape, CliError> {
@@ -121,32 +114,11 @@ fn check_population(population: usize, shape: Shape) -> Result<(), CliError> {
 }
 
 fn result_json(r: &DroneResult) -> Value {
-    json!({
-        "x": r.x, "y": r.y, "z": r.z, "heading": r.heading, "velocity": r.velocity,
-        "ascent": r.ascent, "power": r.power, "integrity": r.integrity,
-        "cycles": r.cycles, "end": r.end,
-    })
-}
-
-/// Names of the fields in which `a` and `b` differ.
-fn differing_fields(a: &DroneResult, b: &DroneResult) -> Vec<&'static str> {
-    let pairs: [(&str, i64, i64); 10] = [
-        ("x", a.x.into(), b.x.into()),
-        ("y", a.y.into(), b.y.into()),
-        ("z", a.z.into(), b.z.into()),
-        ("heading", a.heading.into(), b.heading.into()),
-        ("velocity", a.velocity.into(), b.velocity.into()),
-        ("ascent", a.ascent.into(), b.ascent.into()),
-        ("power", a.power.into(), b.power.into()),
-        ("integrity", a.integrity.into(), b.integrity.into()),
-        ("cycles", a.cycles.into(), b.cycles.into()),
-        ("end", a.end.into(), b.end.into()),
-    ];
-    pairs
-        .iter()
-        .filter(|(_, x, y)| x != y)
-        .map(|(n, _, _)| *n)
-        .collect()
+    result_fields(r)
+        .into_iter()
+        .map(|(name, v)| (name.to_string(), json!(v)))
+        .collect::<serde_json::Map<_, _>>()
+        .into()
 }
 
 fn open_wgpu(kind: BackendKind) -> Result<GpuEvaluator, CliError> {
@@ -184,35 +156,23 @@ pub fn verify(args: &VerifyArgs) -> Result<(), CliError> {
     let world = World::build(&cfg, true, Weights::default())?;
     let mut gpu = open_wgpu(args.backend)?;
     let population = random_population(shape, args.population, args.seed);
-    let mut cpu = CpuEvaluator::new();
-    let t = Instant::now();
-    let want = cpu.fly(&world, shape, &population)?;
-    let cpu_time = t.elapsed();
-    let t = Instant::now();
-    let got = gpu.fly(&world, shape, &population)?;
-    let gpu_time = t.elapsed();
-    if got.len() != want.len() {
-        return Err(CliError::new(format!(
-            "{} returned {} results for {} drones",
-            gpu.backend(),
-            got.len(),
-            want.len()
-        )));
-    }
-    let mismatched: Vec<usize> = (0..want.len()).filter(|&i| want[i] != got[i]).collect();
-    let first = mismatched.first().map(|&i| {
+    let check = crosscheck(&mut gpu, &world, shape, &population)?;
+    let cpu = CpuEvaluator::new();
+    let (cpu_time, gpu_time) = (check.cpu_seconds, check.other_seconds);
+    let mismatched = &check.mismatches;
+    let first = mismatched.first().map(|m| {
         json!({
-            "index": i,
-            "chromosome": format_chromosome(&population[i]),
+            "index": m.index,
+            "chromosome": format_chromosome(&population[m.index]),
             "head": shape.head(),
-            "fields": differing_fields(&want[i], &got[i]),
-            "cpu": result_json(&want[i]),
-            "wgpu": result_json(&got[i]),
+            "fields": m.fields,
+            "cpu": result_json(&m.want),
+            "wgpu": result_json(&m.got),
         })
     });
     if args.json {
         let report = json!({
-            "compared": want.len(),
+            "compared": check.compared,
             "mismatches": mismatched.len(),
             "backend": gpu.backend(),
             "adapter": gpu.adapter(),
@@ -221,8 +181,8 @@ pub fn verify(args: &VerifyArgs) -> Result<(), CliError> {
             "seed": args.seed,
             "genes": shape.genes(),
             "head": shape.head(),
-            "cpu_seconds": cpu_time.as_secs_f64(),
-            "wgpu_seconds": gpu_time.as_secs_f64(),
+            "cpu_seconds": cpu_time,
+            "wgpu_seconds": gpu_time,
             "first_mismatch": first,
         });
         println!("{report:#}");
@@ -230,7 +190,7 @@ pub fn verify(args: &VerifyArgs) -> Result<(), CliError> {
         println!(
             "verify: {} random chromosomes ({} genes, head {}, seed {}) on {}, physical \
              constraints {}",
-            want.len(),
+            check.compared,
             shape.genes(),
             shape.head(),
             args.seed,
@@ -241,31 +201,29 @@ pub fn verify(args: &VerifyArgs) -> Result<(), CliError> {
                 "off"
             }
         );
-        println!(
-            "  cpu       {:<48} {:>8.2} s",
-            cpu.adapter(),
-            cpu_time.as_secs_f64()
-        );
+        println!("  cpu       {:<48} {:>8.2} s", cpu.adapter(), cpu_time);
         println!(
             "  {:<9} {:<48} {:>8.2} s",
             gpu.backend(),
             gpu.adapter(),
-            gpu_time.as_secs_f64()
+            gpu_time
         );
-        println!("compared {}, mismatches {}", want.len(), mismatched.len());
-        if let Some(&i) = mismatched.first() {
+        println!(
+            "compared {}, mismatches {}",
+            check.compared,
+            mismatched.len()
+        );
+        if let Some(m) = mismatched.first() {
+            let i = m.index;
             println!("first mismatch: drone {i}");
             println!(
                 "  chromosome (head {}): {}",
                 shape.head(),
                 format_chromosome(&population[i])
             );
-            println!(
-                "  fields differing: {}",
-                differing_fields(&want[i], &got[i]).join(", ")
-            );
-            println!("  cpu:       {:?}", want[i]);
-            println!("  {:<9}  {:?}", format!("{}:", gpu.backend()), got[i]);
+            println!("  fields differing: {}", m.fields.join(", "));
+            println!("  cpu:       {:?}", m.want);
+            println!("  {:<9}  {:?}", format!("{}:", gpu.backend()), m.got);
         }
     }
     if mismatched.is_empty() {
@@ -274,62 +232,10 @@ pub fn verify(args: &VerifyArgs) -> Result<(), CliError> {
         Err(CliError::new(format!(
             "{} of {} drones differ between the CPU reference and {}",
             mismatched.len(),
-            want.len(),
+            check.compared,
             gpu.backend()
         )))
     }
-}
-
-/// One backend's measured rates.
-struct Rates {
-    backend: &'static str,
-    adapter: String,
-    seconds: f64,
-    drones: f64,
-    nodes: f64,
-    cycles: f64,
-    matches_cpu: bool,
-}
-
-fn median(mut times: Vec<Duration>) -> Duration {
-    times.sort();
-    times[times.len() / 2]
-}
-
-fn measure(
-    e: &mut dyn Evaluator,
-    world: &World,
-    shape: Shape,
-    population: &[Chromosome],
-    orf_sums: &[u64],
-    repeats: usize,
-    reference: Option<&[DroneResult]>,
-) -> Result<(Rates, Vec<DroneResult>), CliError> {
-    let results = e.fly(world, shape, population)?; // warm-up: uploads, buffers, pipeline
-    let mut times = Vec::with_capacity(repeats);
-    for _ in 0..repeats.max(1) {
-        let t = Instant::now();
-        let again = e.fly(world, shape, population)?;
-        times.push(t.elapsed());
-        std::hint::black_box(again);
-    }
-    let seconds = median(times).as_secs_f64().max(1e-9);
-    let cycles: u64 = results.iter().map(|r| u64::from(r.cycles)).sum();
-    let nodes: u64 = results
-        .iter()
-        .zip(orf_sums)
-        .map(|(r, s)| u64::from(r.cycles) * s)
-        .sum();
-    let rates = Rates {
-        backend: e.backend(),
-        adapter: e.adapter(),
-        seconds,
-        drones: population.len() as f64 / seconds,
-        nodes: nodes as f64 / seconds,
-        cycles: cycles as f64 / seconds,
-        matches_cpu: reference.is_none_or(|r| r == results.as_slice()),
-    };
-    Ok((rates, results))
 }
 
 /// `1.23 G`, `456 k`: three significant digits and an SI prefix.
@@ -355,71 +261,77 @@ fn si(x: f64) -> String {
     format!("{v:.digits$}{p}")
 }
 
+/// The wgpu backends `bench` times beside the CPU reference: the one `--backend` names
+/// (none for `cpu`; for `auto` a hardware GPU if present, else software), or without
+/// `--backend` every one present.
+fn bench_choices(backend: Option<BackendKind>) -> Vec<AdapterChoice> {
+    match backend {
+        None => vec![AdapterChoice::Software, AdapterChoice::Hardware],
+        Some(BackendKind::Cpu) => Vec::new(),
+        Some(BackendKind::Software) => vec![AdapterChoice::Software],
+        Some(BackendKind::Gpu) => vec![AdapterChoice::Hardware],
+        Some(BackendKind::Auto) => vec![if adapter_available(AdapterChoice::Hardware) {
+            AdapterChoice::Hardware
+        } else {
+            AdapterChoice::Software
+        }],
+    }
+}
+
 /// Runs `bench`.
 pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let shape = shape_of(args.genes, args.head)?;
     check_population(args.population, shape)?;
     let world = World::build(&ScenarioConfig::default(), true, Weights::default())?;
     let population = random_population(shape, args.population, args.seed);
-    let orf_sums: Vec<u64> = population
-        .iter()
-        .map(|c| c.expressed_nodes() as u64)
-        .collect();
     let mut notes = Vec::new();
     let mut all = Vec::new();
 
     let mut cpu = CpuEvaluator::new();
-    let (rates, reference) = measure(
-        &mut cpu,
-        &world,
-        shape,
-        &population,
-        &orf_sums,
-        args.repeats,
-        None,
-    )?;
-    all.push(rates);
-    for choice in [AdapterChoice::Software, AdapterChoice::Hardware] {
-        if !adapter_available(choice) {
+    let (row, reference) =
+        measure::bench(&mut cpu, &world, shape, &population, args.repeats, None)?;
+    all.push(row);
+    for choice in bench_choices(args.backend) {
+        // A backend the user named must be there; without --backend, absent ones are
+        // skipped with a note.
+        if args.backend.is_none() && !adapter_available(choice) {
             notes.push(format!("no {} adapter: skipped", choice.backend_name()));
             continue;
         }
         // The device is created outside the timed region.
         let mut e = match GpuEvaluator::new(choice) {
             Ok(e) => e,
-            Err(err) => {
+            Err(err) if args.backend.is_none() => {
                 notes.push(format!("{}: skipped ({err})", choice.backend_name()));
                 continue;
             }
+            Err(err) => return Err(err.into()),
         };
-        let (rates, _) = measure(
+        if !e.has_timestamps() {
+            notes.push(format!(
+                "{}: the adapter has no timestamp queries; kernel_s is null",
+                choice.backend_name()
+            ));
+        }
+        let (row, _) = measure::bench(
             &mut e,
             &world,
             shape,
             &population,
-            &orf_sums,
             args.repeats,
             Some(&reference),
         )?;
-        all.push(rates);
+        all.push(row);
     }
 
-    let cpu_rate = all[0].drones;
+    let cpu_rate = all[0].drone_evals_per_s;
     if args.json {
         let results: Vec<Value> = all
             .iter()
             .map(|r| {
-                json!({
-                    "backend": r.backend,
-                    "adapter": r.adapter,
-                    "population": args.population,
-                    "seconds": r.seconds,
-                    "drone_evals_per_s": r.drones,
-                    "node_evals_per_s": r.nodes,
-                    "drone_cycles_per_s": r.cycles,
-                    "ratio_to_cpu": r.drones / cpu_rate,
-                    "matches_cpu": r.matches_cpu,
-                })
+                let mut v = json!(r);
+                v["ratio_to_cpu"] = json!(r.drone_evals_per_s / cpu_rate);
+                v
             })
             .collect();
         let report = json!({
@@ -443,18 +355,20 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
             args.repeats.max(1)
         );
         println!(
-            "{:<9} {:>10} {:>14} {:>14} {:>16} {:>8}  adapter",
-            "backend", "seconds", "drones/s", "nodes/s", "drone-cycles/s", "× cpu"
+            "{:<9} {:>10} {:>10} {:>14} {:>14} {:>16} {:>8}  adapter",
+            "backend", "seconds", "kernel s", "drones/s", "nodes/s", "drone-cycles/s", "× cpu"
         );
         for r in &all {
+            let kernel = r.kernel_s.map_or("-".to_string(), |k| format!("{k:.4}"));
             println!(
-                "{:<9} {:>10.3} {:>14} {:>14} {:>16} {:>8.2}  {}{}",
+                "{:<9} {:>10.3} {:>10} {:>14} {:>14} {:>16} {:>8.2}  {}{}",
                 r.backend,
                 r.seconds,
-                si(r.drones),
-                si(r.nodes),
-                si(r.cycles),
-                r.drones / cpu_rate,
+                kernel,
+                si(r.drone_evals_per_s),
+                si(r.node_evals_per_s),
+                si(r.drone_cycles_per_s),
+                r.drone_evals_per_s / cpu_rate,
                 r.adapter,
                 if r.matches_cpu {
                     ""

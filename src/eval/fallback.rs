@@ -1,6 +1,10 @@
-//! Falling back to the CPU: with `--backend auto`, a GPU fault (device lost, out of
-//! memory, a failed dispatch) becomes a warning, and the batch that failed and every later
-//! one are flown by the CPU reference instead. The failed call returned no results, so no
+//! Falling back to the CPU: with `--backend auto`, a lost device
+//! ([`EvalError::DeviceLost`]: device lost, out of memory, a failed submission) becomes a
+//! warning, and the batch that failed and every later one are flown by the CPU reference
+//! instead. A bad request ([`EvalError::Request`]: a batch or world the backend refuses)
+//! is an error like on any backend, not a reason to fall back: the CPU might accept what
+//! the GPU refused, and the run would silently change backends over a bug or a
+//! misconfiguration. The failed call returned no results, so no
 //! generation is lost or evaluated twice, and since the backends agree bit for bit the run
 //! goes on exactly as it would have.
 
@@ -17,7 +21,7 @@ pub struct Fallback {
 }
 
 impl Fallback {
-    /// Falls back from `primary` to the CPU on its first error.
+    /// Falls back from `primary` to the CPU when its device is lost.
     pub fn new(primary: Box<dyn Evaluator>) -> Fallback {
         Fallback {
             primary: Some(primary),
@@ -47,6 +51,10 @@ impl Evaluator for Fallback {
         }
     }
 
+    fn kernel_seconds(&self) -> Option<f64> {
+        self.primary.as_ref().and_then(|p| p.kernel_seconds())
+    }
+
     fn fly(
         &mut self,
         world: &World,
@@ -56,6 +64,7 @@ impl Evaluator for Fallback {
         if let Some(p) = &mut self.primary {
             match p.fly(world, shape, population) {
                 Ok(r) => return Ok(r),
+                Err(e) if !e.is_device_lost() => return Err(e),
                 Err(e) => {
                     eprintln!(
                         "warning: the {} backend failed ({e}); evaluating on the CPU for the rest of the run",
@@ -70,8 +79,9 @@ impl Evaluator for Fallback {
     }
 }
 
-/// An evaluator that fails on its `n`-th call (counting from 1) and every call after,
-/// delegating to an inner one before: for testing the fault paths.
+/// An evaluator whose device is lost on its `n`-th call (counting from 1) and every call
+/// after ([`EvalError::DeviceLost`]), delegating to an inner one before: for testing the
+/// fault paths.
 pub struct FailAfter<E> {
     /// The evaluator before the fault.
     pub inner: E,
@@ -90,6 +100,10 @@ impl<E: Evaluator> Evaluator for FailAfter<E> {
         self.inner.adapter()
     }
 
+    fn kernel_seconds(&self) -> Option<f64> {
+        self.inner.kernel_seconds()
+    }
+
     fn fly(
         &mut self,
         world: &World,
@@ -98,7 +112,7 @@ impl<E: Evaluator> Evaluator for FailAfter<E> {
     ) -> Result<Vec<DroneResult>, EvalError> {
         self.calls += 1;
         if self.calls >= self.n {
-            return Err(EvalError::Backend(format!(
+            return Err(EvalError::DeviceLost(format!(
                 "injected fault: device lost on call {}",
                 self.calls
             )));

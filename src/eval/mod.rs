@@ -10,6 +10,13 @@ pub mod cpu;
 pub mod fallback;
 pub mod gpu;
 
+impl EvalError {
+    /// Whether the device is unusable ([`EvalError::DeviceLost`]).
+    pub fn is_device_lost(&self) -> bool {
+        matches!(self, EvalError::DeviceLost(_))
+    }
+}
+
 use crate::genome::{Chromosome, Shape};
 use crate::layout::DroneResult;
 use crate::world::{Components, World};
@@ -20,7 +27,15 @@ pub use cpu::CpuEvaluator;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum EvalError {
-    /// The backend failed (device lost, out of memory, a failed dispatch …).
+    /// The device is unusable: lost, out of memory, a failed submission, wait or readback.
+    /// `auto` falls back to the CPU on this one alone ([`fallback::Fallback`]).
+    #[error("{0}")]
+    DeviceLost(String),
+    /// The backend refuses this batch or world (a buffer too large for a binding, a
+    /// heightmap over the texture limit, a bad shape); the evaluator still works.
+    #[error("{0}")]
+    Request(String),
+    /// The backend cannot be used at all: no adapter, no device, no CPU threads.
     #[error("{0}")]
     Backend(String),
 }
@@ -67,6 +82,14 @@ pub trait Evaluator {
         population: &[Chromosome],
     ) -> Result<Vec<DroneResult>, EvalError>;
 
+    /// Seconds the device spent in the flight dispatches of the last successful
+    /// [`Evaluator::fly`], measured by GPU timestamp queries (no compile, upload or
+    /// readback); `None` where the backend does not record it (the CPU, an adapter without
+    /// timestamp queries).
+    fn kernel_seconds(&self) -> Option<f64> {
+        None
+    }
+
     /// Flies and scores a population.
     fn evaluate(
         &mut self,
@@ -99,5 +122,8 @@ impl<E: Evaluator + ?Sized> Evaluator for Box<E> {
         population: &[Chromosome],
     ) -> Result<Vec<DroneResult>, EvalError> {
         (**self).fly(world, shape, population)
+    }
+    fn kernel_seconds(&self) -> Option<f64> {
+        (**self).kernel_seconds()
     }
 }

@@ -11,11 +11,10 @@
 use std::io::Write;
 
 use immunooptidrone::algo::operators::Alphabet;
-use immunooptidrone::algo::rng::{Op, Streams};
 use immunooptidrone::eval::gpu::{adapter_available, AdapterChoice, GpuEvaluator, GpuLimits};
-use immunooptidrone::eval::{CpuEvaluator, Evaluator};
 use immunooptidrone::genome::kexpr::format_chromosome;
 use immunooptidrone::genome::{Chromosome, Shape};
+use immunooptidrone::measure;
 use immunooptidrone::world::{ScenarioConfig, Weights, World};
 
 /// A software evaluator with `limits`, or `None` (after the policy's line) when this
@@ -44,15 +43,12 @@ pub fn software() -> Option<GpuEvaluator> {
 /// `n` random chromosomes of `shape` from the `Init` streams of `seed`, as `verify`
 /// draws them.
 pub fn population(shape: Shape, n: usize, seed: u64) -> Vec<Chromosome> {
-    population_with(&Alphabet::default(), shape, n, seed)
+    measure::random_population(shape, n, seed)
 }
 
 /// `n` random chromosomes drawn with `alphabet`.
 pub fn population_with(alphabet: &Alphabet, shape: Shape, n: usize, seed: u64) -> Vec<Chromosome> {
-    let streams = Streams::new(seed);
-    (0..n)
-        .map(|i| alphabet.chromosome(shape, &mut streams.rng(0, i as u64, Op::Init)))
-        .collect()
+    measure::random_population_with(alphabet, shape, n, seed)
 }
 
 /// A shape, which must be valid.
@@ -90,27 +86,24 @@ pub fn crosscheck(gpu: &mut GpuEvaluator, world: &World, population: &[Chromosom
         return;
     };
     let shape = first.shape();
-    let want = CpuEvaluator::new()
-        .fly(world, shape, population)
-        .expect("the CPU reference flies");
-    let got = gpu
-        .fly(world, shape, population)
-        .unwrap_or_else(|e| panic!("the GPU evaluator failed: {e}"));
-    assert_eq!(got.len(), want.len(), "one result per drone");
-    let bad: Vec<usize> = (0..want.len()).filter(|&i| got[i] != want[i]).collect();
-    if let Some(&i) = bad.first() {
+    let check = measure::crosscheck(gpu, world, shape, population)
+        .unwrap_or_else(|e| panic!("the crosscheck failed: {e}"));
+    assert_eq!(check.compared, population.len(), "one result per drone");
+    if let Some(m) = check.mismatches.first() {
         panic!(
             "{} of {} drones differ on {} (constraints {}, {} genes, head {}); first, drone \
-             {i}: {}\n  cpu: {:?}\n  gpu: {:?}",
-            bad.len(),
-            want.len(),
+             {} ({}): {}\n  cpu: {:?}\n  gpu: {:?}",
+            check.mismatches.len(),
+            check.compared,
             world.config.landscape,
             world.params.constraints,
             shape.genes(),
             shape.head(),
-            format_chromosome(&population[i]),
-            want[i],
-            got[i]
+            m.index,
+            m.fields.join(", "),
+            format_chromosome(&population[m.index]),
+            m.want,
+            m.got
         );
     }
 }

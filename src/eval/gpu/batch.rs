@@ -6,7 +6,7 @@ use std::sync::mpsc;
 
 use rayon::prelude::*;
 
-use super::device::{backend_error, scoped};
+use super::device::{lost, scoped, ErrorKind, TIMESTAMP_BYTES};
 use super::{GpuEvaluator, RESULT_BYTES};
 use crate::eval::EvalError;
 use crate::genome::program::{compile_gene, gene_stride};
@@ -55,7 +55,7 @@ impl GpuEvaluator {
         }
         let per_cycle = loop_iterations_per_cycle(shape);
         if per_cycle >= LOOP_BUDGET {
-            return Err(EvalError::Backend(format!(
+            return Err(EvalError::Request(format!(
                 "{} genes with heads of {} need up to {per_cycle} shader loop iterations a \
                  control cycle, more than the {LLVMPIPE_LOOP_ITERATIONS} a software adapter \
                  ({}) runs in one dispatch; use fewer or shorter genes, or the cpu backend",
@@ -74,7 +74,7 @@ impl GpuEvaluator {
         let per_drone = program_bytes(shape).max(RESULT_BYTES);
         let by_binding = self.max_binding / per_drone;
         if by_binding == 0 {
-            return Err(EvalError::Backend(format!(
+            return Err(EvalError::Request(format!(
                 "one chromosome of {} genes with heads of {} compiles to {per_drone} bytes, \
                  more than the {} bytes a GPU buffer binding may hold",
                 shape.genes(),
@@ -96,7 +96,7 @@ impl GpuEvaluator {
         lifespan: u32,
         len: usize,
         words: &[u32],
-    ) -> Result<mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>, EvalError> {
+    ) -> Result<InFlight, EvalError> {
         let cycles = self.cycles_per_dispatch(shape)?;
         let pipeline = self.pipeline(cycles)?;
         // Every dispatch flies up to `cycles` cycles, resuming where the last one stopped.
@@ -108,7 +108,7 @@ impl GpuEvaluator {
         self.ensure_buffers(shape, len)?;
         self.ensure_bind_group()?;
         let (Some(b), Some(group)) = (&self.buffers, &self.bind_group) else {
-            return Err(EvalError::Backend(
+            return Err(EvalError::DeviceLost(
                 "internal error: no buffers for the chunk".into(),
             ));
         };
@@ -123,48 +123,76 @@ impl GpuEvaluator {
         };
         let result_bytes = len as u64 * RESULT_BYTES;
         let (tx, rx) = mpsc::channel();
-        scoped(&self.device, "cannot fly the batch on the GPU", || {
-            self.queue
-                .write_buffer(&self.batch, 0, bytemuck::bytes_of(&batch));
-            self.queue
-                .write_buffer(&b.programs, 0, bytemuck::cast_slice(words));
-            let mut encoder = self
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("flight"),
-                });
-            // A cleared state (0 cycles) is a drone the shader starts.
-            encoder.clear_buffer(&b.results, 0, Some(result_bytes));
-            {
-                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("flight"),
-                    timestamp_writes: None,
-                });
-                pass.set_pipeline(&pipeline);
-                pass.set_bind_group(0, group, &[]);
-                for _ in 0..passes {
-                    pass.dispatch_workgroups(groups_x, groups_y, 1);
+        let (stamps_tx, stamps_rx) = mpsc::channel();
+        let stamps = self.timestamps.as_ref();
+        // Whatever fails here (a write, the submission, the map) leaves the device unusable
+        // for the batch: the request itself was checked when the buffers and bind group
+        // were made.
+        scoped(
+            &self.device,
+            "cannot fly the batch on the GPU",
+            ErrorKind::DeviceLost,
+            || {
+                self.queue
+                    .write_buffer(&self.batch, 0, bytemuck::bytes_of(&batch));
+                self.queue
+                    .write_buffer(&b.programs, 0, bytemuck::cast_slice(words));
+                let mut encoder =
+                    self.device
+                        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                            label: Some("flight"),
+                        });
+                // A cleared state (0 cycles) is a drone the shader starts.
+                encoder.clear_buffer(&b.results, 0, Some(result_bytes));
+                {
+                    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                        label: Some("flight"),
+                        timestamp_writes: stamps.map(|t| wgpu::ComputePassTimestampWrites {
+                            query_set: &t.set,
+                            beginning_of_pass_write_index: Some(0),
+                            end_of_pass_write_index: Some(1),
+                        }),
+                    });
+                    pass.set_pipeline(&pipeline);
+                    pass.set_bind_group(0, group, &[]);
+                    for _ in 0..passes {
+                        pass.dispatch_workgroups(groups_x, groups_y, 1);
+                    }
                 }
-            }
-            encoder.copy_buffer_to_buffer(&b.results, 0, &b.readback, 0, result_bytes);
-            self.queue.submit([encoder.finish()]);
-            b.readback
-                .slice(..result_bytes)
-                .map_async(wgpu::MapMode::Read, move |r| {
-                    let _ = tx.send(r);
-                });
-        })?;
+                encoder.copy_buffer_to_buffer(&b.results, 0, &b.readback, 0, result_bytes);
+                if let Some(t) = stamps {
+                    encoder.resolve_query_set(&t.set, 0..2, &t.resolve, 0);
+                    encoder.copy_buffer_to_buffer(&t.resolve, 0, &t.readback, 0, TIMESTAMP_BYTES);
+                }
+                self.queue.submit([encoder.finish()]);
+                b.readback
+                    .slice(..result_bytes)
+                    .map_async(wgpu::MapMode::Read, move |r| {
+                        let _ = tx.send(r);
+                    });
+                if let Some(t) = stamps {
+                    t.readback
+                        .slice(..)
+                        .map_async(wgpu::MapMode::Read, move |r| {
+                            let _ = stamps_tx.send(r);
+                        });
+                }
+            },
+        )?;
         self.chunks_flown += 1;
         if groups_y > 1 {
             self.dispatches_2d += 1;
         }
-        Ok(rx)
+        Ok(InFlight {
+            results: rx,
+            timestamps: stamps.map(|_| stamps_rx),
+        })
     }
 
     /// Waits for the chunk `submit_chunk` dispatched and appends its `len` results.
     pub(super) fn finish_chunk(
         &mut self,
-        mapped: mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>,
+        mapped: InFlight,
         len: usize,
         out: &mut Vec<DroneResult>,
     ) -> Result<(), EvalError> {
@@ -176,24 +204,16 @@ impl GpuEvaluator {
         self.check_faults()?;
         match polled {
             Ok(Ok(_)) => {}
-            Ok(Err(e)) => return Err(backend_error(format!("waiting for the GPU failed: {e}"))),
+            Ok(Err(e)) => return Err(lost(format!("waiting for the GPU failed: {e}"))),
             Err(_) => {
-                return Err(EvalError::Backend(
+                return Err(EvalError::DeviceLost(
                     "waiting for the GPU failed: the device stopped responding".into(),
                 ))
             }
         }
-        match mapped.try_recv() {
-            Ok(Ok(())) => {}
-            Ok(Err(e)) => return Err(backend_error(format!("cannot read the GPU's results: {e}"))),
-            Err(_) => {
-                return Err(EvalError::Backend(
-                    "cannot read the GPU's results: the map request never completed".into(),
-                ))
-            }
-        }
+        mapped_ok(&mapped.results, "cannot read the GPU's results")?;
         let Some(b) = &self.buffers else {
-            return Err(EvalError::Backend(
+            return Err(EvalError::DeviceLost(
                 "internal error: the results buffer vanished".into(),
             ));
         };
@@ -203,11 +223,46 @@ impl GpuEvaluator {
                 .readback
                 .slice(..bytes)
                 .get_mapped_range()
-                .map_err(|e| backend_error(format!("cannot read the GPU's results: {e}")))?;
+                .map_err(|e| lost(format!("cannot read the GPU's results: {e}")))?;
             out.extend_from_slice(bytemuck::cast_slice::<u8, DroneResult>(&view));
         }
         b.readback.unmap();
+        if let (Some(t), Some(rx)) = (&self.timestamps, &mapped.timestamps) {
+            mapped_ok(rx, "cannot read the GPU's timestamps")?;
+            let ticks = {
+                let view = t
+                    .readback
+                    .slice(..)
+                    .get_mapped_range()
+                    .map_err(|e| lost(format!("cannot read the GPU's timestamps: {e}")))?;
+                let stamps: &[u64] = bytemuck::cast_slice(&view);
+                stamps[1].saturating_sub(stamps[0])
+            };
+            t.readback.unmap();
+            self.kernel_ns += ticks as f64 * t.period_ns;
+        }
         Ok(())
+    }
+}
+
+/// A chunk on the device: its results' map request and, where the adapter has timestamp
+/// queries, its timestamps' map request.
+pub(super) struct InFlight {
+    results: mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>,
+    timestamps: Option<mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>>,
+}
+
+/// Whether the map request `rx` answered succeeded (after a poll that waited for it).
+fn mapped_ok(
+    rx: &mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>,
+    what: &str,
+) -> Result<(), EvalError> {
+    match rx.try_recv() {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err(e)) => Err(lost(format!("{what}: {e}"))),
+        Err(_) => Err(EvalError::DeviceLost(format!(
+            "{what}: the map request never completed"
+        ))),
     }
 }
 

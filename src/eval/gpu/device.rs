@@ -52,15 +52,35 @@ pub(super) fn one_line(text: &str) -> String {
     text.split_whitespace().collect::<Vec<_>>().join(" ")
 }
 
-pub(super) fn backend_error(text: impl fmt::Display) -> EvalError {
-    EvalError::Backend(one_line(&text.to_string()))
+/// [`EvalError::DeviceLost`] with `text` on one line.
+pub(super) fn lost(text: impl fmt::Display) -> EvalError {
+    EvalError::DeviceLost(one_line(&text.to_string()))
+}
+
+/// [`EvalError::Request`] with `text` on one line.
+pub(super) fn request(text: impl fmt::Display) -> EvalError {
+    EvalError::Request(one_line(&text.to_string()))
+}
+
+/// What a validation error inside [`scoped`] means.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(super) enum ErrorKind {
+    /// The request was refused (a buffer, binding or texture the device does not allow,
+    /// a pipeline it cannot build): [`EvalError::Request`].
+    Request,
+    /// The device failed (a write or submission of a request already validated):
+    /// [`EvalError::DeviceLost`].
+    DeviceLost,
 }
 
 /// Runs `f` inside out-of-memory, validation and internal error scopes and turns what
-/// they catch into an error that says `what` failed.
+/// they catch into an error that says `what` failed: running out of memory and internal
+/// errors leave the device unusable ([`EvalError::DeviceLost`]); a validation error is
+/// what `validation` says.
 pub(super) fn scoped<T>(
     device: &wgpu::Device,
     what: &str,
+    validation_kind: ErrorKind,
     f: impl FnOnce() -> T,
 ) -> Result<T, EvalError> {
     let internal = device.push_error_scope(wgpu::ErrorFilter::Internal);
@@ -71,19 +91,60 @@ pub(super) fn scoped<T>(
     let validation = pollster::block_on(validation.pop());
     let internal = pollster::block_on(internal.pop());
     match (oom, validation, internal) {
-        (Some(e), _, _) => Err(backend_error(format!(
-            "{what}: the GPU is out of memory ({e})"
-        ))),
-        (None, Some(e), _) | (None, None, Some(e)) => Err(backend_error(format!("{what}: {e}"))),
+        (Some(e), _, _) => Err(lost(format!("{what}: the GPU is out of memory ({e})"))),
+        (None, Some(e), _) if validation_kind == ErrorKind::Request => {
+            Err(request(format!("{what}: {e}")))
+        }
+        (None, Some(e), _) | (None, None, Some(e)) => Err(lost(format!("{what}: {e}"))),
         (None, None, None) => Ok(value),
     }
 }
 
-/// The first error the device reported outside an error scope, and whether it was lost.
+/// The first error the device reported outside an error scope (and whether it was a
+/// validation error), and whether the device was lost.
 #[derive(Debug, Default)]
 pub(super) struct Faults {
-    pub(super) uncaptured: Option<String>,
+    pub(super) uncaptured: Option<(String, ErrorKind)>,
     pub(super) lost: Option<String>,
+}
+
+/// The timestamp queries written at the beginning and end of a chunk's compute pass, and
+/// the buffers that bring them back.
+#[derive(Debug)]
+pub(super) struct Timestamps {
+    pub(super) set: wgpu::QuerySet,
+    pub(super) resolve: wgpu::Buffer,
+    pub(super) readback: wgpu::Buffer,
+    /// Nanoseconds per timestamp tick.
+    pub(super) period_ns: f64,
+}
+
+/// Bytes of the two resolved timestamps.
+pub(super) const TIMESTAMP_BYTES: u64 = 2 * wgpu::QUERY_SIZE as u64;
+
+impl Timestamps {
+    fn new(device: &wgpu::Device, queue: &wgpu::Queue) -> Timestamps {
+        let set = device.create_query_set(&wgpu::QuerySetDescriptor {
+            label: Some("flight timestamps"),
+            ty: wgpu::QueryType::Timestamp,
+            count: 2,
+        });
+        let buffer = |label: &str, usage: wgpu::BufferUsages| {
+            device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: TIMESTAMP_BYTES,
+                usage,
+                mapped_at_creation: false,
+            })
+        };
+        use wgpu::BufferUsages as U;
+        Timestamps {
+            set,
+            resolve: buffer("timestamps", U::QUERY_RESOLVE | U::COPY_SRC),
+            readback: buffer("timestamps readback", U::MAP_READ | U::COPY_DST),
+            period_ns: f64::from(queue.get_timestamp_period()),
+        }
+    }
 }
 
 /// The world's resources on the device.
@@ -118,20 +179,30 @@ impl GpuEvaluator {
         };
         let summary = AdapterSummary::of(&info);
         let adapter_limits = adapter.limits();
+        // Timestamps at the beginning and end of a compute pass need TIMESTAMP_QUERY alone
+        // (not the inside-pass or inside-encoder features): one pass flies a chunk.
+        let timestamp_feature = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("immunooptidrone"),
-            required_features: wgpu::Features::empty(),
+            required_features: timestamp_feature,
             required_limits: adapter_limits.clone(),
             memory_hints: wgpu::MemoryHints::Performance,
             ..Default::default()
         }))
-        .map_err(|e| backend_error(format!("cannot open a device on {summary}: {e}")))?;
+        .map_err(|e| {
+            EvalError::Backend(one_line(&format!("cannot open a device on {summary}: {e}")))
+        })?;
 
         let faults = Arc::new(Mutex::new(Faults::default()));
         let sink = Arc::clone(&faults);
         device.on_uncaptured_error(Arc::new(move |e: wgpu::Error| {
             let mut f = sink.lock().unwrap_or_else(|p| p.into_inner());
-            f.uncaptured.get_or_insert_with(|| one_line(&e.to_string()));
+            let kind = match e {
+                wgpu::Error::Validation { .. } => ErrorKind::Request,
+                _ => ErrorKind::DeviceLost,
+            };
+            f.uncaptured
+                .get_or_insert_with(|| (one_line(&e.to_string()), kind));
         }));
         let sink = Arc::clone(&faults);
         device.set_device_lost_callback(move |reason, message| {
@@ -140,10 +211,12 @@ impl GpuEvaluator {
                 .get_or_insert_with(|| one_line(&format!("{reason:?}: {message}")));
         });
 
-        let (layout, module, pipeline_layout, params, batch, tables) =
-            scoped(&device, "cannot build the flight pipeline", || {
-                build_layout(&device)
-            })?;
+        let (layout, module, pipeline_layout, params, batch, tables) = scoped(
+            &device,
+            "cannot build the flight pipeline",
+            ErrorKind::Request,
+            || build_layout(&device),
+        )?;
 
         let max_binding = adapter_limits
             .max_storage_buffer_binding_size
@@ -155,6 +228,16 @@ impl GpuEvaluator {
             .max_compute_workgroups_per_dimension
             .min(limits.max_groups_per_dim.unwrap_or(u32::MAX))
             .max(1);
+        let timestamps = if timestamp_feature.is_empty() {
+            None
+        } else {
+            Some(scoped(
+                &device,
+                "cannot create the timestamp queries",
+                ErrorKind::Request,
+                || Timestamps::new(&device, &queue),
+            )?)
+        };
         let mut e = GpuEvaluator {
             backend: choice.backend_name(),
             info,
@@ -178,6 +261,9 @@ impl GpuEvaluator {
             scratch_words: Vec::new(),
             chunks_flown: 0,
             dispatches_2d: 0,
+            timestamps,
+            kernel_ns: 0.0,
+            last_kernel: None,
         };
         if !e.is_cpu_adapter() {
             // Compile the only pipeline a hardware GPU needs now, outside any timing.
@@ -193,19 +279,24 @@ impl GpuEvaluator {
         }
         let device = &self.device;
         let constants = [(CYCLES_OVERRIDE, f64::from(cycles))];
-        let pipeline = scoped(device, "cannot build the flight pipeline", || {
-            device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                label: Some("flight"),
-                layout: Some(&self.pipeline_layout),
-                module: &self.module,
-                entry_point: Some(ENTRY_POINT),
-                compilation_options: wgpu::PipelineCompilationOptions {
-                    constants: &constants,
-                    ..Default::default()
-                },
-                cache: None,
-            })
-        })?;
+        let pipeline = scoped(
+            device,
+            "cannot build the flight pipeline",
+            ErrorKind::Request,
+            || {
+                device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
+                    label: Some("flight"),
+                    layout: Some(&self.pipeline_layout),
+                    module: &self.module,
+                    entry_point: Some(ENTRY_POINT),
+                    compilation_options: wgpu::PipelineCompilationOptions {
+                        constants: &constants,
+                        ..Default::default()
+                    },
+                    cache: None,
+                })
+            },
+        )?;
         self.pipelines.insert(cycles, pipeline.clone());
         Ok(pipeline)
     }
@@ -213,13 +304,19 @@ impl GpuEvaluator {
     pub(super) fn check_faults(&self) -> Result<(), EvalError> {
         let mut f = self.faults.lock().unwrap_or_else(|p| p.into_inner());
         if let Some(lost) = &f.lost {
-            return Err(EvalError::Backend(format!(
+            return Err(EvalError::DeviceLost(format!(
                 "the GPU device ({}) was lost: {lost}",
                 self.info.name
             )));
         }
-        if let Some(e) = f.uncaptured.take() {
-            return Err(EvalError::Backend(format!("GPU error: {e}")));
+        match f.uncaptured.take() {
+            Some((e, ErrorKind::Request)) => {
+                return Err(EvalError::Request(format!("GPU error: {e}")))
+            }
+            Some((e, ErrorKind::DeviceLost)) => {
+                return Err(EvalError::DeviceLost(format!("GPU error: {e}")))
+            }
+            None => {}
         }
         Ok(())
     }
@@ -232,7 +329,7 @@ impl GpuEvaluator {
         let p = &world.params;
         let grid = (p.grid_w, p.grid_h);
         if grid.0 > self.max_texture_side || grid.1 > self.max_texture_side {
-            return Err(EvalError::Backend(format!(
+            return Err(EvalError::Request(format!(
                 "the heightmap is {} × {}; this GPU's textures are at most {} on a side",
                 grid.0, grid.1, self.max_texture_side
             )));
@@ -240,63 +337,69 @@ impl GpuEvaluator {
         if world.heights.len() != grid.0 as usize * grid.1 as usize
             || world.tables.words.len() != TABLES_LEN as usize
         {
-            return Err(EvalError::Backend(
+            return Err(EvalError::Request(
                 "the world's heightmap or tables do not match its parameters".into(),
             ));
         }
         let reuse = self.world.take().filter(|w| w.grid == grid);
         let device = &self.device;
         let queue = &self.queue;
-        let on_device = scoped(device, "cannot upload the world", || {
-            let (texture, view) = match reuse {
-                Some(w) => (w.texture, w.view),
-                None => {
-                    let texture = device.create_texture(&wgpu::TextureDescriptor {
-                        label: Some("heightmap"),
-                        size: wgpu::Extent3d {
-                            width: grid.0,
-                            height: grid.1,
-                            depth_or_array_layers: 1,
-                        },
-                        mip_level_count: 1,
-                        sample_count: 1,
-                        dimension: wgpu::TextureDimension::D2,
-                        format: wgpu::TextureFormat::R32Sint,
-                        usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-                        view_formats: &[],
-                    });
-                    let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-                    (texture, view)
+        let on_device = scoped(
+            device,
+            "cannot upload the world",
+            ErrorKind::Request,
+            || {
+                let (texture, view) = match reuse {
+                    Some(w) => (w.texture, w.view),
+                    None => {
+                        let texture = device.create_texture(&wgpu::TextureDescriptor {
+                            label: Some("heightmap"),
+                            size: wgpu::Extent3d {
+                                width: grid.0,
+                                height: grid.1,
+                                depth_or_array_layers: 1,
+                            },
+                            mip_level_count: 1,
+                            sample_count: 1,
+                            dimension: wgpu::TextureDimension::D2,
+                            format: wgpu::TextureFormat::R32Sint,
+                            usage: wgpu::TextureUsages::TEXTURE_BINDING
+                                | wgpu::TextureUsages::COPY_DST,
+                            view_formats: &[],
+                        });
+                        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
+                        (texture, view)
+                    }
+                };
+                queue.write_buffer(&self.params, 0, bytemuck::bytes_of(p));
+                queue.write_buffer(&self.tables, 0, bytemuck::cast_slice(&world.tables.words));
+                queue.write_texture(
+                    wgpu::TexelCopyTextureInfo {
+                        texture: &texture,
+                        mip_level: 0,
+                        origin: wgpu::Origin3d::ZERO,
+                        aspect: wgpu::TextureAspect::All,
+                    },
+                    bytemuck::cast_slice(&world.heights),
+                    wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(grid.0 * 4),
+                        rows_per_image: Some(grid.1),
+                    },
+                    wgpu::Extent3d {
+                        width: grid.0,
+                        height: grid.1,
+                        depth_or_array_layers: 1,
+                    },
+                );
+                WorldOnDevice {
+                    id: world.id,
+                    grid,
+                    texture,
+                    view,
                 }
-            };
-            queue.write_buffer(&self.params, 0, bytemuck::bytes_of(p));
-            queue.write_buffer(&self.tables, 0, bytemuck::cast_slice(&world.tables.words));
-            queue.write_texture(
-                wgpu::TexelCopyTextureInfo {
-                    texture: &texture,
-                    mip_level: 0,
-                    origin: wgpu::Origin3d::ZERO,
-                    aspect: wgpu::TextureAspect::All,
-                },
-                bytemuck::cast_slice(&world.heights),
-                wgpu::TexelCopyBufferLayout {
-                    offset: 0,
-                    bytes_per_row: Some(grid.0 * 4),
-                    rows_per_image: Some(grid.1),
-                },
-                wgpu::Extent3d {
-                    width: grid.0,
-                    height: grid.1,
-                    depth_or_array_layers: 1,
-                },
-            );
-            WorldOnDevice {
-                id: world.id,
-                grid,
-                texture,
-                view,
-            }
-        })?;
+            },
+        )?;
         self.world = Some(on_device);
         self.bind_group = None;
         Ok(())
@@ -332,22 +435,27 @@ impl GpuEvaluator {
         self.buffers = None;
         self.bind_group = None;
         let device = &self.device;
-        let buffers = scoped(device, "cannot allocate the population buffers", || {
-            let buffer = |label: &str, size: u64, usage: wgpu::BufferUsages| {
-                device.create_buffer(&wgpu::BufferDescriptor {
-                    label: Some(label),
-                    size,
-                    usage,
-                    mapped_at_creation: false,
-                })
-            };
-            use wgpu::BufferUsages as U;
-            PopulationBuffers {
-                programs: buffer("programs", sizes[0], U::STORAGE | U::COPY_DST),
-                results: buffer("results", sizes[1], U::STORAGE | U::COPY_SRC | U::COPY_DST),
-                readback: buffer("results readback", sizes[1], U::MAP_READ | U::COPY_DST),
-            }
-        })?;
+        let buffers = scoped(
+            device,
+            "cannot allocate the population buffers",
+            ErrorKind::Request,
+            || {
+                let buffer = |label: &str, size: u64, usage: wgpu::BufferUsages| {
+                    device.create_buffer(&wgpu::BufferDescriptor {
+                        label: Some(label),
+                        size,
+                        usage,
+                        mapped_at_creation: false,
+                    })
+                };
+                use wgpu::BufferUsages as U;
+                PopulationBuffers {
+                    programs: buffer("programs", sizes[0], U::STORAGE | U::COPY_DST),
+                    results: buffer("results", sizes[1], U::STORAGE | U::COPY_SRC | U::COPY_DST),
+                    readback: buffer("results readback", sizes[1], U::MAP_READ | U::COPY_DST),
+                }
+            },
+        )?;
         self.buffers = Some(buffers);
         Ok(())
     }
@@ -357,43 +465,48 @@ impl GpuEvaluator {
             return Ok(());
         }
         let (Some(world), Some(b)) = (&self.world, &self.buffers) else {
-            return Err(EvalError::Backend(
+            return Err(EvalError::DeviceLost(
                 "internal error: the bind group was needed before its resources".into(),
             ));
         };
         let device = &self.device;
-        let group = scoped(device, "cannot bind the flight resources", || {
-            device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("flight"),
-                layout: &self.layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: self.params.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: self.batch.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 2,
-                        resource: self.tables.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 3,
-                        resource: wgpu::BindingResource::TextureView(&world.view),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 4,
-                        resource: b.programs.as_entire_binding(),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 5,
-                        resource: b.results.as_entire_binding(),
-                    },
-                ],
-            })
-        })?;
+        let group = scoped(
+            device,
+            "cannot bind the flight resources",
+            ErrorKind::Request,
+            || {
+                device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("flight"),
+                    layout: &self.layout,
+                    entries: &[
+                        wgpu::BindGroupEntry {
+                            binding: 0,
+                            resource: self.params.as_entire_binding(),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 1,
+                            resource: self.batch.as_entire_binding(),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 2,
+                            resource: self.tables.as_entire_binding(),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 3,
+                            resource: wgpu::BindingResource::TextureView(&world.view),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 4,
+                            resource: b.programs.as_entire_binding(),
+                        },
+                        wgpu::BindGroupEntry {
+                            binding: 5,
+                            resource: b.results.as_entire_binding(),
+                        },
+                    ],
+                })
+            },
+        )?;
         self.bind_group = Some(group);
         Ok(())
     }

@@ -22,8 +22,12 @@
 //! stopped: Mesa ends every loop of an invocation after 65 535 loop iterations in all
 //! ([`LLVMPIPE_LOOP_ITERATIONS`]), which would otherwise cut long flights short.
 //!
-//! Every failure (no adapter, no device, out of memory, a validation error, a lost
-//! device, a failed map) becomes [`EvalError::Backend`] with one line; nothing panics.
+//! Every failure becomes an [`EvalError`] with one line; nothing panics. No adapter or no
+//! device is [`EvalError::Backend`]; a batch or world the device refuses (a buffer over a
+//! binding limit, a texture over the size limit, a program too long for a software
+//! adapter, a mixed shape) is [`EvalError::Request`], after which the evaluator still
+//! works; a lost device, running out of memory, a failed submission, wait or map is
+//! [`EvalError::DeviceLost`].
 
 mod adapter;
 mod batch;
@@ -43,7 +47,7 @@ use super::{EvalError, Evaluator};
 use crate::genome::{Chromosome, Shape};
 use crate::layout::DroneResult;
 use crate::world::World;
-use device::{Faults, PopulationBuffers, WorldOnDevice};
+use device::{Faults, PopulationBuffers, Timestamps, WorldOnDevice};
 
 /// The wgpu evaluator.
 pub struct GpuEvaluator {
@@ -72,6 +76,12 @@ pub struct GpuEvaluator {
     scratch_words: Vec<u32>,
     chunks_flown: u64,
     dispatches_2d: u64,
+    /// The timestamp queries, where the adapter has them.
+    timestamps: Option<Timestamps>,
+    /// Nanoseconds of kernel time of the batch being flown, summed over its chunks.
+    kernel_ns: f64,
+    /// Seconds of kernel time of the last batch flown.
+    last_kernel: Option<f64>,
 }
 
 impl fmt::Debug for GpuEvaluator {
@@ -107,6 +117,12 @@ impl GpuEvaluator {
     pub fn dispatch_counts(&self) -> (u64, u64) {
         (self.chunks_flown, self.dispatches_2d)
     }
+
+    /// Whether the adapter has timestamp queries, so that [`Evaluator::kernel_seconds`]
+    /// measures each batch's dispatches.
+    pub fn has_timestamps(&self) -> bool {
+        self.timestamps.is_some()
+    }
 }
 
 impl Evaluator for GpuEvaluator {
@@ -118,12 +134,18 @@ impl Evaluator for GpuEvaluator {
         self.adapter_summary().to_string()
     }
 
+    fn kernel_seconds(&self) -> Option<f64> {
+        self.last_kernel
+    }
+
     fn fly(
         &mut self,
         world: &World,
         shape: Shape,
         population: &[Chromosome],
     ) -> Result<Vec<DroneResult>, EvalError> {
+        self.last_kernel = None;
+        self.kernel_ns = 0.0;
         self.check_faults()?;
         if population.is_empty() {
             return Ok(Vec::new());
@@ -133,7 +155,7 @@ impl Evaluator for GpuEvaluator {
             .enumerate()
             .find(|(_, c)| c.shape() != shape)
         {
-            return Err(EvalError::Backend(format!(
+            return Err(EvalError::Request(format!(
                 "chromosome {i} has {} genes with heads of {}; the batch has {} genes with \
                  heads of {}",
                 c.shape().genes(),
@@ -179,6 +201,7 @@ impl Evaluator for GpuEvaluator {
         self.scratch_words = words;
         result?;
         self.check_faults()?;
+        self.last_kernel = self.timestamps.as_ref().map(|_| self.kernel_ns * 1e-9);
         Ok(out)
     }
 }

@@ -1,0 +1,307 @@
+//! Measuring and comparing evaluators: the random populations `verify`, `bench`, the GPU
+//! test suites and the criterion benchmarks fly; the field-by-field comparison of two
+//! evaluators' final states; and the bench loop (one warm-up, then timed repeats) with its
+//! drone, node and drone-cycle rates and, where the backend records it, the GPU's kernel
+//! time.
+//!
+//! It sits above `algo` (it draws chromosomes with the algorithms' alphabet and random
+//! streams) and `eval` (it flies them), beside `cli`, which only parses and prints.
+
+use std::time::{Duration, Instant};
+
+use crate::algo::operators::Alphabet;
+use crate::algo::rng::{Op, Streams};
+use crate::eval::{CpuEvaluator, EvalError, Evaluator};
+use crate::genome::{Chromosome, Shape};
+use crate::layout::DroneResult;
+use crate::world::World;
+
+/// `n` random chromosomes of `shape`, drone `i` drawn from the `Init` stream of individual
+/// `i` of `seed`'s generation 0: the population `verify` and `bench` fly.
+pub fn random_population(shape: Shape, n: usize, seed: u64) -> Vec<Chromosome> {
+    random_population_with(&Alphabet::default(), shape, n, seed)
+}
+
+/// [`random_population`], drawn with `alphabet`.
+pub fn random_population_with(
+    alphabet: &Alphabet,
+    shape: Shape,
+    n: usize,
+    seed: u64,
+) -> Vec<Chromosome> {
+    let streams = Streams::new(seed);
+    (0..n)
+        .map(|i| alphabet.chromosome(shape, &mut streams.rng(0, i as u64, Op::Init)))
+        .collect()
+}
+
+/// The fields of a [`DroneResult`], in its order.
+pub const RESULT_FIELDS: [&str; 10] = [
+    "x",
+    "y",
+    "z",
+    "heading",
+    "velocity",
+    "ascent",
+    "power",
+    "integrity",
+    "cycles",
+    "end",
+];
+
+fn field_values(r: &DroneResult) -> [i64; 10] {
+    [
+        r.x.into(),
+        r.y.into(),
+        r.z.into(),
+        r.heading.into(),
+        r.velocity.into(),
+        r.ascent.into(),
+        r.power.into(),
+        r.integrity.into(),
+        r.cycles.into(),
+        r.end.into(),
+    ]
+}
+
+/// Every field of `r` by name ([`RESULT_FIELDS`]), as integers.
+pub fn result_fields(r: &DroneResult) -> Vec<(&'static str, i64)> {
+    RESULT_FIELDS.into_iter().zip(field_values(r)).collect()
+}
+
+/// The names of the fields in which `a` and `b` differ, in [`RESULT_FIELDS`] order.
+pub fn differing_fields(a: &DroneResult, b: &DroneResult) -> Vec<&'static str> {
+    RESULT_FIELDS
+        .into_iter()
+        .zip(field_values(a).into_iter().zip(field_values(b)))
+        .filter(|(_, (x, y))| x != y)
+        .map(|(n, _)| n)
+        .collect()
+}
+
+/// One drone whose final states differ.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mismatch {
+    /// The drone's index in the population.
+    pub index: usize,
+    /// The fields that differ ([`RESULT_FIELDS`] order).
+    pub fields: Vec<&'static str>,
+    /// The reference's final state.
+    pub want: DroneResult,
+    /// The other evaluator's final state.
+    pub got: DroneResult,
+}
+
+/// Two evaluators returned different numbers of results.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{got} results for {want} drones")]
+pub struct LengthMismatch {
+    /// Results of the reference (one per drone).
+    pub want: usize,
+    /// Results of the other evaluator.
+    pub got: usize,
+}
+
+/// Compares every field of every final state of `got` with the reference `want`: the
+/// drones that differ, in index order.
+pub fn compare(want: &[DroneResult], got: &[DroneResult]) -> Result<Vec<Mismatch>, LengthMismatch> {
+    if want.len() != got.len() {
+        return Err(LengthMismatch {
+            want: want.len(),
+            got: got.len(),
+        });
+    }
+    Ok(want
+        .iter()
+        .zip(got)
+        .enumerate()
+        .filter(|(_, (w, g))| w != g)
+        .map(|(index, (w, g))| Mismatch {
+            index,
+            fields: differing_fields(w, g),
+            want: *w,
+            got: *g,
+        })
+        .collect())
+}
+
+/// Why a crosscheck could not compare.
+#[derive(Debug, thiserror::Error)]
+pub enum CrosscheckError {
+    /// One of the evaluators failed.
+    #[error(transparent)]
+    Eval(#[from] EvalError),
+    /// The other evaluator returned the wrong number of results.
+    #[error("{backend} returned {0}", backend = .1)]
+    Length(LengthMismatch, &'static str),
+}
+
+/// A population flown on the CPU reference and on another evaluator.
+#[derive(Clone, Debug)]
+pub struct Crosscheck {
+    /// Drones compared.
+    pub compared: usize,
+    /// The drones whose final states differ.
+    pub mismatches: Vec<Mismatch>,
+    /// The CPU reference's seconds.
+    pub cpu_seconds: f64,
+    /// The other evaluator's seconds.
+    pub other_seconds: f64,
+}
+
+/// Flies `population` (all of `shape`) on the CPU reference and on `other` and compares
+/// every field of every final state.
+pub fn crosscheck(
+    other: &mut dyn Evaluator,
+    world: &World,
+    shape: Shape,
+    population: &[Chromosome],
+) -> Result<Crosscheck, CrosscheckError> {
+    let t = Instant::now();
+    let want = CpuEvaluator::new().fly(world, shape, population)?;
+    let cpu_seconds = t.elapsed().as_secs_f64();
+    let t = Instant::now();
+    let got = other.fly(world, shape, population)?;
+    let other_seconds = t.elapsed().as_secs_f64();
+    let mismatches =
+        compare(&want, &got).map_err(|e| CrosscheckError::Length(e, other.backend()))?;
+    Ok(Crosscheck {
+        compared: want.len(),
+        mismatches,
+        cpu_seconds,
+        other_seconds,
+    })
+}
+
+/// One backend's measured rates: a row of `bench`.
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct BenchRow {
+    /// `cpu`, `software` or `gpu`.
+    pub backend: &'static str,
+    /// What ran the flights.
+    pub adapter: String,
+    /// Drones per evaluation.
+    pub population: usize,
+    /// Median seconds of one evaluation (host compile, upload, flight and readback).
+    pub seconds: f64,
+    /// Drone evaluations per second.
+    pub drone_evals_per_s: f64,
+    /// Node evaluations (GPop) per second.
+    pub node_evals_per_s: f64,
+    /// Drone-cycles per second.
+    pub drone_cycles_per_s: f64,
+    /// Median seconds the device spent in the flight dispatches of one evaluation, by GPU
+    /// timestamp queries (no upload, no readback); `None` where the backend records none.
+    pub kernel_s: Option<f64>,
+    /// Whether `kernel_s` was measured (the adapter has timestamp queries).
+    pub timestamps: bool,
+    /// Whether the results equal the reference's (true for the reference itself).
+    pub matches_cpu: bool,
+}
+
+fn median(mut times: Vec<Duration>) -> Duration {
+    times.sort();
+    times[times.len() / 2]
+}
+
+fn median_f64(mut xs: Vec<f64>) -> f64 {
+    xs.sort_by(f64::total_cmp);
+    xs[xs.len() / 2]
+}
+
+/// Times `e` on `population`: one untimed warm-up (uploads, buffers, pipelines), then
+/// `repeats` (at least one) timed evaluations, of which the row reports the median. The
+/// warm-up's results are compared with `reference` where given, and returned.
+pub fn bench(
+    e: &mut dyn Evaluator,
+    world: &World,
+    shape: Shape,
+    population: &[Chromosome],
+    repeats: usize,
+    reference: Option<&[DroneResult]>,
+) -> Result<(BenchRow, Vec<DroneResult>), EvalError> {
+    let results = e.fly(world, shape, population)?;
+    let mut times = Vec::with_capacity(repeats.max(1));
+    let mut kernels = Vec::with_capacity(repeats.max(1));
+    for _ in 0..repeats.max(1) {
+        let t = Instant::now();
+        let again = e.fly(world, shape, population)?;
+        times.push(t.elapsed());
+        kernels.extend(e.kernel_seconds());
+        std::hint::black_box(again);
+    }
+    let timestamps = kernels.len() == times.len();
+    let seconds = median(times).as_secs_f64().max(1e-9);
+    let cycles: u64 = results.iter().map(|r| u64::from(r.cycles)).sum();
+    let nodes: u64 = results
+        .iter()
+        .zip(population)
+        .map(|(r, c)| u64::from(r.cycles) * c.expressed_nodes() as u64)
+        .sum();
+    let row = BenchRow {
+        backend: e.backend(),
+        adapter: e.adapter(),
+        population: population.len(),
+        seconds,
+        drone_evals_per_s: population.len() as f64 / seconds,
+        node_evals_per_s: nodes as f64 / seconds,
+        drone_cycles_per_s: cycles as f64 / seconds,
+        kernel_s: timestamps.then(|| median_f64(kernels)),
+        timestamps,
+        matches_cpu: reference.is_none_or(|r| r == results.as_slice()),
+    };
+    Ok((row, results))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::{ScenarioConfig, Weights};
+
+    #[test]
+    fn compare_names_the_drone_and_every_differing_field() {
+        let a = <DroneResult as bytemuck::Zeroable>::zeroed();
+        let mut b = a;
+        b.heading += 1;
+        b.end += 2;
+        let want = [a, a, a];
+        assert!(compare(&want, &want).unwrap().is_empty());
+        let m = compare(&want, &[a, b, a]).unwrap();
+        assert_eq!(m.len(), 1);
+        assert_eq!(m[0].index, 1);
+        assert_eq!(m[0].fields, ["heading", "end"]);
+        assert_eq!((m[0].want, m[0].got), (a, b));
+        assert_eq!(
+            compare(&want, &[a]).unwrap_err(),
+            LengthMismatch { want: 3, got: 1 }
+        );
+        assert_eq!(result_fields(&b).len(), RESULT_FIELDS.len());
+    }
+
+    #[test]
+    fn the_population_depends_on_seed_and_index_only() {
+        let s = Shape::new(5, 3).unwrap();
+        let a = random_population(s, 20, 9);
+        assert_eq!(&random_population(s, 7, 9)[..], &a[..7]);
+        assert_ne!(random_population(s, 20, 10), a);
+    }
+
+    #[test]
+    fn bench_counts_cycles_and_nodes_on_the_cpu() {
+        let world = World::build(&ScenarioConfig::default(), true, Weights::default()).unwrap();
+        let s = Shape::new(4, 3).unwrap();
+        let pop = random_population(s, 50, 3);
+        let (row, results) = bench(&mut CpuEvaluator::new(), &world, s, &pop, 2, None).unwrap();
+        let cycles: u64 = results.iter().map(|r| u64::from(r.cycles)).sum();
+        assert!(cycles > 0);
+        let ratio = row.drone_cycles_per_s / row.drone_evals_per_s;
+        assert!((ratio - cycles as f64 / 50.0).abs() < 1e-6 * ratio);
+        assert!(row.node_evals_per_s >= row.drone_cycles_per_s);
+        assert_eq!((row.kernel_s, row.timestamps), (None, false));
+        assert!(row.matches_cpu);
+        let mut wrong = results.clone();
+        wrong[0].cycles += 1;
+        let (row, _) = bench(&mut CpuEvaluator::new(), &world, s, &pop, 1, Some(&wrong)).unwrap();
+        assert!(!row.matches_cpu);
+    }
+}
