@@ -1,0 +1,177 @@
+#!/usr/bin/env bash
+# gpu-check.sh [--backend gpu|software] [--quick]
+#
+# Builds the release binary, then on one wgpu backend: lists the adapters, verifies the
+# shader against the CPU reference (10^6 drones), benches it beside the CPU reference at
+# 10^4, 10^5 and 10^6 drones, and runs a 10^6-drone experiment for 2 generations. Prints
+# ONE JSON line on stdout:
+#
+#   {"backend": B, "adapter": "...", "verify": {"compared": N, "mismatches": M},
+#    "bench": [bench rows ...], "run": {"elapsed_s": S, "timings": {...} or null}}
+#
+# Everything else (the build, the adapter list, progress) goes to stderr. Sized to finish
+# within 5 minutes on one H100 with 16 cores, the build included. `--quick` runs the same
+# steps at small sizes (verify 2·10^4, bench 10^3 and 10^4, run 10^4 × 2), which a
+# software adapter (lavapipe) on two cores finishes in a few minutes.
+#
+# Exits non-zero if a step fails or any drone differs from the CPU reference; the JSON
+# line is still printed when the steps ran. The line is assembled with python3 where
+# present, else with plain bash (set IMMUNOOPTIDRONE_GPU_CHECK_JSON=bash to force that).
+set -euo pipefail
+
+backend=gpu
+quick=0
+while [[ $# -gt 0 ]]; do
+    case "$1" in
+        --backend)
+            [[ $# -ge 2 ]] || { echo "error: --backend needs gpu or software" >&2; exit 2; }
+            backend="$2"
+            shift 2
+            ;;
+        --backend=*)
+            backend="${1#--backend=}"
+            shift
+            ;;
+        --quick)
+            quick=1
+            shift
+            ;;
+        -h | --help)
+            sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'
+            exit 0
+            ;;
+        *)
+            echo "error: unknown argument $1 (usage: $0 [--backend gpu|software] [--quick])" >&2
+            exit 2
+            ;;
+    esac
+done
+case "$backend" in
+    gpu | software) ;;
+    *)
+        echo "error: --backend must be gpu or software, not $backend" >&2
+        exit 2
+        ;;
+esac
+
+if [[ $quick -eq 1 ]]; then
+    verify_n=20000
+    bench_sizes=(1000 10000)
+    run_n=10000
+else
+    verify_n=1000000
+    bench_sizes=(10000 100000 1000000)
+    run_n=1000000
+fi
+
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+tmp="$(mktemp -d)"
+trap 'rm -rf "$tmp"' EXIT
+# Lavapipe and the EGL loader want a runtime directory.
+if [[ -z "${XDG_RUNTIME_DIR:-}" ]]; then
+    export XDG_RUNTIME_DIR="$tmp/xdg"
+    mkdir -m 700 "$XDG_RUNTIME_DIR"
+fi
+
+started=$SECONDS
+step() { echo "gpu-check [$((SECONDS - started)) s]: $*" >&2; }
+
+step "cargo build --release"
+cargo build --release --quiet >&2
+bin=target/release/immunooptidrone
+
+step "adapters"
+"$bin" adapters >&2
+
+failed=0
+step "verify --backend $backend --population $verify_n"
+if ! "$bin" verify --backend "$backend" --population "$verify_n" --json >"$tmp/verify.json"; then
+    failed=1
+fi
+[[ -s "$tmp/verify.json" ]] || { echo "error: verify printed no report" >&2; exit 1; }
+
+bench_files=()
+for n in "${bench_sizes[@]}"; do
+    # The 10^6-drone row has one timed repeat (its CPU reference alone takes seconds).
+    repeats=3
+    [[ $n -ge 1000000 ]] && repeats=1
+    step "bench --backend $backend --population $n --repeats $repeats"
+    if ! "$bin" bench --backend "$backend" --population "$n" --repeats "$repeats" --json \
+        >"$tmp/bench-$n.json"; then
+        failed=1
+    fi
+    [[ -s "$tmp/bench-$n.json" ]] || { echo "error: bench printed no report" >&2; exit 1; }
+    bench_files+=("$tmp/bench-$n.json")
+done
+
+step "run --population $run_n --generations 2 --backend $backend"
+"$bin" run --population "$run_n" --generations 2 --backend "$backend" --no-plots --json \
+    --quiet --out "$tmp/run" >"$tmp/run.json"
+summary="$tmp/run/summary.json"
+step "done"
+
+# Assembles the line with python3.
+assemble_python() {
+    python3 - "$backend" "$tmp/verify.json" "$summary" "${bench_files[@]}" <<'EOF'
+import json, sys
+backend, verify_path, summary_path, *bench_paths = sys.argv[1:]
+verify = json.load(open(verify_path))
+summary = json.load(open(summary_path))
+rows = [row for p in bench_paths for row in json.load(open(p))["results"]]
+line = {
+    "backend": backend,
+    "adapter": verify["adapter"],
+    "verify": {"compared": verify["compared"], "mismatches": verify["mismatches"]},
+    "bench": rows,
+    "run": {"elapsed_s": summary.get("elapsed_s"), "timings": summary.get("timings")},
+}
+print(json.dumps(line, separators=(",", ":")))
+EOF
+}
+
+# The value of the top-level key $1 (one line, two-space indent) of the pretty-printed
+# JSON file $2, without its trailing comma.
+top_value() {
+    sed -n "s/^  \"$1\": \(.*\)$/\1/p" "$2" | head -n 1 | sed 's/,$//'
+}
+
+# The top-level value $1 of the pretty-printed JSON file $2 on one line: a one-line value
+# as it stands, an array or object from its opening line to its closing one (two-space
+# indent) with each line's indentation dropped; nothing where the key is absent.
+top_json() {
+    local v
+    v="$(top_value "$1" "$2")"
+    if [[ "$v" == "[" || "$v" == "{" ]]; then
+        sed -n "/^  \"$1\": [[{]\$/,/^  []}],\{0,1\}\$/p" "$2" |
+            sed '1s/^  "[^"]*": //; s/^ *//; $s/,$//' | tr -d '\n'
+    else
+        printf '%s' "$v"
+    fi
+}
+
+# Assembles the line with bash and sed alone, from serde_json's pretty-printed layout.
+assemble_bash() {
+    local adapter compared mismatches rows="" elapsed timings block
+    adapter="$(top_value adapter "$tmp/verify.json")"
+    compared="$(top_value compared "$tmp/verify.json")"
+    mismatches="$(top_value mismatches "$tmp/verify.json")"
+    for f in "${bench_files[@]}"; do
+        block="$(top_json results "$f")"
+        block="${block#\[}"
+        block="${block%\]}"
+        [[ -n "$block" ]] || continue
+        rows="${rows:+$rows,}$block"
+    done
+    elapsed="$(top_value elapsed_s "$summary")"
+    timings="$(top_json timings "$summary")"
+    printf '{"backend":"%s","adapter":%s,"verify":{"compared":%s,"mismatches":%s},"bench":[%s],"run":{"elapsed_s":%s,"timings":%s}}\n' \
+        "$backend" "${adapter:-null}" "${compared:-null}" "${mismatches:-null}" "$rows" \
+        "${elapsed:-null}" "${timings:-null}"
+}
+
+if [[ "${IMMUNOOPTIDRONE_GPU_CHECK_JSON:-}" != bash ]] && command -v python3 >/dev/null 2>&1; then
+    assemble_python
+else
+    assemble_bash
+fi
+exit "$failed"
