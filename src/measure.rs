@@ -143,6 +143,8 @@ pub struct Crosscheck {
     pub compared: usize,
     /// The drones whose final states differ.
     pub mismatches: Vec<Mismatch>,
+    /// What ran the CPU reference.
+    pub cpu_adapter: String,
     /// The CPU reference's seconds.
     pub cpu_seconds: f64,
     /// The other evaluator's seconds.
@@ -157,8 +159,9 @@ pub fn crosscheck(
     shape: Shape,
     population: &[Chromosome],
 ) -> Result<Crosscheck, CrosscheckError> {
+    let mut cpu = CpuEvaluator::new();
     let t = Instant::now();
-    let want = CpuEvaluator::new().fly(world, shape, population)?;
+    let want = cpu.fly(world, shape, population)?;
     let cpu_seconds = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let got = other.fly(world, shape, population)?;
@@ -168,6 +171,7 @@ pub fn crosscheck(
     Ok(Crosscheck {
         compared: want.len(),
         mismatches,
+        cpu_adapter: cpu.adapter(),
         cpu_seconds,
         other_seconds,
     })

@@ -157,7 +157,6 @@ pub fn verify(args: &VerifyArgs) -> Result<(), CliError> {
     let mut gpu = open_wgpu(args.backend)?;
     let population = random_population(shape, args.population, args.seed);
     let check = crosscheck(&mut gpu, &world, shape, &population)?;
-    let cpu = CpuEvaluator::new();
     let (cpu_time, gpu_time) = (check.cpu_seconds, check.other_seconds);
     let mismatched = &check.mismatches;
     let first = mismatched.first().map(|m| {
@@ -201,7 +200,7 @@ pub fn verify(args: &VerifyArgs) -> Result<(), CliError> {
                 "off"
             }
         );
-        println!("  cpu       {:<48} {:>8.2} s", cpu.adapter(), cpu_time);
+        println!("  cpu       {:<48} {:>8.2} s", check.cpu_adapter, cpu_time);
         println!(
             "  {:<9} {:<48} {:>8.2} s",
             gpu.backend(),
