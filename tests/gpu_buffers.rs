@@ -12,6 +12,7 @@ use immunooptidrone::eval::Evaluator;
 use immunooptidrone::genome::program::gene_stride;
 use immunooptidrone::genome::Shape;
 use immunooptidrone::layout::WORKGROUP_SIZE;
+use immunooptidrone::measure::bench;
 
 /// Bytes of one drone's compiled genes.
 fn bytes(s: Shape) -> u64 {
@@ -25,6 +26,7 @@ fn a_small_binding_limit_splits_the_batch_into_chunks() {
     let Some(mut gpu) = common::software_with_limits(GpuLimits {
         max_binding_bytes: Some(48_000),
         max_groups_per_dim: None,
+        ..GpuLimits::default()
     }) else {
         return;
     };
@@ -47,6 +49,7 @@ fn few_groups_per_dimension_dispatch_in_two_dimensions() {
     let Some(mut gpu) = common::software_with_limits(GpuLimits {
         max_binding_bytes: None,
         max_groups_per_dim: Some(3),
+        ..GpuLimits::default()
     }) else {
         return;
     };
@@ -70,6 +73,7 @@ fn both_limits_at_once() {
     let Some(mut gpu) = common::software_with_limits(GpuLimits {
         max_binding_bytes: Some(bytes(s) * 200),
         max_groups_per_dim: Some(2),
+        ..GpuLimits::default()
     }) else {
         return;
     };
@@ -130,6 +134,7 @@ fn a_binding_too_small_for_one_chromosome_is_an_error() {
     let Some(mut gpu) = common::software_with_limits(GpuLimits {
         max_binding_bytes: Some(1000),
         max_groups_per_dim: None,
+        ..GpuLimits::default()
     }) else {
         return;
     };
@@ -140,4 +145,63 @@ fn a_binding_too_small_for_one_chromosome_is_an_error() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("4080 bytes"), "{e}");
+}
+
+/// Kernel time by timestamp queries: none before a batch or after a refused one; with
+/// them, the dispatches' time of the last batch, summed over its chunks and within its
+/// wall time; without them (left unused here, as on an adapter that has none), none, and
+/// `bench` rows say so.
+#[test]
+fn kernel_time_comes_from_timestamps_where_the_adapter_has_them() {
+    let Some(mut gpu) = common::software_with_limits(GpuLimits {
+        max_binding_bytes: Some(bytes(shape(20, 6)) * 100),
+        ..GpuLimits::default()
+    }) else {
+        return;
+    };
+    let sar = world(&scenario("sar"), true);
+    let s = shape(20, 6);
+    let pop = population(s, 350, 81); // 4 chunks of at most 100 drones
+    assert_eq!(gpu.kernel_seconds(), None);
+    let t = std::time::Instant::now();
+    gpu.fly(&sar, s, &pop).unwrap();
+    let wall = t.elapsed().as_secs_f64();
+    assert_eq!(gpu.dispatch_counts().0, 4);
+    if gpu.has_timestamps() {
+        let k = gpu.kernel_seconds().expect("a kernel time with timestamps");
+        assert!(k > 0.0 && k <= wall, "kernel {k} s of {wall} s");
+        // A batch of 10 drones flies in less device time than one of 350.
+        gpu.fly(&sar, s, &pop[..10]).unwrap();
+        let small = gpu.kernel_seconds().unwrap();
+        assert!(
+            small > 0.0 && small < k,
+            "{small} s for 10 drones, {k} s for 350"
+        );
+    } else {
+        assert_eq!(gpu.kernel_seconds(), None);
+    }
+    // A refused batch leaves no kernel time behind.
+    let mut mixed = population(s, 3, 82);
+    mixed.extend(population(shape(20, 5), 1, 83));
+    assert!(gpu.fly(&sar, s, &mixed).is_err());
+    assert_eq!(gpu.kernel_seconds(), None);
+
+    let Some(mut plain) = common::software_with_limits(GpuLimits {
+        no_timestamps: true,
+        ..GpuLimits::default()
+    }) else {
+        return;
+    };
+    assert!(!plain.has_timestamps());
+    let (row, _) = bench(&mut plain, &sar, s, &pop[..50], 1, None).unwrap();
+    assert_eq!((row.kernel_s, row.timestamps), (None, false));
+    assert_eq!(plain.kernel_seconds(), None);
+    if gpu.has_timestamps() {
+        let (row, _) = bench(&mut gpu, &sar, s, &pop[..50], 1, None).unwrap();
+        assert!(row.timestamps);
+        assert!(
+            row.kernel_s.is_some_and(|k| k > 0.0 && k <= row.seconds),
+            "{row:?}"
+        );
+    }
 }

@@ -170,6 +170,7 @@ fn a_batch_the_gpu_refuses_is_a_request_error_behind_the_fall_back() {
     let Some(gpu) = common::software_with_limits(GpuLimits {
         max_binding_bytes: Some(1000),
         max_groups_per_dim: None,
+        ..GpuLimits::default()
     }) else {
         return;
     };

@@ -38,13 +38,16 @@ pub const ENTRY_POINT: &str = "fly_drones";
 pub const CYCLES_OVERRIDE: &str = "MAX_CYCLES_PER_DISPATCH";
 
 /// Limits a test (or a user) imposes below the device's own, so that the chunked and the
-/// 2-D dispatch paths can be exercised with small populations. `None`: the device's.
+/// 2-D dispatch paths, and an adapter without timestamp queries, can be exercised with
+/// small populations on any adapter. `None` (and `false`): the device's.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct GpuLimits {
     /// Largest buffer one chunk binds, bytes (the compiled genes, the results).
     pub max_binding_bytes: Option<u64>,
     /// Most workgroups along one dispatch dimension.
     pub max_groups_per_dim: Option<u32>,
+    /// Leave the adapter's timestamp queries unused, as if it had none.
+    pub no_timestamps: bool,
 }
 
 /// One line, whatever wgpu's message holds.
@@ -181,7 +184,11 @@ impl GpuEvaluator {
         let adapter_limits = adapter.limits();
         // Timestamps at the beginning and end of a compute pass need TIMESTAMP_QUERY alone
         // (not the inside-pass or inside-encoder features): one pass flies a chunk.
-        let timestamp_feature = adapter.features() & wgpu::Features::TIMESTAMP_QUERY;
+        let timestamp_feature = if limits.no_timestamps {
+            wgpu::Features::empty()
+        } else {
+            adapter.features() & wgpu::Features::TIMESTAMP_QUERY
+        };
         let (device, queue) = pollster::block_on(adapter.request_device(&wgpu::DeviceDescriptor {
             label: Some("immunooptidrone"),
             required_features: timestamp_feature,
