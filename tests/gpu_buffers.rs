@@ -10,6 +10,7 @@ use common::{crosscheck, fixture_map, population, scenario, shape, world};
 use immunooptidrone::eval::gpu::GpuLimits;
 use immunooptidrone::eval::Evaluator;
 use immunooptidrone::layout::WORKGROUP_SIZE;
+use immunooptidrone::measure::bench;
 
 /// Checks that the chunks flown since `before` were many enough for `bytes` of programs
 /// within `limit` bytes each, and returns how many there were.
@@ -35,6 +36,7 @@ fn a_small_binding_limit_splits_the_batch_into_chunks() {
     let Some(mut gpu) = common::software_with_limits(GpuLimits {
         max_binding_bytes: Some(48_000),
         max_groups_per_dim: None,
+        ..GpuLimits::default()
     }) else {
         return;
     };
@@ -55,6 +57,7 @@ fn few_groups_per_dimension_dispatch_in_two_dimensions() {
     let Some(mut gpu) = common::software_with_limits(GpuLimits {
         max_binding_bytes: None,
         max_groups_per_dim: Some(3),
+        ..GpuLimits::default()
     }) else {
         return;
     };
@@ -78,6 +81,7 @@ fn both_limits_at_once() {
     let Some(mut gpu) = common::software_with_limits(GpuLimits {
         max_binding_bytes: Some(200_000),
         max_groups_per_dim: Some(2),
+        ..GpuLimits::default()
     }) else {
         return;
     };
@@ -139,6 +143,7 @@ fn a_binding_too_small_for_one_chromosome_is_an_error() {
     let Some(mut gpu) = common::software_with_limits(GpuLimits {
         max_binding_bytes: Some(400),
         max_groups_per_dim: None,
+        ..GpuLimits::default()
     }) else {
         return;
     };
@@ -149,4 +154,63 @@ fn a_binding_too_small_for_one_chromosome_is_an_error() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("more than the 400 bytes"), "{e}");
+}
+
+/// Kernel time by timestamp queries: none before a batch or after a refused one; with
+/// them, the dispatches' time of the last batch, summed over its chunks and within its
+/// wall time; without them (left unused here, as on an adapter that has none), none, and
+/// `bench` rows say so.
+#[test]
+fn kernel_time_comes_from_timestamps_where_the_adapter_has_them() {
+    let Some(mut gpu) = common::software_with_limits(GpuLimits {
+        max_binding_bytes: Some(40_000),
+        ..GpuLimits::default()
+    }) else {
+        return;
+    };
+    let sar = world(&scenario("sar"), true);
+    let s = shape(20, 6);
+    let pop = population(s, 350, 81); // several chunks of at most 40 000 bytes
+    assert_eq!(gpu.kernel_seconds(), None);
+    let t = std::time::Instant::now();
+    gpu.fly(&sar, s, &pop).unwrap();
+    let wall = t.elapsed().as_secs_f64();
+    assert!(chunks_within(&gpu, (0, 0), 40_000) > 1);
+    if gpu.has_timestamps() {
+        let k = gpu.kernel_seconds().expect("a kernel time with timestamps");
+        assert!(k > 0.0 && k <= wall, "kernel {k} s of {wall} s");
+        // A batch of 10 drones flies in less device time than one of 350.
+        gpu.fly(&sar, s, &pop[..10]).unwrap();
+        let small = gpu.kernel_seconds().unwrap();
+        assert!(
+            small > 0.0 && small < k,
+            "{small} s for 10 drones, {k} s for 350"
+        );
+    } else {
+        assert_eq!(gpu.kernel_seconds(), None);
+    }
+    // A refused batch leaves no kernel time behind.
+    let mut mixed = population(s, 3, 82);
+    mixed.extend(population(shape(20, 5), 1, 83));
+    assert!(gpu.fly(&sar, s, &mixed).is_err());
+    assert_eq!(gpu.kernel_seconds(), None);
+
+    let Some(mut plain) = common::software_with_limits(GpuLimits {
+        no_timestamps: true,
+        ..GpuLimits::default()
+    }) else {
+        return;
+    };
+    assert!(!plain.has_timestamps());
+    let (row, _) = bench(&mut plain, &sar, s, &pop[..50], 1, None).unwrap();
+    assert_eq!((row.kernel_s, row.timestamps), (None, false));
+    assert_eq!(plain.kernel_seconds(), None);
+    if gpu.has_timestamps() {
+        let (row, _) = bench(&mut gpu, &sar, s, &pop[..50], 1, None).unwrap();
+        assert!(row.timestamps);
+        assert!(
+            row.kernel_s.is_some_and(|k| k > 0.0 && k <= row.seconds),
+            "{row:?}"
+        );
+    }
 }

@@ -23,12 +23,24 @@ pub use cpu::CpuEvaluator;
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum EvalError {
-    /// The backend failed (device lost, out of memory, a failed dispatch …).
+    /// The device is unusable: lost, out of memory, a failed submission, wait or readback.
+    /// `auto` falls back to the CPU on this one alone ([`fallback::Fallback`]).
     #[error("{0}")]
-    Backend(String),
-    /// The request cannot be met (a batch the backend refuses).
+    DeviceLost(String),
+    /// The backend refuses this batch or world (a buffer too large for a binding, a
+    /// heightmap over the texture limit, a bad shape); the evaluator still works.
     #[error("{0}")]
     Request(String),
+    /// The backend cannot be used at all: no adapter, no device, no CPU threads.
+    #[error("{0}")]
+    Backend(String),
+}
+
+impl EvalError {
+    /// Whether the device is unusable ([`EvalError::DeviceLost`]).
+    pub fn is_device_lost(&self) -> bool {
+        matches!(self, EvalError::DeviceLost(_))
+    }
 }
 
 /// One drone's evaluation.
@@ -67,6 +79,25 @@ impl Evaluation {
     }
 }
 
+/// Checks that every chromosome of a batch has `shape`.
+pub fn same_shape(shape: Shape, population: &[Chromosome]) -> Result<(), EvalError> {
+    if let Some((i, c)) = population
+        .iter()
+        .enumerate()
+        .find(|(_, c)| c.shape() != shape)
+    {
+        return Err(EvalError::Request(format!(
+            "chromosome {i} has {} genes with heads of {}; the batch has {} genes with \
+                 heads of {}",
+            c.shape().genes(),
+            c.shape().head(),
+            shape.genes(),
+            shape.head()
+        )));
+    }
+    Ok(())
+}
+
 /// A backend that flies whole populations.
 pub trait Evaluator {
     /// `cpu`, `software` or `gpu`.
@@ -90,20 +121,7 @@ pub trait Evaluator {
         shape: Shape,
         population: &[Chromosome],
     ) -> Result<Vec<DroneResult>, EvalError> {
-        if let Some((i, c)) = population
-            .iter()
-            .enumerate()
-            .find(|(_, c)| c.shape() != shape)
-        {
-            return Err(EvalError::Request(format!(
-                "chromosome {i} has {} genes with heads of {}; the batch has {} genes with \
-                 heads of {}",
-                c.shape().genes(),
-                c.shape().head(),
-                shape.genes(),
-                shape.head()
-            )));
-        }
+        same_shape(shape, population)?;
         self.fly_programs(world, shape, &ProgramBatch::new(shape, population))
     }
 
@@ -120,6 +138,14 @@ pub trait Evaluator {
             .enumerate()
             .map(|(d, r)| Evaluation::with_nodes(world, r, batch.nodes(d)))
             .collect())
+    }
+
+    /// Seconds the device spent in the flight dispatches of the last successful
+    /// [`Evaluator::fly`], measured by GPU timestamp queries (no compile, upload or
+    /// readback); `None` where the backend does not record it (the CPU, an adapter without
+    /// timestamp queries).
+    fn kernel_seconds(&self) -> Option<f64> {
+        None
     }
 
     /// Flies and scores a population.
@@ -153,5 +179,8 @@ impl<E: Evaluator + ?Sized> Evaluator for Box<E> {
         batch: &dyn Programs,
     ) -> Result<Vec<DroneResult>, EvalError> {
         (**self).fly_programs(world, shape, batch)
+    }
+    fn kernel_seconds(&self) -> Option<f64> {
+        (**self).kernel_seconds()
     }
 }

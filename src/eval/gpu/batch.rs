@@ -1,0 +1,427 @@
+//! Flying a batch: its layout on the device (node-major compiled genes, laid out in
+//! parallel), its split into chunks and into dispatches of at most so many cycles, the
+//! dispatch itself and the readback of the results.
+
+use std::sync::mpsc;
+
+use rayon::prelude::*;
+
+use super::device::{lost, scoped, ErrorKind, TIMESTAMP_BYTES};
+use super::{GpuEvaluator, RESULT_BYTES};
+use crate::eval::EvalError;
+use crate::genome::program::{self, Programs};
+use crate::genome::Shape;
+use crate::layout::{BatchParams, DroneResult, NUM_SENSORS, WORKGROUP_SIZE};
+
+/// Loop iterations Mesa's llvmpipe and lavapipe allow one shader invocation, counted over
+/// all its loops together (gallivm's `LP_MAX_TGSI_LOOP_ITERATIONS`); past it every loop
+/// breaks at once and a flight silently stops short.
+pub const LLVMPIPE_LOOP_ITERATIONS: u64 = 65_535;
+
+/// The share of [`LLVMPIPE_LOOP_ITERATIONS`] one dispatch may use on a CPU adapter.
+const LOOP_BUDGET: u64 = 60_000;
+
+/// An upper bound on the loop iterations one control cycle of `shape` runs in the shader,
+/// each loop's last, exiting pass included (an invocation group runs as many as its
+/// longest lane): the cycle loop once; the copy of the 12 sensor registers; the gene loop
+/// once per gene and once more; `isqrt`'s two loops (at most 16 passes each, plus the
+/// exit) for the heat sensor, the movement sensor and the reach test; and per gene with
+/// heads of h, the at most 3h + 1 constants, the pass over the at most h functions and
+/// the pass over the at most 2h action sites, each loop plus its exit.
+pub fn loop_iterations_per_cycle(shape: Shape) -> u64 {
+    let isqrt = 2 * (16 + 1);
+    let (genes, h) = (shape.genes() as u64, shape.head() as u64);
+    let sensors = u64::from(NUM_SENSORS) + 1;
+    let gene = (3 * h + 2) + (h + 1) + (2 * h + 1);
+    1 + sensors + (genes + 1) + 3 * isqrt + genes * gene
+}
+
+/// Largest buffer one chunk binds, whatever the device allows: bounds the host memory a
+/// batch holds at once (its compiled genes and wgpu's staging copy of them).
+pub const MAX_CHUNK_BINDING_BYTES: u64 = 1 << 30;
+
+impl GpuEvaluator {
+    /// Whether the adapter is a CPU (software) one, with llvmpipe's loop limit.
+    pub fn is_cpu_adapter(&self) -> bool {
+        self.info.device_type == wgpu::DeviceType::Cpu
+    }
+
+    /// Control cycles one dispatch flies for `shape`: every cycle (`u32::MAX`) on a
+    /// hardware GPU; on a CPU adapter as many as keep one dispatch within llvmpipe's loop
+    /// limit (see [`LLVMPIPE_LOOP_ITERATIONS`]).
+    pub fn cycles_per_dispatch(&self, shape: Shape) -> Result<u32, EvalError> {
+        if !self.is_cpu_adapter() {
+            return Ok(u32::MAX);
+        }
+        let per_cycle = loop_iterations_per_cycle(shape);
+        if per_cycle >= LOOP_BUDGET {
+            return Err(EvalError::Request(format!(
+                "{} genes with heads of {} need up to {per_cycle} shader loop iterations a \
+                 control cycle, more than the {LLVMPIPE_LOOP_ITERATIONS} a software adapter \
+                 ({}) runs in one dispatch; use fewer or shorter genes, or the cpu backend",
+                shape.genes(),
+                shape.head(),
+                self.info.name
+            )));
+        }
+        // The cycle loop's exiting pass once per dispatch.
+        Ok(((LOOP_BUDGET - 1) / per_cycle) as u32)
+    }
+
+    /// Most drones one chunk of `shape` may hold, whatever their programs: what fits
+    /// the binding limit in the results buffer and the workgroup limit in a 2-D dispatch.
+    /// (Chunks are cut shorter where the programs would not fit one binding.)
+    pub fn chunk_len(&self, shape: Shape) -> Result<usize, EvalError> {
+        let _ = shape;
+        let by_binding = self.max_binding / RESULT_BYTES;
+        let groups = u64::from(self.max_groups);
+        let by_groups = groups * groups * u64::from(WORKGROUP_SIZE);
+        let g = self.interleave as u64;
+        let len = by_binding.min(by_groups).min(usize::MAX as u64);
+        Ok((len / g * g).max(g.min(len)) as usize)
+    }
+
+    /// Cuts drones `0 .. batch.len()` into chunks of whole interleave groups, each within
+    /// [`GpuEvaluator::chunk_len`] drones and one binding of program words.
+    pub(super) fn chunks(
+        &self,
+        shape: Shape,
+        batch: &dyn Programs,
+    ) -> Result<Vec<(usize, usize)>, EvalError> {
+        let n = batch.len();
+        let g = self.interleave;
+        let most = self.chunk_len(shape)?;
+        let limit = (self.max_binding / 4) as usize;
+        let rows: Vec<usize> = (0..n.div_ceil(g))
+            .into_par_iter()
+            .map(|q| {
+                (q * g..((q + 1) * g).min(n))
+                    .map(|d| batch.program(d).len())
+                    .max()
+                    .unwrap_or(0)
+            })
+            .collect();
+        let mut out = Vec::new();
+        let (mut start, mut words) = (0usize, 0usize);
+        for (q, r) in rows.iter().enumerate() {
+            let lanes = g.min(n - q * g);
+            let need = lanes + r * g;
+            if need > limit {
+                return Err(EvalError::Request(format!(
+                    "{} chromosome(s) of {} genes with heads of {} compile to {} bytes, more \
+                     than the {} bytes a GPU buffer binding may hold",
+                    lanes,
+                    shape.genes(),
+                    shape.head(),
+                    need * 4,
+                    self.max_binding
+                )));
+            }
+            let end = q * g;
+            if end > start && (words + need > limit || end + lanes - start > most) {
+                out.push((start, end));
+                (start, words) = (end, 0);
+            }
+            words += need;
+        }
+        if n > start {
+            out.push((start, n));
+        }
+        Ok(out)
+    }
+
+    /// Uploads one chunk of `len` drones whose programs are `words` ([`lay_out_chunk`]),
+    /// dispatches it and asks for its results; [`GpuEvaluator::finish_chunk`] collects
+    /// them.
+    pub(super) fn submit_chunk(
+        &mut self,
+        shape: Shape,
+        lifespan: u32,
+        len: usize,
+        words: &[u32],
+    ) -> Result<InFlight, EvalError> {
+        let cycles = self.cycles_per_dispatch(shape)?;
+        let pipeline = self.pipeline(cycles, program::registers(shape.head()) as u32)?;
+        // Every dispatch flies up to `cycles` cycles, resuming where the last one stopped.
+        let passes = if cycles == u32::MAX {
+            1
+        } else {
+            lifespan.div_ceil(cycles)
+        };
+        self.ensure_buffers(words.len() as u64 * 4, len)?;
+        self.ensure_bind_group()?;
+        let (Some(b), Some(group)) = (&self.buffers, &self.bind_group) else {
+            return Err(EvalError::DeviceLost(
+                "internal error: no buffers for the chunk".into(),
+            ));
+        };
+        let groups = (len as u64).div_ceil(u64::from(WORKGROUP_SIZE));
+        let groups_x = groups.min(u64::from(self.max_groups)) as u32;
+        let groups_y = groups.div_ceil(u64::from(groups_x)) as u32;
+        let batch = BatchParams {
+            n_drones: len as u32,
+            n_genes: shape.genes() as u32,
+            interleave: self.interleave as u32,
+            groups_x,
+        };
+        let result_bytes = len as u64 * RESULT_BYTES;
+        let (tx, rx) = mpsc::channel();
+        let (stamps_tx, stamps_rx) = mpsc::channel();
+        let stamps = self.timestamps.as_ref();
+        // Whatever fails here (a write, the submission, the map) leaves the device unusable
+        // for the batch: the request itself was checked when the buffers and bind group
+        // were made.
+        scoped(
+            &self.device,
+            "cannot fly the batch on the GPU",
+            ErrorKind::DeviceLost,
+            || {
+                self.queue
+                    .write_buffer(&self.batch, 0, bytemuck::bytes_of(&batch));
+                self.queue
+                    .write_buffer(&b.programs, 0, bytemuck::cast_slice(words));
+                let mut encoder =
+                    self.device
+                        .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                            label: Some("flight"),
+                        });
+                // A cleared state (0 cycles) is a drone the shader starts.
+                encoder.clear_buffer(&b.results, 0, Some(result_bytes));
+                {
+                    let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                        label: Some("flight"),
+                        timestamp_writes: stamps.map(|t| wgpu::ComputePassTimestampWrites {
+                            query_set: &t.set,
+                            beginning_of_pass_write_index: Some(0),
+                            end_of_pass_write_index: Some(1),
+                        }),
+                    });
+                    pass.set_pipeline(&pipeline);
+                    pass.set_bind_group(0, group, &[]);
+                    for _ in 0..passes {
+                        pass.dispatch_workgroups(groups_x, groups_y, 1);
+                    }
+                }
+                encoder.copy_buffer_to_buffer(&b.results, 0, &b.readback, 0, result_bytes);
+                if let Some(t) = stamps {
+                    encoder.resolve_query_set(&t.set, 0..2, &t.resolve, 0);
+                    encoder.copy_buffer_to_buffer(&t.resolve, 0, &t.readback, 0, TIMESTAMP_BYTES);
+                }
+                self.queue.submit([encoder.finish()]);
+                b.readback
+                    .slice(..result_bytes)
+                    .map_async(wgpu::MapMode::Read, move |r| {
+                        let _ = tx.send(r);
+                    });
+                if let Some(t) = stamps {
+                    t.readback
+                        .slice(..)
+                        .map_async(wgpu::MapMode::Read, move |r| {
+                            let _ = stamps_tx.send(r);
+                        });
+                }
+            },
+        )?;
+        self.chunks_flown += 1;
+        self.uploaded_bytes += words.len() as u64 * 4;
+        if groups_y > 1 {
+            self.dispatches_2d += 1;
+        }
+        Ok(InFlight {
+            results: rx,
+            timestamps: stamps.map(|_| stamps_rx),
+        })
+    }
+
+    /// Waits for the chunk `submit_chunk` dispatched and appends its `len` results.
+    pub(super) fn finish_chunk(
+        &mut self,
+        mapped: InFlight,
+        len: usize,
+        out: &mut Vec<DroneResult>,
+    ) -> Result<(), EvalError> {
+        let device = &self.device;
+        // wgpu panics inside `poll` when the device is lost; turn that into an error.
+        let polled = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            device.poll(wgpu::PollType::wait_indefinitely())
+        }));
+        self.check_faults()?;
+        match polled {
+            Ok(Ok(_)) => {}
+            Ok(Err(e)) => return Err(lost(format!("waiting for the GPU failed: {e}"))),
+            Err(_) => {
+                return Err(EvalError::DeviceLost(
+                    "waiting for the GPU failed: the device stopped responding".into(),
+                ))
+            }
+        }
+        mapped_ok(&mapped.results, "cannot read the GPU's results")?;
+        let Some(b) = &self.buffers else {
+            return Err(EvalError::DeviceLost(
+                "internal error: the results buffer vanished".into(),
+            ));
+        };
+        let bytes = len as u64 * RESULT_BYTES;
+        {
+            let view = b
+                .readback
+                .slice(..bytes)
+                .get_mapped_range()
+                .map_err(|e| lost(format!("cannot read the GPU's results: {e}")))?;
+            out.extend_from_slice(bytemuck::cast_slice::<u8, DroneResult>(&view));
+        }
+        b.readback.unmap();
+        if let (Some(t), Some(rx)) = (&self.timestamps, &mapped.timestamps) {
+            mapped_ok(rx, "cannot read the GPU's timestamps")?;
+            let ticks = {
+                let view = t
+                    .readback
+                    .slice(..)
+                    .get_mapped_range()
+                    .map_err(|e| lost(format!("cannot read the GPU's timestamps: {e}")))?;
+                let stamps: &[u64] = bytemuck::cast_slice(&view);
+                stamps[1].saturating_sub(stamps[0])
+            };
+            t.readback.unmap();
+            self.kernel_ns += ticks as f64 * t.period_ns;
+        }
+        Ok(())
+    }
+}
+
+/// A chunk on the device: its results' map request and, where the adapter has timestamp
+/// queries, its timestamps' map request.
+pub(super) struct InFlight {
+    results: mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>,
+    timestamps: Option<mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>>,
+}
+
+/// Whether the map request `rx` answered succeeded (after a poll that waited for it).
+fn mapped_ok(
+    rx: &mpsc::Receiver<Result<(), wgpu::BufferAsyncError>>,
+    what: &str,
+) -> Result<(), EvalError> {
+    match rx.try_recv() {
+        Ok(Ok(())) => Ok(()),
+        Ok(Err(e)) => Err(lost(format!("{what}: {e}"))),
+        Err(_) => Err(EvalError::DeviceLost(format!(
+            "{what}: the map request never completed"
+        ))),
+    }
+}
+
+/// Interleave groups on a CPU adapter (lanes are SIMD columns of one core; measured on
+/// lavapipe, see docs/performance.md).
+pub const DEFAULT_INTERLEAVE_CPU: usize = 1;
+/// Interleave groups on a hardware GPU: one NVIDIA warp.
+pub const DEFAULT_INTERLEAVE_GPU: usize = 32;
+
+/// Groups one task of [`lay_out_chunk`] lays out.
+const GROUPS_PER_TASK: usize = 64;
+
+/// Lays out drones `range` of `batch` for upload into `out`: one word per drone, the
+/// index in `out` of its program's word 0; then the programs, interleaved in groups of
+/// `g` drones (word `k` of lane `l` of a group at the group's first word + `k · g + l`;
+/// a group has as many rows as its longest program, shorter programs padded with
+/// zeros). With `g` = 1 the programs lie end to end. In parallel over bands of groups;
+/// `out` keeps its allocation from batch to batch.
+pub fn lay_out_chunk(batch: &dyn Programs, range: (usize, usize), g: usize, out: &mut Vec<u32>) {
+    let (first, n) = (range.0, range.1 - range.0);
+    let groups = n.div_ceil(g);
+    let rows: Vec<usize> = (0..groups)
+        .into_par_iter()
+        .map(|q| {
+            (q * g..((q + 1) * g).min(n))
+                .map(|i| batch.program(first + i).len())
+                .max()
+                .unwrap_or(0)
+        })
+        .collect();
+    let mut bases = Vec::with_capacity(groups + 1);
+    let mut at = n;
+    for r in &rows {
+        bases.push(at);
+        at += r * g;
+    }
+    bases.push(at);
+    out.clear();
+    out.resize(at, 0);
+    let (table, rest) = out.split_at_mut(n);
+    table.par_chunks_mut(g).enumerate().for_each(|(q, t)| {
+        for (l, w) in t.iter_mut().enumerate() {
+            *w = (bases[q] + l) as u32;
+        }
+    });
+    // Bands of whole groups.
+    let mut bands = Vec::with_capacity(groups.div_ceil(GROUPS_PER_TASK));
+    let mut rest = rest;
+    for b in (0..groups).step_by(GROUPS_PER_TASK) {
+        let e = (b + GROUPS_PER_TASK).min(groups);
+        let (band, tail) = rest.split_at_mut(bases[e] - bases[b]);
+        bands.push((b, e, band));
+        rest = tail;
+    }
+    bands.into_par_iter().for_each(|(b, e, band)| {
+        let origin = bases[b];
+        for (q, &base) in bases.iter().enumerate().take(e).skip(b) {
+            for l in 0..g.min(n - q * g) {
+                let prog = batch.program(first + q * g + l);
+                let at = base - origin + l;
+                for (k, w) in prog.iter().enumerate() {
+                    band[at + k * g] = *w;
+                }
+            }
+        }
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::algo::operators::Alphabet;
+    use crate::algo::rng::{Op, Streams};
+    use crate::genome::program::ProgramBatch;
+    use crate::genome::Chromosome;
+
+    #[test]
+    fn every_layout_holds_every_program() {
+        let streams = Streams::new(3);
+        let mut words = Vec::new();
+        for (genes, head, n, g) in [
+            (20, 6, 37, 1),
+            (20, 6, 37, 8),
+            (1, 1, 5, 32),
+            (3, 32, 200, 4),
+            (30, 5, 1, 32),
+            (7, 2, 130, 3),
+        ] {
+            let shape = Shape::new(genes, head).unwrap();
+            let pop: Vec<Chromosome> = (0..n)
+                .map(|i| Alphabet::default().chromosome(shape, &mut streams.rng(0, i, Op::Init)))
+                .collect();
+            let batch = ProgramBatch::new(shape, &pop);
+            let (a, b) = (n as usize / 3, n as usize);
+            lay_out_chunk(&batch, (a, b), g, &mut words);
+            for d in a..b {
+                let base = words[d - a] as usize;
+                let prog = batch.program(d);
+                let got: Vec<u32> = (0..prog.len()).map(|k| words[base + k * g]).collect();
+                assert_eq!(got, prog, "{genes} × {head}, drone {d}, interleave {g}");
+            }
+            if g == 1 {
+                let total: usize = (a..b).map(|d| batch.program(d).len()).sum();
+                assert_eq!(words.len(), b - a + total, "end to end, nothing padded");
+            }
+        }
+    }
+
+    #[test]
+    fn the_loop_bound_grows_with_the_program() {
+        let a = loop_iterations_per_cycle(Shape::new(20, 6).unwrap());
+        let b = loop_iterations_per_cycle(Shape::new(21, 6).unwrap());
+        let c = loop_iterations_per_cycle(Shape::new(20, 7).unwrap());
+        assert!(a < b && a < c);
+        // 1 + 13 + 21 + 102 + 20 · (20 + 7 + 13)
+        assert_eq!(a, 937);
+    }
+}

@@ -1,0 +1,222 @@
+//! The GPU evaluator: the wgpu host side of the flight shader in `shaders/`.
+//!
+//! The shader is the WGSL twin of the CPU reference ([`super::cpu`], `world::drone`,
+//! `world::fixed`): one invocation per drone flies the drone's whole life inside one
+//! dispatch and writes its final [`DroneResult`], which equals the CPU's bit for bit. It
+//! reads the programs compiled by [`crate::genome::program`] (kept with each chromosome,
+//! live words only), behind a per-drone offset table and interleaved in groups of
+//! [`GpuEvaluator::interleave`] drones, word by word, so that the lanes of a group read
+//! one block; the host lays each chunk out in parallel ([`lay_out_chunk`]). The register
+//! file is sized for the population's heads: each pipeline is built from the shader text
+//! with `MAX_REGS` rewritten ([`shader_source`]).
+//!
+//! [`GpuEvaluator`] follows wgpu's `repeated_compute` example: the device, queue,
+//! pipeline and bind group layout are created once in [`GpuEvaluator::new`]; the
+//! population buffers are created on the first batch and reused, growing only when a
+//! batch needs more; the world (its [`crate::layout::FlightParams`] uniform, the shared
+//! tables and the heightmap texture) is uploaded once per [`World::id`]. A batch whose
+//! buffers would exceed the device's binding or buffer size is flown in chunks (the host
+//! lays out chunk i + 1 while the device flies chunk i), and a chunk needing more
+//! workgroups than one dispatch dimension allows is dispatched in 2-D.
+//!
+//! On a CPU adapter (llvmpipe, lavapipe) a flight is split over several dispatches of at
+//! most [`GpuEvaluator::cycles_per_dispatch`] cycles, each resuming where the last one
+//! stopped: Mesa ends every loop of an invocation after 65 535 loop iterations in all
+//! ([`LLVMPIPE_LOOP_ITERATIONS`]), which would otherwise cut long flights short.
+//!
+//! Every failure becomes an [`EvalError`] with one line; nothing panics. No adapter or no
+//! device is [`EvalError::Backend`]; a batch or world the device refuses (a buffer over a
+//! binding limit, a texture over the size limit, a program too long for a software
+//! adapter, a mixed shape) is [`EvalError::Request`], after which the evaluator still
+//! works; a lost device, running out of memory, a failed submission, wait or map is
+//! [`EvalError::DeviceLost`].
+
+mod adapter;
+mod batch;
+mod device;
+
+use std::collections::HashMap;
+use std::fmt;
+use std::sync::{Arc, Mutex};
+
+pub use adapter::{adapter_available, list_adapters, AdapterChoice, AdapterSummary};
+pub use batch::{
+    lay_out_chunk, loop_iterations_per_cycle, DEFAULT_INTERLEAVE_CPU, DEFAULT_INTERLEAVE_GPU,
+    LLVMPIPE_LOOP_ITERATIONS, MAX_CHUNK_BINDING_BYTES,
+};
+pub use device::{
+    shader_source, GpuLimits, CYCLES_OVERRIDE, ENTRY_POINT, SHADER_FILES, SHADER_SOURCE,
+};
+
+use super::{EvalError, Evaluator};
+use crate::genome::program::{ProgramBatch, Programs};
+use crate::genome::{Chromosome, Shape};
+use crate::layout::DroneResult;
+use crate::world::World;
+use device::{Faults, PopulationBuffers, Timestamps, WorldOnDevice};
+
+/// The wgpu evaluator.
+pub struct GpuEvaluator {
+    backend: &'static str,
+    info: wgpu::AdapterInfo,
+    device: wgpu::Device,
+    queue: wgpu::Queue,
+    layout: wgpu::BindGroupLayout,
+    /// Shader modules by their register count.
+    modules: HashMap<u32, wgpu::ShaderModule>,
+    pipeline_layout: wgpu::PipelineLayout,
+    /// Pipelines by their `MAX_CYCLES_PER_DISPATCH` and register count.
+    pipelines: HashMap<(u32, u32), wgpu::ComputePipeline>,
+    params: wgpu::Buffer,
+    batch: wgpu::Buffer,
+    tables: wgpu::Buffer,
+    max_binding: u64,
+    max_groups: u32,
+    max_texture_side: u32,
+    faults: Arc<Mutex<Faults>>,
+    world: Option<WorldOnDevice>,
+    buffers: Option<PopulationBuffers>,
+    bind_group: Option<wgpu::BindGroup>,
+    /// The chunk being flown and the next one, laid out for upload, kept between batches.
+    scratch_words: Vec<u32>,
+    scratch_next: Vec<u32>,
+    /// Drones whose programs are interleaved word by word in the upload.
+    interleave: usize,
+    chunks_flown: u64,
+    dispatches_2d: u64,
+    uploaded_bytes: u64,
+    /// The timestamp queries, where the adapter has them.
+    timestamps: Option<Timestamps>,
+    /// Nanoseconds of kernel time of the batch being flown, summed over its chunks.
+    kernel_ns: f64,
+    /// Seconds of kernel time of the last batch flown.
+    last_kernel: Option<f64>,
+}
+
+impl fmt::Debug for GpuEvaluator {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.debug_struct("GpuEvaluator")
+            .field("backend", &self.backend)
+            .field("adapter", &self.adapter())
+            .field("max_binding", &self.max_binding)
+            .field("max_groups", &self.max_groups)
+            .finish_non_exhaustive()
+    }
+}
+
+const RESULT_BYTES: u64 = std::mem::size_of::<DroneResult>() as u64;
+
+impl GpuEvaluator {
+    /// The adapter this evaluator runs on.
+    pub fn adapter_summary(&self) -> AdapterSummary {
+        AdapterSummary::of(&self.info)
+    }
+
+    /// Largest buffer one chunk binds, bytes.
+    pub fn max_binding_bytes(&self) -> u64 {
+        self.max_binding
+    }
+
+    /// Most workgroups along one dispatch dimension.
+    pub fn max_groups_per_dim(&self) -> u32 {
+        self.max_groups
+    }
+
+    /// Chunks flown so far (one dispatch each), and how many of them were 2-D.
+    pub fn dispatch_counts(&self) -> (u64, u64) {
+        (self.chunks_flown, self.dispatches_2d)
+    }
+
+    /// Drones whose programs are interleaved word by word in the upload (1: end to end).
+    pub fn interleave(&self) -> usize {
+        self.interleave
+    }
+
+    /// Sets [`GpuEvaluator::interleave`] (1 to 65 536), for measuring the layouts.
+    pub fn set_interleave(&mut self, drones: usize) {
+        self.interleave = drones.clamp(1, 1 << 16);
+    }
+
+    /// Bytes of laid-out programs (offset tables included) uploaded so far.
+    pub fn uploaded_bytes(&self) -> u64 {
+        self.uploaded_bytes
+    }
+
+    /// Whether the adapter has timestamp queries, so that [`Evaluator::kernel_seconds`]
+    /// measures each batch's dispatches.
+    pub fn has_timestamps(&self) -> bool {
+        self.timestamps.is_some()
+    }
+}
+
+impl Evaluator for GpuEvaluator {
+    fn backend(&self) -> &'static str {
+        self.backend
+    }
+
+    fn adapter(&self) -> String {
+        self.adapter_summary().to_string()
+    }
+
+    fn kernel_seconds(&self) -> Option<f64> {
+        self.last_kernel
+    }
+
+    fn fly(
+        &mut self,
+        world: &World,
+        shape: Shape,
+        population: &[Chromosome],
+    ) -> Result<Vec<DroneResult>, EvalError> {
+        self.last_kernel = None;
+        super::same_shape(shape, population)?;
+        self.fly_programs(world, shape, &ProgramBatch::new(shape, population))
+    }
+
+    fn fly_programs(
+        &mut self,
+        world: &World,
+        shape: Shape,
+        batch: &dyn Programs,
+    ) -> Result<Vec<DroneResult>, EvalError> {
+        self.last_kernel = None;
+        self.kernel_ns = 0.0;
+        self.check_faults()?;
+        if batch.is_empty() {
+            return Ok(Vec::new());
+        }
+        self.upload_world(world)?;
+        let chunks = self.chunks(shape, batch)?;
+        let g = self.interleave;
+        let mut out = Vec::with_capacity(batch.len());
+        let mut words = std::mem::take(&mut self.scratch_words);
+        let mut next = std::mem::take(&mut self.scratch_next);
+        lay_out_chunk(batch, chunks[0], g, &mut words);
+        let lifespan = world.params.lifespan;
+        let mut result = Ok(());
+        for (i, &(start, end)) in chunks.iter().enumerate() {
+            let mapped = match self.submit_chunk(shape, lifespan, end - start, &words) {
+                Ok(m) => m,
+                Err(e) => {
+                    result = Err(e);
+                    break;
+                }
+            };
+            // Lay out the next chunk while the device flies this one.
+            if let Some(&c) = chunks.get(i + 1) {
+                lay_out_chunk(batch, c, g, &mut next);
+            }
+            if let Err(e) = self.finish_chunk(mapped, end - start, &mut out) {
+                result = Err(e);
+                break;
+            }
+            std::mem::swap(&mut words, &mut next);
+        }
+        self.scratch_words = words;
+        self.scratch_next = next;
+        result?;
+        self.check_faults()?;
+        self.last_kernel = self.timestamps.as_ref().map(|_| self.kernel_ns * 1e-9);
+        Ok(out)
+    }
+}
