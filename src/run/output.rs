@@ -7,7 +7,7 @@
 //! never a truncated one. An existing run directory is refused unless `--force` is given.
 
 use std::fs;
-use std::io::Write;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use super::RunError;
@@ -23,6 +23,17 @@ pub const RUN_FILES: [&str; 5] = [
 
 /// Writes `bytes` to `path` atomically: temporary file, flush, fsync, rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    write_atomic_with(path, |w| w.write_all(bytes))
+}
+
+/// Streams a file to `path` atomically: `fill` writes the contents through a buffered
+/// writer into a temporary file in the same folder, which is then flushed, fsynced and
+/// renamed over `path`. If `fill` fails, the temporary file is removed and `path` is left
+/// as it was.
+pub fn write_atomic_with(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> std::io::Result<()> {
     let dir = path
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
@@ -33,8 +44,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         .unwrap_or_else(|| "file".into());
     let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
     let result = (|| {
-        let mut f = fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
+        let mut w = BufWriter::with_capacity(1 << 20, fs::File::create(&tmp)?);
+        fill(&mut w)?;
+        let f = w.into_inner().map_err(|e| e.into_error())?;
         f.sync_all()?;
         drop(f);
         fs::rename(&tmp, path)?;
@@ -132,6 +144,17 @@ impl RunDir {
     pub fn write(&self, name: &str, bytes: &[u8]) -> Result<(), RunError> {
         let p = self.file(name);
         write_atomic(&p, bytes)
+            .map_err(|e| RunError::Output(format!("cannot write {}: {e}", p.display())))
+    }
+
+    /// Streams one file atomically (see [`write_atomic_with`]), never holding it whole.
+    pub fn write_with(
+        &self,
+        name: &str,
+        fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+    ) -> Result<(), RunError> {
+        let p = self.file(name);
+        write_atomic_with(&p, fill)
             .map_err(|e| RunError::Output(format!("cannot write {}: {e}", p.display())))
     }
 }
