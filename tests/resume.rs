@@ -221,33 +221,34 @@ fn refused(dir: &Path, needle: &str) {
 fn bad_checkpoints_are_refused() {
     let t = tempfile::tempdir().unwrap();
     let good = uninterrupted("gep", "6", &t.path().join("good"));
-    let original = std::fs::read(good.join("checkpoint.json")).unwrap();
+    assert!(!good.join("checkpoint.json").exists());
+    let ck = good.join("checkpoint.zst");
+    let original = std::fs::read(&ck).unwrap();
+    assert_eq!(&original[..8], b"IODCKPT\0");
     let cases: Vec<(Vec<u8>, &str)> = vec![
         (
             original[..original.len() / 2].to_vec(),
             "corrupt or truncated",
         ),
-        (original[..20].to_vec(), "truncated or not a checkpoint"),
+        (original[..20].to_vec(), "corrupt or truncated"),
+        (original[..5].to_vec(), "truncated or not a checkpoint"),
         (b"".to_vec(), "truncated or not a checkpoint"),
         (
             {
                 let mut v = original.clone();
-                let i = v.len() - 10;
+                let i = v.len() - 30;
                 v[i] ^= 0x01;
                 v
             },
             "corrupt or truncated",
         ),
         (
-            String::from_utf8(original.clone())
-                .unwrap()
-                .replacen(
-                    "immunooptidrone-checkpoint 1 ",
-                    "immunooptidrone-checkpoint 2 ",
-                    1,
-                )
-                .into_bytes(),
-            "format version 2",
+            {
+                let mut v = original.clone();
+                v[8] = 3;
+                v
+            },
+            "format version 3, this build reads version 2",
         ),
         (
             b"{\"hello\": 1}\n".to_vec(),
@@ -255,17 +256,91 @@ fn bad_checkpoints_are_refused() {
         ),
     ];
     for (bytes, needle) in cases {
-        std::fs::write(good.join("checkpoint.json"), &bytes).unwrap();
+        std::fs::write(&ck, &bytes).unwrap();
         refused(&good, needle);
     }
+    // The checkpoint is untouched by the refused resumes: restored, it resumes.
+    std::fs::write(&ck, &original).unwrap();
     // A checkpoint from another config.
-    std::fs::write(good.join("checkpoint.json"), &original).unwrap();
-    let cfg = read(&good.join("config.toml")).replace("seed = 4", "seed = 5");
-    std::fs::write(good.join("config.toml"), cfg).unwrap();
+    let toml = read(&good.join("config.toml"));
+    std::fs::write(
+        good.join("config.toml"),
+        toml.replace("seed = 4", "seed = 5"),
+    )
+    .unwrap();
     refused(&good, "different config");
+    std::fs::write(good.join("config.toml"), &toml).unwrap();
+    // A run directory of immunooptidrone 0.1.0, with its JSON checkpoint.
+    std::fs::remove_file(&ck).unwrap();
+    std::fs::write(
+        good.join("checkpoint.json"),
+        "immunooptidrone-checkpoint 1 0123456789abcdef\n{\"config\": \"\"}\n",
+    )
+    .unwrap();
+    refused(
+        &good,
+        "it is a checkpoint of format version 1, the JSON checkpoints of immunooptidrone 0.1.0; it cannot be resumed by this build",
+    );
     // No checkpoint at all.
     std::fs::remove_file(good.join("checkpoint.json")).unwrap();
     refused(&good, "cannot read checkpoint");
+    // The good checkpoint still resumes.
+    std::fs::write(&ck, &original).unwrap();
+    let r = resume(&good);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+}
+
+/// Runs on a PNG map in `dir`, returning the run directory.
+fn run_on_map(dir: &Path) -> PathBuf {
+    let map = dir.join("map.png");
+    std::fs::copy(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/maps/hills8.png"),
+        &map,
+    )
+    .unwrap();
+    let out = dir.join("run");
+    let o = bin()
+        .args([
+            "run",
+            "--landscape",
+            &map.display().to_string(),
+            "--generations",
+            "3",
+            "--seed",
+            "2",
+            "--out",
+            &out.display().to_string(),
+            "--backend",
+            "cpu",
+            "--quiet",
+            "--no-plots",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    out
+}
+
+#[test]
+fn resuming_over_an_edited_map_is_refused() {
+    let t = tempfile::tempdir().unwrap();
+    let run = run_on_map(t.path());
+    let map = t.path().join("map.png");
+    // The same map resumes.
+    let r = resume(&run);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    // One pixel of the map changes: same path, same size, other contents.
+    let mut img = image::open(&map).unwrap().into_luma8();
+    let p = img.get_pixel_mut(10, 7);
+    p.0[0] = p.0[0].wrapping_add(40);
+    img.save(&map).unwrap();
+    refused(
+        &run,
+        &format!(
+            "the landscape {} has changed since it was written",
+            std::fs::canonicalize(&map).unwrap().display()
+        ),
+    );
 }
 
 #[test]

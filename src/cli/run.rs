@@ -344,7 +344,7 @@ fn run_in_dir(
             b.set_message(format!("best {:.2}", r.best));
         }
         if s.generation > from && s.generation % every == 0 {
-            checkpoint::save(dir, cfg, s)?;
+            checkpoint::save(dir, cfg, world, s)?;
             dir.write("history.csv", history_csv(&s.history).as_bytes())?;
         }
         Ok(())
@@ -360,7 +360,7 @@ fn run_in_dir(
         &state,
         started.elapsed().as_secs_f64(),
     );
-    checkpoint::save(dir, cfg, &state)?;
+    checkpoint::save(dir, cfg, world, &state)?;
     dir.write("history.csv", history_csv(&state.history).as_bytes())?;
     dir.write(
         "best.kexpr",

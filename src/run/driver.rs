@@ -99,6 +99,8 @@ pub struct RunState {
     pub evaluations: u64,
     /// Node evaluations so far.
     pub node_evaluations: u64,
+    /// Cumulative wall-clock timings so far (saved in checkpoints).
+    pub timings: super::Timings,
 }
 
 /// Told about every generation as it completes.
@@ -150,6 +152,7 @@ pub fn execute(
                 population,
                 evaluations: ctx.drone_evals,
                 node_evaluations: ctx.node_evals,
+                timings: super::Timings::default(),
             };
             observer.generation(&s)?;
             s

@@ -6,9 +6,11 @@ pub mod config;
 pub mod driver;
 pub mod output;
 pub mod reproduce;
+pub mod timings;
 
 pub use config::{AlgorithmKind, ConfigError, RunConfig};
 pub use driver::{execute, HistoryRow, RunState, Summary};
+pub use timings::Timings;
 
 /// Why a run failed.
 #[derive(Debug, thiserror::Error)]

@@ -1,7 +1,7 @@
 //! Run directories and atomic file writes.
 //!
 //! A run directory holds the resolved `config.toml`, `history.csv`, the best chromosome
-//! in `best.kexpr`, `summary.json` and, unless turned off, PNG plots. Every file is written
+//! in `best.kexpr`, `summary.json`, the binary `checkpoint.zst` and, unless turned off, PNG plots. Every file is written
 //! atomically (a temporary file in the same folder, flushed to disk, then renamed over the
 //! target), so a run killed at any instant leaves either the old file or the new one,
 //! never a truncated one. An existing run directory is refused unless `--force` is given.
@@ -18,7 +18,7 @@ pub const RUN_FILES: [&str; 5] = [
     "history.csv",
     "best.kexpr",
     "summary.json",
-    "checkpoint.json",
+    "checkpoint.zst",
 ];
 
 /// Writes `bytes` to `path` atomically: temporary file, flush, fsync, rename.
