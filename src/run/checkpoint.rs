@@ -11,8 +11,9 @@
 //! ```text
 //! header   8 bytes  magic "IODCKPT\0"
 //!          4 bytes  format version, u32 little-endian (2)
-//! body     one zstd frame of records, each a u32 little-endian length and a postcard
-//!          value: the head record, one member record per member, best_ever's record
+//! body     one zstd frame (with zstd's own content checksum) of records, each a u32
+//!          little-endian length and a postcard value: the head record, one member record
+//!          per member, best_ever's record
 //! trailer  8 bytes  xxh3-64 of the header and the body, u64 little-endian
 //!          8 bytes  the number of records, u64 little-endian
 //! ```
@@ -245,6 +246,7 @@ pub fn write_to(
     hashed.write_all(&MAGIC)?;
     hashed.write_all(&VERSION.to_le_bytes())?;
     let mut z = zstd::Encoder::new(hashed, ZSTD_LEVEL)?;
+    z.include_checksum(true)?;
     let mut records = RecordWriter {
         buf: Vec::new(),
         count: 0,
@@ -494,13 +496,6 @@ fn read_checked<R: Read + Seek>(
             "it was written for a different config than the run directory's config.toml".into(),
         );
     }
-    if head.landscape != landscape_fingerprint(world) {
-        return Err(format!(
-            "the landscape {} has changed since it was written (its contents differ); it cannot be resumed over another map",
-            world.source
-        )
-        .into());
-    }
     if head.generation > cfg.generations {
         return Err(format!(
             "it is at generation {}, beyond the {} generations asked for",
@@ -542,6 +537,15 @@ fn read_checked<R: Read + Seek>(
     let mut rest = z.finish();
     if !rest.fill_buf()?.is_empty() {
         return Err("it has bytes between its body and its trailer".into());
+    }
+    // Checked once the whole body has decoded (and zstd's content checksum has held), so
+    // that damage behind a forged checksum is not taken for an edited map.
+    if head.landscape != landscape_fingerprint(world) {
+        return Err(format!(
+            "the landscape {} has changed since it was written (its contents differ); it cannot be resumed over another map",
+            world.source
+        )
+        .into());
     }
     Ok(RunState {
         generation: head.generation,

@@ -209,6 +209,36 @@ mod tests {
     }
 
     #[test]
+    fn streamed_writes_are_atomic() {
+        let t = tempfile::tempdir().unwrap();
+        let d = RunDir::create(&t.path().join("run"), false).unwrap();
+        d.write_with("big.bin", |w| {
+            for i in 0..1000u32 {
+                w.write_all(&i.to_le_bytes())?;
+            }
+            Ok(())
+        })
+        .unwrap();
+        let full = fs::read(d.file("big.bin")).unwrap();
+        assert_eq!(full.len(), 4000);
+        assert_eq!(&full[3996..], &999u32.to_le_bytes());
+        // A writer failing half-way leaves the old file and no temporary behind.
+        let e = d
+            .write_with("big.bin", |w| {
+                w.write_all(b"partial")?;
+                Err(std::io::Error::other("disk on fire"))
+            })
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("cannot write") && e.contains("disk on fire"),
+            "{e}"
+        );
+        assert_eq!(fs::read(d.file("big.bin")).unwrap(), full);
+        assert_eq!(fs::read_dir(d.path()).unwrap().count(), 1);
+    }
+
+    #[test]
     fn existing_directories_are_refused_without_force() {
         let t = tempfile::tempdir().unwrap();
         let d = t.path().join("run");
