@@ -10,6 +10,7 @@ pub mod timings;
 
 pub use config::{AlgorithmKind, ConfigError, RunConfig};
 pub use driver::{execute, HistoryRow, RunState, Summary};
+pub use timings::Timings;
 
 /// Why a run failed.
 #[derive(Debug, thiserror::Error)]

@@ -1,13 +1,13 @@
 //! Run directories and atomic file writes.
 //!
 //! A run directory holds the resolved `config.toml`, `history.csv`, the best chromosome
-//! in `best.kexpr`, `summary.json` and, unless turned off, PNG plots. Every file is written
+//! in `best.kexpr`, `summary.json`, the binary `checkpoint.zst` and, unless turned off, PNG plots. Every file is written
 //! atomically (a temporary file in the same folder, flushed to disk, then renamed over the
 //! target), so a run killed at any instant leaves either the old file or the new one,
 //! never a truncated one. An existing run directory is refused unless `--force` is given.
 
 use std::fs;
-use std::io::Write;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
 use super::RunError;
@@ -18,11 +18,22 @@ pub const RUN_FILES: [&str; 5] = [
     "history.csv",
     "best.kexpr",
     "summary.json",
-    "checkpoint.json",
+    "checkpoint.zst",
 ];
 
 /// Writes `bytes` to `path` atomically: temporary file, flush, fsync, rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    write_atomic_with(path, |w| w.write_all(bytes))
+}
+
+/// Streams a file to `path` atomically: `fill` writes the contents through a buffered
+/// writer into a temporary file in the same folder, which is then flushed, fsynced and
+/// renamed over `path`. If `fill` fails, the temporary file is removed and `path` is left
+/// as it was.
+pub fn write_atomic_with(
+    path: &Path,
+    fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+) -> std::io::Result<()> {
     let dir = path
         .parent()
         .filter(|d| !d.as_os_str().is_empty())
@@ -33,8 +44,9 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         .unwrap_or_else(|| "file".into());
     let tmp = dir.join(format!(".{name}.tmp-{}", std::process::id()));
     let result = (|| {
-        let mut f = fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
+        let mut w = BufWriter::with_capacity(1 << 20, fs::File::create(&tmp)?);
+        fill(&mut w)?;
+        let f = w.into_inner().map_err(|e| e.into_error())?;
         f.sync_all()?;
         drop(f);
         fs::rename(&tmp, path)?;
@@ -134,6 +146,17 @@ impl RunDir {
         write_atomic(&p, bytes)
             .map_err(|e| RunError::Output(format!("cannot write {}: {e}", p.display())))
     }
+
+    /// Streams one file atomically (see [`write_atomic_with`]), never holding it whole.
+    pub fn write_with(
+        &self,
+        name: &str,
+        fill: impl FnOnce(&mut dyn Write) -> std::io::Result<()>,
+    ) -> Result<(), RunError> {
+        let p = self.file(name);
+        write_atomic_with(&p, fill)
+            .map_err(|e| RunError::Output(format!("cannot write {}: {e}", p.display())))
+    }
 }
 
 /// A fresh directory under `runs/` for a run without `--out`:
@@ -183,6 +206,36 @@ mod tests {
         assert_eq!(civil_from_days(0), (1970, 1, 1));
         assert_eq!(civil_from_days(20_435), (2025, 12, 13));
         assert_eq!(civil_from_days(11_016), (2000, 2, 29));
+    }
+
+    #[test]
+    fn streamed_writes_are_atomic() {
+        let t = tempfile::tempdir().unwrap();
+        let d = RunDir::create(&t.path().join("run"), false).unwrap();
+        d.write_with("big.bin", |w| {
+            for i in 0..1000u32 {
+                w.write_all(&i.to_le_bytes())?;
+            }
+            Ok(())
+        })
+        .unwrap();
+        let full = fs::read(d.file("big.bin")).unwrap();
+        assert_eq!(full.len(), 4000);
+        assert_eq!(&full[3996..], &999u32.to_le_bytes());
+        // A writer failing half-way leaves the old file and no temporary behind.
+        let e = d
+            .write_with("big.bin", |w| {
+                w.write_all(b"partial")?;
+                Err(std::io::Error::other("disk on fire"))
+            })
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("cannot write") && e.contains("disk on fire"),
+            "{e}"
+        );
+        assert_eq!(fs::read(d.file("big.bin")).unwrap(), full);
+        assert_eq!(fs::read_dir(d.path()).unwrap().count(), 1);
     }
 
     #[test]
