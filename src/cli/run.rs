@@ -419,7 +419,9 @@ pub const TOP_FILE: &str = "top.kexpr";
 
 /// Makes a file landscape's path absolute, so the resolved config works from anywhere.
 fn absolute_landscape(cfg: &mut RunConfig) {
-    if let Ok(Source::Png(p) | Source::Csv(p)) = Source::parse(&cfg.scenario.landscape) {
+    if let Ok(Source::Png(p) | Source::Csv(p) | Source::GeoTiff(p)) =
+        Source::parse(&cfg.scenario.landscape)
+    {
         if let Ok(abs) = std::fs::canonicalize(&p) {
             cfg.scenario.landscape = abs.display().to_string();
         }

@@ -183,7 +183,7 @@ impl RunConfig {
             path: name.clone(),
             message: toml_message(text, &e),
         })?;
-        if let (Some(dir), Ok(Source::Png(p) | Source::Csv(p))) = (
+        if let (Some(dir), Ok(Source::Png(p) | Source::Csv(p) | Source::GeoTiff(p))) = (
             path.and_then(Path::parent),
             Source::parse(&cfg.scenario.landscape),
         ) {

@@ -9,6 +9,7 @@ pub mod drone;
 pub mod fitness;
 pub mod fixed;
 pub mod functions;
+pub mod geotiff;
 pub mod landscape;
 pub mod scenario;
 
@@ -17,7 +18,7 @@ use std::path::{Path, PathBuf};
 pub use fitness::{Components, Weights};
 pub use functions::Builtin;
 pub use landscape::Source;
-pub use scenario::{Goal, ScenarioConfig, World};
+pub use scenario::{Goal, MapInfo, ScenarioConfig, World};
 
 /// Why a landscape or scenario could not be built.
 #[derive(Debug, thiserror::Error)]
@@ -40,7 +41,7 @@ pub enum WorldError {
         problem: String,
     },
     /// The landscape spec names nothing known.
-    #[error("unknown landscape '{spec}': expected one of sar, rastrigin, ackley, himmelblau, schwefel, or a .png or .csv file")]
+    #[error("unknown landscape '{spec}': expected one of sar, rastrigin, ackley, himmelblau, schwefel, or a .tif/.tiff (GeoTIFF), .png or .csv file")]
     UnknownLandscape {
         /// The spec given.
         spec: String,

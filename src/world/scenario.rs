@@ -64,12 +64,24 @@ fn default_mover_height() -> f64 {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ScenarioConfig {
-    /// A built-in name or a `.png` / `.csv` path.
+    /// A built-in name or a `.tif` / `.tiff` (GeoTIFF), `.png` or `.csv` path.
     pub landscape: String,
-    /// Horizontal extent `[x, y]` of the landscape, metres.
+    /// Horizontal extent `[x, y]` of the landscape, metres: from the first to the last
+    /// sample centre. Not for a GeoTIFF, whose georeferencing fixes it.
     pub extent: Option<[f64; 2]>,
-    /// Metres of height per sample unit (PNG: per full white).
+    /// Metres between neighbouring sample centres of a PNG or CSV map (instead of
+    /// `extent`).
+    pub cell_size: Option<f64>,
+    /// Metres of height per sample unit (PNG: per full white; CSV: per unit).
     pub vertical_scale: Option<f64>,
+    /// Metres of height per sample value of a PNG (per grey level) or CSV map: height =
+    /// `height_offset` + `height_scale` × value (instead of `vertical_scale`).
+    pub height_scale: Option<f64>,
+    /// Metres added to every height of a PNG or CSV map.
+    pub height_offset: Option<f64>,
+    /// Largest side of a map file's grid: a larger map is resampled to it (with a
+    /// warning) instead of refused. At most 8192.
+    pub max_side: Option<usize>,
     /// Samples per side of a built-in landscape's grid.
     pub resolution: usize,
     /// Start position `[x, y]`, metres.
@@ -128,7 +140,11 @@ impl Default for ScenarioConfig {
         ScenarioConfig {
             landscape: "sar".into(),
             extent: None,
+            cell_size: None,
             vertical_scale: None,
+            height_scale: None,
+            height_offset: None,
+            max_side: None,
             resolution: 257,
             start: None,
             start_altitude: 15.0,
@@ -168,12 +184,13 @@ impl ScenarioConfig {
         let source = Source::parse(&self.landscape)?;
         let mut c = self.clone();
         let builtin = source.builtin();
-        if c.vertical_scale.is_none() {
-            c.vertical_scale = Some(match (&source, builtin) {
-                (_, Some(b)) => b.default_vertical_scale(),
-                (Source::Png(_), _) => 100.0,
-                _ => 1.0,
-            });
+        if c.vertical_scale.is_none() && c.height_scale.is_none() {
+            c.vertical_scale = match (&source, builtin) {
+                (_, Some(b)) => Some(b.default_vertical_scale()),
+                (Source::Png(_), _) => Some(100.0),
+                (Source::GeoTiff(_), _) => None,
+                _ => Some(1.0),
+            };
         }
         let sar = builtin == Some(Builtin::Sar);
         if sar {
@@ -205,6 +222,70 @@ impl ScenarioConfig {
     }
 }
 
+/// Refuses keys that contradict the map file: a GeoTIFF's georeferencing and heights are
+/// its own; `extent` and `cell_size`, `vertical_scale` and `height_scale` say the same
+/// thing twice; a built-in has no file samples to scale.
+fn check_map_keys(cfg: &ScenarioConfig, source: &Source) -> Result<(), WorldError> {
+    let given = |k: &[(&'static str, bool)]| -> Vec<&'static str> {
+        k.iter().filter(|(_, g)| *g).map(|(n, _)| *n).collect()
+    };
+    match source {
+        Source::GeoTiff(_) => {
+            let keys = given(&[
+                ("extent", cfg.extent.is_some()),
+                ("cell_size", cfg.cell_size.is_some()),
+                ("vertical_scale", cfg.vertical_scale.is_some()),
+                ("height_scale", cfg.height_scale.is_some()),
+                ("height_offset", cfg.height_offset.is_some()),
+            ]);
+            check(keys.is_empty(), || {
+                format!(
+                    "{} contradicts the GeoTIFF {}, whose own georeferencing and heights (metres) are used; remove {}",
+                    keys.join(" and "),
+                    source.short_name(),
+                    if keys.len() == 1 { "it" } else { "them" }
+                )
+            })
+        }
+        Source::Builtin(_) => {
+            let keys = given(&[
+                ("cell_size", cfg.cell_size.is_some()),
+                ("height_scale", cfg.height_scale.is_some()),
+                ("height_offset", cfg.height_offset.is_some()),
+                ("max_side", cfg.max_side.is_some()),
+            ]);
+            check(keys.is_empty(), || {
+                format!(
+                    "{} applies to map files, not to the built-in landscape {} (use extent, vertical_scale and resolution)",
+                    keys.join(" and "),
+                    source.short_name()
+                )
+            })
+        }
+        Source::Png(_) | Source::Csv(_) => {
+            check(cfg.extent.is_none() || cfg.cell_size.is_none(), || {
+                "extent and cell_size contradict each other: give one of them".into()
+            })?;
+            check(
+                cfg.vertical_scale.is_none() || cfg.height_scale.is_none(),
+                || "vertical_scale and height_scale contradict each other: give one of them".into(),
+            )
+        }
+    }
+}
+
+impl MapInfo {
+    fn plain(f: &Heightfield) -> MapInfo {
+        MapInfo {
+            file_size: [f.w, f.h],
+            nodata: 0,
+            crs: None,
+            origin: None,
+            geographic: false,
+        }
+    }
+}
+
 /// The scenario resolved for flight: integer parameters, the heightmap in millimetres,
 /// the shared tables and the fitness weights.
 #[derive(Clone, Debug)]
@@ -227,6 +308,23 @@ pub struct World {
     pub min_height: i32,
     /// Highest height of the heightmap, mm.
     pub max_height: i32,
+    /// What the map file held, for a map.
+    pub map: Option<MapInfo>,
+}
+
+/// What a map file held beyond its heights.
+#[derive(Clone, Debug, PartialEq)]
+pub struct MapInfo {
+    /// The file's grid `[w, h]`, before any resampling.
+    pub file_size: [usize; 2],
+    /// Cells that held nodata and were filled from their neighbours.
+    pub nodata: usize,
+    /// The CRS as the file names it.
+    pub crs: Option<String>,
+    /// The CRS coordinates of the map's origin corner (the south-west sample's centre).
+    pub origin: Option<[f64; 2]>,
+    /// Whether the CRS is geographic (degrees converted to metres).
+    pub geographic: bool,
 }
 
 static NEXT_WORLD_ID: AtomicU64 = AtomicU64::new(1);
@@ -258,21 +356,120 @@ impl World {
         constraints: bool,
         weights: Weights,
     ) -> Result<World, WorldError> {
+        let source = Source::parse(&cfg.landscape)?;
+        check_map_keys(cfg, &source)?;
         let mut cfg = cfg.resolved()?;
         let constraints = *cfg.physical_constraints.get_or_insert(constraints);
-        let source = Source::parse(&cfg.landscape)?;
-        let field = match &source {
-            Source::Builtin(b) => landscape::sample_builtin(*b, cfg.resolution)?,
-            Source::Png(p) => landscape::load_png(p)?,
-            Source::Csv(p) => landscape::load_csv(p)?,
+        if let Some(m) = cfg.max_side {
+            check(
+                (landscape::MIN_GRID_SIDE..=landscape::MAX_GRID_SIDE).contains(&m),
+                || {
+                    format!(
+                        "max_side = {m} is out of range: it must be {} to {}",
+                        landscape::MIN_GRID_SIDE,
+                        landscape::MAX_GRID_SIDE
+                    )
+                },
+            )?;
+        }
+        let limit = if cfg.max_side.is_some() {
+            landscape::MAX_SOURCE_SIDE
+        } else {
+            landscape::MAX_GRID_SIDE
         };
-        Self::from_field(cfg, source, &field, constraints, weights)
+        let read = |p: &std::path::Path| std::fs::read(p).map_err(|e| WorldError::io(p, e));
+        let bad = |p: &std::path::Path| {
+            let path = p.to_path_buf();
+            move |problem: String| WorldError::Heightmap { path, problem }
+        };
+        let offset = cfg.height_offset.unwrap_or(0.0);
+        // The samples, metres per sample unit, and metres between sample centres.
+        let (field, scale, cell, map) = match &source {
+            Source::Builtin(b) => (
+                landscape::sample_builtin(*b, cfg.resolution)?,
+                cfg.vertical_scale.expect("resolved"),
+                None,
+                None,
+            ),
+            Source::Png(p) => {
+                let (f, full) = landscape::parse_png_raw(&read(p)?, limit).map_err(bad(p))?;
+                let scale = match cfg.height_scale {
+                    Some(s) => s,
+                    None => cfg.vertical_scale.expect("resolved") / full,
+                };
+                let info = MapInfo::plain(&f);
+                (f, scale, None, Some(info))
+            }
+            Source::Csv(p) => {
+                let f = landscape::parse_csv_limited(&read(p)?, limit).map_err(bad(p))?;
+                let scale = cfg.height_scale.or(cfg.vertical_scale).expect("resolved");
+                let info = MapInfo::plain(&f);
+                (f, scale, None, Some(info))
+            }
+            Source::GeoTiff(p) => {
+                let hint = if cfg.max_side.is_none() {
+                    landscape::RESAMPLE_HINT
+                } else {
+                    ""
+                };
+                let r = super::geotiff::parse_geotiff(&read(p)?, limit, hint).map_err(bad(p))?;
+                let info = MapInfo {
+                    file_size: [r.field.w, r.field.h],
+                    nodata: r.nodata,
+                    crs: r.georef.crs.clone(),
+                    origin: Some(r.georef.origin),
+                    geographic: r.georef.geographic,
+                };
+                (r.field, 1.0, Some(r.georef.cell), Some(info))
+            }
+        };
+        let cell = cell.or(cfg.cell_size.map(|c| [c, c]));
+        if let Some(c) = cell {
+            check_range("cell_size", c[0], 0.001, 1e5)?;
+            check_range("cell_size", c[1], 0.001, 1e5)?;
+        }
+        // The extent: the config's, or the cells', or one metre per sample.
+        let extent = match (cfg.extent, cell) {
+            (Some(e), _) => e,
+            (None, Some(c)) => [c[0] * (field.w - 1) as f64, c[1] * (field.h - 1) as f64],
+            (None, None) => *cfg
+                .extent
+                .insert([(field.w - 1) as f64, (field.h - 1) as f64]),
+        };
+        let field = match cfg.max_side {
+            Some(m) if field.w > m || field.h > m => {
+                let r = landscape::resample(&field, m);
+                log::warn!(
+                    "{source}: the map's {} × {} samples are resampled to {} × {} (max_side = {m})",
+                    field.w,
+                    field.h,
+                    r.w,
+                    r.h
+                );
+                r
+            }
+            _ => field,
+        };
+        Self::from_field(
+            cfg,
+            source,
+            &field,
+            (scale, offset),
+            extent,
+            map,
+            constraints,
+            weights,
+        )
     }
 
+    #[allow(clippy::too_many_arguments)]
     fn from_field(
         mut cfg: ScenarioConfig,
         source: Source,
         field: &Heightfield,
+        (scale, offset): (f64, f64),
+        extent: [f64; 2],
+        map: Option<MapInfo>,
         constraints: bool,
         weights: Weights,
     ) -> Result<World, WorldError> {
@@ -284,11 +481,8 @@ impl World {
         ] {
             check_range(name, w, 0.0, 1e6)?;
         }
-        let scale = cfg.vertical_scale.expect("resolved");
         check_range("vertical_scale", scale, -1e6, 1e6)?;
-        let extent = *cfg
-            .extent
-            .get_or_insert([(field.w - 1) as f64, (field.h - 1) as f64]);
+        check_range("height_offset", offset, -1e5, 1e5)?;
         check_range("extent x", extent[0], 0.001, 1e6)?;
         check_range("extent y", extent[1], 0.001, 1e6)?;
         let cell_x = mm(extent[0] / (field.w - 1) as f64).max(1);
@@ -298,10 +492,10 @@ impl World {
 
         let mut heights = Vec::with_capacity(field.samples.len());
         for (i, s) in field.samples.iter().enumerate() {
-            let m = s * scale;
+            let m = offset + s * scale;
             if !m.is_finite() || m.abs() > 100_000.0 {
                 return Err(WorldError::Invalid(format!(
-                    "height {m} m at column {}, row {} is beyond ±100 km after scaling by {scale}",
+                    "height {m} m at column {}, row {} (from the south-west corner) is beyond ±100 km",
                     i % field.w,
                     i / field.w
                 )));
@@ -367,7 +561,7 @@ impl World {
                 && mm(y) <= domain_y;
             check(ok, || {
                 format!(
-                    "{name} [{x}, {y}] lies outside the landscape's domain [0, {}] × [0, {}] m",
+                    "{name} [{x}, {y}] lies off the map: positions are metres from its south-west corner, within [0, {}] × [0, {}]",
                     f64::from(domain_x) / 1000.0,
                     f64::from(domain_y) / 1000.0
                 )
@@ -458,6 +652,7 @@ impl World {
             weights,
             min_height,
             max_height,
+            map,
         })
     }
 

@@ -1,0 +1,521 @@
+//! Single-band GeoTIFF elevation rasters (SRTM, USGS 3DEP, Copernicus …), read with the
+//! `tiff` crate.
+//!
+//! - Samples: Int16, UInt16, Int32, Float32 and Float64 (8-bit too), in strips or tiles,
+//!   uncompressed, deflate or LZW, predictors 1 (none), 2 (horizontal) and 3 (floating
+//!   point). Heights are metres, as they are in the file.
+//! - Georeferencing: ModelPixelScale with one ModelTiepoint, or a ModelTransformation
+//!   without rotation or shear. A projected CRS in metres (or feet, converted) is used as
+//!   it is; a geographic one (degrees) is converted to metres at the latitude of the map's
+//!   centre. Pixel-is-area (GDAL's default) and pixel-is-point rasters are both honoured:
+//!   the map's origin is the centre of the south-west pixel.
+//! - GDAL's nodata (tag 42113), and NaN samples, are filled from their nearest valid
+//!   neighbours ([`fill_nodata`]) and counted.
+//!
+//! Everything else (rotated or sheared rasters, several bands, other sample types, ground
+//! control points, truncated or corrupt files) is refused with one line. Sizes are checked
+//! from the header before any pixel is decoded.
+
+use std::io::Cursor;
+
+use tiff::decoder::{Decoder, DecodingResult, Limits};
+use tiff::tags::Tag;
+
+use super::landscape::{Heightfield, MAX_SOURCE_CELLS, MIN_GRID_SIDE};
+
+/// Where a GeoTIFF's pixels lie on the earth.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Georef {
+    /// Metres between neighbouring pixel centres, `[x, y]`.
+    pub cell: [f64; 2],
+    /// The CRS as the file names it (`EPSG:32611`, or its citation), if it does.
+    pub crs: Option<String>,
+    /// The CRS coordinates of the map's origin: the centre of the south-west pixel
+    /// (easting, northing; or longitude, latitude in degrees).
+    pub origin: [f64; 2],
+    /// Whether the CRS is geographic (degrees, converted to metres).
+    pub geographic: bool,
+}
+
+/// A GeoTIFF as read: its heights in metres (row 0 south), its georeferencing and the
+/// number of nodata cells filled.
+#[derive(Clone, Debug, PartialEq)]
+pub struct GeoRaster {
+    /// Heights, metres.
+    pub field: Heightfield,
+    /// The georeferencing.
+    pub georef: Georef,
+    /// Cells that held nodata (or NaN) and were filled.
+    pub nodata: usize,
+}
+
+const GT_MODEL_TYPE: u16 = 1024;
+const GT_RASTER_TYPE: u16 = 1025;
+const GT_CITATION: u16 = 1026;
+const GEOGRAPHIC_TYPE: u16 = 2048;
+const GEOG_CITATION: u16 = 2049;
+const GEOG_ANGULAR_UNITS: u16 = 2054;
+const PROJECTED_CS_TYPE: u16 = 3072;
+const PCS_CITATION: u16 = 3073;
+const PROJ_LINEAR_UNITS: u16 = 3076;
+
+/// The GeoKeys this loader reads: short values and ASCII citations.
+#[derive(Debug, Default)]
+struct GeoKeys {
+    model_type: Option<u16>,
+    raster_type: Option<u16>,
+    geographic_type: Option<u16>,
+    projected_type: Option<u16>,
+    linear_units: Option<u16>,
+    angular_units: Option<u16>,
+    citation: Option<String>,
+}
+
+fn geo_keys(dir: &[u16], ascii: Option<&str>) -> Result<GeoKeys, String> {
+    let mut k = GeoKeys::default();
+    if dir.len() < 4 {
+        return Err("corrupt GeoKeyDirectory (shorter than its header)".into());
+    }
+    let n = usize::from(dir[3]);
+    if dir.len() < 4 + 4 * n {
+        return Err("corrupt GeoKeyDirectory (fewer keys than it announces)".into());
+    }
+    for key in dir[4..4 + 4 * n].chunks(4) {
+        let (id, location, count, value) = (key[0], key[1], key[2], key[3]);
+        if location == 0 {
+            let v = Some(value);
+            match id {
+                GT_MODEL_TYPE => k.model_type = v,
+                GT_RASTER_TYPE => k.raster_type = v,
+                GEOGRAPHIC_TYPE => k.geographic_type = v,
+                PROJECTED_CS_TYPE => k.projected_type = v,
+                PROJ_LINEAR_UNITS => k.linear_units = v,
+                GEOG_ANGULAR_UNITS => k.angular_units = v,
+                _ => {}
+            }
+        } else if location == Tag::GeoAsciiParamsTag.to_u16()
+            && matches!(id, GT_CITATION | PCS_CITATION | GEOG_CITATION)
+        {
+            if let Some(text) = ascii {
+                let (start, end) = (usize::from(value), usize::from(value) + usize::from(count));
+                if let Some(s) = text.get(start..end.min(text.len())) {
+                    let s = s.trim_end_matches(['|', '\0']).trim();
+                    if !s.is_empty() && (k.citation.is_none() || id == PCS_CITATION) {
+                        k.citation = Some(s.to_string());
+                    }
+                }
+            }
+        }
+    }
+    Ok(k)
+}
+
+/// Metres per degree of latitude and of longitude at latitude `lat` (degrees), on the
+/// WGS 84 ellipsoid (the usual series expansion).
+pub fn metres_per_degree(lat: f64) -> (f64, f64) {
+    let p = lat.to_radians();
+    let per_lat = 111_132.954 - 559.822 * (2.0 * p).cos() + 1.175 * (4.0 * p).cos();
+    let per_lon = 111_412.84 * p.cos() - 93.5 * (3.0 * p).cos() + 0.118 * (5.0 * p).cos();
+    (per_lat, per_lon)
+}
+
+fn tiff_error(e: tiff::TiffError) -> String {
+    let text = e.to_string().replace('\n', " ");
+    match e {
+        tiff::TiffError::IoError(_) => format!("truncated or unreadable TIFF: {text}"),
+        tiff::TiffError::UnsupportedError(_) => format!("unsupported TIFF: {text}"),
+        tiff::TiffError::LimitsExceeded => "the raster exceeds the decoder's memory limit".into(),
+        _ => format!("corrupt TIFF: {text}"),
+    }
+}
+
+/// Parses GeoTIFF bytes; the error is a one-line description. `max_side` is the largest
+/// side accepted (checked from the header, before any pixel is decoded) and `hint` is
+/// appended to the message of a raster over it.
+pub fn parse_geotiff(bytes: &[u8], max_side: usize, hint: &str) -> Result<GeoRaster, String> {
+    if bytes.is_empty() {
+        return Err("the file is empty".into());
+    }
+    if !(bytes.starts_with(b"II") || bytes.starts_with(b"MM")) || bytes.len() < 8 {
+        return Err("not a TIFF file (no TIFF byte-order mark)".into());
+    }
+    let mut limits = Limits::default();
+    limits.decoding_buffer_size = max_side
+        .saturating_mul(max_side)
+        .min(MAX_SOURCE_CELLS)
+        .saturating_mul(8);
+    limits.intermediate_buffer_size = limits.decoding_buffer_size;
+    let mut d = Decoder::new(Cursor::new(bytes))
+        .map_err(tiff_error)?
+        .with_limits(limits);
+    let (w, h) = d.dimensions().map_err(tiff_error)?;
+    let (w, h) = (w as usize, h as usize);
+    for (what, side) in [("width", w), ("height", h)] {
+        if side > max_side {
+            return Err(format!(
+                "raster {what} {side} exceeds the limit of {max_side}{hint}"
+            ));
+        }
+        if side < MIN_GRID_SIDE {
+            return Err(format!(
+                "raster {what} {side} is below the minimum of {MIN_GRID_SIDE}"
+            ));
+        }
+    }
+    if w * h > MAX_SOURCE_CELLS {
+        return Err(format!(
+            "raster of {w} × {h} cells exceeds the limit of {MAX_SOURCE_CELLS} cells"
+        ));
+    }
+    let bands: u16 = d
+        .find_tag_unsigned(Tag::SamplesPerPixel)
+        .map_err(tiff_error)?
+        .unwrap_or(1);
+    if bands != 1 {
+        return Err(format!(
+            "the raster has {bands} bands; an elevation model has one (extract it with gdal_translate -b 1)"
+        ));
+    }
+    let format: u16 = d
+        .find_tag_unsigned(Tag::SampleFormat)
+        .map_err(tiff_error)?
+        .unwrap_or(1);
+    let bits: u16 = d
+        .find_tag_unsigned(Tag::BitsPerSample)
+        .map_err(tiff_error)?
+        .unwrap_or(1);
+    let kind = match (format, bits) {
+        (1, 8) => "Byte",
+        (2, 8) => "Int8",
+        (1, 16) => "UInt16",
+        (2, 16) => "Int16",
+        (2, 32) => "Int32",
+        (3, 32) => "Float32",
+        (3, 64) => "Float64",
+        (1, 32) => "UInt32",
+        _ => "",
+    };
+    if kind.is_empty() {
+        let name = match format {
+            1 => "unsigned integer",
+            2 => "signed integer",
+            3 => "floating-point",
+            5 => "complex integer",
+            6 => "complex floating-point",
+            _ => "unknown",
+        };
+        return Err(format!(
+            "unsupported sample type: {bits}-bit {name} (expected Int16, UInt16, Int32, Float32 or Float64)"
+        ));
+    }
+
+    // Georeferencing.
+    let f64s = |d: &mut Decoder<Cursor<&[u8]>>, tag: Tag| -> Result<Option<Vec<f64>>, String> {
+        match d.find_tag(tag).map_err(tiff_error)? {
+            None => Ok(None),
+            Some(v) => v
+                .into_f64_vec()
+                .map(Some)
+                .map_err(|_| format!("corrupt {tag:?} (not numbers)")),
+        }
+    };
+    let scale = f64s(&mut d, Tag::ModelPixelScaleTag)?;
+    let tie = f64s(&mut d, Tag::ModelTiepointTag)?;
+    let transform = f64s(&mut d, Tag::ModelTransformationTag)?;
+    let key_dir: Option<Vec<u16>> = match d.find_tag(Tag::GeoKeyDirectoryTag).map_err(tiff_error)? {
+        None => None,
+        Some(v) => Some(
+            v.into_u16_vec()
+                .map_err(|_| "corrupt GeoKeyDirectory (not shorts)".to_string())?,
+        ),
+    };
+    let ascii = match d.find_tag(Tag::GeoAsciiParamsTag).map_err(tiff_error)? {
+        Some(v) => v.into_string().ok(),
+        None => None,
+    };
+    let keys = match &key_dir {
+        Some(k) => geo_keys(k, ascii.as_deref())?,
+        None => GeoKeys::default(),
+    };
+    let nodata_text = match d.find_tag(Tag::GdalNodata).map_err(tiff_error)? {
+        Some(v) => Some(
+            v.into_string()
+                .map_err(|_| "corrupt GDAL nodata tag (not text)".to_string())?,
+        ),
+        None => None,
+    };
+
+    // Pixel (col, row) corner to CRS: x = a·col + b·row + c, y = e·col + f·row + g.
+    let (a, b, c, e, f, g) = if let Some(t) = &transform {
+        if t.len() < 16 {
+            return Err("corrupt ModelTransformation (fewer than 16 values)".into());
+        }
+        (t[0], t[1], t[3], t[4], t[5], t[7])
+    } else {
+        let s = scale.as_ref().ok_or(
+            "no georeferencing (ModelPixelScale with ModelTiepoint, or ModelTransformation); assign it with gdal_translate -a_srs … -a_ullr …",
+        )?;
+        let t = tie
+            .as_ref()
+            .ok_or("ModelPixelScale without a ModelTiepoint: the raster is not placed")?;
+        if s.len() < 2 || t.len() < 6 {
+            return Err("corrupt ModelPixelScale or ModelTiepoint (too few values)".into());
+        }
+        if t.len() > 6 {
+            return Err(
+                "georeferenced by ground control points; warp it onto a grid with gdalwarp first"
+                    .into(),
+            );
+        }
+        // Tiepoint (i, j, k) ↔ (X, Y, Z): x = X + (col − i)·sx, y = Y − (row − j)·sy.
+        (
+            s[0],
+            0.0,
+            t[3] - t[0] * s[0],
+            0.0,
+            -s[1],
+            t[4] + t[1] * s[1],
+        )
+    };
+    if [a, b, c, e, f, g].iter().any(|v| !v.is_finite()) {
+        return Err("corrupt georeferencing (a value is not finite)".into());
+    }
+    if b != 0.0 || e != 0.0 {
+        return Err(
+            "the raster is rotated or sheared; warp it north-up with gdalwarp first".into(),
+        );
+    }
+    if a <= 0.0 || f == 0.0 {
+        return Err(format!(
+            "unusable pixel size {a} × {} (it must be positive)",
+            -f
+        ));
+    }
+    let south_up = f > 0.0;
+    // Pixel-is-point: the coordinates name pixel centres; pixel-is-area (the default):
+    // corners, so a centre is half a pixel in.
+    let half = if keys.raster_type == Some(2) {
+        0.0
+    } else {
+        0.5
+    };
+    let south_row = if south_up { 0.0 } else { (h - 1) as f64 };
+    let origin = [c + a * half, g + f * (south_row + half)];
+    let centre_y = g + f * ((h - 1) as f64 / 2.0 + half);
+
+    let geographic = match keys.model_type {
+        Some(2) => true,
+        Some(1) | Some(3) => false,
+        // No model type: degrees if the extent fits the globe and the sizes look like
+        // degrees is a guess GDAL does not make; treat it as projected metres.
+        _ => keys.geographic_type.is_some() && keys.projected_type.is_none(),
+    };
+    let cell = if geographic {
+        if let Some(u) = keys.angular_units {
+            if u != 9102 {
+                return Err(format!(
+                    "geographic CRS in angular unit {u}; only degrees (9102) are supported"
+                ));
+            }
+        }
+        if !(-90.0..=90.0).contains(&centre_y) {
+            return Err(format!(
+                "geographic raster centred at latitude {centre_y}, beyond ±90°"
+            ));
+        }
+        let (per_lat, per_lon) = metres_per_degree(centre_y);
+        [a * per_lon, f.abs() * per_lat]
+    } else {
+        let unit = match keys.linear_units {
+            None | Some(9001) => 1.0,
+            Some(9002) => 0.3048,
+            Some(9003) => 1200.0 / 3937.0,
+            Some(9036) => 1000.0,
+            Some(u) => {
+                return Err(format!(
+                    "projected CRS in linear unit {u}; expected metres (9001) or feet"
+                ))
+            }
+        };
+        [a * unit, f.abs() * unit]
+    };
+    if !(cell[0] > 0.0 && cell[1] > 0.0 && cell[0].is_finite() && cell[1].is_finite()) {
+        return Err("unusable pixel size".into());
+    }
+    let crs = match (keys.projected_type, keys.geographic_type) {
+        (Some(p), _) if p != 32767 && p != 0 && !geographic => Some(format!("EPSG:{p}")),
+        (_, Some(g)) if g != 32767 && g != 0 && geographic => Some(format!("EPSG:{g}")),
+        _ => keys.citation.clone(),
+    };
+
+    // The pixels.
+    let data = d.read_image().map_err(tiff_error)?;
+    let values: Vec<f64> = match data {
+        DecodingResult::U8(v) => v.into_iter().map(f64::from).collect(),
+        DecodingResult::I8(v) => v.into_iter().map(f64::from).collect(),
+        DecodingResult::U16(v) => v.into_iter().map(f64::from).collect(),
+        DecodingResult::I16(v) => v.into_iter().map(f64::from).collect(),
+        DecodingResult::U32(v) => v.into_iter().map(f64::from).collect(),
+        DecodingResult::I32(v) => v.into_iter().map(f64::from).collect(),
+        DecodingResult::F32(v) => v.into_iter().map(f64::from).collect(),
+        DecodingResult::F64(v) => v,
+        _ => return Err(format!("unsupported sample type {kind}")),
+    };
+    if values.len() != w * h {
+        return Err(format!(
+            "corrupt TIFF: {} samples decoded for a {w} × {h} raster",
+            values.len()
+        ));
+    }
+    let nodata_value = match nodata_text.as_deref().map(str::trim) {
+        None => None,
+        Some(t) => Some(
+            t.parse::<f64>()
+                .map_err(|_| format!("GDAL nodata value '{t}' is not a number"))?,
+        ),
+    };
+    let mut valid: Vec<bool> = values
+        .iter()
+        .map(|v| v.is_finite() && nodata_value.is_none_or(|n| *v != n))
+        .collect();
+    let mut values = values;
+    // Rows north first unless the raster is south-up; row 0 of a field is south.
+    if !south_up {
+        values = flip_rows(w, values);
+        valid = flip_rows(w, valid);
+    }
+    let nodata = fill_nodata(w, h, &mut values, &valid)?;
+    Ok(GeoRaster {
+        field: Heightfield {
+            w,
+            h,
+            samples: values,
+        },
+        georef: Georef {
+            cell,
+            crs,
+            origin,
+            geographic,
+        },
+        nodata,
+    })
+}
+
+fn flip_rows<T: Copy>(w: usize, v: Vec<T>) -> Vec<T> {
+    let mut out = Vec::with_capacity(v.len());
+    for row in v.chunks(w).rev() {
+        out.extend_from_slice(row);
+    }
+    out
+}
+
+/// Fills the cells not `valid` from their nearest valid neighbours, deterministically:
+/// in rings of growing (4-connected) distance from the valid cells, each cell of a ring
+/// takes the mean of its neighbours in the rings before it. Returns how many cells were
+/// filled; refuses a raster with no valid cell.
+pub fn fill_nodata(
+    w: usize,
+    h: usize,
+    values: &mut [f64],
+    valid: &[bool],
+) -> Result<usize, String> {
+    let missing = valid.iter().filter(|v| !**v).count();
+    if missing == 0 {
+        return Ok(0);
+    }
+    if missing == values.len() {
+        return Err("every cell is nodata".into());
+    }
+    let mut done: Vec<bool> = valid.to_vec();
+    let neighbours = |i: usize| {
+        let (x, y) = (i % w, i / w);
+        let mut n = [usize::MAX; 4];
+        if x > 0 {
+            n[0] = i - 1;
+        }
+        if x + 1 < w {
+            n[1] = i + 1;
+        }
+        if y > 0 {
+            n[2] = i - w;
+        }
+        if y + 1 < h {
+            n[3] = i + w;
+        }
+        n
+    };
+    let mut ring: Vec<usize> = (0..values.len())
+        .filter(|&i| !done[i] && neighbours(i).iter().any(|&n| n != usize::MAX && done[n]))
+        .collect();
+    let mut queued = vec![false; values.len()];
+    for &i in &ring {
+        queued[i] = true;
+    }
+    while !ring.is_empty() {
+        let fills: Vec<f64> = ring
+            .iter()
+            .map(|&i| {
+                let (mut sum, mut n) = (0.0, 0u32);
+                for &j in neighbours(i).iter().filter(|&&j| j != usize::MAX) {
+                    if done[j] {
+                        sum += values[j];
+                        n += 1;
+                    }
+                }
+                sum / f64::from(n)
+            })
+            .collect();
+        for (&i, v) in ring.iter().zip(fills) {
+            values[i] = v;
+            done[i] = true;
+        }
+        let mut next = Vec::new();
+        for &i in &ring {
+            for &j in neighbours(i).iter().filter(|&&j| j != usize::MAX) {
+                if !done[j] && !queued[j] {
+                    queued[j] = true;
+                    next.push(j);
+                }
+            }
+        }
+        next.sort_unstable();
+        ring = next;
+    }
+    Ok(missing)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nodata_is_filled_from_neighbours() {
+        // 3 × 3, the centre and a corner missing.
+        let mut v = vec![1.0, 2.0, 3.0, 4.0, -1.0, 6.0, 7.0, 8.0, -1.0];
+        let valid: Vec<bool> = v.iter().map(|x| *x >= 0.0).collect();
+        assert_eq!(fill_nodata(3, 3, &mut v, &valid).unwrap(), 2);
+        assert_eq!(v[4], (2.0 + 4.0 + 6.0 + 8.0) / 4.0);
+        assert_eq!(v[8], (6.0 + 8.0) / 2.0);
+        let mut all = vec![0.0; 4];
+        assert!(fill_nodata(2, 2, &mut all, &[false; 4]).is_err());
+    }
+
+    #[test]
+    fn degrees_are_about_111_km() {
+        let (lat, lon) = metres_per_degree(0.0);
+        assert!((lat - 110_574.0).abs() < 2.0, "{lat}");
+        assert!((lon - 111_320.0).abs() < 2.0, "{lon}");
+        let (_, lon60) = metres_per_degree(60.0);
+        assert!((lon60 - 55_800.0).abs() < 100.0, "{lon60}");
+    }
+
+    #[test]
+    fn non_tiffs_are_refused() {
+        assert!(parse_geotiff(b"", 8192, "").unwrap_err().contains("empty"));
+        assert!(parse_geotiff(b"\x89PNG....", 8192, "")
+            .unwrap_err()
+            .contains("not a TIFF"));
+        let e = parse_geotiff(b"II*\0\x08\0\0\0\x05", 8192, "").unwrap_err();
+        assert!(!e.contains('\n'), "{e}");
+    }
+}

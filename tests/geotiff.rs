@@ -1,0 +1,301 @@
+//! The GeoTIFF loader against GDAL: every fixture of `fixtures/maps/geotiff/` (written by
+//! GDAL with `make.sh` there) is read and compared, sample by sample and corner by
+//! corner, with GDAL's own ASCII-grid export of it; the unusable ones are refused with one
+//! line; and byte flips and truncations of the good ones are refused or read, never a
+//! panic.
+
+use std::path::{Path, PathBuf};
+
+use immunooptidrone::world::geotiff::{metres_per_degree, parse_geotiff, GeoRaster};
+use immunooptidrone::world::landscape::MAX_GRID_SIDE;
+use immunooptidrone::world::{Goal, ScenarioConfig, Weights, World};
+
+fn dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/maps/geotiff")
+}
+
+fn read(name: &str) -> Result<GeoRaster, String> {
+    parse_geotiff(&std::fs::read(dir().join(name)).unwrap(), MAX_GRID_SIDE, "")
+}
+
+/// An ESRI ASCII grid as GDAL wrote it: size, lower-left corner, cell size, nodata and
+/// rows north first.
+struct Asc {
+    w: usize,
+    h: usize,
+    xll: f64,
+    yll: f64,
+    cell: f64,
+    nodata: Option<f64>,
+    rows: Vec<Vec<f64>>,
+}
+
+fn asc(name: &str) -> Asc {
+    let text = std::fs::read_to_string(dir().join(name)).unwrap();
+    let mut a = Asc {
+        w: 0,
+        h: 0,
+        xll: 0.0,
+        yll: 0.0,
+        cell: 0.0,
+        nodata: None,
+        rows: Vec::new(),
+    };
+    for line in text.lines() {
+        let mut words = line.split_whitespace();
+        let Some(first) = words.next() else { continue };
+        match first.to_ascii_lowercase().as_str() {
+            "ncols" => a.w = words.next().unwrap().parse().unwrap(),
+            "nrows" => a.h = words.next().unwrap().parse().unwrap(),
+            "xllcorner" => a.xll = words.next().unwrap().parse().unwrap(),
+            "yllcorner" => a.yll = words.next().unwrap().parse().unwrap(),
+            "cellsize" => a.cell = words.next().unwrap().parse().unwrap(),
+            "nodata_value" => a.nodata = Some(words.next().unwrap().parse().unwrap()),
+            _ => a.rows.push(
+                std::iter::once(first)
+                    .chain(words)
+                    .map(|v| v.parse().unwrap())
+                    .collect(),
+            ),
+        }
+    }
+    assert_eq!(a.rows.len(), a.h, "{name}");
+    a
+}
+
+const READABLE: [&str; 9] = [
+    "int16-strips",
+    "uint16-deflate-pred2",
+    "int32-lzw-tiled",
+    "int32-lzw-pred2-strips",
+    "float32-deflate-pred3-tiled",
+    "float64-lzw-pred3-strips",
+    "float32-point",
+    "int16-nodata",
+    "geographic",
+];
+
+#[test]
+fn every_fixture_reads_as_gdal_reads_it() {
+    for name in READABLE {
+        let r = read(&format!("{name}.tif")).unwrap_or_else(|e| panic!("{name}: {e}"));
+        let g = asc(&format!("{name}.asc"));
+        assert_eq!((r.field.w, r.field.h), (g.w, g.h), "{name}");
+        let mut missing = 0;
+        for (row, values) in g.rows.iter().enumerate() {
+            // GDAL's first row is the north; the field's row 0 is the south.
+            let iy = g.h - 1 - row;
+            for (ix, &v) in values.iter().enumerate() {
+                if Some(v) == g.nodata {
+                    missing += 1;
+                    continue;
+                }
+                let got = r.field.at(ix, iy);
+                assert!(
+                    (got - v).abs() <= 1e-6 * v.abs().max(1.0),
+                    "{name} column {ix}, row {row}: {got} against GDAL's {v}"
+                );
+            }
+        }
+        assert_eq!(r.nodata, missing, "{name}");
+        // The origin is the south-west pixel's centre.
+        let (ox, oy) = (g.xll + g.cell / 2.0, g.yll + g.cell / 2.0);
+        assert!(
+            (r.georef.origin[0] - ox).abs() < 1e-6 && (r.georef.origin[1] - oy).abs() < 1e-6,
+            "{name}: origin {:?} against GDAL's ({ox}, {oy})",
+            r.georef.origin
+        );
+        if name == "geographic" {
+            assert!(r.georef.geographic);
+            assert_eq!(r.georef.crs.as_deref(), Some("EPSG:4326"));
+            let lat = g.yll + g.cell * g.h as f64 / 2.0;
+            let (per_lat, per_lon) = metres_per_degree(lat);
+            assert!((r.georef.cell[0] - g.cell * per_lon).abs() < 1e-6, "{name}");
+            assert!((r.georef.cell[1] - g.cell * per_lat).abs() < 1e-6, "{name}");
+            // One arc-second at 36° N: about 25 m east–west and 30.8 m north–south.
+            assert!((r.georef.cell[0] - 25.0).abs() < 0.2, "{:?}", r.georef.cell);
+            assert!(
+                (r.georef.cell[1] - 30.84).abs() < 0.05,
+                "{:?}",
+                r.georef.cell
+            );
+        } else {
+            assert!(!r.georef.geographic);
+            assert_eq!(r.georef.crs.as_deref(), Some("EPSG:32611"), "{name}");
+            assert_eq!(r.georef.cell, [30.0, 30.0], "{name}");
+        }
+    }
+}
+
+#[test]
+fn nodata_cells_are_filled_from_their_neighbours() {
+    let r = read("int16-nodata.tif").unwrap();
+    assert_eq!(r.nodata, 8);
+    let full = read("int16-strips.tif").unwrap();
+    // The filled cells lie between the valid heights around them; the rest is untouched.
+    let g = asc("int16-nodata.asc");
+    for (row, values) in g.rows.iter().enumerate() {
+        let iy = g.h - 1 - row;
+        for (ix, &v) in values.iter().enumerate() {
+            let got = r.field.at(ix, iy);
+            if Some(v) == g.nodata {
+                assert!((200.0..1200.0).contains(&got), "{ix},{iy}: {got}");
+                assert!(
+                    (got - full.field.at(ix, iy)).abs() < 120.0,
+                    "{ix},{iy}: {got}"
+                );
+            } else {
+                assert_eq!(got, v);
+            }
+        }
+    }
+    // Deterministic: the same bytes, the same fill.
+    assert_eq!(read("int16-nodata.tif").unwrap(), r);
+}
+
+#[test]
+fn unusable_rasters_are_refused_with_one_line() {
+    for (name, needle) in [
+        ("rotated.tif", "rotated or sheared"),
+        ("two-bands.tif", "2 bands"),
+        ("complex.tif", "unsupported sample type"),
+        ("plain.tif", "no georeferencing"),
+    ] {
+        let e = read(name).unwrap_err();
+        assert!(e.contains(needle), "{name}: {e}");
+        assert!(!e.contains('\n'), "{name}: {e}");
+    }
+    let bytes = std::fs::read(dir().join("int16-strips.tif")).unwrap();
+    let e = parse_geotiff(&bytes, 32, " (hint)").unwrap_err();
+    assert!(e.contains("width 40 exceeds the limit of 32 (hint)"), "{e}");
+}
+
+/// Flips every byte of each readable fixture in turn (at a stride) and truncates it at
+/// many lengths: each variant is refused with one line or read into a consistent grid.
+#[test]
+fn flipped_and_truncated_files_never_panic() {
+    for name in READABLE {
+        let bytes = std::fs::read(dir().join(format!("{name}.tif"))).unwrap();
+        let check = |data: &[u8], what: &str| match parse_geotiff(data, MAX_GRID_SIDE, "") {
+            Ok(r) => {
+                assert_eq!(
+                    r.field.samples.len(),
+                    r.field.w * r.field.h,
+                    "{name} {what}"
+                );
+                assert!(
+                    r.field.samples.iter().all(|v| v.is_finite()),
+                    "{name} {what}"
+                );
+            }
+            Err(e) => assert!(!e.contains('\n'), "{name} {what}: {e}"),
+        };
+        for cut in (0..bytes.len()).step_by(37) {
+            check(&bytes[..cut], &format!("cut at {cut}"));
+        }
+        let stride = if bytes.len() > 3000 { 7 } else { 3 };
+        for i in (0..bytes.len()).step_by(stride) {
+            let mut b = bytes.clone();
+            b[i] ^= 0xff;
+            check(&b, &format!("byte {i} flipped"));
+        }
+    }
+}
+
+fn scenario(name: &str) -> ScenarioConfig {
+    ScenarioConfig {
+        landscape: dir().join(name).display().to_string(),
+        ..ScenarioConfig::default()
+    }
+}
+
+#[test]
+fn a_geotiff_world_is_in_metres() {
+    let w = World::build(
+        &scenario("float32-deflate-pred3-tiled.tif"),
+        true,
+        Weights::default(),
+    )
+    .unwrap();
+    assert_eq!((w.params.grid_w, w.params.grid_h), (40, 30));
+    assert_eq!((w.params.cell_x, w.params.cell_y), (30_000, 30_000));
+    assert_eq!((w.params.domain_x, w.params.domain_y), (1_170_000, 870_000));
+    let g = asc("float32-deflate-pred3-tiled.asc");
+    let lo = g
+        .rows
+        .iter()
+        .flatten()
+        .cloned()
+        .fold(f64::INFINITY, f64::min);
+    let hi = g
+        .rows
+        .iter()
+        .flatten()
+        .cloned()
+        .fold(f64::NEG_INFINITY, f64::max);
+    assert_eq!(w.min_height, (lo * 1000.0).round() as i32);
+    assert_eq!(w.max_height, (hi * 1000.0).round() as i32);
+    assert_eq!(w.config.goal, Some(Goal::Lowest));
+    let m = w.map.as_ref().unwrap();
+    assert_eq!(m.crs.as_deref(), Some("EPSG:32611"));
+    assert_eq!(m.origin, Some([500_015.0, 3_999_115.0]));
+    // The resolved scenario builds the same world again.
+    let again = World::build(&w.config, true, Weights::default()).unwrap();
+    assert_eq!(again.params, w.params);
+    assert_eq!(again.heights, w.heights);
+}
+
+#[test]
+fn keys_contradicting_a_geotiff_are_refused() {
+    for (cfg, needle) in [
+        (
+            ScenarioConfig {
+                extent: Some([100.0, 100.0]),
+                ..scenario("int16-strips.tif")
+            },
+            "extent contradicts the GeoTIFF int16-strips.tif",
+        ),
+        (
+            ScenarioConfig {
+                cell_size: Some(10.0),
+                height_scale: Some(2.0),
+                ..scenario("int16-strips.tif")
+            },
+            "cell_size and height_scale contradict",
+        ),
+        (
+            ScenarioConfig {
+                vertical_scale: Some(2.0),
+                ..scenario("int16-strips.tif")
+            },
+            "vertical_scale contradicts",
+        ),
+    ] {
+        let e = World::build(&cfg, true, Weights::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains(needle), "{e}");
+    }
+}
+
+#[test]
+fn max_side_resamples_keeping_the_extent() {
+    let cfg = ScenarioConfig {
+        max_side: Some(20),
+        ..scenario("int16-strips.tif")
+    };
+    let w = World::build(&cfg, true, Weights::default()).unwrap();
+    assert_eq!((w.params.grid_w, w.params.grid_h), (20, 15));
+    // 1170 m over 19 spaces: 61.579 m cells (to the mm).
+    assert_eq!(w.params.cell_x, 61_579);
+    assert_eq!(w.params.domain_x, 61_579 * 19);
+    assert_eq!(w.map.as_ref().unwrap().file_size, [40, 30]);
+    let small = ScenarioConfig {
+        max_side: Some(1),
+        ..scenario("int16-strips.tif")
+    };
+    let e = World::build(&small, true, Weights::default())
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("max_side = 1"), "{e}");
+}
