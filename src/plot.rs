@@ -245,20 +245,37 @@ pub fn landscape_png(world: &World, tracks: &[Track], title: &str) -> Result<Vec
             RGBColor(23, 190, 207),
             RGBColor(227, 119, 194),
         ];
-        // The best is drawn last, on top.
-        for (i, t) in tracks.iter().enumerate().rev() {
+        // The legend lists the tracks in order; the best is drawn again last, on top.
+        let line = |t: &Track, i: usize| {
             let c = palette[i % palette.len()];
             let width = if i == 0 { 3 } else { 2 };
-            chart
-                .draw_series(LineSeries::new(
-                    t.path.iter().map(|q| (m(q[0]), m(q[1]))),
+            (
+                LineSeries::new(
+                    t.path
+                        .iter()
+                        .map(|q| (m(q[0]), m(q[1])))
+                        .collect::<Vec<_>>(),
                     c.stroke_width(width),
-                ))
+                ),
+                c,
+                width,
+            )
+        };
+        for (i, t) in tracks.iter().enumerate() {
+            let (series, c, width) = line(t, i);
+            chart
+                .draw_series(series)
                 .map_err(err)?
                 .label(t.label.clone())
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(width))
                 });
+        }
+        if let Some(best) = tracks.first().filter(|_| tracks.len() > 1) {
+            chart.draw_series(line(best, 0).0).map_err(err)?;
+        }
+        for (i, t) in tracks.iter().enumerate().rev() {
+            let c = palette[i % palette.len()];
             if let Some(end) = t.path.last() {
                 chart
                     .draw_series(std::iter::once(Circle::new(
@@ -355,7 +372,7 @@ pub fn run_pictures(
     }
     let land_title = format!(
         "{}: the best drones' flights (heights {:.0} to {:.0} m)",
-        world.source,
+        world.source.short_name(),
         f64::from(world.min_height) / 1000.0,
         f64::from(world.max_height) / 1000.0
     );

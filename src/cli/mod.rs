@@ -5,7 +5,9 @@
 //! checkpoint is written.
 
 mod decode;
+mod fly;
 mod gpu;
+mod inspect;
 mod plot;
 mod reproduce;
 mod run;
@@ -52,6 +54,12 @@ pub struct Cli {
 enum Command {
     /// Runs one experiment (GEP or clonal selection) and writes a run directory.
     Run(run::RunArgs),
+    /// Flies chromosomes (a K-expression, or a file of one per line) and reports each
+    /// flight; writes its path and a picture on request.
+    Fly(fly::FlyArgs),
+    /// Prints what the project makes of a map: grid, extent and heights in metres,
+    /// nodata filled, CRS and origin, whether it fits the GPU.
+    Inspect(inspect::InspectArgs),
     /// Decodes a K-expression: open reading frame, its length and the expression tree.
     Decode(decode::DecodeArgs),
     /// Flies random chromosomes on the CPU reference and on a wgpu backend and compares
@@ -75,6 +83,8 @@ pub fn main() -> ExitCode {
     let result = match cli.command {
         None => run::default_experiment(),
         Some(Command::Run(args)) => run::run(&args),
+        Some(Command::Fly(args)) => fly::fly(&args),
+        Some(Command::Inspect(args)) => inspect::inspect(&args),
         Some(Command::Decode(args)) => decode::decode(&args),
         Some(Command::Verify(args)) => gpu::verify(&args),
         Some(Command::Bench(args)) => gpu::bench(&args),

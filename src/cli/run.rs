@@ -16,7 +16,7 @@ use crate::run::config::AlgorithmKind;
 use crate::run::driver::{history_csv, RunState, Summary};
 use crate::run::output::{default_run_dir, RunDir};
 use crate::run::{execute, RunConfig};
-use crate::world::{Source, World};
+use crate::world::{Goal, Source, World};
 
 /// Arguments of `run`.
 #[derive(Debug, Args, Default)]
@@ -36,9 +36,13 @@ pub struct RunArgs {
     /// The algorithm, overriding the config's.
     #[arg(long, value_enum)]
     pub algorithm: Option<AlgorithmKind>,
-    /// The landscape, overriding the config's: a built-in name or a .png / .csv file.
+    /// The landscape, overriding the config's: a built-in name or a .tif (GeoTIFF),
+    /// .png or .csv file.
     #[arg(long)]
     pub landscape: Option<String>,
+    /// The scenario's start, target and goal, overriding the config's.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
     /// Where to evaluate.
     #[arg(long, value_enum, default_value = "auto")]
     pub backend: BackendKind,
@@ -62,8 +66,60 @@ pub struct RunArgs {
     pub checkpoint_every: u64,
     /// Continue the run in this directory from its checkpoint (with its own config;
     /// `--generations` may extend it).
-    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "seed", "population", "algorithm", "landscape", "out", "force"])]
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "seed", "population", "algorithm", "landscape", "goal", "start", "target", "out", "force"])]
     pub resume: Option<PathBuf>,
+}
+
+/// Search and rescue on any map: the scenario flags `run` and `fly` share. Positions are
+/// metres from the map's origin corner (the south-west sample's centre), never CRS
+/// coordinates (`inspect` prints the origin's).
+#[derive(Debug, Args, Default, Clone)]
+pub struct ScenarioArgs {
+    /// What the distance term measures: the target, or the map's lowest or highest point.
+    #[arg(long, value_enum)]
+    pub goal: Option<Goal>,
+    /// The start, `X,Y` in metres from the map's origin corner.
+    #[arg(long, value_name = "X,Y", value_parser = parse_point, allow_hyphen_values = true)]
+    pub start: Option<[f64; 2]>,
+    /// The target (the victim's heat source), `X,Y` in metres from the map's origin
+    /// corner; sets the goal to `target` unless `--goal` says otherwise.
+    #[arg(long, value_name = "X,Y", value_parser = parse_point, allow_hyphen_values = true)]
+    pub target: Option<[f64; 2]>,
+}
+
+/// Reads `X,Y` (metres).
+pub fn parse_point(text: &str) -> Result<[f64; 2], String> {
+    let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+    let [x, y] = parts[..] else {
+        return Err(format!(
+            "'{text}' is not X,Y (two numbers separated by a comma)"
+        ));
+    };
+    let num = |v: &str| -> Result<f64, String> {
+        v.parse::<f64>()
+            .ok()
+            .filter(|f| f.is_finite())
+            .ok_or_else(|| format!("'{v}' in '{text}' is not a finite number"))
+    };
+    Ok([num(x)?, num(y)?])
+}
+
+impl ScenarioArgs {
+    /// Applies the flags to a config's scenario.
+    pub fn apply(&self, cfg: &mut RunConfig) {
+        if let Some(s) = self.start {
+            cfg.scenario.start = Some(s);
+        }
+        if let Some(t) = self.target {
+            cfg.scenario.target = Some(t);
+            if self.goal.is_none() {
+                cfg.scenario.goal = Some(Goal::Target);
+            }
+        }
+        if let Some(g) = self.goal {
+            cfg.scenario.goal = Some(g);
+        }
+    }
 }
 
 /// The config `args` describe: the file (or the default), then the flags.
@@ -87,6 +143,7 @@ pub fn resolve_config(args: &RunArgs) -> Result<RunConfig, CliError> {
     if let Some(l) = &args.landscape {
         cfg.scenario.landscape = l.clone();
     }
+    args.scenario.apply(&mut cfg);
     cfg.validate()
         .map_err(|m| CliError::new(format!("invalid config: {m}")))?;
     Ok(cfg)
@@ -406,7 +463,7 @@ fn run_in_dir(
     if args.json {
         println!("{json}");
     } else {
-        print_summary(&printer, &summary, dir);
+        print_summary(&printer, &summary, world, dir);
     }
     Ok((summary, state))
 }
@@ -428,7 +485,7 @@ fn absolute_landscape(cfg: &mut RunConfig) {
     }
 }
 
-fn print_summary(p: &Printer<'_>, s: &Summary, dir: &RunDir) {
+fn print_summary(p: &Printer<'_>, s: &Summary, world: &World, dir: &RunDir) {
     p.line("");
     p.line(&format!(
         "{} finished {} generations in {:.2} s on {} ({})",
@@ -440,8 +497,13 @@ fn print_summary(p: &Printer<'_>, s: &Summary, dir: &RunDir) {
     ));
     let c = &s.best_components;
     p.line(&format!(
-        "best drone: fitness {:.2} = 10 × {:.2} m + 2 × {:.2} damage + 1 × {:.2} power + 0.5 × {} cycles; ended: {} at ({:.1}, {:.1}, {:.1}) m",
-        s.best_ever, c.distance, c.health, c.power, c.cycles, s.best_end, s.best_position[0], s.best_position[1], s.best_position[2]
+        "best drone: fitness {:.2} = {}; ended: {} at ({:.1}, {:.1}, {:.1}) m",
+        s.best_ever,
+        c.formula(&world.weights, world.config.goal.expect("resolved")),
+        s.best_end,
+        s.best_position[0],
+        s.best_position[1],
+        s.best_position[2]
     ));
     if let Some(f) = &s.function {
         p.line(&format!(

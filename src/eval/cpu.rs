@@ -137,6 +137,20 @@ pub fn fly(
     program: &[u32],
     on_step: &mut dyn FnMut(&DroneState),
 ) -> DroneResult {
+    fly_observed(p, t, heights, stride, program, &mut |_, _, _| {}, on_step)
+}
+
+/// [`fly`], telling `on_act` every action performed: its opcode, whether in a true
+/// position, and the cycle's senses (used by `immunooptidrone fly --trajectory`).
+pub fn fly_observed<A: FnMut(u32, bool, &Senses)>(
+    p: &FlightParams,
+    t: &Tables,
+    heights: &[i32],
+    stride: usize,
+    program: &[u32],
+    on_act: &mut A,
+    on_step: &mut dyn FnMut(&DroneState),
+) -> DroneResult {
     let mut s = start_drone(p);
     let mut regs = [0i32; REG_FILE];
     let n_genes = program.len() / stride;
@@ -147,7 +161,14 @@ pub fn fly(
         regs[..NUM_SENSORS as usize].copy_from_slice(&read_sensors(&s, &sn));
         for g in 0..n_genes {
             let base = g * stride;
-            eval_gene(p, &program[base..base + stride], &sn, &mut s, &mut regs);
+            eval_gene_observed(
+                p,
+                &program[base..base + stride],
+                &sn,
+                &mut s,
+                &mut regs,
+                on_act,
+            );
         }
         step(p, t, heights, &mut s);
         on_step(&s);
@@ -164,6 +185,19 @@ pub fn eval_gene(
     sn: &Senses,
     s: &mut DroneState,
     regs: &mut [i32; REG_FILE],
+) {
+    eval_gene_observed(p, gene, sn, s, regs, &mut |_, _, _| {});
+}
+
+/// [`eval_gene`], telling `on_act` every action performed.
+#[inline]
+pub fn eval_gene_observed<A: FnMut(u32, bool, &Senses)>(
+    p: &FlightParams,
+    gene: &[u32],
+    sn: &Senses,
+    s: &mut DroneState,
+    regs: &mut [i32; REG_FILE],
+    on_act: &mut A,
 ) {
     let header = gene[0];
     let n_fn = header & 0xff;
@@ -202,6 +236,7 @@ pub fn eval_gene(
         let need_false = gene[(first_mask + 2 * f + 1) as usize] | (want ^ 1) << f;
         if need_true & !cond == 0 && need_false & cond == 0 {
             act(p, sn, s, op, want == 1);
+            on_act(op, want == 1, sn);
             reread_after(op, s, sn, &mut regs[..NUM_SENSORS as usize]);
         }
     }

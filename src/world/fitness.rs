@@ -98,11 +98,68 @@ impl Components {
         }
     }
 
+    /// Equation 4 written out with the weights that are not 0, for printouts:
+    /// `10 × 12.30 m from the target + 2 × 0.00 damage + …`.
+    pub fn formula(&self, w: &Weights, goal: super::Goal) -> String {
+        let terms: Vec<String> = [
+            (
+                w.distance,
+                format!("{:.2} {}", self.distance, goal.distance_words()),
+            ),
+            (w.health, format!("{:.2} damage", self.health)),
+            (w.power, format!("{:.2} power", self.power)),
+            (w.cycles, format!("{} cycles", self.cycles)),
+        ]
+        .into_iter()
+        .filter(|(weight, _)| *weight != 0.0)
+        .map(|(weight, what)| format!("{weight} × {what}"))
+        .collect();
+        if terms.is_empty() {
+            "0 (every weight is 0)".into()
+        } else {
+            terms.join(" + ")
+        }
+    }
+
     /// Equation 4.
     pub fn fitness(&self, w: &Weights) -> f64 {
         w.distance * self.distance
             + w.health * self.health
             + w.power * self.power
             + w.cycles * self.cycles
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::world::Goal;
+
+    #[test]
+    fn the_formula_names_the_weights_in_use() {
+        let c = Components {
+            distance: 1.5,
+            health: 10.0,
+            power: 3.25,
+            cycles: 40.0,
+        };
+        assert_eq!(
+            c.formula(&Weights::default(), Goal::Target),
+            "10 × 1.50 m from the target + 2 × 10.00 damage + 1 × 3.25 power + 0.5 × 40 cycles"
+        );
+        assert_eq!(
+            c.formula(&Weights::for_goal(Goal::Lowest), Goal::Lowest),
+            "10 × 1.50 m above the lowest point + 2 × 10.00 damage"
+        );
+        let w = Weights {
+            distance: 3.0,
+            health: 0.0,
+            power: 0.0,
+            cycles: 0.25,
+        };
+        assert_eq!(
+            c.formula(&w, Goal::Highest),
+            "3 × 1.50 m below the highest point + 0.25 × 40 cycles"
+        );
     }
 }

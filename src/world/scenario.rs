@@ -14,7 +14,7 @@ use super::{Weights, WorldError};
 use crate::layout::{self, FlightParams, GOAL_HIGHEST, GOAL_LOWEST, GOAL_TARGET};
 
 /// What the distance term of equation 4 measures.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
 #[serde(rename_all = "lowercase")]
 pub enum Goal {
     /// Distance to the fixed target (search and rescue; the paper's experiments).
@@ -26,6 +26,15 @@ pub enum Goal {
 }
 
 impl Goal {
+    /// What the distance term measures, for printouts: `m from the target` and so on.
+    pub fn distance_words(self) -> &'static str {
+        match self {
+            Goal::Target => "m from the target",
+            Goal::Highest => "m below the highest point",
+            Goal::Lowest => "m above the lowest point",
+        }
+    }
+
     fn code(self) -> u32 {
         match self {
             Goal::Target => GOAL_TARGET,

@@ -1,0 +1,327 @@
+//! `immunooptidrone fly`: flies evolved controllers again, on their run's map or another,
+//! and reports each flight: its fitness and components, how and where it ended; its path
+//! cycle by cycle (`--trajectory`) and a picture of the flights (`--picture`).
+
+use std::cell::RefCell;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+
+use super::run::ScenarioArgs;
+use super::CliError;
+use crate::eval::backend::{make_evaluator, BackendKind};
+use crate::eval::Evaluation;
+use crate::genome::kexpr::parse_chromosome;
+use crate::genome::program::Programs;
+use crate::genome::Chromosome;
+use crate::layout::*;
+use crate::run::driver::end_name;
+use crate::run::RunConfig;
+use crate::world::drone::{DroneState, Senses};
+use crate::world::World;
+
+/// Arguments of `fly`.
+#[derive(Debug, Args)]
+pub struct FlyArgs {
+    /// The config whose scenario and weights to fly in (a run's `config.toml` gives its
+    /// fitness exactly); default: the default experiment's.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// The head length (hLength); default: the config's. Required without `--config`.
+    #[arg(long)]
+    pub head: Option<usize>,
+    /// The landscape, overriding the config's: a built-in name or a .tif (GeoTIFF),
+    /// .png or .csv file.
+    #[arg(long)]
+    pub landscape: Option<String>,
+    /// The start, target and goal, overriding the config's.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// Where to evaluate (the trajectory and picture always come from the CPU reference,
+    /// which every backend matches bit for bit).
+    #[arg(long, value_enum, default_value = "cpu")]
+    pub backend: BackendKind,
+    /// Print `{"drones": [{"fitness", "components", "end", "position"}, …]}`.
+    #[arg(long)]
+    pub json: bool,
+    /// Write every drone's path, one row per drone per cycle (cycle 0 is the start).
+    #[arg(long, value_name = "FILE.csv")]
+    pub trajectory: Option<PathBuf>,
+    /// Draw the flights on the map.
+    #[arg(long, value_name = "FILE.png")]
+    pub picture: Option<PathBuf>,
+    /// A K-expression, or a file of one per line (`best.kexpr`, `top.kexpr`).
+    #[arg(value_name = "KEXPR_OR_FILE")]
+    pub chromosomes: String,
+}
+
+/// One drone's flight, as `--json` prints it.
+#[derive(Debug, serde::Serialize)]
+struct FlightReport {
+    fitness: f64,
+    components: crate::world::Components,
+    end: &'static str,
+    position: [f64; 3],
+}
+
+/// The header of `--trajectory`.
+pub const TRAJECTORY_HEADER: &str = "drone,cycle,x,y,z,heading,speed,power,integrity,actions";
+
+/// The name of the action of terminal `op` in a true or false position, if it did
+/// anything that cycle.
+fn action_name(op: u32, truth: bool, sn: &Senses) -> Option<&'static str> {
+    Some(match (op, truth) {
+        (OP_L, true) => "ascend",
+        (OP_L, false) => "descend",
+        (OP_F, true) => "rotate left",
+        (OP_F, false) => "rotate right",
+        (OP_K, true) => "accelerate",
+        (OP_K, false) => "decelerate",
+        (OP_GT | OP_IT, true) if sn.heat_found => "face the heat source",
+        (OP_H | OP_J, true) if sn.move_found => "face the moving object",
+        _ => return None,
+    })
+}
+
+/// One cycle of a flight: the state after it and the actions taken during it.
+struct Cycle {
+    state: DroneState,
+    actions: Vec<&'static str>,
+}
+
+/// Flies one chromosome on the CPU reference, recording every cycle's state and actions.
+fn trace_actions(world: &World, c: &Chromosome) -> (DroneState, Vec<Cycle>) {
+    let batch = Programs::new(c.shape(), std::slice::from_ref(c));
+    let mut cycles = vec![Cycle {
+        state: crate::world::drone::start_drone(&world.params),
+        actions: Vec::new(),
+    }];
+    // Actions gather during a cycle; the step closes it.
+    let pending: RefCell<Vec<&'static str>> = RefCell::new(Vec::new());
+    let mut on_act = |op: u32, truth: bool, sn: &Senses| {
+        if let Some(a) = action_name(op, truth, sn) {
+            pending.borrow_mut().push(a);
+        }
+    };
+    let mut on_step = |s: &DroneState| {
+        cycles.push(Cycle {
+            state: *s,
+            actions: pending.take(),
+        });
+    };
+    let r = crate::eval::cpu::fly_observed(
+        &world.params,
+        &world.tables,
+        &world.heights,
+        batch.stride,
+        batch.drone(0),
+        &mut on_act,
+        &mut on_step,
+    );
+    (r, cycles)
+}
+
+fn read_chromosomes(spec: &str, head: usize) -> Result<Vec<Chromosome>, CliError> {
+    let path = Path::new(spec);
+    if path.is_file() {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| CliError::new(format!("cannot read {}: {e}", path.display())))?;
+        let mut out = Vec::new();
+        for (i, line) in text.lines().enumerate() {
+            if line.trim().is_empty() || line.trim_start().starts_with('#') {
+                continue;
+            }
+            out.push(
+                parse_chromosome(line.trim(), head).map_err(|e| {
+                    CliError::new(format!("{} line {}: {e}", path.display(), i + 1))
+                })?,
+            );
+        }
+        if out.is_empty() {
+            return Err(CliError::new(format!(
+                "{} holds no K-expression",
+                path.display()
+            )));
+        }
+        Ok(out)
+    } else {
+        Ok(vec![parse_chromosome(spec.trim(), head).map_err(|e| {
+            CliError::new(format!("bad K-expression: {e}"))
+        })?])
+    }
+}
+
+/// Runs `fly`.
+pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
+    let mut cfg = match &args.config {
+        Some(p) => RunConfig::load(p)?,
+        None => RunConfig::default(),
+    };
+    let head = match (args.head, &args.config) {
+        (Some(h), _) => h,
+        (None, Some(_)) => cfg.head,
+        (None, None) => {
+            return Err(CliError::new(
+                "give the head length with --head, or a run's config with --config",
+            ))
+        }
+    };
+    if let Some(l) = &args.landscape {
+        cfg.scenario.landscape = l.clone();
+        // Another map: how the config read its own map says nothing about this one.
+        let s = &mut cfg.scenario;
+        s.extent = None;
+        s.cell_size = None;
+        s.vertical_scale = None;
+        s.height_scale = None;
+        s.height_offset = None;
+        s.mover = None;
+    }
+    args.scenario.apply(&mut cfg);
+    let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
+    let chromosomes = read_chromosomes(&args.chromosomes, head)?;
+
+    // Evaluate with the chosen backend, in groups of one shape.
+    let (mut evaluator, note) = make_evaluator(args.backend)?;
+    if let Some(n) = note {
+        eprintln!("note: {n}");
+    }
+    let mut evals: Vec<Option<Evaluation>> = vec![None; chromosomes.len()];
+    let mut shapes: Vec<_> = chromosomes.iter().map(|c| c.shape()).collect();
+    shapes.dedup();
+    for shape in shapes {
+        let idx: Vec<usize> = (0..chromosomes.len())
+            .filter(|&i| chromosomes[i].shape() == shape && evals[i].is_none())
+            .collect();
+        let group: Vec<Chromosome> = idx.iter().map(|&i| chromosomes[i].clone()).collect();
+        for (i, e) in idx
+            .iter()
+            .zip(evaluator.evaluate(&world, &group).map_err(CliError::new)?)
+        {
+            evals[*i] = Some(e);
+        }
+    }
+    let evals: Vec<Evaluation> = evals.into_iter().map(|e| e.expect("evaluated")).collect();
+
+    let need_paths = args.trajectory.is_some() || args.picture.is_some();
+    let paths: Vec<Vec<Cycle>> = if need_paths {
+        chromosomes
+            .iter()
+            .zip(&evals)
+            .map(|(c, e)| {
+                let (r, cycles) = trace_actions(&world, c);
+                if r != e.result {
+                    log::warn!(
+                        "the CPU reference's flight differs from the {} backend's",
+                        evaluator.backend()
+                    );
+                }
+                cycles
+            })
+            .collect()
+    } else {
+        Vec::new()
+    };
+
+    if let Some(path) = &args.trajectory {
+        let mut text = String::from(TRAJECTORY_HEADER);
+        text.push('\n');
+        let m = |v: i32| f64::from(v) / 1000.0;
+        for (d, cycles) in paths.iter().enumerate() {
+            for s in cycles {
+                let st = &s.state;
+                let _ = writeln!(
+                    text,
+                    "{},{},{},{},{},{},{},{},{},{}",
+                    d + 1,
+                    st.cycles,
+                    m(st.x),
+                    m(st.y),
+                    m(st.z),
+                    st.heading,
+                    m(st.velocity),
+                    m(st.power),
+                    m(st.integrity),
+                    s.actions.join(";")
+                );
+            }
+        }
+        std::fs::write(path, text)
+            .map_err(|e| CliError::new(format!("cannot write {}: {e}", path.display())))?;
+    }
+    if let Some(path) = &args.picture {
+        let tracks: Vec<crate::plot::Track> = paths
+            .iter()
+            .zip(&evals)
+            .enumerate()
+            .map(|(i, (cycles, e))| crate::plot::Track {
+                label: format!("#{} fitness {:.1}", i + 1, e.fitness),
+                path: cycles
+                    .iter()
+                    .map(|c| [c.state.x, c.state.y, c.state.z])
+                    .collect(),
+            })
+            .collect();
+        let title = format!(
+            "{}: {} flight{} (heights {:.0} to {:.0} m)",
+            world.source.short_name(),
+            tracks.len(),
+            if tracks.len() == 1 { "" } else { "s" },
+            f64::from(world.min_height) / 1000.0,
+            f64::from(world.max_height) / 1000.0
+        );
+        let png = crate::plot::landscape_png(&world, &tracks, &title)
+            .map_err(|e| CliError::new(format!("cannot draw the picture: {e}")))?;
+        std::fs::write(path, png)
+            .map_err(|e| CliError::new(format!("cannot write {}: {e}", path.display())))?;
+    }
+
+    let reports: Vec<FlightReport> = evals
+        .iter()
+        .map(|e| FlightReport {
+            fitness: e.fitness,
+            components: e.components,
+            end: end_name(e.result.end),
+            position: [
+                f64::from(e.result.x) / 1000.0,
+                f64::from(e.result.y) / 1000.0,
+                f64::from(e.result.z) / 1000.0,
+            ],
+        })
+        .collect();
+    if args.json {
+        let v = serde_json::json!({ "drones": reports });
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&v).map_err(CliError::new)?
+        );
+    } else {
+        let goal = world.config.goal.expect("resolved");
+        println!(
+            "{} on {} ({}), goal {:?}",
+            if reports.len() == 1 {
+                "1 drone".to_string()
+            } else {
+                format!("{} drones", reports.len())
+            },
+            world.source.short_name(),
+            evaluator.backend(),
+            goal
+        );
+        for (i, (r, e)) in reports.iter().zip(&evals).enumerate() {
+            println!(
+                "drone {}: fitness {:.4} = {}; ended: {} at ({:.1}, {:.1}, {:.1}) m after {} cycles",
+                i + 1,
+                r.fitness,
+                r.components.formula(&world.weights, goal),
+                r.end,
+                r.position[0],
+                r.position[1],
+                r.position[2],
+                e.result.cycles
+            );
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,162 @@
+//! `immunooptidrone inspect MAP`: what the project makes of a map: its grid, extent and
+//! heights in metres, the nodata cells filled, its CRS and the CRS coordinates of its
+//! origin corner, and whether the GPU backend can hold it.
+
+use clap::Args;
+
+use super::CliError;
+use crate::world::landscape::MAX_GRID_SIDE;
+use crate::world::{ScenarioConfig, Source, Weights, World};
+
+/// Arguments of `inspect`.
+#[derive(Debug, Args)]
+pub struct InspectArgs {
+    /// A map file (.tif GeoTIFF, .png, .csv) or a built-in landscape name.
+    pub map: String,
+    /// Print JSON: `width`, `height`, `extent`, `min_height`, `max_height`, `nodata`,
+    /// `crs`, `origin`, `fits_gpu`.
+    #[arg(long)]
+    pub json: bool,
+    /// Resample a map larger than this many samples a side (as `[scenario] max_side`).
+    #[arg(long)]
+    pub max_side: Option<usize>,
+    /// Metres between sample centres of a PNG or CSV map (as `[scenario] cell_size`).
+    #[arg(long)]
+    pub cell_size: Option<f64>,
+    /// Metres per sample value of a PNG or CSV map (as `[scenario] height_scale`).
+    #[arg(long)]
+    pub height_scale: Option<f64>,
+    /// Metres added to every height of a PNG or CSV map (as `[scenario] height_offset`).
+    #[arg(long, allow_hyphen_values = true)]
+    pub height_offset: Option<f64>,
+}
+
+/// What `inspect --json` prints.
+#[derive(Debug, serde::Serialize)]
+struct Report {
+    width: u32,
+    height: u32,
+    extent: [f64; 2],
+    min_height: f64,
+    max_height: f64,
+    nodata: usize,
+    crs: Option<String>,
+    origin: Option<[f64; 2]>,
+    fits_gpu: bool,
+}
+
+/// The largest texture side of the adapter the GPU backend would use (a hardware one
+/// before a software one), if wgpu sees any.
+fn adapter_texture_limit() -> Option<(u32, String)> {
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+        // Lavapipe complains without one; a private folder quietens it.
+        let dir = std::env::temp_dir().join("immunooptidrone-inspect-runtime");
+        if std::fs::create_dir_all(&dir).is_ok() {
+            std::env::set_var("XDG_RUNTIME_DIR", &dir);
+        }
+    }
+    let instance =
+        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
+    let adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
+    let pick = adapters
+        .iter()
+        .find(|a| a.get_info().device_type != wgpu::DeviceType::Cpu)
+        .or_else(|| adapters.first())?;
+    Some((pick.limits().max_texture_dimension_2d, pick.get_info().name))
+}
+
+/// Runs `inspect`.
+pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
+    let source = Source::parse(&args.map)?;
+    let cfg = ScenarioConfig {
+        landscape: args.map.clone(),
+        max_side: args.max_side,
+        cell_size: args.cell_size,
+        height_scale: args.height_scale,
+        height_offset: args.height_offset,
+        ..ScenarioConfig::default()
+    };
+    let world = World::build(&cfg, true, Weights::default())?;
+    let p = &world.params;
+    let (limit, adapter) = match adapter_texture_limit() {
+        Some((l, name)) => (l, Some(name)),
+        None => (MAX_GRID_SIDE as u32, None),
+    };
+    let map = world.map.clone();
+    let report = Report {
+        width: p.grid_w,
+        height: p.grid_h,
+        extent: [
+            f64::from(p.domain_x) / 1000.0,
+            f64::from(p.domain_y) / 1000.0,
+        ],
+        min_height: f64::from(world.min_height) / 1000.0,
+        max_height: f64::from(world.max_height) / 1000.0,
+        nodata: map.as_ref().map_or(0, |m| m.nodata),
+        crs: map.as_ref().and_then(|m| m.crs.clone()),
+        origin: map.as_ref().and_then(|m| m.origin),
+        fits_gpu: p.grid_w <= limit && p.grid_h <= limit,
+    };
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).map_err(CliError::new)?
+        );
+        return Ok(());
+    }
+    let kind = match source {
+        Source::Builtin(_) => "built-in landscape",
+        Source::Png(_) => "PNG heightmap",
+        Source::Csv(_) => "CSV grid",
+        Source::GeoTiff(_) => "GeoTIFF elevation model",
+    };
+    println!("{} ({kind})", world.source);
+    let resampled = map
+        .as_ref()
+        .filter(|m| m.file_size != [p.grid_w as usize, p.grid_h as usize])
+        .map(|m| {
+            format!(
+                ", resampled from the file's {} × {}",
+                m.file_size[0], m.file_size[1]
+            )
+        })
+        .unwrap_or_default();
+    println!(
+        "grid: {} × {} samples{resampled}, {} × {} m apart",
+        p.grid_w,
+        p.grid_h,
+        f64::from(p.cell_x) / 1000.0,
+        f64::from(p.cell_y) / 1000.0
+    );
+    println!(
+        "extent: {} × {} m, from the first to the last sample centre",
+        report.extent[0], report.extent[1]
+    );
+    println!("heights: {} to {} m", report.min_height, report.max_height);
+    if let Some(m) = &map {
+        println!("nodata: {} cells filled from their neighbours", m.nodata);
+        println!(
+            "crs: {}{}",
+            m.crs.as_deref().unwrap_or("none named"),
+            if m.geographic {
+                " (geographic: degrees converted to metres at the map's centre latitude)"
+            } else {
+                ""
+            }
+        );
+    }
+    match report.origin {
+        Some([x, y]) => println!(
+            "origin: ({x}, {y}) in the CRS: the south-west sample's centre; --start and --target are metres east and north of it"
+        ),
+        None => println!(
+            "origin: the south-west sample's centre; --start and --target are metres east and north of it"
+        ),
+    }
+    println!(
+        "fits the GPU: {} (textures up to {limit} on a side{})",
+        if report.fits_gpu { "yes" } else { "no" },
+        adapter.map(|a| format!(", {a}")).unwrap_or_default()
+    );
+    Ok(())
+}
