@@ -8,6 +8,7 @@ use std::path::Path;
 use immunooptidrone::genome::karva::decode_gene;
 use immunooptidrone::genome::kexpr::{format_alleles, parse_alleles, parse_chromosome};
 use immunooptidrone::run::RunConfig;
+use immunooptidrone::world::geotiff::parse_geotiff;
 use immunooptidrone::world::landscape::{parse_csv, parse_png, MAX_GRID_SIDE, MIN_GRID_SIDE};
 
 fn cases(target: &str) -> Vec<(String, Vec<u8>)> {
@@ -95,4 +96,37 @@ fn csv_cases() {
             Err(e) => assert!(!e.contains('\n'), "{name}: {e}"),
         }
     }
+}
+
+#[test]
+fn geotiff_cases() {
+    for (name, data) in cases("geotiff") {
+        match parse_geotiff(&data, MAX_GRID_SIDE, "") {
+            Ok(r) => {
+                let f = &r.field;
+                assert!(f.w >= MIN_GRID_SIDE && f.w <= MAX_GRID_SIDE, "{name}");
+                assert_eq!(f.samples.len(), f.w * f.h, "{name}");
+                assert!(f.samples.iter().all(|v| v.is_finite()), "{name}");
+            }
+            Err(e) => assert!(!e.contains('\n'), "{name}: {e}"),
+        }
+    }
+    let read = |n: &str| {
+        std::fs::read(
+            Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("fixtures/fuzz/geotiff")
+                .join(n),
+        )
+        .unwrap()
+    };
+    let e = parse_geotiff(&read("huge-width.tif"), MAX_GRID_SIDE, "").unwrap_err();
+    assert!(e.contains("width 100000 exceeds the limit of 8192"), "{e}");
+    let e = parse_geotiff(&read("no-georef.tif"), MAX_GRID_SIDE, "").unwrap_err();
+    assert!(e.contains("no georeferencing"), "{e}");
+    assert_eq!(
+        parse_geotiff(&read("valid-nodata.tif"), MAX_GRID_SIDE, "")
+            .unwrap()
+            .nodata,
+        8
+    );
 }
