@@ -801,4 +801,89 @@ mod tests {
             assert!(e.contains(needle), "{e}");
         }
     }
+
+    fn map(name: &str) -> String {
+        format!("{}/fixtures/maps/{name}", env!("CARGO_MANIFEST_DIR"))
+    }
+
+    #[test]
+    fn png_and_csv_maps_take_metres_and_cell_sizes() {
+        // basin.csv: 17 × 11 values; heights = 5 + 2 × value, 10 m between centres.
+        let plain = World::build(
+            &ScenarioConfig {
+                landscape: map("basin.csv"),
+                ..Default::default()
+            },
+            true,
+            Weights::default(),
+        )
+        .unwrap();
+        let cfg = ScenarioConfig {
+            landscape: map("basin.csv"),
+            cell_size: Some(10.0),
+            height_scale: Some(2.0),
+            height_offset: Some(5.0),
+            ..Default::default()
+        };
+        let w = World::build(&cfg, true, Weights::default()).unwrap();
+        assert_eq!((w.params.cell_x, w.params.cell_y), (10_000, 10_000));
+        assert_eq!((w.params.domain_x, w.params.domain_y), (160_000, 100_000));
+        for (a, b) in w.heights.iter().zip(&plain.heights) {
+            assert_eq!(*a, 5000 + 2 * b);
+        }
+        // The resolved scenario (as a run writes it) builds the same world.
+        let again = World::build(&w.config, true, Weights::default()).unwrap();
+        assert_eq!(again.params, w.params);
+        assert_eq!(again.heights, w.heights);
+        // A 16-bit PNG of grey levels: height_scale 1 gives the grey values as metres.
+        let png = World::build(
+            &ScenarioConfig {
+                landscape: map("dunes16.png"),
+                height_scale: Some(1.0),
+                ..Default::default()
+            },
+            true,
+            Weights::default(),
+        )
+        .unwrap();
+        assert_eq!((png.min_height, png.max_height), (9_830_000, 54_410_000));
+        assert_eq!(png.params.cell_x, 1000);
+    }
+
+    #[test]
+    fn contradictory_map_keys_are_refused() {
+        for (cfg, needle) in [
+            (
+                ScenarioConfig {
+                    landscape: map("basin.csv"),
+                    extent: Some([10.0, 10.0]),
+                    cell_size: Some(1.0),
+                    ..Default::default()
+                },
+                "extent and cell_size contradict",
+            ),
+            (
+                ScenarioConfig {
+                    landscape: map("hills8.png"),
+                    vertical_scale: Some(10.0),
+                    height_scale: Some(1.0),
+                    ..Default::default()
+                },
+                "vertical_scale and height_scale contradict",
+            ),
+            (
+                ScenarioConfig {
+                    landscape: "ackley".into(),
+                    cell_size: Some(1.0),
+                    ..Default::default()
+                },
+                "cell_size applies to map files",
+            ),
+        ] {
+            let e = World::build(&cfg, true, Weights::default())
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains(needle), "{e}");
+        }
+    }
 }
