@@ -283,11 +283,7 @@ fn fly_writes_the_trajectory_and_the_picture() {
         assert_eq!(r[9], "", "{r:?}");
     }
     for (d, drone) in drones.iter().enumerate() {
-        let last = rows
-            .iter()
-            .filter(|r| r[0] == (d + 1).to_string())
-            .last()
-            .unwrap();
+        let last = rows.iter().rfind(|r| r[0] == (d + 1).to_string()).unwrap();
         let pos = drone["position"].as_array().unwrap();
         for k in 0..3 {
             assert_eq!(
