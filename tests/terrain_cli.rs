@@ -110,6 +110,11 @@ fn unusable_maps_are_refused_with_one_line() {
         &run(&["inspect", &fixture("geotiff/complex.tif")]),
         "unsupported sample type",
     );
+    let huge = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/fuzz/geotiff/huge-width.tif");
+    assert_refused(
+        &run(&["inspect", huge.to_str().unwrap()]),
+        "width 100000 exceeds the limit of 8192; set [scenario] max_side",
+    );
     let dir = tempfile::tempdir().unwrap();
     let cut = dir.path().join("cut.tif");
     let bytes = std::fs::read(fixture("geotiff/float32-deflate-pred3-tiled.tif")).unwrap();
