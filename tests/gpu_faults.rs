@@ -90,7 +90,7 @@ fn a_fault_on_an_explicit_backend_is_one_clear_error() {
             "--out",
         ])
         .arg(t.path().join("run"))
-        .env(INJECT_FAULT_ENV, "2")
+        .env(INJECT_FAULT_ENV, "3")
         .env_remove("RUST_LOG")
         .output()
         .unwrap();
@@ -102,6 +102,51 @@ fn a_fault_on_an_explicit_backend_is_one_clear_error() {
         err.starts_with("error: injected fault: device lost"),
         "{err}"
     );
+    // The last complete generation was checkpointed, and the CPU continues it to the run
+    // an uninterrupted CPU run gives.
+    assert!(
+        err.contains("checkpoint of generation 1 written") && err.contains("--backend cpu"),
+        "{err}"
+    );
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_immunooptidrone"))
+            .args(args)
+            .env_remove(INJECT_FAULT_ENV)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    let dir = t.path().join("run");
+    let d = dir.to_str().unwrap();
+    run(&[
+        "run",
+        "--resume",
+        d,
+        "--backend",
+        "cpu",
+        "--quiet",
+        "--no-plots",
+    ]);
+    let whole = t.path().join("whole");
+    let w = whole.to_str().unwrap();
+    run(&[
+        "run",
+        "--backend",
+        "cpu",
+        "--generations",
+        "5",
+        "--quiet",
+        "--no-plots",
+        "--out",
+        w,
+    ]);
+    let read = |p: &std::path::Path| std::fs::read_to_string(p.join("history.csv")).unwrap();
+    assert_eq!(read(&dir), read(&whole));
+    assert_eq!(read(&dir).lines().count(), 7);
 }
 
 /// An evaluator that refuses every batch with `error`, counting its calls.

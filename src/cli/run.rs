@@ -13,10 +13,11 @@ use crate::eval::backend::{make_evaluator, BackendKind};
 use crate::genome::kexpr::format_chromosome;
 use crate::run::checkpoint;
 use crate::run::config::AlgorithmKind;
+use crate::run::driver::execute_into;
 use crate::run::driver::{history_csv, RunState, Summary};
 use crate::run::output::{default_run_dir, RunDir};
 use crate::run::timings::{timings_csv, TIMINGS_FILE};
-use crate::run::{execute, RunConfig};
+use crate::run::RunConfig;
 use crate::world::{Goal, Source, World};
 
 /// Arguments of `run`.
@@ -408,7 +409,36 @@ fn run_in_dir(
         }
         Ok(())
     };
-    let state = execute(cfg, world, evaluator.as_mut(), resume, stop, &mut observe)?;
+    let mut slot = resume;
+    let ran = execute_into(
+        cfg,
+        world,
+        evaluator.as_mut(),
+        &mut slot,
+        stop,
+        &mut observe,
+    );
+    if let Err(e) = ran {
+        if let Some(b) = &printer.bar {
+            b.finish_and_clear();
+        }
+        // A backend fault mid-run: the last complete generation is still whole, so write
+        // it and say how to continue (every backend gives the same results).
+        return Err(match (&e, slot.as_ref()) {
+            (crate::run::RunError::Eval(_), Some(s)) if s.generation > from || from == 0 => {
+                checkpoint::save(dir, cfg, world, s)?;
+                dir.write("history.csv", history_csv(&s.history).as_bytes())?;
+                dir.write(TIMINGS_FILE, timings_csv(&s.timings).as_bytes())?;
+                CliError::new(format!(
+                    "{e}; checkpoint of generation {} written; continue with: immunooptidrone run --resume {} --backend cpu",
+                    s.generation,
+                    dir.path().display()
+                ))
+            }
+            _ => e.into(),
+        });
+    }
+    let state = slot.expect("a run that succeeds has a state");
     if let Some(b) = &printer.bar {
         b.finish_and_clear();
     }

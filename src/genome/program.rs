@@ -168,23 +168,80 @@ pub fn compile_gene(gene: &[Allele], out: &mut Vec<u32>) -> (usize, bool) {
     if n_sites == 0 {
         return (len, false); // nothing this gene computes is ever used
     }
-    out.push(n_fn as u32 | (n_const as u32) << 8 | (n_sites as u32) << 16);
+    // Only functions whose outcome or value something uses are kept: those on the path to
+    // an action site (their outcomes decide it), and those whose values the kept ones
+    // compare or pass on, transitively. A parent comes before its arguments, so one pass
+    // in order finds them all. The kept ones are renumbered in order.
+    let mut keep = [false; F];
+    let mut value = [false; F];
+    for &site in &sites[..n_sites] {
+        let f = (site >> 5 & 0x1f) as usize;
+        let bits = masks[f].0 | masks[f].1 | 1 << f;
+        for (j, k) in keep.iter_mut().enumerate().take(n_fn) {
+            *k |= bits >> j & 1 == 1;
+        }
+    }
+    let mut renumber = [0u8; F];
+    let mut kept = 0usize;
+    for j in 0..n_fn {
+        if !(keep[j] || value[j]) {
+            continue;
+        }
+        keep[j] = true;
+        renumber[j] = kept as u8;
+        kept += 1;
+        for slot in 0..4 {
+            let pos = 4 * j + 1 + slot;
+            if orf[pos].symbol.is_function() && (slot < 2 || value[j]) {
+                value[reg[pos] as usize - results] = true;
+            }
+        }
+    }
+    // A dropped function's register is never read by a kept one's comparison; a kept
+    // function that passes on a dropped one's value is kept for its outcome alone, so
+    // what it reads there (register 0) does not matter.
+    let remap = |r: u8| -> u32 {
+        let r = usize::from(r);
+        if r < results {
+            r as u32
+        } else if keep[r - results] {
+            (results + usize::from(renumber[r - results])) as u32
+        } else {
+            0
+        }
+    };
+    let bits = |m: u32| -> u32 {
+        (0..n_fn)
+            .filter(|&j| m >> j & 1 == 1)
+            .fold(0, |acc, j| acc | 1 << renumber[j])
+    };
+    out.push(kept as u32 | (n_const as u32) << 8 | (n_sites as u32) << 16);
     // Arguments: function j (the j-th function in position order) takes positions
     // 4j + 1 … 4j + 4.
     for (j, &p) in fn_pos[..n_fn].iter().enumerate() {
+        if !keep[j] {
+            continue;
+        }
         let args = 4 * j + 1;
-        let mut r = [reg[args], reg[args + 1], reg[args + 2], reg[args + 3]];
+        let mut r = [reg[args], reg[args + 1], reg[args + 2], reg[args + 3]].map(remap);
         if orf[p as usize].symbol == Symbol::G {
             r.swap(0, 1);
         }
-        out.push((0..4).fold(0u32, |w, k| w | u32::from(r[k]) << (8 * k)));
+        out.push((0..4).fold(0u32, |w, k| w | r[k] << (8 * k)));
     }
-    if mask_words(n_fn as u32) == 1 {
-        out.extend(masks[..n_fn].iter().map(|&(t, f)| t | f << 16));
+    let kept_masks = (0..n_fn)
+        .filter(|&j| keep[j])
+        .map(|j| (bits(masks[j].0), bits(masks[j].1)));
+    if mask_words(kept as u32) == 1 {
+        out.extend(kept_masks.map(|(t, f)| t | f << 16));
     } else {
-        for &(t, f) in &masks[..n_fn] {
+        for (t, f) in kept_masks {
             out.extend([t, f]);
         }
+    }
+    for site in &mut sites[..n_sites] {
+        let f = (*site >> 5 & 0x1f) as usize;
+        *site = (*site & !(0x1f << 5)) | u32::from(renumber[f]) << 5;
     }
     out.extend(
         orf.iter()
@@ -314,31 +371,50 @@ mod tests {
     #[test]
     fn figure_3_compiles_by_hand() {
         // I(h, I(25.1, j, h, h), I(e, k, c, c), G(i, 0, h, c)): four functions, two
-        // constants (25.1 and the bare x), so constants are registers 12, 13 and
-        // functions 14 … 17.
+        // constants (25.1 and the bare x), so constants are registers 12 and 13. The third
+        // function, I(e, k, c, c), can do nothing (c has no action) and nothing uses its
+        // value (the root's is never used): it is dropped, and the others, renumbered 0,
+        // 1, 2, write registers 14, 15 and 16.
         let gene = parse_alleles("IhIIG(25.1)jhhekccixhcifkcfab").unwrap();
         let mut out = Vec::new();
         let (orf, live) = compile_gene(&gene, &mut out);
         assert_eq!((orf, live), (17, true));
-        // Action sites: h of function 1 (true; h does nothing when false) and h of
-        // function 3 (true); c has no action.
-        assert_eq!(out[0], 4 | 2 << 8 | 2 << 16);
+        // Action sites: h of function 1 (true; h does nothing when false) and h of the
+        // last function (true); c has no action.
+        assert_eq!(out[0], 3 | 2 << 8 | 2 << 16);
         let w = |a: u32, b: u32, c: u32, d: u32| a | b << 8 | c << 16 | d << 24;
-        let (h, j, e, k, c, i) = (9, 11, 7, 2, 5, 10);
-        assert_eq!(out[1], w(h, 15, 16, 17));
+        let (h, j, c, i) = (9, 11, 5, 10);
+        // The root's true branch was the dropped function: it reads register 0 there, and
+        // its value is never used.
+        assert_eq!(out[1], w(h, 15, 0, 16));
         assert_eq!(out[2], w(12, j, h, h));
-        assert_eq!(out[3], w(e, k, c, c));
         // G(i, 0, h, c) is stored as 0 ≤ i.
-        assert_eq!(out[4], w(13, i, h, c));
+        assert_eq!(out[3], w(13, i, h, c));
         // Path masks, one word each (t | f << 16): 1 is the root's second argument
-        // (always executed), 2 its true branch, 3 its false branch.
-        assert_eq!(&out[5..9], &[0, 0, 0b1, 0b1 << 16]);
-        assert_eq!(&out[9..11], &[25_100, 0]);
+        // (always executed), the last its false branch.
+        assert_eq!(&out[4..7], &[0, 0, 0b1 << 16]);
+        assert_eq!(&out[7..9], &[25_100, 0]);
         // Two sites in one word.
         let site = |op: u32, f: u32, want: u32| op | f << 5 | want << 10;
-        assert_eq!(out[11], site(h, 1, 1) | site(h, 3, 1) << 16);
-        assert_eq!(out.len(), 12);
-        assert_eq!(record_len(out[0]), 12);
+        assert_eq!(out[9], site(h, 1, 1) | site(h, 2, 1) << 16);
+        assert_eq!(out.len(), 10);
+        assert_eq!(record_len(out[0]), 10);
+    }
+
+    #[test]
+    fn unused_functions_are_dropped_and_used_ones_kept() {
+        // I(a, G(b, c, d, e), k, l): the root's comparison needs G's value, so G stays
+        // though it can do nothing itself; k and l act.
+        let gene = parse_alleles("IaGklbcdeabcdefghijk").unwrap();
+        let mut out = Vec::new();
+        compile_gene(&gene, &mut out);
+        assert_eq!(out[0] & 0xff, 2);
+        // I(a, b, G(c, d, e, e), k): G is on the true branch, can do nothing (e has no
+        // action), and its value is unused: dropped.
+        let gene = parse_alleles("IabGkcdeeab").unwrap();
+        let mut out = Vec::new();
+        compile_gene(&gene, &mut out);
+        assert_eq!(out[0] & 0xff, 1);
     }
 
     #[test]
