@@ -7,13 +7,16 @@
 //! It sits above `algo` (it draws chromosomes with the algorithms' alphabet and random
 //! streams) and `eval` (it flies them), beside `cli`, which only parses and prints.
 
+use std::sync::atomic::AtomicBool;
 use std::time::{Duration, Instant};
 
 use crate::algo::operators::Alphabet;
 use crate::algo::rng::{Op, Streams};
 use crate::eval::{CpuEvaluator, EvalError, Evaluator};
+use crate::genome::program::{ProgramBatch, Programs};
 use crate::genome::{Chromosome, Shape};
 use crate::layout::DroneResult;
+use crate::run::{RunConfig, RunError, RunState};
 use crate::world::World;
 
 /// `n` random chromosomes of `shape`, drone `i` drawn from the `Init` stream of individual
@@ -190,8 +193,11 @@ pub struct BenchRow {
     pub seconds: f64,
     /// Drone evaluations per second.
     pub drone_evals_per_s: f64,
-    /// Node evaluations (GPop) per second.
+    /// Node evaluations (GPop, ORF-counted) per second.
     pub node_evals_per_s: f64,
+    /// Node evaluations per second of the genes actually executed: the ORF-counted nodes
+    /// less those of genes compiled away.
+    pub executed_node_evals_per_s: f64,
     /// Drone-cycles per second.
     pub drone_cycles_per_s: f64,
     /// Median seconds the device spent in the flight dispatches of one evaluation, by GPU
@@ -201,6 +207,9 @@ pub struct BenchRow {
     pub timestamps: bool,
     /// Whether the results equal the reference's (true for the reference itself).
     pub matches_cpu: bool,
+    /// Bytes of programs uploaded per drone per evaluation (offset table included), where
+    /// the backend uploads; `None` on the CPU.
+    pub upload_bytes_per_drone: Option<f64>,
 }
 
 fn median(mut times: Vec<Duration>) -> Duration {
@@ -213,9 +222,10 @@ fn median_f64(mut xs: Vec<f64>) -> f64 {
     xs[xs.len() / 2]
 }
 
-/// Times `e` on `population`: one untimed warm-up (uploads, buffers, pipelines), then
-/// `repeats` (at least one) timed evaluations, of which the row reports the median. The
-/// warm-up's results are compared with `reference` where given, and returned.
+/// Times `e` on `population`: compiled once (as a run keeps its programs), one untimed
+/// warm-up (uploads, buffers, pipelines), then `repeats` (at least one) timed evaluations,
+/// of which the row reports the median. The warm-up's results are compared with
+/// `reference` where given, and returned.
 pub fn bench(
     e: &mut dyn Evaluator,
     world: &World,
@@ -224,12 +234,14 @@ pub fn bench(
     repeats: usize,
     reference: Option<&[DroneResult]>,
 ) -> Result<(BenchRow, Vec<DroneResult>), EvalError> {
-    let results = e.fly(world, shape, population)?;
+    crate::eval::same_shape(shape, population)?;
+    let batch = ProgramBatch::new(shape, population);
+    let results = e.fly_programs(world, shape, &batch)?;
     let mut times = Vec::with_capacity(repeats.max(1));
     let mut kernels = Vec::with_capacity(repeats.max(1));
     for _ in 0..repeats.max(1) {
         let t = Instant::now();
-        let again = e.fly(world, shape, population)?;
+        let again = e.fly_programs(world, shape, &batch)?;
         times.push(t.elapsed());
         kernels.extend(e.kernel_seconds());
         std::hint::black_box(again);
@@ -237,11 +249,12 @@ pub fn bench(
     let timestamps = kernels.len() == times.len();
     let seconds = median(times).as_secs_f64().max(1e-9);
     let cycles: u64 = results.iter().map(|r| u64::from(r.cycles)).sum();
-    let nodes: u64 = results
-        .iter()
-        .zip(population)
-        .map(|(r, c)| u64::from(r.cycles) * c.expressed_nodes() as u64)
-        .sum();
+    let (mut nodes, mut executed) = (0u64, 0u64);
+    for (d, r) in results.iter().enumerate() {
+        let n = batch.nodes(d);
+        nodes += u64::from(r.cycles) * u64::from(n.orf);
+        executed += u64::from(r.cycles) * u64::from(n.live);
+    }
     let row = BenchRow {
         backend: e.backend(),
         adapter: e.adapter(),
@@ -249,12 +262,39 @@ pub fn bench(
         seconds,
         drone_evals_per_s: population.len() as f64 / seconds,
         node_evals_per_s: nodes as f64 / seconds,
+        executed_node_evals_per_s: executed as f64 / seconds,
         drone_cycles_per_s: cycles as f64 / seconds,
         kernel_s: timestamps.then(|| median_f64(kernels)),
         timestamps,
         matches_cpu: reference.is_none_or(|r| r == results.as_slice()),
+        upload_bytes_per_drone: None,
     };
     Ok((row, results))
+}
+
+/// Host microseconds per evaluated drone per generation: `cfg` run for its generations on
+/// the CPU reference, its host time (everything but the evaluator calls and output, see
+/// [`crate::run::timings`]) over generations 1 and later, divided by the drones those
+/// generations flew.
+pub fn host_us_per_drone(cfg: &RunConfig) -> Result<f64, RunError> {
+    let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
+    let mut e = CpuEvaluator::new();
+    let mut first = None;
+    let mut nothing = |s: &RunState| -> Result<(), RunError> {
+        first.get_or_insert(s.evaluations);
+        Ok(())
+    };
+    let state = crate::run::execute(
+        cfg,
+        &world,
+        &mut e,
+        None,
+        &AtomicBool::new(false),
+        &mut nothing,
+    )?;
+    let host: f64 = state.timings.iter().skip(1).map(|r| r.timings.host_s).sum();
+    let drones = state.evaluations - first.unwrap_or(0);
+    Ok(host * 1e6 / drones.max(1) as f64)
 }
 
 #[cfg(test)]

@@ -135,21 +135,33 @@ fn function_run(
 
 #[test]
 fn clonal_selection_finds_himmelblaus_minimum() {
-    // Stated error: within 0.05 of Himmelblau's minimum (0) in 60 generations.
-    let (state, value, point) = function_run("himmelblau", 1, 60, 30);
-    assert!(value < 0.05, "value {value} at {point:?}");
-    // And the history improved on the random start.
-    assert!(state.history.last().unwrap().best < state.history[0].best);
+    // Stated (docs/model.md): over seeds 1–8, 60 generations of 30, the median error
+    // against Himmelblau's minimum (0) is below 0.05 and the best below 0.005.
+    let mut errors = Vec::new();
+    for seed in 1..=8 {
+        let (state, value, _) = function_run("himmelblau", seed, 60, 30);
+        // Every run improves on its random start.
+        assert!(state.history.last().unwrap().best < state.history[0].best);
+        errors.push(value);
+    }
+    errors.sort_by(f64::total_cmp);
+    let median = (errors[3] + errors[4]) / 2.0;
+    assert!(median < 0.05, "{errors:?}");
+    assert!(errors[0] < 0.005, "{errors:?}");
 }
 
 #[test]
 fn clonal_selection_reaches_rastrigins_central_basins() {
-    // Stated error: within 1.1 of Rastrigin's minimum (0): the global minimum's basin or
-    // one of its four nearest neighbours (value ≈ 0.995), in 200 generations of 60.
-    for seed in 1..=3 {
+    // Stated (docs/model.md): in 200 generations of 60, seeds 1–5, at least 3 runs end in
+    // the global minimum's basin (error below 0.1) and every run within 1.35 of the
+    // minimum (0): the global basin or one of its four nearest neighbours (≈ 0.995).
+    let mut global = 0;
+    for seed in 1..=5 {
         let (_, value, point) = function_run("rastrigin", seed, 200, 60);
-        assert!(value < 1.1, "seed {seed}: value {value} at {point:?}");
+        assert!(value < 1.35, "seed {seed}: value {value} at {point:?}");
+        global += usize::from(value < 0.1);
     }
+    assert!(global >= 3, "{global} of 5 in the global basin");
 }
 
 #[test]

@@ -3,7 +3,7 @@
 //! transposition and root (RIS) transposition. Every operator keeps the chromosome's
 //! shape and its tails terminal-only.
 
-use rand::RngExt;
+use rand::{Rng as _, RngExt};
 use serde::{Deserialize, Serialize};
 
 use super::rng::Rng;
@@ -68,9 +68,11 @@ impl Alphabet {
         rng.random_range(lo..=hi.max(lo)) * 100
     }
 
-    /// A random terminal (a constant gets a fresh value).
-    pub fn terminal(&self, rng: &mut Rng) -> Allele {
-        let s = Symbol::TERMINALS[rng.random_range(0..Symbol::TERMINALS.len())];
+    /// The terminal that 32 random bits pick: `⌊bits · 13 / 2³²⌋` (a bias below 13 / 2³²,
+    /// one draw instead of a rejection loop); a constant gets a fresh value.
+    fn terminal_of(&self, bits: u32, rng: &mut Rng) -> Allele {
+        let i = ((u64::from(bits) * Symbol::TERMINALS.len() as u64) >> 32) as usize;
+        let s = Symbol::TERMINALS[i];
         if s == Symbol::X {
             Allele::constant(self.constant(rng))
         } else {
@@ -78,12 +80,22 @@ impl Alphabet {
         }
     }
 
-    /// A random head allele: a function with probability `head_function_prob`.
+    /// A random terminal (a constant gets a fresh value), from one 32-bit draw.
+    pub fn terminal(&self, rng: &mut Rng) -> Allele {
+        let bits = rng.next_u32();
+        self.terminal_of(bits, rng)
+    }
+
+    /// A random head allele: a function with probability `head_function_prob`. One 64-bit
+    /// draw decides: its high half against the probability (in 2⁻³² steps), its low half
+    /// which function or terminal.
     pub fn head(&self, rng: &mut Rng) -> Allele {
-        if rng.random_bool(self.head_function_prob) {
-            Allele::symbol(Symbol::FUNCTIONS[rng.random_range(0..2)])
+        let r = rng.next_u64();
+        let threshold = (self.head_function_prob * 4_294_967_296.0) as u64;
+        if r >> 32 < threshold {
+            Allele::symbol(Symbol::FUNCTIONS[(r & 1) as usize])
         } else {
-            self.terminal(rng)
+            self.terminal_of(r as u32, rng)
         }
     }
 
@@ -121,11 +133,17 @@ fn skip(rng: &mut Rng, ln_keep: f64) -> usize {
     }
 }
 
+/// Rates at or above this find their hits with one 32-bit draw per allele; lower ones
+/// skip ahead geometrically ([`skip`]), one draw per hit.
+pub const DENSE_MUTATION_RATE: f64 = 0.125;
+
 /// Per-allele mutation: each allele, with probability `rate`, is replaced by a random
 /// symbol (a function or terminal in a head, a terminal in a tail). When a constant is
 /// replaced by a constant, its value is either regenerated or moved by ±0.1, with equal
-/// chance. The alleles hit are found by geometric skips ([`skip`]), one draw per hit;
-/// `hit(i)` is told of each. Returns the number of alleles mutated.
+/// chance. Below [`DENSE_MUTATION_RATE`] the alleles hit are found by geometric skips
+/// ([`skip`]), one draw per hit; at or above it, by one 32-bit draw per allele against
+/// `rate` in steps of 2⁻³² (the same law, fewer draws for each). `hit(i)` is told of each.
+/// Returns the number of alleles mutated.
 pub fn mutate_alleles(
     alleles: &mut [Allele],
     shape: Shape,
@@ -138,8 +156,23 @@ pub fn mutate_alleles(
         return 0;
     }
     let every = rate >= 1.0;
+    let dense = rate >= DENSE_MUTATION_RATE;
     let ln_keep = libm::log1p(-rate.min(1.0));
-    let next = |rng: &mut Rng| if every { 0 } else { skip(rng, ln_keep) };
+    let threshold = (rate.min(1.0) * 4_294_967_296.0) as u64;
+    // Alleles passed over before the next hit.
+    let next = |rng: &mut Rng| {
+        if every {
+            0
+        } else if dense {
+            let mut k = 0;
+            while u64::from(rng.next_u32()) >= threshold {
+                k += 1;
+            }
+            k
+        } else {
+            skip(rng, ln_keep)
+        }
+    };
     let mut n = 0;
     let mut i = next(rng);
     while i < alleles.len() {

@@ -80,6 +80,14 @@ pub struct BenchArgs {
     /// it, every backend present.
     #[arg(long, value_enum)]
     pub backend: Option<BackendKind>,
+    /// Drones whose programs a wgpu backend interleaves word by word in its upload
+    /// (default: the adapter's; 1 lays programs end to end), for measuring the layouts.
+    #[arg(long)]
+    pub interleave: Option<usize>,
+    /// Skip the host measurement (two generations of GEP and of clonal selection at
+    /// `--population` on the CPU).
+    #[arg(long)]
+    pub no_host: bool,
     /// Print the rates as JSON.
     #[arg(long)]
     pub json: bool,
@@ -312,7 +320,12 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
                 choice.backend_name()
             ));
         }
-        let (row, _) = measure::bench(
+        if let Some(g) = args.interleave {
+            e.set_interleave(g);
+        }
+        let g = e.interleave();
+        let before = e.uploaded_bytes();
+        let (mut row, _) = measure::bench(
             &mut e,
             &world,
             shape,
@@ -320,8 +333,18 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
             args.repeats,
             Some(&reference),
         )?;
+        // The warm-up and every timed repeat upload the same programs.
+        let bytes = e.uploaded_bytes() - before;
+        row.upload_bytes_per_drone =
+            Some(bytes as f64 / ((args.repeats.max(1) + 1) * population.len()) as f64);
+        notes.push(format!("{}: interleave {g}", choice.backend_name()));
         all.push(row);
     }
+    let host = if args.no_host {
+        Vec::new()
+    } else {
+        host_rows(args, shape)?
+    };
 
     let cpu_rate = all[0].drone_evals_per_s;
     if args.json {
@@ -341,6 +364,8 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
             "repeats": args.repeats.max(1),
             "statistic": "median",
             "results": results,
+            "host": host,
+            "fixed_stride_bytes_per_drone": fixed_stride_bytes(shape),
             "notes": notes,
         });
         println!("{report:#}");
@@ -376,6 +401,13 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
                 }
             );
         }
+        for h in &host {
+            println!(
+                "host: {} {:.2} µs per drone per generation",
+                h["algorithm"].as_str().unwrap_or("?"),
+                h["us_per_drone"].as_f64().unwrap_or(f64::NAN)
+            );
+        }
         for n in &notes {
             println!("note: {n}");
         }
@@ -387,6 +419,37 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
         )));
     }
     Ok(())
+}
+
+/// Bytes a drone's programs took in the upload before programs were packed: every gene at
+/// a fixed stride of 2 + 8h + 1 words, for comparison with `upload_bytes_per_drone`.
+fn fixed_stride_bytes(shape: Shape) -> usize {
+    shape.genes() * (2 + 8 * shape.head() + 1) * 4
+}
+
+/// Host microseconds per drone per generation for GEP and clonal selection (clones in
+/// total, since the per-selected reading is refused at large sizes) at `--population`
+/// and the bench's shape: two generations each on the CPU.
+fn host_rows(args: &BenchArgs, shape: Shape) -> Result<Vec<Value>, CliError> {
+    use crate::algo::clonal::CloneCount;
+    use crate::run::AlgorithmKind;
+    let mut rows = Vec::new();
+    for alg in [AlgorithmKind::Gep, AlgorithmKind::Clonal] {
+        let mut cfg = crate::run::RunConfig {
+            algorithm: alg,
+            population: args.population,
+            genes: shape.genes(),
+            head: shape.head(),
+            generations: 2,
+            seed: args.seed,
+            ..Default::default()
+        };
+        cfg.clonal.clones = CloneCount::Total;
+        cfg.validate().map_err(CliError::new)?;
+        let us = measure::host_us_per_drone(&cfg).map_err(CliError::new)?;
+        rows.push(json!({"algorithm": alg.name(), "us_per_drone": us}));
+    }
+    Ok(rows)
 }
 
 /// Runs `adapters`.

@@ -286,7 +286,9 @@ impl Writer<'_> {
                         let prog = s.words(i);
                         let len = program::record_len(prog[rec]);
                         words.extend_from_slice(&prog[rec..rec + len]);
-                        (4 * (prog[rec] & 0xff) as usize + 1, true)
+                        // (The record may hold fewer functions than the ORF: unused ones
+                        // are compiled away.)
+                        (orf_length(gene), true)
                     }
                 }
                 None => compile_gene(gene, words),

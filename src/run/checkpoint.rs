@@ -830,6 +830,11 @@ mod tests {
         let mut r = good.clone();
         let last = r.symbols.len() - 1;
         r.symbols[last] = 13;
+        // (The constants follow the x's left, whatever the last allele was.)
+        let xs = (0..shape.len())
+            .filter(|&i| r.symbols[i / 2] >> (4 * (i % 2)) & 0xf == 12)
+            .count();
+        r.constants.resize(xs, 0);
         check(&r, "invalid");
         // Every symbol a constant, one of them out of range.
         let mut r = good.clone();
