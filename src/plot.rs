@@ -12,7 +12,7 @@ use plotters::style::FontStyle;
 
 use crate::layout::FlightParams;
 use crate::run::HistoryRow;
-use crate::world::World;
+use crate::world::{metres, World};
 
 /// The embedded font (DejaVu Sans; licence in `assets/fonts/DejaVu-LICENSE.txt`).
 static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
@@ -173,7 +173,7 @@ pub struct Track {
     /// Legend text.
     pub label: String,
     /// Positions, mm.
-    pub path: Vec<[i32; 3]>,
+    pub path: Vec<glam::IVec3>,
 }
 
 /// A top-down shaded-relief render of the landscape with `tracks`, the start, the target
@@ -253,7 +253,8 @@ pub fn landscape_png(world: &World, tracks: &[Track], title: &str) -> Result<Vec
                 LineSeries::new(
                     t.path
                         .iter()
-                        .map(|q| (m(q[0]), m(q[1])))
+                        .map(|&q| metres(q))
+                        .map(|q| (q.x, q.y))
                         .collect::<Vec<_>>(),
                     c.stroke_width(width),
                 ),
@@ -276,13 +277,10 @@ pub fn landscape_png(world: &World, tracks: &[Track], title: &str) -> Result<Vec
         }
         for (i, t) in tracks.iter().enumerate().rev() {
             let c = palette[i % palette.len()];
-            if let Some(end) = t.path.last() {
+            if let Some(&end) = t.path.last() {
+                let end = metres(end);
                 chart
-                    .draw_series(std::iter::once(Circle::new(
-                        (m(end[0]), m(end[1])),
-                        4,
-                        c.filled(),
-                    )))
+                    .draw_series(std::iter::once(Circle::new((end.x, end.y), 4, c.filled())))
                     .map_err(err)?;
             }
         }

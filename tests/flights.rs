@@ -48,7 +48,7 @@ fn accelerating_east_for_three_cycles() {
     // Power per cycle: 0.2 idle + 0.1 per m/cycle: 0.25 + 0.30 + 0.35 = 0.9 units.
     assert_eq!(r.power, 300_000 - 900);
     assert_eq!(path.len(), 4);
-    assert_eq!(path[1], [50_500, 50_000, 10_000]);
+    assert_eq!(path[1], glam::IVec3::new(50_500, 50_000, 10_000));
     // Equation 4: distance 0 (flat, lowest point), health 0, power 0.9, 3 cycles.
     let e = CpuEvaluator::new().evaluate(&w, &[c]).unwrap()[0];
     assert_eq!(e.components.distance, 0.0);

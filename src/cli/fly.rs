@@ -258,7 +258,7 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
                 label: format!("#{} fitness {:.1}", i + 1, e.fitness),
                 path: cycles
                     .iter()
-                    .map(|c| [c.state.x, c.state.y, c.state.z])
+                    .map(|c| glam::IVec3::new(c.state.x, c.state.y, c.state.z))
                     .collect(),
             })
             .collect();
@@ -282,11 +282,7 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
             fitness: e.fitness,
             components: e.components,
             end: end_name(e.result.end),
-            position: [
-                f64::from(e.result.x) / 1000.0,
-                f64::from(e.result.y) / 1000.0,
-                f64::from(e.result.z) / 1000.0,
-            ],
+            position: crate::world::metres(crate::world::position_mm(&e.result)).to_array(),
         })
         .collect();
     if args.json {

@@ -106,20 +106,20 @@ impl Evaluator for CpuEvaluator {
     }
 }
 
-/// Flies one chromosome and records its position at the start and after every cycle.
-pub fn trace(world: &World, chromosome: &Chromosome) -> (DroneResult, Vec<[i32; 3]>) {
+/// Flies one chromosome and records its position (mm) at the start and after every cycle.
+pub fn trace(world: &World, chromosome: &Chromosome) -> (DroneResult, Vec<glam::IVec3>) {
     let batch = ProgramBatch::new(chromosome.shape(), std::slice::from_ref(chromosome));
-    let mut path = vec![[
+    let mut path = vec![glam::IVec3::new(
         world.params.start_x,
         world.params.start_y,
         world.params.start_z,
-    ]];
+    )];
     let r = fly(
         &world.params,
         &world.tables,
         &world.heights,
         batch.program(0),
-        &mut |s| path.push([s.x, s.y, s.z]),
+        &mut |s| path.push(glam::IVec3::new(s.x, s.y, s.z)),
     );
     (r, path)
 }

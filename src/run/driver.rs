@@ -336,11 +336,7 @@ impl Summary {
             best_chromosome: format_chromosome(&b.chromosome),
             best_components: b.eval.components,
             best_end: end_name(r.end).into(),
-            best_position: [
-                f64::from(r.x) / 1000.0,
-                f64::from(r.y) / 1000.0,
-                f64::from(r.z) / 1000.0,
-            ],
+            best_position: crate::world::metres(crate::world::position_mm(r)).to_array(),
             function,
             paper: cfg.paper,
             evaluations: state.evaluations,

@@ -81,10 +81,9 @@ impl Components {
         let milli = f64::from(MILLI);
         let distance = match p.goal {
             GOAL_TARGET => {
-                let dx = f64::from(r.x) - f64::from(p.heat_x);
-                let dy = f64::from(r.y) - f64::from(p.heat_y);
-                let dz = f64::from(r.z) - f64::from(p.heat_z);
-                (dx * dx + dy * dy + dz * dz).sqrt() / milli
+                let d = super::position_mm(r).as_dvec3()
+                    - glam::IVec3::new(p.heat_x, p.heat_y, p.heat_z).as_dvec3();
+                d.length() / milli
             }
             GOAL_HIGHEST => f64::from(world.max_height - world.ground(r.x, r.y)) / milli,
             GOAL_LOWEST => f64::from(world.ground(r.x, r.y) - world.min_height) / milli,

@@ -16,6 +16,18 @@ pub mod scenario;
 use std::path::{Path, PathBuf};
 
 pub use fitness::{Components, Weights};
+
+use glam::{DVec3, IVec3};
+
+/// A drone's position in millimetres (the simulation's integer units).
+pub fn position_mm(r: &crate::layout::DroneResult) -> IVec3 {
+    IVec3::new(r.x, r.y, r.z)
+}
+
+/// A position in millimetres, in metres (for fitness, reports and pictures).
+pub fn metres(p: IVec3) -> DVec3 {
+    p.as_dvec3() / f64::from(crate::layout::MILLI)
+}
 pub use functions::Builtin;
 pub use landscape::Source;
 pub use scenario::{Goal, MapInfo, ScenarioConfig, World};
