@@ -7,7 +7,8 @@
 # ONE JSON line on stdout:
 #
 #   {"backend": B, "adapter": "...", "verify": {"compared": N, "mismatches": M},
-#    "bench": [bench rows ...], "run": {"elapsed_s": S, "timings": {...} or null}}
+#    "bench": [bench rows ...], "host": [{"algorithm", "us_per_drone"} ...],
+#    "run": {"elapsed_s": S, "timings": {...} or null}}
 #
 # Everything else (the build, the adapter list, progress) goes to stderr. Sized to finish
 # within 5 minutes on one H100 with 16 cores, the build included. `--quick` runs the same
@@ -95,9 +96,13 @@ for n in "${bench_sizes[@]}"; do
     # The 10^6-drone row has one timed repeat (its CPU reference alone takes seconds).
     repeats=3
     [[ $n -ge 1000000 ]] && repeats=1
-    step "bench --backend $backend --population $n --repeats $repeats"
+    # Host microseconds per drone (two generations of GEP and of clonal selection on the
+    # CPU) are measured at the second size only: 10^5 (10^4 with --quick).
+    host=(--no-host)
+    [[ $n -eq ${bench_sizes[1]} ]] && host=()
+    step "bench --backend $backend --population $n --repeats $repeats ${host[*]}"
     if ! "$bin" bench --backend "$backend" --population "$n" --repeats "$repeats" --json \
-        >"$tmp/bench-$n.json"; then
+        "${host[@]}" >"$tmp/bench-$n.json"; then
         failed=1
     fi
     [[ -s "$tmp/bench-$n.json" ]] || { echo "error: bench printed no report" >&2; exit 1; }
@@ -117,12 +122,15 @@ import json, sys
 backend, verify_path, summary_path, *bench_paths = sys.argv[1:]
 verify = json.load(open(verify_path))
 summary = json.load(open(summary_path))
-rows = [row for p in bench_paths for row in json.load(open(p))["results"]]
+reports = [json.load(open(p)) for p in bench_paths]
+rows = [row for r in reports for row in r["results"]]
+host = [h for r in reports for h in r.get("host", [])]
 line = {
     "backend": backend,
     "adapter": verify["adapter"],
     "verify": {"compared": verify["compared"], "mismatches": verify["mismatches"]},
     "bench": rows,
+    "host": host,
     "run": {"elapsed_s": summary.get("elapsed_s"), "timings": summary.get("timings")},
 }
 print(json.dumps(line, separators=(",", ":")))
@@ -151,7 +159,7 @@ top_json() {
 
 # Assembles the line with bash and sed alone, from serde_json's pretty-printed layout.
 assemble_bash() {
-    local adapter compared mismatches rows="" elapsed timings block
+    local adapter compared mismatches rows="" host="" elapsed timings block
     adapter="$(top_value adapter "$tmp/verify.json")"
     compared="$(top_value compared "$tmp/verify.json")"
     mismatches="$(top_value mismatches "$tmp/verify.json")"
@@ -161,12 +169,16 @@ assemble_bash() {
         block="${block%\]}"
         [[ -n "$block" ]] || continue
         rows="${rows:+$rows,}$block"
+        block="$(top_json host "$f")"
+        block="${block#\[}"
+        block="${block%\]}"
+        [[ -n "${block//[[:space:]]/}" ]] && host="${host:+$host,}$block"
     done
     elapsed="$(top_value elapsed_s "$summary")"
     timings="$(top_json timings "$summary")"
-    printf '{"backend":"%s","adapter":%s,"verify":{"compared":%s,"mismatches":%s},"bench":[%s],"run":{"elapsed_s":%s,"timings":%s}}\n' \
+    printf '{"backend":"%s","adapter":%s,"verify":{"compared":%s,"mismatches":%s},"bench":[%s],"host":[%s],"run":{"elapsed_s":%s,"timings":%s}}\n' \
         "$backend" "${adapter:-null}" "${compared:-null}" "${mismatches:-null}" "$rows" \
-        "${elapsed:-null}" "${timings:-null}"
+        "$host" "${elapsed:-null}" "${timings:-null}"
 }
 
 if [[ "${IMMUNOOPTIDRONE_GPU_CHECK_JSON:-}" != bash ]] && command -v python3 >/dev/null 2>&1; then
