@@ -17,15 +17,47 @@ fn run(cfg: &RunConfig, threads: usize) -> RunState {
     .unwrap();
     let mut eval = CpuEvaluator::with_threads(threads).unwrap();
     let mut nothing = |_: &RunState| -> Result<(), RunError> { Ok(()) };
-    execute(
-        cfg,
-        &world,
-        &mut eval,
-        None,
-        &AtomicBool::new(false),
-        &mut nothing,
-    )
-    .unwrap()
+    // The host operators run on the pool the run is started in: give them `threads` too.
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap()
+        .install(|| {
+            execute(
+                cfg,
+                &world,
+                &mut eval,
+                None,
+                &AtomicBool::new(false),
+                &mut nothing,
+            )
+        })
+        .unwrap()
+}
+
+#[test]
+fn populations_of_many_segments_run_the_same_on_any_thread_count() {
+    // Larger than one store segment (1024 drones), so that breeding, cloning and
+    // compiling are split over threads; clonal selection with clones in total, so that
+    // its clones span segments too.
+    for algorithm in [AlgorithmKind::Gep, AlgorithmKind::Clonal] {
+        let mut cfg = RunConfig {
+            algorithm,
+            population: 2500,
+            generations: 3,
+            seed: 5,
+            ..RunConfig::default()
+        };
+        cfg.clonal.clones = immunooptidrone::algo::clonal::CloneCount::Total;
+        cfg.clonal.clone_rate = 1.0;
+        let a = run(&cfg, 1);
+        let b = run(&cfg, 2);
+        let c = run(&cfg, 4);
+        assert_eq!(history_csv(&a.history), history_csv(&b.history), "{algorithm:?}");
+        assert_eq!(history_csv(&a.history), history_csv(&c.history), "{algorithm:?}");
+        assert_eq!(a.population, c.population, "{algorithm:?}");
+        assert_eq!(a.best_ever, b.best_ever, "{algorithm:?}");
+    }
 }
 
 #[test]
