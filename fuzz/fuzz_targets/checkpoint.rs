@@ -24,8 +24,8 @@ fn setup() -> &'static (RunConfig, World) {
 fn check(data: &[u8], cfg: &RunConfig, world: &World) {
     match checkpoint::decode(data, "fuzz", cfg, world) {
         Ok(s) => {
-            assert!(!s.population.members.is_empty());
-            assert!(s.population.members.len() <= 2 * cfg.population);
+            assert!(!s.population.is_empty());
+            assert!(s.population.len() <= 2 * cfg.population);
             assert_eq!(s.history.len() as u64, s.generation + 1);
             assert!(s.generation <= cfg.generations);
             let again = checkpoint::encode(cfg, world, &s);
