@@ -53,8 +53,16 @@ fn populations_of_many_segments_run_the_same_on_any_thread_count() {
         let a = run(&cfg, 1);
         let b = run(&cfg, 2);
         let c = run(&cfg, 4);
-        assert_eq!(history_csv(&a.history), history_csv(&b.history), "{algorithm:?}");
-        assert_eq!(history_csv(&a.history), history_csv(&c.history), "{algorithm:?}");
+        assert_eq!(
+            history_csv(&a.history),
+            history_csv(&b.history),
+            "{algorithm:?}"
+        );
+        assert_eq!(
+            history_csv(&a.history),
+            history_csv(&c.history),
+            "{algorithm:?}"
+        );
         assert_eq!(a.population, c.population, "{algorithm:?}");
         assert_eq!(a.best_ever, b.best_ever, "{algorithm:?}");
     }

@@ -134,14 +134,14 @@ fn skip(rng: &mut Rng, ln_keep: f64) -> usize {
 }
 
 /// Rates at or above this find their hits with one 32-bit draw per allele; lower ones
-/// skip ahead geometrically ([`skip`]), one draw per hit.
+/// skip ahead geometrically, one draw per hit.
 pub const DENSE_MUTATION_RATE: f64 = 0.125;
 
 /// Per-allele mutation: each allele, with probability `rate`, is replaced by a random
 /// symbol (a function or terminal in a head, a terminal in a tail). When a constant is
 /// replaced by a constant, its value is either regenerated or moved by ±0.1, with equal
 /// chance. Below [`DENSE_MUTATION_RATE`] the alleles hit are found by geometric skips
-/// ([`skip`]), one draw per hit; at or above it, by one 32-bit draw per allele against
+/// (`⌊ln u / ln(1 − rate)⌋` alleles passed over, `u` uniform on (0, 1]), one draw per hit; at or above it, by one 32-bit draw per allele against
 /// `rate` in steps of 2⁻³² (the same law, fewer draws for each). `hit(i)` is told of each.
 /// Returns the number of alleles mutated.
 pub fn mutate_alleles(
