@@ -131,3 +131,38 @@ fn gep_keeps_its_population_size_and_counts_evaluations() {
     assert_eq!(s.evaluations, 7 * 6);
     assert!(s.node_evaluations > s.evaluations);
 }
+
+#[test]
+fn kept_programs_equal_programs_compiled_afresh() {
+    // Compile once: after generations of breeding (GEP, with both transpositions) and of
+    // cloning (clonal selection), every drone's kept program and node counts are those
+    // its chromosome compiles to from scratch.
+    use immunooptidrone::algo::operators::Transposition;
+    use immunooptidrone::genome::program::{ProgramBatch, Programs};
+    for (algorithm, transposition) in [
+        (AlgorithmKind::Gep, Transposition::Gene),
+        (AlgorithmKind::Gep, Transposition::Root),
+        (AlgorithmKind::Clonal, Transposition::Gene),
+    ] {
+        let mut cfg = RunConfig {
+            algorithm,
+            population: 1500,
+            generations: 4,
+            seed: 9,
+            ..RunConfig::default()
+        };
+        cfg.gep.transposition = transposition;
+        cfg.gep.transposition_rate = 0.5;
+        cfg.gep.recombination = immunooptidrone::algo::operators::Recombination::OnePoint;
+        cfg.clonal.clones = immunooptidrone::algo::clonal::CloneCount::Total;
+        cfg.clonal.clone_rate = 1.0;
+        let s = run(&cfg, 2);
+        let g = &s.population.genomes;
+        for d in 0..g.len() {
+            let c = g.chromosome(d);
+            let fresh = ProgramBatch::new(c.shape(), std::slice::from_ref(&c));
+            assert_eq!(g.program(d), fresh.program(0), "{algorithm:?} drone {d}");
+            assert_eq!(g.nodes(d), fresh.nodes(0), "{algorithm:?} drone {d}");
+        }
+    }
+}
