@@ -200,9 +200,11 @@ pub fn compile_gene(gene: &[Allele], out: &mut Vec<u32>) -> (usize, bool) {
     // A dropped function's register is never read by a kept one's comparison; a kept
     // function that passes on a dropped one's value is kept for its outcome alone, so
     // what it reads there (register 0) does not matter.
+    // Every function kept (the common case): numbers and masks stay as they are.
+    let identity = kept == n_fn;
     let remap = |r: u8| -> u32 {
         let r = usize::from(r);
-        if r < results {
+        if identity || r < results {
             r as u32
         } else if keep[r - results] {
             (results + usize::from(renumber[r - results])) as u32
@@ -211,6 +213,9 @@ pub fn compile_gene(gene: &[Allele], out: &mut Vec<u32>) -> (usize, bool) {
         }
     };
     let bits = |m: u32| -> u32 {
+        if identity {
+            return m;
+        }
         (0..n_fn)
             .filter(|&j| m >> j & 1 == 1)
             .fold(0, |acc, j| acc | 1 << renumber[j])
