@@ -125,6 +125,29 @@ fn killed_and_resumed_matches(algorithm: &str, generations: &str) {
         read(&part.join("top.kexpr")),
         read(&whole.join("top.kexpr"))
     );
+    // The timings cover the whole run, its part before the kill included: one row per
+    // generation, and the summary's sums are the rows' sums.
+    let timings = read(&part.join("timings.csv"));
+    let rows: Vec<Vec<f64>> = timings
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect();
+    let gens: usize = generations.parse().unwrap();
+    assert_eq!(rows.len(), gens + 1, "{timings}");
+    for (g, r) in rows.iter().enumerate() {
+        assert_eq!(r[0], g as f64);
+        assert!(r[1] > 0.0 && r[2] >= 0.0 && r[3] >= 0.0, "{timings}");
+    }
+    let summary: serde_json::Value =
+        serde_json::from_str(&read(&part.join("summary.json"))).unwrap();
+    let sum: f64 = rows.iter().map(|r| r[1]).sum();
+    let reported = summary["timings"]["evaluation_s"].as_f64().unwrap();
+    // timings.csv prints microseconds.
+    assert!(
+        (reported - sum).abs() < 1e-5 * (gens + 1) as f64,
+        "{reported} vs {sum}"
+    );
     assert!(!std::fs::read_dir(&part).unwrap().any(|e| e
         .unwrap()
         .file_name()

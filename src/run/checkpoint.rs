@@ -3,7 +3,7 @@
 //! The random streams are keyed by generation, individual and operator, so a run's whole
 //! future is fixed by its resolved config, its generation counter, its population (with
 //! each member's id and flight result) and its id counter. A checkpoint holds those, the
-//! history so far, the best member seen, the run's cumulative timings and a fingerprint of
+//! history so far, the best member seen, the run's per-generation timing rows and a fingerprint of
 //! the landscape it flew over.
 //!
 //! ## Format (version 2)
