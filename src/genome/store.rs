@@ -123,6 +123,11 @@ pub fn after_recombination(
     }
 }
 
+/// The bits of a segment's `gene_at` entry that hold the record's offset within its
+/// drone's program (0: compiled away); the top byte holds the gene's ORF length (at most
+/// 129). A drone's program is at most 1 + 1024 genes × 227 words, well within 24 bits.
+const GENE_AT_OFFSET: u32 = 0xff_ffff;
+
 /// One segment's variable-length data.
 #[derive(Clone, Debug, Default)]
 pub struct Segment {
@@ -186,7 +191,7 @@ pub struct Genomes {
     /// Where each segment starts, and the total at the end.
     starts: Vec<usize>,
     /// Spare segments for rebuilding in place.
-    spare: Mutex<Vec<Segment>>,
+    spare: Mutex<Vec<(Segment, Vec<u8>)>>,
 }
 
 impl Clone for Genomes {
@@ -279,27 +284,29 @@ impl Writer<'_> {
                         }
                     };
                     let s = &src.segs[seg];
-                    let rec = s.gene_at[i * shape.genes() + sg] as usize;
+                    let at = s.gene_at[i * shape.genes() + sg];
+                    let (rec, orf) = ((at & GENE_AT_OFFSET) as usize, (at >> 24) as usize);
+                    debug_assert_eq!(orf, orf_length(gene));
                     if rec == 0 {
-                        (orf_length(gene), false)
+                        (orf, false)
                     } else {
                         let prog = s.words(i);
                         let len = program::record_len(prog[rec]);
                         words.extend_from_slice(&prog[rec..rec + len]);
-                        // (The record may hold fewer functions than the ORF: unused ones
-                        // are compiled away.)
-                        (orf_length(gene), true)
+                        (orf, true)
                     }
                 }
                 None => compile_gene(gene, words),
             };
             nodes.orf += orf as u32;
+            // The record's offset, and the gene's ORF length in the top byte.
+            let orf_bits = (orf as u32) << 24;
             if is_live {
                 nodes.live += orf as u32;
                 live += 1;
-                self.seg.gene_at.push(at);
+                self.seg.gene_at.push(at | orf_bits);
             } else {
-                self.seg.gene_at.push(0);
+                self.seg.gene_at.push(orf_bits);
             }
         }
         words[start] = live;
@@ -518,12 +525,14 @@ impl Genomes {
             .zip(slices)
             .enumerate()
             .for_each(|(k, (seg, codes))| {
-                let old_codes = codes.to_vec();
-                let mut fresh = spare
+                // A spare segment and code buffer, reused from rewrite to rewrite.
+                let (mut fresh, mut old_codes) = spare
                     .lock()
                     .unwrap_or_else(|p| p.into_inner())
                     .pop()
                     .unwrap_or_default();
+                old_codes.clear();
+                old_codes.extend_from_slice(codes);
                 fresh.clear();
                 std::mem::swap(seg, &mut fresh);
                 let old = SegmentView {
@@ -541,7 +550,10 @@ impl Genomes {
                 };
                 fill(k, starts[k], &mut w, &old);
                 assert_eq!(w.n, lens[k], "segment {k} rewritten whole");
-                spare.lock().unwrap_or_else(|p| p.into_inner()).push(fresh);
+                spare
+                    .lock()
+                    .unwrap_or_else(|p| p.into_inner())
+                    .push((fresh, old_codes));
             });
     }
 
