@@ -27,27 +27,15 @@ pub const SEGMENT: usize = 1024;
 /// Symbols by opcode: the inverse of [`Symbol::opcode`].
 const BY_CODE: [Symbol; 16] = {
     let mut t = [Symbol::L; 16];
-    let all = [
-        Symbol::L,
-        Symbol::F,
-        Symbol::K,
-        Symbol::A,
-        Symbol::B,
-        Symbol::C,
-        Symbol::D,
-        Symbol::E,
-        Symbol::Gt,
-        Symbol::H,
-        Symbol::It,
-        Symbol::J,
-        Symbol::X,
-        Symbol::I,
-        Symbol::G,
-    ];
     let mut i = 0;
-    while i < all.len() {
-        t[all[i] as usize] = all[i];
+    while i < Symbol::TERMINALS.len() {
+        t[Symbol::TERMINALS[i] as usize] = Symbol::TERMINALS[i];
         i += 1;
+    }
+    let mut j = 0;
+    while j < Symbol::FUNCTIONS.len() {
+        t[Symbol::FUNCTIONS[j] as usize] = Symbol::FUNCTIONS[j];
+        j += 1;
     }
     t
 };
@@ -473,13 +461,7 @@ impl Genomes {
         }
         self.codes.resize(total * self.bytes_per, 0);
         self.segs.resize_with(lens.len(), Segment::default);
-        let mut slices = Vec::with_capacity(lens.len());
-        let mut rest = self.codes.as_mut_slice();
-        for &l in lens {
-            let (a, b) = rest.split_at_mut(l * self.bytes_per);
-            slices.push(a);
-            rest = b;
-        }
+        let slices = split_codes(&mut self.codes, lens, self.bytes_per);
         let (shape, bytes_per) = (self.shape, self.bytes_per);
         let starts = &self.starts;
         self.segs
@@ -511,13 +493,7 @@ impl Genomes {
     {
         let (shape, bytes_per) = (self.shape, self.bytes_per);
         let lens: Vec<usize> = self.starts.windows(2).map(|w| w[1] - w[0]).collect();
-        let mut slices = Vec::with_capacity(lens.len());
-        let mut rest = self.codes.as_mut_slice();
-        for &l in &lens {
-            let (a, b) = rest.split_at_mut(l * bytes_per);
-            slices.push(a);
-            rest = b;
-        }
+        let slices = split_codes(&mut self.codes, &lens, bytes_per);
         let spare = &self.spare;
         let starts = &self.starts;
         self.segs
@@ -594,6 +570,18 @@ impl Genomes {
         }
         v
     }
+}
+
+/// The allele codes cut into one slice per segment of `lens` drones.
+fn split_codes<'a>(codes: &'a mut [u8], lens: &[usize], bytes_per: usize) -> Vec<&'a mut [u8]> {
+    let mut slices = Vec::with_capacity(lens.len());
+    let mut rest = codes;
+    for &l in lens {
+        let (a, b) = rest.split_at_mut(l * bytes_per);
+        slices.push(a);
+        rest = b;
+    }
+    slices
 }
 
 /// A read-only view of one segment's old contents during [`Genomes::rewrite`].
