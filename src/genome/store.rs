@@ -237,15 +237,17 @@ impl Writer<'_> {
         for (b, pair) in out.iter_mut().zip(pairs) {
             *b = pair[0].symbol as u8 | (pair[1].symbol as u8) << 4;
         }
-        // Branch-free: write every allele's constant, keep those of the x's.
-        let consts = &mut self.seg.consts;
-        let mut k = consts.len();
-        consts.resize(k + alleles.len(), 0);
-        for a in alleles {
-            consts[k] = a.constant;
-            k += usize::from(a.symbol == Symbol::X);
+        // Branch-free: write every allele's constant into a buffer on the stack, advancing
+        // only past those of the x's, and keep those.
+        let mut buf = [0i32; 256];
+        for chunk in alleles.chunks(buf.len()) {
+            let mut k = 0;
+            for a in chunk {
+                buf[k] = a.constant;
+                k += usize::from(a.symbol == Symbol::X);
+            }
+            self.seg.consts.extend_from_slice(&buf[..k]);
         }
-        consts.truncate(k);
         self.seg.const_end.push(self.seg.consts.len() as u32);
         // The program: copy unchanged records, compile the others.
         let words = &mut self.seg.words;
