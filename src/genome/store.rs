@@ -747,6 +747,9 @@ mod tests {
         let pop = random(shape, 4 * SEGMENT);
         let g = store_of(shape, &pop);
         let per = g.heap_bytes() / pop.len();
-        assert!(per < 1800, "{per} bytes per drone");
+        // About 1.2 KB measured; with its id and evaluation a drone stays within 2 KB.
+        assert!(per < 1500, "{per} bytes per drone");
+        let member = per + 8 + std::mem::size_of::<crate::eval::Evaluation>();
+        assert!(member <= 2048, "{member} bytes per member");
     }
 }
