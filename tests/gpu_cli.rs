@@ -40,6 +40,38 @@ fn adapters_lists_and_succeeds() {
 }
 
 #[test]
+fn verify_catches_an_injected_difference_and_names_the_drone() {
+    if common::software().is_none() {
+        return;
+    }
+    let verify = |json: bool| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_immunooptidrone"));
+        c.env_remove("RUST_LOG")
+            .env(immunooptidrone::eval::backend::INJECT_DIFFERENCE_ENV, "7")
+            .args(["verify", "--population", "300"]);
+        if json {
+            c.arg("--json");
+        }
+        c.output().expect("the binary runs")
+    };
+    let out = verify(false);
+    assert_eq!(out.status.code(), Some(1), "{}", stderr(&out));
+    let text = stdout(&out);
+    assert!(text.contains("compared 300, mismatches 1"), "{text}");
+    assert!(text.contains("first mismatch: drone 7"), "{text}");
+    assert!(text.contains("fields differing: heading"), "{text}");
+    let err = stderr(&out);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.starts_with("error: 1 of 300 drones differ"), "{err}");
+    let out = verify(true);
+    assert_eq!(out.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(v["mismatches"], 1);
+    assert_eq!(v["first_mismatch"]["index"], 7);
+    assert_eq!(v["first_mismatch"]["fields"][0], "heading");
+}
+
+#[test]
 fn verify_reports_no_mismatches_in_text_and_json() {
     if common::software().is_none() {
         return;

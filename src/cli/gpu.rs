@@ -162,9 +162,15 @@ pub fn verify(args: &VerifyArgs) -> Result<(), CliError> {
         ..ScenarioConfig::default()
     };
     let world = World::build(&cfg, true, Weights::default())?;
-    let mut gpu = open_wgpu(args.backend)?;
+    let mut gpu: Box<dyn Evaluator> = Box::new(open_wgpu(args.backend)?);
+    if let Some(drone) = std::env::var(crate::eval::backend::INJECT_DIFFERENCE_ENV)
+        .ok()
+        .and_then(|v| v.parse().ok())
+    {
+        gpu = Box::new(crate::eval::fallback::Perturb { inner: gpu, drone });
+    }
     let population = random_population(shape, args.population, args.seed);
-    let check = crosscheck(&mut gpu, &world, shape, &population)?;
+    let check = crosscheck(&mut *gpu, &world, shape, &population)?;
     let (cpu_time, gpu_time) = (check.cpu_seconds, check.other_seconds);
     let mismatched = &check.mismatches;
     let first = mismatched.first().map(|m| {

@@ -50,6 +50,11 @@ fn injected(g: GpuEvaluator) -> Box<dyn Evaluator> {
     }
 }
 
+/// The environment variable that injects a difference for testing `verify`: with `N`,
+/// the wgpu evaluator `verify` compares has drone N's result changed (its heading turned
+/// by one degree), so that the comparison is seen to catch it.
+pub const INJECT_DIFFERENCE_ENV: &str = "IMMUNOOPTIDRONE_INJECT_RESULT_DIFFERENCE";
+
 /// An evaluator of `kind`, and a note for the user when `auto` found no hardware GPU.
 ///
 /// With `auto` and a hardware GPU, a GPU fault later in the run becomes a warning and the

@@ -121,3 +121,39 @@ impl<E: Evaluator> Evaluator for FailAfter<E> {
         self.inner.fly_programs(world, shape, batch)
     }
 }
+
+/// An evaluator whose results differ from its inner one's in drone `drone` (its heading
+/// turned by one degree): for testing that a comparison of two evaluators bites.
+pub struct Perturb<E> {
+    /// The evaluator whose results are perturbed.
+    pub inner: E,
+    /// The drone whose result is changed.
+    pub drone: usize,
+}
+
+impl<E: Evaluator> Evaluator for Perturb<E> {
+    fn backend(&self) -> &'static str {
+        self.inner.backend()
+    }
+
+    fn adapter(&self) -> String {
+        self.inner.adapter()
+    }
+
+    fn kernel_seconds(&self) -> Option<f64> {
+        self.inner.kernel_seconds()
+    }
+
+    fn fly_programs(
+        &mut self,
+        world: &World,
+        shape: Shape,
+        batch: &dyn Programs,
+    ) -> Result<Vec<DroneResult>, EvalError> {
+        let mut r = self.inner.fly_programs(world, shape, batch)?;
+        if let Some(x) = r.get_mut(self.drone) {
+            x.heading = (x.heading + 1) % 360;
+        }
+        Ok(r)
+    }
+}
