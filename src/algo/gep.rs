@@ -18,7 +18,8 @@ use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::operators::{self, Alphabet, Recombination, Transposition};
-use super::rng::{Op, Rng};
+use super::rng::Op;
+use super::selection::{roulette_weight, Wheel};
 use super::{initial_population, Algorithm, Context, Population};
 use crate::eval::{EvalError, Evaluation};
 use crate::genome::store::{after_mutation, after_recombination, Genomes, Origin, SEGMENT};
@@ -91,56 +92,6 @@ pub struct Gep {
     children: Option<Genomes>,
 }
 
-/// The roulette wheel as an alias table (Walker, Vose): one draw picks a slot and, by a
-/// comparison with the slot's share, either its own index or its alias, each index with
-/// probability proportional to its weight, in constant time.
-#[derive(Clone, Debug)]
-pub struct Wheel {
-    share: Vec<f64>,
-    alias: Vec<u32>,
-}
-
-impl Wheel {
-    /// The wheel for `weights` (positive, finite). Built in one deterministic pass.
-    pub fn new(weights: impl ExactSizeIterator<Item = f64>) -> Wheel {
-        let n = weights.len();
-        let mut share: Vec<f64> = weights.collect();
-        let total: f64 = share.iter().sum();
-        for s in &mut share {
-            *s = *s * n as f64 / total;
-        }
-        let mut alias: Vec<u32> = (0..n as u32).collect();
-        let (mut small, mut large): (Vec<u32>, Vec<u32>) =
-            (0..n as u32).partition(|&i| share[i as usize] < 1.0);
-        while let (Some(&s), Some(&l)) = (small.last(), large.last()) {
-            small.pop();
-            alias[s as usize] = l;
-            share[l as usize] -= 1.0 - share[s as usize];
-            if share[l as usize] < 1.0 {
-                large.pop();
-                small.push(l);
-            }
-        }
-        // What is left is 1 up to rounding.
-        for i in small.into_iter().chain(large) {
-            share[i as usize] = 1.0;
-        }
-        Wheel { share, alias }
-    }
-
-    /// Spins the wheel once.
-    pub fn spin(&self, rng: &mut Rng) -> usize {
-        let n = self.share.len();
-        let u = rng.random::<f64>() * n as f64;
-        let i = (u as usize).min(n - 1);
-        if u - (i as f64) < self.share[i] {
-            i
-        } else {
-            self.alias[i] as usize
-        }
-    }
-}
-
 impl Gep {
     /// GEP with these settings and `population` drones.
     pub fn new(config: GepConfig, alphabet: Alphabet, population: usize) -> Gep {
@@ -156,11 +107,7 @@ impl Gep {
     /// family (one for the last family when `n` is odd), family `f`'s from its stream
     /// ([`Op::Select`], `f`), which then goes on to breed the family ([`Gep::breed`]).
     pub fn parents(&self, generation: u64, pop: &Population, ctx: &Context<'_>) -> Vec<usize> {
-        let wheel = Wheel::new(
-            pop.evals
-                .iter()
-                .map(|e| crate::algo::selection::roulette_weight(e.fitness)),
-        );
+        let wheel = Wheel::new(pop.evals.iter().map(|e| roulette_weight(e.fitness)));
         let streams = ctx.streams;
         let n = pop.len();
         let mut parents = vec![0; n];

@@ -67,24 +67,6 @@ impl Population {
         }
     }
 
-    /// A population of `members` (all of `shape`), compiled into a store.
-    pub fn from_members(shape: Shape, members: &[Member], next_id: u64) -> Population {
-        let mut genomes = Genomes::new(shape);
-        let origins = all_changed(shape.genes());
-        genomes.rebuild(&Genomes::segment_lens(members.len()), |_, first, w| {
-            let len = (members.len() - first).min(crate::genome::store::SEGMENT);
-            for m in &members[first..first + len] {
-                w.push(m.chromosome.alleles(), &origins, None);
-            }
-        });
-        Population {
-            genomes,
-            ids: members.iter().map(|m| m.id).collect(),
-            evals: members.iter().map(|m| m.eval).collect(),
-            next_id,
-        }
-    }
-
     /// Members.
     pub fn len(&self) -> usize {
         self.ids.len()
@@ -102,11 +84,6 @@ impl Population {
             chromosome: self.genomes.chromosome(i),
             eval: self.evals[i],
         }
-    }
-
-    /// Every member, materialised (for small populations: tests and reports).
-    pub fn members(&self) -> Vec<Member> {
-        (0..self.len()).map(|i| self.member(i)).collect()
     }
 
     fn key(&self, i: usize) -> (f64, u64) {

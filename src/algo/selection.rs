@@ -7,6 +7,8 @@
 //! no drone gets none. (A linear mapping, `f_max − f_i`, was tried while calibrating: it
 //! drives the average onto the best within a few generations, far faster than Figure 5
 //! shows.)
+//!
+//! The wheel is an alias table ([`Wheel`]), so a spin costs one draw and two lookups.
 
 use rand::RngExt;
 
@@ -22,23 +24,61 @@ pub fn roulette_weights(fitness: &[f64]) -> Vec<f64> {
     fitness.iter().map(|&f| roulette_weight(f)).collect()
 }
 
-/// Spins the wheel `count` times; returns the indices drawn.
-pub fn roulette(fitness: &[f64], count: usize, rng: &mut Rng) -> Vec<usize> {
-    let weights = roulette_weights(fitness);
-    let mut cumulative = Vec::with_capacity(weights.len());
-    let mut total = 0.0;
-    for w in &weights {
-        total += w;
-        cumulative.push(total);
+/// The roulette wheel as an alias table (Walker, Vose): one draw picks a slot and, by a
+/// comparison with the slot's share, either its own index or its alias, each index with
+/// probability proportional to its weight, in constant time.
+#[derive(Clone, Debug)]
+pub struct Wheel {
+    share: Vec<f64>,
+    alias: Vec<u32>,
+}
+
+impl Wheel {
+    /// The wheel for `weights` (positive, finite). Built in one deterministic pass.
+    pub fn new(weights: impl ExactSizeIterator<Item = f64>) -> Wheel {
+        let n = weights.len();
+        let mut share: Vec<f64> = weights.collect();
+        let total: f64 = share.iter().sum();
+        for s in &mut share {
+            *s = *s * n as f64 / total;
+        }
+        let mut alias: Vec<u32> = (0..n as u32).collect();
+        let (mut small, mut large): (Vec<u32>, Vec<u32>) =
+            (0..n as u32).partition(|&i| share[i as usize] < 1.0);
+        while let (Some(&s), Some(&l)) = (small.last(), large.last()) {
+            small.pop();
+            alias[s as usize] = l;
+            share[l as usize] -= 1.0 - share[s as usize];
+            if share[l as usize] < 1.0 {
+                large.pop();
+                small.push(l);
+            }
+        }
+        // What is left is 1 up to rounding.
+        for i in small.into_iter().chain(large) {
+            share[i as usize] = 1.0;
+        }
+        Wheel { share, alias }
     }
-    (0..count)
-        .map(|_| {
-            let r = rng.random::<f64>() * total;
-            cumulative
-                .partition_point(|&c| c <= r)
-                .min(weights.len() - 1)
-        })
-        .collect()
+
+    /// Spins the wheel once.
+    pub fn spin(&self, rng: &mut Rng) -> usize {
+        let n = self.share.len();
+        let u = rng.random::<f64>() * n as f64;
+        let i = (u as usize).min(n - 1);
+        if u - (i as f64) < self.share[i] {
+            i
+        } else {
+            self.alias[i] as usize
+        }
+    }
+}
+
+/// Spins the wheel of `fitness` `count` times from one stream; returns the indices drawn.
+/// (GEP spins a [`Wheel`] from each family's own stream.)
+pub fn roulette(fitness: &[f64], count: usize, rng: &mut Rng) -> Vec<usize> {
+    let wheel = Wheel::new(fitness.iter().map(|&f| roulette_weight(f)));
+    (0..count).map(|_| wheel.spin(rng)).collect()
 }
 
 #[cfg(test)]

@@ -440,13 +440,6 @@ impl Genomes {
             && self.constants(d) == other.constants(e)
     }
 
-    /// Whether drone `d` holds exactly `c`.
-    pub fn holds(&self, d: usize, c: &Chromosome) -> bool {
-        let mut a = Vec::with_capacity(self.shape.len());
-        self.decode(d, &mut a);
-        a == c.alleles()
-    }
-
     /// Empties the store and fills it again in segments of `lens` drones, in parallel:
     /// `fill(segment, first drone, writer)` must write exactly `lens[segment]` drones.
     /// The buffers keep their capacity.
@@ -737,7 +730,7 @@ mod tests {
         });
         assert_eq!(h.chromosome(0), pop[4]);
         assert_eq!(h.program(2), other.program(SEGMENT + 2));
-        assert!(h.holds(1, &pop[0]));
+        assert_eq!(h.chromosome(1), pop[0]);
     }
 
     #[test]
