@@ -2,7 +2,7 @@
 //! that the population bookkeeping holds and that memory stays flat.
 //!
 //! ```sh
-//! cargo run --release --example soak -- [--backend cpu|software|gpu] [--algorithm gep|clonal]
+//! cargo run --release --example soak -- [--backend cpu|software|gpu] [--algorithm gep|clonal|clonalg]
 //!     [--population N] [--generations G] [--clones per-selected|total]
 //! ```
 //!
@@ -47,6 +47,7 @@ fn main() {
     };
     let algorithm = match arg(&args, "--algorithm", "gep".to_string()).as_str() {
         "clonal" => AlgorithmKind::Clonal,
+        "clonalg" => AlgorithmKind::Clonalg,
         _ => AlgorithmKind::Gep,
     };
     let mut cfg = RunConfig {
@@ -101,7 +102,7 @@ fn main() {
         }
         let n = s.population.len();
         let ok = match algorithm {
-            AlgorithmKind::Gep => n == cfg.population,
+            AlgorithmKind::Gep | AlgorithmKind::Clonalg => n == cfg.population,
             AlgorithmKind::Clonal => n >= cfg.population && n <= 2 * cfg.population,
         };
         if !ok {

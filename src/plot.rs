@@ -337,10 +337,10 @@ pub fn run_pictures(
     history: &[HistoryRow],
     best: &[crate::genome::Chromosome],
 ) -> Result<Vec<(&'static str, Vec<u8>)>, String> {
-    let what = if algorithm == "clonal" {
-        "ImmunoOptiDrone: average vs best affinity"
-    } else {
-        "GEP: average vs best fitness"
+    let what = match algorithm {
+        "clonal" => "ImmunoOptiDrone: average vs best affinity",
+        "clonalg" => "CLONALG: average vs best affinity",
+        _ => "GEP: average vs best fitness",
     };
     let n = history.last().map_or(0, |r| r.population);
     let title = format!(

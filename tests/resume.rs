@@ -74,18 +74,23 @@ fn interrupt(algorithm: &str, generations: &str, dir: &Path, signal: &str) -> Ou
 }
 
 fn resume(dir: &Path) -> Output {
-    bin()
-        .args([
-            "run",
-            "--resume",
-            &dir.display().to_string(),
-            "--backend",
-            "cpu",
-            "--quiet",
-            "--no-plots",
-        ])
-        .output()
-        .unwrap()
+    resume_with(dir, &[])
+}
+
+/// Resumes the run in `dir` with `extra` flags.
+fn resume_with(dir: &Path, extra: &[&str]) -> Output {
+    let d = dir.display().to_string();
+    let mut a = vec![
+        "run",
+        "--resume",
+        &d,
+        "--backend",
+        "cpu",
+        "--quiet",
+        "--no-plots",
+    ];
+    a.extend(extra);
+    bin().args(a).output().unwrap()
 }
 
 fn uninterrupted(algorithm: &str, generations: &str, dir: &Path) -> PathBuf {
@@ -166,6 +171,50 @@ fn clonal_killed_and_resumed_gives_the_same_run() {
 }
 
 #[test]
+fn clonalg_killed_and_resumed_gives_the_same_run() {
+    killed_and_resumed_matches("clonalg", "200");
+}
+
+#[test]
+fn an_evaluation_budget_stops_a_run_and_a_resume_can_raise_it() {
+    let t = tempfile::tempdir().unwrap();
+    let with_budget = |out: &Path, budget: &str| {
+        let out = out.display().to_string();
+        let mut a = args("clonalg", "1000", &out);
+        a.extend(["--max-evaluations", budget]);
+        let o = bin().args(&a).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    let (whole, short) = (t.path().join("whole"), t.path().join("short"));
+    with_budget(&whole, "2500");
+    with_budget(&short, "900");
+    let summary: serde_json::Value =
+        serde_json::from_str(&read(&short.join("summary.json"))).unwrap();
+    let used = summary["evaluations"].as_u64().unwrap();
+    assert_eq!(summary["max_evaluations"].as_u64(), Some(900));
+    // The generation that crosses the budget completes, and the run stops there.
+    let h = read(&short.join("history.csv"));
+    let counts: Vec<u64> = h
+        .lines()
+        .skip(1)
+        .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(*counts.last().unwrap(), used);
+    assert!(used >= 900, "{used}");
+    assert!(counts[counts.len() - 2] < 900, "{counts:?}");
+    assert!(
+        counts.len() < 1001,
+        "stopped by the budget, not the generations"
+    );
+    let o = resume_with(&short, &["--max-evaluations", "2500"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        read(&short.join("history.csv")),
+        read(&whole.join("history.csv"))
+    );
+}
+
+#[test]
 fn sigint_and_sigterm_leave_a_usable_checkpoint() {
     for (signal, code) in [("-INT", 130), ("-TERM", 143)] {
         let t = tempfile::tempdir().unwrap();
@@ -205,20 +254,7 @@ fn resume_can_extend_a_finished_run() {
     let t = tempfile::tempdir().unwrap();
     let whole = uninterrupted("clonal", "30", &t.path().join("whole"));
     let short = uninterrupted("clonal", "12", &t.path().join("short"));
-    let o = bin()
-        .args([
-            "run",
-            "--resume",
-            &short.display().to_string(),
-            "--generations",
-            "30",
-            "--backend",
-            "cpu",
-            "--quiet",
-            "--no-plots",
-        ])
-        .output()
-        .unwrap();
+    let o = resume_with(&short, &["--generations", "30"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(
         read(&short.join("history.csv")),
@@ -268,10 +304,10 @@ fn bad_checkpoints_are_refused() {
         (
             {
                 let mut v = original.clone();
-                v[8] = 3;
+                v[8] = 4;
                 v
             },
-            "format version 3, this build reads version 2",
+            "format version 4, this build reads version 3",
         ),
         (
             b"{\"hello\": 1}\n".to_vec(),

@@ -40,7 +40,11 @@ fn populations_of_many_segments_run_the_same_on_any_thread_count() {
     // Larger than one store segment (1024 drones), so that breeding, cloning and
     // compiling are split over threads; clonal selection with clones in total, so that
     // its clones span segments too.
-    for algorithm in [AlgorithmKind::Gep, AlgorithmKind::Clonal] {
+    for algorithm in [
+        AlgorithmKind::Gep,
+        AlgorithmKind::Clonal,
+        AlgorithmKind::Clonalg,
+    ] {
         let mut cfg = RunConfig {
             algorithm,
             population: 2500,
@@ -70,7 +74,11 @@ fn populations_of_many_segments_run_the_same_on_any_thread_count() {
 
 #[test]
 fn same_seed_same_history_on_any_thread_count() {
-    for algorithm in [AlgorithmKind::Gep, AlgorithmKind::Clonal] {
+    for algorithm in [
+        AlgorithmKind::Gep,
+        AlgorithmKind::Clonal,
+        AlgorithmKind::Clonalg,
+    ] {
         let cfg = RunConfig {
             algorithm,
             generations: 15,

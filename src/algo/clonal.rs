@@ -365,15 +365,80 @@ impl Clonal {
 /// Where a member of the merged set is: the population (0) or the clones (1), and its
 /// index there.
 #[derive(Clone, Copy)]
-struct Entry {
-    fitness: f64,
-    id: u64,
+pub(super) struct Entry {
+    pub(super) fitness: f64,
+    pub(super) id: u64,
     clone: bool,
     index: usize,
 }
 
 fn entry_cmp(a: &Entry, b: &Entry) -> std::cmp::Ordering {
     a.fitness.total_cmp(&b.fitness).then(a.id.cmp(&b.id))
+}
+
+/// The population and its evaluated clones (clone `c` with id `first_id + c`) as one set,
+/// best first (by fitness, then id).
+pub(super) fn merge(pop: &Population, clone_evals: &[Evaluation], first_id: u64) -> Vec<Entry> {
+    let mut merged: Vec<Entry> = (0..pop.len())
+        .map(|i| Entry {
+            fitness: pop.evals[i].fitness,
+            id: pop.ids[i],
+            clone: false,
+            index: i,
+        })
+        .chain(clone_evals.iter().enumerate().map(|(c, e)| Entry {
+            fitness: e.fitness,
+            id: first_id + c as u64,
+            clone: true,
+            index: c,
+        }))
+        .collect();
+    merged.par_sort_unstable_by(entry_cmp);
+    merged
+}
+
+/// Makes `out` (its store rebuilt) the survivors `kept` (entries of [`merge`]'s set, from
+/// `pop` or the clones) followed by the first `fresh_evals.len()` new random members of
+/// `fresh`, with ids from `fresh_first` on; its id counter follows theirs.
+pub(super) fn assemble(
+    pop: &Population,
+    kept: &[Entry],
+    (clones, clone_evals): (&Genomes, &[Evaluation]),
+    (fresh, fresh_evals, fresh_first): (&Genomes, Vec<Evaluation>, u64),
+    out: &mut Population,
+) {
+    let (n, r) = (kept.len(), fresh_evals.len());
+    debug_assert!(r <= fresh.len());
+    {
+        let old = &pop.genomes;
+        out.genomes
+            .rebuild(&Genomes::segment_lens(n + r), |_, first, w| {
+                let len = (n + r - first).min(SEGMENT);
+                for d in first..first + len {
+                    match kept.get(d) {
+                        Some(m) if m.clone => w.copy(clones, m.index),
+                        Some(m) => w.copy(old, m.index),
+                        None => w.copy(fresh, d - n),
+                    }
+                }
+            });
+    }
+    let mut ids: Vec<u64> = kept.iter().map(|m| m.id).collect();
+    ids.extend(fresh_first..fresh_first + r as u64);
+    let mut evals: Vec<Evaluation> = kept
+        .iter()
+        .map(|m| {
+            if m.clone {
+                clone_evals[m.index]
+            } else {
+                pop.evals[m.index]
+            }
+        })
+        .collect();
+    evals.extend(fresh_evals);
+    out.next_id = fresh_first + r as u64;
+    out.ids = ids;
+    out.evals = evals;
 }
 
 impl Algorithm for Clonal {
@@ -393,7 +458,7 @@ impl Algorithm for Clonal {
     ) -> Result<(), EvalError> {
         let cfg = self.config.clone();
         let shape = pop.genomes.shape();
-        let [mut clones, mut fresh, mut next] = self
+        let [mut clones, mut fresh, next] = self
             .spare
             .take()
             .filter(|s| s[0].shape() == shape)
@@ -417,22 +482,7 @@ impl Algorithm for Clonal {
             .filter(|(&p, e)| e.fitness < pop.evals[p].fitness)
             .count();
         // 4. Keep the best of the population and the clones.
-        let mut merged: Vec<Entry> = ranked
-            .iter()
-            .map(|&i| Entry {
-                fitness: pop.evals[i].fitness,
-                id: pop.ids[i],
-                clone: false,
-                index: i,
-            })
-            .chain(clone_evals.iter().enumerate().map(|(c, e)| Entry {
-                fitness: e.fitness,
-                id: first_id + c as u64,
-                clone: true,
-                index: c,
-            }))
-            .collect();
-        merged.par_sort_unstable_by(entry_cmp);
+        let merged = merge(pop, &clone_evals, first_id);
         let r = cfg.replacements(self.p_size);
         let keep = match cfg.population_rule {
             PopulationRule::Fixed => self.p_size,
@@ -458,38 +508,21 @@ impl Algorithm for Clonal {
         let fresh_evals = ctx.evaluate_genomes(&fresh)?;
         book.added = (0..r as u64).map(|i| fresh_first + i).collect();
 
-        let merged = &merged[..kept];
-        {
-            let (old, cl, fr) = (&pop.genomes, &clones, &fresh);
-            next.rebuild(&Genomes::segment_lens(kept + r), |_, first, w| {
-                let len = (kept + r - first).min(SEGMENT);
-                for d in first..first + len {
-                    match merged.get(d) {
-                        Some(m) if m.clone => w.copy(cl, m.index),
-                        Some(m) => w.copy(old, m.index),
-                        None => w.copy(fr, d - kept),
-                    }
-                }
-            });
-        }
-        let mut ids: Vec<u64> = merged.iter().map(|m| m.id).collect();
-        ids.extend(&book.added);
-        let mut evals: Vec<Evaluation> = merged
-            .iter()
-            .map(|m| {
-                if m.clone {
-                    clone_evals[m.index]
-                } else {
-                    pop.evals[m.index]
-                }
-            })
-            .collect();
-        evals.extend(fresh_evals);
-        pop.next_id = fresh_first + r as u64;
-        std::mem::swap(&mut pop.genomes, &mut next);
-        pop.ids = ids;
-        pop.evals = evals;
-        self.spare = Some([clones, fresh, next]);
+        let mut out = Population {
+            genomes: next,
+            ids: Vec::new(),
+            evals: Vec::new(),
+            next_id: 0,
+        };
+        assemble(
+            pop,
+            &merged[..kept],
+            (&clones, &clone_evals),
+            (&fresh, fresh_evals, fresh_first),
+            &mut out,
+        );
+        std::mem::swap(pop, &mut out);
+        self.spare = Some([clones, fresh, out.genomes]);
         self.last = book;
         Ok(())
     }

@@ -1,5 +1,5 @@
-//! The algorithms: canonical GEP ([`gep`]) and ImmunoOptiDrone's clonal selection
-//! ([`clonal`]), with their operators. Algorithms are generic over the
+//! The algorithms: canonical GEP ([`gep`]), ImmunoOptiDrone's clonal selection
+//! ([`clonal`]) and de Castro and Von Zuben's CLONALG ([`clonalg`]), with their operators. Algorithms are generic over the
 //! [`crate::eval::Evaluator`] boundary and never touch wgpu.
 //!
 //! An algorithm implements one step (argmin's shape): given the population of generation
@@ -7,6 +7,7 @@
 //! the observers and the checkpoints.
 
 pub mod clonal;
+pub mod clonalg;
 pub mod gep;
 pub mod operators;
 pub mod rng;
@@ -206,7 +207,7 @@ impl<'a> Context<'a> {
 
 /// An evolutionary algorithm over drone chromosomes.
 pub trait Algorithm {
-    /// `gep` or `clonal`.
+    /// `gep`, `clonal` or `clonalg`.
     fn name(&self) -> &'static str;
 
     /// The random, evaluated population of generation 0.

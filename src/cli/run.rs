@@ -32,6 +32,11 @@ pub struct RunArgs {
     /// Generations after the initial population.
     #[arg(long)]
     pub generations: Option<u64>,
+    /// Stop once this many drones have been flown: checked after each generation, so
+    /// the generation that crosses N completes (the summary and history.csv report the
+    /// evaluations used).
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_evaluations: Option<u64>,
     /// Population size (pSize).
     #[arg(long)]
     pub population: Option<usize>,
@@ -67,7 +72,7 @@ pub struct RunArgs {
     #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
     pub checkpoint_every: u64,
     /// Continue the run in this directory from its checkpoint (with its own config;
-    /// `--generations` may extend it).
+    /// `--generations` and `--max-evaluations` may extend it).
     #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "seed", "population", "algorithm", "landscape", "goal", "start", "target", "out", "force"])]
     pub resume: Option<PathBuf>,
 }
@@ -135,6 +140,9 @@ pub fn resolve_config(args: &RunArgs) -> Result<RunConfig, CliError> {
     }
     if let Some(g) = args.generations {
         cfg.generations = g;
+    }
+    if let Some(m) = args.max_evaluations {
+        cfg.max_evaluations = Some(m);
     }
     if let Some(p) = args.population {
         cfg.population = p;
@@ -319,11 +327,14 @@ fn resume(path: &std::path::Path, args: &RunArgs) -> Result<(), CliError> {
     if let Some(g) = args.generations {
         cfg.generations = g;
     }
+    if let Some(m) = args.max_evaluations {
+        cfg.max_evaluations = Some(m);
+    }
     cfg.validate()
         .map_err(|m| CliError::new(format!("invalid config: {m}")))?;
     let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
     let state = checkpoint::load(&dir, &cfg, &world)?;
-    if args.generations.is_some() {
+    if args.generations.is_some() || args.max_evaluations.is_some() {
         dir.write("config.toml", cfg.to_toml().as_bytes())?;
     }
     run_in_dir(&cfg, &world, &dir, Some(state), args).map(|_| ())
@@ -546,8 +557,11 @@ fn print_summary(p: &Printer<'_>, s: &Summary, world: &World, dir: &RunDir) {
     }
     p.line(&format!("best chromosome: {}", s.best_chromosome));
     p.line(&format!(
-        "{} drone evaluations, {} node evaluations; run directory: {}",
+        "{} drone evaluations{}, {} node evaluations; run directory: {}",
         s.evaluations,
+        s.max_evaluations
+            .map(|m| format!(" (budget {m})"))
+            .unwrap_or_default(),
         s.node_evaluations,
         dir.path().display()
     ));

@@ -6,11 +6,11 @@
 //! history so far, the best member seen, the run's per-generation timing rows and a fingerprint of
 //! the landscape it flew over.
 //!
-//! ## Format (version 2)
+//! ## Format (version 3)
 //!
 //! ```text
 //! header   8 bytes  magic "IODCKPT\0"
-//!          4 bytes  format version, u32 little-endian (2)
+//!          4 bytes  format version, u32 little-endian (3)
 //! body     one zstd frame (with zstd's own content checksum) of records, each a u32
 //!          little-endian length and a postcard value: the head record, one member record
 //!          per member, best_ever's record
@@ -19,8 +19,9 @@
 //! ```
 //!
 //! The head record holds the config identity (the resolved config without its generation
-//! count, as TOML), the generation, the id counter, the population length, the history
-//! rows, the drone and node evaluation counts, the landscape fingerprint
+//! count and evaluation budget, as TOML), the generation, the id counter, the population
+//! length, the history rows (version 3 added each row's running count of drone
+//! evaluations), the drone and node evaluation counts, the landscape fingerprint
 //! ([`landscape_fingerprint`]) and the per-generation timing rows ([`TimingRow`]). A
 //! member record holds the id, the alleles' symbol opcodes packed two per byte (low nibble
 //! first, the population store's own packing), the constants of the `x` alleles in order
@@ -62,7 +63,7 @@ pub const OLD_CHECKPOINT_FILE: &str = "checkpoint.json";
 /// The first bytes of a checkpoint.
 pub const MAGIC: [u8; 8] = *b"IODCKPT\0";
 /// The format version written and accepted.
-pub const VERSION: u32 = 2;
+pub const VERSION: u32 = 3;
 /// Bytes of the uncompressed header: the magic and the version.
 pub const HEADER_LEN: usize = 12;
 /// Bytes of the trailer: the checksum and the record count.
@@ -78,8 +79,8 @@ const ZSTD_LEVEL: i32 = 3;
 const ZSTD_WINDOW_LOG_MAX: u32 = 24;
 /// Bytes a record may hold beyond its counted fields (postcard's length prefixes).
 const RECORD_SLACK: usize = 64;
-/// Most bytes one history row takes in postcard: two varints and seven f64.
-const HISTORY_ROW_MAX: usize = 10 + 10 + 7 * 8;
+/// Most bytes one history row takes in postcard: three varints and seven f64.
+const HISTORY_ROW_MAX: usize = 3 * 10 + 7 * 8;
 /// Most bytes one timings row takes in postcard: a varint and three f64.
 const TIMING_ROW_MAX: usize = 10 + 3 * 8;
 
@@ -225,10 +226,12 @@ pub fn landscape_fingerprint(world: &World) -> u64 {
 }
 
 /// The config as compared between a checkpoint and a run: everything but the count of
-/// generations, which `--resume --generations M` may change.
+/// generations and the budget of evaluations, which `--resume --generations M
+/// --max-evaluations N` may change.
 fn identity(cfg: &RunConfig) -> String {
     RunConfig {
         generations: 0,
+        max_evaluations: None,
         ..cfg.clone()
     }
     .to_toml()
@@ -758,6 +761,7 @@ mod tests {
         for (alg, genes, head) in [
             (AlgorithmKind::Gep, 3, 5),
             (AlgorithmKind::Clonal, 2, 4),
+            (AlgorithmKind::Clonalg, 2, 4),
             // A gene of 9 alleles: an odd count leaves a spare nibble.
             (AlgorithmKind::Gep, 1, 2),
         ] {
@@ -765,7 +769,7 @@ mod tests {
             let state = run(&cfg, &world);
             let bytes = encode(&cfg, &world, &state);
             assert_eq!(&bytes[..8], b"IODCKPT\0");
-            assert_eq!(&bytes[8..12], &2u32.to_le_bytes());
+            assert_eq!(&bytes[8..12], &VERSION.to_le_bytes());
             let count = u64::from_le_bytes(bytes[bytes.len() - 8..].try_into().unwrap());
             assert_eq!(count, state.population.len() as u64 + 2);
             let back = decode(&bytes, "ck", &cfg, &world).unwrap();
@@ -966,11 +970,11 @@ mod tests {
         let (cfg, world) = small(AlgorithmKind::Gep, 3, 5);
         let state = run(&cfg, &world);
         let bytes = encode(&cfg, &world, &state);
-        let mut v3 = bytes.clone();
-        v3[8] = 3;
-        let m = refusal(&v3, &cfg, &world);
+        let mut v4 = bytes.clone();
+        v4[8] = 4;
+        let m = refusal(&v4, &cfg, &world);
         assert!(
-            m.contains("format version 3, this build reads version 2"),
+            m.contains("format version 4, this build reads version 3"),
             "{m}"
         );
         let m = refusal(b"not a checkpoint at all", &cfg, &world);

@@ -2,9 +2,10 @@
 //! and written back fully resolved into every run directory.
 //!
 //! ```toml
-//! algorithm = "gep"        # or "clonal"
+//! algorithm = "gep"        # or "clonal", "clonalg"
 //! seed = 1
 //! generations = 50
+//! # max_evaluations = 5000 # stop once this many drones have flown (optional)
 //! pSize = 30               # population size
 //! nGenes = 30
 //! hLength = 5
@@ -21,6 +22,12 @@
 //! mFactor = 12             # equation 6's mRate
 //! cRate = 0.1
 //!
+//! [clonalg]                # CLONALG (de Castro and Von Zuben 2002)
+//! n = 10                   # antibodies selected
+//! beta = 1.0               # clone factor: rank i gets round(beta · pSize / i)
+//! rho = 3.0                # hypermutation rate exp(−rho · f*)
+//! d = 3                    # replaced by random antibodies (receptor editing)
+//!
 //! [scenario]               # see world::ScenarioConfig
 //! landscape = "sar"
 //!
@@ -35,6 +42,7 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use crate::algo::clonal::ClonalConfig;
+use crate::algo::clonalg::ClonalgConfig;
 use crate::algo::gep::GepConfig;
 use crate::algo::operators::Alphabet;
 use crate::genome::Shape;
@@ -56,6 +64,8 @@ pub enum AlgorithmKind {
     Gep,
     /// ImmunoOptiDrone's clonal selection (sections VI–VIII).
     Clonal,
+    /// de Castro and Von Zuben's CLONALG (2002), beyond the paper.
+    Clonalg,
 }
 
 impl AlgorithmKind {
@@ -64,6 +74,7 @@ impl AlgorithmKind {
         match self {
             AlgorithmKind::Gep => "gep",
             AlgorithmKind::Clonal => "clonal",
+            AlgorithmKind::Clonalg => "clonalg",
         }
     }
 }
@@ -88,6 +99,9 @@ pub struct RunConfig {
     pub seed: u64,
     /// Generations after the initial population.
     pub generations: u64,
+    /// Stop once this many drones have been flown (checked after each generation, which
+    /// completes; the initial population counts); none: no limit.
+    pub max_evaluations: Option<u64>,
     /// Population size (`pSize`).
     #[serde(rename = "pSize", alias = "population")]
     pub population: usize,
@@ -105,6 +119,8 @@ pub struct RunConfig {
     pub gep: GepConfig,
     /// Clonal selection's settings.
     pub clonal: ClonalConfig,
+    /// CLONALG's settings.
+    pub clonalg: ClonalgConfig,
     /// The scenario.
     pub scenario: ScenarioConfig,
     /// Equation 4's weights; none: the goal's defaults ([`Weights::for_goal`]).
@@ -118,6 +134,7 @@ impl Default for RunConfig {
             algorithm: AlgorithmKind::Gep,
             seed: 1,
             generations: 50,
+            max_evaluations: None,
             population: 30,
             genes: 30,
             head: 5,
@@ -125,6 +142,7 @@ impl Default for RunConfig {
             genome: Alphabet::default(),
             gep: GepConfig::default(),
             clonal: ClonalConfig::default(),
+            clonalg: ClonalgConfig::default(),
             scenario: ScenarioConfig::default(),
             fitness: None,
         }
@@ -233,8 +251,13 @@ impl RunConfig {
         }
         self.genome.validate()?;
         self.gep.validate()?;
-        if self.algorithm == AlgorithmKind::Clonal {
-            self.clonal.validate(self.population)?;
+        match self.algorithm {
+            AlgorithmKind::Gep => {}
+            AlgorithmKind::Clonal => self.clonal.validate(self.population)?,
+            AlgorithmKind::Clonalg => self.clonalg.validate(self.population)?,
+        }
+        if self.max_evaluations == Some(0) {
+            return Err("max_evaluations = 0 must be at least 1".into());
         }
         Ok(())
     }
@@ -245,7 +268,7 @@ impl RunConfig {
     }
 
     /// The algorithm's default for physical constraints: on for GEP, off for clonal
-    /// selection.
+    /// selection and CLONALG (as for Table 3).
     pub fn default_constraints(&self) -> bool {
         self.algorithm == AlgorithmKind::Gep
     }
@@ -294,6 +317,16 @@ mod tests {
                 "portion = 0",
             ),
             ("[gep]\nrOp = \"three-point\"", "three-point"),
+            (
+                "algorithm = \"clonalg\"\n[clonalg]\nn = 0",
+                "[clonalg] n = 0",
+            ),
+            (
+                "algorithm = \"clonalg\"\n[clonalg]\nrho = -1",
+                "[clonalg] rho = -1",
+            ),
+            ("[clonalg]\nsigma = 1", "unknown field `sigma`"),
+            ("max_evaluations = 0", "max_evaluations = 0"),
         ] {
             let e = RunConfig::from_toml(text, None).unwrap_err().to_string();
             assert!(e.contains(needle), "{text:?}: {e}");

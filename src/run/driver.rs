@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 use super::config::{AlgorithmKind, RunConfig};
 use super::timings::{TimingRow, TimingSummary, Timings};
 use crate::algo::clonal::Clonal;
+use crate::algo::clonalg::Clonalg;
 use crate::algo::gep::Gep;
 use crate::algo::{Algorithm, Context, Member, Population, Streams};
 use crate::eval::Evaluator;
@@ -40,11 +41,15 @@ pub struct HistoryRow {
     pub best_power: f64,
     /// The best member's cycles component.
     pub best_cycles: f64,
+    /// Drones flown so far, this generation's included (0 in a history written before
+    /// the column existed).
+    #[serde(default)]
+    pub evaluations: u64,
 }
 
 impl HistoryRow {
-    /// The row of `pop` at `generation`.
-    pub fn of(generation: u64, pop: &Population) -> HistoryRow {
+    /// The row of `pop` at `generation`, after `evaluations` drones flown in all.
+    pub fn of(generation: u64, pop: &Population, evaluations: u64) -> HistoryRow {
         let best = pop.best();
         let c = best.eval.components;
         HistoryRow {
@@ -57,13 +62,14 @@ impl HistoryRow {
             best_health: c.health,
             best_power: c.power,
             best_cycles: c.cycles,
+            evaluations,
         }
     }
 }
 
 /// The header of `history.csv`.
 pub const HISTORY_HEADER: &str =
-    "generation,population,best,average,worst,best_distance,best_health,best_power,best_cycles";
+    "generation,population,best,average,worst,best_distance,best_health,best_power,best_cycles,evaluations";
 
 /// `history.csv`: a header and one line per generation, floats in shortest round-trip form.
 pub fn history_csv(rows: &[HistoryRow]) -> String {
@@ -71,7 +77,7 @@ pub fn history_csv(rows: &[HistoryRow]) -> String {
     s.push('\n');
     for r in rows {
         s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{}\n",
             r.generation,
             r.population,
             r.best,
@@ -80,7 +86,8 @@ pub fn history_csv(rows: &[HistoryRow]) -> String {
             r.best_distance,
             r.best_health,
             r.best_power,
-            r.best_cycles
+            r.best_cycles,
+            r.evaluations
         ));
     }
     s
@@ -125,11 +132,18 @@ pub fn algorithm(cfg: &RunConfig) -> Box<dyn Algorithm> {
         AlgorithmKind::Clonal => {
             Box::new(Clonal::new(cfg.clonal.clone(), cfg.genome, cfg.population))
         }
+        AlgorithmKind::Clonalg => Box::new(Clonalg::new(
+            cfg.clonalg.clone(),
+            cfg.genome,
+            cfg.population,
+        )),
     }
 }
 
 /// Runs `cfg` from its initial population (or from `resume`) until generation
-/// `cfg.generations`, or until `stop` is raised, which is checked after each generation.
+/// `cfg.generations`, until `cfg.max_evaluations` drones have been flown, or until `stop`
+/// is raised; the last two are checked after each generation, so the generation that
+/// crosses the budget completes.
 pub fn execute(
     cfg: &RunConfig,
     world: &World,
@@ -161,7 +175,7 @@ pub fn execute_into(
         let population = alg.init(&mut ctx)?;
         let s = RunState {
             generation: 0,
-            history: vec![HistoryRow::of(0, &population)],
+            history: vec![HistoryRow::of(0, &population, ctx.drone_evals)],
             best_ever: population.best(),
             population,
             evaluations: ctx.drone_evals,
@@ -178,18 +192,22 @@ pub fn execute_into(
         observe(observer, state.insert(s))?;
     }
     let state = state.as_mut().expect("set above");
-    while state.generation < cfg.generations && !stop.load(Ordering::SeqCst) {
+    while state.generation < cfg.generations
+        && !budget_spent(cfg, state)
+        && !stop.load(Ordering::SeqCst)
+    {
         let t = Instant::now();
         let (drones, nodes, eval_time) = (ctx.drone_evals, ctx.node_evals, ctx.eval_time);
         let g = state.generation + 1;
         alg.step(g, &mut state.population, &mut ctx)?;
         state.generation = g;
-        state.history.push(HistoryRow::of(g, &state.population));
+        state.evaluations += ctx.drone_evals - drones;
+        let row = HistoryRow::of(g, &state.population, state.evaluations);
+        state.history.push(row);
         let best = state.population.best_index();
         if state.population.evals[best].fitness < state.best_ever.eval.fitness {
             state.best_ever = state.population.member(best);
         }
-        state.evaluations += ctx.drone_evals - drones;
         state.node_evaluations += ctx.node_evals - nodes;
         let evaluation = ctx.eval_time - eval_time;
         state.timings.push(TimingRow {
@@ -203,6 +221,12 @@ pub fn execute_into(
         observe(observer, state)?;
     }
     Ok(())
+}
+
+/// Whether the run has flown the `max_evaluations` drones it may.
+pub fn budget_spent(cfg: &RunConfig, state: &RunState) -> bool {
+    cfg.max_evaluations
+        .is_some_and(|max| state.evaluations >= max)
 }
 
 /// Tells the observer, and counts its time as the generation's output time.
@@ -273,6 +297,8 @@ pub struct Summary {
     pub paper: Option<super::config::PaperRow>,
     /// Drone evaluations.
     pub evaluations: u64,
+    /// The budget of drone evaluations, if the config sets one (`max_evaluations`).
+    pub max_evaluations: Option<u64>,
     /// Node evaluations.
     pub node_evaluations: u64,
     /// Wall-clock seconds.
@@ -340,6 +366,7 @@ impl Summary {
             function,
             paper: cfg.paper,
             evaluations: state.evaluations,
+            max_evaluations: cfg.max_evaluations,
             node_evaluations: state.node_evaluations,
             elapsed_s,
             timings: TimingSummary::of(&state.timings),
