@@ -176,7 +176,7 @@ fn checkpoint_hostile(seed: &[u8]) -> Vec<(String, Vec<u8>)> {
     };
     // A sealed checkpoint of `body` (uncompressed record bytes) and `count` records.
     let sealed = |body: &[u8], count: u64| {
-        let mut v = header(2);
+        let mut v = header(checkpoint::VERSION);
         v.extend_from_slice(&zstd::encode_all(body, 1).unwrap());
         v.extend_from_slice(&[0; 8]);
         v.extend_from_slice(&count.to_le_bytes());
@@ -194,7 +194,7 @@ fn checkpoint_hostile(seed: &[u8]) -> Vec<(String, Vec<u8>)> {
     vec![
         ("refused-empty".into(), Vec::new()),
         ("refused-short-header".into(), b"IODCK".to_vec()),
-        ("refused-header-only".into(), header(2)),
+        ("refused-header-only".into(), header(checkpoint::VERSION)),
         ("refused-version-1-binary".into(), header(1)),
         (
             "refused-json-v1".into(),
@@ -211,7 +211,7 @@ fn checkpoint_hostile(seed: &[u8]) -> Vec<(String, Vec<u8>)> {
         ),
         ("refused-zero-bomb".into(), sealed(&vec![0u8; 64 << 20], 3)),
         ("refused-not-zstd".into(), {
-            let mut v = header(2);
+            let mut v = header(checkpoint::VERSION);
             v.extend_from_slice(&[0x5a; 40]);
             checkpoint::reseal(&mut v);
             v
