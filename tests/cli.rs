@@ -113,6 +113,22 @@ fn invalid_configs_are_refused() {
             "algorithm = \"clonal\"\npSize = 100000",
             "exceeds the limit of 10000000",
         ),
+        (
+            "algorithm = \"clonalg\"\n[clonalg]\nn = 31",
+            "[clonalg] n = 31 is out of range: it must be 1 to pSize (30)",
+        ),
+        (
+            "algorithm = \"clonalg\"\n[clonalg]\nd = 30",
+            "[clonalg] d = 30 must be below pSize (30)",
+        ),
+        (
+            "algorithm = \"clonalg\"\n[clonalg]\nbeta = 0.0",
+            "[clonalg] beta = 0 must be a positive number",
+        ),
+        (
+            "max_evaluations = 0",
+            "max_evaluations = 0 must be at least 1",
+        ),
     ] {
         let cfg = write(t.path(), "bad.toml", text.as_bytes());
         let out_dir = t.path().join("out").display().to_string();
@@ -385,4 +401,7 @@ fn usage_errors_exit_2() {
     assert_eq!(out.status.code(), Some(2));
     let out = run(&["frobnicate"]);
     assert_eq!(out.status.code(), Some(2));
+    let out = run(&["run", "--max-evaluations", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--max-evaluations"));
 }

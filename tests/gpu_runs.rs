@@ -1,6 +1,6 @@
 //! Whole runs on two backends: the same seed gives an identical `history.csv`, best
-//! chromosome and summary numbers on `cpu` and `software`, for GEP (Table 2, Test 6) and
-//! for clonal selection (Table 3, Test 2).
+//! chromosome and summary numbers on `cpu` and `software`, for GEP (Table 2, Test 6), for
+//! clonal selection (Table 3, Test 2) and for CLONALG (on Test 2's scenario).
 
 mod common;
 
@@ -71,4 +71,9 @@ fn gep_table_2_test_6_is_the_same_on_cpu_and_software() {
 #[test]
 fn clonal_table_3_test_2_is_the_same_on_cpu_and_software() {
     same_run_on_cpu_and_software("fixtures/table3/test02.toml");
+}
+
+#[test]
+fn clonalg_on_table_3_test_2_is_the_same_on_cpu_and_software() {
+    same_run_on_cpu_and_software("fixtures/clonalg/test02.toml");
 }
