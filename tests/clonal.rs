@@ -208,8 +208,11 @@ fn the_report_carries_the_papers_numbers() {
     assert_eq!(got, want);
     assert_eq!(report.conclusions.len(), 4);
     let md = report.markdown();
-    assert!(md.contains("| 2 | 6 | gep | 1450.31 |"), "{md}");
-    assert!(md.contains("| 3 | 2 | clonal | 1909.05 |"), "{md}");
+    assert!(md.contains("| 2 | 6 | gep | — | 1450.31 |"), "{md}");
+    assert!(
+        md.contains("| 3 | 2 | clonal | probability | 1909.05 |"),
+        "{md}"
+    );
     let csv = report.csv();
     assert_eq!(csv.lines().count(), 1 + 19);
 }

@@ -11,7 +11,8 @@
 //!    "are then cloned". [`CloneCount::Total`] offers the other reading.
 //! 3. **Hypermutate** every clone at the per-allele rate of equation 6,
 //!    `((affinity / 600) − 1)² / mFactor` clamped to [0, 1], where affinity is the
-//!    parent's: GEP's mutation operator at that rate, then one-point recombination between
+//!    parent's (or that value / 100 under [`MutationUnits::Percent`], the reading of
+//!    Figure 7, which calls it a percentage): GEP's mutation operator at that rate, then one-point recombination between
 //!    sibling clones (the clones of one parent, paired in order) and gene transposition,
 //!    each with that probability. Roulette selection and parent-offspring competition, the
 //!    sexual-reproduction machinery of GEP, are off; recombining siblings brings in no
@@ -63,6 +64,28 @@ pub enum PopulationRule {
     Fixed,
 }
 
+/// How equation 6's value is read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "lowercase")]
+pub enum MutationUnits {
+    /// As the per-allele probability itself (default): 0.40 at affinity 1909 with
+    /// mFactor 12.
+    Probability,
+    /// As a percentage, as Figure 7 calls it: divided by 100, so 0.0040 at affinity 1909
+    /// with mFactor 12.
+    Percent,
+}
+
+impl MutationUnits {
+    /// The name in configs and reports.
+    pub fn name(self) -> &'static str {
+        match self {
+            MutationUnits::Probability => "probability",
+            MutationUnits::Percent => "percent",
+        }
+    }
+}
+
 /// Clonal selection's settings; the keys follow Table 3.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -83,6 +106,8 @@ pub struct ClonalConfig {
     pub replace: Option<usize>,
     /// The affinity at which hypermutation stops: the 600 of equation 6.
     pub affinity_scale: f64,
+    /// Whether equation 6's value is a probability or a percentage.
+    pub mutation_units: MutationUnits,
 }
 
 impl Default for ClonalConfig {
@@ -96,6 +121,7 @@ impl Default for ClonalConfig {
             population_rule: PopulationRule::Fluctuating,
             replace: None,
             affinity_scale: 600.0,
+            mutation_units: MutationUnits::Probability,
         }
     }
 }
@@ -151,10 +177,14 @@ impl ClonalConfig {
         ((p_size as f64 * self.clone_rate).round() as usize).max(1)
     }
 
-    /// Equation 6 clamped to [0, 1]: the hypermutation rate of a clone of a lymphocyte
-    /// with this affinity.
+    /// Equation 6 (divided by 100 under [`MutationUnits::Percent`]) clamped to [0, 1]:
+    /// the hypermutation rate of a clone of a lymphocyte with this affinity, used by its
+    /// mutation, recombination and transposition alike.
     pub fn mutation_rate(&self, affinity: f64) -> f64 {
-        let r = (affinity / self.affinity_scale - 1.0).powi(2) / self.m_factor;
+        let mut r = (affinity / self.affinity_scale - 1.0).powi(2) / self.m_factor;
+        if self.mutation_units == MutationUnits::Percent {
+            r /= 100.0;
+        }
         if r.is_nan() {
             1.0
         } else {
@@ -534,5 +564,18 @@ mod tests {
         };
         assert!((c20.mutation_rate(3000.0) - 0.8).abs() < 1e-15);
         assert_eq!(c20.mutation_rate(f64::NAN), 1.0);
+        // Read as a percentage: a hundredth, then clamped.
+        let pct = ClonalConfig {
+            mutation_units: MutationUnits::Percent,
+            ..c20
+        };
+        assert_eq!(pct.mutation_rate(3000.0), c20.mutation_rate(3000.0) / 100.0);
+        assert!((pct.mutation_rate(3000.0) - 0.008).abs() < 1e-15);
+        // ((61200 / 600) − 1)² / 20 / 100 = 101² / 2000 > 1: clamped.
+        assert_eq!(pct.mutation_rate(61_200.0), 1.0);
+        // ((27000 / 600) − 1)² / 20 / 100 = 44² / 2000 = 0.968.
+        assert!((pct.mutation_rate(27_000.0) - 0.968).abs() < 1e-15);
+        assert_eq!(pct.mutation_rate(600.0), 0.0);
+        assert_eq!(pct.mutation_rate(f64::NAN), 1.0);
     }
 }

@@ -1,5 +1,5 @@
 //! `immunooptidrone reproduce [table2|table3|all]`: the paper's rows over several seeds,
-//! side by side with its numbers, and its conclusions checked.
+//! side by side with its numbers, and its conclusions tested.
 
 use std::io::IsTerminal;
 use std::path::PathBuf;
@@ -9,7 +9,7 @@ use clap::Args;
 use super::CliError;
 use crate::eval::backend::{make_evaluator, BackendKind};
 use crate::run::output::{default_run_dir, RunDir};
-use crate::run::reproduce::{reproduce as run_rows, rows, Tables};
+use crate::run::reproduce::{reproduce as run_rows, rows, Eq6, Tables};
 
 /// Arguments of `reproduce`.
 #[derive(Debug, Args)]
@@ -18,8 +18,12 @@ pub struct ReproduceArgs {
     #[arg(value_enum, default_value = "all")]
     pub tables: Tables,
     /// Seeds per row (1 to N).
-    #[arg(long, default_value_t = 5)]
+    #[arg(long, default_value_t = 10)]
     pub seeds: u64,
+    /// How Table 3's rows read equation 6: as a probability, as a percentage, or both
+    /// (each clonal row run under each).
+    #[arg(long, value_enum, default_value = "probability")]
+    pub eq6: Eq6,
     /// Where to evaluate.
     #[arg(long, value_enum, default_value = "auto")]
     pub backend: BackendKind,
@@ -51,7 +55,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
     if let Some(n) = note {
         eprintln!("note: {n}");
     }
-    let configs = rows(args.tables);
+    let configs = args.eq6.expand(rows(args.tables));
     let bar = std::io::stderr().is_terminal().then(|| {
         let b = indicatif::ProgressBar::new((configs.len() as u64) * args.seeds);
         b.set_style(
@@ -80,7 +84,10 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
         println!("{l}");
     }
     println!();
-    println!("The paper's conclusions, checked on our data:");
+    println!(
+        "The paper's conclusions, each tested over the seeds at α = {}:",
+        report.alpha
+    );
     for l in report.conclusion_lines() {
         println!("{l}");
     }

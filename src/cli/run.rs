@@ -223,37 +223,19 @@ pub fn default_experiment() -> Result<(), CliError> {
             "{name:<34} {:>10.2} {:>10.2}   {pb:>10.2} {pa:>10.2}",
             s.best, s.average
         );
-        let (first, last) = (
-            &state.history[0],
-            state.history.last().expect("generation 0"),
-        );
-        let row = cfg.paper.expect("a paper row");
-        rows.push(crate::run::reproduce::RowResult {
-            table: row.table,
-            test: row.test,
-            algorithm: cfg.algorithm.name().into(),
-            paper_best: pb,
-            paper_average: pa,
-            best_mean: last.best,
-            best_sd: 0.0,
-            average_mean: last.average,
-            average_sd: 0.0,
-            seeds: vec![crate::run::reproduce::SeedResult {
-                seed: cfg.seed,
-                best: last.best,
-                average: last.average,
-                best_0: first.best,
-                average_0: first.average,
-                population: last.population,
-            }],
-        });
+        let seed = vec![crate::run::reproduce::SeedResult::of(cfg.seed, state)];
+        rows.push(crate::run::reproduce::RowResult::new(cfg, seed));
     }
     println!();
-    println!("the paper's conclusions on these two runs (seed 1; `immunooptidrone reproduce` runs every row over several seeds):");
+    println!("the paper's conclusions on these two runs of seed 1: anecdotal evidence, since no test over one run can be significant; `immunooptidrone reproduce` decides each by a test over 10 seeds:");
     for c in crate::run::reproduce::conclusions(&rows) {
         println!(
             "- [{}] {}: {}",
-            if c.holds { "holds" } else { "does not hold" },
+            if c.in_paper_direction {
+                "the paper's way"
+            } else {
+                "against the paper"
+            },
             c.claim,
             c.evidence
         );

@@ -20,6 +20,7 @@
 //! portion = 4
 //! mFactor = 12             # equation 6's mRate
 //! cRate = 0.1
+//! mutation_units = "probability"   # or "percent": equation 6's value / 100
 //!
 //! [scenario]               # see world::ScenarioConfig
 //! landscape = "sar"
@@ -294,6 +295,10 @@ mod tests {
                 "portion = 0",
             ),
             ("[gep]\nrOp = \"three-point\"", "three-point"),
+            (
+                "[clonal]\nmutation_units = \"percentage\"",
+                "unknown variant `percentage`, expected `probability` or `percent`",
+            ),
         ] {
             let e = RunConfig::from_toml(text, None).unwrap_err().to_string();
             assert!(e.contains(needle), "{text:?}: {e}");

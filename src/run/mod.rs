@@ -2,10 +2,12 @@
 //! directories. This layer does not know which backend evaluates.
 
 pub mod checkpoint;
+pub mod conclusions;
 pub mod config;
 pub mod driver;
 pub mod output;
 pub mod reproduce;
+pub mod stats;
 pub mod timings;
 
 pub use config::{AlgorithmKind, ConfigError, RunConfig};

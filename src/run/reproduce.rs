@@ -1,13 +1,17 @@
 //! Reproducing the paper: every row of Tables 2 and 3 run over several seeds, our mean
-//! and spread next to the paper's numbers, and the paper's conclusions checked on our
-//! data.
+//! and spread next to the paper's numbers, and the paper's conclusions tested on our
+//! data ([`super::conclusions`]). Table 3's rows can run under either reading of
+//! equation 6, or both.
 
 use std::sync::atomic::AtomicBool;
 
 use serde::Serialize;
 
+pub use super::conclusions::{conclusions, Conclusion, Effect};
 use super::driver::{execute, RunState};
-use super::{RunConfig, RunError};
+use super::stats::ALPHA;
+use super::{AlgorithmKind, RunConfig, RunError};
+use crate::algo::clonal::MutationUnits;
 use crate::eval::Evaluator;
 use crate::paper::{TABLE2, TABLE3};
 use crate::world::World;
@@ -21,6 +25,49 @@ pub enum Tables {
     Table3,
     /// Both.
     All,
+}
+
+/// Which readings of equation 6 Table 3's rows run under.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum Eq6 {
+    /// A per-allele probability (the default reading).
+    Probability,
+    /// A percentage (Figure 7's word): a hundredth of it.
+    Percent,
+    /// Each clonal row under both readings.
+    Both,
+}
+
+impl Eq6 {
+    /// The readings, in report order.
+    pub fn readings(self) -> &'static [MutationUnits] {
+        match self {
+            Eq6::Probability => &[MutationUnits::Probability],
+            Eq6::Percent => &[MutationUnits::Percent],
+            Eq6::Both => &[MutationUnits::Probability, MutationUnits::Percent],
+        }
+    }
+
+    /// `configs` with every clonal config once per reading (GEP's as they are).
+    pub fn expand(self, configs: Vec<RunConfig>) -> Vec<RunConfig> {
+        configs
+            .into_iter()
+            .flat_map(|c| {
+                let readings: &[MutationUnits] = if c.algorithm == AlgorithmKind::Clonal {
+                    self.readings()
+                } else {
+                    &[MutationUnits::Probability]
+                };
+                readings.iter().map(move |&u| {
+                    let mut c = c.clone();
+                    if c.algorithm == AlgorithmKind::Clonal {
+                        c.clonal.mutation_units = u;
+                    }
+                    c
+                })
+            })
+            .collect()
+    }
 }
 
 /// One seed's run of a row.
@@ -49,6 +96,8 @@ pub struct RowResult {
     pub test: u8,
     /// `gep` or `clonal`.
     pub algorithm: String,
+    /// The reading of equation 6 (clonal rows); none for GEP.
+    pub eq6: Option<MutationUnits>,
     /// The paper's best.
     pub paper_best: f64,
     /// The paper's average.
@@ -65,17 +114,6 @@ pub struct RowResult {
     pub seeds: Vec<SeedResult>,
 }
 
-/// A conclusion of the paper, checked on our data.
-#[derive(Clone, Debug, PartialEq, Serialize)]
-pub struct Conclusion {
-    /// The claim, in the paper's words.
-    pub claim: String,
-    /// Whether our data bear it out.
-    pub holds: bool,
-    /// The numbers behind the verdict.
-    pub evidence: String,
-}
-
 /// The whole report.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Report {
@@ -83,10 +121,54 @@ pub struct Report {
     pub backend: String,
     /// Seeds per row.
     pub seeds: u64,
+    /// The significance level of the conclusions' tests.
+    pub alpha: f64,
     /// One entry per row.
     pub rows: Vec<RowResult>,
-    /// The paper's conclusions, checked.
+    /// The paper's conclusions, tested.
     pub conclusions: Vec<Conclusion>,
+}
+
+impl SeedResult {
+    /// The result of a finished run of `seed`.
+    pub fn of(seed: u64, state: &RunState) -> SeedResult {
+        let (first, last) = (
+            &state.history[0],
+            state.history.last().expect("generation 0"),
+        );
+        SeedResult {
+            seed,
+            best: last.best,
+            average: last.average,
+            best_0: first.best,
+            average_0: first.average,
+            population: last.population,
+        }
+    }
+}
+
+impl RowResult {
+    /// The row of `cfg` (which names its row of the paper) over these seeds' results.
+    pub fn new(cfg: &RunConfig, seeds: Vec<SeedResult>) -> RowResult {
+        let row = cfg.paper.expect("every reproduced config names its row");
+        let (paper_best, paper_average) = crate::paper::reported(row).expect("a row of the paper");
+        let (best_mean, best_sd) = mean_sd(&seeds.iter().map(|r| r.best).collect::<Vec<_>>());
+        let (average_mean, average_sd) =
+            mean_sd(&seeds.iter().map(|r| r.average).collect::<Vec<_>>());
+        RowResult {
+            table: row.table,
+            test: row.test,
+            algorithm: cfg.algorithm.name().into(),
+            eq6: (cfg.algorithm == AlgorithmKind::Clonal).then_some(cfg.clonal.mutation_units),
+            paper_best,
+            paper_average,
+            best_mean,
+            best_sd,
+            average_mean,
+            average_sd,
+            seeds,
+        }
+    }
 }
 
 fn mean_sd(v: &[f64]) -> (f64, f64) {
@@ -133,8 +215,6 @@ pub fn reproduce(
     let mut done = 0;
     let mut rows = Vec::new();
     for cfg in configs {
-        let row = cfg.paper.expect("every reproduced config names its row");
-        let (paper_best, paper_average) = crate::paper::reported(row).expect("a row of the paper");
         let mut results = Vec::new();
         for seed in 1..=seeds {
             let c = RunConfig {
@@ -142,138 +222,43 @@ pub fn reproduce(
                 ..cfg.clone()
             };
             let s = run_one(&c, evaluator)?;
-            let (first, last) = (&s.history[0], s.history.last().expect("generation 0"));
-            results.push(SeedResult {
-                seed,
-                best: last.best,
-                average: last.average,
-                best_0: first.best,
-                average_0: first.average,
-                population: last.population,
-            });
+            results.push(SeedResult::of(seed, &s));
             done += 1;
             progress(done, total);
         }
-        let (best_mean, best_sd) = mean_sd(&results.iter().map(|r| r.best).collect::<Vec<_>>());
-        let (average_mean, average_sd) =
-            mean_sd(&results.iter().map(|r| r.average).collect::<Vec<_>>());
-        rows.push(RowResult {
-            table: row.table,
-            test: row.test,
-            algorithm: cfg.algorithm.name().into(),
-            paper_best,
-            paper_average,
-            best_mean,
-            best_sd,
-            average_mean,
-            average_sd,
-            seeds: results,
-        });
+        rows.push(RowResult::new(cfg, results));
     }
     let conclusions = conclusions(&rows);
     Ok(Report {
         backend: evaluator.backend().into(),
         seeds,
+        alpha: ALPHA,
         rows,
         conclusions,
     })
 }
 
-/// The paper's conclusions (sections V and VIII), checked on whichever tables were run.
-pub fn conclusions(rows: &[RowResult]) -> Vec<Conclusion> {
-    let gep: Vec<&RowResult> = rows.iter().filter(|r| r.table == 2).collect();
-    let clonal: Vec<&RowResult> = rows.iter().filter(|r| r.table == 3).collect();
-    let seeds = |rs: &[&RowResult]| -> Vec<SeedResult> {
-        rs.iter().flat_map(|r| r.seeds.clone()).collect()
-    };
-    let mean = |v: Vec<f64>| mean_sd(&v).0;
-    let mut out = Vec::new();
-    if !gep.is_empty() {
-        let s = seeds(&gep);
-        let gap0 = mean(s.iter().map(|r| r.average_0 - r.best_0).collect());
-        let gap = mean(s.iter().map(|r| r.average - r.best).collect());
-        out.push(Conclusion {
-            claim: "GEP: the average fitness converges toward the best (Figure 5)".into(),
-            holds: gap < gap0,
-            evidence: format!(
-                "mean gap between average and best: {gap0:.1} at generation 0, {gap:.1} at the last generation"
-            ),
-        });
+impl RowResult {
+    /// The reading of equation 6 as written in reports: empty for GEP.
+    fn eq6_name(&self) -> &'static str {
+        self.eq6.map_or("", MutationUnits::name)
     }
-    if !clonal.is_empty() {
-        let s = seeds(&clonal);
-        let gap0 = mean(s.iter().map(|r| r.average_0 - r.best_0).collect());
-        let gap = mean(s.iter().map(|r| r.average - r.best).collect());
-        let rel = mean(
-            s.iter()
-                .map(|r| (r.average - r.best) / r.best.max(1e-9))
-                .collect(),
-        );
-        let mut evidence = format!(
-            "mean gap between average and best: {gap0:.1} at generation 0, {gap:.1} at the last generation ({:.0} % of the best)",
-            rel * 100.0
-        );
-        let mut holds = rel > 0.25;
-        if !gep.is_empty() {
-            let g = seeds(&gep);
-            let grel = mean(
-                g.iter()
-                    .map(|r| (r.average - r.best) / r.best.max(1e-9))
-                    .collect(),
-            );
-            evidence.push_str(&format!("; GEP's gap is {:.0} % of its best", grel * 100.0));
-            holds = rel > grel;
-        }
-        out.push(Conclusion {
-            claim: "ImmunoOptiDrone fails to converge: its average stays well above its best (Figure 8)".into(),
-            holds,
-            evidence,
-        });
-    }
-    if !gep.is_empty() && !clonal.is_empty() {
-        let g_avg: Vec<f64> = gep.iter().map(|r| r.average_mean).collect();
-        let c_avg: Vec<f64> = clonal.iter().map(|r| r.average_mean).collect();
-        let g_max = g_avg.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let c_min = c_avg.iter().copied().fold(f64::INFINITY, f64::min);
-        out.push(Conclusion {
-            claim: "The clonal model's average affinity is consistently higher than GEP's average fitness".into(),
-            holds: c_min > g_max,
-            evidence: if c_avg.len() == 1 && g_avg.len() == 1 {
-                format!("clonal average {c_min:.1}, GEP average {g_max:.1}")
-            } else {
-                format!(
-                    "Table 3 rows' mean averages {c_min:.1} to {:.1}; Table 2 rows' {:.1} to {g_max:.1} (means {:.1} vs {:.1})",
-                    c_avg.iter().copied().fold(f64::NEG_INFINITY, f64::max),
-                    g_avg.iter().copied().fold(f64::INFINITY, f64::min),
-                    mean(c_avg.clone()),
-                    mean(g_avg.clone())
-                )
-            },
-        });
-        let g_best = mean(gep.iter().map(|r| r.best_mean).collect());
-        let c_best = mean(clonal.iter().map(|r| r.best_mean).collect());
-        out.push(Conclusion {
-            claim: "The clonal model's best affinity is also worse (higher) than GEP's best".into(),
-            holds: c_best > g_best,
-            evidence: format!("mean best over rows: clonal {c_best:.1}, GEP {g_best:.1}"),
-        });
-    }
-    out
 }
 
 impl Report {
     /// `report.csv`: one line per row and seed.
     pub fn csv(&self) -> String {
         let mut s = String::from(
-            "table,test,algorithm,paper_best,paper_average,seed,best,average,best_gen0,average_gen0,population\n",
+            "table,test,algorithm,eq6,paper_best,paper_average,seed,best,average,best_gen0,average_gen0,population\n",
         );
         for r in &self.rows {
             for x in &r.seeds {
                 s.push_str(&format!(
-                    "{},{},{},{},{},{},{},{},{},{},{}\n",
+                    "{},{},{},{},{},{},{},{},{},{},{},{}\n",
                     r.table,
                     r.test,
                     r.algorithm,
+                    r.eq6_name(),
                     r.paper_best,
                     r.paper_average,
                     x.seed,
@@ -292,17 +277,18 @@ impl Report {
     pub fn table_lines(&self) -> Vec<String> {
         let mut out = vec![
             format!(
-                "| table | test | algorithm | paper best | ours best (mean ± sd, {} seeds) | paper average | ours average (mean ± sd) |",
+                "| table | test | algorithm | eq. 6 | paper best | ours best (mean ± sd, {} seeds) | paper average | ours average (mean ± sd) |",
                 self.seeds
             ),
-            "|---|---|---|---|---|---|---|".to_string(),
+            "|---|---|---|---|---|---|---|---|".to_string(),
         ];
         for r in &self.rows {
             out.push(format!(
-                "| {} | {} | {} | {:.2} | {:.1} ± {:.1} | {:.2} | {:.1} ± {:.1} |",
+                "| {} | {} | {} | {} | {:.2} | {:.1} ± {:.1} | {:.2} | {:.1} ± {:.1} |",
                 r.table,
                 r.test,
                 r.algorithm,
+                r.eq6.map_or("—", MutationUnits::name),
                 r.paper_best,
                 r.best_mean,
                 r.best_sd,
@@ -316,30 +302,23 @@ impl Report {
 
     /// The conclusions as text lines.
     pub fn conclusion_lines(&self) -> Vec<String> {
-        self.conclusions
-            .iter()
-            .map(|c| {
-                format!(
-                    "- [{}] {}: {}",
-                    if c.holds { "holds" } else { "does not hold" },
-                    c.claim,
-                    c.evidence
-                )
-            })
-            .collect()
+        self.conclusions.iter().map(Conclusion::line).collect()
     }
 
     /// `report.md`.
     pub fn markdown(&self) -> String {
         let mut s = format!(
-            "# ImmunoOptiDrone: the paper's Tables 2 and 3 reproduced\n\nBackend: {}. Seeds 1 to {} per row; 50 generations each; the default `sar` terrain. \"best\" and \"average\" are the final generation's.\n\n",
+            "# ImmunoOptiDrone: the paper's Tables 2 and 3 reproduced\n\nBackend: {}. Seeds 1 to {} per row; 50 generations each; the default `sar` terrain. \"best\" and \"average\" are the final generation's; \"eq. 6\" is the reading of equation 6's hypermutation rate (a probability, or a percentage: a hundredth of it).\n\n",
             self.backend, self.seeds
         );
         for l in self.table_lines() {
             s.push_str(&l);
             s.push('\n');
         }
-        s.push_str("\n## The paper's conclusions, checked on our data\n\n");
+        s.push_str(&format!(
+            "\n## The paper's conclusions, tested on our data\n\nEach is decided by a one-sided rank test over the runs at α = {}: \"holds\" means significant in the paper's direction. The Wilcoxon signed-rank test pairs each run's generation 0 with its last generation (by seed and row); the Mann–Whitney U test compares clonal runs with GEP runs, which are not paired. \"By construction\" marks a claim the algorithms' design makes hold whatever the data.\n\n",
+            self.alpha
+        ));
         for l in self.conclusion_lines() {
             s.push_str(&l);
             s.push('\n');
