@@ -21,6 +21,7 @@
 //! portion = 4
 //! mFactor = 12             # equation 6's mRate
 //! cRate = 0.1
+//! mutation_units = "probability"   # or "percent": equation 6's value / 100
 //!
 //! [clonalg]                # CLONALG (de Castro and Von Zuben 2002)
 //! n = 10                   # antibodies selected
@@ -327,6 +328,10 @@ mod tests {
             ),
             ("[clonalg]\nsigma = 1", "unknown field `sigma`"),
             ("max_evaluations = 0", "max_evaluations = 0"),
+            (
+                "[clonal]\nmutation_units = \"percentage\"",
+                "unknown variant `percentage`, expected `probability` or `percent`",
+            ),
         ] {
             let e = RunConfig::from_toml(text, None).unwrap_err().to_string();
             assert!(e.contains(needle), "{text:?}: {e}");
