@@ -133,9 +133,10 @@ impl ClonalgConfig {
             .collect()
     }
 
-    /// The hypermutation rate `exp(−ρ · f*)` at normalised affinity `f*`.
+    /// The hypermutation rate `exp(−ρ · f*)` at normalised affinity `f*`, by `libm`'s
+    /// `exp` (the same bits on every platform, as for mutation's geometric skips).
     pub fn rate(&self, normalised: f64) -> f64 {
-        (-self.rho * normalised).exp().clamp(0.0, 1.0)
+        libm::exp(-self.rho * normalised).clamp(0.0, 1.0)
     }
 }
 
