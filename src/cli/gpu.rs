@@ -14,7 +14,7 @@ use crate::eval::backend::BackendKind;
 use crate::eval::gpu::{adapter_available, list_adapters, AdapterChoice, GpuEvaluator};
 use crate::eval::{CpuEvaluator, Evaluator};
 use crate::genome::kexpr::format_chromosome;
-use crate::genome::Shape;
+use crate::genome::{Chromosome, Shape};
 use crate::layout::DroneResult;
 use crate::measure::{self, crosscheck, random_population, result_fields};
 use crate::world::{ScenarioConfig, Weights, World};
@@ -61,21 +61,27 @@ pub struct VerifyArgs {
 /// Arguments of `bench`.
 #[derive(Debug, Args)]
 pub struct BenchArgs {
-    /// Drones per evaluation.
-    #[arg(long, default_value_t = 10_000)]
-    pub population: usize,
-    /// Genes per chromosome.
-    #[arg(long, default_value_t = 20)]
-    pub genes: usize,
-    /// Head length of every gene.
-    #[arg(long, default_value_t = 6)]
-    pub head: usize,
+    /// Drones per evaluation [default: 10000; with --population-from, every member of the
+    /// checkpoint].
+    #[arg(long)]
+    pub population: Option<usize>,
+    /// Genes per chromosome [default: 20].
+    #[arg(long, conflicts_with = "population_from")]
+    pub genes: Option<usize>,
+    /// Head length of every gene [default: 6].
+    #[arg(long, conflicts_with = "population_from")]
+    pub head: Option<usize>,
+    /// Fly the population checkpointed in this run directory (its `checkpoint.zst`), over
+    /// the run's own world and in the run's shape, instead of random chromosomes; with
+    /// `--population N`, its first N members.
+    #[arg(long, value_name = "RUN_DIR", conflicts_with = "seed")]
+    pub population_from: Option<std::path::PathBuf>,
     /// Timed repetitions per backend, after one untimed warm-up.
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
-    /// The seed of the random chromosomes.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    /// The seed of the random chromosomes [default: 1].
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// The backend to time beside the CPU reference (`cpu`: the reference alone); without
     /// it, every backend present.
     #[arg(long, value_enum)]
@@ -291,12 +297,69 @@ fn bench_choices(backend: Option<BackendKind>) -> Vec<AdapterChoice> {
     }
 }
 
+/// What `bench` flies: its world, its shape, the chromosomes and what they are, for
+/// the report.
+struct BenchPopulation {
+    world: World,
+    shape: Shape,
+    chromosomes: Vec<Chromosome>,
+    source: String,
+}
+
+/// The random chromosomes `bench` flies, or with `--population-from` the checkpointed
+/// population of a run directory over the run's world.
+fn bench_population(args: &BenchArgs) -> Result<BenchPopulation, CliError> {
+    let Some(dir) = &args.population_from else {
+        let shape = shape_of(args.genes.unwrap_or(20), args.head.unwrap_or(6))?;
+        let n = args.population.unwrap_or(10_000);
+        check_population(n, shape)?;
+        let seed = args.seed.unwrap_or(1);
+        return Ok(BenchPopulation {
+            world: World::build(&ScenarioConfig::default(), true, Weights::default())?,
+            shape,
+            chromosomes: random_population(shape, n, seed),
+            source: format!("random (seed {seed})"),
+        });
+    };
+    use crate::run::{checkpoint, output::RunDir, RunConfig};
+    let run = RunDir::open(dir)?;
+    let cfg = RunConfig::load(&run.file("config.toml"))?;
+    cfg.validate()
+        .map_err(|m| CliError::new(format!("invalid config in {}: {m}", dir.display())))?;
+    let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
+    let state = checkpoint::load(&run, &cfg, &world)?;
+    let genomes = &state.population.genomes;
+    let n = args.population.unwrap_or(genomes.len());
+    if n == 0 || n > genomes.len() {
+        return Err(CliError {
+            message: format!(
+                "--population {n} is out of range: the checkpoint in {} holds 1 to {} members",
+                dir.display(),
+                genomes.len()
+            ),
+            code: 2,
+        });
+    }
+    Ok(BenchPopulation {
+        shape: genomes.shape(),
+        chromosomes: (0..n).map(|d| genomes.chromosome(d)).collect(),
+        source: format!(
+            "evolved ({}, generation {})",
+            dir.display(),
+            state.generation
+        ),
+        world,
+    })
+}
+
 /// Runs `bench`.
 pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
-    let shape = shape_of(args.genes, args.head)?;
-    check_population(args.population, shape)?;
-    let world = World::build(&ScenarioConfig::default(), true, Weights::default())?;
-    let population = random_population(shape, args.population, args.seed);
+    let BenchPopulation {
+        world,
+        shape,
+        chromosomes: population,
+        source,
+    } = bench_population(args)?;
     let mut notes = Vec::new();
     let mut all = Vec::new();
 
@@ -349,7 +412,7 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let host = if args.no_host {
         Vec::new()
     } else {
-        host_rows(args, shape)?
+        host_rows(args, shape, population.len())?
     };
 
     let cpu_rate = all[0].drone_evals_per_s;
@@ -363,10 +426,11 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
             })
             .collect();
         let report = json!({
-            "population": args.population,
+            "population": population.len(),
+            "chromosomes": source,
             "genes": shape.genes(),
             "head": shape.head(),
-            "landscape": "sar",
+            "landscape": world.config.landscape,
             "repeats": args.repeats.max(1),
             "statistic": "median",
             "results": results,
@@ -377,11 +441,12 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
         println!("{report:#}");
     } else {
         println!(
-            "bench: {} random chromosomes ({} genes, head {}) on sar; median of {} timed \
+            "bench: {} {source} chromosomes ({} genes, head {}) on {}; median of {} timed \
              runs after a warm-up",
-            args.population,
+            population.len(),
             shape.genes(),
             shape.head(),
+            world.config.landscape,
             args.repeats.max(1)
         );
         println!(
@@ -436,18 +501,18 @@ fn fixed_stride_bytes(shape: Shape) -> usize {
 /// Host microseconds per drone per generation for GEP and clonal selection (clones in
 /// total, since the per-selected reading is refused at large sizes) at `--population`
 /// and the bench's shape: two generations each on the CPU.
-fn host_rows(args: &BenchArgs, shape: Shape) -> Result<Vec<Value>, CliError> {
+fn host_rows(args: &BenchArgs, shape: Shape, population: usize) -> Result<Vec<Value>, CliError> {
     use crate::algo::clonal::CloneCount;
     use crate::run::AlgorithmKind;
     let mut rows = Vec::new();
     for alg in [AlgorithmKind::Gep, AlgorithmKind::Clonal] {
         let mut cfg = crate::run::RunConfig {
             algorithm: alg,
-            population: args.population,
+            population,
             genes: shape.genes(),
             head: shape.head(),
             generations: 2,
-            seed: args.seed,
+            seed: args.seed.unwrap_or(1),
             ..Default::default()
         };
         cfg.clonal.clones = CloneCount::Total;
