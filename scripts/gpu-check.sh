@@ -3,17 +3,19 @@
 #
 # Builds the release binary, then on one wgpu backend: lists the adapters, verifies the
 # shader against the CPU reference (10^6 drones), benches it beside the CPU reference at
-# 10^4, 10^5 and 10^6 drones, and runs a 10^6-drone experiment for 2 generations. Prints
-# ONE JSON line on stdout:
+# 10^4, 10^5 and 10^6 drones, sweeps the cycles per dispatch (the slices of a flight) at
+# 10^5 drones, and runs a 10^6-drone experiment for 2 generations. Prints ONE JSON line on
+# stdout:
 #
 #   {"backend": B, "adapter": "...", "verify": {"compared": N, "mismatches": M},
 #    "bench": [bench rows ...], "host": [{"algorithm", "us_per_drone"} ...],
+#    "slices": [bench rows of the sweep, one per cycles per dispatch, the cpu row first],
 #    "run": {"elapsed_s": S, "timings": {...} or null}}
 #
 # Everything else (the build, the adapter list, progress) goes to stderr. Sized to finish
 # within 5 minutes on one H100 with 16 cores, the build included. `--quick` runs the same
-# steps at small sizes (verify 2·10^4, bench 10^3 and 10^4, run 10^4 × 2), which a
-# software adapter (lavapipe) on two cores finishes in a few minutes.
+# steps at small sizes (verify 2·10^4, bench 10^3 and 10^4, sweep 10^4, run 10^4 × 2),
+# which a software adapter (lavapipe) on two cores finishes in a few minutes.
 #
 # Exits non-zero if a step fails or any drone differs from the CPU reference; the JSON
 # line is still printed when the steps ran. The line is assembled with python3 where
@@ -38,7 +40,7 @@ while [[ $# -gt 0 ]]; do
             shift
             ;;
         -h | --help)
-            sed -n '2,19p' "$0" | sed 's/^# \{0,1\}//'
+            sed -n '2,22p' "$0" | sed 's/^# \{0,1\}//'
             exit 0
             ;;
         *)
@@ -109,6 +111,16 @@ for n in "${bench_sizes[@]}"; do
     bench_files+=("$tmp/bench-$n.json")
 done
 
+# The slice sweep: one timed repeat per cycles per dispatch (4294967295: a whole flight in
+# one dispatch, or the most the adapter allows), at the middle size.
+slice_counts=4,8,16,32,64,4294967295
+step "bench --backend $backend --population ${bench_sizes[1]} --cycles-per-dispatch $slice_counts"
+if ! "$bin" bench --backend "$backend" --population "${bench_sizes[1]}" --repeats 1 --no-host \
+    --cycles-per-dispatch "$slice_counts" --json >"$tmp/slices.json"; then
+    failed=1
+fi
+[[ -s "$tmp/slices.json" ]] || { echo "error: bench printed no report" >&2; exit 1; }
+
 step "run --population $run_n --generations 2 --backend $backend"
 "$bin" run --population "$run_n" --generations 2 --backend "$backend" --no-plots --json \
     --quiet --out "$tmp/run" >"$tmp/run.json"
@@ -117,9 +129,9 @@ step "done"
 
 # Assembles the line with python3.
 assemble_python() {
-    python3 - "$backend" "$tmp/verify.json" "$summary" "${bench_files[@]}" <<'EOF'
+    python3 - "$backend" "$tmp/verify.json" "$summary" "$tmp/slices.json" "${bench_files[@]}" <<'EOF'
 import json, sys
-backend, verify_path, summary_path, *bench_paths = sys.argv[1:]
+backend, verify_path, summary_path, slices_path, *bench_paths = sys.argv[1:]
 verify = json.load(open(verify_path))
 summary = json.load(open(summary_path))
 reports = [json.load(open(p)) for p in bench_paths]
@@ -131,6 +143,7 @@ line = {
     "verify": {"compared": verify["compared"], "mismatches": verify["mismatches"]},
     "bench": rows,
     "host": host,
+    "slices": json.load(open(slices_path))["results"],
     "run": {"elapsed_s": summary.get("elapsed_s"), "timings": summary.get("timings")},
 }
 print(json.dumps(line, separators=(",", ":")))
@@ -159,7 +172,7 @@ top_json() {
 
 # Assembles the line with bash and sed alone, from serde_json's pretty-printed layout.
 assemble_bash() {
-    local adapter compared mismatches rows="" host="" elapsed timings block
+    local adapter compared mismatches rows="" host="" slices elapsed timings block
     adapter="$(top_value adapter "$tmp/verify.json")"
     compared="$(top_value compared "$tmp/verify.json")"
     mismatches="$(top_value mismatches "$tmp/verify.json")"
@@ -174,11 +187,12 @@ assemble_bash() {
         block="${block%\]}"
         [[ -n "${block//[[:space:]]/}" ]] && host="${host:+$host,}$block"
     done
+    slices="$(top_json results "$tmp/slices.json")"
     elapsed="$(top_value elapsed_s "$summary")"
     timings="$(top_json timings "$summary")"
-    printf '{"backend":"%s","adapter":%s,"verify":{"compared":%s,"mismatches":%s},"bench":[%s],"host":[%s],"run":{"elapsed_s":%s,"timings":%s}}\n' \
+    printf '{"backend":"%s","adapter":%s,"verify":{"compared":%s,"mismatches":%s},"bench":[%s],"host":[%s],"slices":%s,"run":{"elapsed_s":%s,"timings":%s}}\n' \
         "$backend" "${adapter:-null}" "${compared:-null}" "${mismatches:-null}" "$rows" \
-        "$host" "${elapsed:-null}" "${timings:-null}"
+        "$host" "${slices:-null}" "${elapsed:-null}" "${timings:-null}"
 }
 
 if [[ "${IMMUNOOPTIDRONE_GPU_CHECK_JSON:-}" != bash ]] && command -v python3 >/dev/null 2>&1; then

@@ -1,4 +1,4 @@
-//! The flight kernel: one invocation per drone, its whole life inside one dispatch.
+//! The flight kernel: one invocation per drone and slice of its flight.
 //!
 //! Twin: `src/eval/cpu.rs` (`fly` and `eval_gene` there), the same functions under the same
 //! names with the same loop shape. Both interpret genes compiled by `genome::program`:
@@ -22,17 +22,65 @@
 //! readings it changes.
 //!
 //! One difference from the Rust: `fly` starts from a given state and flies at most
-//! `MAX_CYCLES_PER_DISPATCH` cycles. On a hardware GPU that bound is `u32::MAX` (it never
-//! binds: a lifespan is at most 100 000 cycles) and one dispatch flies every drone's whole
-//! life. Mesa's llvmpipe and lavapipe end every loop of a shader invocation once 65 535 loop
-//! iterations have run, counted over all its loops together (gallivm's
-//! `LP_MAX_TGSI_LOOP_ITERATIONS`), which would silently cut a long flight short; on such a
-//! CPU adapter the host sets the bound so that one dispatch stays inside that count, and
-//! dispatches again, each dispatch resuming every unfinished drone from its state in
-//! `results`. The flight is the same sequence of cycles either way, so the results are too.
+//! `MAX_CYCLES_PER_DISPATCH` cycles, a *slice* of the flight. Lanes run in lockstep
+//! groups (32 on NVIDIA, 64 on AMD, 8 on lavapipe's 256-bit SIMD), and a group is busy as
+//! long as its longest-lived drone, while drones end at very different cycles (a crash
+//! after a few, the full lifespan). So the host flies a batch in slices and packs the
+//! drones still flying densely between them, on the device, with no readback:
+//!
+//! 1. `fly_drones` with `QUEUE_SURVIVORS` set flies every drone (index `d` of the
+//!    dispatch) for one slice and appends each drone still flying to the *queue*, by its
+//!    original index, with an atomic add on the queue's count;
+//! 2. `next_slice` (one invocation) swaps the queue's halves, clears the count of the half
+//!    to be filled next, and writes the workgroup counts of the next dispatch into
+//!    `slice_args`, which the host dispatches indirectly;
+//! 3. `fly_queued_slice` flies drone `queue[i]` of the half just filled, for one slice,
+//!    appending those still flying to the other half; 2 and 3 repeat until the lifespan
+//!    has passed (dispatches over an empty queue cost nothing but their start).
+//!
+//! The queue holds original drone indices and nothing else: the program, the state in
+//! `results` and anything else per drone is looked up by `d`, so packing moves no state.
+//! The order in which a slice appends its drones varies from run to run; each drone's
+//! flight does not depend on it.
+//!
+//! `fly_drones` without `QUEUE_SURVIVORS` flies every drone with no queue: once, when a
+//! slice is a whole lifespan
+//! (`MAX_CYCLES_PER_DISPATCH` = `u32::MAX`), or dispatched again and again over every
+//! drone, each time resuming every unfinished one from its state in `results`, where the
+//! adapter cannot dispatch indirectly. Mesa's llvmpipe and lavapipe end every loop of a
+//! shader invocation once 65 535 loop iterations have run, counted over all its loops
+//! together (gallivm's `LP_MAX_TGSI_LOOP_ITERATIONS`), which would silently cut a long
+//! flight short; on such a CPU adapter the host bounds the slice so that one dispatch
+//! stays inside that count. The flight is the same sequence of cycles whatever the
+//! slices, so the results are too.
 
 /// Most control cycles one dispatch flies (see above); set by the host per pipeline.
 override MAX_CYCLES_PER_DISPATCH: u32 = 4294967295u;
+/// Most workgroups along one dimension of an indirect dispatch (`next_slice`); set by the
+/// host to the device's limit.
+override MAX_GROUPS_PER_DIM: u32 = 65535u;
+/// Whether `fly_drones` queues the drones still flying after its slice (the first slice
+/// of a packed flight); set by the host per pipeline.
+override QUEUE_SURVIVORS: bool = false;
+
+/// The queue of drones still flying (see above): two halves of `batch.n_drones` entries,
+/// the one being read (`half`) and the one being filled, each with its count.
+struct SliceQueue {
+    /// The half the current slice reads: 0 or 1.
+    half: u32,
+    /// Drones in each half.
+    count: array<atomic<u32>, 2>,
+}
+
+// ---- Bindings of the slices (group 1; the host's `slice_layout`) ----------------------
+
+/// The queue's two halves of original drone indices: half `h` at `h * batch.n_drones`.
+@group(1) @binding(0) var<storage, read_write> queue: array<u32>;
+/// The queue's state; cleared by the host before a batch.
+@group(1) @binding(1) var<storage, read_write> slice: SliceQueue;
+/// The workgroup counts of the next queued dispatch, `next_slice`'s output (group 2, so
+/// that the queued dispatch that reads them as its arguments does not bind them).
+@group(2) @binding(0) var<storage, read_write> slice_args: array<u32, 3>;
 
 /// Word `k` of the program of the drone whose word 0 is at `base`.
 fn prog_word(base: u32, k: u32) -> u32 {
@@ -125,25 +173,84 @@ fn eval_gene(
     return first_site - at + (n_sites + 1u) / 2u;
 }
 
-/// The entry point: drone `(wg.y * groups_x + wg.x) * WORKGROUP_SIZE + local_index` of a
-/// possibly 2-D dispatch; invocations past the last drone return at once. The host clears
-/// `results` before a batch's first dispatch, so a state of 0 cycles is a drone not yet
-/// started; a finished drone is left as it is.
-@compute @workgroup_size(WORKGROUP_SIZE)
-fn fly_drones(
-    @builtin(workgroup_id) wg: vec3<u32>,
-    @builtin(local_invocation_index) local_index: u32,
-) {
-    let d = (wg.y * batch.groups_x + wg.x) * WORKGROUP_SIZE + local_index;
-    if (d >= batch.n_drones) {
-        return;
-    }
+/// Drone `d` flown from its state in `results` for one slice, unless it has ended. The
+/// host clears `results` before a batch's first dispatch, so a state of 0 cycles is a
+/// drone not yet started; a finished drone is left as it is. Returns whether it is still
+/// flying.
+fn resume(d: u32) -> bool {
     var s = results[d];
     if (s.cycles == 0u) {
         s = start_drone();
     }
     if (s.end != END_NONE) {
+        return false;
+    }
+    s = fly(d, s);
+    results[d] = s;
+    return s.end == END_NONE;
+}
+
+/// Index `(wg.y * groups_x + wg.x) * WORKGROUP_SIZE + local_index` of a possibly 2-D
+/// dispatch.
+fn flat_index(wg: vec3<u32>, groups_x: u32, local_index: u32) -> u32 {
+    return (wg.y * groups_x + wg.x) * WORKGROUP_SIZE + local_index;
+}
+
+/// Appends drone `d` to the half of the queue being filled.
+fn enqueue(d: u32) {
+    let fill = slice.half ^ 1u;
+    let at = atomicAdd(&slice.count[fill], 1u);
+    queue[fill * batch.n_drones + at] = d;
+}
+
+/// Flies drone `d` (`flat_index`) for one slice, and with `QUEUE_SURVIVORS` queues it if
+/// still flying; invocations past the last drone return at once.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn fly_drones(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(local_invocation_index) local_index: u32,
+) {
+    let d = flat_index(wg, batch.groups_x, local_index);
+    if (d >= batch.n_drones) {
         return;
     }
-    results[d] = fly(d, s);
+    let flying = resume(d);
+    if (QUEUE_SURVIVORS && flying) {
+        enqueue(d);
+    }
+}
+
+/// A later slice, dispatched indirectly with `slice_args`: flies the drone at entry `i`
+/// (`flat_index`) of the half of the queue `next_slice` made current, and queues it
+/// again if still flying.
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn fly_queued_slice(
+    @builtin(workgroup_id) wg: vec3<u32>,
+    @builtin(num_workgroups) groups: vec3<u32>,
+    @builtin(local_invocation_index) local_index: u32,
+) {
+    let i = flat_index(wg, groups.x, local_index);
+    let half = slice.half;
+    if (i >= atomicLoad(&slice.count[half])) {
+        return;
+    }
+    let d = queue[half * batch.n_drones + i];
+    if (resume(d)) {
+        enqueue(d);
+    }
+}
+
+/// Between two slices: makes the half just filled current, empties the other for the
+/// next slice to fill, and writes the next dispatch's workgroup counts (at most
+/// `MAX_GROUPS_PER_DIM` along x, then rows of them along y).
+@compute @workgroup_size(1)
+fn next_slice() {
+    let half = slice.half ^ 1u;
+    slice.half = half;
+    atomicStore(&slice.count[half ^ 1u], 0u);
+    let groups = (atomicLoad(&slice.count[half]) + WORKGROUP_SIZE - 1u) / WORKGROUP_SIZE;
+    let x = min(groups, MAX_GROUPS_PER_DIM);
+    slice_args[0] = x;
+    slice_args[1] = select(1u, (groups + x - 1u) / max(x, 1u), groups > 0u);
+    slice_args[2] = 1u;
 }

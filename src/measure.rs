@@ -210,6 +210,9 @@ pub struct BenchRow {
     /// Bytes of programs uploaded per drone per evaluation (offset table included), where
     /// the backend uploads; `None` on the CPU.
     pub upload_bytes_per_drone: Option<f64>,
+    /// Control cycles per dispatch (one slice of the flights) on a wgpu backend, `u32::MAX`
+    /// for a whole flight in one dispatch; `None` on the CPU.
+    pub cycles_per_dispatch: Option<u32>,
 }
 
 fn median(mut times: Vec<Duration>) -> Duration {
@@ -268,6 +271,7 @@ pub fn bench(
         timestamps,
         matches_cpu: reference.is_none_or(|r| r == results.as_slice()),
         upload_bytes_per_drone: None,
+        cycles_per_dispatch: None,
     };
     Ok((row, results))
 }

@@ -320,12 +320,11 @@ fn every_struct_matches_layout_rs() {
 fn bindings_match_the_host_layout() {
     use naga::AddressSpace as S;
     let m = module();
-    let mut got: Vec<(u32, String, String)> = m
+    let mut got: Vec<(u32, u32, String, String)> = m
         .global_variables
         .iter()
         .filter_map(|(_, g)| {
             let b = g.binding.as_ref()?;
-            assert_eq!(b.group, 0, "{:?} is not in group 0", g.name);
             let space = match g.space {
                 S::Uniform => "uniform".to_string(),
                 S::Storage { access } if access.contains(naga::StorageAccess::STORE) => {
@@ -346,21 +345,26 @@ fn bindings_match_the_host_layout() {
                 },
                 s => panic!("unexpected address space {s:?}"),
             };
-            Some((b.binding, g.name.clone().unwrap(), space))
+            Some((b.group, b.binding, g.name.clone().unwrap(), space))
         })
         .collect();
     got.sort();
+    // Group 0: the flight's resources; groups 1 and 2: the queue of drones still flying
+    // between slices, and the queued dispatch's arguments (`fly.wgsl`).
     let want = [
-        (0, "params", "uniform"),
-        (1, "batch", "uniform"),
-        (2, "tables", "storage read"),
-        (3, "heights", "texture_2d<i32>"),
-        (4, "programs", "storage read"),
-        (5, "results", "storage read_write"),
+        (0, 0, "params", "uniform"),
+        (0, 1, "batch", "uniform"),
+        (0, 2, "tables", "storage read"),
+        (0, 3, "heights", "texture_2d<i32>"),
+        (0, 4, "programs", "storage read"),
+        (0, 5, "results", "storage read_write"),
+        (1, 0, "queue", "storage read_write"),
+        (1, 1, "slice", "storage read_write"),
+        (2, 0, "slice_args", "storage read_write"),
     ];
-    let want: Vec<(u32, String, String)> = want
+    let want: Vec<(u32, u32, String, String)> = want
         .iter()
-        .map(|(b, n, s)| (*b, n.to_string(), s.to_string()))
+        .map(|(g, b, n, s)| (*g, *b, n.to_string(), s.to_string()))
         .collect();
     assert_eq!(got, want);
 }

@@ -90,6 +90,12 @@ pub struct BenchArgs {
     /// (default: the adapter's; 1 lays programs end to end), for measuring the layouts.
     #[arg(long)]
     pub interleave: Option<usize>,
+    /// Control cycles a wgpu backend flies per dispatch (one slice of the flights, the
+    /// drones still flying packed between slices; default: the evaluator's), for
+    /// measuring the slices: one row per count of a comma-separated list. A count above
+    /// what the adapter allows (a software adapter's loop limit) is flown at that bound.
+    #[arg(long, value_delimiter = ',', value_parser = clap::value_parser!(u32).range(1..))]
+    pub cycles_per_dispatch: Vec<u32>,
     /// Skip the host measurement (two generations of GEP and of clonal selection at
     /// `--population` on the CPU).
     #[arg(long)]
@@ -393,21 +399,49 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
             e.set_interleave(g);
         }
         let g = e.interleave();
-        let before = e.uploaded_bytes();
-        let (mut row, _) = measure::bench(
-            &mut e,
-            &world,
-            shape,
-            &population,
-            args.repeats,
-            Some(&reference),
-        )?;
-        // The warm-up and every timed repeat upload the same programs.
-        let bytes = e.uploaded_bytes() - before;
-        row.upload_bytes_per_drone =
-            Some(bytes as f64 / ((args.repeats.max(1) + 1) * population.len()) as f64);
-        notes.push(format!("{}: interleave {g}", choice.backend_name()));
-        all.push(row);
+        notes.push(format!(
+            "{}: interleave {g}; slices {}",
+            choice.backend_name(),
+            if e.compacts_slices() {
+                "packed on the device (indirect dispatches)"
+            } else {
+                "over every drone (no indirect dispatch)"
+            }
+        ));
+        let counts: Vec<Option<u32>> = if args.cycles_per_dispatch.is_empty() {
+            vec![None]
+        } else {
+            args.cycles_per_dispatch.iter().map(|&c| Some(c)).collect()
+        };
+        for c in counts {
+            e.set_cycles_per_dispatch(c);
+            let cycles = e.cycles_per_dispatch(shape)?;
+            if c.is_some_and(|c| c > cycles) {
+                notes.push(format!(
+                    "{}: --cycles-per-dispatch {} is more than the adapter allows at {} \
+                     genes with heads of {}: flown at {cycles}",
+                    choice.backend_name(),
+                    c.unwrap_or(0),
+                    shape.genes(),
+                    shape.head()
+                ));
+            }
+            let before = e.uploaded_bytes();
+            let (mut row, _) = measure::bench(
+                &mut e,
+                &world,
+                shape,
+                &population,
+                args.repeats,
+                Some(&reference),
+            )?;
+            // The warm-up and every timed repeat upload the same programs.
+            let bytes = e.uploaded_bytes() - before;
+            row.upload_bytes_per_drone =
+                Some(bytes as f64 / ((args.repeats.max(1) + 1) * population.len()) as f64);
+            row.cycles_per_dispatch = Some(cycles);
+            all.push(row);
+        }
     }
     let host = if args.no_host {
         Vec::new()
@@ -450,14 +484,27 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
             args.repeats.max(1)
         );
         println!(
-            "{:<9} {:>10} {:>10} {:>14} {:>14} {:>16} {:>8}  adapter",
-            "backend", "seconds", "kernel s", "drones/s", "nodes/s", "drone-cycles/s", "× cpu"
+            "{:<9} {:>7} {:>10} {:>10} {:>14} {:>14} {:>16} {:>8}  adapter",
+            "backend",
+            "cycles",
+            "seconds",
+            "kernel s",
+            "drones/s",
+            "nodes/s",
+            "drone-cycles/s",
+            "× cpu"
         );
         for r in &all {
             let kernel = r.kernel_s.map_or("-".to_string(), |k| format!("{k:.4}"));
+            let cycles = match r.cycles_per_dispatch {
+                None => "-".to_string(),
+                Some(u32::MAX) => "all".to_string(),
+                Some(c) => c.to_string(),
+            };
             println!(
-                "{:<9} {:>10.3} {:>10} {:>14} {:>14} {:>16} {:>8.2}  {}{}",
+                "{:<9} {:>7} {:>10.3} {:>10} {:>14} {:>14} {:>16} {:>8.2}  {}{}",
                 r.backend,
+                cycles,
                 r.seconds,
                 kernel,
                 si(r.drone_evals_per_s),

@@ -1,12 +1,13 @@
-//! Flying a batch: its layout on the device (node-major compiled genes, laid out in
-//! parallel), its split into chunks and into dispatches of at most so many cycles, the
-//! dispatch itself and the readback of the results.
+//! Flying a batch: its layout on the device (compiled programs behind an offset table,
+//! laid out in parallel), its split into chunks and into slices of at most so many cycles,
+//! the dispatches (the first slice over every drone, each later one an indirect dispatch
+//! over the drones still flying, packed on the device) and the readback of the results.
 
 use std::sync::mpsc;
 
 use rayon::prelude::*;
 
-use super::device::{lost, scoped, ErrorKind, TIMESTAMP_BYTES};
+use super::device::{lost, scoped, ErrorKind, ENTRY_POINT, SLICE_ENTRY_POINTS, TIMESTAMP_BYTES};
 use super::{GpuEvaluator, RESULT_BYTES};
 use crate::eval::EvalError;
 use crate::genome::program::{self, Programs};
@@ -36,6 +37,14 @@ pub fn loop_iterations_per_cycle(shape: Shape) -> u64 {
     1 + sensors + (genes + 1) + 3 * isqrt + genes * gene
 }
 
+/// Control cycles per slice on a CPU adapter unless set otherwise (see
+/// docs/performance.md, "Slices": on lavapipe 16 was the fastest of 4 to 64).
+pub const DEFAULT_CYCLES_PER_DISPATCH_CPU: u32 = 16;
+
+/// Control cycles per slice on a hardware GPU unless set otherwise (not measured: no GPU
+/// was lent; `scripts/gpu-check.sh` sweeps it).
+pub const DEFAULT_CYCLES_PER_DISPATCH_GPU: u32 = 16;
+
 /// Largest buffer one chunk binds, whatever the device allows: bounds the host memory a
 /// batch holds at once (its compiled genes and wgpu's staging copy of them).
 pub const MAX_CHUNK_BINDING_BYTES: u64 = 1 << 30;
@@ -46,10 +55,24 @@ impl GpuEvaluator {
         self.info.device_type == wgpu::DeviceType::Cpu
     }
 
-    /// Control cycles one dispatch flies for `shape`: every cycle (`u32::MAX`) on a
-    /// hardware GPU; on a CPU adapter as many as keep one dispatch within llvmpipe's loop
-    /// limit (see [`LLVMPIPE_LOOP_ITERATIONS`]).
+    /// Control cycles one slice flies for `shape`: the count asked for with
+    /// [`GpuEvaluator::set_cycles_per_dispatch`], else [`DEFAULT_CYCLES_PER_DISPATCH_CPU`]
+    /// on a CPU adapter and [`DEFAULT_CYCLES_PER_DISPATCH_GPU`] on a hardware GPU; at most
+    /// [`GpuEvaluator::max_cycles_per_dispatch`].
     pub fn cycles_per_dispatch(&self, shape: Shape) -> Result<u32, EvalError> {
+        let most = self.max_cycles_per_dispatch(shape)?;
+        let default = if self.is_cpu_adapter() {
+            DEFAULT_CYCLES_PER_DISPATCH_CPU
+        } else {
+            DEFAULT_CYCLES_PER_DISPATCH_GPU
+        };
+        Ok(self.cycles_override.unwrap_or(default).clamp(1, most))
+    }
+
+    /// The most control cycles one dispatch may fly for `shape`: every cycle
+    /// (`u32::MAX`) on a hardware GPU; on a CPU adapter as many as keep one dispatch
+    /// within llvmpipe's loop limit (see [`LLVMPIPE_LOOP_ITERATIONS`]).
+    pub fn max_cycles_per_dispatch(&self, shape: Shape) -> Result<u32, EvalError> {
         if !self.is_cpu_adapter() {
             return Ok(u32::MAX);
         }
@@ -141,16 +164,24 @@ impl GpuEvaluator {
         words: &[u32],
     ) -> Result<InFlight, EvalError> {
         let cycles = self.cycles_per_dispatch(shape)?;
-        let pipeline = self.pipeline(cycles, program::registers(shape.head()) as u32)?;
-        // Every dispatch flies up to `cycles` cycles, resuming where the last one stopped.
-        let passes = if cycles == u32::MAX {
-            1
+        let regs = program::registers(shape.head()) as u32;
+        // Every slice flies up to `cycles` cycles, resuming where the last one stopped;
+        // after `slices` of them every drone has ended (at its lifespan at the latest).
+        let slices = lifespan.div_ceil(cycles).max(1);
+        let compact = slices > 1 && self.indirect;
+        let pipelines = if compact {
+            let [queued, next] = SLICE_ENTRY_POINTS;
+            Pipelines::Compacted {
+                first: self.pipeline(ENTRY_POINT, cycles, regs, true)?,
+                queued: self.pipeline(queued, cycles, regs, false)?,
+                next: self.pipeline(next, cycles, regs, false)?,
+            }
         } else {
-            lifespan.div_ceil(cycles)
+            Pipelines::EveryDrone(self.pipeline(ENTRY_POINT, cycles, regs, false)?)
         };
         self.ensure_buffers(words.len() as u64 * 4, len)?;
-        self.ensure_bind_group()?;
-        let (Some(b), Some(group)) = (&self.buffers, &self.bind_group) else {
+        self.ensure_bind_groups()?;
+        let (Some(b), Some(bind)) = (&self.buffers, &self.bind_groups) else {
             return Err(EvalError::DeviceLost(
                 "internal error: no buffers for the chunk".into(),
             ));
@@ -185,8 +216,10 @@ impl GpuEvaluator {
                         .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                             label: Some("flight"),
                         });
-                // A cleared state (0 cycles) is a drone the shader starts.
+                // A cleared state (0 cycles) is a drone the shader starts; a cleared queue
+                // is empty, its first half current.
                 encoder.clear_buffer(&b.results, 0, Some(result_bytes));
+                encoder.clear_buffer(&b.slice, 0, None);
                 {
                     let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
                         label: Some("flight"),
@@ -196,10 +229,30 @@ impl GpuEvaluator {
                             end_of_pass_write_index: Some(1),
                         }),
                     });
-                    pass.set_pipeline(&pipeline);
-                    pass.set_bind_group(0, group, &[]);
-                    for _ in 0..passes {
-                        pass.dispatch_workgroups(groups_x, groups_y, 1);
+                    pass.set_bind_group(0, &bind.flight, &[]);
+                    pass.set_bind_group(1, &bind.queue, &[]);
+                    match &pipelines {
+                        Pipelines::EveryDrone(fly) => {
+                            pass.set_pipeline(fly);
+                            for _ in 0..slices {
+                                pass.dispatch_workgroups(groups_x, groups_y, 1);
+                            }
+                        }
+                        Pipelines::Compacted {
+                            first,
+                            queued,
+                            next,
+                        } => {
+                            pass.set_pipeline(first);
+                            pass.dispatch_workgroups(groups_x, groups_y, 1);
+                            for _ in 1..slices {
+                                pass.set_pipeline(next);
+                                pass.set_bind_group(2, &bind.args, &[]);
+                                pass.dispatch_workgroups(1, 1, 1);
+                                pass.set_pipeline(queued);
+                                pass.dispatch_workgroups_indirect(&b.args, 0);
+                            }
+                        }
                     }
                 }
                 encoder.copy_buffer_to_buffer(&b.results, 0, &b.readback, 0, result_bytes);
@@ -223,6 +276,7 @@ impl GpuEvaluator {
             },
         )?;
         self.chunks_flown += 1;
+        self.slices_flown += u64::from(slices);
         self.uploaded_bytes += words.len() as u64 * 4;
         if groups_y > 1 {
             self.dispatches_2d += 1;
@@ -287,6 +341,20 @@ impl GpuEvaluator {
         }
         Ok(())
     }
+}
+
+/// The pipelines a chunk's slices run.
+enum Pipelines {
+    /// [`ENTRY_POINT`], dispatched over every drone for every slice.
+    EveryDrone(wgpu::ComputePipeline),
+    /// [`ENTRY_POINT`] queueing the drones still flying for the first slice, over every
+    /// drone; then, after each slice, `next_slice` and an indirect dispatch of
+    /// `fly_queued_slice` over the drones queued.
+    Compacted {
+        first: wgpu::ComputePipeline,
+        queued: wgpu::ComputePipeline,
+        next: wgpu::ComputePipeline,
+    },
 }
 
 /// A chunk on the device: its results' map request and, where the adapter has timestamp

@@ -1,6 +1,8 @@
 //! The device and what lives on it: opening a device on an adapter, the shader source and
-//! the pipelines built from it, the error scopes and fault callbacks, the world's
-//! resources, the population buffers and the bind group.
+//! the pipelines built from it (one per entry point, slice length and register count),
+//! the error scopes and fault callbacks, the world's resources, the population buffers
+//! (the programs, the results and the queue of drones still flying between slices) and
+//! the bind groups.
 
 use std::borrow::Cow;
 use std::collections::HashMap;
@@ -41,15 +43,37 @@ pub fn shader_source(regs: u32) -> String {
     SHADER_SOURCE.replace(MAX_REGS_LINE, &format!("const MAX_REGS: u32 = {regs}u;"))
 }
 
-/// The compute entry point of [`SHADER_SOURCE`].
+/// The compute entry point of [`SHADER_SOURCE`] that flies every drone of a dispatch for
+/// one slice: a whole flight in one dispatch; the first slice of a packed flight (with
+/// [`QUEUE_OVERRIDE`] set, queueing the drones still flying); or, where the adapter cannot
+/// dispatch indirectly, every slice, every drone resumed.
 pub const ENTRY_POINT: &str = "fly_drones";
+
+/// The other entry points of a flight in packed slices (see `shaders/fly.wgsl`): a later
+/// slice over the queue of drones still flying, and the step between two slices that
+/// makes the queue current and sizes the next dispatch.
+pub const SLICE_ENTRY_POINTS: [&str; 2] = ["fly_queued_slice", "next_slice"];
 
 /// The shader's override constant bounding the cycles one dispatch flies.
 pub const CYCLES_OVERRIDE: &str = "MAX_CYCLES_PER_DISPATCH";
 
+/// The shader's override constant bounding an indirect dispatch's workgroups along one
+/// dimension.
+pub const GROUPS_OVERRIDE: &str = "MAX_GROUPS_PER_DIM";
+
+/// The shader's override constant that makes [`ENTRY_POINT`] queue the drones still
+/// flying.
+pub const QUEUE_OVERRIDE: &str = "QUEUE_SURVIVORS";
+
+/// Bytes of the queue's state (`SliceQueue`: the current half and the two counts).
+const SLICE_STATE_BYTES: u64 = 16;
+/// Bytes of an indirect dispatch's arguments (three workgroup counts), rounded up.
+const SLICE_ARGS_BYTES: u64 = 16;
+
 /// Limits a test (or a user) imposes below the device's own, so that the chunked and the
-/// 2-D dispatch paths, and an adapter without timestamp queries, can be exercised with
-/// small populations on any adapter. `None` (and `false`): the device's.
+/// 2-D dispatch paths, and an adapter without timestamp queries or indirect dispatches,
+/// can be exercised with small populations on any adapter. `None` (and `false`): the
+/// device's.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct GpuLimits {
     /// Largest buffer one chunk binds, bytes (the compiled genes, the results).
@@ -58,6 +82,9 @@ pub struct GpuLimits {
     pub max_groups_per_dim: Option<u32>,
     /// Leave the adapter's timestamp queries unused, as if it had none.
     pub no_timestamps: bool,
+    /// Fly slices without indirect dispatches, as on an adapter without them: every
+    /// drone resumed by every dispatch, none packed.
+    pub no_indirect: bool,
 }
 
 /// One line, whatever wgpu's message holds.
@@ -175,6 +202,33 @@ pub(super) struct PopulationBuffers {
     pub(super) programs: wgpu::Buffer,
     pub(super) results: wgpu::Buffer,
     pub(super) readback: wgpu::Buffer,
+    /// The queue of drones still flying: two halves of one index per drone.
+    pub(super) queue: wgpu::Buffer,
+    /// The queue's state (`SliceQueue`), cleared before a batch.
+    pub(super) slice: wgpu::Buffer,
+    /// The queued dispatch's workgroup counts, written by `next_slice`.
+    pub(super) args: wgpu::Buffer,
+}
+
+/// The bind groups of a batch: the flight's resources (group 0), the queue (group 1) and
+/// the queued dispatch's arguments (group 2, bound by `next_slice` alone).
+#[derive(Debug)]
+pub(super) struct BindGroups {
+    pub(super) flight: wgpu::BindGroup,
+    pub(super) queue: wgpu::BindGroup,
+    pub(super) args: wgpu::BindGroup,
+}
+
+/// The bind group layouts and the pipeline layouts built from them.
+#[derive(Debug)]
+pub(super) struct Layouts {
+    pub(super) flight: wgpu::BindGroupLayout,
+    pub(super) queue: wgpu::BindGroupLayout,
+    pub(super) args: wgpu::BindGroupLayout,
+    /// Groups 0 and 1: the flight entry points.
+    pub(super) fly: wgpu::PipelineLayout,
+    /// Groups 0, 1 and 2: `next_slice`.
+    pub(super) next: wgpu::PipelineLayout,
 }
 
 impl GpuEvaluator {
@@ -228,7 +282,7 @@ impl GpuEvaluator {
                 .get_or_insert_with(|| one_line(&format!("{reason:?}: {message}")));
         });
 
-        let (layout, pipeline_layout, params, batch, tables) = scoped(
+        let (layouts, params, batch, tables) = scoped(
             &device,
             "cannot build the flight pipeline",
             ErrorKind::Request,
@@ -255,14 +309,18 @@ impl GpuEvaluator {
                 || Timestamps::new(&device, &queue),
             )?)
         };
+        let indirect = !limits.no_indirect
+            && adapter
+                .get_downlevel_capabilities()
+                .flags
+                .contains(wgpu::DownlevelFlags::INDIRECT_EXECUTION);
         let mut e = GpuEvaluator {
             backend: choice.backend_name(),
             info,
             device,
             queue,
-            layout,
+            layouts,
             modules: HashMap::new(),
-            pipeline_layout,
             pipelines: HashMap::new(),
             params,
             batch,
@@ -273,7 +331,10 @@ impl GpuEvaluator {
             faults,
             world: None,
             buffers: None,
-            bind_group: None,
+            bind_groups: None,
+            indirect,
+            cycles_override: None,
+            slices_flown: 0,
             scratch_words: Vec::new(),
             scratch_next: Vec::new(),
             interleave: 1,
@@ -292,14 +353,19 @@ impl GpuEvaluator {
         Ok(e)
     }
 
-    /// The pipeline whose dispatches fly at most `cycles` cycles with a register file of
-    /// `regs` registers, compiled on first use.
+    /// The pipeline of entry point `entry` ([`ENTRY_POINT`] or one of
+    /// [`SLICE_ENTRY_POINTS`]) whose dispatches fly at most `cycles` cycles with a register
+    /// file of `regs` registers, queueing the drones still flying where `queue` is set
+    /// ([`QUEUE_OVERRIDE`]), compiled on first use.
     pub(super) fn pipeline(
         &mut self,
+        entry: &'static str,
         cycles: u32,
         regs: u32,
+        queue: bool,
     ) -> Result<wgpu::ComputePipeline, EvalError> {
-        if let Some(p) = self.pipelines.get(&(cycles, regs)) {
+        let key = (entry, cycles, regs, queue);
+        if let Some(p) = self.pipelines.get(&key) {
             return Ok(p.clone());
         }
         let device = &self.device;
@@ -319,17 +385,26 @@ impl GpuEvaluator {
             slot.insert(module);
         }
         let module = &self.modules[&regs];
-        let constants = [(CYCLES_OVERRIDE, f64::from(cycles))];
+        let constants = [
+            (CYCLES_OVERRIDE, f64::from(cycles)),
+            (GROUPS_OVERRIDE, f64::from(self.max_groups)),
+            (QUEUE_OVERRIDE, f64::from(u8::from(queue))),
+        ];
+        let layout = if entry == SLICE_ENTRY_POINTS[1] {
+            &self.layouts.next
+        } else {
+            &self.layouts.fly
+        };
         let pipeline = scoped(
             device,
             "cannot build the flight pipeline",
             ErrorKind::Request,
             || {
                 device.create_compute_pipeline(&wgpu::ComputePipelineDescriptor {
-                    label: Some("flight"),
-                    layout: Some(&self.pipeline_layout),
+                    label: Some(entry),
+                    layout: Some(layout),
                     module,
-                    entry_point: Some(ENTRY_POINT),
+                    entry_point: Some(entry),
                     compilation_options: wgpu::PipelineCompilationOptions {
                         constants: &constants,
                         ..Default::default()
@@ -338,7 +413,7 @@ impl GpuEvaluator {
                 })
             },
         )?;
-        self.pipelines.insert((cycles, regs), pipeline.clone());
+        self.pipelines.insert(key, pipeline.clone());
         Ok(pipeline)
     }
 
@@ -442,7 +517,7 @@ impl GpuEvaluator {
             },
         )?;
         self.world = Some(on_device);
-        self.bind_group = None;
+        self.bind_groups = None;
         Ok(())
     }
 
@@ -454,11 +529,11 @@ impl GpuEvaluator {
         len: usize,
     ) -> Result<(), EvalError> {
         let len = len as u64;
-        let need = [program_bytes.max(4), len * RESULT_BYTES];
+        let need = [program_bytes.max(4), len * RESULT_BYTES, len * 8];
         let have = self
             .buffers
             .as_ref()
-            .map(|b| [b.programs.size(), b.results.size()]);
+            .map(|b| [b.programs.size(), b.results.size(), b.queue.size()]);
         if let Some(have) = have {
             if have.iter().zip(&need).all(|(h, n)| h >= n) {
                 return Ok(());
@@ -477,9 +552,9 @@ impl GpuEvaluator {
             };
             want.max(16).next_multiple_of(8)
         };
-        let sizes = [size(0), size(1)];
+        let sizes = [size(0), size(1), size(2)];
         self.buffers = None;
-        self.bind_group = None;
+        self.bind_groups = None;
         let device = &self.device;
         let buffers = scoped(
             device,
@@ -499,6 +574,9 @@ impl GpuEvaluator {
                     programs: buffer("programs", sizes[0], U::STORAGE | U::COPY_DST),
                     results: buffer("results", sizes[1], U::STORAGE | U::COPY_SRC | U::COPY_DST),
                     readback: buffer("results readback", sizes[1], U::MAP_READ | U::COPY_DST),
+                    queue: buffer("slice queue", sizes[2], U::STORAGE),
+                    slice: buffer("slice state", SLICE_STATE_BYTES, U::STORAGE | U::COPY_DST),
+                    args: buffer("slice args", SLICE_ARGS_BYTES, U::STORAGE | U::INDIRECT),
                 }
             },
         )?;
@@ -506,8 +584,8 @@ impl GpuEvaluator {
         Ok(())
     }
 
-    pub(super) fn ensure_bind_group(&mut self) -> Result<(), EvalError> {
-        if self.bind_group.is_some() {
+    pub(super) fn ensure_bind_groups(&mut self) -> Result<(), EvalError> {
+        if self.bind_groups.is_some() {
             return Ok(());
         }
         let (Some(world), Some(b)) = (&self.world, &self.buffers) else {
@@ -516,14 +594,20 @@ impl GpuEvaluator {
             ));
         };
         let device = &self.device;
-        let group = scoped(
+        let groups = scoped(
             device,
             "cannot bind the flight resources",
             ErrorKind::Request,
             || {
-                device.create_bind_group(&wgpu::BindGroupDescriptor {
+                fn entry(binding: u32, buffer: &wgpu::Buffer) -> wgpu::BindGroupEntry<'_> {
+                    wgpu::BindGroupEntry {
+                        binding,
+                        resource: buffer.as_entire_binding(),
+                    }
+                }
+                let flight = device.create_bind_group(&wgpu::BindGroupDescriptor {
                     label: Some("flight"),
-                    layout: &self.layout,
+                    layout: &self.layouts.flight,
                     entries: &[
                         wgpu::BindGroupEntry {
                             binding: 0,
@@ -550,24 +634,33 @@ impl GpuEvaluator {
                             resource: b.results.as_entire_binding(),
                         },
                     ],
-                })
+                });
+                let queue = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("slice queue"),
+                    layout: &self.layouts.queue,
+                    entries: &[entry(0, &b.queue), entry(1, &b.slice)],
+                });
+                let args = device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("slice args"),
+                    layout: &self.layouts.args,
+                    entries: &[entry(0, &b.args)],
+                });
+                BindGroups {
+                    flight,
+                    queue,
+                    args,
+                }
             },
         )?;
-        self.bind_group = Some(group);
+        self.bind_groups = Some(groups);
         Ok(())
     }
 }
 
-/// The bind group layout, the pipeline layout and the fixed-size buffers.
+/// The bind group layouts, the pipeline layouts and the fixed-size buffers.
 pub(super) fn build_layout(
     device: &wgpu::Device,
-) -> (
-    wgpu::BindGroupLayout,
-    wgpu::PipelineLayout,
-    wgpu::Buffer,
-    wgpu::Buffer,
-    wgpu::Buffer,
-) {
+) -> (Layouts, wgpu::Buffer, wgpu::Buffer, wgpu::Buffer) {
     let uniform = |binding: u32, size: usize| wgpu::BindGroupLayoutEntry {
         binding,
         visibility: wgpu::ShaderStages::COMPUTE,
@@ -608,11 +701,30 @@ pub(super) fn build_layout(
             storage(5, false, RESULT_BYTES),
         ],
     });
-    let pipeline_layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-        label: Some("flight"),
-        bind_group_layouts: &[Some(&layout)],
-        immediate_size: 0,
+    let queue = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("slice queue"),
+        entries: &[storage(0, false, 4), storage(1, false, SLICE_STATE_BYTES)],
     });
+    let args = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("slice args"),
+        entries: &[storage(0, false, 12)],
+    });
+    let pipeline_layout = |label: &str, groups: &[Option<&wgpu::BindGroupLayout>]| {
+        device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+            label: Some(label),
+            bind_group_layouts: groups,
+            immediate_size: 0,
+        })
+    };
+    let fly = pipeline_layout("flight", &[Some(&layout), Some(&queue)]);
+    let next = pipeline_layout("next slice", &[Some(&layout), Some(&queue), Some(&args)]);
+    let layouts = Layouts {
+        flight: layout,
+        queue,
+        args,
+        fly,
+        next,
+    };
     let buffer = |label: &str, size: u64, usage: wgpu::BufferUsages| {
         device.create_buffer(&wgpu::BufferDescriptor {
             label: Some(label),
@@ -636,7 +748,7 @@ pub(super) fn build_layout(
         u64::from(TABLES_LEN) * 4,
         wgpu::BufferUsages::STORAGE,
     );
-    (layout, pipeline_layout, params, batch, tables)
+    (layouts, params, batch, tables)
 }
 
 #[cfg(test)]
@@ -668,7 +780,12 @@ mod tests {
                 + at;
             at = pos + text.len();
         }
-        assert!(SHADER_SOURCE.contains(&format!("fn {ENTRY_POINT}(")));
+        for entry in std::iter::once(ENTRY_POINT).chain(SLICE_ENTRY_POINTS) {
+            assert!(SHADER_SOURCE.contains(&format!("fn {entry}(")));
+        }
+        for name in [GROUPS_OVERRIDE, QUEUE_OVERRIDE] {
+            assert!(SHADER_SOURCE.contains(&format!("override {name}:")));
+        }
         assert!(SHADER_SOURCE.contains(&format!("override {CYCLES_OVERRIDE}:")));
     }
 }

@@ -1,8 +1,8 @@
 //! The GPU evaluator: the wgpu host side of the flight shader in `shaders/`.
 //!
 //! The shader is the WGSL twin of the CPU reference ([`super::cpu`], `world::drone`,
-//! `world::fixed`): one invocation per drone flies the drone's whole life inside one
-//! dispatch and writes its final [`DroneResult`], which equals the CPU's bit for bit. It
+//! `world::fixed`): one invocation per drone flies a slice of the drone's life and writes
+//! its state; the final [`DroneResult`] equals the CPU's bit for bit. It
 //! reads the programs compiled by [`crate::genome::program`] (kept with each chromosome,
 //! live words only), behind a per-drone offset table and interleaved in groups of
 //! [`GpuEvaluator::interleave`] drones, word by word, so that the lanes of a group read
@@ -19,10 +19,17 @@
 //! lays out chunk i + 1 while the device flies chunk i), and a chunk needing more
 //! workgroups than one dispatch dimension allows is dispatched in 2-D.
 //!
-//! On a CPU adapter (llvmpipe, lavapipe) a flight is split over several dispatches of at
-//! most [`GpuEvaluator::cycles_per_dispatch`] cycles, each resuming where the last one
-//! stopped: Mesa ends every loop of an invocation after 65 535 loop iterations in all
-//! ([`LLVMPIPE_LOOP_ITERATIONS`]), which would otherwise cut long flights short.
+//! A flight is split over dispatches of at most [`GpuEvaluator::cycles_per_dispatch`]
+//! cycles (*slices*), each resuming where the last one stopped; between two slices the
+//! device packs the drones still flying into a queue of their original indices and the
+//! next slice is an indirect dispatch over that queue alone, so that no lane group waits
+//! on one long-lived drone while its other lanes have ended (`shaders/fly.wgsl`; no
+//! readback between slices). The slice length is the evaluator's default
+//! ([`DEFAULT_CYCLES_PER_DISPATCH_CPU`], [`DEFAULT_CYCLES_PER_DISPATCH_GPU`]) unless set
+//! ([`GpuEvaluator::set_cycles_per_dispatch`]); on a CPU adapter (llvmpipe, lavapipe) it is
+//! bounded so that one dispatch stays inside Mesa's 65 535 loop iterations per invocation
+//! ([`LLVMPIPE_LOOP_ITERATIONS`]), which would otherwise cut long flights short. Where the
+//! adapter has no indirect dispatch, every slice is dispatched over every drone.
 //!
 //! Every failure becomes an [`EvalError`] with one line; nothing panics. No adapter or no
 //! device is [`EvalError::Backend`]; a batch or world the device refuses (a buffer over a
@@ -41,11 +48,13 @@ use std::sync::{Arc, Mutex};
 
 pub use adapter::{adapter_available, list_adapters, AdapterChoice, AdapterSummary};
 pub use batch::{
-    lay_out_chunk, loop_iterations_per_cycle, DEFAULT_INTERLEAVE_CPU, DEFAULT_INTERLEAVE_GPU,
+    lay_out_chunk, loop_iterations_per_cycle, DEFAULT_CYCLES_PER_DISPATCH_CPU,
+    DEFAULT_CYCLES_PER_DISPATCH_GPU, DEFAULT_INTERLEAVE_CPU, DEFAULT_INTERLEAVE_GPU,
     LLVMPIPE_LOOP_ITERATIONS, MAX_CHUNK_BINDING_BYTES,
 };
 pub use device::{
-    shader_source, GpuLimits, CYCLES_OVERRIDE, ENTRY_POINT, SHADER_FILES, SHADER_SOURCE,
+    shader_source, GpuLimits, CYCLES_OVERRIDE, ENTRY_POINT, GROUPS_OVERRIDE, QUEUE_OVERRIDE,
+    SHADER_FILES, SHADER_SOURCE, SLICE_ENTRY_POINTS,
 };
 
 use super::{EvalError, Evaluator};
@@ -53,7 +62,7 @@ use crate::genome::program::{ProgramBatch, Programs};
 use crate::genome::{Chromosome, Shape};
 use crate::layout::DroneResult;
 use crate::world::World;
-use device::{Faults, PopulationBuffers, Timestamps, WorldOnDevice};
+use device::{BindGroups, Faults, Layouts, PopulationBuffers, Timestamps, WorldOnDevice};
 
 /// The wgpu evaluator.
 pub struct GpuEvaluator {
@@ -61,12 +70,12 @@ pub struct GpuEvaluator {
     info: wgpu::AdapterInfo,
     device: wgpu::Device,
     queue: wgpu::Queue,
-    layout: wgpu::BindGroupLayout,
+    layouts: Layouts,
     /// Shader modules by their register count.
     modules: HashMap<u32, wgpu::ShaderModule>,
-    pipeline_layout: wgpu::PipelineLayout,
-    /// Pipelines by their `MAX_CYCLES_PER_DISPATCH` and register count.
-    pipelines: HashMap<(u32, u32), wgpu::ComputePipeline>,
+    /// Pipelines by their entry point, `MAX_CYCLES_PER_DISPATCH`, register count and
+    /// `QUEUE_SURVIVORS`.
+    pipelines: HashMap<(&'static str, u32, u32, bool), wgpu::ComputePipeline>,
     params: wgpu::Buffer,
     batch: wgpu::Buffer,
     tables: wgpu::Buffer,
@@ -76,7 +85,14 @@ pub struct GpuEvaluator {
     faults: Arc<Mutex<Faults>>,
     world: Option<WorldOnDevice>,
     buffers: Option<PopulationBuffers>,
-    bind_group: Option<wgpu::BindGroup>,
+    bind_groups: Option<BindGroups>,
+    /// Whether slices are packed on the device with indirect dispatches (the adapter has
+    /// them, and [`GpuLimits::no_indirect`] is not set).
+    indirect: bool,
+    /// Cycles per dispatch asked for ([`GpuEvaluator::set_cycles_per_dispatch`]).
+    cycles_override: Option<u32>,
+    /// Flight dispatches recorded so far, every slice of every chunk.
+    slices_flown: u64,
     /// The chunk being flown and the next one, laid out for upload, kept between batches.
     scratch_words: Vec<u32>,
     scratch_next: Vec<u32>,
@@ -122,7 +138,8 @@ impl GpuEvaluator {
         self.max_groups
     }
 
-    /// Chunks flown so far (one dispatch each), and how many of them were 2-D.
+    /// Chunks flown so far (one compute pass each, of one or more slices), and how many
+    /// of them were dispatched in 2-D.
     pub fn dispatch_counts(&self) -> (u64, u64) {
         (self.chunks_flown, self.dispatches_2d)
     }
@@ -135,6 +152,26 @@ impl GpuEvaluator {
     /// Sets [`GpuEvaluator::interleave`] (1 to 65 536), for measuring the layouts.
     pub fn set_interleave(&mut self, drones: usize) {
         self.interleave = drones.clamp(1, 1 << 16);
+    }
+
+    /// Asks for slices of `cycles` control cycles (`None`: the evaluator's default, see
+    /// [`GpuEvaluator::cycles_per_dispatch`]), for measuring and testing the slices. A
+    /// count above what the adapter allows for a shape is flown at that bound; 0 counts
+    /// as 1.
+    pub fn set_cycles_per_dispatch(&mut self, cycles: Option<u32>) {
+        self.cycles_override = cycles.map(|c| c.max(1));
+    }
+
+    /// Whether slices are packed on the device (indirect dispatches over the drones still
+    /// flying) rather than every drone resumed by every dispatch.
+    pub fn compacts_slices(&self) -> bool {
+        self.indirect
+    }
+
+    /// Flight dispatches recorded so far: one per slice of every chunk (a whole flight in
+    /// one dispatch counts one).
+    pub fn slices_flown(&self) -> u64 {
+        self.slices_flown
     }
 
     /// Bytes of laid-out programs (offset tables included) uploaded so far.
