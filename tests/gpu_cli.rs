@@ -269,3 +269,65 @@ fn verify_on_a_missing_gpu_names_the_adapters_found() {
         assert_eq!(err.lines().count(), 1, "{err}");
     }
 }
+
+#[test]
+fn bench_flies_a_checkpointed_population_in_swept_slices() {
+    let t = tempfile::tempdir().unwrap();
+    let dir = t.path().join("run");
+    let dir_s = dir.to_str().unwrap();
+    let out = run(&[
+        "run",
+        "--population",
+        "40",
+        "--generations",
+        "1",
+        "--backend",
+        "cpu",
+        "--quiet",
+        "--no-plots",
+        "--out",
+        dir_s,
+    ]);
+    assert!(out.status.success(), "{}", stderr(&out));
+    // More members than the checkpoint holds: one line, a usage error.
+    let out = run(&["bench", "--population-from", dir_s, "--population", "41"]);
+    assert_eq!(out.status.code(), Some(2), "{}", stderr(&out));
+    assert!(
+        stderr(&out).contains("holds 1 to 40 members"),
+        "{}",
+        stderr(&out)
+    );
+    let mut args = vec![
+        "bench",
+        "--population-from",
+        dir_s,
+        "--population",
+        "30",
+        "--repeats",
+        "1",
+        "--no-host",
+        "--json",
+    ];
+    let software = common::software().is_some();
+    if software {
+        args.extend(["--backend", "software", "--cycles-per-dispatch", "1,7"]);
+    } else {
+        args.extend(["--backend", "cpu"]);
+    }
+    let out = run(&args);
+    assert!(out.status.success(), "{}", stderr(&out));
+    let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
+    assert_eq!(v["population"], 30);
+    assert!(v["chromosomes"].as_str().unwrap().starts_with("evolved"));
+    let rows = v["results"].as_array().unwrap();
+    let cycles: Vec<Option<u64>> = rows
+        .iter()
+        .map(|r| r["cycles_per_dispatch"].as_u64())
+        .collect();
+    if software {
+        assert_eq!(cycles, [None, Some(1), Some(7)]);
+    } else {
+        assert_eq!(cycles, [None]);
+    }
+    assert!(rows.iter().all(|r| r["matches_cpu"] == true));
+}
