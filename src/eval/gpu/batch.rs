@@ -38,7 +38,8 @@ pub fn loop_iterations_per_cycle(shape: Shape) -> u64 {
 }
 
 /// Control cycles per slice on a CPU adapter unless set otherwise (see
-/// docs/performance.md, "Slices": on lavapipe 16 was the fastest of 4 to 64).
+/// docs/performance.md, "Slices": on lavapipe 16 was the fastest of 8, 16, 32 and 64 at
+/// 10⁵ drones, random and evolved).
 pub const DEFAULT_CYCLES_PER_DISPATCH_CPU: u32 = 16;
 
 /// Control cycles per slice on a hardware GPU unless set otherwise (not measured: no GPU
