@@ -14,7 +14,7 @@ use crate::eval::backend::BackendKind;
 use crate::eval::gpu::{adapter_available, list_adapters, AdapterChoice, GpuEvaluator};
 use crate::eval::{CpuEvaluator, Evaluator};
 use crate::genome::kexpr::format_chromosome;
-use crate::genome::Shape;
+use crate::genome::{Chromosome, Shape};
 use crate::layout::DroneResult;
 use crate::measure::{self, crosscheck, random_population, result_fields};
 use crate::world::{ScenarioConfig, Weights, World};
@@ -61,21 +61,27 @@ pub struct VerifyArgs {
 /// Arguments of `bench`.
 #[derive(Debug, Args)]
 pub struct BenchArgs {
-    /// Drones per evaluation.
-    #[arg(long, default_value_t = 10_000)]
-    pub population: usize,
-    /// Genes per chromosome.
-    #[arg(long, default_value_t = 20)]
-    pub genes: usize,
-    /// Head length of every gene.
-    #[arg(long, default_value_t = 6)]
-    pub head: usize,
+    /// Drones per evaluation [default: 10000; with --population-from, every member of the
+    /// checkpoint].
+    #[arg(long)]
+    pub population: Option<usize>,
+    /// Genes per chromosome [default: 20].
+    #[arg(long, conflicts_with = "population_from")]
+    pub genes: Option<usize>,
+    /// Head length of every gene [default: 6].
+    #[arg(long, conflicts_with = "population_from")]
+    pub head: Option<usize>,
+    /// Fly the population checkpointed in this run directory (its `checkpoint.zst`), over
+    /// the run's own world and in the run's shape, instead of random chromosomes; with
+    /// `--population N`, its first N members.
+    #[arg(long, value_name = "RUN_DIR", conflicts_with = "seed")]
+    pub population_from: Option<std::path::PathBuf>,
     /// Timed repetitions per backend, after one untimed warm-up.
     #[arg(long, default_value_t = 3)]
     pub repeats: usize,
-    /// The seed of the random chromosomes.
-    #[arg(long, default_value_t = 1)]
-    pub seed: u64,
+    /// The seed of the random chromosomes [default: 1].
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// The backend to time beside the CPU reference (`cpu`: the reference alone); without
     /// it, every backend present.
     #[arg(long, value_enum)]
@@ -84,6 +90,12 @@ pub struct BenchArgs {
     /// (default: the adapter's; 1 lays programs end to end), for measuring the layouts.
     #[arg(long)]
     pub interleave: Option<usize>,
+    /// Control cycles a wgpu backend flies per dispatch (one slice of the flights, the
+    /// drones still flying packed between slices; default: the evaluator's), for
+    /// measuring the slices: one row per count of a comma-separated list. A count above
+    /// what the adapter allows (a software adapter's loop limit) is flown at that bound.
+    #[arg(long, value_delimiter = ',', value_parser = clap::value_parser!(u32).range(1..))]
+    pub cycles_per_dispatch: Vec<u32>,
     /// Skip the host measurement (two generations of GEP and of clonal selection at
     /// `--population` on the CPU).
     #[arg(long)]
@@ -291,12 +303,69 @@ fn bench_choices(backend: Option<BackendKind>) -> Vec<AdapterChoice> {
     }
 }
 
+/// What `bench` flies: its world, its shape, the chromosomes and what they are, for
+/// the report.
+struct BenchPopulation {
+    world: World,
+    shape: Shape,
+    chromosomes: Vec<Chromosome>,
+    source: String,
+}
+
+/// The random chromosomes `bench` flies, or with `--population-from` the checkpointed
+/// population of a run directory over the run's world.
+fn bench_population(args: &BenchArgs) -> Result<BenchPopulation, CliError> {
+    let Some(dir) = &args.population_from else {
+        let shape = shape_of(args.genes.unwrap_or(20), args.head.unwrap_or(6))?;
+        let n = args.population.unwrap_or(10_000);
+        check_population(n, shape)?;
+        let seed = args.seed.unwrap_or(1);
+        return Ok(BenchPopulation {
+            world: World::build(&ScenarioConfig::default(), true, Weights::default())?,
+            shape,
+            chromosomes: random_population(shape, n, seed),
+            source: format!("random (seed {seed})"),
+        });
+    };
+    use crate::run::{checkpoint, output::RunDir, RunConfig};
+    let run = RunDir::open(dir)?;
+    let cfg = RunConfig::load(&run.file("config.toml"))?;
+    cfg.validate()
+        .map_err(|m| CliError::new(format!("invalid config in {}: {m}", dir.display())))?;
+    let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
+    let state = checkpoint::load(&run, &cfg, &world)?;
+    let genomes = &state.population.genomes;
+    let n = args.population.unwrap_or(genomes.len());
+    if n == 0 || n > genomes.len() {
+        return Err(CliError {
+            message: format!(
+                "--population {n} is out of range: the checkpoint in {} holds 1 to {} members",
+                dir.display(),
+                genomes.len()
+            ),
+            code: 2,
+        });
+    }
+    Ok(BenchPopulation {
+        shape: genomes.shape(),
+        chromosomes: (0..n).map(|d| genomes.chromosome(d)).collect(),
+        source: format!(
+            "evolved ({}, generation {})",
+            dir.display(),
+            state.generation
+        ),
+        world,
+    })
+}
+
 /// Runs `bench`.
 pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
-    let shape = shape_of(args.genes, args.head)?;
-    check_population(args.population, shape)?;
-    let world = World::build(&ScenarioConfig::default(), true, Weights::default())?;
-    let population = random_population(shape, args.population, args.seed);
+    let BenchPopulation {
+        world,
+        shape,
+        chromosomes: population,
+        source,
+    } = bench_population(args)?;
     let mut notes = Vec::new();
     let mut all = Vec::new();
 
@@ -330,26 +399,54 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
             e.set_interleave(g);
         }
         let g = e.interleave();
-        let before = e.uploaded_bytes();
-        let (mut row, _) = measure::bench(
-            &mut e,
-            &world,
-            shape,
-            &population,
-            args.repeats,
-            Some(&reference),
-        )?;
-        // The warm-up and every timed repeat upload the same programs.
-        let bytes = e.uploaded_bytes() - before;
-        row.upload_bytes_per_drone =
-            Some(bytes as f64 / ((args.repeats.max(1) + 1) * population.len()) as f64);
-        notes.push(format!("{}: interleave {g}", choice.backend_name()));
-        all.push(row);
+        notes.push(format!(
+            "{}: interleave {g}; slices {}",
+            choice.backend_name(),
+            if e.compacts_slices() {
+                "packed on the device (indirect dispatches)"
+            } else {
+                "over every drone (no indirect dispatch)"
+            }
+        ));
+        let counts: Vec<Option<u32>> = if args.cycles_per_dispatch.is_empty() {
+            vec![None]
+        } else {
+            args.cycles_per_dispatch.iter().map(|&c| Some(c)).collect()
+        };
+        for c in counts {
+            e.set_cycles_per_dispatch(c);
+            let cycles = e.cycles_per_dispatch(shape)?;
+            if c.is_some_and(|c| c > cycles) {
+                notes.push(format!(
+                    "{}: --cycles-per-dispatch {} is more than the adapter allows at {} \
+                     genes with heads of {}: flown at {cycles}",
+                    choice.backend_name(),
+                    c.unwrap_or(0),
+                    shape.genes(),
+                    shape.head()
+                ));
+            }
+            let before = e.uploaded_bytes();
+            let (mut row, _) = measure::bench(
+                &mut e,
+                &world,
+                shape,
+                &population,
+                args.repeats,
+                Some(&reference),
+            )?;
+            // The warm-up and every timed repeat upload the same programs.
+            let bytes = e.uploaded_bytes() - before;
+            row.upload_bytes_per_drone =
+                Some(bytes as f64 / ((args.repeats.max(1) + 1) * population.len()) as f64);
+            row.cycles_per_dispatch = Some(cycles);
+            all.push(row);
+        }
     }
     let host = if args.no_host {
         Vec::new()
     } else {
-        host_rows(args, shape)?
+        host_rows(args, shape, population.len())?
     };
 
     let cpu_rate = all[0].drone_evals_per_s;
@@ -363,10 +460,11 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
             })
             .collect();
         let report = json!({
-            "population": args.population,
+            "population": population.len(),
+            "chromosomes": source,
             "genes": shape.genes(),
             "head": shape.head(),
-            "landscape": "sar",
+            "landscape": world.config.landscape,
             "repeats": args.repeats.max(1),
             "statistic": "median",
             "results": results,
@@ -377,22 +475,36 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
         println!("{report:#}");
     } else {
         println!(
-            "bench: {} random chromosomes ({} genes, head {}) on sar; median of {} timed \
+            "bench: {} {source} chromosomes ({} genes, head {}) on {}; median of {} timed \
              runs after a warm-up",
-            args.population,
+            population.len(),
             shape.genes(),
             shape.head(),
+            world.config.landscape,
             args.repeats.max(1)
         );
         println!(
-            "{:<9} {:>10} {:>10} {:>14} {:>14} {:>16} {:>8}  adapter",
-            "backend", "seconds", "kernel s", "drones/s", "nodes/s", "drone-cycles/s", "× cpu"
+            "{:<9} {:>7} {:>10} {:>10} {:>14} {:>14} {:>16} {:>8}  adapter",
+            "backend",
+            "cycles",
+            "seconds",
+            "kernel s",
+            "drones/s",
+            "nodes/s",
+            "drone-cycles/s",
+            "× cpu"
         );
         for r in &all {
             let kernel = r.kernel_s.map_or("-".to_string(), |k| format!("{k:.4}"));
+            let cycles = match r.cycles_per_dispatch {
+                None => "-".to_string(),
+                Some(u32::MAX) => "all".to_string(),
+                Some(c) => c.to_string(),
+            };
             println!(
-                "{:<9} {:>10.3} {:>10} {:>14} {:>14} {:>16} {:>8.2}  {}{}",
+                "{:<9} {:>7} {:>10.3} {:>10} {:>14} {:>14} {:>16} {:>8.2}  {}{}",
                 r.backend,
+                cycles,
                 r.seconds,
                 kernel,
                 si(r.drone_evals_per_s),
@@ -436,18 +548,18 @@ fn fixed_stride_bytes(shape: Shape) -> usize {
 /// Host microseconds per drone per generation for GEP and clonal selection (clones in
 /// total, since the per-selected reading is refused at large sizes) at `--population`
 /// and the bench's shape: two generations each on the CPU.
-fn host_rows(args: &BenchArgs, shape: Shape) -> Result<Vec<Value>, CliError> {
+fn host_rows(args: &BenchArgs, shape: Shape, population: usize) -> Result<Vec<Value>, CliError> {
     use crate::algo::clonal::CloneCount;
     use crate::run::AlgorithmKind;
     let mut rows = Vec::new();
     for alg in [AlgorithmKind::Gep, AlgorithmKind::Clonal] {
         let mut cfg = crate::run::RunConfig {
             algorithm: alg,
-            population: args.population,
+            population,
             genes: shape.genes(),
             head: shape.head(),
             generations: 2,
-            seed: args.seed,
+            seed: args.seed.unwrap_or(1),
             ..Default::default()
         };
         cfg.clonal.clones = CloneCount::Total;
