@@ -28,6 +28,8 @@ pub enum Op {
     Replace = 7,
     /// Anything else drawn once per generation.
     Misc = 8,
+    /// Where an island's emigrants go (the `random` topology).
+    Migrate = 9,
 }
 
 /// The run's seed, from which every stream is derived.
@@ -52,6 +54,19 @@ impl Streams {
     /// The seed.
     pub fn seed(&self) -> u64 {
         self.seed
+    }
+
+    /// The streams of island `island` of a run with these streams: island 0's are the
+    /// run's own (so one island is the single-population run), island i's come from the
+    /// seed mixed with i.
+    pub fn island(&self, island: u64) -> Streams {
+        if island == 0 {
+            *self
+        } else {
+            Streams {
+                seed: mix(mix(self.seed) ^ mix(island)),
+            }
+        }
     }
 
     /// The generator for `op` on `individual` in `generation`.

@@ -22,7 +22,7 @@
 
 use rayon::prelude::*;
 
-use super::{EvalError, Evaluator};
+use super::{EvalError, Evaluator, MixedBatch};
 use crate::genome::program::{ProgramBatch, Programs, DRONE_HEADER_WORDS};
 use crate::genome::{Chromosome, Shape};
 use crate::layout::*;
@@ -84,6 +84,28 @@ pub fn fly_batch(world: &World, batch: &dyn Programs) -> Vec<DroneResult> {
         .collect()
 }
 
+/// Flies every drone of a mixed batch, each with its own part's flight parameters.
+pub fn fly_mixed_batch(batch: &MixedBatch<'_>) -> Vec<DroneResult> {
+    let Some(first) = batch.parts.first() else {
+        return Vec::new();
+    };
+    let (tables, heights) = (&first.world.tables, &first.world.heights);
+    (0..batch.programs.len())
+        .into_par_iter()
+        .with_min_len(16)
+        .map(|d| {
+            let world = batch.parts[batch.part_of[d] as usize].world;
+            fly(
+                &world.params,
+                tables,
+                heights,
+                batch.programs.program(d),
+                &mut |_| {},
+            )
+        })
+        .collect()
+}
+
 impl Evaluator for CpuEvaluator {
     fn backend(&self) -> &'static str {
         "cpu"
@@ -102,6 +124,14 @@ impl Evaluator for CpuEvaluator {
         Ok(match &self.pool {
             Some(pool) => pool.install(|| fly_batch(world, batch)),
             None => fly_batch(world, batch),
+        })
+    }
+
+    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+        batch.check()?;
+        Ok(match &self.pool {
+            Some(pool) => pool.install(|| fly_mixed_batch(batch)),
+            None => fly_mixed_batch(batch),
         })
     }
 }

@@ -98,6 +98,103 @@ pub fn same_shape(shape: Shape, population: &[Chromosome]) -> Result<(), EvalErr
     Ok(())
 }
 
+/// One population's part of a [`MixedBatch`]: the world its drones fly in and their shape.
+#[derive(Clone, Copy, Debug)]
+pub struct Part<'a> {
+    /// The population's world. Every part of a batch has the same landscape (heightmap,
+    /// tables and grid, [`same_landscape`]); its [`crate::layout::FlightParams`] (physical
+    /// constraints, say) and its weights may differ from part to part.
+    pub world: &'a World,
+    /// The population's chromosome shape.
+    pub shape: Shape,
+}
+
+/// Drones of several populations (different seeds, configs, algorithms or shapes) on one
+/// landscape, flown in one evaluator call ([`Evaluator::fly_mixed`]). Drone `d` belongs to
+/// part `part_of[d]`.
+#[derive(Clone, Copy)]
+pub struct MixedBatch<'a> {
+    /// The populations.
+    pub parts: &'a [Part<'a>],
+    /// Each drone's part, an index into `parts`.
+    pub part_of: &'a [u32],
+    /// The drones' compiled programs, each carrying its own gene records.
+    pub programs: &'a dyn Programs,
+}
+
+impl MixedBatch<'_> {
+    /// The smallest shape that holds every part's: the most genes and the longest head
+    /// (the GPU sizes its register file and its dispatches for it).
+    pub fn envelope(&self) -> Result<Shape, EvalError> {
+        let genes = self.parts.iter().map(|p| p.shape.genes()).max();
+        let head = self.parts.iter().map(|p| p.shape.head()).max();
+        Shape::new(genes.unwrap_or(1), head.unwrap_or(1))
+            .map_err(|e| EvalError::Request(format!("a mixed batch's shape: {e}")))
+    }
+
+    /// Checks that the batch is well formed: one part per drone, every part index in
+    /// range, every world on the first one's landscape.
+    pub fn check(&self) -> Result<(), EvalError> {
+        if self.part_of.len() != self.programs.len() {
+            return Err(EvalError::Request(format!(
+                "a mixed batch of {} drones names the part of {}",
+                self.programs.len(),
+                self.part_of.len()
+            )));
+        }
+        if let Some(d) = self
+            .part_of
+            .iter()
+            .position(|&p| p as usize >= self.parts.len())
+        {
+            return Err(EvalError::Request(format!(
+                "drone {d} of a mixed batch belongs to part {}; the batch has {}",
+                self.part_of[d],
+                self.parts.len()
+            )));
+        }
+        if let Some(first) = self.parts.first() {
+            if let Some(i) = self
+                .parts
+                .iter()
+                .position(|p| !same_landscape(first.world, p.world))
+            {
+                return Err(EvalError::Request(format!(
+                    "part {i} of a mixed batch flies over another landscape than part 0"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Whether two worlds share a landscape: the same heightmap, grid and tables.
+pub fn same_landscape(a: &World, b: &World) -> bool {
+    let (p, q) = (&a.params, &b.params);
+    a.id == b.id
+        || ((p.grid_w, p.grid_h, p.cell_x, p.cell_y) == (q.grid_w, q.grid_h, q.cell_x, q.cell_y)
+            && a.tables.words == b.tables.words
+            && a.heights == b.heights)
+}
+
+/// Some drones of a batch, by their indices in it.
+struct Subset<'a> {
+    programs: &'a dyn Programs,
+    drones: Vec<usize>,
+}
+
+impl Programs for Subset<'_> {
+    fn len(&self) -> usize {
+        self.drones.len()
+    }
+    fn program(&self, d: usize) -> &[u32] {
+        self.programs.program(self.drones[d])
+    }
+    fn nodes(&self, d: usize) -> Nodes {
+        self.programs.nodes(self.drones[d])
+    }
+}
+
 /// A backend that flies whole populations.
 pub trait Evaluator {
     /// `cpu`, `software` or `gpu`.
@@ -140,6 +237,41 @@ pub trait Evaluator {
             .collect())
     }
 
+    /// Flies a mixed batch: every drone in its own part's world, the landscape shared. The
+    /// results equal flying each part alone with [`Evaluator::fly_programs`].
+    ///
+    /// This default flies the drones of each distinct set of flight parameters through one
+    /// [`Evaluator::fly_programs`] (shapes mixed, sized for the batch's
+    /// [`MixedBatch::envelope`]); the CPU evaluator flies the whole batch in one pass.
+    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+        batch.check()?;
+        let shape = batch.envelope()?;
+        // Parts grouped by their flight parameters, in order of first appearance.
+        let mut groups: Vec<(usize, Vec<usize>)> = Vec::new();
+        for (d, &p) in batch.part_of.iter().enumerate() {
+            let params = &batch.parts[p as usize].world.params;
+            match groups
+                .iter_mut()
+                .find(|(q, _)| batch.parts[*q].world.params == *params)
+            {
+                Some((_, drones)) => drones.push(d),
+                None => groups.push((p as usize, vec![d])),
+            }
+        }
+        let mut out = vec![DroneResult::default(); batch.programs.len()];
+        for (part, drones) in groups {
+            let subset = Subset {
+                programs: batch.programs,
+                drones,
+            };
+            let results = self.fly_programs(batch.parts[part].world, shape, &subset)?;
+            for (r, &d) in results.into_iter().zip(&subset.drones) {
+                out[d] = r;
+            }
+        }
+        Ok(out)
+    }
+
     /// Seconds the device spent in the flight dispatches of the last successful
     /// [`Evaluator::fly`], measured by GPU timestamp queries (no compile, upload or
     /// readback); `None` where the backend does not record it (the CPU, an adapter without
@@ -179,6 +311,9 @@ impl<E: Evaluator + ?Sized> Evaluator for Box<E> {
         batch: &dyn Programs,
     ) -> Result<Vec<DroneResult>, EvalError> {
         (**self).fly_programs(world, shape, batch)
+    }
+    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+        (**self).fly_mixed(batch)
     }
     fn kernel_seconds(&self) -> Option<f64> {
         (**self).kernel_seconds()

@@ -109,6 +109,81 @@ pub struct RunConfig {
     pub scenario: ScenarioConfig,
     /// Equation 4's weights; none: the goal's defaults ([`Weights::for_goal`]).
     pub fitness: Option<Weights>,
+    /// The island model: one population unless `count` > 1 (left out of the TOML then,
+    /// so that a single-population config reads as before).
+    #[serde(skip_serializing_if = "IslandsConfig::is_single")]
+    pub islands: IslandsConfig,
+}
+
+/// Where each island's emigrants go.
+#[derive(
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum Topology {
+    /// To the next island only (the last sends to the first).
+    #[default]
+    Ring,
+    /// To every other island.
+    All,
+    /// To one other island, drawn from the run's seed at every migration.
+    Random,
+}
+
+impl Topology {
+    /// The name in configs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Topology::Ring => "ring",
+            Topology::All => "all",
+            Topology::Random => "random",
+        }
+    }
+}
+
+/// The `[islands]` table: `count` populations of `pSize` each, stepped in lockstep, that
+/// send copies of their best `migrants` along `topology` after every
+/// `migration_interval` generations.
+///
+/// ```toml
+/// [islands]
+/// count = 4
+/// migration_interval = 10   # 0: no migration
+/// migrants = 2
+/// topology = "ring"         # or "all", "random"
+/// ```
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct IslandsConfig {
+    /// Islands.
+    pub count: usize,
+    /// Generations between migrations (after generations K, 2K, …); 0: none.
+    pub migration_interval: u64,
+    /// Emigrants per island and migration: copies of its best.
+    pub migrants: usize,
+    /// Where they go.
+    pub topology: Topology,
+}
+
+/// Most islands a config may ask for.
+pub const MAX_ISLANDS: usize = 4096;
+
+impl Default for IslandsConfig {
+    fn default() -> Self {
+        IslandsConfig {
+            count: 1,
+            migration_interval: 10,
+            migrants: 2,
+            topology: Topology::Ring,
+        }
+    }
+}
+
+impl IslandsConfig {
+    /// Whether this is the default single population.
+    pub fn is_single(&self) -> bool {
+        *self == IslandsConfig::default()
+    }
 }
 
 impl Default for RunConfig {
@@ -127,6 +202,7 @@ impl Default for RunConfig {
             clonal: ClonalConfig::default(),
             scenario: ScenarioConfig::default(),
             fitness: None,
+            islands: IslandsConfig::default(),
         }
     }
 }
@@ -229,6 +305,23 @@ impl RunConfig {
                 self.population,
                 self.genes,
                 shape.gene_len()
+            ));
+        }
+        let islands = self.islands.count;
+        if islands == 0 || islands > MAX_ISLANDS {
+            return Err(format!(
+                "islands count = {islands} is out of range: it must be 1 to {MAX_ISLANDS}"
+            ));
+        }
+        if islands as u64 * total > MAX_TOTAL_ALLELES {
+            return Err(format!(
+                "{islands} islands × {total} alleles exceeds the limit of {MAX_TOTAL_ALLELES} alleles"
+            ));
+        }
+        if self.islands.migrants > MAX_POPULATION {
+            return Err(format!(
+                "migrants = {} is out of range: it must be 0 to {MAX_POPULATION}",
+                self.islands.migrants
             ));
         }
         self.genome.validate()?;

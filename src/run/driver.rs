@@ -70,20 +70,27 @@ pub fn history_csv(rows: &[HistoryRow]) -> String {
     let mut s = String::from(HISTORY_HEADER);
     s.push('\n');
     for r in rows {
-        s.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{}\n",
-            r.generation,
-            r.population,
-            r.best,
-            r.average,
-            r.worst,
-            r.best_distance,
-            r.best_health,
-            r.best_power,
-            r.best_cycles
-        ));
+        s.push_str(&r.csv_line());
     }
     s
+}
+
+impl HistoryRow {
+    /// The row's fields as a `history.csv` line (with its newline).
+    pub fn csv_line(&self) -> String {
+        format!(
+            "{},{},{},{},{},{},{},{},{}\n",
+            self.generation,
+            self.population,
+            self.best,
+            self.average,
+            self.worst,
+            self.best_distance,
+            self.best_health,
+            self.best_power,
+            self.best_cycles
+        )
+    }
 }
 
 /// Everything a run has so far: enough to continue it exactly.
@@ -104,6 +111,52 @@ pub struct RunState {
     /// Where the time went, one row per generation so far (the last generation's output
     /// time is added once its observer returns).
     pub timings: Vec<TimingRow>,
+}
+
+impl RunState {
+    /// The state of a run at generation 0, whose initial population took `evaluations`
+    /// drone and `node_evaluations` node evaluations (and `timings`, where recorded).
+    pub fn initial(
+        population: Population,
+        evaluations: u64,
+        node_evaluations: u64,
+        timings: Option<Timings>,
+    ) -> RunState {
+        RunState {
+            generation: 0,
+            history: vec![HistoryRow::of(0, &population)],
+            best_ever: population.best(),
+            population,
+            evaluations,
+            node_evaluations,
+            timings: timings
+                .map(|timings| TimingRow {
+                    generation: 0,
+                    timings,
+                })
+                .into_iter()
+                .collect(),
+        }
+    }
+
+    /// Records the next generation, whose population is already in `self.population`.
+    pub fn advance(&mut self, evaluations: u64, node_evaluations: u64, timings: Option<Timings>) {
+        let g = self.generation + 1;
+        self.generation = g;
+        self.history.push(HistoryRow::of(g, &self.population));
+        let best = self.population.best_index();
+        if self.population.evals[best].fitness < self.best_ever.eval.fitness {
+            self.best_ever = self.population.member(best);
+        }
+        self.evaluations += evaluations;
+        self.node_evaluations += node_evaluations;
+        if let Some(timings) = timings {
+            self.timings.push(TimingRow {
+                generation: g,
+                timings,
+            });
+        }
+    }
 }
 
 /// Told about every generation as it completes.
@@ -159,22 +212,12 @@ pub fn execute_into(
     if state.is_none() {
         let t = Instant::now();
         let population = alg.init(&mut ctx)?;
-        let s = RunState {
-            generation: 0,
-            history: vec![HistoryRow::of(0, &population)],
-            best_ever: population.best(),
-            population,
-            evaluations: ctx.drone_evals,
-            node_evaluations: ctx.node_evals,
-            timings: vec![TimingRow {
-                generation: 0,
-                timings: Timings {
-                    evaluation_s: ctx.eval_time.as_secs_f64(),
-                    host_s: (t.elapsed() - ctx.eval_time).as_secs_f64(),
-                    output_s: 0.0,
-                },
-            }],
+        let timings = Timings {
+            evaluation_s: ctx.eval_time.as_secs_f64(),
+            host_s: (t.elapsed() - ctx.eval_time).as_secs_f64(),
+            output_s: 0.0,
         };
+        let s = RunState::initial(population, ctx.drone_evals, ctx.node_evals, Some(timings));
         observe(observer, state.insert(s))?;
     }
     let state = state.as_mut().expect("set above");
@@ -183,23 +226,16 @@ pub fn execute_into(
         let (drones, nodes, eval_time) = (ctx.drone_evals, ctx.node_evals, ctx.eval_time);
         let g = state.generation + 1;
         alg.step(g, &mut state.population, &mut ctx)?;
-        state.generation = g;
-        state.history.push(HistoryRow::of(g, &state.population));
-        let best = state.population.best_index();
-        if state.population.evals[best].fitness < state.best_ever.eval.fitness {
-            state.best_ever = state.population.member(best);
-        }
-        state.evaluations += ctx.drone_evals - drones;
-        state.node_evaluations += ctx.node_evals - nodes;
         let evaluation = ctx.eval_time - eval_time;
-        state.timings.push(TimingRow {
-            generation: g,
-            timings: Timings {
+        state.advance(
+            ctx.drone_evals - drones,
+            ctx.node_evals - nodes,
+            Some(Timings {
                 evaluation_s: evaluation.as_secs_f64(),
                 host_s: (t.elapsed() - evaluation).as_secs_f64(),
                 output_s: 0.0,
-            },
-        });
+            }),
+        );
         observe(observer, state)?;
     }
     Ok(())

@@ -4,6 +4,8 @@
 pub mod checkpoint;
 pub mod config;
 pub mod driver;
+pub mod islands;
+pub mod lockstep;
 pub mod output;
 pub mod reproduce;
 pub mod timings;

@@ -7,8 +7,10 @@ use std::sync::atomic::AtomicBool;
 use serde::Serialize;
 
 use super::driver::{execute, RunState};
+use super::lockstep::{run_all, Lane};
 use super::{RunConfig, RunError};
-use crate::eval::Evaluator;
+use crate::algo::Streams;
+use crate::eval::{same_landscape, Evaluator};
 use crate::paper::{TABLE2, TABLE3};
 use crate::world::World;
 
@@ -83,6 +85,9 @@ pub struct Report {
     pub backend: String,
     /// Seeds per row.
     pub seeds: u64,
+    /// Calls of the evaluator for the whole report: every run steps in lockstep, so at
+    /// most two per generation (and one for generation 0), whatever the rows and seeds.
+    pub evaluator_calls: u64,
     /// One entry per row.
     pub rows: Vec<RowResult>,
     /// The paper's conclusions, checked.
@@ -122,7 +127,9 @@ pub fn run_one(cfg: &RunConfig, evaluator: &mut dyn Evaluator) -> Result<RunStat
     )
 }
 
-/// Runs every row over seeds `1 ..= seeds`, calling `progress(done, total)` after each run.
+/// Runs every row over seeds `1 ..= seeds`, all rows and seeds in lockstep
+/// ([`super::lockstep`]): each evaluation phase of every run is one evaluator call.
+/// `progress(done, total)` counts runs, in proportion to the generations flown.
 pub fn reproduce(
     configs: &[RunConfig],
     seeds: u64,
@@ -130,29 +137,51 @@ pub fn reproduce(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Report, RunError> {
     let total = configs.len() * seeds as usize;
-    let mut done = 0;
+    // One world per distinct landscape and flight parameters (Table 2 flies with physical
+    // constraints, Table 3 without), shared by the runs that fly in it.
+    let mut worlds: Vec<World> = Vec::new();
+    let mut world_of = Vec::with_capacity(configs.len());
+    for cfg in configs {
+        let w = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
+        let k = worlds
+            .iter()
+            .position(|v| v.params == w.params && v.weights == w.weights && same_landscape(v, &w));
+        world_of.push(k.unwrap_or_else(|| {
+            worlds.push(w);
+            worlds.len() - 1
+        }));
+    }
+    let mut lanes = Vec::with_capacity(total);
+    for (cfg, &w) in configs.iter().zip(&world_of) {
+        for seed in 1..=seeds {
+            lanes.push(Lane {
+                cfg: RunConfig {
+                    seed,
+                    ..cfg.clone()
+                },
+                world: &worlds[w],
+                streams: Streams::new(seed),
+            });
+        }
+    }
+    let generations = configs
+        .iter()
+        .map(|c| c.generations)
+        .max()
+        .unwrap_or(0)
+        .max(1);
+    let (states, evaluator_calls) = run_all(lanes, evaluator, &mut |g| {
+        progress((total as u64 * g / generations) as usize, total)
+    })?;
+    let mut states = states.into_iter();
     let mut rows = Vec::new();
     for cfg in configs {
         let row = cfg.paper.expect("every reproduced config names its row");
         let (paper_best, paper_average) = crate::paper::reported(row).expect("a row of the paper");
         let mut results = Vec::new();
         for seed in 1..=seeds {
-            let c = RunConfig {
-                seed,
-                ..cfg.clone()
-            };
-            let s = run_one(&c, evaluator)?;
-            let (first, last) = (&s.history[0], s.history.last().expect("generation 0"));
-            results.push(SeedResult {
-                seed,
-                best: last.best,
-                average: last.average,
-                best_0: first.best,
-                average_0: first.average,
-                population: last.population,
-            });
-            done += 1;
-            progress(done, total);
+            let s = states.next().expect("one state per row and seed");
+            results.push(SeedResult::of(seed, &s));
         }
         let (best_mean, best_sd) = mean_sd(&results.iter().map(|r| r.best).collect::<Vec<_>>());
         let (average_mean, average_sd) =
@@ -174,9 +203,25 @@ pub fn reproduce(
     Ok(Report {
         backend: evaluator.backend().into(),
         seeds,
+        evaluator_calls,
         rows,
         conclusions,
     })
+}
+
+impl SeedResult {
+    /// The result of seed `seed`'s run, from its final state.
+    pub fn of(seed: u64, s: &RunState) -> SeedResult {
+        let (first, last) = (&s.history[0], s.history.last().expect("generation 0"));
+        SeedResult {
+            seed,
+            best: last.best,
+            average: last.average,
+            best_0: first.best,
+            average_0: first.average,
+            population: last.population,
+        }
+    }
 }
 
 /// The paper's conclusions (sections V and VIII), checked on whichever tables were run.

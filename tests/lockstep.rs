@@ -1,0 +1,225 @@
+//! Lockstep populations: `reproduce` steps every row and seed together, flying each
+//! evaluation phase of all of them in one evaluator call; every row's numbers are those
+//! of running it alone, and the calls stay within 2 × (generations + 1). A mixed batch
+//! (shapes and physical constraints differing per drone) flies every drone as its own
+//! population's batch would, on the CPU and on a software adapter.
+
+mod common;
+
+use immunooptidrone::eval::{CpuEvaluator, EvalError, Evaluator, MixedBatch, Part};
+use immunooptidrone::genome::program::{Nodes, ProgramBatch, Programs};
+use immunooptidrone::layout::DroneResult;
+use immunooptidrone::run::reproduce::{reproduce, rows, run_one, SeedResult, Tables};
+use immunooptidrone::world::{ScenarioConfig, Weights, World};
+
+/// An evaluator that counts its calls of each kind.
+struct Counting {
+    inner: CpuEvaluator,
+    mixed: u64,
+    single: u64,
+}
+
+impl Evaluator for Counting {
+    fn backend(&self) -> &'static str {
+        "cpu"
+    }
+    fn adapter(&self) -> String {
+        self.inner.adapter()
+    }
+    fn fly_programs(
+        &mut self,
+        world: &World,
+        shape: immunooptidrone::genome::Shape,
+        batch: &dyn Programs,
+    ) -> Result<Vec<DroneResult>, EvalError> {
+        self.single += 1;
+        self.inner.fly_programs(world, shape, batch)
+    }
+    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+        self.mixed += 1;
+        self.inner.fly_mixed(batch)
+    }
+}
+
+#[test]
+fn reproduce_all_matches_each_row_alone_within_the_call_bound() {
+    let mut configs = rows(Tables::All);
+    let generations = 6;
+    for c in &mut configs {
+        c.generations = generations;
+    }
+    let seeds = 2;
+    let mut ev = Counting {
+        inner: CpuEvaluator::new(),
+        mixed: 0,
+        single: 0,
+    };
+    let report = reproduce(&configs, seeds, &mut ev, &mut |_, _| {}).unwrap();
+    assert_eq!(report.evaluator_calls, ev.mixed);
+    assert_eq!(ev.single, 0, "every flight goes through the mixed batch");
+    assert!(
+        report.evaluator_calls <= 2 * (generations + 1),
+        "{} calls for {} runs of {generations} generations",
+        report.evaluator_calls,
+        configs.len() as u64 * seeds
+    );
+    // GEP and clonal together: generation 0 is one call, each later generation two
+    // (GEP's children with the clones, then the fresh lymphocytes).
+    assert_eq!(report.evaluator_calls, 1 + 2 * generations);
+    for (cfg, row) in configs.iter().zip(&report.rows) {
+        for seed in 1..=seeds {
+            let alone = run_one(
+                &immunooptidrone::run::RunConfig {
+                    seed,
+                    ..cfg.clone()
+                },
+                &mut CpuEvaluator::new(),
+            )
+            .unwrap();
+            assert_eq!(
+                row.seeds[seed as usize - 1],
+                SeedResult::of(seed, &alone),
+                "table {} test {} seed {seed}",
+                row.table,
+                row.test
+            );
+        }
+    }
+}
+
+#[test]
+fn more_seeds_take_no_more_calls() {
+    let mut configs = rows(Tables::Table3);
+    for c in &mut configs {
+        c.generations = 3;
+    }
+    let one = reproduce(&configs, 1, &mut CpuEvaluator::new(), &mut |_, _| {}).unwrap();
+    let three = reproduce(&configs, 3, &mut CpuEvaluator::new(), &mut |_, _| {}).unwrap();
+    assert_eq!(one.evaluator_calls, three.evaluator_calls);
+    assert_eq!(one.evaluator_calls, 1 + 2 * 3);
+}
+
+/// Drones of two shapes, in worlds with constraints on and off, interleaved.
+fn mixed_case() -> (Vec<World>, Vec<ProgramBatch>) {
+    let cfg = ScenarioConfig::default();
+    let worlds = vec![
+        World::build(&cfg, true, Weights::default()).unwrap(),
+        World::build(&cfg, false, Weights::default()).unwrap(),
+    ];
+    let shapes = [common::shape(20, 6), common::shape(30, 5)];
+    let batches = shapes
+        .iter()
+        .enumerate()
+        .map(|(k, &s)| ProgramBatch::new(s, &common::population(s, 70, 5 + k as u64)))
+        .collect();
+    (worlds, batches)
+}
+
+/// The drones of `batches`, interleaved: drone d of the whole is drone d / 2 of batch
+/// d % 2.
+struct Interleaved<'a>(&'a [ProgramBatch]);
+
+impl Programs for Interleaved<'_> {
+    fn len(&self) -> usize {
+        self.0.iter().map(|b| b.len()).sum()
+    }
+    fn program(&self, d: usize) -> &[u32] {
+        self.0[d % 2].program(d / 2)
+    }
+    fn nodes(&self, d: usize) -> Nodes {
+        self.0[d % 2].nodes(d / 2)
+    }
+}
+
+fn check_mixed(ev: &mut dyn Evaluator) {
+    let (worlds, batches) = mixed_case();
+    let shapes = [common::shape(20, 6), common::shape(30, 5)];
+    // Part k: world k % 2 (constraints on, off), shape k / 2.
+    let parts: Vec<Part<'_>> = (0..4)
+        .map(|k| Part {
+            world: &worlds[k % 2],
+            shape: shapes[k / 2],
+        })
+        .collect();
+    let joined = Interleaved(&batches);
+    // Drone d is of shape d % 2; its world alternates every other drone of that shape.
+    let part_of: Vec<u32> = (0..joined.len())
+        .map(|d| ((d % 2) * 2 + (d / 2) % 2) as u32)
+        .collect();
+    let got = ev
+        .fly_mixed(&MixedBatch {
+            parts: &parts,
+            part_of: &part_of,
+            programs: &joined,
+        })
+        .unwrap();
+    for (d, r) in got.iter().enumerate() {
+        let p = &parts[part_of[d] as usize];
+        let alone = CpuEvaluator::new()
+            .fly_programs(
+                p.world,
+                p.shape,
+                &ProgramBatch {
+                    starts: vec![0, joined.program(d).len()],
+                    words: joined.program(d).to_vec(),
+                    nodes: vec![joined.nodes(d)],
+                },
+            )
+            .unwrap();
+        assert_eq!(*r, alone[0], "drone {d}");
+    }
+    // The constraints matter for some drones: the batch is a real test of the per-part
+    // parameters.
+    let other: Vec<u32> = part_of.iter().map(|&p| p ^ 1).collect();
+    let swapped = ev
+        .fly_mixed(&MixedBatch {
+            parts: &parts,
+            part_of: &other,
+            programs: &joined,
+        })
+        .unwrap();
+    assert_ne!(got, swapped);
+}
+
+#[test]
+fn a_mixed_batch_flies_each_drone_in_its_own_world_on_the_cpu() {
+    check_mixed(&mut CpuEvaluator::new());
+}
+
+#[test]
+fn a_mixed_batch_flies_each_drone_in_its_own_world_on_software() {
+    if let Some(mut ev) = common::software() {
+        check_mixed(&mut ev);
+    }
+}
+
+#[test]
+fn a_mixed_batch_over_two_landscapes_is_refused() {
+    let a = World::build(&ScenarioConfig::default(), true, Weights::default()).unwrap();
+    let other = ScenarioConfig {
+        landscape: "himmelblau".into(),
+        ..ScenarioConfig::default()
+    };
+    let b = World::build(&other, true, Weights::default()).unwrap();
+    let s = common::shape(3, 2);
+    let batch = ProgramBatch::new(s, &common::population(s, 2, 1));
+    let parts = [
+        Part {
+            world: &a,
+            shape: s,
+        },
+        Part {
+            world: &b,
+            shape: s,
+        },
+    ];
+    let e = CpuEvaluator::new()
+        .fly_mixed(&MixedBatch {
+            parts: &parts,
+            part_of: &[0, 1],
+            programs: &batch,
+        })
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("another landscape"), "{e}");
+}
