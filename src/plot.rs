@@ -41,18 +41,25 @@ fn encode_png(buf: Vec<u8>, (w, h): (u32, u32)) -> Result<Vec<u8>, String> {
 /// Average versus best fitness (affinity) per generation, with the population size on a
 /// second axis when it changes (clonal selection). Returns PNG bytes.
 pub fn fitness_png(history: &[HistoryRow], title: &str) -> Result<Vec<u8>, String> {
+    fitness_islands_png(&[history], title)
+}
+
+/// Most islands whose lines the legend names.
+const LEGEND_ISLANDS: usize = 8;
+
+/// [`fitness_png`] for an island run: every island's average and best, one colour per
+/// island (one island: the single-population picture).
+pub fn fitness_islands_png(histories: &[&[HistoryRow]], title: &str) -> Result<Vec<u8>, String> {
     register_font();
     let size = (1000u32, 640u32);
     let mut buf = vec![255u8; (size.0 * size.1 * 3) as usize];
     {
         let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
-        let last = history.last().map_or(1, |r| r.generation.max(1));
-        let lo = history.iter().map(|r| r.best).fold(f64::INFINITY, f64::min);
-        let hi = history
-            .iter()
-            .map(|r| r.average)
-            .fold(f64::NEG_INFINITY, f64::max);
+        let all = || histories.iter().flat_map(|h| h.iter());
+        let last = all().map(|r| r.generation).max().unwrap_or(1).max(1);
+        let lo = all().map(|r| r.best).fold(f64::INFINITY, f64::min);
+        let hi = all().map(|r| r.average).fold(f64::NEG_INFINITY, f64::max);
         let (lo, hi) = if lo.is_finite() && hi > lo {
             (lo, hi)
         } else {
@@ -60,10 +67,10 @@ pub fn fitness_png(history: &[HistoryRow], title: &str) -> Result<Vec<u8>, Strin
         };
         let pad = (hi - lo) * 0.05;
         let y = (lo - pad).max(0.0)..hi + pad;
-        let pop_max = history.iter().map(|r| r.population).max().unwrap_or(1);
-        let varies = history
+        let pop_max = all().map(|r| r.population).max().unwrap_or(1);
+        let varies = histories
             .iter()
-            .any(|r| r.population != history[0].population);
+            .any(|h| h.iter().any(|r| r.population != h[0].population));
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 24))
             .margin(16)
@@ -81,28 +88,44 @@ pub fn fitness_png(history: &[HistoryRow], title: &str) -> Result<Vec<u8>, Strin
             .axis_desc_style(("sans-serif", 17))
             .draw()
             .map_err(err)?;
-        let avg_color = RGBColor(31, 119, 180);
-        let best_color = RGBColor(214, 39, 40);
-        chart
-            .draw_series(LineSeries::new(
-                history.iter().map(|r| (r.generation, r.average)),
-                avg_color.stroke_width(2),
-            ))
-            .map_err(err)?
-            .label("average")
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 24, y)], avg_color.stroke_width(2))
-            });
-        chart
-            .draw_series(LineSeries::new(
-                history.iter().map(|r| (r.generation, r.best)),
-                best_color.stroke_width(2),
-            ))
-            .map_err(err)?
-            .label("best")
-            .legend(move |(x, y)| {
-                PathElement::new(vec![(x, y), (x + 24, y)], best_color.stroke_width(2))
-            });
+        let single = histories.len() == 1;
+        for (i, history) in histories.iter().enumerate() {
+            let (avg_color, best_color) = if single {
+                (RGBColor(31, 119, 180), RGBColor(214, 39, 40))
+            } else {
+                let c = Palette99::pick(i).to_rgba();
+                (RGBColor(c.0, c.1, c.2), RGBColor(c.0, c.1, c.2))
+            };
+            let (avg_label, best_label) = if single {
+                ("average".to_string(), "best".to_string())
+            } else {
+                (format!("island {i} average"), format!("island {i} best"))
+            };
+            let named = single || i < LEGEND_ISLANDS;
+            let avg_width = if single { 2 } else { 1 };
+            let series = chart
+                .draw_series(LineSeries::new(
+                    history.iter().map(|r| (r.generation, r.average)),
+                    avg_color.stroke_width(avg_width),
+                ))
+                .map_err(err)?;
+            if named {
+                series.label(avg_label).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], avg_color.stroke_width(avg_width))
+                });
+            }
+            let series = chart
+                .draw_series(LineSeries::new(
+                    history.iter().map(|r| (r.generation, r.best)),
+                    best_color.stroke_width(2),
+                ))
+                .map_err(err)?;
+            if named {
+                series.label(best_label).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 24, y)], best_color.stroke_width(2))
+                });
+            }
+        }
         if varies {
             let pop_color = RGBColor(120, 120, 120);
             chart
@@ -112,14 +135,19 @@ pub fn fitness_png(history: &[HistoryRow], title: &str) -> Result<Vec<u8>, Strin
                 .axis_desc_style(("sans-serif", 17))
                 .draw()
                 .map_err(err)?;
-            chart
-                .draw_secondary_series(LineSeries::new(
-                    history.iter().map(|r| (r.generation, r.population)),
-                    pop_color.stroke_width(1),
-                ))
-                .map_err(err)?
-                .label("population")
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], pop_color));
+            for (i, history) in histories.iter().enumerate() {
+                let series = chart
+                    .draw_secondary_series(LineSeries::new(
+                        history.iter().map(|r| (r.generation, r.population)),
+                        pop_color.stroke_width(1),
+                    ))
+                    .map_err(err)?;
+                if i == 0 {
+                    series.label("population").legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 24, y)], pop_color)
+                    });
+                }
+            }
         }
         chart
             .configure_series_labels()
@@ -337,16 +365,38 @@ pub fn run_pictures(
     history: &[HistoryRow],
     best: &[crate::genome::Chromosome],
 ) -> Result<Vec<(&'static str, Vec<u8>)>, String> {
+    island_pictures(algorithm, world, &[history], best)
+}
+
+/// [`run_pictures`] for an island run: `fitness.png` draws every island's history.
+pub fn island_pictures(
+    algorithm: &str,
+    world: &World,
+    histories: &[&[HistoryRow]],
+    best: &[crate::genome::Chromosome],
+) -> Result<Vec<(&'static str, Vec<u8>)>, String> {
+    let history = histories.first().copied().unwrap_or_default();
     let what = if algorithm == "clonal" {
         "ImmunoOptiDrone: average vs best affinity"
     } else {
         "GEP: average vs best fitness"
     };
-    let n = history.last().map_or(0, |r| r.population);
-    let title = format!(
-        "{what} ({n} drones, {} generations)",
-        history.len().saturating_sub(1)
-    );
+    let n: usize = histories
+        .iter()
+        .map(|h| h.last().map_or(0, |r| r.population))
+        .sum();
+    let title = if histories.len() > 1 {
+        format!(
+            "{what} ({} islands, {n} drones, {} generations)",
+            histories.len(),
+            history.len().saturating_sub(1)
+        )
+    } else {
+        format!(
+            "{what} ({n} drones, {} generations)",
+            history.len().saturating_sub(1)
+        )
+    };
     // Re-fly the chromosomes; drones that fly identical paths are drawn once.
     let mut tracks: Vec<Track> = Vec::new();
     let mut counts: Vec<usize> = Vec::new();
@@ -375,7 +425,7 @@ pub fn run_pictures(
         f64::from(world.max_height) / 1000.0
     );
     Ok(vec![
-        (FITNESS_PNG, fitness_png(history, &title)?),
+        (FITNESS_PNG, fitness_islands_png(histories, &title)?),
         (LANDSCAPE_PNG, landscape_png(world, &tracks, &land_title)?),
     ])
 }

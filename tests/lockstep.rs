@@ -6,40 +6,11 @@
 
 mod common;
 
-use immunooptidrone::eval::{CpuEvaluator, EvalError, Evaluator, MixedBatch, Part};
+use common::Counting;
+use immunooptidrone::eval::{CpuEvaluator, Evaluator, MixedBatch, Part};
 use immunooptidrone::genome::program::{Nodes, ProgramBatch, Programs};
-use immunooptidrone::layout::DroneResult;
 use immunooptidrone::run::reproduce::{reproduce, rows, run_one, SeedResult, Tables};
 use immunooptidrone::world::{ScenarioConfig, Weights, World};
-
-/// An evaluator that counts its calls of each kind.
-struct Counting {
-    inner: CpuEvaluator,
-    mixed: u64,
-    single: u64,
-}
-
-impl Evaluator for Counting {
-    fn backend(&self) -> &'static str {
-        "cpu"
-    }
-    fn adapter(&self) -> String {
-        self.inner.adapter()
-    }
-    fn fly_programs(
-        &mut self,
-        world: &World,
-        shape: immunooptidrone::genome::Shape,
-        batch: &dyn Programs,
-    ) -> Result<Vec<DroneResult>, EvalError> {
-        self.single += 1;
-        self.inner.fly_programs(world, shape, batch)
-    }
-    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
-        self.mixed += 1;
-        self.inner.fly_mixed(batch)
-    }
-}
 
 #[test]
 fn reproduce_all_matches_each_row_alone_within_the_call_bound() {
@@ -49,11 +20,7 @@ fn reproduce_all_matches_each_row_alone_within_the_call_bound() {
         c.generations = generations;
     }
     let seeds = 2;
-    let mut ev = Counting {
-        inner: CpuEvaluator::new(),
-        mixed: 0,
-        single: 0,
-    };
+    let mut ev = Counting::new();
     let report = reproduce(&configs, seeds, &mut ev, &mut |_, _| {}).unwrap();
     assert_eq!(report.evaluator_calls, ev.mixed);
     assert_eq!(ev.single, 0, "every flight goes through the mixed batch");

@@ -268,10 +268,10 @@ fn bad_checkpoints_are_refused() {
         (
             {
                 let mut v = original.clone();
-                v[8] = 3;
+                v[8] = 4;
                 v
             },
-            "format version 3, this build reads version 2",
+            "format version 4, this build reads versions 2 and 3",
         ),
         (
             b"{\"hello\": 1}\n".to_vec(),

@@ -8,6 +8,7 @@ mod decode;
 mod fly;
 mod gpu;
 mod inspect;
+mod islands;
 mod plot;
 mod reproduce;
 mod run;

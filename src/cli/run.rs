@@ -12,7 +12,7 @@ use super::CliError;
 use crate::eval::backend::{make_evaluator, BackendKind};
 use crate::genome::kexpr::format_chromosome;
 use crate::run::checkpoint;
-use crate::run::config::AlgorithmKind;
+use crate::run::config::{AlgorithmKind, Topology};
 use crate::run::driver::execute_into;
 use crate::run::driver::{history_csv, RunState, Summary};
 use crate::run::output::{default_run_dir, RunDir};
@@ -68,8 +68,25 @@ pub struct RunArgs {
     pub checkpoint_every: u64,
     /// Continue the run in this directory from its checkpoint (with its own config;
     /// `--generations` may extend it).
-    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "seed", "population", "algorithm", "landscape", "goal", "start", "target", "out", "force"])]
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "seed", "population", "algorithm", "landscape", "goal", "start", "target", "out", "force", "islands", "migration_interval", "migrants", "topology"])]
     pub resume: Option<PathBuf>,
+    /// The island model: N populations of pSize each, in lockstep (overrides the
+    /// config's `[islands] count`; 1: a single population).
+    #[arg(long, value_name = "N")]
+    pub islands: Option<usize>,
+    /// Generations between migrations (after generations K, 2K, …; 0: none).
+    #[arg(long, value_name = "K")]
+    pub migration_interval: Option<u64>,
+    /// Copies of its best each island sends at a migration.
+    #[arg(long, value_name = "M")]
+    pub migrants: Option<usize>,
+    /// Where the emigrants go.
+    #[arg(long, value_enum)]
+    pub topology: Option<Topology>,
+    /// Spread the islands over the ranks of an MPI job (`mpirun -n R immunooptidrone run
+    /// --mpi --islands N …`); needs a build with the `mpi` feature.
+    #[arg(long)]
+    pub mpi: bool,
 }
 
 /// Search and rescue on any map: the scenario flags `run` and `fly` share. Positions are
@@ -145,6 +162,18 @@ pub fn resolve_config(args: &RunArgs) -> Result<RunConfig, CliError> {
     if let Some(l) = &args.landscape {
         cfg.scenario.landscape = l.clone();
     }
+    if let Some(n) = args.islands {
+        cfg.islands.count = n;
+    }
+    if let Some(k) = args.migration_interval {
+        cfg.islands.migration_interval = k;
+    }
+    if let Some(m) = args.migrants {
+        cfg.islands.migrants = m;
+    }
+    if let Some(t) = args.topology {
+        cfg.islands.topology = t;
+    }
     args.scenario.apply(&mut cfg);
     cfg.validate()
         .map_err(|m| CliError::new(format!("invalid config: {m}")))?;
@@ -153,10 +182,16 @@ pub fn resolve_config(args: &RunArgs) -> Result<RunConfig, CliError> {
 
 /// Runs `run`.
 pub fn run(args: &RunArgs) -> Result<(), CliError> {
+    if args.mpi {
+        return super::islands::run_mpi(args);
+    }
     if let Some(dir) = &args.resume {
         return resume(dir, args);
     }
     let cfg = resolve_config(args)?;
+    if cfg.islands.count > 1 {
+        return super::islands::run_islands(&cfg, args);
+    }
     run_config(&cfg, args).map(|_| ())
 }
 
@@ -270,13 +305,13 @@ pub fn default_experiment() -> Result<(), CliError> {
 }
 
 /// Prints a line to stdout, or to stderr when stdout carries JSON; nothing when quiet.
-struct Printer<'a> {
-    args: &'a RunArgs,
-    bar: Option<indicatif::ProgressBar>,
+pub(super) struct Printer<'a> {
+    pub(super) args: &'a RunArgs,
+    pub(super) bar: Option<indicatif::ProgressBar>,
 }
 
 impl Printer<'_> {
-    fn line(&self, text: &str) {
+    pub(super) fn line(&self, text: &str) {
         if self.args.quiet {
             return;
         }
@@ -321,6 +356,9 @@ fn resume(path: &std::path::Path, args: &RunArgs) -> Result<(), CliError> {
     }
     cfg.validate()
         .map_err(|m| CliError::new(format!("invalid config: {m}")))?;
+    if cfg.islands.count > 1 {
+        return super::islands::resume_islands(&dir, &cfg, args);
+    }
     let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
     let state = checkpoint::load(&dir, &cfg, &world)?;
     if args.generations.is_some() {
@@ -331,7 +369,7 @@ fn resume(path: &std::path::Path, args: &RunArgs) -> Result<(), CliError> {
 
 /// The process's signal flags: `stop` is raised by SIGINT or SIGTERM (a second one ends
 /// the process at once), `which` holds the last signal's number.
-fn signals() -> &'static (Arc<AtomicBool>, Arc<AtomicUsize>) {
+pub(super) fn signals() -> &'static (Arc<AtomicBool>, Arc<AtomicUsize>) {
     static FLAGS: OnceLock<(Arc<AtomicBool>, Arc<AtomicUsize>)> = OnceLock::new();
     FLAGS.get_or_init(|| {
         let stop = Arc::new(AtomicBool::new(false));
@@ -391,7 +429,7 @@ fn run_in_dir(
     ));
     let every = args.checkpoint_every.max(1);
     let started = Instant::now();
-    let (stop, which) = signals();
+    let (stop, _) = signals();
     let mut observe = |s: &RunState| -> Result<(), crate::run::RunError> {
         let r = s.history.last().expect("a row per generation");
         printer.line(&format!(
@@ -452,10 +490,6 @@ fn run_in_dir(
     checkpoint::save(dir, cfg, world, &state)?;
     dir.write("history.csv", history_csv(&state.history).as_bytes())?;
     dir.write(TIMINGS_FILE, timings_csv(&state.timings).as_bytes())?;
-    dir.write(
-        "best.kexpr",
-        format!("{}\n", format_chromosome(&state.best_ever.chromosome)).as_bytes(),
-    )?;
     let top: Vec<_> = state
         .population
         .ranked()
@@ -463,14 +497,67 @@ fn run_in_dir(
         .take(TOP)
         .map(|i| state.population.genomes.chromosome(i))
         .collect();
+    write_ending(
+        Ending {
+            cfg,
+            world,
+            dir,
+            args,
+            printer: &printer,
+            summary: &summary,
+            generation: state.generation,
+        },
+        &state.best_ever.chromosome,
+        &top,
+        &[&state.history],
+    )?;
+    Ok((summary, state))
+}
+
+/// What the end of a run writes and prints with.
+pub(super) struct Ending<'a> {
+    pub(super) cfg: &'a RunConfig,
+    pub(super) world: &'a World,
+    pub(super) dir: &'a RunDir,
+    pub(super) args: &'a RunArgs,
+    pub(super) printer: &'a Printer<'a>,
+    pub(super) summary: &'a Summary,
+    /// The last generation completed.
+    pub(super) generation: u64,
+}
+
+/// The end of a run, once its checkpoint, history and timings are written: the best
+/// drone, the final generation's best, the summary, and then (unless interrupted, which
+/// ends 130 or 143 with how to continue) the pictures of every history and the summary's
+/// lines.
+pub(super) fn write_ending(
+    e: Ending<'_>,
+    best: &crate::genome::Chromosome,
+    top: &[crate::genome::Chromosome],
+    histories: &[&[crate::run::HistoryRow]],
+) -> Result<(), CliError> {
+    let Ending {
+        cfg,
+        world,
+        dir,
+        args,
+        printer,
+        summary,
+        generation,
+    } = e;
+    let (stop, which) = signals();
+    dir.write(
+        "best.kexpr",
+        format!("{}\n", format_chromosome(best)).as_bytes(),
+    )?;
     let top_text: String = top
         .iter()
         .map(|c| format!("{}\n", format_chromosome(c)))
         .collect();
     dir.write(TOP_FILE, top_text.as_bytes())?;
-    let json = serde_json::to_string_pretty(&summary).map_err(CliError::new)?;
+    let json = serde_json::to_string_pretty(summary).map_err(CliError::new)?;
     dir.write("summary.json", format!("{json}\n").as_bytes())?;
-    if state.generation < cfg.generations && stop.load(Ordering::SeqCst) {
+    if generation < cfg.generations && stop.load(Ordering::SeqCst) {
         let (name, code) = match which.load(Ordering::SeqCst) {
             #[cfg(unix)]
             s if s == signal_hook::consts::SIGTERM as usize => ("SIGTERM", 143),
@@ -478,17 +565,15 @@ fn run_in_dir(
         };
         return Err(CliError {
             message: format!(
-                "interrupted by {name} after generation {}; checkpoint written; continue with: immunooptidrone run --resume {}",
-                state.generation,
+                "interrupted by {name} after generation {generation}; checkpoint written; continue with: immunooptidrone run --resume {}",
                 dir.path().display()
             ),
             code,
         });
     }
     if !args.no_plots {
-        for (name, png) in
-            crate::plot::run_pictures(cfg.algorithm.name(), world, &state.history, &top)
-                .map_err(|e| CliError::new(format!("cannot draw the plots: {e}")))?
+        for (name, png) in crate::plot::island_pictures(cfg.algorithm.name(), world, histories, top)
+            .map_err(|e| CliError::new(format!("cannot draw the plots: {e}")))?
         {
             dir.write(name, &png)?;
         }
@@ -496,9 +581,9 @@ fn run_in_dir(
     if args.json {
         println!("{json}");
     } else {
-        print_summary(&printer, &summary, world, dir);
+        print_summary(printer, summary, world, dir);
     }
-    Ok((summary, state))
+    Ok(())
 }
 
 /// How many of the final generation's best chromosomes `top.kexpr` keeps (and the
@@ -508,7 +593,7 @@ pub const TOP: usize = 5;
 pub const TOP_FILE: &str = "top.kexpr";
 
 /// Makes a file landscape's path absolute, so the resolved config works from anywhere.
-fn absolute_landscape(cfg: &mut RunConfig) {
+pub(super) fn absolute_landscape(cfg: &mut RunConfig) {
     if let Ok(Source::Png(p) | Source::Csv(p) | Source::GeoTiff(p)) =
         Source::parse(&cfg.scenario.landscape)
     {
@@ -518,7 +603,7 @@ fn absolute_landscape(cfg: &mut RunConfig) {
     }
 }
 
-fn print_summary(p: &Printer<'_>, s: &Summary, world: &World, dir: &RunDir) {
+pub(super) fn print_summary(p: &Printer<'_>, s: &Summary, world: &World, dir: &RunDir) {
     p.line("");
     p.line(&format!(
         "{} finished {} generations in {:.2} s on {} ({})",

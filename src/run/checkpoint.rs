@@ -6,17 +6,23 @@
 //! history so far, the best member seen, the run's per-generation timing rows and a fingerprint of
 //! the landscape it flew over.
 //!
-//! ## Format (version 2)
+//! ## Format (version 3)
 //!
 //! ```text
 //! header   8 bytes  magic "IODCKPT\0"
-//!          4 bytes  format version, u32 little-endian (2)
+//!          4 bytes  format version, u32 little-endian (3)
 //! body     one zstd frame (with zstd's own content checksum) of records, each a u32
-//!          little-endian length and a postcard value: the head record, one member record
-//!          per member, best_ever's record
+//!          little-endian length and a postcard value: the islands record (the island
+//!          count, 1 for a single-population run), then per island its head record, one
+//!          member record per member and its best_ever's record
 //! trailer  8 bytes  xxh3-64 of the header and the body, u64 little-endian
 //!          8 bytes  the number of records, u64 little-endian
 //! ```
+//!
+//! Version 2, the single-population format before islands, is version 3's body without
+//! the islands record; this build still reads it. An island run's timing rows (one per
+//! generation for the whole run) are in island 0's head record; the other islands' are
+//! empty.
 //!
 //! The head record holds the config identity (the resolved config without its generation
 //! count, as TOML), the generation, the id counter, the population length, the history
@@ -61,8 +67,10 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.zst";
 pub const OLD_CHECKPOINT_FILE: &str = "checkpoint.json";
 /// The first bytes of a checkpoint.
 pub const MAGIC: [u8; 8] = *b"IODCKPT\0";
-/// The format version written and accepted.
-pub const VERSION: u32 = 2;
+/// The format version written.
+pub const VERSION: u32 = 3;
+/// The single-population format before islands, still read.
+pub const VERSION_2: u32 = 2;
 /// Bytes of the uncompressed header: the magic and the version.
 pub const HEADER_LEN: usize = 12;
 /// Bytes of the trailer: the checksum and the record count.
@@ -278,6 +286,18 @@ pub fn write_to(
     world: &World,
     state: &RunState,
 ) -> io::Result<()> {
+    write_islands_to(w, cfg, world, &[state], &state.timings)
+}
+
+/// Streams the checkpoint of an island run (or, with one island, of a single
+/// population) to `w`: each island's state, and the run's timing rows.
+pub fn write_islands_to(
+    w: &mut dyn Write,
+    cfg: &RunConfig,
+    world: &World,
+    islands: &[&RunState],
+    timings: &[TimingRow],
+) -> io::Result<()> {
     let mut hashed = Hashing {
         inner: w,
         hasher: Xxh3::new(),
@@ -290,25 +310,30 @@ pub fn write_to(
         buf: Vec::new(),
         count: 0,
     };
-    let head = Head {
-        config: Cow::Owned(identity(cfg)),
-        generation: state.generation,
-        next_id: state.population.next_id,
-        population: state.population.len() as u64,
-        history: Cow::Borrowed(&state.history),
-        evaluations: state.evaluations,
-        node_evaluations: state.node_evaluations,
-        landscape: landscape_fingerprint(world),
-        timings: Cow::Borrowed(&state.timings),
-    };
-    records.put(&mut z, &head)?;
+    records.put(&mut z, &(islands.len() as u64))?;
+    let config = identity(cfg);
+    let landscape = landscape_fingerprint(world);
     let mut rec = MemberRecord::default();
-    for i in 0..state.population.len() {
-        stored_record(&state.population, i, &mut rec);
+    for (i, state) in islands.iter().enumerate() {
+        let head = Head {
+            config: Cow::Borrowed(&config),
+            generation: state.generation,
+            next_id: state.population.next_id,
+            population: state.population.len() as u64,
+            history: Cow::Borrowed(&state.history),
+            evaluations: state.evaluations,
+            node_evaluations: state.node_evaluations,
+            landscape,
+            timings: Cow::Borrowed(if i == 0 { timings } else { &[] }),
+        };
+        records.put(&mut z, &head)?;
+        for i in 0..state.population.len() {
+            stored_record(&state.population, i, &mut rec);
+            records.put(&mut z, &rec)?;
+        }
+        member_record(&state.best_ever, &mut rec);
         records.put(&mut z, &rec)?;
     }
-    member_record(&state.best_ever, &mut rec);
-    records.put(&mut z, &rec)?;
     let hashed = z.finish()?;
     let sum = hashed.hasher.digest();
     let w = hashed.inner;
@@ -333,6 +358,19 @@ pub fn reseal(bytes: &mut [u8]) {
         let sum = xxhash_rust::xxh3::xxh3_64(&bytes[..end]);
         bytes[end..end + 8].copy_from_slice(&sum.to_le_bytes());
     }
+}
+
+/// Writes the checkpoint of an island run atomically, streaming it to disk.
+pub fn save_islands(
+    dir: &RunDir,
+    cfg: &RunConfig,
+    world: &World,
+    islands: &[&RunState],
+    timings: &[TimingRow],
+) -> Result<(), RunError> {
+    dir.write_with(CHECKPOINT_FILE, |w| {
+        write_islands_to(w, cfg, world, islands, timings)
+    })
 }
 
 /// Writes the checkpoint atomically, streaming it to disk.
@@ -440,12 +478,13 @@ fn from_postcard<'a, T: Deserialize<'a>>(bytes: &'a [u8], what: &str) -> Result<
         .map_err(|e| Failure::Refused(format!("its {what} is malformed: {e}")))
 }
 
-/// Reads and checks a checkpoint from `r` for `cfg` in `world`.
+/// Reads and checks a checkpoint from `r` for `cfg` in `world`: every island's state
+/// (the run's timing rows in island 0's).
 fn read_checked<R: Read + Seek>(
     r: &mut R,
     cfg: &RunConfig,
     world: &World,
-) -> Result<RunState, Failure> {
+) -> Result<Vec<RunState>, Failure> {
     let len = r.seek(SeekFrom::End(0))?;
     r.seek(SeekFrom::Start(0))?;
     // Header: magic and version.
@@ -467,9 +506,9 @@ fn read_checked<R: Read + Seek>(
         return Err("it is not an immunooptidrone checkpoint".into());
     }
     let version = u32::from_le_bytes([first[8], first[9], first[10], first[11]]);
-    if version != VERSION {
+    if version != VERSION && version != VERSION_2 {
         return Err(format!(
-            "it has format version {version}, this build reads version {VERSION}; it cannot be resumed by this build"
+            "it has format version {version}, this build reads versions {VERSION_2} and {VERSION}; it cannot be resumed by this build"
         )
         .into());
     }
@@ -504,10 +543,20 @@ fn read_checked<R: Read + Seek>(
     }
     // Body: the records.
     let max_population = (cfg.population as u64).saturating_mul(2);
-    if count < 3 || count > max_population.saturating_add(2) {
+    let per_island = 3..=max_population.saturating_add(2);
+    let islands = cfg.islands.count as u64;
+    let (lead, most) = if version == VERSION_2 {
+        (0, *per_island.end())
+    } else {
+        (
+            1,
+            islands.saturating_mul(*per_island.end()).saturating_add(1),
+        )
+    };
+    if count < lead + 3 || count > most {
         return Err(format!(
-            "it holds {count} records; the config allows 3 to {}",
-            max_population + 2
+            "it holds {count} records; the config allows {} to {most}",
+            lead + 3
         )
         .into());
     }
@@ -518,16 +567,67 @@ fn read_checked<R: Read + Seek>(
         .single_frame();
     z.window_log_max(ZSTD_WINDOW_LOG_MAX).map_err(malformed)?;
     let mut buf = Vec::new();
+    let n = if version == VERSION_2 {
+        1
+    } else {
+        from_postcard::<u64>(
+            next_record(&mut z, &mut buf, RECORD_SLACK, "islands record")?,
+            "islands record",
+        )?
+    };
+    if n != islands {
+        return Err(format!(
+            "it holds {n} island(s); the run directory's config.toml has {islands}"
+        )
+        .into());
+    }
+    let mut left = count - lead;
+    let mut states = Vec::with_capacity(n as usize);
+    for i in 0..n {
+        let (island, records) = read_island(&mut z, &mut buf, cfg, world, i == 0, left)?;
+        left -= records;
+        states.push(island);
+    }
+    let mut extra = [0u8; 1];
+    if left != 0 || read_up_to(&mut z, &mut extra).map_err(malformed)? != 0 {
+        return Err("its body has more records than its trailer counts".into());
+    }
+    let mut rest = z.finish();
+    if !rest.fill_buf()?.is_empty() {
+        return Err("it has bytes between its body and its trailer".into());
+    }
+    let first = &states[0];
+    if states
+        .iter()
+        .any(|s| s.generation != first.generation || s.history.len() != first.history.len())
+    {
+        return Err("its islands are at different generations".into());
+    }
+    Ok(states)
+}
 
+/// Reads one island's records (its head, members and best) of the `left` records still
+/// in the body; returns its state and the records read. `first`: island 0, whose head
+/// may hold the run's timing rows.
+fn read_island(
+    z: &mut impl Read,
+    buf: &mut Vec<u8>,
+    cfg: &RunConfig,
+    world: &World,
+    first: bool,
+    left: u64,
+) -> Result<(RunState, u64), Failure> {
+    let max_population = (cfg.population as u64).saturating_mul(2);
     let config = identity(cfg);
+    let timing_rows = if first { TIMING_ROW_MAX } else { 0 };
     let head_limit = config.len()
         + RECORD_SLACK
         + 10 * 8
         + usize::try_from(cfg.generations.saturating_add(1))
             .unwrap_or(usize::MAX)
-            .saturating_mul(HISTORY_ROW_MAX + TIMING_ROW_MAX);
+            .saturating_mul(HISTORY_ROW_MAX + timing_rows);
     let head: Head<'static> = from_postcard(
-        next_record(&mut z, &mut buf, head_limit, "head record")?,
+        next_record(z, buf, head_limit, "head record")?,
         "head record",
     )?;
     if head.config != config {
@@ -549,7 +649,7 @@ fn read_checked<R: Read + Seek>(
     if head.population == 0
         || head.population > max_population
         || head.population != last.population as u64
-        || head.population + 2 != count
+        || head.population + 2 > left
     {
         return Err(format!(
             "its population length {} disagrees with its history, its record count or the config",
@@ -560,7 +660,7 @@ fn read_checked<R: Read + Seek>(
     let shape = cfg.shape();
     let member_limit = RECORD_SLACK + 10 + shape.len().div_ceil(2) + 5 * shape.len() + 10 * 5;
     let mut read_record = |what: &str| -> Result<MemberRecord, Failure> {
-        let bytes = next_record(&mut z, &mut buf, member_limit, what)?;
+        let bytes = next_record(z, buf, member_limit, what)?;
         let rec: MemberRecord = from_postcard(bytes, what)?;
         // Checked as it is read, so that nothing is built from a bad record.
         record_alleles(&rec, shape, &mut Vec::new())?;
@@ -573,16 +673,8 @@ fn read_checked<R: Read + Seek>(
         records.push(read_record("member record")?);
     }
     let best_ever = record_member(&read_record("best member record")?, shape, world)?;
-    let mut extra = [0u8; 1];
-    if read_up_to(&mut z, &mut extra).map_err(malformed)? != 0 {
-        return Err("its body has more records than its trailer counts".into());
-    }
-    let mut rest = z.finish();
-    if !rest.fill_buf()?.is_empty() {
-        return Err("it has bytes between its body and its trailer".into());
-    }
-    // Checked once the whole body has decoded (and zstd's content checksum has held), so
-    // that damage behind a forged checksum is not taken for an edited map.
+    // Checked once the whole island has decoded (and zstd's content checksum has held up
+    // to here), so that damage behind a forged checksum is not taken for an edited map.
     if head.landscape != landscape_fingerprint(world) {
         return Err(format!(
             "the landscape {} has changed since it was written (its contents differ); it cannot be resumed over another map",
@@ -590,15 +682,18 @@ fn read_checked<R: Read + Seek>(
         )
         .into());
     }
-    Ok(RunState {
-        generation: head.generation,
-        population: population_of(&records, shape, world, head.next_id),
-        history: head.history.into_owned(),
-        best_ever,
-        evaluations: head.evaluations,
-        node_evaluations: head.node_evaluations,
-        timings: head.timings.into_owned(),
-    })
+    Ok((
+        RunState {
+            generation: head.generation,
+            population: population_of(&records, shape, world, head.next_id),
+            history: head.history.into_owned(),
+            best_ever,
+            evaluations: head.evaluations,
+            node_evaluations: head.node_evaluations,
+            timings: head.timings.into_owned(),
+        },
+        head.population + 2,
+    ))
 }
 
 /// The population of checked member records, compiled into a store in parallel.
@@ -631,7 +726,7 @@ fn population_of(
     }
 }
 
-fn finish(result: Result<RunState, Failure>, path: &str) -> Result<RunState, RunError> {
+fn finish<T>(result: Result<T, Failure>, path: &str) -> Result<T, RunError> {
     result.map_err(|f| match f {
         Failure::Io(e) => RunError::Checkpoint(format!("cannot read checkpoint {path}: {e}")),
         Failure::Refused(why) => refuse(path, why),
@@ -646,6 +741,24 @@ pub fn read_from<R: Read + Seek>(
     cfg: &RunConfig,
     world: &World,
 ) -> Result<RunState, RunError> {
+    let mut states = read_islands_from(r, path, cfg, world)?;
+    if states.len() != 1 {
+        return Err(refuse(
+            path,
+            format!("it holds {} islands, not one population", states.len()),
+        ));
+    }
+    Ok(states.pop().expect("one"))
+}
+
+/// Reads an island run's checkpoint from `r` for `cfg` in `world`: every island's state,
+/// the run's timing rows in island 0's.
+pub fn read_islands_from<R: Read + Seek>(
+    r: &mut R,
+    path: &str,
+    cfg: &RunConfig,
+    world: &World,
+) -> Result<Vec<RunState>, RunError> {
     finish(read_checked(r, cfg, world), path)
 }
 
@@ -662,6 +775,24 @@ pub fn decode(
 /// Loads the checkpoint of a run directory. A directory holding only a format version 1
 /// `checkpoint.json` is refused with a line naming that version.
 pub fn load(dir: &RunDir, cfg: &RunConfig, world: &World) -> Result<RunState, RunError> {
+    let mut states = load_islands(dir, cfg, world)?;
+    if states.len() != 1 {
+        return Err(RunError::Checkpoint(format!(
+            "refusing checkpoint {}: it holds {} islands, not one population",
+            dir.file(CHECKPOINT_FILE).display(),
+            states.len()
+        )));
+    }
+    Ok(states.pop().expect("one"))
+}
+
+/// Loads the checkpoint of an island run's directory: every island's state, the run's
+/// timing rows in island 0's.
+pub fn load_islands(
+    dir: &RunDir,
+    cfg: &RunConfig,
+    world: &World,
+) -> Result<Vec<RunState>, RunError> {
     let p = dir.file(CHECKPOINT_FILE);
     let path = p.display().to_string();
     let file = match std::fs::File::open(&p) {
@@ -685,7 +816,7 @@ pub fn load(dir: &RunDir, cfg: &RunConfig, world: &World) -> Result<RunState, Ru
             )))
         }
     };
-    read_from(
+    read_islands_from(
         &mut BufReader::with_capacity(1 << 20, file),
         &path,
         cfg,
@@ -765,9 +896,9 @@ mod tests {
             let state = run(&cfg, &world);
             let bytes = encode(&cfg, &world, &state);
             assert_eq!(&bytes[..8], b"IODCKPT\0");
-            assert_eq!(&bytes[8..12], &2u32.to_le_bytes());
+            assert_eq!(&bytes[8..12], &3u32.to_le_bytes());
             let count = u64::from_le_bytes(bytes[bytes.len() - 8..].try_into().unwrap());
-            assert_eq!(count, state.population.len() as u64 + 2);
+            assert_eq!(count, state.population.len() as u64 + 3);
             let back = decode(&bytes, "ck", &cfg, &world).unwrap();
             assert_eq!(back, state);
             assert_eq!(back.timings[0].timings.evaluation_s, 1.25);
@@ -890,7 +1021,7 @@ mod tests {
     ) -> Vec<u8> {
         let mut out = Vec::new();
         out.extend_from_slice(&MAGIC);
-        out.extend_from_slice(&VERSION.to_le_bytes());
+        out.extend_from_slice(&VERSION_2.to_le_bytes());
         let mut z = zstd::Encoder::new(&mut out, 1).unwrap();
         let mut w = RecordWriter {
             buf: Vec::new(),
@@ -966,11 +1097,11 @@ mod tests {
         let (cfg, world) = small(AlgorithmKind::Gep, 3, 5);
         let state = run(&cfg, &world);
         let bytes = encode(&cfg, &world, &state);
-        let mut v3 = bytes.clone();
-        v3[8] = 3;
-        let m = refusal(&v3, &cfg, &world);
+        let mut v4 = bytes.clone();
+        v4[8] = 4;
+        let m = refusal(&v4, &cfg, &world);
         assert!(
-            m.contains("format version 3, this build reads version 2"),
+            m.contains("format version 4, this build reads versions 2 and 3"),
             "{m}"
         );
         let m = refusal(b"not a checkpoint at all", &cfg, &world);

@@ -279,8 +279,12 @@ pub struct Summary {
     pub generations: u64,
     /// pSize.
     pub p_size: usize,
-    /// Final population size.
+    /// Final population size (summed over the islands).
     pub population: usize,
+    /// Islands (1: a single population); `best`, `average`, `worst` and the best-ever
+    /// drone are over all of them.
+    #[serde(default = "one")]
+    pub islands: usize,
     /// nGenes.
     pub genes: usize,
     /// hLength.
@@ -315,6 +319,10 @@ pub struct Summary {
     pub elapsed_s: f64,
     /// Where the time went, summed over the run (a resumed run's earlier part included).
     pub timings: TimingSummary,
+}
+
+fn one() -> usize {
+    1
 }
 
 /// The name of a flight's end reason.
@@ -362,6 +370,7 @@ impl Summary {
             generations: state.generation,
             p_size: cfg.population,
             population: last.population,
+            islands: cfg.islands.count,
             genes: cfg.genes,
             head: cfg.head,
             landscape: world.source.to_string(),
