@@ -14,6 +14,8 @@ pub mod eval;
 pub mod genome;
 pub mod layout;
 pub mod measure;
+#[cfg(feature = "mpi")]
+pub mod mpi;
 pub mod paper;
 pub mod plot;
 pub mod run;

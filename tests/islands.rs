@@ -54,7 +54,7 @@ fn world(cfg: &RunConfig) -> World {
 /// the observer saw, and the evaluator calls.
 fn run_islands(cfg: &RunConfig) -> (IslandsState, Vec<IslandsState>, u64) {
     let w = world(cfg);
-    let mut ev = common::Counting::new();
+    let mut ev = common::counting();
     let mut seen = Vec::new();
     let mut state = None;
     execute_islands(

@@ -6,7 +6,6 @@
 
 mod common;
 
-use common::Counting;
 use immunooptidrone::eval::{CpuEvaluator, Evaluator, MixedBatch, Part};
 use immunooptidrone::genome::program::{Nodes, ProgramBatch, Programs};
 use immunooptidrone::run::reproduce::{reproduce, rows, run_one, SeedResult, Tables};
@@ -20,7 +19,7 @@ fn reproduce_all_matches_each_row_alone_within_the_call_bound() {
         c.generations = generations;
     }
     let seeds = 2;
-    let mut ev = Counting::new();
+    let mut ev = common::counting();
     let report = reproduce(&configs, seeds, &mut ev, &mut |_, _| {}).unwrap();
     assert_eq!(report.evaluator_calls, ev.mixed);
     assert_eq!(ev.single, 0, "every flight goes through the mixed batch");

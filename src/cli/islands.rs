@@ -20,7 +20,7 @@ use crate::world::World;
 
 /// The world of a config, and the config resolved against it (the scenario and weights
 /// written back, a file landscape's path made absolute).
-pub(super) fn resolved(cfg: &RunConfig) -> Result<(RunConfig, World), CliError> {
+pub(crate) fn resolved(cfg: &RunConfig) -> Result<(RunConfig, World), CliError> {
     let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
     let mut cfg = cfg.clone();
     cfg.scenario = world.config.clone();
@@ -50,7 +50,7 @@ pub fn run_islands(cfg: &RunConfig, args: &RunArgs) -> Result<(), CliError> {
 }
 
 /// Creates the run directory of a new island run and writes its config.
-pub(super) fn new_dir(cfg: &RunConfig, args: &RunArgs) -> Result<RunDir, CliError> {
+pub(crate) fn new_dir(cfg: &RunConfig, args: &RunArgs) -> Result<RunDir, CliError> {
     let out = args
         .out
         .clone()

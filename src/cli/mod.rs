@@ -15,6 +15,11 @@ mod run;
 
 use std::process::ExitCode;
 
+#[cfg(feature = "mpi")]
+pub(crate) use islands::{islands_in_dir, islands_state, new_dir, resolved};
+#[cfg(feature = "mpi")]
+pub(crate) use run::{open_resume, resolve_config, RunArgs};
+
 use clap::{Parser, Subcommand};
 
 /// An error for the user: one line, and the exit code.

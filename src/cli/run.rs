@@ -332,22 +332,16 @@ impl Printer<'_> {
 /// Runs a resolved config into a new run directory; returns the summary and the final
 /// state.
 pub fn run_config(cfg: &RunConfig, args: &RunArgs) -> Result<(Summary, RunState), CliError> {
-    let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
-    let mut cfg = cfg.clone();
-    cfg.scenario = world.config.clone();
-    cfg.fitness = Some(world.weights);
-    absolute_landscape(&mut cfg);
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| default_run_dir(cfg.algorithm.name(), cfg.seed));
-    let dir = RunDir::create(&out, args.force)?;
-    dir.write("config.toml", cfg.to_toml().as_bytes())?;
+    let (cfg, world) = super::islands::resolved(cfg)?;
+    let dir = super::islands::new_dir(&cfg, args)?;
     run_in_dir(&cfg, &world, &dir, None, args)
 }
 
-/// `run --resume RUN_DIR [--generations M]`: continues a run from its checkpoint.
-fn resume(path: &std::path::Path, args: &RunArgs) -> Result<(), CliError> {
+/// The run directory to resume and its config (`--generations` applied, checked).
+pub(crate) fn open_resume(
+    path: &std::path::Path,
+    args: &RunArgs,
+) -> Result<(RunDir, RunConfig), CliError> {
     let dir = RunDir::open(path)?;
     dir.remove_stale_temporaries();
     let mut cfg = RunConfig::load(&dir.file("config.toml"))?;
@@ -356,6 +350,12 @@ fn resume(path: &std::path::Path, args: &RunArgs) -> Result<(), CliError> {
     }
     cfg.validate()
         .map_err(|m| CliError::new(format!("invalid config: {m}")))?;
+    Ok((dir, cfg))
+}
+
+/// `run --resume RUN_DIR [--generations M]`: continues a run from its checkpoint.
+fn resume(path: &std::path::Path, args: &RunArgs) -> Result<(), CliError> {
+    let (dir, cfg) = open_resume(path, args)?;
     if cfg.islands.count > 1 {
         return super::islands::resume_islands(&dir, &cfg, args);
     }

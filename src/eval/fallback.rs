@@ -80,6 +80,62 @@ impl Evaluator for Fallback {
     }
 }
 
+/// An evaluator that counts the calls reaching its inner one: single-population
+/// ([`Evaluator::fly_programs`]) and mixed-batch ([`Evaluator::fly_mixed`]) calls apart.
+pub struct Counting<E> {
+    /// The evaluator.
+    pub inner: E,
+    /// Single-population calls.
+    pub single: u64,
+    /// Mixed-batch calls.
+    pub mixed: u64,
+}
+
+impl<E> Counting<E> {
+    /// Counts `inner`'s calls from zero.
+    pub fn new(inner: E) -> Counting<E> {
+        Counting {
+            inner,
+            single: 0,
+            mixed: 0,
+        }
+    }
+
+    /// Calls of either kind.
+    pub fn calls(&self) -> u64 {
+        self.single + self.mixed
+    }
+}
+
+impl<E: Evaluator> Evaluator for Counting<E> {
+    fn backend(&self) -> &'static str {
+        self.inner.backend()
+    }
+
+    fn adapter(&self) -> String {
+        self.inner.adapter()
+    }
+
+    fn kernel_seconds(&self) -> Option<f64> {
+        self.inner.kernel_seconds()
+    }
+
+    fn fly_programs(
+        &mut self,
+        world: &World,
+        shape: Shape,
+        batch: &dyn Programs,
+    ) -> Result<Vec<DroneResult>, EvalError> {
+        self.single += 1;
+        self.inner.fly_programs(world, shape, batch)
+    }
+
+    fn fly_mixed(&mut self, batch: &super::MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+        self.mixed += 1;
+        self.inner.fly_mixed(batch)
+    }
+}
+
 /// An evaluator whose device is lost on its `n`-th call (counting from 1) and every call
 /// after ([`EvalError::DeviceLost`]), delegating to an inner one before: for testing the
 /// fault paths.

@@ -484,6 +484,7 @@ fn read_checked<R: Read + Seek>(
     r: &mut R,
     cfg: &RunConfig,
     world: &World,
+    all_islands: bool,
 ) -> Result<Vec<RunState>, Failure> {
     let len = r.seek(SeekFrom::End(0))?;
     r.seek(SeekFrom::Start(0))?;
@@ -575,7 +576,7 @@ fn read_checked<R: Read + Seek>(
             "islands record",
         )?
     };
-    if n != islands {
+    if n == 0 || n > islands || (all_islands && n != islands) {
         return Err(format!(
             "it holds {n} island(s); the run directory's config.toml has {islands}"
         )
@@ -759,7 +760,21 @@ pub fn read_islands_from<R: Read + Seek>(
     cfg: &RunConfig,
     world: &World,
 ) -> Result<Vec<RunState>, RunError> {
-    finish(read_checked(r, cfg, world), path)
+    finish(read_checked(r, cfg, world, true), path)
+}
+
+/// Reads checkpoint bytes holding some of an island run's islands (one MPI rank's, as
+/// gathered), checking everything before using anything.
+pub fn decode_islands(
+    bytes: &[u8],
+    path: &str,
+    cfg: &RunConfig,
+    world: &World,
+) -> Result<Vec<RunState>, RunError> {
+    finish(
+        read_checked(&mut io::Cursor::new(bytes), cfg, world, false),
+        path,
+    )
 }
 
 /// Reads checkpoint bytes for `cfg` in `world`, checking everything before using anything.

@@ -350,6 +350,11 @@ pub fn execute_islands(
             last_full = true;
         }
         let s = state.as_mut().expect("set above");
+        if !last_full {
+            // Resumed: where the run directory is written, start from the whole state.
+            place = exchange.gather(s, true, view)?;
+            last_full = true;
+        }
         let mut stopping = exchange.any_stop(stop.load(Ordering::SeqCst))?;
         while s.generation < cfg.generations && !stopping {
             step_all(cfg, streams, ls, exchange, s)?;

@@ -108,48 +108,10 @@ pub fn crosscheck(gpu: &mut GpuEvaluator, world: &World, population: &[Chromosom
     }
 }
 
-/// An evaluator that counts its calls of each kind.
-pub struct Counting {
-    /// The evaluator.
-    pub inner: immunooptidrone::eval::CpuEvaluator,
-    /// Mixed-batch calls.
-    pub mixed: u64,
-    /// Single-population calls.
-    pub single: u64,
-}
+/// A CPU evaluator that counts its calls.
+pub type Counting = immunooptidrone::eval::fallback::Counting<immunooptidrone::eval::CpuEvaluator>;
 
-impl Counting {
-    /// A counting CPU evaluator.
-    pub fn new() -> Counting {
-        Counting {
-            inner: immunooptidrone::eval::CpuEvaluator::new(),
-            mixed: 0,
-            single: 0,
-        }
-    }
-}
-
-impl immunooptidrone::eval::Evaluator for Counting {
-    fn backend(&self) -> &'static str {
-        "cpu"
-    }
-    fn adapter(&self) -> String {
-        self.inner.adapter()
-    }
-    fn fly_programs(
-        &mut self,
-        world: &World,
-        shape: Shape,
-        batch: &dyn immunooptidrone::genome::program::Programs,
-    ) -> Result<Vec<immunooptidrone::layout::DroneResult>, immunooptidrone::eval::EvalError> {
-        self.single += 1;
-        self.inner.fly_programs(world, shape, batch)
-    }
-    fn fly_mixed(
-        &mut self,
-        batch: &immunooptidrone::eval::MixedBatch<'_>,
-    ) -> Result<Vec<immunooptidrone::layout::DroneResult>, immunooptidrone::eval::EvalError> {
-        self.mixed += 1;
-        self.inner.fly_mixed(batch)
-    }
+/// A counting CPU evaluator.
+pub fn counting() -> Counting {
+    Counting::new(immunooptidrone::eval::CpuEvaluator::new())
 }

@@ -1,0 +1,157 @@
+//! Islands over MPI (built only with the `mpi` feature): `mpirun --oversubscribe -n 2`
+//! and `-n 3` give exactly the in-process run's history and best drone for the same seed
+//! and island count; a checkpoint written by 2 ranks resumes on 3; a rank's error ends
+//! the job with a line naming the rank.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+const BIN: &str = env!("CARGO_BIN_EXE_immunooptidrone");
+
+fn common(out: &Path, generations: &str, topology: &str) -> Vec<String> {
+    [
+        "run",
+        "--islands",
+        "4",
+        "--migration-interval",
+        "2",
+        "--migrants",
+        "2",
+        "--topology",
+        topology,
+        "--generations",
+        generations,
+        "--population",
+        "12",
+        "--seed",
+        "11",
+        "--backend",
+        "cpu",
+        "--quiet",
+        "--no-plots",
+        "--checkpoint-every",
+        "2",
+        "--out",
+    ]
+    .iter()
+    .map(|s| s.to_string())
+    .chain([out.display().to_string()])
+    .collect()
+}
+
+fn mpirun(ranks: usize, args: &[String]) -> Output {
+    Command::new("mpirun")
+        .args(["--oversubscribe", "-n", &ranks.to_string(), BIN])
+        .args(args)
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env("OMPI_MCA_rmaps_base_oversubscribe", "1")
+        .env_remove("RUST_LOG")
+        .output()
+        .expect("mpirun runs (Open MPI's openmpi-bin installed)")
+}
+
+fn ok(o: &Output) {
+    assert!(
+        o.status.success(),
+        "{}\n{}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+fn read(p: &Path) -> String {
+    std::fs::read_to_string(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()))
+}
+
+#[test]
+fn two_and_three_ranks_give_the_in_process_run() {
+    for topology in ["ring", "random"] {
+        let t = tempfile::tempdir().unwrap();
+        let local = t.path().join("local");
+        ok(&Command::new(BIN)
+            .args(common(&local, "7", topology))
+            .output()
+            .unwrap());
+        for ranks in [2, 3] {
+            let out = t.path().join(format!("mpi{ranks}"));
+            let mut args = common(&out, "7", topology);
+            args.insert(1, "--mpi".into());
+            ok(&mpirun(ranks, &args));
+            for f in ["history.csv", "best.kexpr", "top.kexpr"] {
+                assert_eq!(
+                    read(&out.join(f)),
+                    read(&local.join(f)),
+                    "{topology}, {ranks} ranks: {f}"
+                );
+            }
+            let s: serde_json::Value =
+                serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+            let l: serde_json::Value =
+                serde_json::from_str(&read(&local.join("summary.json"))).unwrap();
+            for k in ["best", "average", "best_ever", "islands", "evaluations"] {
+                assert_eq!(s[k], l[k], "{topology}, {ranks} ranks: {k}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_checkpoint_of_two_ranks_resumes_on_three_and_in_process() {
+    let t = tempfile::tempdir().unwrap();
+    let whole = t.path().join("whole");
+    ok(&Command::new(BIN)
+        .args(common(&whole, "7", "all"))
+        .output()
+        .unwrap());
+    for (first, then) in [(2, 3), (3, 0)] {
+        let part = t.path().join(format!("part{first}"));
+        let mut args = common(&part, "4", "all");
+        args.insert(1, "--mpi".into());
+        ok(&mpirun(first, &args));
+        let mut resume: Vec<String> = [
+            "run",
+            "--resume",
+            &part.display().to_string(),
+            "--generations",
+            "7",
+            "--backend",
+            "cpu",
+            "--quiet",
+            "--no-plots",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        if then == 0 {
+            ok(&Command::new(BIN).args(&resume).output().unwrap());
+        } else {
+            resume.insert(1, "--mpi".into());
+            ok(&mpirun(then, &resume));
+        }
+        assert_eq!(
+            read(&part.join("history.csv")),
+            read(&whole.join("history.csv"))
+        );
+        assert_eq!(
+            read(&part.join("best.kexpr")),
+            read(&whole.join("best.kexpr"))
+        );
+    }
+}
+
+#[test]
+fn a_rank_that_cannot_run_ends_the_job_naming_the_rank() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("five");
+    let mut args = common(&out, "3", "ring");
+    args.insert(1, "--mpi".into());
+    // Five ranks for four islands: every rank refuses, and the job ends.
+    let o = mpirun(5, &args);
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("error: rank ") && err.contains("every rank needs one island at least"),
+        "{err}"
+    );
+}
