@@ -304,10 +304,10 @@ fn bad_checkpoints_are_refused() {
         (
             {
                 let mut v = original.clone();
-                v[8] = 4;
+                v[8] = 5;
                 v
             },
-            "format version 4, this build reads version 3",
+            "format version 5, this build reads versions 3 and 4",
         ),
         (
             b"{\"hello\": 1}\n".to_vec(),

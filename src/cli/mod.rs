@@ -8,11 +8,17 @@ mod decode;
 mod fly;
 mod gpu;
 mod inspect;
+mod islands;
 mod plot;
 mod reproduce;
 mod run;
 
 use std::process::ExitCode;
+
+#[cfg(feature = "mpi")]
+pub(crate) use islands::{islands_in_dir, islands_state, new_dir, resolved};
+#[cfg(feature = "mpi")]
+pub(crate) use run::{open_resume, resolve_config, RunArgs};
 
 use clap::{Parser, Subcommand};
 

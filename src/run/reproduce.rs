@@ -9,10 +9,12 @@ use serde::Serialize;
 
 pub use super::conclusions::{conclusions, Conclusion, Effect};
 use super::driver::{execute, RunState};
+use super::lockstep::{run_all, Lane};
 use super::stats::ALPHA;
 use super::{AlgorithmKind, RunConfig, RunError};
 use crate::algo::clonal::MutationUnits;
-use crate::eval::Evaluator;
+use crate::algo::Streams;
+use crate::eval::{same_landscape, Evaluator};
 use crate::paper::{TABLE2, TABLE3};
 use crate::world::World;
 
@@ -123,6 +125,9 @@ pub struct Report {
     pub seeds: u64,
     /// The significance level of the conclusions' tests.
     pub alpha: f64,
+    /// Calls of the evaluator for the whole report: every run steps in lockstep, so at
+    /// most two per generation (and one for generation 0), whatever the rows and seeds.
+    pub evaluator_calls: u64,
     /// One entry per row.
     pub rows: Vec<RowResult>,
     /// The paper's conclusions, tested.
@@ -204,7 +209,9 @@ pub fn run_one(cfg: &RunConfig, evaluator: &mut dyn Evaluator) -> Result<RunStat
     )
 }
 
-/// Runs every row over seeds `1 ..= seeds`, calling `progress(done, total)` after each run.
+/// Runs every row over seeds `1 ..= seeds`, all rows and seeds in lockstep
+/// ([`super::lockstep`]): each evaluation phase of every run is one evaluator call.
+/// `progress(done, total)` counts runs, in proportion to the generations flown.
 pub fn reproduce(
     configs: &[RunConfig],
     seeds: u64,
@@ -212,19 +219,49 @@ pub fn reproduce(
     progress: &mut dyn FnMut(usize, usize),
 ) -> Result<Report, RunError> {
     let total = configs.len() * seeds as usize;
-    let mut done = 0;
+    // One world per distinct landscape and flight parameters (Table 2 flies with physical
+    // constraints, Table 3 without), shared by the runs that fly in it.
+    let mut worlds: Vec<World> = Vec::new();
+    let mut world_of = Vec::with_capacity(configs.len());
+    for cfg in configs {
+        let w = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
+        let k = worlds
+            .iter()
+            .position(|v| v.params == w.params && v.weights == w.weights && same_landscape(v, &w));
+        world_of.push(k.unwrap_or_else(|| {
+            worlds.push(w);
+            worlds.len() - 1
+        }));
+    }
+    let mut lanes = Vec::with_capacity(total);
+    for (cfg, &w) in configs.iter().zip(&world_of) {
+        for seed in 1..=seeds {
+            lanes.push(Lane {
+                cfg: RunConfig {
+                    seed,
+                    ..cfg.clone()
+                },
+                world: &worlds[w],
+                streams: Streams::new(seed),
+            });
+        }
+    }
+    let generations = configs
+        .iter()
+        .map(|c| c.generations)
+        .max()
+        .unwrap_or(0)
+        .max(1);
+    let (states, evaluator_calls) = run_all(lanes, evaluator, &mut |g| {
+        progress((total as u64 * g / generations) as usize, total)
+    })?;
+    let mut states = states.into_iter();
     let mut rows = Vec::new();
     for cfg in configs {
         let mut results = Vec::new();
         for seed in 1..=seeds {
-            let c = RunConfig {
-                seed,
-                ..cfg.clone()
-            };
-            let s = run_one(&c, evaluator)?;
+            let s = states.next().expect("one state per row and seed");
             results.push(SeedResult::of(seed, &s));
-            done += 1;
-            progress(done, total);
         }
         rows.push(RowResult::new(cfg, results));
     }
@@ -233,6 +270,7 @@ pub fn reproduce(
         backend: evaluator.backend().into(),
         seeds,
         alpha: ALPHA,
+        evaluator_calls,
         rows,
         conclusions,
     })

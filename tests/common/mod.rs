@@ -107,3 +107,11 @@ pub fn crosscheck(gpu: &mut GpuEvaluator, world: &World, population: &[Chromosom
         );
     }
 }
+
+/// A CPU evaluator that counts its calls.
+pub type Counting = immunooptidrone::eval::fallback::Counting<immunooptidrone::eval::CpuEvaluator>;
+
+/// A counting CPU evaluator.
+pub fn counting() -> Counting {
+    Counting::new(immunooptidrone::eval::CpuEvaluator::new())
+}
