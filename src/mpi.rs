@@ -19,7 +19,8 @@ use mpi::Count;
 
 use crate::algo::Member;
 use crate::cli::{islands_in_dir, islands_state, new_dir, resolved, CliError, RunArgs};
-use crate::eval::backend::make_evaluator;
+use crate::eval::backend::make_evaluator_on;
+use crate::eval::gpu::GPU_INDEX_ENV;
 use crate::run::checkpoint::{self, member_record, record_member, MemberRecord};
 use crate::run::driver::HistoryRow;
 use crate::run::islands::{senders, Exchange, Gathered, IslandsState};
@@ -326,7 +327,13 @@ fn run_rank(world: &SimpleCommunicator, args: &RunArgs) -> Result<(), CliError> 
         }
         Some(islands_state(states, local.clone())?)
     };
-    let (mut evaluator, note) = make_evaluator(args.backend)?;
+    // One rank per GPU: a rank opens the GPU of its local rank (its rank among the ranks
+    // sharing its host), unless IMMUNOOPTIDRONE_GPU_INDEX names one.
+    let gpu_index = match std::env::var_os(GPU_INDEX_ENV) {
+        Some(_) => None,
+        None => Some(world.split_shared(world.rank()).rank() as usize),
+    };
+    let (mut evaluator, note) = make_evaluator_on(args.backend, gpu_index)?;
     let mut exchange = MpiExchange {
         world,
         cfg: &cfg,

@@ -63,16 +63,26 @@ pub const INJECT_DIFFERENCE_ENV: &str = "IMMUNOOPTIDRONE_INJECT_RESULT_DIFFERENC
 pub fn make_evaluator(
     kind: BackendKind,
 ) -> Result<(Box<dyn Evaluator>, Option<String>), EvalError> {
+    make_evaluator_on(kind, None)
+}
+
+/// [`make_evaluator`], opening hardware GPU `gpu_index` of this machine's (see
+/// [`crate::eval::gpu::GPU_INDEX_ENV`]; `None`: as that variable says, else the best).
+pub fn make_evaluator_on(
+    kind: BackendKind,
+    gpu_index: Option<usize>,
+) -> Result<(Box<dyn Evaluator>, Option<String>), EvalError> {
+    let hardware = || GpuEvaluator::on_index(AdapterChoice::Hardware, gpu_index);
     match kind {
         BackendKind::Cpu => Ok((Box::new(CpuEvaluator::new()), None)),
-        BackendKind::Auto => match GpuEvaluator::new(AdapterChoice::Hardware) {
+        BackendKind::Auto => match hardware() {
             Ok(g) => Ok((Box::new(Fallback::new(injected(g))), None)),
             Err(e) => Ok((
                 Box::new(CpuEvaluator::new()),
                 Some(format!("no hardware GPU ({e}); evaluating on the CPU")),
             )),
         },
-        BackendKind::Gpu => Ok((injected(GpuEvaluator::new(AdapterChoice::Hardware)?), None)),
+        BackendKind::Gpu => Ok((injected(hardware()?), None)),
         BackendKind::Software => Ok((injected(GpuEvaluator::new(AdapterChoice::Software)?), None)),
     }
 }

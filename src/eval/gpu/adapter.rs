@@ -51,6 +51,37 @@ impl AdapterChoice {
     }
 }
 
+/// The environment variable naming which hardware GPU to open when a machine has several:
+/// an index into the hardware adapters of the best kind (discrete first, Vulkan first), in
+/// wgpu's order, taken modulo their count. Without it, `run --mpi` opens on each rank the
+/// GPU of its local rank (its rank among the ranks on its host), so that one rank per GPU
+/// uses every GPU of a host; with it, every rank opens the GPU it names.
+pub const GPU_INDEX_ENV: &str = "IMMUNOOPTIDRONE_GPU_INDEX";
+
+/// Which of the adapters, ranked by [`AdapterChoice::rank`] (`None`: excluded), to open: the
+/// best-ranked one, or with `index` the `index`-th (modulo their count) of those sharing the
+/// best rank, in the given order.
+pub fn pick_adapter(ranks: &[Option<u32>], index: Option<usize>) -> Option<usize> {
+    let best = ranks.iter().flatten().min()?;
+    let tied: Vec<usize> = (0..ranks.len())
+        .filter(|&i| ranks[i] == Some(*best))
+        .collect();
+    Some(tied[index.unwrap_or(0) % tied.len()])
+}
+
+/// The GPU index [`GPU_INDEX_ENV`] asks for, if set.
+fn gpu_index_from_env() -> Result<Option<usize>, EvalError> {
+    match std::env::var(GPU_INDEX_ENV) {
+        Err(std::env::VarError::NotPresent) => Ok(None),
+        Ok(v) => v.trim().parse().map(Some).map_err(|_| {
+            EvalError::Backend(format!(
+                "{GPU_INDEX_ENV} = {v:?} is not a GPU index (0, 1, …)"
+            ))
+        }),
+        Err(e) => Err(EvalError::Backend(format!("{GPU_INDEX_ENV}: {e}"))),
+    }
+}
+
 /// One adapter wgpu sees.
 #[derive(Clone, Debug, PartialEq, Eq, serde::Serialize)]
 pub struct AdapterSummary {
@@ -151,17 +182,40 @@ impl GpuEvaluator {
         choice: AdapterChoice,
         limits: GpuLimits,
     ) -> Result<GpuEvaluator, EvalError> {
+        GpuEvaluator::open(choice, limits, None)
+    }
+
+    /// Opens hardware GPU `index` ([`pick_adapter`]) of `choice`'s adapters; `None`: the
+    /// one [`GPU_INDEX_ENV`] names, else the best.
+    pub fn on_index(
+        choice: AdapterChoice,
+        index: Option<usize>,
+    ) -> Result<GpuEvaluator, EvalError> {
+        GpuEvaluator::open(choice, GpuLimits::default(), index)
+    }
+
+    fn open(
+        choice: AdapterChoice,
+        limits: GpuLimits,
+        index: Option<usize>,
+    ) -> Result<GpuEvaluator, EvalError> {
         let instance = instance();
         let adapters = enumerate(&instance);
         let found: Vec<String> = adapters
             .iter()
             .map(|a| AdapterSummary::of(&a.get_info()).to_string())
             .collect();
-        let best = adapters
-            .into_iter()
-            .filter_map(|a| choice.rank(&a.get_info()).map(|r| (r, a)))
-            .min_by_key(|(r, _)| *r);
-        let Some((_, adapter)) = best else {
+        let index = match (choice, index) {
+            (AdapterChoice::Hardware, None) => gpu_index_from_env()?,
+            (AdapterChoice::Hardware, Some(i)) => Some(i),
+            (AdapterChoice::Software, _) => None,
+        };
+        let ranks: Vec<Option<u32>> = adapters
+            .iter()
+            .map(|a| choice.rank(&a.get_info()))
+            .collect();
+        let best = pick_adapter(&ranks, index).map(|i| &adapters[i]);
+        let Some(adapter) = best else {
             let what = match choice {
                 AdapterChoice::Hardware => "no hardware GPU adapter",
                 AdapterChoice::Software => "no software (CPU) adapter",
@@ -172,7 +226,7 @@ impl GpuEvaluator {
                 format!("{what}: found {}", found.join(", "))
             }));
         };
-        GpuEvaluator::from_adapter(&adapter, limits)
+        GpuEvaluator::from_adapter(adapter, limits)
     }
 
     /// Opens every adapter of `choice`, best first (lavapipe and then llvmpipe for
@@ -190,5 +244,25 @@ impl GpuEvaluator {
             .iter()
             .map(|(_, a)| GpuEvaluator::from_adapter(a, limits))
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::pick_adapter;
+
+    #[test]
+    fn the_gpu_index_picks_among_the_best_kind_in_order() {
+        // Two discrete Vulkan GPUs (rank 0), the same GPUs through GL (rank 2), and a CPU
+        // adapter excluded.
+        let ranks = [Some(2), Some(0), None, Some(0), Some(2)];
+        assert_eq!(pick_adapter(&ranks, None), Some(1));
+        assert_eq!(pick_adapter(&ranks, Some(0)), Some(1));
+        assert_eq!(pick_adapter(&ranks, Some(1)), Some(3));
+        // Local ranks beyond the GPU count share them round-robin.
+        assert_eq!(pick_adapter(&ranks, Some(2)), Some(1));
+        assert_eq!(pick_adapter(&ranks, Some(5)), Some(3));
+        assert_eq!(pick_adapter(&[None, None], Some(1)), None);
+        assert_eq!(pick_adapter(&[], None), None);
     }
 }

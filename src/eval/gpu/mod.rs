@@ -46,7 +46,9 @@ use std::collections::HashMap;
 use std::fmt;
 use std::sync::{Arc, Mutex};
 
-pub use adapter::{adapter_available, list_adapters, AdapterChoice, AdapterSummary};
+pub use adapter::{
+    adapter_available, list_adapters, pick_adapter, AdapterChoice, AdapterSummary, GPU_INDEX_ENV,
+};
 pub use batch::{
     lay_out_chunk, loop_iterations_per_cycle, DEFAULT_CYCLES_PER_DISPATCH_CPU,
     DEFAULT_CYCLES_PER_DISPATCH_GPU, DEFAULT_INTERLEAVE_CPU, DEFAULT_INTERLEAVE_GPU,
