@@ -58,7 +58,7 @@ impl AdapterChoice {
 /// uses every GPU of a host; with it, every rank opens the GPU it names.
 pub const GPU_INDEX_ENV: &str = "IMMUNOOPTIDRONE_GPU_INDEX";
 
-/// Which of the adapters, ranked by [`AdapterChoice::rank`] (`None`: excluded), to open: the
+/// Which of the adapters, ranked for an [`AdapterChoice`] (lower is better; `None`: excluded), to open: the
 /// best-ranked one, or with `index` the `index`-th (modulo their count) of those sharing the
 /// best rank, in the given order.
 pub fn pick_adapter(ranks: &[Option<u32>], index: Option<usize>) -> Option<usize> {
