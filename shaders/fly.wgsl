@@ -93,7 +93,7 @@ fn fly(d: u32, start: DroneState) -> DroneResult {
     var s = start;
     var regs: array<i32, MAX_REGS>;
     let base = programs[d];
-    let n_records = prog_word(base, 0u);
+    let n_records = prog_word(base, 0u) & DRONE_RECORDS_MASK;
     var left = MAX_CYCLES_PER_DISPATCH;
     while (s.end == END_NONE && left > 0u) {
         let sn = sense_cycle(s);
@@ -178,6 +178,7 @@ fn eval_gene(
 /// drone not yet started; a finished drone is left as it is. Returns whether it is still
 /// flying.
 fn resume(d: u32) -> bool {
+    params = part_params[programs[programs[d]] >> DRONE_PART_SHIFT];
     var s = results[d];
     if (s.cycles == 0u) {
         s = start_drone();

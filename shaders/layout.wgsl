@@ -34,6 +34,12 @@ const OP_FIRST_FUNCTION: u32 = 13u;
 /// Words of a compiled drone program before its first gene record: the record count (see
 /// `genome::program`).
 const DRONE_HEADER_WORDS: u32 = 1u;
+/// In a drone's header word as the GPU receives it, the record count is in the bits under
+/// this mask and the drone's part (the index of its flight parameters in `part_params`)
+/// from bit `DRONE_PART_SHIFT` up.
+const DRONE_RECORDS_MASK: u32 = 65535u;
+/// See `DRONE_RECORDS_MASK`.
+const DRONE_PART_SHIFT: u32 = 16u;
 /// The register of a compiled gene's first constant: the sensors come first.
 const REG_CONSTANTS: u32 = NUM_SENSORS;
 /// Size of the register file: every register number is one byte. The host builds each
@@ -155,10 +161,15 @@ struct DroneResult {
     end: u32,
 }
 
-// ---- Bindings (group 0; `src/eval/gpu.rs` builds the same layout) -----------------------
+// ---- Bindings (group 0; `src/eval/gpu/device.rs` builds the same layout) ----------------
 
-/// The world's parameters.
-@group(0) @binding(0) var<uniform> params: FlightParams;
+/// The flight parameters of each part of the batch: the populations of one landscape
+/// whose parameters differ (physical constraints on or off, say). A drone's part is the
+/// top 16 bits of its program's header word (`DRONE_PART_SHIFT`).
+@group(0) @binding(0) var<storage, read> part_params: array<FlightParams>;
+/// The parameters of the drone this invocation flies, loaded from `part_params` before
+/// it flies (`fly.wgsl`'s `resume`).
+var<private> params: FlightParams;
 /// The dispatch's population shape.
 @group(0) @binding(1) var<uniform> batch: BatchParams;
 /// The cosine, sine and arctangent tables, `TABLES_LEN` words.

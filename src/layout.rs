@@ -56,6 +56,12 @@ pub const OP_FIRST_FUNCTION: u32 = 13;
 /// Words of a compiled drone program before its first gene record: the record count (see
 /// `genome::program`).
 pub const DRONE_HEADER_WORDS: u32 = 1;
+/// In a drone's header word as the GPU receives it, the record count is in the bits under
+/// this mask and the drone's part (the index of its flight parameters in a mixed batch,
+/// `eval::MixedBatch`) from bit [`DRONE_PART_SHIFT`] up; the CPU's programs carry no part.
+pub const DRONE_RECORDS_MASK: u32 = 65535;
+/// See [`DRONE_RECORDS_MASK`].
+pub const DRONE_PART_SHIFT: u32 = 16;
 /// The register of a compiled gene's first constant: the sensors come first.
 pub const REG_CONSTANTS: u32 = NUM_SENSORS;
 /// Registers a compiled gene may use: 12 sensors, up to 3h + 1 constants and up to h

@@ -136,6 +136,8 @@ fn every_constant_matches_layout_rs() {
         OP_G,
         OP_FIRST_FUNCTION,
         DRONE_HEADER_WORDS,
+        DRONE_RECORDS_MASK,
+        DRONE_PART_SHIFT,
         REG_CONSTANTS,
         MAX_REGS,
         MAX_HEAD,
@@ -352,7 +354,7 @@ fn bindings_match_the_host_layout() {
     // Group 0: the flight's resources; groups 1 and 2: the queue of drones still flying
     // between slices, and the queued dispatch's arguments (`fly.wgsl`).
     let want = [
-        (0, 0, "params", "uniform"),
+        (0, 0, "part_params", "storage read"),
         (0, 1, "batch", "uniform"),
         (0, 2, "tables", "storage read"),
         (0, 3, "heights", "texture_2d<i32>"),

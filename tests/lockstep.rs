@@ -159,6 +159,40 @@ fn a_mixed_batch_flies_each_drone_in_its_own_world_on_software() {
     }
 }
 
+/// On the GPU a mixed batch is one pass of dispatches however many sets of flight
+/// parameters it holds (each drone reads its own from the device), not one pass per set.
+#[test]
+fn a_mixed_batch_is_one_pass_of_dispatches_on_software() {
+    let Some(mut ev) = common::software() else {
+        return;
+    };
+    let (worlds, batches) = mixed_case();
+    let shapes = [common::shape(20, 6), common::shape(30, 5)];
+    let parts: Vec<Part<'_>> = (0..2)
+        .map(|k| Part {
+            world: &worlds[k],
+            shape: shapes[k],
+        })
+        .collect();
+    let joined = Interleaved(&batches);
+    let part_of: Vec<u32> = (0..joined.len()).map(|d| (d % 2) as u32).collect();
+    let mixed = MixedBatch {
+        parts: &parts,
+        part_of: &part_of,
+        programs: &joined,
+    };
+    let before = ev.slices_flown();
+    ev.fly_mixed(&mixed).unwrap();
+    let mixed_slices = ev.slices_flown() - before;
+    let before = ev.slices_flown();
+    ev.fly_programs(&worlds[0], mixed.envelope().unwrap(), &joined)
+        .unwrap();
+    let single_slices = ev.slices_flown() - before;
+    assert_eq!(worlds[0].params.lifespan, worlds[1].params.lifespan);
+    assert!(single_slices > 0);
+    assert_eq!(mixed_slices, single_slices);
+}
+
 #[test]
 fn a_mixed_batch_over_two_landscapes_is_refused() {
     let a = World::build(&ScenarioConfig::default(), true, Weights::default()).unwrap();

@@ -66,17 +66,34 @@ impl Evaluator for Fallback {
             match p.fly_programs(world, shape, batch) {
                 Ok(r) => return Ok(r),
                 Err(e) if !e.is_device_lost() => return Err(e),
-                Err(e) => {
-                    eprintln!(
-                        "warning: the {} backend failed ({e}); evaluating on the CPU for the rest of the run",
-                        p.backend()
-                    );
-                    self.warned = Some(e.to_string());
-                    self.primary = None;
-                }
+                Err(e) => self.give_up(e),
             }
         }
         self.cpu.fly_programs(world, shape, batch)
+    }
+
+    fn fly_mixed(&mut self, batch: &super::MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+        if let Some(p) = &mut self.primary {
+            match p.fly_mixed(batch) {
+                Ok(r) => return Ok(r),
+                Err(e) if !e.is_device_lost() => return Err(e),
+                Err(e) => self.give_up(e),
+            }
+        }
+        self.cpu.fly_mixed(batch)
+    }
+}
+
+impl Fallback {
+    /// Warns that the primary backend failed with `e`, and drops it for the rest of the run.
+    fn give_up(&mut self, e: EvalError) {
+        if let Some(p) = self.primary.take() {
+            eprintln!(
+                "warning: the {} backend failed ({e}); evaluating on the CPU for the rest of the run",
+                p.backend()
+            );
+        }
+        self.warned = Some(e.to_string());
     }
 }
 
@@ -167,6 +184,19 @@ impl<E: Evaluator> Evaluator for FailAfter<E> {
         shape: Shape,
         batch: &dyn Programs,
     ) -> Result<Vec<DroneResult>, EvalError> {
+        self.fail_now()?;
+        self.inner.fly_programs(world, shape, batch)
+    }
+
+    fn fly_mixed(&mut self, batch: &super::MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+        self.fail_now()?;
+        self.inner.fly_mixed(batch)
+    }
+}
+
+impl<E> FailAfter<E> {
+    /// Counts a call, failing it from the `n`-th on.
+    fn fail_now(&mut self) -> Result<(), EvalError> {
         self.calls += 1;
         if self.calls >= self.n {
             return Err(EvalError::DeviceLost(format!(
@@ -174,7 +204,7 @@ impl<E: Evaluator> Evaluator for FailAfter<E> {
                 self.calls
             )));
         }
-        self.inner.fly_programs(world, shape, batch)
+        Ok(())
     }
 }
 
@@ -206,10 +236,22 @@ impl<E: Evaluator> Evaluator for Perturb<E> {
         shape: Shape,
         batch: &dyn Programs,
     ) -> Result<Vec<DroneResult>, EvalError> {
-        let mut r = self.inner.fly_programs(world, shape, batch)?;
+        let r = self.inner.fly_programs(world, shape, batch)?;
+        Ok(self.perturbed(r))
+    }
+
+    fn fly_mixed(&mut self, batch: &super::MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+        let r = self.inner.fly_mixed(batch)?;
+        Ok(self.perturbed(r))
+    }
+}
+
+impl<E> Perturb<E> {
+    /// `r` with drone `self.drone`'s heading turned by one degree.
+    fn perturbed(&self, mut r: Vec<DroneResult>) -> Vec<DroneResult> {
         if let Some(x) = r.get_mut(self.drone) {
             x.heading = (x.heading + 1) % 360;
         }
-        Ok(r)
+        r
     }
 }

@@ -242,7 +242,8 @@ pub trait Evaluator {
     ///
     /// This default flies the drones of each distinct set of flight parameters through one
     /// [`Evaluator::fly_programs`] (shapes mixed, sized for the batch's
-    /// [`MixedBatch::envelope`]); the CPU evaluator flies the whole batch in one pass.
+    /// [`MixedBatch::envelope`]); the CPU and GPU evaluators fly the whole batch in one
+    /// pass, each drone with its part's parameters.
     fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
         batch.check()?;
         let shape = batch.envelope()?;

@@ -12,7 +12,7 @@ use super::{GpuEvaluator, RESULT_BYTES};
 use crate::eval::EvalError;
 use crate::genome::program::{self, Programs};
 use crate::genome::Shape;
-use crate::layout::{BatchParams, DroneResult, NUM_SENSORS, WORKGROUP_SIZE};
+use crate::layout::{BatchParams, DroneResult, DRONE_PART_SHIFT, NUM_SENSORS, WORKGROUP_SIZE};
 
 /// Loop iterations Mesa's llvmpipe and lavapipe allow one shader invocation, counted over
 /// all its loops together (gallivm's `LP_MAX_TGSI_LOOP_ITERATIONS`); past it every loop
@@ -392,9 +392,16 @@ const GROUPS_PER_TASK: usize = 64;
 /// index in `out` of its program's word 0; then the programs, interleaved in groups of
 /// `g` drones (word `k` of lane `l` of a group at the group's first word + `k · g + l`;
 /// a group has as many rows as its longest program, shorter programs padded with
-/// zeros). With `g` = 1 the programs lie end to end. In parallel over bands of groups;
-/// `out` keeps its allocation from batch to batch.
-pub fn lay_out_chunk(batch: &dyn Programs, range: (usize, usize), g: usize, out: &mut Vec<u32>) {
+/// zeros). With `g` = 1 the programs lie end to end. Drone `d`'s header word gets its
+/// part `parts[d]` from bit [`DRONE_PART_SHIFT`] (no part, 0, where `parts` is empty). In
+/// parallel over bands of groups; `out` keeps its allocation from batch to batch.
+pub fn lay_out_chunk(
+    batch: &dyn Programs,
+    parts: &[u32],
+    range: (usize, usize),
+    g: usize,
+    out: &mut Vec<u32>,
+) {
     let (first, n) = (range.0, range.1 - range.0);
     let groups = n.div_ceil(g);
     let rows: Vec<usize> = (0..groups)
@@ -434,10 +441,14 @@ pub fn lay_out_chunk(batch: &dyn Programs, range: (usize, usize), g: usize, out:
         let origin = bases[b];
         for (q, &base) in bases.iter().enumerate().take(e).skip(b) {
             for l in 0..g.min(n - q * g) {
-                let prog = batch.program(first + q * g + l);
+                let d = first + q * g + l;
+                let prog = batch.program(d);
                 let at = base - origin + l;
                 for (k, w) in prog.iter().enumerate() {
                     band[at + k * g] = *w;
+                }
+                if let Some(&part) = parts.get(d) {
+                    band[at] |= part << DRONE_PART_SHIFT;
                 }
             }
         }
@@ -470,7 +481,7 @@ mod tests {
                 .collect();
             let batch = ProgramBatch::new(shape, &pop);
             let (a, b) = (n as usize / 3, n as usize);
-            lay_out_chunk(&batch, (a, b), g, &mut words);
+            lay_out_chunk(&batch, &[], (a, b), g, &mut words);
             for d in a..b {
                 let base = words[d - a] as usize;
                 let prog = batch.program(d);

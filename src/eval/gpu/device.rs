@@ -437,7 +437,28 @@ impl GpuEvaluator {
         Ok(())
     }
 
-    /// Uploads `world` unless it is the world already on the device.
+    /// Uploads the flight parameters of a batch's parts (one for a single population),
+    /// growing their buffer when it is too small.
+    pub(super) fn upload_params(&mut self, parts: &[FlightParams]) -> Result<(), EvalError> {
+        let bytes = std::mem::size_of_val(parts) as u64;
+        if bytes > self.params.size() {
+            let n = parts.len().next_power_of_two();
+            let device = &self.device;
+            self.params = scoped(
+                device,
+                "cannot allocate the flight parameters",
+                ErrorKind::Request,
+                || params_buffer(device, n),
+            )?;
+            self.bind_groups = None;
+        }
+        self.queue
+            .write_buffer(&self.params, 0, bytemuck::cast_slice(parts));
+        Ok(())
+    }
+
+    /// Uploads `world`'s landscape (heightmap and tables) unless it is the one already on
+    /// the device; its flight parameters go up with each batch ([`Self::upload_params`]).
     pub(super) fn upload_world(&mut self, world: &World) -> Result<(), EvalError> {
         if self.world.as_ref().is_some_and(|w| w.id == world.id) {
             return Ok(());
@@ -487,7 +508,6 @@ impl GpuEvaluator {
                         (texture, view)
                     }
                 };
-                queue.write_buffer(&self.params, 0, bytemuck::bytes_of(p));
                 queue.write_buffer(&self.tables, 0, bytemuck::cast_slice(&world.tables.words));
                 queue.write_texture(
                     wgpu::TexelCopyTextureInfo {
@@ -657,6 +677,16 @@ impl GpuEvaluator {
     }
 }
 
+/// A storage buffer for the flight parameters of `n` parts.
+fn params_buffer(device: &wgpu::Device, n: usize) -> wgpu::Buffer {
+    device.create_buffer(&wgpu::BufferDescriptor {
+        label: Some("flight params"),
+        size: (n.max(1) * std::mem::size_of::<FlightParams>()) as u64,
+        usage: wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_DST,
+        mapped_at_creation: false,
+    })
+}
+
 /// The bind group layouts, the pipeline layouts and the fixed-size buffers.
 pub(super) fn build_layout(
     device: &wgpu::Device,
@@ -684,7 +714,7 @@ pub(super) fn build_layout(
     let layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("flight"),
         entries: &[
-            uniform(0, std::mem::size_of::<FlightParams>()),
+            storage(0, true, std::mem::size_of::<FlightParams>() as u64),
             uniform(1, std::mem::size_of::<BatchParams>()),
             storage(2, true, 4),
             wgpu::BindGroupLayoutEntry {
@@ -733,11 +763,7 @@ pub(super) fn build_layout(
             mapped_at_creation: false,
         })
     };
-    let params = buffer(
-        "flight params",
-        std::mem::size_of::<FlightParams>() as u64,
-        wgpu::BufferUsages::UNIFORM,
-    );
+    let params = params_buffer(device, 1);
     let batch = buffer(
         "batch params",
         std::mem::size_of::<BatchParams>() as u64,

@@ -59,10 +59,10 @@ pub use device::{
     SHADER_FILES, SHADER_SOURCE, SLICE_ENTRY_POINTS,
 };
 
-use super::{EvalError, Evaluator};
+use super::{EvalError, Evaluator, MixedBatch};
 use crate::genome::program::{ProgramBatch, Programs};
 use crate::genome::{Chromosome, Shape};
-use crate::layout::DroneResult;
+use crate::layout::{DroneResult, FlightParams, DRONE_PART_SHIFT};
 use crate::world::World;
 use device::{BindGroups, Faults, Layouts, PopulationBuffers, Timestamps, WorldOnDevice};
 
@@ -218,6 +218,53 @@ impl Evaluator for GpuEvaluator {
         shape: Shape,
         batch: &dyn Programs,
     ) -> Result<Vec<DroneResult>, EvalError> {
+        self.fly_parts(world, &[world.params], &[], shape, batch)
+    }
+
+    /// Every drone of the mixed batch in the same dispatches, each with its part's flight
+    /// parameters (one copy of each distinct set on the device, indexed from the drone's
+    /// header word), sized for the batch's envelope shape.
+    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+        batch.check()?;
+        let Some(first) = batch.parts.first() else {
+            return Ok(Vec::new());
+        };
+        let shape = batch.envelope()?;
+        let mut params: Vec<FlightParams> = Vec::new();
+        let index: Vec<u32> = batch
+            .parts
+            .iter()
+            .map(|p| {
+                let at = params.iter().position(|q| *q == p.world.params);
+                at.unwrap_or_else(|| {
+                    params.push(p.world.params);
+                    params.len() - 1
+                }) as u32
+            })
+            .collect();
+        if params.len() > (u32::MAX >> DRONE_PART_SHIFT) as usize {
+            return Err(EvalError::Request(format!(
+                "a mixed batch with {} sets of flight parameters; the GPU takes at most {}",
+                params.len(),
+                u32::MAX >> DRONE_PART_SHIFT
+            )));
+        }
+        let part_of: Vec<u32> = batch.part_of.iter().map(|&p| index[p as usize]).collect();
+        self.fly_parts(first.world, &params, &part_of, shape, batch.programs)
+    }
+}
+
+impl GpuEvaluator {
+    /// Flies `batch` over `world`'s landscape, drone `d` with the flight parameters
+    /// `params[part_of[d]]` (`params[0]` for all where `part_of` is empty).
+    fn fly_parts(
+        &mut self,
+        world: &World,
+        params: &[FlightParams],
+        part_of: &[u32],
+        shape: Shape,
+        batch: &dyn Programs,
+    ) -> Result<Vec<DroneResult>, EvalError> {
         self.last_kernel = None;
         self.kernel_ns = 0.0;
         self.check_faults()?;
@@ -225,13 +272,14 @@ impl Evaluator for GpuEvaluator {
             return Ok(Vec::new());
         }
         self.upload_world(world)?;
+        self.upload_params(params)?;
         let chunks = self.chunks(shape, batch)?;
         let g = self.interleave;
         let mut out = Vec::with_capacity(batch.len());
         let mut words = std::mem::take(&mut self.scratch_words);
         let mut next = std::mem::take(&mut self.scratch_next);
-        lay_out_chunk(batch, chunks[0], g, &mut words);
-        let lifespan = world.params.lifespan;
+        lay_out_chunk(batch, part_of, chunks[0], g, &mut words);
+        let lifespan = params.iter().map(|p| p.lifespan).max().unwrap_or(0);
         let mut result = Ok(());
         for (i, &(start, end)) in chunks.iter().enumerate() {
             let mapped = match self.submit_chunk(shape, lifespan, end - start, &words) {
@@ -243,7 +291,7 @@ impl Evaluator for GpuEvaluator {
             };
             // Lay out the next chunk while the device flies this one.
             if let Some(&c) = chunks.get(i + 1) {
-                lay_out_chunk(batch, c, g, &mut next);
+                lay_out_chunk(batch, part_of, c, g, &mut next);
             }
             if let Err(e) = self.finish_chunk(mapped, end - start, &mut out) {
                 result = Err(e);
