@@ -60,6 +60,35 @@ fn slices_of_1_7_and_the_most_allowed_give_the_cpu_results() {
     }
 }
 
+/// A batch of one workgroup or less flies the longest slices the adapter allows unless a
+/// count is asked for (packing cannot save it a workgroup); its results are unchanged.
+#[test]
+fn a_batch_of_one_workgroup_flies_the_longest_slices() {
+    let s = shape(20, 6);
+    let Some(mut gpu) = common::software() else {
+        return;
+    };
+    let sar = world(&scenario("sar"), true);
+    let most = gpu.max_cycles_per_dispatch(s).unwrap();
+    let lifespan = u64::from(sar.params.lifespan);
+    for (n, cycles, want) in [
+        (30, None, most),
+        (64, None, most),
+        (65, None, DEFAULT_CYCLES_PER_DISPATCH_CPU),
+        (30, Some(7), 7),
+    ] {
+        gpu.set_cycles_per_dispatch(cycles);
+        assert_eq!(gpu.cycles_for_chunk(s, n).unwrap(), want, "{n} drones");
+        let before = gpu.slices_flown();
+        crosscheck(&mut gpu, &sar, &population(s, n, 46));
+        assert_eq!(
+            gpu.slices_flown() - before,
+            lifespan.div_ceil(u64::from(want)),
+            "{n} drones, {cycles:?}"
+        );
+    }
+}
+
 #[test]
 fn slices_match_the_one_dispatch_path() {
     let s = shape(20, 6);

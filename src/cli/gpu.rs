@@ -415,7 +415,7 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
         };
         for c in counts {
             e.set_cycles_per_dispatch(c);
-            let cycles = e.cycles_per_dispatch(shape)?;
+            let cycles = e.cycles_for_chunk(shape, population.len())?;
             if c.is_some_and(|c| c > cycles) {
                 notes.push(format!(
                     "{}: --cycles-per-dispatch {} is more than the adapter allows at {} \

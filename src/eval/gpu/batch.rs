@@ -70,6 +70,18 @@ impl GpuEvaluator {
         Ok(self.cycles_override.unwrap_or(default).clamp(1, most))
     }
 
+    /// Control cycles one slice flies for a chunk of `len` drones of `shape`: the
+    /// [`GpuEvaluator::cycles_per_dispatch`], except that without a count asked for, a
+    /// chunk of one workgroup or less flies slices as long as the adapter allows (packing
+    /// cannot make it fewer workgroups, and each slice's dispatch costs about 0.1 ms on
+    /// lavapipe: 30 drones took 10.3 ms a flight at 16 cycles and 6.8 ms at 64).
+    pub fn cycles_for_chunk(&self, shape: Shape, len: usize) -> Result<u32, EvalError> {
+        if self.cycles_override.is_none() && len <= WORKGROUP_SIZE as usize {
+            return self.max_cycles_per_dispatch(shape);
+        }
+        self.cycles_per_dispatch(shape)
+    }
+
     /// The most control cycles one dispatch may fly for `shape`: every cycle
     /// (`u32::MAX`) on a hardware GPU; on a CPU adapter as many as keep one dispatch
     /// within llvmpipe's loop limit (see [`LLVMPIPE_LOOP_ITERATIONS`]).
@@ -164,7 +176,7 @@ impl GpuEvaluator {
         len: usize,
         words: &[u32],
     ) -> Result<InFlight, EvalError> {
-        let cycles = self.cycles_per_dispatch(shape)?;
+        let cycles = self.cycles_for_chunk(shape, len)?;
         let regs = program::registers(shape.head()) as u32;
         // Every slice flies up to `cycles` cycles, resuming where the last one stopped;
         // after `slices` of them every drone has ended (at its lifespan at the latest).
