@@ -2,11 +2,22 @@
 //! Programming (moGEP), and the same drones re-used as the lymphocytes of a
 //! clonal-selection optimiser.
 //!
-//! Layers, top to bottom (each depends only on those below it): `cli` (the binary), [`run`]
-//! (configs, the generation loop, run directories), [`algo`] (GEP and clonal selection),
-//! [`eval`] (the batch evaluator boundary; CPU reference and GPU), [`world`] (landscapes,
-//! drones, fitness), [`genome`] (symbols, K-expressions, Karva, flat layout), with
-//! [`layout`] holding every type shared with the WGSL shaders.
+//! Layers, top to bottom; each depends only on those below it:
+//!
+//! ```text
+//! cli        the binary: parses flags into requests, prints progress and endings
+//! session    the run lifecycle: request, run directory, resume, observers, end files, MPI
+//! measure    cross-checks and benchmarks       plot   the PNG pictures
+//! run        configs, the paper's tables, generation loops, islands, lockstep,
+//!            checkpoints, statistics
+//! algo       GEP, clonal selection, CLONALG
+//! eval       the batch evaluator boundary: CPU reference and GPU (wgpu)
+//! world      landscapes, drones, fitness
+//! genome     symbols, K-expressions, Karva, the population store
+//! layout     every type shared with the WGSL shaders
+//! ```
+//!
+//! Nothing below `cli` imports it; [`session`] is the API for driving a run.
 
 pub mod algo;
 pub mod cli;
@@ -14,9 +25,7 @@ pub mod eval;
 pub mod genome;
 pub mod layout;
 pub mod measure;
-#[cfg(feature = "mpi")]
-pub mod mpi;
-pub mod paper;
 pub mod plot;
 pub mod run;
+pub mod session;
 pub mod world;

@@ -12,6 +12,7 @@ use std::time::{Duration, Instant};
 
 use crate::algo::operators::Alphabet;
 use crate::algo::rng::{Op, Streams};
+use crate::eval::gpu::GpuEvaluator;
 use crate::eval::{CpuEvaluator, EvalError, Evaluator};
 use crate::genome::program::{ProgramBatch, Programs};
 use crate::genome::{Chromosome, Shape};
@@ -276,12 +277,76 @@ pub fn bench(
     Ok((row, results))
 }
 
+/// Times a wgpu evaluator as [`bench`] does, after setting its interleave (`None`: the
+/// adapter's), once per count of control cycles per dispatch in `cycles` (empty: the
+/// evaluator's own), each row with its upload bytes per drone and the cycles flown per
+/// slice. Returns the rows and notes for the report: the layout, a missing timestamp
+/// query, a count above what the adapter allows (flown at that bound).
+#[allow(clippy::too_many_arguments, reason = "the sweep's parts, each needed")]
+pub fn bench_wgpu(
+    e: &mut GpuEvaluator,
+    world: &World,
+    shape: Shape,
+    population: &[Chromosome],
+    repeats: usize,
+    reference: &[DroneResult],
+    interleave: Option<usize>,
+    cycles: &[u32],
+) -> Result<(Vec<BenchRow>, Vec<String>), EvalError> {
+    let name = e.backend();
+    let mut notes = Vec::new();
+    if !e.has_timestamps() {
+        notes.push(format!(
+            "{name}: the adapter has no timestamp queries; kernel_s is null"
+        ));
+    }
+    if let Some(g) = interleave {
+        e.set_interleave(g);
+    }
+    notes.push(format!(
+        "{name}: interleave {}; slices {}",
+        e.interleave(),
+        if e.compacts_slices() {
+            "packed on the device (indirect dispatches)"
+        } else {
+            "over every drone (no indirect dispatch)"
+        }
+    ));
+    let counts: Vec<Option<u32>> = if cycles.is_empty() {
+        vec![None]
+    } else {
+        cycles.iter().map(|&c| Some(c)).collect()
+    };
+    let mut rows = Vec::with_capacity(counts.len());
+    for c in counts {
+        e.set_cycles_per_dispatch(c);
+        let flown = e.cycles_for_chunk(shape, population.len())?;
+        if let Some(c) = c.filter(|&c| c > flown) {
+            notes.push(format!(
+                "{name}: --cycles-per-dispatch {c} is more than the adapter allows at {} \
+                 genes with heads of {}: flown at {flown}",
+                shape.genes(),
+                shape.head()
+            ));
+        }
+        let before = e.uploaded_bytes();
+        let (mut row, _) = bench(e, world, shape, population, repeats, Some(reference))?;
+        // The warm-up and every timed repeat upload the same programs.
+        let bytes = e.uploaded_bytes() - before;
+        row.upload_bytes_per_drone =
+            Some(bytes as f64 / ((repeats.max(1) + 1) * population.len()) as f64);
+        row.cycles_per_dispatch = Some(flown);
+        rows.push(row);
+    }
+    Ok((rows, notes))
+}
+
 /// Host microseconds per evaluated drone per generation: `cfg` run for its generations on
 /// the CPU reference, its host time (everything but the evaluator calls and output, see
 /// [`crate::run::timings`]) over generations 1 and later, divided by the drones those
 /// generations flew.
 pub fn host_us_per_drone(cfg: &RunConfig) -> Result<f64, RunError> {
-    let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
+    let world = cfg.world()?;
     let mut e = CpuEvaluator::new();
     let mut first = None;
     let mut nothing = |s: &RunState| -> Result<(), RunError> {

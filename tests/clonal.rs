@@ -9,7 +9,7 @@ use immunooptidrone::algo::{Algorithm, Context, Streams};
 use immunooptidrone::eval::CpuEvaluator;
 use immunooptidrone::genome::kexpr::parse_chromosome;
 use immunooptidrone::layout::END_DOMAIN;
-use immunooptidrone::paper::{TABLE2, TABLE3};
+use immunooptidrone::run::paper::{TABLE2, TABLE3};
 use immunooptidrone::run::reproduce::{reproduce, rows, Tables};
 use immunooptidrone::run::{AlgorithmKind, RunConfig};
 use immunooptidrone::world::{ScenarioConfig, Weights, World};

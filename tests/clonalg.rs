@@ -4,7 +4,7 @@
 use std::collections::HashSet;
 
 use immunooptidrone::eval::CpuEvaluator;
-use immunooptidrone::paper::TABLE3;
+use immunooptidrone::run::paper::TABLE3;
 use immunooptidrone::run::reproduce::run_one;
 use immunooptidrone::run::{AlgorithmKind, RunConfig};
 

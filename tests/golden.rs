@@ -18,7 +18,7 @@
 
 use immunooptidrone::eval::{CpuEvaluator, Evaluator};
 use immunooptidrone::measure::random_population;
-use immunooptidrone::paper::{TABLE2, TABLE3};
+use immunooptidrone::run::paper::{TABLE2, TABLE3};
 use immunooptidrone::run::reproduce::{reproduce, run_one, Eq6, SeedResult};
 use immunooptidrone::run::{AlgorithmKind, RunConfig};
 use immunooptidrone::world::{Builtin, World};

@@ -178,7 +178,7 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
         s.mover = None;
     }
     args.scenario.apply(&mut cfg);
-    let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
+    let world = cfg.world()?;
     let chromosomes = read_chromosomes(&args.chromosomes, head)?;
 
     // Evaluate with the chosen backend, in groups of one shape.

@@ -4,21 +4,17 @@
 //! any other error, 130 when a run is interrupted by Ctrl-C (143 for SIGTERM) after its
 //! checkpoint is written.
 
+mod bench;
 mod decode;
 mod fly;
 mod gpu;
 mod inspect;
-mod islands;
 mod plot;
 mod reproduce;
 mod run;
+mod verify;
 
 use std::process::ExitCode;
-
-#[cfg(feature = "mpi")]
-pub(crate) use islands::{islands_in_dir, islands_state, new_dir, resolved};
-#[cfg(feature = "mpi")]
-pub(crate) use run::{open_resume, resolve_config, RunArgs};
 
 use clap::{Parser, Subcommand};
 
@@ -70,9 +66,9 @@ enum Command {
     Decode(decode::DecodeArgs),
     /// Flies random chromosomes on the CPU reference and on a wgpu backend and compares
     /// every result bit for bit.
-    Verify(gpu::VerifyArgs),
+    Verify(verify::VerifyArgs),
     /// Measures drone, node and drone-cycle evaluations per second on every backend.
-    Bench(gpu::BenchArgs),
+    Bench(bench::BenchArgs),
     /// Lists the adapters wgpu sees.
     Adapters,
     /// Draws a run directory's pictures: fitness per generation and the landscape with the
@@ -92,8 +88,8 @@ pub fn main() -> ExitCode {
         Some(Command::Fly(args)) => fly::fly(&args),
         Some(Command::Inspect(args)) => inspect::inspect(&args),
         Some(Command::Decode(args)) => decode::decode(&args),
-        Some(Command::Verify(args)) => gpu::verify(&args),
-        Some(Command::Bench(args)) => gpu::bench(&args),
+        Some(Command::Verify(args)) => verify::verify(&args),
+        Some(Command::Bench(args)) => bench::bench(&args),
         Some(Command::Adapters) => gpu::adapters(),
         Some(Command::Plot(args)) => plot::plot(&args),
         Some(Command::Reproduce(args)) => reproduce::reproduce(&args),

@@ -4,12 +4,11 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::run::TOP_FILE;
 use super::CliError;
 use crate::genome::kexpr::parse_chromosome;
 use crate::run::output::RunDir;
 use crate::run::{HistoryRow, RunConfig};
-use crate::world::World;
+use crate::session::TOP_FILE;
 
 /// Arguments of `plot`.
 #[derive(Debug, Args)]
@@ -22,7 +21,7 @@ pub struct PlotArgs {
 pub fn plot(args: &PlotArgs) -> Result<(), CliError> {
     let dir = RunDir::open(&args.run_dir)?;
     let cfg = RunConfig::load(&dir.file("config.toml"))?;
-    let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
+    let world = cfg.world()?;
     let history_path = dir.file("history.csv");
     let mut reader = csv::Reader::from_path(&history_path)
         .map_err(|e| CliError::new(format!("cannot read {}: {e}", history_path.display())))?;

@@ -1,24 +1,21 @@
 //! `immunooptidrone run` and the default experiment.
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::{Arc, OnceLock};
-use std::time::Instant;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
 
 use clap::Args;
 
 use super::CliError;
-use crate::eval::backend::{make_evaluator, BackendKind};
-use crate::genome::kexpr::format_chromosome;
-use crate::run::checkpoint;
+use crate::eval::backend::{make_evaluator_on, BackendKind};
 use crate::run::config::{AlgorithmKind, Topology};
-use crate::run::driver::execute_into;
-use crate::run::driver::{history_csv, RunState, Summary};
-use crate::run::output::{default_run_dir, RunDir};
-use crate::run::timings::{timings_csv, TIMINGS_FILE};
-use crate::run::RunConfig;
-use crate::world::{Goal, Source, World};
+use crate::run::output::default_run_dir;
+use crate::run::{RunConfig, Summary};
+use crate::session::{
+    self, EvaluatorSource, Events, ObserverMode, Outcome, Output, RunRequest, RunResult, Snapshot,
+    Start, Started, StopFlag,
+};
+use crate::world::{Goal, World};
 
 /// Arguments of `run`.
 #[derive(Debug, Args, Default)]
@@ -190,17 +187,70 @@ pub fn resolve_config(args: &RunArgs) -> Result<RunConfig, CliError> {
 
 /// Runs `run`.
 pub fn run(args: &RunArgs) -> Result<(), CliError> {
-    if args.mpi {
-        return super::islands::run_mpi(args);
+    let start = match &args.resume {
+        Some(dir) => Start::Resume {
+            dir: dir.clone(),
+            generations: args.generations,
+            max_evaluations: args.max_evaluations,
+        },
+        None => Start::New {
+            config: resolve_config(args)?,
+            output: Output::Dir {
+                path: args.out.clone(),
+                force: args.force,
+            },
+        },
+    };
+    run_request(start, args).map(|_| ())
+}
+
+/// The request `args` make of `start`: the backend's evaluator, the checkpoint cadence,
+/// plots, the process's signal flag, MPI.
+fn request(start: Start, args: &RunArgs) -> RunRequest<'static> {
+    let backend = args.backend;
+    let mut r = RunRequest::new(
+        start,
+        EvaluatorSource::make(move |place| make_evaluator_on(backend, place.gpu_index)),
+    );
+    let every = ObserverMode::Every(args.checkpoint_every.max(1));
+    r.checkpoint = every;
+    r.history = every;
+    r.plots = !args.no_plots;
+    r.stop = signals().clone();
+    r.mpi = args.mpi;
+    r
+}
+
+/// Runs `start` as `args` say, printing as they say, and maps the outcome to an exit.
+fn run_request(start: Start, args: &RunArgs) -> Result<RunResult, CliError> {
+    let mut printer = Printer::new(args.quiet, args.json);
+    let result = session::run(request(start, args), &mut printer);
+    printer.clear();
+    let result = result?;
+    let dir = result
+        .dir
+        .as_deref()
+        .map(|d| d.display().to_string())
+        .unwrap_or_default();
+    match &result.outcome {
+        Outcome::Finished | Outcome::BudgetSpent => Ok(result),
+        Outcome::Interrupted { signal, generation } => {
+            let (name, code) = match signal {
+                #[cfg(unix)]
+                Some(s) if *s == signal_hook::consts::SIGTERM => ("SIGTERM", 143),
+                _ => ("SIGINT", 130),
+            };
+            Err(CliError {
+                message: format!(
+                    "interrupted by {name} after generation {generation}; checkpoint written; continue with: immunooptidrone run --resume {dir}"
+                ),
+                code,
+            })
+        }
+        Outcome::Faulted { generation, cause } => Err(CliError::new(format!(
+            "{cause}; checkpoint of generation {generation} written; continue with: immunooptidrone run --resume {dir} --backend cpu"
+        ))),
     }
-    if let Some(dir) = &args.resume {
-        return resume(dir, args);
-    }
-    let cfg = resolve_config(args)?;
-    if cfg.islands.count > 1 {
-        return super::islands::run_islands(&cfg, args);
-    }
-    run_config(&cfg, args).map(|_| ())
 }
 
 /// The default experiment, the paper in miniature: GEP (Table 2, Test 6) and then
@@ -210,12 +260,12 @@ pub fn default_experiment() -> Result<(), CliError> {
     let runs = [
         (
             "GEP, Table 2 Test 6",
-            crate::paper::TABLE2[5].config(),
+            crate::run::paper::TABLE2[5].config(),
             "gep",
         ),
         (
             "ImmunoOptiDrone, Table 3 Test 2",
-            crate::paper::TABLE3[1].config(),
+            crate::run::paper::TABLE3[1].config(),
             "clonal",
         ),
     ];
@@ -227,12 +277,23 @@ pub fn default_experiment() -> Result<(), CliError> {
             cfg.population, cfg.generations
         );
         let args = RunArgs {
-            out: Some(root.join(sub)),
             quiet: true,
             checkpoint_every: 10,
             ..RunArgs::default()
         };
-        let (summary, state) = run_config(&cfg, &args)?;
+        let start = Start::New {
+            config: cfg.clone(),
+            output: Output::Dir {
+                path: Some(root.join(sub)),
+                force: false,
+            },
+        };
+        let result = run_request(start, &args)?;
+        let summary = result
+            .summary
+            .clone()
+            .expect("a finished run has a summary");
+        let state = result.single().expect("a single population").clone();
         done.push((name, cfg, summary, state));
     }
     let (g, c) = (&done[0], &done[1]);
@@ -260,7 +321,7 @@ pub fn default_experiment() -> Result<(), CliError> {
     for (name, cfg, s, state) in &done {
         let (pb, pa) = cfg
             .paper
-            .and_then(crate::paper::reported)
+            .and_then(crate::run::paper::reported)
             .expect("a paper row");
         println!(
             "{name:<34} {:>10.2} {:>10.2}   {pb:>10.2} {pa:>10.2}",
@@ -294,19 +355,29 @@ pub fn default_experiment() -> Result<(), CliError> {
     Ok(())
 }
 
-/// Prints a line to stdout, or to stderr when stdout carries JSON; nothing when quiet.
-pub(super) struct Printer<'a> {
-    pub(super) args: &'a RunArgs,
-    pub(super) bar: Option<indicatif::ProgressBar>,
+/// Prints a run's progress and ending: lines to stdout, or to stderr when stdout
+/// carries JSON, nothing when quiet; a progress bar on a terminal.
+pub(super) struct Printer {
+    quiet: bool,
+    json: bool,
+    bar: Option<indicatif::ProgressBar>,
 }
 
-impl Printer<'_> {
+impl Printer {
+    pub(super) fn new(quiet: bool, json: bool) -> Printer {
+        Printer {
+            quiet,
+            json,
+            bar: None,
+        }
+    }
+
     pub(super) fn line(&self, text: &str) {
-        if self.args.quiet {
+        if self.quiet {
             return;
         }
         let emit = || {
-            if self.args.json {
+            if self.json {
                 eprintln!("{text}");
             } else {
                 println!("{text}");
@@ -317,286 +388,111 @@ impl Printer<'_> {
             None => emit(),
         }
     }
-}
 
-/// Runs a resolved config into a new run directory; returns the summary and the final
-/// state.
-pub fn run_config(cfg: &RunConfig, args: &RunArgs) -> Result<(Summary, RunState), CliError> {
-    let (cfg, world) = super::islands::resolved(cfg)?;
-    let dir = super::islands::new_dir(&cfg, args)?;
-    run_in_dir(&cfg, &world, &dir, None, args)
-}
-
-/// The run directory to resume and its config (`--generations` applied, checked).
-pub(crate) fn open_resume(
-    path: &std::path::Path,
-    args: &RunArgs,
-) -> Result<(RunDir, RunConfig), CliError> {
-    let dir = RunDir::open(path)?;
-    dir.remove_stale_temporaries();
-    let mut cfg = RunConfig::load(&dir.file("config.toml"))?;
-    if let Some(g) = args.generations {
-        cfg.generations = g;
-    }
-    if let Some(m) = args.max_evaluations {
-        cfg.max_evaluations = Some(m);
-    }
-    cfg.validate()
-        .map_err(|m| CliError::new(format!("invalid config: {m}")))?;
-    Ok((dir, cfg))
-}
-
-/// `run --resume RUN_DIR [--generations M]`: continues a run from its checkpoint.
-fn resume(path: &std::path::Path, args: &RunArgs) -> Result<(), CliError> {
-    let (dir, cfg) = open_resume(path, args)?;
-    if cfg.islands.count > 1 {
-        return super::islands::resume_islands(&dir, &cfg, args);
-    }
-    let world = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
-    let state = checkpoint::load(&dir, &cfg, &world)?;
-    if args.generations.is_some() || args.max_evaluations.is_some() {
-        dir.write("config.toml", cfg.to_toml().as_bytes())?;
-    }
-    run_in_dir(&cfg, &world, &dir, Some(state), args).map(|_| ())
-}
-
-/// The process's signal flags: `stop` is raised by SIGINT or SIGTERM (a second one ends
-/// the process at once), `which` holds the last signal's number.
-pub(super) fn signals() -> &'static (Arc<AtomicBool>, Arc<AtomicUsize>) {
-    static FLAGS: OnceLock<(Arc<AtomicBool>, Arc<AtomicUsize>)> = OnceLock::new();
-    FLAGS.get_or_init(|| {
-        let stop = Arc::new(AtomicBool::new(false));
-        let which = Arc::new(AtomicUsize::new(0));
-        #[cfg(unix)]
-        for (sig, code) in [
-            (signal_hook::consts::SIGINT, 130),
-            (signal_hook::consts::SIGTERM, 143),
-        ] {
-            let _ = signal_hook::flag::register_conditional_shutdown(sig, code, Arc::clone(&stop));
-            let _ = signal_hook::flag::register_usize(sig, Arc::clone(&which), sig as usize);
-            let _ = signal_hook::flag::register(sig, Arc::clone(&stop));
+    fn clear(&mut self) {
+        if let Some(b) = self.bar.take() {
+            b.finish_and_clear();
         }
-        (stop, which)
-    })
+    }
 }
 
-/// Runs (or continues) a run in its directory: checkpoints every `--checkpoint-every`
-/// generations and at the end, and on SIGINT or SIGTERM finishes the generation in flight,
-/// writes a checkpoint and exits 130 (143).
-fn run_in_dir(
-    cfg: &RunConfig,
-    world: &World,
-    dir: &RunDir,
-    resume: Option<RunState>,
-    args: &RunArgs,
-) -> Result<(Summary, RunState), CliError> {
-    let (mut evaluator, note) = make_evaluator(args.backend)?;
-    let bar = (!args.quiet && std::io::stderr().is_terminal()).then(|| {
-        let b = indicatif::ProgressBar::new(cfg.generations);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} generations {msg}")
-                .expect("a valid template"),
-        );
-        b
-    });
-    let printer = Printer { args, bar };
-    if let Some(n) = note {
-        printer.line(&format!("note: {n}"));
+impl Events for Printer {
+    fn note(&mut self, text: &str) {
+        self.line(&format!("note: {text}"));
     }
-    let from = resume.as_ref().map_or(0, |s| s.generation);
-    printer.line(&format!(
-        "{} on {} ({}), {} drones × {} genes, head {}, seed {}, {} generations{}",
-        cfg.algorithm.name(),
-        world.source,
-        evaluator.adapter(),
-        cfg.population,
-        cfg.genes,
-        cfg.head,
-        cfg.seed,
-        cfg.generations,
-        if resume.is_some() {
-            format!(", resumed at generation {from}")
+
+    fn started(&mut self, s: &Started<'_>) {
+        let cfg = s.config;
+        if !self.quiet && std::io::stderr().is_terminal() {
+            let b = indicatif::ProgressBar::new(cfg.generations);
+            b.set_style(
+                indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} generations {msg}")
+                    .expect("a valid template"),
+            );
+            self.bar = Some(b);
+        }
+        let resumed = s
+            .resumed_at
+            .map(|g| format!(", resumed at generation {g}"))
+            .unwrap_or_default();
+        let isl = &cfg.islands;
+        let sizes = if isl.count > 1 {
+            format!("{} islands × {} drones", isl.count, cfg.population)
+        } else {
+            format!("{} drones", cfg.population)
+        };
+        let migration = if isl.count > 1 {
+            format!(
+                ", migration of {} every {} generation(s) along a {} topology",
+                isl.migrants,
+                isl.migration_interval,
+                isl.topology.name()
+            )
         } else {
             String::new()
-        }
-    ));
-    let every = args.checkpoint_every.max(1);
-    let started = Instant::now();
-    let (stop, _) = signals();
-    let mut observe = |s: &RunState| -> Result<(), crate::run::RunError> {
-        let r = s.history.last().expect("a row per generation");
-        printer.line(&format!(
-            "gen {:>4}  best {:>10.2}  average {:>10.2}  population {}",
+        };
+        self.line(&format!(
+            "{} on {} ({}), {sizes} × {} genes, head {}, seed {}, {} generations{migration}{resumed}",
+            cfg.algorithm.name(),
+            s.world.source,
+            s.adapter,
+            cfg.genes,
+            cfg.head,
+            cfg.seed,
+            cfg.generations,
+        ));
+    }
+
+    fn generation(&mut self, s: &Snapshot<'_>) {
+        let r = s.row();
+        let islands = match s.islands.len() {
+            1 => String::new(),
+            n => format!(" on {n} islands"),
+        };
+        self.line(&format!(
+            "gen {:>4}  best {:>10.2}  average {:>10.2}  population {}{islands}",
             r.generation, r.best, r.average, r.population
         ));
-        if let Some(b) = &printer.bar {
+        if let Some(b) = &self.bar {
             b.set_position(s.generation);
             b.set_message(format!("best {:.2}", r.best));
         }
-        if s.generation > from && s.generation % every == 0 {
-            checkpoint::save(dir, cfg, world, s)?;
-            dir.write("history.csv", history_csv(&s.history).as_bytes())?;
-            dir.write(TIMINGS_FILE, timings_csv(&s.timings).as_bytes())?;
-        }
-        Ok(())
-    };
-    let mut slot = resume;
-    let ran = execute_into(
-        cfg,
-        world,
-        evaluator.as_mut(),
-        &mut slot,
-        stop,
-        &mut observe,
-    );
-    if let Err(e) = ran {
-        if let Some(b) = &printer.bar {
-            b.finish_and_clear();
-        }
-        // A backend fault mid-run: the last complete generation is still whole, so write
-        // it and say how to continue (every backend gives the same results).
-        return Err(match (&e, slot.as_ref()) {
-            (crate::run::RunError::Eval(_), Some(s)) if s.generation > from || from == 0 => {
-                checkpoint::save(dir, cfg, world, s)?;
-                dir.write("history.csv", history_csv(&s.history).as_bytes())?;
-                dir.write(TIMINGS_FILE, timings_csv(&s.timings).as_bytes())?;
-                CliError::new(format!(
-                    "{e}; checkpoint of generation {} written; continue with: immunooptidrone run --resume {} --backend cpu",
-                    s.generation,
-                    dir.path().display()
-                ))
-            }
-            _ => e.into(),
-        });
     }
-    let state = slot.expect("a run that succeeds has a state");
-    if let Some(b) = &printer.bar {
-        b.finish_and_clear();
+
+    fn finished(&mut self, summary: &Summary, world: &World, dir: Option<&Path>) {
+        self.clear();
+        if self.json {
+            let json = serde_json::to_string_pretty(summary).expect("a summary serialises");
+            println!("{json}");
+        } else {
+            print_summary(self, summary, world, dir);
+        }
     }
-    let summary = Summary::of(
-        cfg,
-        world,
-        evaluator.as_ref(),
-        &state,
-        started.elapsed().as_secs_f64(),
-    );
-    checkpoint::save(dir, cfg, world, &state)?;
-    dir.write("history.csv", history_csv(&state.history).as_bytes())?;
-    dir.write(TIMINGS_FILE, timings_csv(&state.timings).as_bytes())?;
-    let top: Vec<_> = state
-        .population
-        .ranked()
-        .into_iter()
-        .take(TOP)
-        .map(|i| state.population.genomes.chromosome(i))
-        .collect();
-    write_ending(
-        Ending {
-            cfg,
-            world,
-            dir,
-            args,
-            printer: &printer,
-            summary: &summary,
-            generation: state.generation,
-        },
-        &state.best_ever.chromosome,
-        &top,
-        &[&state.history],
-    )?;
-    Ok((summary, state))
 }
 
-/// What the end of a run writes and prints with.
-pub(super) struct Ending<'a> {
-    pub(super) cfg: &'a RunConfig,
-    pub(super) world: &'a World,
-    pub(super) dir: &'a RunDir,
-    pub(super) args: &'a RunArgs,
-    pub(super) printer: &'a Printer<'a>,
-    pub(super) summary: &'a Summary,
-    /// The last generation completed.
-    pub(super) generation: u64,
-}
-
-/// The end of a run, once its checkpoint, history and timings are written: the best
-/// drone, the final generation's best, the summary, and then (unless interrupted, which
-/// ends 130 or 143 with how to continue) the pictures of every history and the summary's
-/// lines.
-pub(super) fn write_ending(
-    e: Ending<'_>,
-    best: &crate::genome::Chromosome,
-    top: &[crate::genome::Chromosome],
-    histories: &[&[crate::run::HistoryRow]],
-) -> Result<(), CliError> {
-    let Ending {
-        cfg,
-        world,
-        dir,
-        args,
-        printer,
-        summary,
-        generation,
-    } = e;
-    let (stop, which) = signals();
-    dir.write(
-        "best.kexpr",
-        format!("{}\n", format_chromosome(best)).as_bytes(),
-    )?;
-    let top_text: String = top
-        .iter()
-        .map(|c| format!("{}\n", format_chromosome(c)))
-        .collect();
-    dir.write(TOP_FILE, top_text.as_bytes())?;
-    let json = serde_json::to_string_pretty(summary).map_err(CliError::new)?;
-    dir.write("summary.json", format!("{json}\n").as_bytes())?;
-    if generation < cfg.generations && stop.load(Ordering::SeqCst) {
-        let (name, code) = match which.load(Ordering::SeqCst) {
-            #[cfg(unix)]
-            s if s == signal_hook::consts::SIGTERM as usize => ("SIGTERM", 143),
-            _ => ("SIGINT", 130),
-        };
-        return Err(CliError {
-            message: format!(
-                "interrupted by {name} after generation {generation}; checkpoint written; continue with: immunooptidrone run --resume {}",
-                dir.path().display()
-            ),
-            code,
-        });
-    }
-    if !args.no_plots {
-        for (name, png) in crate::plot::island_pictures(cfg.algorithm.name(), world, histories, top)
-            .map_err(|e| CliError::new(format!("cannot draw the plots: {e}")))?
+/// The process's stop flag, raised by SIGINT or SIGTERM (a second one ends the process at
+/// once), with the last signal's number.
+fn signals() -> &'static StopFlag {
+    static FLAG: OnceLock<StopFlag> = OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = StopFlag::new();
+        #[cfg(unix)]
         {
-            dir.write(name, &png)?;
+            let (stop, which) = flag.handles();
+            for (sig, code) in [
+                (signal_hook::consts::SIGINT, 130),
+                (signal_hook::consts::SIGTERM, 143),
+            ] {
+                let _ = signal_hook::flag::register_conditional_shutdown(sig, code, stop.clone());
+                let _ = signal_hook::flag::register_usize(sig, which.clone(), sig as usize);
+                let _ = signal_hook::flag::register(sig, stop.clone());
+            }
         }
-    }
-    if args.json {
-        println!("{json}");
-    } else {
-        print_summary(printer, summary, world, dir);
-    }
-    Ok(())
+        flag
+    })
 }
 
-/// How many of the final generation's best chromosomes `top.kexpr` keeps (and the
-/// landscape picture draws).
-pub const TOP: usize = 5;
-/// The file of the final generation's best chromosomes, best first, one per line.
-pub const TOP_FILE: &str = "top.kexpr";
-
-/// Makes a file landscape's path absolute, so the resolved config works from anywhere.
-pub(super) fn absolute_landscape(cfg: &mut RunConfig) {
-    if let Ok(Source::Png(p) | Source::Csv(p) | Source::GeoTiff(p)) =
-        Source::parse(&cfg.scenario.landscape)
-    {
-        if let Ok(abs) = std::fs::canonicalize(&p) {
-            cfg.scenario.landscape = abs.display().to_string();
-        }
-    }
-}
-
-pub(super) fn print_summary(p: &Printer<'_>, s: &Summary, world: &World, dir: &RunDir) {
+fn print_summary(p: &Printer, s: &Summary, world: &World, dir: Option<&Path>) {
     p.line("");
     p.line(&format!(
         "{} finished {} generations in {:.2} s on {} ({})",
@@ -630,6 +526,6 @@ pub(super) fn print_summary(p: &Printer<'_>, s: &Summary, world: &World, dir: &R
             .map(|m| format!(" (budget {m})"))
             .unwrap_or_default(),
         s.node_evaluations,
-        dir.path().display()
+        dir.map(|d| d.display().to_string()).unwrap_or_default()
     ));
 }

@@ -16,7 +16,7 @@
 
 use serde::Serialize;
 
-use super::reproduce::{RowResult, SeedResult};
+use super::results::{RowResult, SeedResult};
 use super::stats::{rank_sum_greater, signed_rank_greater, Outcome, ALPHA};
 use crate::algo::clonal::MutationUnits;
 

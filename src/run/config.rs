@@ -373,6 +373,12 @@ impl RunConfig {
         self.algorithm == AlgorithmKind::Gep
     }
 
+    /// The world this config's drones fly in: its scenario, the algorithm's default
+    /// constraints and the weights of equation 4.
+    pub fn world(&self) -> Result<crate::world::World, crate::world::WorldError> {
+        crate::world::World::build(&self.scenario, self.default_constraints(), self.weights()?)
+    }
+
     /// Equation 4's weights: the config's, or the defaults for the scenario's goal.
     pub fn weights(&self) -> Result<Weights, crate::world::WorldError> {
         match self.fitness {

@@ -23,8 +23,9 @@ use std::time::Instant;
 use rand::RngExt;
 
 use super::config::{IslandsConfig, RunConfig, Topology};
-use super::driver::{HistoryRow, RunState};
 use super::lockstep::{with_lockstep, Lane, Lockstep};
+use super::state::RunState;
+pub use super::state::{combined_row, island_history_csv, IslandsState, ISLAND_HISTORY_HEADER};
 use super::timings::{TimingRow, Timings};
 use super::RunError;
 use crate::algo::rng::Op;
@@ -32,109 +33,6 @@ use crate::algo::{Member, Population, Streams};
 use crate::eval::Evaluator;
 use crate::genome::store::{all_changed, Genomes};
 use crate::world::World;
-
-/// Every island of a run (or, on one MPI rank, its own islands), at one generation.
-#[derive(Clone, Debug, PartialEq)]
-pub struct IslandsState {
-    /// The last generation completed.
-    pub generation: u64,
-    /// The index of `islands[0]` among all the run's islands.
-    pub first: usize,
-    /// Each island's state (populations, history, best, counts); their `timings` are
-    /// empty: the run's are in `timings`.
-    pub islands: Vec<RunState>,
-    /// Where the time went, one row per generation for the whole run.
-    pub timings: Vec<TimingRow>,
-}
-
-/// The history row summing several islands' rows of one generation: the lowest best
-/// (its components with it), the mean over every member, the highest worst.
-pub fn combined_row(rows: &[&HistoryRow]) -> HistoryRow {
-    let best = rows
-        .iter()
-        .min_by(|a, b| a.best.total_cmp(&b.best))
-        .expect("one island at least");
-    let members: usize = rows.iter().map(|r| r.population).sum();
-    let total: f64 = rows.iter().map(|r| r.average * r.population as f64).sum();
-    HistoryRow {
-        population: members,
-        average: total / members.max(1) as f64,
-        worst: rows
-            .iter()
-            .map(|r| r.worst)
-            .fold(f64::NEG_INFINITY, f64::max),
-        evaluations: rows.iter().map(|r| r.evaluations).sum(),
-        ..**best
-    }
-}
-
-impl IslandsState {
-    /// The run as one population for summaries and progress lines: per generation the
-    /// [`combined_row`] of the islands, the best member of any island, the summed counts
-    /// and the run's timings (the population itself is left empty).
-    pub fn combined(&self, cfg: &RunConfig) -> RunState {
-        let history = (0..=self.generation as usize)
-            .map(|g| {
-                combined_row(
-                    &self
-                        .islands
-                        .iter()
-                        .map(|s| &s.history[g])
-                        .collect::<Vec<_>>(),
-                )
-            })
-            .collect();
-        let best = self
-            .islands
-            .iter()
-            .map(|s| &s.best_ever)
-            .min_by(|a, b| a.eval.fitness.total_cmp(&b.eval.fitness))
-            .expect("one island at least");
-        RunState {
-            generation: self.generation,
-            population: Population::new(cfg.shape()),
-            history,
-            best_ever: best.clone(),
-            evaluations: self.islands.iter().map(|s| s.evaluations).sum(),
-            node_evaluations: self.islands.iter().map(|s| s.node_evaluations).sum(),
-            timings: self.timings.clone(),
-        }
-    }
-
-    /// The best member of the final generation over all islands (lowest fitness, then
-    /// lowest island), with its island.
-    pub fn best_now(&self) -> (usize, Member) {
-        let (i, s) = self
-            .islands
-            .iter()
-            .enumerate()
-            .min_by(|a, b| {
-                let (x, y) = (&a.1.population, &b.1.population);
-                x.evals[x.best_index()]
-                    .fitness
-                    .total_cmp(&y.evals[y.best_index()].fitness)
-            })
-            .expect("one island at least");
-        (self.first + i, s.population.best())
-    }
-}
-
-/// The header of an island run's `history.csv`.
-pub const ISLAND_HISTORY_HEADER: &str = "island,generation,population,best,average,worst,best_distance,best_health,best_power,best_cycles,evaluations";
-
-/// An island run's `history.csv`: one line per island per generation (generation 0
-/// included), by generation and then island, floats in shortest round-trip form.
-pub fn island_history_csv(islands: &[RunState]) -> String {
-    let mut s = String::from(ISLAND_HISTORY_HEADER);
-    s.push('\n');
-    let generations = islands.iter().map(|i| i.history.len()).min().unwrap_or(0);
-    for g in 0..generations {
-        for (i, island) in islands.iter().enumerate() {
-            s.push_str(&format!("{i},{}", island.history[g].csv_line()));
-        }
-    }
-    s
-}
 
 /// Whether a migration follows generation `generation`.
 pub fn migrates_after(cfg: &IslandsConfig, generation: u64) -> bool {

@@ -8,12 +8,18 @@ pub mod driver;
 pub mod islands;
 pub mod lockstep;
 pub mod output;
+pub mod paper;
 pub mod reproduce;
+pub mod results;
+pub mod state;
 pub mod stats;
+pub mod summary;
 pub mod timings;
 
 pub use config::{AlgorithmKind, ConfigError, RunConfig};
-pub use driver::{execute, HistoryRow, RunState, Summary};
+pub use driver::execute;
+pub use state::{HistoryRow, IslandsState, RunState};
+pub use summary::Summary;
 pub use timings::Timings;
 
 /// Why a run failed.

@@ -17,15 +17,16 @@ use mpi::topology::SimpleCommunicator;
 use mpi::traits::*;
 use mpi::Count;
 
+use super::{
+    drive, new_dir, open_resume, resolved, resume_islands_state, Drive, Events, Held, Output,
+    Placement, Quiet, RunRequest, RunResult, Settings, Start,
+};
 use crate::algo::Member;
-use crate::cli::{islands_in_dir, islands_state, new_dir, resolved, CliError, RunArgs};
-use crate::eval::backend::make_evaluator_on;
 use crate::eval::gpu::GPU_INDEX_ENV;
 use crate::run::checkpoint::{self, member_record, record_member, MemberRecord};
-use crate::run::driver::HistoryRow;
 use crate::run::islands::{senders, Exchange, Gathered, IslandsState};
 use crate::run::output::RunDir;
-use crate::run::{RunConfig, RunError};
+use crate::run::{HistoryRow, RunConfig, RunError};
 use crate::world::World;
 
 /// The islands of rank `rank` of `ranks`, for `n` islands.
@@ -257,46 +258,63 @@ impl Exchange for MpiExchange<'_> {
     }
 }
 
-/// `run --mpi`: initialises MPI, runs this rank's part, and on an error ends the job
-/// with `MPI_Abort` after a line naming the rank.
-pub fn run(args: &RunArgs) -> Result<(), CliError> {
+/// Runs a request's islands over the ranks of the MPI job this process belongs to
+/// (initialising MPI), telling `events` on rank 0 alone; on an error on any rank of
+/// several, prints one line naming the rank and ends the whole job with `MPI_Abort`.
+pub fn run(request: RunRequest<'_>, events: &mut dyn Events) -> Result<RunResult, RunError> {
     let Some(universe) = mpi::initialize() else {
-        return Err(CliError::new("MPI is already initialised"));
+        return Err(RunError::Other("MPI is already initialised".into()));
     };
     let world = universe.world();
     let (rank, size) = (world.rank(), world.size());
-    match run_rank(&world, args) {
-        Ok(()) => Ok(()),
-        // A stop is agreed by every rank, so each ends by itself.
-        Err(e) if e.code != 1 => Err(e),
+    match run_rank(&world, request, events) {
+        Ok(r) => Ok(r),
         Err(e) if size > 1 => {
-            eprintln!("error: rank {rank} of {size}: {}", e.message);
-            world.abort(i32::from(e.code))
+            eprintln!("error: rank {rank} of {size}: {}", one_line(&e));
+            world.abort(1)
         }
-        Err(e) => Err(CliError::new(format!("rank 0 of 1: {}", e.message))),
+        Err(e) => Err(RunError::Other(format!("rank 0 of 1: {}", one_line(&e)))),
     }
 }
 
-fn run_rank(world: &SimpleCommunicator, args: &RunArgs) -> Result<(), CliError> {
+fn one_line(e: &RunError) -> String {
+    e.to_string().replace('\n', " ")
+}
+
+fn run_rank(
+    world: &SimpleCommunicator,
+    request: RunRequest<'_>,
+    events: &mut dyn Events,
+) -> Result<RunResult, RunError> {
     let (rank, ranks) = (world.rank() as usize, world.size() as usize);
+    let RunRequest {
+        start,
+        checkpoint,
+        history,
+        plots,
+        evaluator,
+        stop,
+        mpi: _,
+        observers,
+    } = request;
     // Rank 0 resolves the config and the run directory (reading the checkpoint when
     // resuming); then every rank gets the config's TOML and the checkpoint's bytes.
-    let mut setup: Result<(String, Vec<u8>, Option<RunDir>), CliError> =
-        Err(CliError::new("not set up"));
+    let mut setup: Result<(String, Vec<u8>, Option<RunDir>), RunError> =
+        Err(RunError::Other("not set up".into()));
     if rank == 0 {
-        setup = root_setup(args);
+        setup = root_setup(&start);
     }
-    let ok = setup.is_ok();
-    let mut flag = i32::from(ok);
+    let mut flag = i32::from(setup.is_ok());
     world.process_at_rank(0).broadcast_into(&mut flag);
     if flag == 0 {
-        // Rank 0 says why; the others end quietly.
+        // Rank 0 says why and ends the job; the others wait for that, quietly (rank 0
+        // never enters this barrier).
         return match setup {
-            Err(e) if rank == 0 => Err(CliError {
-                code: 1,
-                message: e.message,
-            }),
-            _ => Ok(()),
+            Err(e) if rank == 0 => Err(e),
+            _ => {
+                world.barrier();
+                Err(mpi_error("rank 0 could not set the run up"))
+            }
         };
     }
     let (toml, ck, dir) = match setup {
@@ -305,12 +323,12 @@ fn run_rank(world: &SimpleCommunicator, args: &RunArgs) -> Result<(), CliError> 
     };
     let toml = broadcast_bytes(world, toml);
     let ck = broadcast_bytes(world, ck);
-    let toml = String::from_utf8(toml).map_err(CliError::new)?;
+    let toml = String::from_utf8(toml).map_err(|e| mpi_error(format!("the config: {e}")))?;
     let cfg = RunConfig::from_toml(&toml, None)?;
-    let land = World::build(&cfg.scenario, cfg.default_constraints(), cfg.weights()?)?;
+    let land = cfg.world()?;
     let n = cfg.islands.count;
     if ranks > n {
-        return Err(CliError::new(format!(
+        return Err(mpi_error(format!(
             "{n} island(s) over {ranks} ranks: every rank needs one island at least"
         )));
     }
@@ -320,12 +338,12 @@ fn run_rank(world: &SimpleCommunicator, args: &RunArgs) -> Result<(), CliError> 
     } else {
         let states = checkpoint::decode_islands(&ck, "checkpoint.zst", &cfg, &land)?;
         if states.len() != n {
-            return Err(CliError::new(format!(
+            return Err(RunError::Checkpoint(format!(
                 "the checkpoint holds {} islands; the config has {n}",
                 states.len()
             )));
         }
-        Some(islands_state(states, local.clone())?)
+        Some(resume_islands_state(states, local.clone())?)
     };
     // One rank per GPU: a rank opens the GPU of its local rank (its rank among the ranks
     // sharing its host), unless IMMUNOOPTIDRONE_GPU_INDEX names one.
@@ -333,41 +351,59 @@ fn run_rank(world: &SimpleCommunicator, args: &RunArgs) -> Result<(), CliError> 
         Some(_) => None,
         None => Some(world.split_shared(world.rank()).rank() as usize),
     };
-    let (mut evaluator, note) = make_evaluator_on(args.backend, gpu_index)?;
+    let (mut held, note) = Held::open(evaluator, Placement { gpu_index })?;
     let mut exchange = MpiExchange {
         world,
         cfg: &cfg,
         land: &land,
         local,
     };
-    islands_in_dir(
-        &cfg,
-        &land,
-        dir.as_ref(),
+    let mut quiet = Quiet;
+    drive(Drive {
+        cfg: &cfg,
+        world: &land,
+        dir: dir.as_ref(),
         resume,
-        args,
-        evaluator.as_mut(),
-        if rank == 0 { note } else { None },
-        &mut exchange,
-    )
+        evaluator: held.get(),
+        note: if rank == 0 { note } else { None },
+        exchange: Some(&mut exchange),
+        settings: Settings {
+            checkpoint,
+            history,
+            plots,
+            stop,
+            observers,
+        },
+        events: if rank == 0 { events } else { &mut quiet },
+    })
 }
 
 /// Rank 0's part of the setup: the resolved config's TOML, the checkpoint's bytes (empty
 /// for a new run) and the run directory.
-fn root_setup(args: &RunArgs) -> Result<(String, Vec<u8>, Option<RunDir>), CliError> {
-    if let Some(path) = &args.resume {
-        let (dir, cfg) = crate::cli::open_resume(path, args)?;
-        let file = dir.file(checkpoint::CHECKPOINT_FILE);
-        let ck = std::fs::read(&file).map_err(|e| {
-            CliError::new(format!("cannot read checkpoint {}: {e}", file.display()))
-        })?;
-        if args.generations.is_some() {
-            dir.write("config.toml", cfg.to_toml().as_bytes())?;
+fn root_setup(start: &Start) -> Result<(String, Vec<u8>, Option<RunDir>), RunError> {
+    match start {
+        Start::Resume {
+            dir,
+            generations,
+            max_evaluations,
+        } => {
+            let (dir, cfg) = open_resume(dir, *generations, *max_evaluations)?;
+            let file = dir.file(checkpoint::CHECKPOINT_FILE);
+            let ck = std::fs::read(&file).map_err(|e| {
+                RunError::Checkpoint(format!("cannot read checkpoint {}: {e}", file.display()))
+            })?;
+            if generations.is_some() || max_evaluations.is_some() {
+                dir.write("config.toml", cfg.to_toml().as_bytes())?;
+            }
+            Ok((cfg.to_toml(), ck, Some(dir)))
         }
-        return Ok((cfg.to_toml(), ck, Some(dir)));
+        Start::New { config, output } => {
+            let (cfg, _) = resolved(config)?;
+            let dir = match output {
+                Output::Nowhere => None,
+                Output::Dir { path, force } => Some(new_dir(&cfg, path.clone(), *force)?),
+            };
+            Ok((cfg.to_toml(), Vec::new(), dir))
+        }
     }
-    let cfg = crate::cli::resolve_config(args)?;
-    let (cfg, _) = resolved(&cfg)?;
-    let dir = new_dir(&cfg, args)?;
-    Ok((cfg.to_toml(), Vec::new(), Some(dir)))
 }

@@ -1,0 +1,321 @@
+//! `immunooptidrone bench`: drone, node and drone-cycle evaluations per second (and the
+//! GPU's kernel time) on one backend or every backend present, beside the CPU reference,
+//! and the host's microseconds per drone. The measuring is [`crate::measure`]'s; this
+//! module parses and prints.
+
+use clap::Args;
+use serde_json::{json, Value};
+
+use super::gpu::{check_population, shape_of, wgpu_choice};
+use super::CliError;
+use crate::eval::backend::BackendKind;
+use crate::eval::gpu::{adapter_available, AdapterChoice, GpuEvaluator};
+use crate::eval::CpuEvaluator;
+use crate::genome::{Chromosome, Shape};
+use crate::measure::{self, random_population};
+use crate::world::{ScenarioConfig, Weights, World};
+
+/// Arguments of `bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Drones per evaluation [default: 10000; with --population-from, every member of the
+    /// checkpoint].
+    #[arg(long)]
+    pub population: Option<usize>,
+    /// Genes per chromosome [default: 20].
+    #[arg(long, conflicts_with = "population_from")]
+    pub genes: Option<usize>,
+    /// Head length of every gene [default: 6].
+    #[arg(long, conflicts_with = "population_from")]
+    pub head: Option<usize>,
+    /// Fly the population checkpointed in this run directory (its `checkpoint.zst`), over
+    /// the run's own world and in the run's shape, instead of random chromosomes; with
+    /// `--population N`, its first N members.
+    #[arg(long, value_name = "RUN_DIR", conflicts_with = "seed")]
+    pub population_from: Option<std::path::PathBuf>,
+    /// Timed repetitions per backend, after one untimed warm-up.
+    #[arg(long, default_value_t = 3)]
+    pub repeats: usize,
+    /// The seed of the random chromosomes [default: 1].
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// The backend to time beside the CPU reference (`cpu`: the reference alone); without
+    /// it, every backend present.
+    #[arg(long, value_enum)]
+    pub backend: Option<BackendKind>,
+    /// Drones whose programs a wgpu backend interleaves word by word in its upload
+    /// (default: the adapter's; 1 lays programs end to end), for measuring the layouts.
+    #[arg(long)]
+    pub interleave: Option<usize>,
+    /// Control cycles a wgpu backend flies per dispatch (one slice of the flights, the
+    /// drones still flying packed between slices; default: the evaluator's), for
+    /// measuring the slices: one row per count of a comma-separated list. A count above
+    /// what the adapter allows (a software adapter's loop limit) is flown at that bound.
+    #[arg(long, value_delimiter = ',', value_parser = clap::value_parser!(u32).range(1..))]
+    pub cycles_per_dispatch: Vec<u32>,
+    /// Skip the host measurement (two generations of GEP and of clonal selection at
+    /// `--population` on the CPU).
+    #[arg(long)]
+    pub no_host: bool,
+    /// Print the rates as JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `1.23 G`, `456 k`: three significant digits and an SI prefix.
+fn si(x: f64) -> String {
+    let (v, p) = if x >= 1e12 {
+        (x / 1e12, " T")
+    } else if x >= 1e9 {
+        (x / 1e9, " G")
+    } else if x >= 1e6 {
+        (x / 1e6, " M")
+    } else if x >= 1e3 {
+        (x / 1e3, " k")
+    } else {
+        (x, " ")
+    };
+    let digits = if v >= 100.0 {
+        0
+    } else if v >= 10.0 {
+        1
+    } else {
+        2
+    };
+    format!("{v:.digits$}{p}")
+}
+
+/// The wgpu backends `bench` times beside the CPU reference: the one `--backend` names
+/// (none for `cpu`), or without `--backend` every one present.
+fn bench_choices(backend: Option<BackendKind>) -> Vec<AdapterChoice> {
+    match backend {
+        None => vec![AdapterChoice::Software, AdapterChoice::Hardware],
+        Some(kind) => wgpu_choice(kind).into_iter().collect(),
+    }
+}
+
+/// What `bench` flies: its world, its shape, the chromosomes and what they are, for
+/// the report.
+struct BenchPopulation {
+    world: World,
+    shape: Shape,
+    chromosomes: Vec<Chromosome>,
+    source: String,
+}
+
+/// The random chromosomes `bench` flies, or with `--population-from` the checkpointed
+/// population of a run directory over the run's world.
+fn bench_population(args: &BenchArgs) -> Result<BenchPopulation, CliError> {
+    let Some(dir) = &args.population_from else {
+        let shape = shape_of(args.genes.unwrap_or(20), args.head.unwrap_or(6))?;
+        let n = args.population.unwrap_or(10_000);
+        check_population(n, shape)?;
+        let seed = args.seed.unwrap_or(1);
+        return Ok(BenchPopulation {
+            world: World::build(&ScenarioConfig::default(), true, Weights::default())?,
+            shape,
+            chromosomes: random_population(shape, n, seed),
+            source: format!("random (seed {seed})"),
+        });
+    };
+    use crate::run::{checkpoint, output::RunDir, RunConfig};
+    let run = RunDir::open(dir)?;
+    let cfg = RunConfig::load(&run.file("config.toml"))?;
+    cfg.validate()
+        .map_err(|m| CliError::new(format!("invalid config in {}: {m}", dir.display())))?;
+    let world = cfg.world()?;
+    let state = checkpoint::load(&run, &cfg, &world)?;
+    let genomes = &state.population.genomes;
+    let n = args.population.unwrap_or(genomes.len());
+    if n == 0 || n > genomes.len() {
+        return Err(CliError {
+            message: format!(
+                "--population {n} is out of range: the checkpoint in {} holds 1 to {} members",
+                dir.display(),
+                genomes.len()
+            ),
+            code: 2,
+        });
+    }
+    Ok(BenchPopulation {
+        shape: genomes.shape(),
+        chromosomes: (0..n).map(|d| genomes.chromosome(d)).collect(),
+        source: format!(
+            "evolved ({}, generation {})",
+            dir.display(),
+            state.generation
+        ),
+        world,
+    })
+}
+
+/// Runs `bench`.
+pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
+    let BenchPopulation {
+        world,
+        shape,
+        chromosomes: population,
+        source,
+    } = bench_population(args)?;
+    let mut notes = Vec::new();
+    let mut all = Vec::new();
+
+    let mut cpu = CpuEvaluator::new();
+    let (row, reference) =
+        measure::bench(&mut cpu, &world, shape, &population, args.repeats, None)?;
+    all.push(row);
+    for choice in bench_choices(args.backend) {
+        // A backend the user named must be there; without --backend, absent ones are
+        // skipped with a note.
+        if args.backend.is_none() && !adapter_available(choice) {
+            notes.push(format!("no {} adapter: skipped", choice.backend_name()));
+            continue;
+        }
+        // The device is created outside the timed region.
+        let mut e = match GpuEvaluator::new(choice) {
+            Ok(e) => e,
+            Err(err) if args.backend.is_none() => {
+                notes.push(format!("{}: skipped ({err})", choice.backend_name()));
+                continue;
+            }
+            Err(err) => return Err(err.into()),
+        };
+        let (rows, mut said) = measure::bench_wgpu(
+            &mut e,
+            &world,
+            shape,
+            &population,
+            args.repeats,
+            &reference,
+            args.interleave,
+            &args.cycles_per_dispatch,
+        )?;
+        notes.append(&mut said);
+        all.extend(rows);
+    }
+    let host = if args.no_host {
+        Vec::new()
+    } else {
+        host_rows(args, shape, population.len())?
+    };
+
+    let cpu_rate = all[0].drone_evals_per_s;
+    if args.json {
+        let results: Vec<Value> = all
+            .iter()
+            .map(|r| {
+                let mut v = json!(r);
+                v["ratio_to_cpu"] = json!(r.drone_evals_per_s / cpu_rate);
+                v
+            })
+            .collect();
+        let report = json!({
+            "population": population.len(),
+            "chromosomes": source,
+            "genes": shape.genes(),
+            "head": shape.head(),
+            "landscape": world.config.landscape,
+            "repeats": args.repeats.max(1),
+            "statistic": "median",
+            "results": results,
+            "host": host,
+            "fixed_stride_bytes_per_drone": fixed_stride_bytes(shape),
+            "notes": notes,
+        });
+        println!("{report:#}");
+    } else {
+        println!(
+            "bench: {} {source} chromosomes ({} genes, head {}) on {}; median of {} timed \
+             runs after a warm-up",
+            population.len(),
+            shape.genes(),
+            shape.head(),
+            world.config.landscape,
+            args.repeats.max(1)
+        );
+        println!(
+            "{:<9} {:>7} {:>10} {:>10} {:>14} {:>14} {:>16} {:>8}  adapter",
+            "backend",
+            "cycles",
+            "seconds",
+            "kernel s",
+            "drones/s",
+            "nodes/s",
+            "drone-cycles/s",
+            "× cpu"
+        );
+        for r in &all {
+            let kernel = r.kernel_s.map_or("-".to_string(), |k| format!("{k:.4}"));
+            let cycles = match r.cycles_per_dispatch {
+                None => "-".to_string(),
+                Some(u32::MAX) => "all".to_string(),
+                Some(c) => c.to_string(),
+            };
+            println!(
+                "{:<9} {:>7} {:>10.3} {:>10} {:>14} {:>14} {:>16} {:>8.2}  {}{}",
+                r.backend,
+                cycles,
+                r.seconds,
+                kernel,
+                si(r.drone_evals_per_s),
+                si(r.node_evals_per_s),
+                si(r.drone_cycles_per_s),
+                r.drone_evals_per_s / cpu_rate,
+                r.adapter,
+                if r.matches_cpu {
+                    ""
+                } else {
+                    "  (RESULTS DIFFER FROM THE CPU)"
+                }
+            );
+        }
+        for h in &host {
+            println!(
+                "host: {} {:.2} µs per drone per generation",
+                h["algorithm"].as_str().unwrap_or("?"),
+                h["us_per_drone"].as_f64().unwrap_or(f64::NAN)
+            );
+        }
+        for n in &notes {
+            println!("note: {n}");
+        }
+    }
+    if let Some(r) = all.iter().find(|r| !r.matches_cpu) {
+        return Err(CliError::new(format!(
+            "{} results differ from the CPU reference; run `immunooptidrone verify --backend {}`",
+            r.backend, r.backend
+        )));
+    }
+    Ok(())
+}
+
+/// Bytes a drone's programs took in the upload before programs were packed: every gene at
+/// a fixed stride of 2 + 8h + 1 words, for comparison with `upload_bytes_per_drone`.
+fn fixed_stride_bytes(shape: Shape) -> usize {
+    shape.genes() * (2 + 8 * shape.head() + 1) * 4
+}
+
+/// Host microseconds per drone per generation for GEP and clonal selection (clones in
+/// total, since the per-selected reading is refused at large sizes) at `--population`
+/// and the bench's shape: two generations each on the CPU.
+fn host_rows(args: &BenchArgs, shape: Shape, population: usize) -> Result<Vec<Value>, CliError> {
+    use crate::algo::clonal::CloneCount;
+    use crate::run::AlgorithmKind;
+    let mut rows = Vec::new();
+    for alg in [AlgorithmKind::Gep, AlgorithmKind::Clonal] {
+        let mut cfg = crate::run::RunConfig {
+            algorithm: alg,
+            population,
+            genes: shape.genes(),
+            head: shape.head(),
+            generations: 2,
+            seed: args.seed.unwrap_or(1),
+            ..Default::default()
+        };
+        cfg.clonal.clones = CloneCount::Total;
+        cfg.validate().map_err(CliError::new)?;
+        let us = measure::host_us_per_drone(&cfg).map_err(CliError::new)?;
+        rows.push(json!({"algorithm": alg.name(), "us_per_drone": us}));
+    }
+    Ok(rows)
+}

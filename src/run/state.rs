@@ -1,0 +1,289 @@
+//! What a run has so far: the rows of `history.csv`, one population's state
+//! ([`RunState`]) and a run's islands at one generation ([`IslandsState`]; a single run is
+//! one island). The generation loops of [`super::driver`] and [`super::islands`] fill
+//! them; checkpoints, summaries and the run directory's files read them.
+
+use serde::{Deserialize, Serialize};
+
+use super::config::RunConfig;
+use super::timings::{TimingRow, Timings};
+use crate::algo::{Member, Population};
+
+/// One generation's line of `history.csv`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HistoryRow {
+    /// 0 for the initial population.
+    pub generation: u64,
+    /// Members this generation.
+    pub population: usize,
+    /// Lowest fitness (affinity).
+    pub best: f64,
+    /// Mean fitness.
+    pub average: f64,
+    /// Highest fitness.
+    pub worst: f64,
+    /// The best member's distance component.
+    pub best_distance: f64,
+    /// The best member's health component.
+    pub best_health: f64,
+    /// The best member's power component.
+    pub best_power: f64,
+    /// The best member's cycles component.
+    pub best_cycles: f64,
+    /// Drones flown so far, this generation's included (0 in a history written before
+    /// the column existed).
+    #[serde(default)]
+    pub evaluations: u64,
+}
+
+impl HistoryRow {
+    /// The row of `pop` at `generation`, after `evaluations` drones flown in all.
+    pub fn of(generation: u64, pop: &Population, evaluations: u64) -> HistoryRow {
+        let best = pop.best();
+        let c = best.eval.components;
+        HistoryRow {
+            generation,
+            population: pop.len(),
+            best: best.eval.fitness,
+            average: pop.average(),
+            worst: pop.worst(),
+            best_distance: c.distance,
+            best_health: c.health,
+            best_power: c.power,
+            best_cycles: c.cycles,
+            evaluations,
+        }
+    }
+}
+
+/// The header of `history.csv`.
+pub const HISTORY_HEADER: &str =
+    "generation,population,best,average,worst,best_distance,best_health,best_power,best_cycles,evaluations";
+
+/// `history.csv`: a header and one line per generation, floats in shortest round-trip form.
+pub fn history_csv(rows: &[HistoryRow]) -> String {
+    let mut s = String::from(HISTORY_HEADER);
+    s.push('\n');
+    for r in rows {
+        s.push_str(&r.csv_line());
+    }
+    s
+}
+
+impl HistoryRow {
+    /// The row's fields as a `history.csv` line (with its newline).
+    pub fn csv_line(&self) -> String {
+        format!(
+            "{},{},{},{},{},{},{},{},{},{}\n",
+            self.generation,
+            self.population,
+            self.best,
+            self.average,
+            self.worst,
+            self.best_distance,
+            self.best_health,
+            self.best_power,
+            self.best_cycles,
+            self.evaluations
+        )
+    }
+}
+
+/// Everything a run has so far: enough to continue it exactly.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunState {
+    /// The last generation completed.
+    pub generation: u64,
+    /// Its population.
+    pub population: Population,
+    /// One row per generation so far, from 0.
+    pub history: Vec<HistoryRow>,
+    /// The best member seen in any generation.
+    pub best_ever: Member,
+    /// Drone evaluations so far.
+    pub evaluations: u64,
+    /// Node evaluations so far.
+    pub node_evaluations: u64,
+    /// Where the time went, one row per generation so far (the last generation's output
+    /// time is added once its observer returns).
+    pub timings: Vec<TimingRow>,
+}
+
+impl RunState {
+    /// The state of a run at generation 0, whose initial population took `evaluations`
+    /// drone and `node_evaluations` node evaluations (and `timings`, where recorded).
+    pub fn initial(
+        population: Population,
+        evaluations: u64,
+        node_evaluations: u64,
+        timings: Option<Timings>,
+    ) -> RunState {
+        RunState {
+            generation: 0,
+            history: vec![HistoryRow::of(0, &population, evaluations)],
+            best_ever: population.best(),
+            population,
+            evaluations,
+            node_evaluations,
+            timings: timings
+                .map(|timings| TimingRow {
+                    generation: 0,
+                    timings,
+                })
+                .into_iter()
+                .collect(),
+        }
+    }
+
+    /// Records the next generation, whose population is already in `self.population`.
+    pub fn advance(&mut self, evaluations: u64, node_evaluations: u64, timings: Option<Timings>) {
+        let g = self.generation + 1;
+        self.generation = g;
+        self.evaluations += evaluations;
+        self.history
+            .push(HistoryRow::of(g, &self.population, self.evaluations));
+        let best = self.population.best_index();
+        if self.population.evals[best].fitness < self.best_ever.eval.fitness {
+            self.best_ever = self.population.member(best);
+        }
+        self.node_evaluations += node_evaluations;
+        if let Some(timings) = timings {
+            self.timings.push(TimingRow {
+                generation: g,
+                timings,
+            });
+        }
+    }
+}
+
+/// Every island of a run (or, on one MPI rank, its own islands), at one generation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct IslandsState {
+    /// The last generation completed.
+    pub generation: u64,
+    /// The index of `islands[0]` among all the run's islands.
+    pub first: usize,
+    /// Each island's state (populations, history, best, counts); their `timings` are
+    /// empty: the run's are in `timings`.
+    pub islands: Vec<RunState>,
+    /// Where the time went, one row per generation for the whole run.
+    pub timings: Vec<TimingRow>,
+}
+
+/// The history row summing several islands' rows of one generation: the lowest best
+/// (its components with it), the mean over every member, the highest worst.
+pub fn combined_row(rows: &[&HistoryRow]) -> HistoryRow {
+    if let [one] = rows {
+        return **one;
+    }
+    let best = rows
+        .iter()
+        .min_by(|a, b| a.best.total_cmp(&b.best))
+        .expect("one island at least");
+    let members: usize = rows.iter().map(|r| r.population).sum();
+    let total: f64 = rows.iter().map(|r| r.average * r.population as f64).sum();
+    HistoryRow {
+        population: members,
+        average: total / members.max(1) as f64,
+        worst: rows
+            .iter()
+            .map(|r| r.worst)
+            .fold(f64::NEG_INFINITY, f64::max),
+        evaluations: rows.iter().map(|r| r.evaluations).sum(),
+        ..**best
+    }
+}
+
+impl IslandsState {
+    /// The run as one population for summaries and progress lines: per generation the
+    /// [`combined_row`] of the islands, the best member of any island, the summed counts
+    /// and the run's timings (the population itself is left empty).
+    pub fn combined(&self, cfg: &RunConfig) -> RunState {
+        let history = match &self.islands[..] {
+            // A single run's rows as they are (a mean over one island could round).
+            [one] => one.history.clone(),
+            _ => self.combined_history(),
+        };
+        let best = self
+            .islands
+            .iter()
+            .map(|s| &s.best_ever)
+            .min_by(|a, b| a.eval.fitness.total_cmp(&b.eval.fitness))
+            .expect("one island at least");
+        RunState {
+            generation: self.generation,
+            population: Population::new(cfg.shape()),
+            history,
+            best_ever: best.clone(),
+            evaluations: self.islands.iter().map(|s| s.evaluations).sum(),
+            node_evaluations: self.islands.iter().map(|s| s.node_evaluations).sum(),
+            timings: self.timings.clone(),
+        }
+    }
+
+    /// A single population's run as one island, its timing rows the run's.
+    pub fn single(mut state: RunState) -> IslandsState {
+        IslandsState {
+            generation: state.generation,
+            first: 0,
+            timings: std::mem::take(&mut state.timings),
+            islands: vec![state],
+        }
+    }
+
+    /// The one island of a single run, with the run's timing rows.
+    pub fn into_single(mut self) -> RunState {
+        let mut s = self.islands.swap_remove(0);
+        s.timings = std::mem::take(&mut self.timings);
+        s
+    }
+
+    /// The combined row of every generation.
+    fn combined_history(&self) -> Vec<HistoryRow> {
+        (0..=self.generation as usize)
+            .map(|g| {
+                combined_row(
+                    &self
+                        .islands
+                        .iter()
+                        .map(|s| &s.history[g])
+                        .collect::<Vec<_>>(),
+                )
+            })
+            .collect()
+    }
+
+    /// The best member of the final generation over all islands (lowest fitness, then
+    /// lowest island), with its island.
+    pub fn best_now(&self) -> (usize, Member) {
+        let (i, s) = self
+            .islands
+            .iter()
+            .enumerate()
+            .min_by(|a, b| {
+                let (x, y) = (&a.1.population, &b.1.population);
+                x.evals[x.best_index()]
+                    .fitness
+                    .total_cmp(&y.evals[y.best_index()].fitness)
+            })
+            .expect("one island at least");
+        (self.first + i, s.population.best())
+    }
+}
+
+/// The header of an island run's `history.csv`.
+pub const ISLAND_HISTORY_HEADER: &str = "island,generation,population,best,average,worst,best_distance,best_health,best_power,best_cycles,evaluations";
+
+/// An island run's `history.csv`: one line per island per generation (generation 0
+/// included), by generation and then island, floats in shortest round-trip form.
+pub fn island_history_csv(islands: &[RunState]) -> String {
+    let mut s = String::from(ISLAND_HISTORY_HEADER);
+    s.push('\n');
+    let generations = islands.iter().map(|i| i.history.len()).min().unwrap_or(0);
+    for g in 0..generations {
+        for (i, island) in islands.iter().enumerate() {
+            s.push_str(&format!("{i},{}", island.history[g].csv_line()));
+        }
+    }
+    s
+}

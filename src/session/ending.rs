@@ -1,0 +1,92 @@
+//! The end of a run: its summary, and the files written once where the whole state is
+//! (the last checkpoint, history and timings, the best drone, the final generation's best,
+//! `summary.json` and the plots).
+
+use std::time::Instant;
+
+use super::observe::{persist, Snapshot};
+use super::{TOP, TOP_FILE};
+use crate::eval::Evaluator;
+use crate::genome::kexpr::format_chromosome;
+use crate::genome::Chromosome;
+use crate::run::output::RunDir;
+use crate::run::{HistoryRow, IslandsState, RunConfig, RunError, Summary};
+use crate::world::World;
+
+/// The summary of the whole run (a single run's own; an island run's over its combined
+/// rows).
+pub(super) fn summary(
+    cfg: &RunConfig,
+    world: &World,
+    evaluator: &dyn Evaluator,
+    whole: &IslandsState,
+    started: Instant,
+) -> Summary {
+    let elapsed = started.elapsed().as_secs_f64();
+    Summary::of(cfg, world, evaluator, &whole.combined(cfg), elapsed)
+}
+
+/// The final generation's best over every island: by fitness, then island, then id (a
+/// single run's ranking).
+pub(super) fn top(whole: &IslandsState) -> Vec<Chromosome> {
+    let mut all: Vec<(f64, usize, u64, usize)> = whole
+        .islands
+        .iter()
+        .enumerate()
+        .flat_map(|(k, s)| {
+            s.population
+                .ranked()
+                .into_iter()
+                .take(TOP)
+                .map(move |i| (s.population.evals[i].fitness, k, s.population.ids[i], i))
+        })
+        .collect();
+    all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    all.iter()
+        .take(TOP)
+        .map(|&(_, k, _, i)| whole.islands[k].population.genomes.chromosome(i))
+        .collect()
+}
+
+/// Writes the end files: checkpoint, history and timings, `best.kexpr`, `top.kexpr`,
+/// `summary.json` and, if `plots`, the pictures of every island's history.
+pub(super) fn write(
+    dir: &RunDir,
+    cfg: &RunConfig,
+    world: &World,
+    whole: &IslandsState,
+    summary: &Summary,
+    plots: bool,
+) -> Result<(), RunError> {
+    persist(dir, world, &Snapshot::islands(cfg, whole, true))?;
+    let best = whole
+        .islands
+        .iter()
+        .map(|s| &s.best_ever)
+        .min_by(|a, b| a.eval.fitness.total_cmp(&b.eval.fitness))
+        .expect("one island at least");
+    dir.write(
+        "best.kexpr",
+        format!("{}\n", format_chromosome(&best.chromosome)).as_bytes(),
+    )?;
+    let top = top(whole);
+    let text: String = top
+        .iter()
+        .map(|c| format!("{}\n", format_chromosome(c)))
+        .collect();
+    dir.write(TOP_FILE, text.as_bytes())?;
+    let json = serde_json::to_string_pretty(summary)
+        .map_err(|e| RunError::Output(format!("cannot write summary.json: {e}")))?;
+    dir.write("summary.json", format!("{json}\n").as_bytes())?;
+    if plots {
+        let histories: Vec<&[HistoryRow]> =
+            whole.islands.iter().map(|s| s.history.as_slice()).collect();
+        for (name, png) in
+            crate::plot::island_pictures(cfg.algorithm.name(), world, &histories, &top)
+                .map_err(|e| RunError::Output(format!("cannot draw the plots: {e}")))?
+        {
+            dir.write(name, &png)?;
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,593 @@
+//! The run lifecycle as a library API: what `immunooptidrone run` does, for any caller (the
+//! command line, a test, a binding, a comparison driver).
+//!
+//! A [`RunRequest`] says what to run (a new config, or a run directory to resume), where
+//! (a run directory, or nowhere: everything stays in memory), how often to persist
+//! ([`ObserverMode`], after argmin's observers), whether to draw the plots, what evaluates
+//! (an [`EvaluatorSource`]: the session never sees a backend's name) and a [`StopFlag`].
+//! [`run`] resolves the config, creates or opens the run directory, resumes from its
+//! checkpoint, steps the generations (a single population, islands in this process or,
+//! with the `mpi` feature, islands over the ranks of an MPI job; a single run is one
+//! island, which is how its checkpoint is written), tells its observers after every
+//! generation (the checkpoint writer, the history and timings writer, the caller's
+//! [`Events`] and any observer of the caller's), writes the end files once (checkpoint,
+//! `history.csv`, `timings.csv`, `best.kexpr`, `top.kexpr`, `summary.json`, plots), and
+//! returns an [`Outcome`]: finished, budget spent, interrupted or faulted (a backend
+//! failure, after checkpointing the last complete generation).
+
+mod ending;
+#[cfg(feature = "mpi")]
+pub mod mpi;
+mod observe;
+mod setup;
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
+use std::time::Instant;
+
+pub use observe::{
+    CheckpointWriter, HistoryWriter, Observer, ObserverMode, Snapshot, DEFAULT_CHECKPOINT_EVERY,
+};
+pub use setup::{new_dir, open_resume, resolved, resume_islands_state};
+
+use crate::eval::{EvalError, Evaluator};
+use crate::run::driver::{budget_spent, execute_into};
+use crate::run::islands::{execute_islands, Exchange, Gathered, InProcess};
+use crate::run::output::RunDir;
+use crate::run::{IslandsState, RunConfig, RunError, RunState, Summary};
+use crate::world::World;
+
+/// How many of the final generation's best chromosomes `top.kexpr` keeps (and the
+/// landscape picture draws).
+pub const TOP: usize = 5;
+/// The file of the final generation's best chromosomes, best first, one per line.
+pub const TOP_FILE: &str = "top.kexpr";
+
+/// A stop asked for by the caller (Ctrl-C, SIGTERM, a binding's interrupt): the run
+/// finishes the generation in flight, persists it and returns [`Outcome::Interrupted`].
+/// Clones share the flag.
+#[derive(Clone, Debug, Default)]
+pub struct StopFlag {
+    raised: Arc<AtomicBool>,
+    signal: Arc<AtomicUsize>,
+}
+
+impl StopFlag {
+    /// A flag not raised.
+    pub fn new() -> StopFlag {
+        StopFlag::default()
+    }
+
+    /// Raises the flag, naming the signal that asked for it, if one did.
+    pub fn raise(&self, signal: Option<i32>) {
+        if let Some(s) = signal {
+            self.signal.store(s as usize, Ordering::SeqCst);
+        }
+        self.raised.store(true, Ordering::SeqCst);
+    }
+
+    /// Whether a stop was asked for.
+    pub fn is_raised(&self) -> bool {
+        self.raised.load(Ordering::SeqCst)
+    }
+
+    /// The signal that asked for the stop, if one did.
+    pub fn signal(&self) -> Option<i32> {
+        match self.signal.load(Ordering::SeqCst) {
+            0 => None,
+            s => Some(s as i32),
+        }
+    }
+
+    /// The flag and the signal number it shares, for a signal handler to set
+    /// (`signal_hook::flag::register` and `register_usize`).
+    pub fn handles(&self) -> (Arc<AtomicBool>, Arc<AtomicUsize>) {
+        (Arc::clone(&self.raised), Arc::clone(&self.signal))
+    }
+
+    fn flag(&self) -> &AtomicBool {
+        &self.raised
+    }
+}
+
+/// Where the session's evaluator should run, for a caller that makes one per process.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Placement {
+    /// The GPU this process should open (an MPI rank's local rank), where the caller has
+    /// not chosen one itself.
+    pub gpu_index: Option<usize>,
+}
+
+/// An evaluator made on demand, with a note for the user (a fallback taken, say).
+pub type Made<'a> = (Box<dyn Evaluator + 'a>, Option<String>);
+
+/// What evaluates the run's drones.
+pub enum EvaluatorSource<'a> {
+    /// The caller's evaluator.
+    Borrowed(&'a mut dyn Evaluator),
+    /// An evaluator of the session's own (one per process of an MPI job).
+    Make(Box<dyn FnOnce(Placement) -> Result<Made<'a>, EvalError> + 'a>),
+}
+
+impl<'a> EvaluatorSource<'a> {
+    /// An evaluator made by `make` when the run starts.
+    pub fn make(
+        make: impl FnOnce(Placement) -> Result<Made<'a>, EvalError> + 'a,
+    ) -> EvaluatorSource<'a> {
+        EvaluatorSource::Make(Box::new(make))
+    }
+}
+
+/// Holds the evaluator a session flies with.
+struct Held<'a> {
+    owned: Option<Box<dyn Evaluator + 'a>>,
+    borrowed: Option<&'a mut dyn Evaluator>,
+}
+
+impl<'a> Held<'a> {
+    fn open(
+        source: EvaluatorSource<'a>,
+        place: Placement,
+    ) -> Result<(Held<'a>, Option<String>), RunError> {
+        Ok(match source {
+            EvaluatorSource::Borrowed(e) => (
+                Held {
+                    owned: None,
+                    borrowed: Some(e),
+                },
+                None,
+            ),
+            EvaluatorSource::Make(make) => {
+                let (e, note) = make(place)?;
+                (
+                    Held {
+                        owned: Some(e),
+                        borrowed: None,
+                    },
+                    note,
+                )
+            }
+        })
+    }
+
+    fn get(&mut self) -> &mut dyn Evaluator {
+        match (&mut self.owned, &mut self.borrowed) {
+            (Some(e), _) => e.as_mut(),
+            (None, Some(e)) => &mut **e,
+            (None, None) => unreachable!("an evaluator is held"),
+        }
+    }
+}
+
+/// Where a new run's files go.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Output {
+    /// Nowhere: the run stays in memory ([`RunResult`] holds it).
+    Nowhere,
+    /// A run directory: `path`, or a new folder under `runs/`; an existing run directory
+    /// is refused unless `force`.
+    Dir {
+        /// The folder; `None`: `runs/<algorithm>-seed<seed>-<date>-<time>`.
+        path: Option<PathBuf>,
+        /// Overwrite the run files of an existing run directory.
+        force: bool,
+    },
+}
+
+/// What a request runs.
+#[derive(Clone, Debug)]
+#[allow(clippy::large_enum_variant, reason = "one per run")]
+pub enum Start {
+    /// A new run of a config (validated; flags already applied).
+    New {
+        /// The config.
+        config: RunConfig,
+        /// Where its files go.
+        output: Output,
+    },
+    /// The run in a run directory, continued from its checkpoint with its own config;
+    /// `generations` and `max_evaluations` may extend it.
+    Resume {
+        /// The run directory.
+        dir: PathBuf,
+        /// A new generation count.
+        generations: Option<u64>,
+        /// A new budget of drone evaluations.
+        max_evaluations: Option<u64>,
+    },
+}
+
+/// A run to make: what, where, how often to persist, and what evaluates.
+pub struct RunRequest<'a> {
+    /// What runs.
+    pub start: Start,
+    /// When the checkpoint is written besides the end (`Every(10)` by default).
+    pub checkpoint: ObserverMode,
+    /// When `history.csv` and `timings.csv` are written besides the end (with the
+    /// checkpoint by default).
+    pub history: ObserverMode,
+    /// Draw `fitness.png` and `landscape.png` at the end.
+    pub plots: bool,
+    /// What evaluates.
+    pub evaluator: EvaluatorSource<'a>,
+    /// Raised to stop after the generation in flight.
+    pub stop: StopFlag,
+    /// Spread the islands over the ranks of an MPI job (needs the `mpi` feature).
+    pub mpi: bool,
+    /// The caller's own observers, each with its cadence.
+    pub observers: Vec<(ObserverMode, Box<dyn Observer + 'a>)>,
+}
+
+impl<'a> RunRequest<'a> {
+    /// A request with the defaults: a checkpoint, history and timings every
+    /// [`DEFAULT_CHECKPOINT_EVERY`] generations, plots, no stop, in this process.
+    pub fn new(start: Start, evaluator: EvaluatorSource<'a>) -> RunRequest<'a> {
+        let every = ObserverMode::Every(DEFAULT_CHECKPOINT_EVERY);
+        RunRequest {
+            start,
+            checkpoint: every,
+            history: every,
+            plots: true,
+            evaluator,
+            stop: StopFlag::new(),
+            mpi: false,
+            observers: Vec::new(),
+        }
+    }
+}
+
+/// What a run's caller hears while it runs. Every method has a default that does nothing.
+pub trait Events {
+    /// The run is set up and about to step.
+    fn started(&mut self, _run: &Started<'_>) {}
+    /// A generation is complete (every generation, in every mode).
+    fn generation(&mut self, _snapshot: &Snapshot<'_>) {}
+    /// Something the user should know (a backend fallback, say).
+    fn note(&mut self, _text: &str) {}
+    /// The run is over and its end files are written (not called when interrupted).
+    fn finished(&mut self, _summary: &Summary, _world: &World, _dir: Option<&Path>) {}
+}
+
+/// Events nobody listens to.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Quiet;
+
+impl Events for Quiet {}
+
+/// What a run is, as it starts.
+pub struct Started<'a> {
+    /// The resolved config.
+    pub config: &'a RunConfig,
+    /// Its world.
+    pub world: &'a World,
+    /// What evaluates.
+    pub adapter: String,
+    /// The generation it resumes from, if it does.
+    pub resumed_at: Option<u64>,
+}
+
+/// How a run ended.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Outcome {
+    /// It ran its generations.
+    Finished,
+    /// It flew the `max_evaluations` drones it may.
+    BudgetSpent,
+    /// The stop flag was raised: `generation` is complete and persisted.
+    Interrupted {
+        /// The signal that raised it, if one did.
+        signal: Option<i32>,
+        /// The last generation completed.
+        generation: u64,
+    },
+    /// The backend failed: the run directory's checkpoint holds `generation`, from
+    /// which the run continues on any backend.
+    Faulted {
+        /// The generation to continue from.
+        generation: u64,
+        /// The backend's failure, in one line.
+        cause: String,
+    },
+}
+
+/// What a run leaves.
+#[derive(Debug)]
+pub struct RunResult {
+    /// How it ended.
+    pub outcome: Outcome,
+    /// The resolved config.
+    pub config: RunConfig,
+    /// The run directory, if it has one.
+    pub dir: Option<PathBuf>,
+    /// The summary (`summary.json`); `None` where the run faulted or, in an MPI job, on
+    /// every rank but 0.
+    pub summary: Option<Summary>,
+    /// The final state, every island (a single run is one island, its timing rows in
+    /// [`IslandsState::timings`]); on an MPI rank other than 0, that rank's islands.
+    pub state: Option<IslandsState>,
+}
+
+impl RunResult {
+    /// The one population of a single run's final state.
+    pub fn single(&self) -> Option<&RunState> {
+        self.state
+            .as_ref()
+            .filter(|s| s.islands.len() == 1)
+            .map(|s| &s.islands[0])
+    }
+}
+
+/// The settings of a run that the lifecycle reads, once it is set up.
+struct Settings<'a> {
+    checkpoint: ObserverMode,
+    history: ObserverMode,
+    plots: bool,
+    stop: StopFlag,
+    observers: Vec<(ObserverMode, Box<dyn Observer + 'a>)>,
+}
+
+/// Runs a request to its end, telling `events` on the way.
+pub fn run(request: RunRequest<'_>, events: &mut dyn Events) -> Result<RunResult, RunError> {
+    if request.mpi {
+        return run_mpi(request, events);
+    }
+    let RunRequest {
+        start,
+        checkpoint,
+        history,
+        plots,
+        evaluator,
+        stop,
+        mpi: _,
+        observers,
+    } = request;
+    let settings = Settings {
+        checkpoint,
+        history,
+        plots,
+        stop,
+        observers,
+    };
+    match start {
+        Start::New { config, output } => {
+            let (cfg, world) = resolved(&config)?;
+            let dir = match output {
+                Output::Nowhere => None,
+                Output::Dir { path, force } => Some(new_dir(&cfg, path, force)?),
+            };
+            let (mut held, note) = Held::open(evaluator, Placement::default())?;
+            drive(Drive {
+                cfg: &cfg,
+                world: &world,
+                dir: dir.as_ref(),
+                resume: None,
+                evaluator: held.get(),
+                note,
+                exchange: None,
+                settings,
+                events,
+            })
+        }
+        Start::Resume {
+            dir,
+            generations,
+            max_evaluations,
+        } => {
+            let (dir, cfg) = open_resume(&dir, generations, max_evaluations)?;
+            let world = cfg.world()?;
+            let resume = if cfg.islands.count > 1 {
+                let states = crate::run::checkpoint::load_islands(&dir, &cfg, &world)?;
+                resume_islands_state(states, 0..cfg.islands.count)?
+            } else {
+                IslandsState::single(crate::run::checkpoint::load(&dir, &cfg, &world)?)
+            };
+            if generations.is_some() || max_evaluations.is_some() {
+                dir.write("config.toml", cfg.to_toml().as_bytes())?;
+            }
+            let (mut held, note) = Held::open(evaluator, Placement::default())?;
+            drive(Drive {
+                cfg: &cfg,
+                world: &world,
+                dir: Some(&dir),
+                resume: Some(resume),
+                evaluator: held.get(),
+                note,
+                exchange: None,
+                settings,
+                events,
+            })
+        }
+    }
+}
+
+#[cfg(not(feature = "mpi"))]
+fn run_mpi(_request: RunRequest<'_>, _events: &mut dyn Events) -> Result<RunResult, RunError> {
+    Err(RunError::Other(
+        "--mpi needs a build with MPI: cargo build --release --features mpi (Open MPI's libopenmpi-dev and libclang-dev installed)".into(),
+    ))
+}
+
+#[cfg(feature = "mpi")]
+fn run_mpi(request: RunRequest<'_>, events: &mut dyn Events) -> Result<RunResult, RunError> {
+    mpi::run(request, events)
+}
+
+/// A set-up run, ready to step.
+struct Drive<'a, 'e> {
+    cfg: &'a RunConfig,
+    world: &'a World,
+    /// Where this process writes the run directory (`None`: in memory, or another rank
+    /// of an MPI job writes it).
+    dir: Option<&'a RunDir>,
+    resume: Option<IslandsState>,
+    evaluator: &'a mut dyn Evaluator,
+    note: Option<String>,
+    /// Where the islands live; `None`: all in this process.
+    exchange: Option<&'a mut dyn Exchange>,
+    settings: Settings<'e>,
+    events: &'a mut dyn Events,
+}
+
+/// Steps a set-up run to its end and writes its end files.
+fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
+    let Drive {
+        cfg,
+        world,
+        dir,
+        resume,
+        evaluator,
+        note,
+        exchange,
+        settings,
+        events,
+    } = d;
+    if let Some(n) = &note {
+        events.note(n);
+    }
+    let from = resume.as_ref().map(|s| s.generation);
+    events.started(&Started {
+        config: cfg,
+        world,
+        adapter: evaluator.adapter(),
+        resumed_at: from,
+    });
+    let from = from.unwrap_or(0);
+    let started = Instant::now();
+    let Settings {
+        checkpoint,
+        history,
+        plots,
+        stop,
+        observers,
+    } = settings;
+    let mut watch = observe::Watchers::new(world, dir, checkpoint, history, from, observers);
+    let single = cfg.islands.count == 1 && exchange.is_none();
+    let whole = if single {
+        let mut slot = resume.map(IslandsState::into_single);
+        let ran = execute_into(
+            cfg,
+            world,
+            evaluator,
+            &mut slot,
+            stop.flag(),
+            &mut |s: &RunState| watch.see(&Snapshot::single(cfg, s), events),
+        );
+        drop(watch);
+        if let Err(e) = ran {
+            // A backend fault mid-run: the last complete generation is still whole, so
+            // write it (every backend gives the same results).
+            return match (&e, slot) {
+                (RunError::Eval(_), Some(s)) if s.generation > from || from == 0 => {
+                    if let Some(dir) = dir {
+                        observe::persist(dir, world, &Snapshot::single(cfg, &s))?;
+                    }
+                    Ok(RunResult {
+                        outcome: Outcome::Faulted {
+                            generation: s.generation,
+                            cause: e.to_string(),
+                        },
+                        config: cfg.clone(),
+                        dir: dir.map(|d| d.path().to_path_buf()),
+                        summary: None,
+                        state: Some(IslandsState::single(s)),
+                    })
+                }
+                _ => Err(e),
+            };
+        }
+        IslandsState::single(slot.expect("a run that succeeds has a state"))
+    } else {
+        let mut in_process = InProcess {
+            count: cfg.islands.count,
+        };
+        let exchange = match exchange {
+            Some(x) => x,
+            None => &mut in_process,
+        };
+        let mut state = resume;
+        let mut view = None;
+        let ran = execute_islands(
+            cfg,
+            world,
+            evaluator,
+            exchange,
+            &mut state,
+            &mut view,
+            stop.flag(),
+            checkpoint.gather_every(),
+            &mut |s: &IslandsState, full: bool| watch.see(&Snapshot::islands(cfg, s, full), events),
+        );
+        let saved = watch.last_saved();
+        drop(watch);
+        let place = match ran {
+            Ok(p) => p,
+            // The populations in flight are gone: the last checkpoint is what remains.
+            Err(e @ RunError::Eval(_))
+                if dir.is_some() && saved.or((from > 0).then_some(from)).is_some() =>
+            {
+                return Ok(RunResult {
+                    outcome: Outcome::Faulted {
+                        generation: saved.unwrap_or(from),
+                        cause: e.to_string(),
+                    },
+                    config: cfg.clone(),
+                    dir: dir.map(|d| d.path().to_path_buf()),
+                    summary: None,
+                    state: None,
+                });
+            }
+            Err(e) => return Err(e),
+        };
+        match place {
+            Gathered::Here => state.expect("a run that succeeds has a state"),
+            Gathered::View => view.expect("gathered"),
+            Gathered::Elsewhere => {
+                let local = state.expect("a run that succeeds has a state");
+                return Ok(RunResult {
+                    outcome: outcome(cfg, &local, &stop),
+                    config: cfg.clone(),
+                    dir: None,
+                    summary: None,
+                    state: Some(local),
+                });
+            }
+        }
+    };
+    let summary = ending::summary(cfg, world, &*evaluator, &whole, started);
+    let outcome = outcome(cfg, &whole, &stop);
+    if let Some(dir) = dir {
+        ending::write(
+            dir,
+            cfg,
+            world,
+            &whole,
+            &summary,
+            plots && !matches!(outcome, Outcome::Interrupted { .. }),
+        )?;
+    }
+    if !matches!(outcome, Outcome::Interrupted { .. }) {
+        events.finished(&summary, world, dir.map(RunDir::path));
+    }
+    Ok(RunResult {
+        outcome,
+        config: cfg.clone(),
+        dir: dir.map(|d| d.path().to_path_buf()),
+        summary: Some(summary),
+        state: Some(whole),
+    })
+}
+
+/// How a run whose loop returned ended.
+fn outcome(cfg: &RunConfig, s: &IslandsState, stop: &StopFlag) -> Outcome {
+    if s.generation >= cfg.generations {
+        return Outcome::Finished;
+    }
+    if s.islands.len() == 1 && budget_spent(cfg, &s.islands[0]) {
+        return Outcome::BudgetSpent;
+    }
+    Outcome::Interrupted {
+        signal: stop.signal(),
+        generation: s.generation,
+    }
+}

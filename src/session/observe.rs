@@ -1,0 +1,253 @@
+//! Persistence and progress as observers of one loop, each with a cadence
+//! ([`ObserverMode`], after argmin's): the checkpoint writer, the `history.csv` and
+//! `timings.csv` writer, the caller's [`super::Events`] and the caller's own observers all
+//! see the same [`Snapshot`] after every generation.
+
+use super::Events;
+use crate::run::checkpoint;
+use crate::run::islands::{combined_row, island_history_csv};
+use crate::run::output::RunDir;
+use crate::run::state::history_csv;
+use crate::run::timings::{timings_csv, TimingRow, TIMINGS_FILE};
+use crate::run::{HistoryRow, IslandsState, RunConfig, RunError, RunState};
+use crate::world::World;
+
+/// The checkpoint cadence of `run` without `--checkpoint-every`.
+pub const DEFAULT_CHECKPOINT_EVERY: u64 = 10;
+
+/// When an observer is told about a generation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ObserverMode {
+    /// Never (the end files are still written).
+    Never,
+    /// After every generation.
+    Always,
+    /// After every generation that is a multiple of n (`--checkpoint-every n`).
+    Every(u64),
+    /// After every generation whose best drone is better than any before it.
+    NewBest,
+}
+
+impl ObserverMode {
+    /// Whether an observer of this mode is told about `generation`.
+    pub fn due(self, generation: u64, new_best: bool) -> bool {
+        match self {
+            ObserverMode::Never => false,
+            ObserverMode::Always => true,
+            ObserverMode::Every(n) => generation % n.max(1) == 0,
+            ObserverMode::NewBest => new_best,
+        }
+    }
+
+    /// How often an island run must bring its populations together for a checkpoint of
+    /// this mode: every generation for `Always` and `NewBest`, never between `Never`'s
+    /// (the end and a stop still do).
+    pub fn gather_every(self) -> u64 {
+        match self {
+            ObserverMode::Never => u64::MAX,
+            ObserverMode::Always | ObserverMode::NewBest => 1,
+            ObserverMode::Every(n) => n.max(1),
+        }
+    }
+}
+
+/// The whole run after a generation: every island's state (a single run is one island)
+/// and the run's timing rows.
+#[derive(Clone, Copy, Debug)]
+pub struct Snapshot<'a> {
+    /// The run's config.
+    pub config: &'a RunConfig,
+    /// The last generation completed.
+    pub generation: u64,
+    /// Each island's state; its `timings` are the run's in a single run, empty in an
+    /// island run.
+    pub islands: &'a [RunState],
+    /// The run's timing rows, one per generation so far.
+    pub timings: &'a [TimingRow],
+    /// Whether the populations are current (between an MPI run's checkpoints only the
+    /// history rows and counts are).
+    pub full: bool,
+}
+
+impl<'a> Snapshot<'a> {
+    /// A single population's run.
+    pub fn single(config: &'a RunConfig, s: &'a RunState) -> Snapshot<'a> {
+        Snapshot {
+            config,
+            generation: s.generation,
+            islands: std::slice::from_ref(s),
+            timings: &s.timings,
+            full: true,
+        }
+    }
+
+    /// An island run's.
+    pub fn islands(config: &'a RunConfig, s: &'a IslandsState, full: bool) -> Snapshot<'a> {
+        Snapshot {
+            config,
+            generation: s.generation,
+            islands: &s.islands,
+            timings: &s.timings,
+            full,
+        }
+    }
+
+    /// The generation's row over the whole run (an island run's combined row).
+    pub fn row(&self) -> HistoryRow {
+        let rows: Vec<&HistoryRow> = self
+            .islands
+            .iter()
+            .map(|i| i.history.last().expect("a row per generation"))
+            .collect();
+        combined_row(&rows)
+    }
+
+    /// The best fitness any generation so far has seen.
+    pub fn best_ever(&self) -> f64 {
+        self.islands
+            .iter()
+            .map(|i| i.best_ever.eval.fitness)
+            .fold(f64::INFINITY, f64::min)
+    }
+}
+
+/// Told about generations, at the cadence it is registered with.
+pub trait Observer {
+    /// Whether it needs the populations (a checkpoint does; a history does not).
+    fn needs_populations(&self) -> bool {
+        false
+    }
+
+    /// Generation `snapshot.generation` is complete.
+    fn observe(&mut self, snapshot: &Snapshot<'_>) -> Result<(), RunError>;
+}
+
+/// Writes `checkpoint.zst`.
+pub struct CheckpointWriter<'a> {
+    /// The run directory.
+    pub dir: &'a RunDir,
+    /// The world (its fingerprint goes into the checkpoint).
+    pub world: &'a World,
+    /// The last generation written.
+    pub last: Option<u64>,
+}
+
+impl Observer for CheckpointWriter<'_> {
+    fn needs_populations(&self) -> bool {
+        true
+    }
+
+    fn observe(&mut self, s: &Snapshot<'_>) -> Result<(), RunError> {
+        let islands: Vec<&RunState> = s.islands.iter().collect();
+        checkpoint::save_islands(self.dir, s.config, self.world, &islands, s.timings)?;
+        self.last = Some(s.generation);
+        Ok(())
+    }
+}
+
+/// Writes `history.csv` (one population's, or one line per island per generation) and
+/// `timings.csv`.
+pub struct HistoryWriter<'a> {
+    /// The run directory.
+    pub dir: &'a RunDir,
+}
+
+impl Observer for HistoryWriter<'_> {
+    fn observe(&mut self, s: &Snapshot<'_>) -> Result<(), RunError> {
+        let history = match s.islands {
+            [one] => history_csv(&one.history),
+            many => island_history_csv(many),
+        };
+        self.dir.write("history.csv", history.as_bytes())?;
+        self.dir
+            .write(TIMINGS_FILE, timings_csv(s.timings).as_bytes())?;
+        Ok(())
+    }
+}
+
+/// Writes every file of a run's state: checkpoint, history and timings.
+pub fn persist(dir: &RunDir, world: &World, s: &Snapshot<'_>) -> Result<(), RunError> {
+    CheckpointWriter {
+        dir,
+        world,
+        last: None,
+    }
+    .observe(s)?;
+    HistoryWriter { dir }.observe(s)
+}
+
+/// Every observer of a run, and what decides whether each is due.
+pub(super) struct Watchers<'a> {
+    checkpoint: Option<(ObserverMode, CheckpointWriter<'a>)>,
+    history: Option<(ObserverMode, HistoryWriter<'a>)>,
+    extra: Vec<(ObserverMode, Box<dyn Observer + 'a>)>,
+    /// The generation the run started or resumed from: the files already hold it.
+    from: u64,
+    best: f64,
+}
+
+impl<'a> Watchers<'a> {
+    pub(super) fn new(
+        world: &'a World,
+        dir: Option<&'a RunDir>,
+        checkpoint: ObserverMode,
+        history: ObserverMode,
+        from: u64,
+        extra: Vec<(ObserverMode, Box<dyn Observer + 'a>)>,
+    ) -> Watchers<'a> {
+        Watchers {
+            checkpoint: dir.map(|dir| {
+                (
+                    checkpoint,
+                    CheckpointWriter {
+                        dir,
+                        world,
+                        last: None,
+                    },
+                )
+            }),
+            history: dir.map(|dir| (history, HistoryWriter { dir })),
+            extra,
+            from,
+            best: f64::INFINITY,
+        }
+    }
+
+    /// The last generation the checkpoint writer wrote.
+    pub(super) fn last_saved(&self) -> Option<u64> {
+        self.checkpoint.as_ref().and_then(|(_, c)| c.last)
+    }
+
+    /// Tells every observer due about `s`, and the events.
+    pub(super) fn see(
+        &mut self,
+        s: &Snapshot<'_>,
+        events: &mut dyn Events,
+    ) -> Result<(), RunError> {
+        let best = s.best_ever();
+        let new_best = best < self.best;
+        self.best = self.best.min(best);
+        events.generation(s);
+        let fresh = s.generation > self.from;
+        let due = |mode: ObserverMode, o: &dyn Observer| {
+            fresh && mode.due(s.generation, new_best) && (s.full || !o.needs_populations())
+        };
+        if let Some((mode, c)) = &mut self.checkpoint {
+            if due(*mode, c) {
+                c.observe(s)?;
+            }
+        }
+        if let Some((mode, h)) = &mut self.history {
+            if due(*mode, h) {
+                h.observe(s)?;
+            }
+        }
+        // The caller's observers see generation 0 and a resumed run's first generation too.
+        for (mode, o) in &mut self.extra {
+            if mode.due(s.generation, new_best) && (s.full || !o.needs_populations()) {
+                o.observe(s)?;
+            }
+        }
+        Ok(())
+    }
+}
