@@ -8,7 +8,6 @@ use immunooptidrone::algo::operators::Alphabet;
 use immunooptidrone::algo::{Algorithm, Context, Streams};
 use immunooptidrone::eval::CpuEvaluator;
 use immunooptidrone::genome::kexpr::parse_chromosome;
-use immunooptidrone::layout::END_DOMAIN;
 use immunooptidrone::paper::{TABLE2, TABLE3};
 use immunooptidrone::run::reproduce::{reproduce, rows, Tables};
 use immunooptidrone::run::{AlgorithmKind, RunConfig};
@@ -93,13 +92,12 @@ fn lymphocytes_fly_through_terrain_and_end_at_the_domain_edge() {
     assert_eq!(world.params.constraints, 0);
     // G(d, 1000, l, l): power 300 ≥ 1000 is false, so l descends every cycle: down through
     // the terrain unharmed, until the next step would leave the domain 100 m below the
-    // lowest ground.
+    // lowest ground. Its final state (the domain's end, integrity 100 %, the largest
+    // descent) is pinned by flight "sar: a lymphocyte sinks through the terrain" of
+    // fixtures/flights/builtins.toml; this checks it against the domain and the path.
     let c = parse_chromosome("Gd(1000)ll", 1).unwrap();
     let (r, path) = immunooptidrone::eval::cpu::trace(&world, &c);
-    assert_eq!(r.end, END_DOMAIN);
-    assert_eq!(r.integrity, 100_000);
     assert!(r.z >= world.params.domain_z_min);
-    assert_eq!(r.ascent, -2000);
     assert!(
         r.z + r.ascent < world.params.domain_z_min,
         "the next step would leave"
