@@ -28,9 +28,9 @@
 //! flights_corpus cpu` writes those tables into the files instead (pinning new flights:
 //! record once, check the numbers against the flight's intent, commit).
 //!
-//! The lockstep coordinator (`run::lockstep`) is not flown here: its public API steps
-//! algorithms from random streams and cannot be handed given programs. Its one evaluator
-//! call per landscape is a [`MixedBatch`] like the mixed case's.
+//! The lockstep coordinator's flight path (`run::lockstep::fly_batches`: each lane's batch
+//! deposited, one call per landscape, each lane answered with its slice) flies the corpus
+//! as one lane per flight.
 
 mod common;
 
@@ -468,6 +468,58 @@ fn cpu_mixed() {
     let (got, calls) = fly_mixed(&mut CpuEvaluator::new(), &flights);
     assert!(calls < flights.len(), "flights share landscapes");
     check("cpu, mixed batches", &flights, &got);
+}
+
+/// Flies every flight as a lane of a lockstep phase (one batch per flight).
+fn fly_lockstep(eval: &mut dyn Evaluator, flights: &[Flight]) -> Vec<Evaluation> {
+    let programs: Vec<ProgramBatch> = flights.iter().map(Flight::programs).collect();
+    let batches: Vec<(Part<'_>, &ProgramBatch)> = flights
+        .iter()
+        .zip(&programs)
+        .map(|(f, p)| {
+            (
+                Part {
+                    world: &f.world,
+                    shape: f.chromosome.shape(),
+                },
+                p,
+            )
+        })
+        .collect();
+    let results = immunooptidrone::run::lockstep::fly_batches(eval, &batches)
+        .unwrap_or_else(|e| panic!("the lockstep phase on {}: {e}", eval.backend()));
+    flights
+        .iter()
+        .zip(results)
+        .zip(&programs)
+        .map(|((f, r), p)| {
+            assert_eq!(r.len(), 1, "{}: one result", f.label());
+            Evaluation::with_nodes(&f.world, r[0], p.nodes(0))
+        })
+        .collect()
+}
+
+#[test]
+fn cpu_lockstep() {
+    let flights = load();
+    let mut counting = common::counting();
+    let got = fly_lockstep(&mut counting, &flights);
+    assert_eq!(
+        counting.calls() as usize,
+        by_landscape(&flights).len(),
+        "one evaluator call per landscape"
+    );
+    check("cpu, lockstep", &flights, &got);
+}
+
+#[test]
+fn software_lockstep() {
+    let Some(mut gpu) = common::software() else {
+        return;
+    };
+    let flights = load();
+    let got = fly_lockstep(&mut gpu, &flights);
+    check("software, lockstep", &flights, &got);
 }
 
 #[test]

@@ -274,43 +274,86 @@ impl<'w> Lockstep<'_, 'w> {
 
     /// One evaluator call for the batches of lanes on one landscape.
     fn fly(&mut self, group: &[(usize, ProgramBatch)]) -> Result<Vec<DroneResult>, EvalError> {
-        // One part per distinct (world, shape).
-        let mut parts: Vec<Part<'w>> = Vec::new();
-        let mut part_of = Vec::new();
-        let mut firsts = vec![0];
-        for (i, b) in group {
-            let lane = &self.lanes[*i];
-            let part = Part {
-                world: lane.world,
-                shape: lane.cfg.shape(),
-            };
-            let k = match parts
-                .iter()
-                .position(|p| p.world.id == part.world.id && p.shape == part.shape)
-            {
-                Some(k) => k,
-                None => {
-                    parts.push(part);
-                    parts.len() - 1
-                }
-            };
-            part_of.extend(std::iter::repeat_n(k as u32, b.len()));
-            firsts.push(firsts.last().expect("one entry at least") + b.len());
-        }
-        let joined = Joined {
-            batches: group.iter().map(|(_, b)| b).collect(),
-            firsts,
-        };
+        let parts: Vec<(Part<'w>, &ProgramBatch)> = group
+            .iter()
+            .map(|(i, b)| {
+                let lane = &self.lanes[*i];
+                (
+                    Part {
+                        world: lane.world,
+                        shape: lane.cfg.shape(),
+                    },
+                    b,
+                )
+            })
+            .collect();
         let t = Instant::now();
-        let r = self.evaluator.fly_mixed(&MixedBatch {
-            parts: &parts,
-            part_of: &part_of,
-            programs: &joined,
-        });
+        let r = fly_joined(&mut *self.evaluator, &parts);
         self.eval_time += t.elapsed();
         self.calls += 1;
         r
     }
+}
+
+/// Flies batches over one landscape, each with its world and shape, in ONE
+/// [`Evaluator::fly_mixed`] call: one part per distinct (world, shape), the batches
+/// joined end to end. The results come in the batches' order.
+fn fly_joined(
+    evaluator: &mut dyn Evaluator,
+    batches: &[(Part<'_>, &ProgramBatch)],
+) -> Result<Vec<DroneResult>, EvalError> {
+    let mut parts: Vec<Part<'_>> = Vec::new();
+    let mut part_of = Vec::new();
+    let mut firsts = vec![0];
+    for (part, b) in batches {
+        let k = match parts
+            .iter()
+            .position(|p| p.world.id == part.world.id && p.shape == part.shape)
+        {
+            Some(k) => k,
+            None => {
+                parts.push(*part);
+                parts.len() - 1
+            }
+        };
+        part_of.extend(std::iter::repeat_n(k as u32, b.len()));
+        firsts.push(firsts.last().expect("one entry at least") + b.len());
+    }
+    let joined = Joined {
+        batches: batches.iter().map(|(_, b)| *b).collect(),
+        firsts,
+    };
+    evaluator.fly_mixed(&MixedBatch {
+        parts: &parts,
+        part_of: &part_of,
+        programs: &joined,
+    })
+}
+
+/// Flies owned batches as a lockstep phase flies its lanes' deposits: grouped by
+/// landscape, one [`Evaluator::fly_mixed`] call per landscape, each batch answered with
+/// its own flights, in the order given.
+pub fn fly_batches(
+    evaluator: &mut dyn Evaluator,
+    batches: &[(Part<'_>, &ProgramBatch)],
+) -> Result<Vec<Vec<DroneResult>>, EvalError> {
+    let mut out: Vec<Vec<DroneResult>> = vec![Vec::new(); batches.len()];
+    let mut done = vec![false; batches.len()];
+    for first in 0..batches.len() {
+        if done[first] {
+            continue;
+        }
+        let group: Vec<usize> = (first..batches.len())
+            .filter(|&j| !done[j] && same_landscape(batches[first].0.world, batches[j].0.world))
+            .collect();
+        let joined: Vec<(Part<'_>, &ProgramBatch)> = group.iter().map(|&j| batches[j]).collect();
+        let mut flights = fly_joined(evaluator, &joined)?.into_iter();
+        for &j in &group {
+            out[j] = flights.by_ref().take(batches[j].1.len()).collect();
+            done[j] = true;
+        }
+    }
+    Ok(out)
 }
 
 /// Runs `body` with a coordinator of `lanes` on `evaluator`: one thread per lane, ended
