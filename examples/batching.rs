@@ -16,7 +16,7 @@ use immunooptidrone::run::RunConfig;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
-    let tables = Tables::from_str(args.first().map_or("table3", String::as_str), true)?;
+    let tables: Tables = args.first().map_or("table3", String::as_str).parse()?;
     let seeds: u64 = args.get(1).map_or(Ok(3), |s| s.parse())?;
     let backend = BackendKind::from_str(args.get(2).map_or("cpu", String::as_str), true)?;
     let configs = rows(tables);

@@ -15,6 +15,7 @@
 //! world      landscapes, drones, fitness
 //! genome     symbols, K-expressions, Karva, the population store
 //! layout     every type shared with the WGSL shaders
+//! names      the names of the enums configs and flags choose between
 //! ```
 //!
 //! Nothing below `cli` imports it; [`session`] is the API for driving a run.
@@ -25,6 +26,7 @@ pub mod eval;
 pub mod genome;
 pub mod layout;
 pub mod measure;
+pub mod names;
 pub mod plot;
 pub mod run;
 pub mod session;

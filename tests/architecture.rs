@@ -48,7 +48,7 @@ const LAYERS: &[&[&str]] = &[
     &["eval"],
     &["world"],
     &["genome"],
-    &["layout"],
+    &["layout", "names"],
 ];
 
 /// Whether code inside `#[cfg(test)]` modules must keep to the layers too. Off: a unit

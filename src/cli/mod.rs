@@ -18,6 +18,15 @@ use std::process::ExitCode;
 
 use clap::{Parser, Subcommand};
 
+/// A clap value parser for an enum of a lower layer, from its names
+/// ([`crate::names::Named`]): `--help` lists them, and the layer's own parse reads them.
+pub(crate) fn named<T: crate::names::Named + Send + Sync>(
+) -> impl clap::builder::TypedValueParser<Value = T> {
+    use clap::builder::TypedValueParser;
+    clap::builder::PossibleValuesParser::new(T::ALL.iter().map(|v| v.name()))
+        .map(|s| crate::names::parse::<T>(&s).expect("a listed name parses"))
+}
+
 /// An error for the user: one line, and the exit code.
 #[derive(Debug)]
 pub struct CliError {

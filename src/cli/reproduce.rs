@@ -15,14 +15,14 @@ use crate::run::reproduce::{reproduce as run_rows, rows, Eq6, Tables};
 #[derive(Debug, Args)]
 pub struct ReproduceArgs {
     /// Which table(s).
-    #[arg(value_enum, default_value = "all")]
+    #[arg(value_parser = super::named::<Tables>(), default_value = "all")]
     pub tables: Tables,
     /// Seeds per row (1 to N).
     #[arg(long, default_value_t = 10)]
     pub seeds: u64,
     /// How Table 3's rows read equation 6: as a probability, as a percentage, or both
     /// (each clonal row run under each).
-    #[arg(long, value_enum, default_value = "probability")]
+    #[arg(long, value_parser = super::named::<Eq6>(), default_value = "probability")]
     pub eq6: Eq6,
     /// Where to evaluate.
     #[arg(long, value_enum, default_value = "auto")]

@@ -38,7 +38,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub population: Option<usize>,
     /// The algorithm, overriding the config's.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::named::<AlgorithmKind>())]
     pub algorithm: Option<AlgorithmKind>,
     /// The landscape, overriding the config's: a built-in name or a .tif (GeoTIFF),
     /// .png or .csv file.
@@ -83,7 +83,7 @@ pub struct RunArgs {
     #[arg(long, value_name = "M")]
     pub migrants: Option<usize>,
     /// Where the emigrants go.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::named::<Topology>())]
     pub topology: Option<Topology>,
     /// Spread the islands over the ranks of an MPI job (`mpirun -n R immunooptidrone run
     /// --mpi --islands N …`); needs a build with the `mpi` feature.

@@ -58,7 +58,7 @@ pub const MAX_TOTAL_ALLELES: u64 = 1 << 30;
 pub const MAX_GENERATIONS: u64 = 10_000_000;
 
 /// Which algorithm a run uses.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum AlgorithmKind {
     /// Canonical GEP (sections IV–V).
@@ -79,6 +79,20 @@ impl AlgorithmKind {
         }
     }
 }
+
+impl crate::names::Named for AlgorithmKind {
+    const WHAT: &'static str = "algorithm";
+    const ALL: &'static [AlgorithmKind] = &[
+        AlgorithmKind::Gep,
+        AlgorithmKind::Clonal,
+        AlgorithmKind::Clonalg,
+    ];
+    fn name(self) -> &'static str {
+        AlgorithmKind::name(self)
+    }
+}
+
+crate::by_name!(AlgorithmKind);
 
 /// Which row of the paper a config reproduces.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -133,9 +147,7 @@ pub struct RunConfig {
 }
 
 /// Where each island's emigrants go.
-#[derive(
-    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum,
-)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Topology {
     /// To the next island only (the last sends to the first).
@@ -157,6 +169,16 @@ impl Topology {
         }
     }
 }
+
+impl crate::names::Named for Topology {
+    const WHAT: &'static str = "topology";
+    const ALL: &'static [Topology] = &[Topology::Ring, Topology::All, Topology::Random];
+    fn name(self) -> &'static str {
+        Topology::name(self)
+    }
+}
+
+crate::by_name!(Topology);
 
 /// The `[islands]` table: `count` populations of `pSize` each, stepped in lockstep, that
 /// send copies of their best `migrants` along `topology` after every

@@ -20,7 +20,7 @@ use crate::eval::{same_landscape, Evaluator};
 use crate::world::World;
 
 /// Which tables to run.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tables {
     /// Table 2 (GEP).
     Table2,
@@ -30,8 +30,22 @@ pub enum Tables {
     All,
 }
 
+impl crate::names::Named for Tables {
+    const WHAT: &'static str = "table";
+    const ALL: &'static [Tables] = &[Tables::Table2, Tables::Table3, Tables::All];
+    fn name(self) -> &'static str {
+        match self {
+            Tables::Table2 => "table2",
+            Tables::Table3 => "table3",
+            Tables::All => "all",
+        }
+    }
+}
+
+crate::by_name!(Tables);
+
 /// Which readings of equation 6 Table 3's rows run under.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Eq6 {
     /// A per-allele probability (the default reading).
     Probability,
@@ -40,6 +54,20 @@ pub enum Eq6 {
     /// Each clonal row under both readings.
     Both,
 }
+
+impl crate::names::Named for Eq6 {
+    const WHAT: &'static str = "reading of equation 6";
+    const ALL: &'static [Eq6] = &[Eq6::Probability, Eq6::Percent, Eq6::Both];
+    fn name(self) -> &'static str {
+        match self {
+            Eq6::Probability => "probability",
+            Eq6::Percent => "percent",
+            Eq6::Both => "both",
+        }
+    }
+}
+
+crate::by_name!(Eq6);
 
 impl Eq6 {
     /// The readings, in report order.
