@@ -19,7 +19,7 @@ use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use immunooptidrone::eval::gpu::{adapter_available, AdapterChoice, GpuEvaluator};
-use immunooptidrone::eval::{CpuEvaluator, Evaluator};
+use immunooptidrone::eval::{CpuEvaluator, Evaluator, EvaluatorExt};
 use immunooptidrone::genome::{Chromosome, Shape};
 use immunooptidrone::measure::random_population;
 use immunooptidrone::world::{ScenarioConfig, Weights, World};

@@ -1,6 +1,6 @@
 //! Quick CPU-evaluator rate check: flies N random drones once and prints node
 //! evaluations per second (see `immunooptidrone bench` for the full comparison).
-use immunooptidrone::eval::{CpuEvaluator, Evaluator};
+use immunooptidrone::eval::{CpuEvaluator, EvaluatorExt};
 use immunooptidrone::genome::Shape;
 use immunooptidrone::measure::random_population;
 use immunooptidrone::world::{ScenarioConfig, Weights, World};

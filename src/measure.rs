@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 
 use crate::algo::operators::Alphabet;
 use crate::algo::rng::{Op, Streams};
-use crate::eval::{CpuEvaluator, EvalError, Evaluator};
+use crate::eval::{CpuEvaluator, EvalError, Evaluator, EvaluatorExt};
 use crate::genome::program::{ProgramBatch, Programs};
 use crate::genome::{Chromosome, Shape};
 use crate::layout::DroneResult;

@@ -3,7 +3,7 @@
 //! done in the comments.
 
 use immunooptidrone::eval::cpu::{eval_gene, trace};
-use immunooptidrone::eval::{CpuEvaluator, Evaluator};
+use immunooptidrone::eval::{CpuEvaluator, EvaluatorExt};
 use immunooptidrone::genome::kexpr::{parse_alleles, parse_chromosome};
 use immunooptidrone::genome::program::compile_gene;
 use immunooptidrone::layout::*;

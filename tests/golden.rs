@@ -16,7 +16,7 @@
 //! re-measure the numbers the docs state (`docs/model.md`, `docs/reproduction.md`). A
 //! mismatch without an intended change is a bug, never a reason to re-pin.
 
-use immunooptidrone::eval::{CpuEvaluator, Evaluator};
+use immunooptidrone::eval::{CpuEvaluator, EvaluatorExt};
 use immunooptidrone::measure::random_population;
 use immunooptidrone::paper::{TABLE2, TABLE3};
 use immunooptidrone::run::reproduce::{reproduce, run_one, Eq6, SeedResult};

@@ -8,7 +8,7 @@ mod common;
 
 use common::{crosscheck, fixture_map, population, scenario, shape, world};
 use immunooptidrone::eval::gpu::GpuLimits;
-use immunooptidrone::eval::Evaluator;
+use immunooptidrone::eval::{Evaluator, EvaluatorExt};
 use immunooptidrone::layout::WORKGROUP_SIZE;
 use immunooptidrone::measure::bench;
 

@@ -6,15 +6,13 @@
 
 mod common;
 
-use immunooptidrone::genome::program::Programs;
 use std::sync::atomic::AtomicBool;
 
 use common::{population, scenario, shape, world};
 use immunooptidrone::eval::backend::INJECT_FAULT_ENV;
 use immunooptidrone::eval::fallback::{FailAfter, Fallback};
 use immunooptidrone::eval::gpu::GpuLimits;
-use immunooptidrone::eval::{CpuEvaluator, EvalError, Evaluator};
-use immunooptidrone::genome::Shape;
+use immunooptidrone::eval::{CpuEvaluator, EvalError, Evaluator, EvaluatorExt, MixedBatch};
 use immunooptidrone::layout::DroneResult;
 use immunooptidrone::run::driver::{history_csv, RunState};
 use immunooptidrone::run::{execute, AlgorithmKind, RunConfig, RunError};
@@ -162,12 +160,7 @@ impl Evaluator for Refuses {
     fn adapter(&self) -> String {
         "refuses".into()
     }
-    fn fly_programs(
-        &mut self,
-        _: &World,
-        _: Shape,
-        _: &dyn Programs,
-    ) -> Result<Vec<DroneResult>, EvalError> {
+    fn fly_mixed(&mut self, _: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
         self.calls += 1;
         Err((self.error)())
     }

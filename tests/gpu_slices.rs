@@ -7,7 +7,7 @@ mod common;
 
 use common::{crosscheck, population, scenario, shape, world};
 use immunooptidrone::eval::gpu::{GpuEvaluator, GpuLimits, DEFAULT_CYCLES_PER_DISPATCH_CPU};
-use immunooptidrone::eval::Evaluator;
+use immunooptidrone::eval::EvaluatorExt;
 use immunooptidrone::genome::{Chromosome, Shape};
 use immunooptidrone::world::World;
 

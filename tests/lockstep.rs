@@ -6,7 +6,7 @@
 
 mod common;
 
-use immunooptidrone::eval::{CpuEvaluator, Evaluator, MixedBatch, Part};
+use immunooptidrone::eval::{CpuEvaluator, Evaluator, EvaluatorExt, MixedBatch, Part};
 use immunooptidrone::genome::program::{Nodes, ProgramBatch, Programs};
 use immunooptidrone::run::reproduce::{reproduce, rows, run_one, SeedResult, Tables};
 use immunooptidrone::world::{ScenarioConfig, Weights, World};

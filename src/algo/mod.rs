@@ -13,7 +13,7 @@ pub mod operators;
 pub mod rng;
 pub mod selection;
 
-use crate::eval::{EvalError, Evaluation, Evaluator};
+use crate::eval::{EvalError, Evaluation, Evaluator, EvaluatorExt};
 use crate::genome::{Chromosome, Shape};
 use crate::world::World;
 

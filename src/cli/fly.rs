@@ -11,7 +11,7 @@ use clap::Args;
 use super::run::ScenarioArgs;
 use super::CliError;
 use crate::eval::backend::{make_evaluator, BackendKind};
-use crate::eval::Evaluation;
+use crate::eval::{Evaluation, EvaluatorExt};
 use crate::genome::kexpr::parse_chromosome;
 use crate::genome::program::{ProgramBatch, Programs};
 use crate::genome::Chromosome;

@@ -24,7 +24,7 @@ use rayon::prelude::*;
 
 use super::{EvalError, Evaluator, MixedBatch};
 use crate::genome::program::{ProgramBatch, Programs, DRONE_HEADER_WORDS};
-use crate::genome::{Chromosome, Shape};
+use crate::genome::Chromosome;
 use crate::layout::*;
 use crate::world::drone::{
     act, read_sensors, reread_after, sense_cycle, start_drone, step, DroneState, Senses,
@@ -94,7 +94,7 @@ pub fn fly_mixed_batch(batch: &MixedBatch<'_>) -> Vec<DroneResult> {
         .into_par_iter()
         .with_min_len(16)
         .map(|d| {
-            let world = batch.parts[batch.part_of[d] as usize].world;
+            let world = batch.parts[batch.part(d)].world;
             fly(
                 &world.params,
                 tables,
@@ -115,23 +115,17 @@ impl Evaluator for CpuEvaluator {
         format!("rayon, {} threads", self.threads())
     }
 
-    fn fly_programs(
-        &mut self,
-        world: &World,
-        _shape: Shape,
-        batch: &dyn Programs,
-    ) -> Result<Vec<DroneResult>, EvalError> {
-        Ok(match &self.pool {
-            Some(pool) => pool.install(|| fly_batch(world, batch)),
-            None => fly_batch(world, batch),
-        })
-    }
-
+    /// A one-part batch flies as [`fly_batch`] (no per-drone part lookup), any other as
+    /// [`fly_mixed_batch`].
     fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
         batch.check()?;
+        let fly = || match batch.parts {
+            [part] if batch.is_single() => fly_batch(part.world, batch.programs),
+            _ => fly_mixed_batch(batch),
+        };
         Ok(match &self.pool {
-            Some(pool) => pool.install(|| fly_mixed_batch(batch)),
-            None => fly_mixed_batch(batch),
+            Some(pool) => pool.install(fly),
+            None => fly(),
         })
     }
 }

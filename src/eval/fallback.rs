@@ -8,11 +8,8 @@
 //! generation is lost or evaluated twice, and since the backends agree bit for bit the run
 //! goes on exactly as it would have.
 
-use super::{CpuEvaluator, EvalError, Evaluator};
-use crate::genome::program::Programs;
-use crate::genome::Shape;
+use super::{CpuEvaluator, EvalError, Evaluator, MixedBatch};
 use crate::layout::DroneResult;
-use crate::world::World;
 
 /// A primary evaluator with the CPU reference behind it.
 pub struct Fallback {
@@ -56,23 +53,7 @@ impl Evaluator for Fallback {
         self.primary.as_ref().and_then(|p| p.kernel_seconds())
     }
 
-    fn fly_programs(
-        &mut self,
-        world: &World,
-        shape: Shape,
-        batch: &dyn Programs,
-    ) -> Result<Vec<DroneResult>, EvalError> {
-        if let Some(p) = &mut self.primary {
-            match p.fly_programs(world, shape, batch) {
-                Ok(r) => return Ok(r),
-                Err(e) if !e.is_device_lost() => return Err(e),
-                Err(e) => self.give_up(e),
-            }
-        }
-        self.cpu.fly_programs(world, shape, batch)
-    }
-
-    fn fly_mixed(&mut self, batch: &super::MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
         if let Some(p) = &mut self.primary {
             match p.fly_mixed(batch) {
                 Ok(r) => return Ok(r),
@@ -97,8 +78,9 @@ impl Fallback {
     }
 }
 
-/// An evaluator that counts the calls reaching its inner one: single-population
-/// ([`Evaluator::fly_programs`]) and mixed-batch ([`Evaluator::fly_mixed`]) calls apart.
+/// An evaluator that counts the calls reaching its inner one: single-population batches
+/// (one part, no per-drone index: [`super::EvaluatorExt::fly_programs`]) and mixed
+/// batches (every drone's part named, as lockstep flies them) apart.
 pub struct Counting<E> {
     /// The evaluator.
     pub inner: E,
@@ -137,18 +119,12 @@ impl<E: Evaluator> Evaluator for Counting<E> {
         self.inner.kernel_seconds()
     }
 
-    fn fly_programs(
-        &mut self,
-        world: &World,
-        shape: Shape,
-        batch: &dyn Programs,
-    ) -> Result<Vec<DroneResult>, EvalError> {
-        self.single += 1;
-        self.inner.fly_programs(world, shape, batch)
-    }
-
-    fn fly_mixed(&mut self, batch: &super::MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
-        self.mixed += 1;
+    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+        if batch.is_single() {
+            self.single += 1;
+        } else {
+            self.mixed += 1;
+        }
         self.inner.fly_mixed(batch)
     }
 }
@@ -178,17 +154,7 @@ impl<E: Evaluator> Evaluator for FailAfter<E> {
         self.inner.kernel_seconds()
     }
 
-    fn fly_programs(
-        &mut self,
-        world: &World,
-        shape: Shape,
-        batch: &dyn Programs,
-    ) -> Result<Vec<DroneResult>, EvalError> {
-        self.fail_now()?;
-        self.inner.fly_programs(world, shape, batch)
-    }
-
-    fn fly_mixed(&mut self, batch: &super::MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
         self.fail_now()?;
         self.inner.fly_mixed(batch)
     }
@@ -230,17 +196,7 @@ impl<E: Evaluator> Evaluator for Perturb<E> {
         self.inner.kernel_seconds()
     }
 
-    fn fly_programs(
-        &mut self,
-        world: &World,
-        shape: Shape,
-        batch: &dyn Programs,
-    ) -> Result<Vec<DroneResult>, EvalError> {
-        let r = self.inner.fly_programs(world, shape, batch)?;
-        Ok(self.perturbed(r))
-    }
-
-    fn fly_mixed(&mut self, batch: &super::MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
         let r = self.inner.fly_mixed(batch)?;
         Ok(self.perturbed(r))
     }

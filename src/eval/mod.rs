@@ -1,9 +1,13 @@
 //! The batch-first evaluator boundary and its backends.
 //!
-//! One [`Evaluator::evaluate`] call flies a whole population and returns, per drone, the
-//! final state, each component of equation 4, the fitness, the control cycles used and the
-//! node evaluations performed. Algorithms are generic over [`Evaluator`], so every
-//! algorithm runs on every backend; only `gpu` (the wgpu host side) touches wgpu.
+//! One [`EvaluatorExt::evaluate`] call flies a whole population and returns, per drone,
+//! the final state, each component of equation 4, the fitness, the control cycles used and
+//! the node evaluations performed. A backend implements one flight entry point, the mixed
+//! batch ([`Evaluator::fly_mixed`]); flying one population, the shape check and the
+//! scoring are built on it once ([`EvaluatorExt`], [`score`]), so a wrapper (the fall back
+//! to the CPU, the fault injection, the lockstep rendezvous) forwards that one method.
+//! Algorithms are generic over [`Evaluator`], so every algorithm runs on every backend;
+//! only `gpu` (the wgpu host side) touches wgpu.
 
 pub mod backend;
 pub mod cpu;
@@ -111,18 +115,41 @@ pub struct Part<'a> {
 
 /// Drones of several populations (different seeds, configs, algorithms or shapes) on one
 /// landscape, flown in one evaluator call ([`Evaluator::fly_mixed`]). Drone `d` belongs to
-/// part `part_of[d]`.
+/// part `part_of[d]`; in a one-part batch ([`MixedBatch::single`]), `part_of` may be empty
+/// and every drone belongs to part 0.
 #[derive(Clone, Copy)]
 pub struct MixedBatch<'a> {
     /// The populations.
     pub parts: &'a [Part<'a>],
-    /// Each drone's part, an index into `parts`.
+    /// Each drone's part, an index into `parts`; empty where `parts` is one part that
+    /// every drone belongs to.
     pub part_of: &'a [u32],
     /// The drones' compiled programs, each carrying its own gene records.
     pub programs: &'a dyn Programs,
 }
 
-impl MixedBatch<'_> {
+impl<'a> MixedBatch<'a> {
+    /// One population, `parts[0]` (the only part), flown as a batch of one part: no
+    /// per-drone part index.
+    pub fn single(parts: &'a [Part<'a>; 1], programs: &'a dyn Programs) -> MixedBatch<'a> {
+        MixedBatch {
+            parts,
+            part_of: &[],
+            programs,
+        }
+    }
+
+    /// Whether every drone belongs to the one part there is, with no per-drone index
+    /// (a batch made by [`MixedBatch::single`]).
+    pub fn is_single(&self) -> bool {
+        self.part_of.is_empty() && self.parts.len() == 1
+    }
+
+    /// Drone `d`'s part, an index into `parts`.
+    pub fn part(&self, d: usize) -> usize {
+        self.part_of.get(d).map_or(0, |&p| p as usize)
+    }
+
     /// The smallest shape that holds every part's: the most genes and the longest head
     /// (the GPU sizes its register file and its dispatches for it).
     pub fn envelope(&self) -> Result<Shape, EvalError> {
@@ -132,10 +159,10 @@ impl MixedBatch<'_> {
             .map_err(|e| EvalError::Request(format!("a mixed batch's shape: {e}")))
     }
 
-    /// Checks that the batch is well formed: one part per drone, every part index in
-    /// range, every world on the first one's landscape.
+    /// Checks that the batch is well formed: one part per drone (or one part for all),
+    /// every part index in range, every world on the first one's landscape.
     pub fn check(&self) -> Result<(), EvalError> {
-        if self.part_of.len() != self.programs.len() {
+        if self.part_of.len() != self.programs.len() && !self.is_single() {
             return Err(EvalError::Request(format!(
                 "a mixed batch of {} drones names the part of {}",
                 self.programs.len(),
@@ -177,25 +204,10 @@ pub fn same_landscape(a: &World, b: &World) -> bool {
             && a.heights == b.heights)
 }
 
-/// Some drones of a batch, by their indices in it.
-struct Subset<'a> {
-    programs: &'a dyn Programs,
-    drones: Vec<usize>,
-}
-
-impl Programs for Subset<'_> {
-    fn len(&self) -> usize {
-        self.drones.len()
-    }
-    fn program(&self, d: usize) -> &[u32] {
-        self.programs.program(self.drones[d])
-    }
-    fn nodes(&self, d: usize) -> Nodes {
-        self.programs.nodes(self.drones[d])
-    }
-}
-
-/// A backend that flies whole populations.
+/// A backend that flies whole populations: one flight entry point, the mixed batch
+/// ([`Evaluator::fly_mixed`]), and what the backend is. Flying a single population,
+/// compiling chromosomes, checking their shape and scoring the flights are built on it
+/// once, for every backend and wrapper, by [`EvaluatorExt`].
 pub trait Evaluator {
     /// `cpu`, `software` or `gpu`.
     fn backend(&self) -> &'static str;
@@ -203,26 +215,55 @@ pub trait Evaluator {
     /// What runs the flights (thread count, or the wgpu adapter's name).
     fn adapter(&self) -> String;
 
-    /// Flies every compiled drone (all of `shape`) to the end of its life.
+    /// Flies every drone of a mixed batch to the end of its life, each in its own part's
+    /// world (the landscape shared), sized for the batch's [`MixedBatch::envelope`]. The
+    /// results equal flying each part alone. A one-part batch ([`MixedBatch::single`]) is
+    /// a single population.
+    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError>;
+
+    /// Seconds the device spent in the flight dispatches of the last call to
+    /// [`Evaluator::fly_mixed`], measured by GPU timestamp queries (no compile, upload or
+    /// readback); `None` after a refused call, and where the backend does not record it
+    /// (the CPU, an adapter without timestamp queries).
+    fn kernel_seconds(&self) -> Option<f64> {
+        None
+    }
+}
+
+/// What every [`Evaluator`] does through its one entry point: fly a single population
+/// (compiled or not, its shape checked), and score the flights. Implemented for every
+/// evaluator; bring it into scope to call `ev.fly(world, shape, population)`.
+pub trait EvaluatorExt: Evaluator {
+    /// Flies every compiled drone (all of `shape`) to the end of its life: a one-part
+    /// mixed batch.
     fn fly_programs(
         &mut self,
         world: &World,
         shape: Shape,
         batch: &dyn Programs,
-    ) -> Result<Vec<DroneResult>, EvalError>;
+    ) -> Result<Vec<DroneResult>, EvalError> {
+        let parts = [Part { world, shape }];
+        self.fly_mixed(&MixedBatch::single(&parts, batch))
+    }
 
-    /// Compiles and flies chromosomes that must all have `shape`.
+    /// Compiles and flies chromosomes that must all have `shape`. A population of another
+    /// shape is refused ([`same_shape`]) before anything flies; the evaluator is handed an
+    /// empty batch instead, so that its [`Evaluator::kernel_seconds`] reports no kernel
+    /// time for the refused call.
     fn fly(
         &mut self,
         world: &World,
         shape: Shape,
         population: &[Chromosome],
     ) -> Result<Vec<DroneResult>, EvalError> {
-        same_shape(shape, population)?;
+        if let Err(e) = same_shape(shape, population) {
+            let _ = self.fly_programs(world, shape, &ProgramBatch::new(shape, &[]));
+            return Err(e);
+        }
         self.fly_programs(world, shape, &ProgramBatch::new(shape, population))
     }
 
-    /// Flies and scores compiled drones.
+    /// Flies and scores compiled drones ([`score`]).
     fn evaluate_programs(
         &mut self,
         world: &World,
@@ -230,58 +271,11 @@ pub trait Evaluator {
         batch: &dyn Programs,
     ) -> Result<Vec<Evaluation>, EvalError> {
         let results = self.fly_programs(world, shape, batch)?;
-        Ok(results
-            .into_par_iter()
-            .enumerate()
-            .map(|(d, r)| Evaluation::with_nodes(world, r, batch.nodes(d)))
-            .collect())
+        Ok(score(world, batch, results))
     }
 
-    /// Flies a mixed batch: every drone in its own part's world, the landscape shared. The
-    /// results equal flying each part alone with [`Evaluator::fly_programs`].
-    ///
-    /// This default flies the drones of each distinct set of flight parameters through one
-    /// [`Evaluator::fly_programs`] (shapes mixed, sized for the batch's
-    /// [`MixedBatch::envelope`]); the CPU and GPU evaluators fly the whole batch in one
-    /// pass, each drone with its part's parameters.
-    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
-        batch.check()?;
-        let shape = batch.envelope()?;
-        // Parts grouped by their flight parameters, in order of first appearance.
-        let mut groups: Vec<(usize, Vec<usize>)> = Vec::new();
-        for (d, &p) in batch.part_of.iter().enumerate() {
-            let params = &batch.parts[p as usize].world.params;
-            match groups
-                .iter_mut()
-                .find(|(q, _)| batch.parts[*q].world.params == *params)
-            {
-                Some((_, drones)) => drones.push(d),
-                None => groups.push((p as usize, vec![d])),
-            }
-        }
-        let mut out = vec![DroneResult::default(); batch.programs.len()];
-        for (part, drones) in groups {
-            let subset = Subset {
-                programs: batch.programs,
-                drones,
-            };
-            let results = self.fly_programs(batch.parts[part].world, shape, &subset)?;
-            for (r, &d) in results.into_iter().zip(&subset.drones) {
-                out[d] = r;
-            }
-        }
-        Ok(out)
-    }
-
-    /// Seconds the device spent in the flight dispatches of the last successful
-    /// [`Evaluator::fly`], measured by GPU timestamp queries (no compile, upload or
-    /// readback); `None` where the backend does not record it (the CPU, an adapter without
-    /// timestamp queries).
-    fn kernel_seconds(&self) -> Option<f64> {
-        None
-    }
-
-    /// Flies and scores a population.
+    /// Flies and scores a population (its shape the first chromosome's, every other's
+    /// checked against it).
     fn evaluate(
         &mut self,
         world: &World,
@@ -298,20 +292,24 @@ pub trait Evaluator {
     }
 }
 
+impl<E: Evaluator + ?Sized> EvaluatorExt for E {}
+
+/// The evaluations of flights `results` of the drones of `batch` in `world`, drone `d`'s
+/// node counts `batch.nodes(d)`.
+pub fn score(world: &World, batch: &dyn Programs, results: Vec<DroneResult>) -> Vec<Evaluation> {
+    results
+        .into_par_iter()
+        .enumerate()
+        .map(|(d, r)| Evaluation::with_nodes(world, r, batch.nodes(d)))
+        .collect()
+}
+
 impl<E: Evaluator + ?Sized> Evaluator for Box<E> {
     fn backend(&self) -> &'static str {
         (**self).backend()
     }
     fn adapter(&self) -> String {
         (**self).adapter()
-    }
-    fn fly_programs(
-        &mut self,
-        world: &World,
-        shape: Shape,
-        batch: &dyn Programs,
-    ) -> Result<Vec<DroneResult>, EvalError> {
-        (**self).fly_programs(world, shape, batch)
     }
     fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
         (**self).fly_mixed(batch)

@@ -25,7 +25,6 @@ use super::driver::{algorithm, RunState};
 use crate::algo::{Context, Population, Streams};
 use crate::eval::{same_landscape, EvalError, Evaluator, MixedBatch, Part};
 use crate::genome::program::{Nodes, ProgramBatch, Programs};
-use crate::genome::Shape;
 use crate::layout::DroneResult;
 use crate::world::World;
 
@@ -81,15 +80,11 @@ impl Evaluator for Proxy {
         "the lockstep coordinator".into()
     }
 
-    fn fly_programs(
-        &mut self,
-        _world: &World,
-        _shape: Shape,
-        batch: &dyn Programs,
-    ) -> Result<Vec<DroneResult>, EvalError> {
+    /// Deposits a copy of the programs; the coordinator flies them in the lane's world.
+    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
         let gone = || EvalError::Backend("the lockstep coordinator stopped".into());
         self.up
-            .send(Up::Evaluate(self.lane, copy_programs(batch)))
+            .send(Up::Evaluate(self.lane, copy_programs(batch.programs)))
             .map_err(|_| gone())?;
         self.reply.recv().map_err(|_| gone())?
     }

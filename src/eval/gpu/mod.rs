@@ -60,8 +60,8 @@ pub use device::{
 };
 
 use super::{EvalError, Evaluator, MixedBatch};
-use crate::genome::program::{ProgramBatch, Programs};
-use crate::genome::{Chromosome, Shape};
+use crate::genome::program::Programs;
+use crate::genome::Shape;
 use crate::layout::{DroneResult, FlightParams, DRONE_PART_SHIFT};
 use crate::world::World;
 use device::{BindGroups, Faults, Layouts, PopulationBuffers, Timestamps, WorldOnDevice};
@@ -201,30 +201,12 @@ impl Evaluator for GpuEvaluator {
         self.last_kernel
     }
 
-    fn fly(
-        &mut self,
-        world: &World,
-        shape: Shape,
-        population: &[Chromosome],
-    ) -> Result<Vec<DroneResult>, EvalError> {
-        self.last_kernel = None;
-        super::same_shape(shape, population)?;
-        self.fly_programs(world, shape, &ProgramBatch::new(shape, population))
-    }
-
-    fn fly_programs(
-        &mut self,
-        world: &World,
-        shape: Shape,
-        batch: &dyn Programs,
-    ) -> Result<Vec<DroneResult>, EvalError> {
-        self.fly_parts(world, &[world.params], &[], shape, batch)
-    }
-
     /// Every drone of the mixed batch in the same dispatches, each with its part's flight
     /// parameters (one copy of each distinct set on the device, indexed from the drone's
-    /// header word), sized for the batch's envelope shape.
+    /// header word), sized for the batch's envelope shape. A one-part batch is uploaded
+    /// with no part in the drones' header words, as a single population always was.
     fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+        self.last_kernel = None;
         batch.check()?;
         let Some(first) = batch.parts.first() else {
             return Ok(Vec::new());
