@@ -4,8 +4,8 @@
 use std::fmt;
 use std::sync::Once;
 
+use super::limits::GpuLimits;
 use super::GpuEvaluator;
-use super::GpuLimits;
 use crate::eval::EvalError;
 
 /// Which adapters to consider.

@@ -7,48 +7,17 @@ use std::sync::mpsc;
 
 use rayon::prelude::*;
 
-use super::device::{lost, scoped, ErrorKind, ENTRY_POINT, SLICE_ENTRY_POINTS, TIMESTAMP_BYTES};
-use super::{GpuEvaluator, RESULT_BYTES};
+use super::errors::{lost, scoped, ErrorKind};
+use super::limits::{
+    loop_iterations_per_cycle, DEFAULT_CYCLES_PER_DISPATCH_CPU, DEFAULT_CYCLES_PER_DISPATCH_GPU,
+    LLVMPIPE_LOOP_ITERATIONS, LOOP_BUDGET, RESULT_BYTES, TIMESTAMP_BYTES,
+};
+use super::shader::{ENTRY_POINT, SLICE_ENTRY_POINTS};
+use super::GpuEvaluator;
 use crate::eval::EvalError;
 use crate::genome::program::{self, Programs};
 use crate::genome::Shape;
-use crate::layout::{BatchParams, DroneResult, DRONE_PART_SHIFT, NUM_SENSORS, WORKGROUP_SIZE};
-
-/// Loop iterations Mesa's llvmpipe and lavapipe allow one shader invocation, counted over
-/// all its loops together (gallivm's `LP_MAX_TGSI_LOOP_ITERATIONS`); past it every loop
-/// breaks at once and a flight silently stops short.
-pub const LLVMPIPE_LOOP_ITERATIONS: u64 = 65_535;
-
-/// The share of [`LLVMPIPE_LOOP_ITERATIONS`] one dispatch may use on a CPU adapter.
-const LOOP_BUDGET: u64 = 60_000;
-
-/// An upper bound on the loop iterations one control cycle of `shape` runs in the shader,
-/// each loop's last, exiting pass included (an invocation group runs as many as its
-/// longest lane): the cycle loop once; the copy of the 12 sensor registers; the gene loop
-/// once per gene and once more; `isqrt`'s two loops (at most 16 passes each, plus the
-/// exit) for the heat sensor, the movement sensor and the reach test; and per gene with
-/// heads of h, the at most 3h + 1 constants, the pass over the at most h functions and
-/// the pass over the at most 2h action sites, each loop plus its exit.
-pub fn loop_iterations_per_cycle(shape: Shape) -> u64 {
-    let isqrt = 2 * (16 + 1);
-    let (genes, h) = (shape.genes() as u64, shape.head() as u64);
-    let sensors = u64::from(NUM_SENSORS) + 1;
-    let gene = (3 * h + 2) + (h + 1) + (2 * h + 1);
-    1 + sensors + (genes + 1) + 3 * isqrt + genes * gene
-}
-
-/// Control cycles per slice on a CPU adapter unless set otherwise (see
-/// docs/performance.md, "Slices": on lavapipe 16 was the fastest of 8, 16, 32 and 64 at
-/// 10⁵ drones, random and evolved).
-pub const DEFAULT_CYCLES_PER_DISPATCH_CPU: u32 = 16;
-
-/// Control cycles per slice on a hardware GPU unless set otherwise (not measured: no GPU
-/// was lent; `scripts/gpu-check.sh` sweeps it).
-pub const DEFAULT_CYCLES_PER_DISPATCH_GPU: u32 = 16;
-
-/// Largest buffer one chunk binds, whatever the device allows: bounds the host memory a
-/// batch holds at once (its compiled genes and wgpu's staging copy of them).
-pub const MAX_CHUNK_BINDING_BYTES: u64 = 1 << 30;
+use crate::layout::{BatchParams, DroneResult, DRONE_PART_SHIFT, WORKGROUP_SIZE};
 
 impl GpuEvaluator {
     /// Whether the adapter is a CPU (software) one, with llvmpipe's loop limit.
@@ -391,12 +360,6 @@ fn mapped_ok(
     }
 }
 
-/// Interleave groups on a CPU adapter (lanes are SIMD columns of one core; measured on
-/// lavapipe, see docs/performance.md).
-pub const DEFAULT_INTERLEAVE_CPU: usize = 1;
-/// Interleave groups on a hardware GPU: one NVIDIA warp.
-pub const DEFAULT_INTERLEAVE_GPU: usize = 32;
-
 /// Groups one task of [`lay_out_chunk`] lays out.
 const GROUPS_PER_TASK: usize = 64;
 
@@ -505,15 +468,5 @@ mod tests {
                 assert_eq!(words.len(), b - a + total, "end to end, nothing padded");
             }
         }
-    }
-
-    #[test]
-    fn the_loop_bound_grows_with_the_program() {
-        let a = loop_iterations_per_cycle(Shape::new(20, 6).unwrap());
-        let b = loop_iterations_per_cycle(Shape::new(21, 6).unwrap());
-        let c = loop_iterations_per_cycle(Shape::new(20, 7).unwrap());
-        assert!(a < b && a < c);
-        // 1 + 13 + 21 + 102 + 20 · (20 + 7 + 13)
-        assert_eq!(a, 937);
     }
 }

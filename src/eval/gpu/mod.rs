@@ -40,7 +40,11 @@
 
 mod adapter;
 mod batch;
-mod device;
+mod errors;
+mod limits;
+mod open;
+mod resources;
+mod shader;
 
 use std::collections::HashMap;
 use std::fmt;
@@ -49,14 +53,15 @@ use std::sync::{Arc, Mutex};
 pub use adapter::{
     adapter_available, list_adapters, pick_adapter, AdapterChoice, AdapterSummary, GPU_INDEX_ENV,
 };
-pub use batch::{
-    lay_out_chunk, loop_iterations_per_cycle, DEFAULT_CYCLES_PER_DISPATCH_CPU,
+pub use batch::lay_out_chunk;
+pub use limits::{
+    loop_iterations_per_cycle, GpuLimits, DEFAULT_CYCLES_PER_DISPATCH_CPU,
     DEFAULT_CYCLES_PER_DISPATCH_GPU, DEFAULT_INTERLEAVE_CPU, DEFAULT_INTERLEAVE_GPU,
     LLVMPIPE_LOOP_ITERATIONS, MAX_CHUNK_BINDING_BYTES,
 };
-pub use device::{
-    shader_source, GpuLimits, CYCLES_OVERRIDE, ENTRY_POINT, GROUPS_OVERRIDE, QUEUE_OVERRIDE,
-    SHADER_FILES, SHADER_SOURCE, SLICE_ENTRY_POINTS,
+pub use shader::{
+    shader_source, CYCLES_OVERRIDE, ENTRY_POINT, GROUPS_OVERRIDE, QUEUE_OVERRIDE, SHADER_FILES,
+    SHADER_SOURCE, SLICE_ENTRY_POINTS,
 };
 
 use super::{EvalError, Evaluator, MixedBatch};
@@ -64,7 +69,8 @@ use crate::genome::program::Programs;
 use crate::genome::Shape;
 use crate::layout::{DroneResult, FlightParams, DRONE_PART_SHIFT};
 use crate::world::World;
-use device::{BindGroups, Faults, Layouts, PopulationBuffers, Timestamps, WorldOnDevice};
+use errors::Faults;
+use resources::{BindGroups, Layouts, PopulationBuffers, Timestamps, WorldOnDevice};
 
 /// The wgpu evaluator.
 pub struct GpuEvaluator {
@@ -121,8 +127,6 @@ impl fmt::Debug for GpuEvaluator {
             .finish_non_exhaustive()
     }
 }
-
-const RESULT_BYTES: u64 = std::mem::size_of::<DroneResult>() as u64;
 
 impl GpuEvaluator {
     /// The adapter this evaluator runs on.
