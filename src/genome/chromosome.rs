@@ -1,8 +1,8 @@
-//! Genes and chromosomes: fixed-length strings of alleles with a head and a tail.
+//! Genes and chromosomes: fixed-length strings of alleles with a head and a tail. What
+//! they mean lives above: their K-expression text and `Display` in [`super::kexpr`], their
+//! open reading frames in [`super::karva`].
 
-use std::fmt;
-
-use super::Symbol;
+use super::symbol::Symbol;
 use crate::layout;
 
 /// Most genes a chromosome may have.
@@ -187,18 +187,6 @@ impl Chromosome {
                         a.constant == 0
                     }
             })
-    }
-
-    /// Sum over genes of the open reading frame length: the nodes evaluated per cycle.
-    pub fn expressed_nodes(&self) -> usize {
-        self.genes().map(super::orf_length).sum()
-    }
-}
-
-impl fmt::Display for Chromosome {
-    /// The K-expression, genes separated by a space.
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(&super::kexpr::format_chromosome(self))
     }
 }
 

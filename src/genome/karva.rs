@@ -8,7 +8,7 @@
 use std::fmt;
 
 use super::kexpr::{format_alleles, format_milli};
-use super::{Allele, KexprError, Symbol};
+use super::{Allele, Chromosome, KexprError, Symbol};
 
 /// Length of the open reading frame of a gene, or the arguments still missing when the
 /// alleles end first.
@@ -34,6 +34,13 @@ pub fn try_orf_length(alleles: &[Allele]) -> Result<usize, KexprError> {
 /// If the gene is incomplete, which no [`super::Chromosome`] can hold.
 pub fn orf_length(gene: &[Allele]) -> usize {
     try_orf_length(gene).expect("a gene with a full tail always completes")
+}
+
+impl Chromosome {
+    /// Sum over genes of the open reading frame length: the nodes evaluated per cycle.
+    pub fn expressed_nodes(&self) -> usize {
+        self.genes().map(orf_length).sum()
+    }
 }
 
 /// An expression tree.

@@ -8,6 +8,8 @@
 //! space between genes and always writes constants in parentheses, so printed text parses
 //! back to the same chromosome.
 
+use std::fmt;
+
 use super::chromosome::tail_length;
 use super::{Allele, Chromosome, Shape, ShapeError, Symbol};
 use crate::layout;
@@ -225,6 +227,13 @@ pub fn format_alleles(alleles: &[Allele]) -> String {
 /// Writes a chromosome, its genes separated by single spaces.
 pub fn format_chromosome(c: &Chromosome) -> String {
     c.genes().map(format_alleles).collect::<Vec<_>>().join(" ")
+}
+
+impl fmt::Display for Chromosome {
+    /// The K-expression, genes separated by a space.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&format_chromosome(self))
+    }
 }
 
 #[cfg(test)]

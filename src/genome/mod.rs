@@ -8,7 +8,10 @@
 
 pub mod karva;
 pub mod kexpr;
+pub mod lineage;
+pub mod packing;
 pub mod program;
+pub mod segment;
 pub mod store;
 pub mod symbol;
 

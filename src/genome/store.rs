@@ -2,172 +2,32 @@
 //! a few flat buffers that are reused from generation to generation.
 //!
 //! - **Alleles** live in one flat buffer, 4 bits each (the alphabet has 15 symbols; the
-//!   code of an allele is its symbol's opcode), two to a byte, `⌈L / 2⌉` bytes a drone.
+//!   code of an allele is its symbol's opcode), two to a byte, `⌈L / 2⌉` bytes a drone
+//!   ([`super::packing`]).
 //! - **Constants** live apart: the values of a drone's `x` alleles, in position order.
 //! - **Programs**: each drone's compiled program ([`super::program`]) is kept with it, and
 //!   the offset of each gene's record within it, so that a child whose gene is unchanged
-//!   copies the record instead of compiling it again.
+//!   copies the record instead of compiling it again ([`super::lineage`] says when).
 //!
 //! Constants and programs have a variable length per drone, so they are kept in
-//! *segments* of about [`SEGMENT`] drones, each with its own buffers: a generation is
-//! built segment by segment in parallel, each segment appending to its own buffers, and a
-//! segment's buffers keep their capacity when it is rebuilt. Nothing is allocated per
-//! drone.
+//! *segments* of about [`SEGMENT`] drones ([`super::segment`]), each with its own
+//! buffers: a generation is built segment by segment in parallel, each segment appending
+//! to its own buffers, and a segment's buffers keep their capacity when it is rebuilt.
+//! Nothing is allocated per drone.
 
 use std::sync::Mutex;
 
 use rayon::prelude::*;
 
-use super::program::{self, compile_gene, Nodes, Programs};
-use super::{orf_length, Allele, Chromosome, Shape, Symbol};
+use super::packing;
+use super::program::{Nodes, Programs};
+use super::{Allele, Chromosome, Shape, Symbol};
+
+pub use super::lineage::{after_mutation, after_recombination, all_changed, Origin};
+pub use super::segment::Segment;
 
 /// Drones per segment (about; segments may be shorter to keep a group together).
 pub const SEGMENT: usize = 1024;
-
-/// Symbols by opcode: the inverse of [`Symbol::opcode`].
-const BY_CODE: [Symbol; 16] = {
-    let mut t = [Symbol::L; 16];
-    let mut i = 0;
-    while i < Symbol::TERMINALS.len() {
-        t[Symbol::TERMINALS[i] as usize] = Symbol::TERMINALS[i];
-        i += 1;
-    }
-    let mut j = 0;
-    while j < Symbol::FUNCTIONS.len() {
-        t[Symbol::FUNCTIONS[j] as usize] = Symbol::FUNCTIONS[j];
-        j += 1;
-    }
-    t
-};
-
-/// Where a child's gene came from, for reusing its compiled record: the drone and gene of
-/// the source store whose alleles it still holds unchanged, or [`Origin::CHANGED`].
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Origin(pub u64);
-
-impl Origin {
-    /// A gene that must be compiled.
-    pub const CHANGED: Origin = Origin(u64::MAX);
-
-    /// Gene `gene` of drone `drone` of the source, unchanged.
-    pub fn of(drone: usize, gene: usize) -> Origin {
-        Origin((drone as u64) << 16 | gene as u64)
-    }
-
-    fn parts(self) -> Option<(usize, usize)> {
-        (self != Origin::CHANGED).then_some(((self.0 >> 16) as usize, (self.0 & 0xffff) as usize))
-    }
-}
-
-/// Updates `origins` after mutation hit the alleles at `hits` (positions in the
-/// chromosome): a gene keeps its origin only if every hit in it lies past its open reading
-/// frame, which then (and so its compiled record) is unchanged.
-pub fn after_mutation(alleles: &[Allele], shape: Shape, hits: &[u32], origins: &mut [Origin]) {
-    let n = shape.gene_len();
-    for &i in hits {
-        let (g, at) = (i as usize / n, i as usize % n);
-        if origins[g] != Origin::CHANGED && at < orf_length(&alleles[g * n..(g + 1) * n]) {
-            origins[g] = Origin::CHANGED;
-        }
-    }
-}
-
-/// Updates the origins of two children after their alleles `from .. to` were exchanged:
-/// a gene wholly inside the range now holds the other parent's gene; a gene the range cuts
-/// through keeps the origin of whichever parent its open reading frame lies with, if it
-/// lies with one, and must be compiled otherwise.
-pub fn after_recombination(
-    children: [&[Allele]; 2],
-    shape: Shape,
-    (from, to): (usize, usize),
-    origins: [&mut [Origin]; 2],
-) {
-    let n = shape.gene_len();
-    let [oa, ob] = origins;
-    for g in 0..shape.genes() {
-        let (s, e) = (g * n, (g + 1) * n);
-        if from <= s && e <= to {
-            std::mem::swap(&mut oa[g], &mut ob[g]);
-        } else if from < e && s < to {
-            // Within the gene, alleles s' .. e' were exchanged.
-            let (cs, ce) = (from.max(s) - s, to.min(e) - s);
-            let (was_a, was_b) = (oa[g], ob[g]);
-            for (c, o) in [(0, &mut oa[g]), (1, &mut ob[g])] {
-                let orf = orf_length(&children[c][s..e]);
-                let (own, other) = if c == 0 {
-                    (was_a, was_b)
-                } else {
-                    (was_b, was_a)
-                };
-                *o = if cs > 0 && orf <= cs {
-                    own
-                } else if cs == 0 && orf <= ce {
-                    other
-                } else {
-                    Origin::CHANGED
-                };
-            }
-        }
-    }
-}
-
-/// The bits of a segment's `gene_at` entry that hold the record's offset within its
-/// drone's program (0: compiled away); the top byte holds the gene's ORF length (at most
-/// 129). A drone's program is at most 1 + 1024 genes × 227 words, well within 24 bits.
-const GENE_AT_OFFSET: u32 = 0xff_ffff;
-
-/// One segment's variable-length data.
-#[derive(Clone, Debug, Default)]
-pub struct Segment {
-    consts: Vec<i32>,
-    const_end: Vec<u32>,
-    words: Vec<u32>,
-    word_end: Vec<u32>,
-    gene_at: Vec<u32>,
-    nodes: Vec<Nodes>,
-}
-
-impl Segment {
-    fn clear(&mut self) {
-        self.consts.clear();
-        self.const_end.clear();
-        self.words.clear();
-        self.word_end.clear();
-        self.gene_at.clear();
-        self.nodes.clear();
-    }
-
-    fn len(&self) -> usize {
-        self.nodes.len()
-    }
-
-    fn consts(&self, i: usize) -> &[i32] {
-        let a = if i == 0 {
-            0
-        } else {
-            self.const_end[i - 1] as usize
-        };
-        &self.consts[a..self.const_end[i] as usize]
-    }
-
-    fn words(&self, i: usize) -> &[u32] {
-        let a = if i == 0 {
-            0
-        } else {
-            self.word_end[i - 1] as usize
-        };
-        &self.words[a..self.word_end[i] as usize]
-    }
-
-    fn bytes(&self) -> usize {
-        self.consts.capacity() * 4
-            + self.const_end.capacity() * 4
-            + self.words.capacity() * 4
-            + self.word_end.capacity() * 4
-            + self.gene_at.capacity() * 4
-            + self.nodes.capacity() * std::mem::size_of::<Nodes>()
-    }
-}
 
 /// The chromosomes of a population and their compiled programs.
 #[derive(Debug)]
@@ -228,80 +88,14 @@ impl Writer<'_> {
     pub fn push(&mut self, alleles: &[Allele], origins: &[Origin], source: Option<&Genomes>) {
         let shape = self.shape;
         debug_assert_eq!(alleles.len(), shape.len());
-        // Alleles, two to a byte.
         let out = &mut self.codes[self.n * self.bytes_per..(self.n + 1) * self.bytes_per];
-        let pairs = alleles.chunks_exact(2);
-        if let ([a], Some(b)) = (pairs.remainder(), out.last_mut()) {
-            *b = a.symbol as u8;
-        }
-        for (b, pair) in out.iter_mut().zip(pairs) {
-            *b = pair[0].symbol as u8 | (pair[1].symbol as u8) << 4;
-        }
-        // Branch-free: write every allele's constant into a buffer on the stack, advancing
-        // only past those of the x's, and keep those.
-        let mut buf = [0i32; 256];
-        for chunk in alleles.chunks(buf.len()) {
-            let mut k = 0;
-            for a in chunk {
-                buf[k] = a.constant;
-                k += usize::from(a.symbol == Symbol::X);
-            }
-            self.seg.consts.extend_from_slice(&buf[..k]);
-        }
-        self.seg.const_end.push(self.seg.consts.len() as u32);
-        // The program: copy unchanged records, compile the others.
-        let words = &mut self.seg.words;
-        let start = words.len();
-        words.push(0);
-        let mut nodes = Nodes::default();
-        let mut live = 0;
-        let n = shape.gene_len();
-        let mut cached: Option<(usize, (usize, usize))> = None;
-        for (g, gene) in alleles.chunks(n).enumerate() {
-            let at = (words.len() - start) as u32;
-            let reuse = origins
-                .get(g)
-                .and_then(|o| o.parts())
-                .and_then(|(d, sg)| source.map(|s| (s, d, sg)));
-            let (orf, is_live) = match reuse {
-                Some((src, d, sg)) => {
-                    let (seg, i) = match cached {
-                        Some((cd, loc)) if cd == d => loc,
-                        _ => {
-                            let loc = src.locate(d);
-                            cached = Some((d, loc));
-                            loc
-                        }
-                    };
-                    let s = &src.segs[seg];
-                    let at = s.gene_at[i * shape.genes() + sg];
-                    let (rec, orf) = ((at & GENE_AT_OFFSET) as usize, (at >> 24) as usize);
-                    debug_assert_eq!(orf, orf_length(gene));
-                    if rec == 0 {
-                        (orf, false)
-                    } else {
-                        let prog = s.words(i);
-                        let len = program::record_len(prog[rec]);
-                        words.extend_from_slice(&prog[rec..rec + len]);
-                        (orf, true)
-                    }
-                }
-                None => compile_gene(gene, words),
-            };
-            nodes.orf += orf as u32;
-            // The record's offset, and the gene's ORF length in the top byte.
-            let orf_bits = (orf as u32) << 24;
-            if is_live {
-                nodes.live += orf as u32;
-                live += 1;
-                self.seg.gene_at.push(at | orf_bits);
-            } else {
-                self.seg.gene_at.push(orf_bits);
-            }
-        }
-        words[start] = live;
-        self.seg.word_end.push(words.len() as u32);
-        self.seg.nodes.push(nodes);
+        packing::pack_into(alleles, out);
+        self.seg.push_drone(shape, alleles, origins, |d| {
+            source.map(|s| {
+                let (k, i) = s.locate(d);
+                (&s.segs[k], i)
+            })
+        });
         self.n += 1;
     }
 
@@ -309,18 +103,10 @@ impl Writer<'_> {
     pub fn copy(&mut self, source: &Genomes, d: usize) {
         debug_assert_eq!(source.shape, self.shape);
         let (seg, i) = source.locate(d);
-        let s = &source.segs[seg];
         let b = self.bytes_per;
         self.codes[self.n * b..(self.n + 1) * b].copy_from_slice(source.codes(d));
-        self.seg.consts.extend_from_slice(s.consts(i));
-        self.seg.const_end.push(self.seg.consts.len() as u32);
-        self.seg.words.extend_from_slice(s.words(i));
-        self.seg.word_end.push(self.seg.words.len() as u32);
-        let g = self.shape.genes();
         self.seg
-            .gene_at
-            .extend_from_slice(&s.gene_at[i * g..(i + 1) * g]);
-        self.seg.nodes.push(s.nodes[i]);
+            .copy_drone(&source.segs[seg], i, self.shape.genes());
         self.n += 1;
     }
 }
@@ -330,7 +116,7 @@ impl Genomes {
     pub fn new(shape: Shape) -> Genomes {
         Genomes {
             shape,
-            bytes_per: shape.len().div_ceil(2),
+            bytes_per: packing::packed_len(shape.len()),
             codes: Vec::new(),
             segs: Vec::new(),
             starts: vec![0],
@@ -386,7 +172,7 @@ impl Genomes {
             lines(self.codes(d));
             lines(bytemuck::cast_slice(seg.consts(i)));
             lines(bytemuck::cast_slice(seg.words(i)));
-            lines(bytemuck::cast_slice(&seg.gene_at[i * g..(i + 1) * g]));
+            lines(bytemuck::cast_slice(seg.gene_at(i, g)));
         }
         #[cfg(not(target_arch = "x86_64"))]
         let _ = d;
@@ -413,15 +199,14 @@ impl Genomes {
         let codes = self.codes(d);
         let consts = self.constants(d);
         let mut k = 0;
-        for (pair, &b) in out.chunks_mut(2).zip(codes) {
-            for (j, a) in pair.iter_mut().enumerate() {
-                let s = BY_CODE[usize::from(b >> (4 * j) & 0xf)];
-                let x = s == Symbol::X;
-                a.symbol = s;
-                // Branch-free: constants are too irregular to predict.
-                a.constant = consts.get(k).copied().unwrap_or(0) & -i32::from(x);
-                k += usize::from(x);
-            }
+        for (i, a) in out.iter_mut().enumerate() {
+            // The store writes known opcodes only.
+            let s = packing::symbol_of(packing::opcode(codes, i)).unwrap_or(Symbol::L);
+            let x = s == Symbol::X;
+            a.symbol = s;
+            // Branch-free: constants are too irregular to predict.
+            a.constant = consts.get(k).copied().unwrap_or(0) & -i32::from(x);
+            k += usize::from(x);
         }
         debug_assert_eq!(k, consts.len());
     }
@@ -592,15 +377,7 @@ impl SegmentView<'_> {
     pub fn copy_to(&self, i: usize, w: &mut Writer<'_>) {
         let b = self.bytes_per;
         w.codes[w.n * b..(w.n + 1) * b].copy_from_slice(&self.codes[i * b..(i + 1) * b]);
-        w.seg.consts.extend_from_slice(self.seg.consts(i));
-        w.seg.const_end.push(w.seg.consts.len() as u32);
-        w.seg.words.extend_from_slice(self.seg.words(i));
-        w.seg.word_end.push(w.seg.words.len() as u32);
-        let g = self.shape.genes();
-        w.seg
-            .gene_at
-            .extend_from_slice(&self.seg.gene_at[i * g..(i + 1) * g]);
-        w.seg.nodes.push(self.seg.nodes[i]);
+        w.seg.copy_drone(self.seg, i, self.shape.genes());
         w.n += 1;
     }
 
@@ -627,13 +404,8 @@ impl Programs for Genomes {
 
     fn nodes(&self, d: usize) -> Nodes {
         let (s, i) = self.locate(d);
-        self.segs[s].nodes[i]
+        self.segs[s].nodes(i)
     }
-}
-
-/// Every gene changed: compile the whole drone.
-pub fn all_changed(genes: usize) -> Vec<Origin> {
-    vec![Origin::CHANGED; genes]
 }
 
 #[cfg(test)]

@@ -1,0 +1,108 @@
+//! The 4-bit allele packing: the alphabet has 15 symbols, so an allele's symbol opcode
+//! ([`Symbol::opcode`]) fits a nibble, and a chromosome's symbols pack two to a byte,
+//! allele `2k` in the low nibble of byte `k`, a spare high nibble 0 (its constants live
+//! apart). The population store ([`super::store::Genomes`]) keeps its alleles so, and a
+//! checkpoint's member records hold the same bytes; this file is the one place that
+//! knows the layout.
+
+use super::{Allele, Symbol};
+
+/// Bytes that hold `alleles` alleles packed: `⌈alleles / 2⌉`.
+pub const fn packed_len(alleles: usize) -> usize {
+    alleles.div_ceil(2)
+}
+
+/// Packs the symbol opcodes of `alleles` into `out`, which must be
+/// [`packed_len`]`(alleles.len())` bytes long; every byte of `out` is written.
+pub fn pack_into(alleles: &[Allele], out: &mut [u8]) {
+    debug_assert_eq!(out.len(), packed_len(alleles.len()));
+    let pairs = alleles.chunks_exact(2);
+    if let ([a], Some(b)) = (pairs.remainder(), out.last_mut()) {
+        *b = a.symbol as u8;
+    }
+    for (b, pair) in out.iter_mut().zip(pairs) {
+        *b = pair[0].symbol as u8 | (pair[1].symbol as u8) << 4;
+    }
+}
+
+/// Packs the symbol opcodes of `alleles` into `out`, replacing what it held (its
+/// allocation kept).
+pub fn pack(alleles: &[Allele], out: &mut Vec<u8>) {
+    out.clear();
+    out.resize(packed_len(alleles.len()), 0);
+    pack_into(alleles, out);
+}
+
+/// The opcode of allele `i` in `packed` (0 to 15; 15 is no symbol's).
+#[inline]
+pub fn opcode(packed: &[u8], i: usize) -> u8 {
+    packed[i / 2] >> (4 * (i % 2)) & 0xf
+}
+
+/// The spare high nibble of `alleles` alleles packed in `packed`: 0 when it is as
+/// written, or when `alleles` is even (there is none).
+pub fn spare_nibble(packed: &[u8], alleles: usize) -> u8 {
+    if alleles % 2 == 0 {
+        return 0;
+    }
+    packed.get(alleles / 2).map_or(0, |b| b >> 4)
+}
+
+/// Symbols by opcode: the inverse of [`Symbol::opcode`], `None` where no symbol has it.
+const BY_OPCODE: [Option<Symbol>; 16] = {
+    let mut t = [None; 16];
+    let mut i = 0;
+    while i < Symbol::TERMINALS.len() {
+        t[Symbol::TERMINALS[i] as usize] = Some(Symbol::TERMINALS[i]);
+        i += 1;
+    }
+    let mut j = 0;
+    while j < Symbol::FUNCTIONS.len() {
+        t[Symbol::FUNCTIONS[j] as usize] = Some(Symbol::FUNCTIONS[j]);
+        j += 1;
+    }
+    t
+};
+
+/// The symbol whose opcode is `op` (a nibble read by [`opcode`]); `None` for an opcode no
+/// symbol has.
+#[inline]
+pub fn symbol_of(op: u8) -> Option<Symbol> {
+    BY_OPCODE.get(usize::from(op)).copied().flatten()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn two_opcodes_a_byte_low_nibble_first() {
+        let alleles = [
+            Allele::symbol(Symbol::I),
+            Allele::constant(1500),
+            Allele::symbol(Symbol::A),
+        ];
+        let mut out = vec![0xff; 7];
+        pack(&alleles, &mut out);
+        let (i, x, a) = (Symbol::I as u8, Symbol::X as u8, Symbol::A as u8);
+        assert_eq!(out, [i | x << 4, a]);
+        assert_eq!(spare_nibble(&out, 3), 0);
+        for (k, al) in alleles.iter().enumerate() {
+            assert_eq!(opcode(&out, k), al.symbol as u8);
+            assert_eq!(symbol_of(opcode(&out, k)), Some(al.symbol));
+        }
+        assert_eq!(spare_nibble(&[0x3c], 1), 3);
+        assert_eq!(spare_nibble(&[0x3c], 2), 0);
+    }
+
+    #[test]
+    fn every_symbol_and_no_other_has_an_opcode() {
+        for s in Symbol::TERMINALS.iter().chain(&Symbol::FUNCTIONS) {
+            assert_eq!(symbol_of(s.opcode() as u8), Some(*s));
+        }
+        let known = Symbol::TERMINALS.len() + Symbol::FUNCTIONS.len();
+        assert_eq!((0..16).filter_map(symbol_of).count(), known);
+        assert_eq!(symbol_of(15), None);
+        assert_eq!(symbol_of(16), None);
+    }
+}

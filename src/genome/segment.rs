@@ -1,0 +1,170 @@
+//! One segment of the population store ([`super::store::Genomes`]): the variable-length
+//! data of about [`super::store::SEGMENT`] drones (their constants, their compiled
+//! programs with each gene record's offset, their node counts) in buffers of its own, so
+//! that segments are built in parallel and keep their capacity from generation to
+//! generation. Appending a drone here compiles its changed genes and copies the records
+//! of the unchanged ones ([`super::lineage`]).
+
+use super::lineage::Origin;
+use super::program::{self, compile_gene, Nodes};
+use super::{orf_length, Allele, Shape, Symbol};
+
+/// The bits of a segment's `gene_at` entry that hold the record's offset within its
+/// drone's program (0: compiled away); the top byte holds the gene's ORF length (at most
+/// 129). A drone's program is at most 1 + 1024 genes × 227 words, well within 24 bits.
+const GENE_AT_OFFSET: u32 = 0xff_ffff;
+
+/// One segment's variable-length data.
+#[derive(Clone, Debug, Default)]
+pub struct Segment {
+    consts: Vec<i32>,
+    const_end: Vec<u32>,
+    words: Vec<u32>,
+    word_end: Vec<u32>,
+    gene_at: Vec<u32>,
+    nodes: Vec<Nodes>,
+}
+
+impl Segment {
+    /// Empties the segment, keeping its capacity.
+    pub(super) fn clear(&mut self) {
+        self.consts.clear();
+        self.const_end.clear();
+        self.words.clear();
+        self.word_end.clear();
+        self.gene_at.clear();
+        self.nodes.clear();
+    }
+
+    /// Drones held.
+    pub(super) fn len(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// Drone `i`'s constants, in position order.
+    pub(super) fn consts(&self, i: usize) -> &[i32] {
+        let a = if i == 0 {
+            0
+        } else {
+            self.const_end[i - 1] as usize
+        };
+        &self.consts[a..self.const_end[i] as usize]
+    }
+
+    /// Drone `i`'s compiled program.
+    pub(super) fn words(&self, i: usize) -> &[u32] {
+        let a = if i == 0 {
+            0
+        } else {
+            self.word_end[i - 1] as usize
+        };
+        &self.words[a..self.word_end[i] as usize]
+    }
+
+    /// Drone `i`'s node counts per cycle.
+    pub(super) fn nodes(&self, i: usize) -> Nodes {
+        self.nodes[i]
+    }
+
+    /// Drone `i`'s `gene_at` entries, one per gene of its `genes`.
+    pub(super) fn gene_at(&self, i: usize, genes: usize) -> &[u32] {
+        &self.gene_at[i * genes..(i + 1) * genes]
+    }
+
+    /// Bytes held on the heap (capacity, not length).
+    pub(super) fn bytes(&self) -> usize {
+        self.consts.capacity() * 4
+            + self.const_end.capacity() * 4
+            + self.words.capacity() * 4
+            + self.word_end.capacity() * 4
+            + self.gene_at.capacity() * 4
+            + self.nodes.capacity() * std::mem::size_of::<Nodes>()
+    }
+
+    /// Appends a copy of drone `i` of `from` (of `genes` genes): constants, program,
+    /// record offsets and node counts.
+    pub(super) fn copy_drone(&mut self, from: &Segment, i: usize, genes: usize) {
+        self.consts.extend_from_slice(from.consts(i));
+        self.const_end.push(self.consts.len() as u32);
+        self.words.extend_from_slice(from.words(i));
+        self.word_end.push(self.words.len() as u32);
+        self.gene_at.extend_from_slice(from.gene_at(i, genes));
+        self.nodes.push(from.nodes[i]);
+    }
+
+    /// Appends the constants and the program of a drone of `shape` whose alleles are
+    /// `alleles`. Gene `g` whose `origins[g]` names an unchanged gene of a source drone
+    /// that `locate` finds (its segment and index there) reuses its compiled record; the
+    /// others are compiled.
+    pub(super) fn push_drone<'s>(
+        &mut self,
+        shape: Shape,
+        alleles: &[Allele],
+        origins: &[Origin],
+        mut locate: impl FnMut(usize) -> Option<(&'s Segment, usize)>,
+    ) {
+        // Branch-free: write every allele's constant into a buffer on the stack, advancing
+        // only past those of the x's, and keep those.
+        let mut buf = [0i32; 256];
+        for chunk in alleles.chunks(buf.len()) {
+            let mut k = 0;
+            for a in chunk {
+                buf[k] = a.constant;
+                k += usize::from(a.symbol == Symbol::X);
+            }
+            self.consts.extend_from_slice(&buf[..k]);
+        }
+        self.const_end.push(self.consts.len() as u32);
+        // The program: copy unchanged records, compile the others.
+        let words = &mut self.words;
+        let start = words.len();
+        words.push(0);
+        let mut nodes = Nodes::default();
+        let mut live = 0;
+        let n = shape.gene_len();
+        let mut cached: Option<(usize, Option<(&Segment, usize)>)> = None;
+        for (g, gene) in alleles.chunks(n).enumerate() {
+            let at = (words.len() - start) as u32;
+            let reuse = origins.get(g).and_then(|o| o.parts()).and_then(|(d, sg)| {
+                let loc = match cached {
+                    Some((cd, loc)) if cd == d => loc,
+                    _ => {
+                        let loc = locate(d);
+                        cached = Some((d, loc));
+                        loc
+                    }
+                };
+                loc.map(|(s, i)| (s, i, sg))
+            });
+            let (orf, is_live) = match reuse {
+                Some((s, i, sg)) => {
+                    let at = s.gene_at[i * shape.genes() + sg];
+                    let (rec, orf) = ((at & GENE_AT_OFFSET) as usize, (at >> 24) as usize);
+                    debug_assert_eq!(orf, orf_length(gene));
+                    if rec == 0 {
+                        (orf, false)
+                    } else {
+                        let prog = s.words(i);
+                        let len = program::record_len(prog[rec]);
+                        words.extend_from_slice(&prog[rec..rec + len]);
+                        (orf, true)
+                    }
+                }
+                None => compile_gene(gene, words),
+            };
+            nodes.orf += orf as u32;
+            // The record's offset, and the gene's ORF length in the top byte.
+            let orf_bits = (orf as u32) << 24;
+            if is_live {
+                nodes.live += orf as u32;
+                live += 1;
+                self.gene_at.push(at | orf_bits);
+            } else {
+                self.gene_at.push(orf_bits);
+            }
+        }
+        words[start] = live;
+        self.word_end.push(words.len() as u32);
+        self.nodes.push(nodes);
+    }
+}
