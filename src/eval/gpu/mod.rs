@@ -40,7 +40,11 @@
 
 mod adapter;
 mod batch;
-mod device;
+mod errors;
+mod limits;
+mod open;
+mod resources;
+mod shader;
 
 use std::collections::HashMap;
 use std::fmt;
@@ -49,22 +53,24 @@ use std::sync::{Arc, Mutex};
 pub use adapter::{
     adapter_available, list_adapters, pick_adapter, AdapterChoice, AdapterSummary, GPU_INDEX_ENV,
 };
-pub use batch::{
-    lay_out_chunk, loop_iterations_per_cycle, DEFAULT_CYCLES_PER_DISPATCH_CPU,
+pub use batch::lay_out_chunk;
+pub use limits::{
+    loop_iterations_per_cycle, GpuLimits, DEFAULT_CYCLES_PER_DISPATCH_CPU,
     DEFAULT_CYCLES_PER_DISPATCH_GPU, DEFAULT_INTERLEAVE_CPU, DEFAULT_INTERLEAVE_GPU,
     LLVMPIPE_LOOP_ITERATIONS, MAX_CHUNK_BINDING_BYTES,
 };
-pub use device::{
-    shader_source, GpuLimits, CYCLES_OVERRIDE, ENTRY_POINT, GROUPS_OVERRIDE, QUEUE_OVERRIDE,
-    SHADER_FILES, SHADER_SOURCE, SLICE_ENTRY_POINTS,
+pub use shader::{
+    shader_source, CYCLES_OVERRIDE, ENTRY_POINT, GROUPS_OVERRIDE, QUEUE_OVERRIDE, SHADER_FILES,
+    SHADER_SOURCE, SLICE_ENTRY_POINTS,
 };
 
 use super::{EvalError, Evaluator, MixedBatch};
-use crate::genome::program::{ProgramBatch, Programs};
-use crate::genome::{Chromosome, Shape};
+use crate::genome::program::Programs;
+use crate::genome::Shape;
 use crate::layout::{DroneResult, FlightParams, DRONE_PART_SHIFT};
 use crate::world::World;
-use device::{BindGroups, Faults, Layouts, PopulationBuffers, Timestamps, WorldOnDevice};
+use errors::Faults;
+use resources::{BindGroups, Layouts, PopulationBuffers, Timestamps, WorldOnDevice};
 
 /// The wgpu evaluator.
 pub struct GpuEvaluator {
@@ -121,8 +127,6 @@ impl fmt::Debug for GpuEvaluator {
             .finish_non_exhaustive()
     }
 }
-
-const RESULT_BYTES: u64 = std::mem::size_of::<DroneResult>() as u64;
 
 impl GpuEvaluator {
     /// The adapter this evaluator runs on.
@@ -201,30 +205,12 @@ impl Evaluator for GpuEvaluator {
         self.last_kernel
     }
 
-    fn fly(
-        &mut self,
-        world: &World,
-        shape: Shape,
-        population: &[Chromosome],
-    ) -> Result<Vec<DroneResult>, EvalError> {
-        self.last_kernel = None;
-        super::same_shape(shape, population)?;
-        self.fly_programs(world, shape, &ProgramBatch::new(shape, population))
-    }
-
-    fn fly_programs(
-        &mut self,
-        world: &World,
-        shape: Shape,
-        batch: &dyn Programs,
-    ) -> Result<Vec<DroneResult>, EvalError> {
-        self.fly_parts(world, &[world.params], &[], shape, batch)
-    }
-
     /// Every drone of the mixed batch in the same dispatches, each with its part's flight
     /// parameters (one copy of each distinct set on the device, indexed from the drone's
-    /// header word), sized for the batch's envelope shape.
+    /// header word), sized for the batch's envelope shape. A one-part batch is uploaded
+    /// with no part in the drones' header words, as a single population always was.
     fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+        self.last_kernel = None;
         batch.check()?;
         let Some(first) = batch.parts.first() else {
             return Ok(Vec::new());
