@@ -204,12 +204,7 @@ impl IslandsState {
             [one] => one.history.clone(),
             _ => self.combined_history(),
         };
-        let best = self
-            .islands
-            .iter()
-            .map(|s| &s.best_ever)
-            .min_by(|a, b| a.eval.fitness.total_cmp(&b.eval.fitness))
-            .expect("one island at least");
+        let best = self.best_ever();
         RunState {
             generation: self.generation,
             population: Population::new(cfg.shape()),
@@ -219,6 +214,15 @@ impl IslandsState {
             node_evaluations: self.islands.iter().map(|s| s.node_evaluations).sum(),
             timings: self.timings.clone(),
         }
+    }
+
+    /// The best member any island has seen (the first island's among equals).
+    pub fn best_ever(&self) -> &Member {
+        self.islands
+            .iter()
+            .map(|s| &s.best_ever)
+            .min_by(|a, b| a.eval.fitness.total_cmp(&b.eval.fitness))
+            .expect("one island at least")
     }
 
     /// A single population's run as one island, its timing rows the run's.

@@ -59,12 +59,7 @@ pub(super) fn write(
     plots: bool,
 ) -> Result<(), RunError> {
     persist(dir, world, &Snapshot::islands(cfg, whole, true))?;
-    let best = whole
-        .islands
-        .iter()
-        .map(|s| &s.best_ever)
-        .min_by(|a, b| a.eval.fitness.total_cmp(&b.eval.fitness))
-        .expect("one island at least");
+    let best = whole.best_ever();
     dir.write(
         "best.kexpr",
         format!("{}\n", format_chromosome(&best.chromosome)).as_bytes(),

@@ -318,6 +318,20 @@ impl RunResult {
     }
 }
 
+impl<'a> RunRequest<'a> {
+    /// What runs, what evaluates, and the rest.
+    fn split(self) -> (Start, EvaluatorSource<'a>, Settings<'a>) {
+        let settings = Settings {
+            checkpoint: self.checkpoint,
+            history: self.history,
+            plots: self.plots,
+            stop: self.stop,
+            observers: self.observers,
+        };
+        (self.start, self.evaluator, settings)
+    }
+}
+
 /// The settings of a run that the lifecycle reads, once it is set up.
 struct Settings<'a> {
     checkpoint: ObserverMode,
@@ -332,23 +346,7 @@ pub fn run(request: RunRequest<'_>, events: &mut dyn Events) -> Result<RunResult
     if request.mpi {
         return run_mpi(request, events);
     }
-    let RunRequest {
-        start,
-        checkpoint,
-        history,
-        plots,
-        evaluator,
-        stop,
-        mpi: _,
-        observers,
-    } = request;
-    let settings = Settings {
-        checkpoint,
-        history,
-        plots,
-        stop,
-        observers,
-    };
+    let (start, evaluator, settings) = request.split();
     match start {
         Start::New { config, output } => {
             let (cfg, world) = resolved(&config)?;

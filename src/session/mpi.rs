@@ -19,7 +19,7 @@ use mpi::Count;
 
 use super::{
     drive, new_dir, open_resume, resolved, resume_islands_state, Drive, Events, Held, Output,
-    Placement, Quiet, RunRequest, RunResult, Settings, Start,
+    Placement, Quiet, RunRequest, RunResult, Start,
 };
 use crate::algo::Member;
 use crate::eval::gpu::GPU_INDEX_ENV;
@@ -287,16 +287,7 @@ fn run_rank(
     events: &mut dyn Events,
 ) -> Result<RunResult, RunError> {
     let (rank, ranks) = (world.rank() as usize, world.size() as usize);
-    let RunRequest {
-        start,
-        checkpoint,
-        history,
-        plots,
-        evaluator,
-        stop,
-        mpi: _,
-        observers,
-    } = request;
+    let (start, evaluator, settings) = request.split();
     // Rank 0 resolves the config and the run directory (reading the checkpoint when
     // resuming); then every rank gets the config's TOML and the checkpoint's bytes.
     let mut setup: Result<(String, Vec<u8>, Option<RunDir>), RunError> =
@@ -367,13 +358,7 @@ fn run_rank(
         evaluator: held.get(),
         note: if rank == 0 { note } else { None },
         exchange: Some(&mut exchange),
-        settings: Settings {
-            checkpoint,
-            history,
-            plots,
-            stop,
-            observers,
-        },
+        settings,
         events: if rank == 0 { events } else { &mut quiet },
     })
 }
