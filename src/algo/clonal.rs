@@ -32,12 +32,11 @@
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
-use rayon::prelude::*;
-
 use super::operators::{self, Alphabet, Recombination};
 use super::rng::Op;
+use super::survivors::{assemble, merge};
 use super::{initial_population, Algorithm, Context, Population};
-use crate::eval::{EvalError, Evaluation};
+use crate::eval::EvalError;
 use crate::genome::store::{after_mutation, after_recombination, Genomes, Origin, SEGMENT};
 
 /// Most clones one generation may make.
@@ -390,85 +389,6 @@ impl Clonal {
             .flat_map(|(s, &k)| std::iter::repeat_n(selected[s], k))
             .collect()
     }
-}
-
-/// Where a member of the merged set is: the population (0) or the clones (1), and its
-/// index there.
-#[derive(Clone, Copy)]
-pub(super) struct Entry {
-    pub(super) fitness: f64,
-    pub(super) id: u64,
-    clone: bool,
-    index: usize,
-}
-
-fn entry_cmp(a: &Entry, b: &Entry) -> std::cmp::Ordering {
-    a.fitness.total_cmp(&b.fitness).then(a.id.cmp(&b.id))
-}
-
-/// The population and its evaluated clones (clone `c` with id `first_id + c`) as one set,
-/// best first (by fitness, then id).
-pub(super) fn merge(pop: &Population, clone_evals: &[Evaluation], first_id: u64) -> Vec<Entry> {
-    let mut merged: Vec<Entry> = (0..pop.len())
-        .map(|i| Entry {
-            fitness: pop.evals[i].fitness,
-            id: pop.ids[i],
-            clone: false,
-            index: i,
-        })
-        .chain(clone_evals.iter().enumerate().map(|(c, e)| Entry {
-            fitness: e.fitness,
-            id: first_id + c as u64,
-            clone: true,
-            index: c,
-        }))
-        .collect();
-    merged.par_sort_unstable_by(entry_cmp);
-    merged
-}
-
-/// Makes `out` (its store rebuilt) the survivors `kept` (entries of [`merge`]'s set, from
-/// `pop` or the clones) followed by the first `fresh_evals.len()` new random members of
-/// `fresh`, with ids from `fresh_first` on; its id counter follows theirs.
-pub(super) fn assemble(
-    pop: &Population,
-    kept: &[Entry],
-    (clones, clone_evals): (&Genomes, &[Evaluation]),
-    (fresh, fresh_evals, fresh_first): (&Genomes, Vec<Evaluation>, u64),
-    out: &mut Population,
-) {
-    let (n, r) = (kept.len(), fresh_evals.len());
-    debug_assert!(r <= fresh.len());
-    {
-        let old = &pop.genomes;
-        out.genomes
-            .rebuild(&Genomes::segment_lens(n + r), |_, first, w| {
-                let len = (n + r - first).min(SEGMENT);
-                for d in first..first + len {
-                    match kept.get(d) {
-                        Some(m) if m.clone => w.copy(clones, m.index),
-                        Some(m) => w.copy(old, m.index),
-                        None => w.copy(fresh, d - n),
-                    }
-                }
-            });
-    }
-    let mut ids: Vec<u64> = kept.iter().map(|m| m.id).collect();
-    ids.extend(fresh_first..fresh_first + r as u64);
-    let mut evals: Vec<Evaluation> = kept
-        .iter()
-        .map(|m| {
-            if m.clone {
-                clone_evals[m.index]
-            } else {
-                pop.evals[m.index]
-            }
-        })
-        .collect();
-    evals.extend(fresh_evals);
-    out.next_id = fresh_first + r as u64;
-    out.ids = ids;
-    out.evals = evals;
 }
 
 impl Algorithm for Clonal {

@@ -37,9 +37,10 @@
 use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
-use super::clonal::{assemble, merge, MAX_CLONES_PER_GENERATION};
+use super::clonal::MAX_CLONES_PER_GENERATION;
 use super::operators::{self, Alphabet};
 use super::rng::Op;
+use super::survivors::{assemble, merge};
 use super::{initial_population, Algorithm, Context, Population};
 use crate::eval::EvalError;
 use crate::genome::store::{after_mutation, Genomes, Origin, SEGMENT};

@@ -12,6 +12,7 @@ pub mod gep;
 pub mod operators;
 pub mod rng;
 pub mod selection;
+mod survivors;
 
 use crate::eval::{EvalError, Evaluation, Evaluator};
 use crate::genome::{Chromosome, Shape};
