@@ -13,53 +13,11 @@
 //! The host computes these from the final integers, so every backend gives the same
 //! floats.
 
-use super::World;
+pub use super::weights::Weights;
+
+use super::scenario::{Goal, World};
+use super::units::position_mm;
 use crate::layout::{DroneResult, GOAL_HIGHEST, GOAL_LOWEST, GOAL_TARGET, MILLI};
-
-/// The weights of equation 4.
-#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct Weights {
-    /// Weight of the distance to the goal (paper: 10).
-    #[serde(rename = "dWeight")]
-    pub distance: f64,
-    /// Weight of the damage taken (paper: 2).
-    #[serde(rename = "hWeight")]
-    pub health: f64,
-    /// Weight of the power used (paper: 1).
-    #[serde(rename = "pWeight")]
-    pub power: f64,
-    /// Weight of the control cycles used (paper: 0.5).
-    #[serde(rename = "cWeight")]
-    pub cycles: f64,
-}
-
-impl Default for Weights {
-    fn default() -> Self {
-        Weights {
-            distance: 10.0,
-            health: 2.0,
-            power: 1.0,
-            cycles: 0.5,
-        }
-    }
-}
-
-impl Weights {
-    /// The default weights for a goal: the paper's for the target; for the highest or
-    /// lowest point (function optimisation) the distance term alone keeps its weight, since
-    /// the power and cycles a lymphocyte spends are no part of the function optimised.
-    pub fn for_goal(goal: super::Goal) -> Weights {
-        match goal {
-            super::Goal::Target => Weights::default(),
-            super::Goal::Highest | super::Goal::Lowest => Weights {
-                power: 0.0,
-                cycles: 0.0,
-                ..Weights::default()
-            },
-        }
-    }
-}
 
 /// The four components of equation 4 for one drone.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -81,7 +39,7 @@ impl Components {
         let milli = f64::from(MILLI);
         let distance = match p.goal {
             GOAL_TARGET => {
-                let d = super::position_mm(r).as_dvec3()
+                let d = position_mm(r).as_dvec3()
                     - glam::IVec3::new(p.heat_x, p.heat_y, p.heat_z).as_dvec3();
                 d.length() / milli
             }
@@ -99,7 +57,7 @@ impl Components {
 
     /// Equation 4 written out with the weights that are not 0, for printouts:
     /// `10 × 12.30 m from the target + 2 × 0.00 damage + …`.
-    pub fn formula(&self, w: &Weights, goal: super::Goal) -> String {
+    pub fn formula(&self, w: &Weights, goal: Goal) -> String {
         let terms: Vec<String> = [
             (
                 w.distance,
@@ -132,7 +90,6 @@ impl Components {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::world::Goal;
 
     #[test]
     fn the_formula_names_the_weights_in_use() {

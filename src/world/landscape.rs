@@ -13,8 +13,8 @@
 use std::fmt;
 use std::path::{Path, PathBuf};
 
+use super::error::WorldError;
 use super::functions::Builtin;
-use super::WorldError;
 
 /// Largest heightmap side, the default `max_texture_dimension_2d` of wgpu.
 pub const MAX_GRID_SIDE: usize = 8192;

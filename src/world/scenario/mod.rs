@@ -1,0 +1,18 @@
+//! The scenario: which landscape, where the drones start, where the target is, the
+//! drones' physics, the sensors and the goal; and [`World`], the scenario resolved into
+//! the integers the evaluators read.
+//!
+//! One concern a file, each importing only those before it:
+//! - `schema`: [`ScenarioConfig`] as a config writes it, its defaults and its checks;
+//! - `maps`: loading the landscape (a built-in or a map file) and [`MapInfo`];
+//! - `world`: [`World`] and its queries ([`World::value_at`], [`World::goal_extreme`], …);
+//! - `lower`: [`World::build`], the scenario lowered to [`crate::layout::FlightParams`].
+
+mod lower;
+mod maps;
+mod schema;
+mod world;
+
+pub use maps::MapInfo;
+pub use schema::{Goal, MoverConfig, ScenarioConfig, MAX_LIFESPAN};
+pub use world::World;

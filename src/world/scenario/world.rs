@@ -1,0 +1,113 @@
+//! [`World`]: the scenario resolved into the integers the evaluators read, and the
+//! questions asked of it afterwards (the ground under a point, the landscape's value
+//! there, the extreme the goal seeks). It is built in `lower`.
+
+use super::maps::MapInfo;
+use super::schema::{Goal, ScenarioConfig};
+use crate::layout::FlightParams;
+use crate::world::drone::height_at;
+use crate::world::fixed::Tables;
+use crate::world::functions::Builtin;
+use crate::world::landscape::Source;
+use crate::world::weights::Weights;
+
+/// The scenario resolved for flight: integer parameters, the heightmap in millimetres,
+/// the shared tables and the fitness weights.
+#[derive(Clone, Debug)]
+pub struct World {
+    /// Identifies this world among those built in this process (GPU caches key on it).
+    pub id: u64,
+    /// The resolved scenario.
+    pub config: ScenarioConfig,
+    /// Where the landscape came from.
+    pub source: Source,
+    /// Integer parameters shared with the shader.
+    pub params: FlightParams,
+    /// Heights in millimetres, `iy · w + ix`.
+    pub heights: Vec<i32>,
+    /// Lookup tables shared with the shader.
+    pub tables: Tables,
+    /// Weights of equation 4.
+    pub weights: Weights,
+    /// Lowest height of the heightmap, mm.
+    pub min_height: i32,
+    /// Highest height of the heightmap, mm.
+    pub max_height: i32,
+    /// What the map file held, for a map.
+    pub map: Option<MapInfo>,
+}
+
+impl World {
+    /// Height of the ground at `(x, y)` (mm), as the drones sense it: the nearest sample.
+    pub fn ground(&self, x: i32, y: i32) -> i32 {
+        height_at(&self.params, &self.heights, x, y)
+    }
+
+    /// The built-in landscape, if this world uses one.
+    pub fn builtin(&self) -> Option<Builtin> {
+        self.source.builtin()
+    }
+
+    /// Maps a world position (mm) to the function's coordinates: the built-in function's
+    /// domain, or metres for a map.
+    pub fn to_function_coords(&self, x: i32, y: i32) -> (f64, f64) {
+        let (fx, fy) = (
+            f64::from(x) / f64::from(self.params.domain_x.max(1)),
+            f64::from(y) / f64::from(self.params.domain_y.max(1)),
+        );
+        match self.builtin() {
+            Some(b) => {
+                let (lo, hi) = b.domain();
+                (lo + fx * (hi - lo), lo + fy * (hi - lo))
+            }
+            None => (f64::from(x) / 1000.0, f64::from(y) / 1000.0),
+        }
+    }
+
+    /// The landscape's value at a world position: the built-in function's exact value, or
+    /// for a map its height in metres at the nearest sample.
+    pub fn value_at(&self, x: i32, y: i32) -> f64 {
+        match self.builtin() {
+            Some(b) => {
+                let (u, v) = self.to_function_coords(x, y);
+                b.eval(u, v)
+            }
+            None => f64::from(self.ground(x, y)) / 1000.0,
+        }
+    }
+
+    /// The true extreme the goal seeks, as a value of [`World::value_at`]: a built-in
+    /// function's known minimum (or its grid maximum), a map's lowest or highest sample.
+    pub fn goal_extreme(&self) -> Option<f64> {
+        let scale = self.config.vertical_scale.unwrap_or(1.0);
+        match (self.config.goal?, self.builtin()) {
+            (Goal::Target, _) => None,
+            (Goal::Lowest, Some(b)) if b.is_test_function() => b.optimum().map(|(_, v)| v),
+            (Goal::Lowest, Some(_)) => Some(f64::from(self.min_height) / 1000.0 / scale),
+            (Goal::Highest, Some(_)) => Some(f64::from(self.max_height) / 1000.0 / scale),
+            (Goal::Lowest, None) => Some(f64::from(self.min_height) / 1000.0),
+            (Goal::Highest, None) => Some(f64::from(self.max_height) / 1000.0),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn functions_default_to_their_lowest_point() {
+        let cfg = ScenarioConfig {
+            landscape: "rastrigin".into(),
+            ..ScenarioConfig::default()
+        };
+        let w = World::build(&cfg, false, Weights::default()).unwrap();
+        assert_eq!(w.config.goal, Some(Goal::Lowest));
+        assert_eq!(w.params.heat_present, 0);
+        assert_eq!(w.params.move_present, 0);
+        assert_eq!(w.goal_extreme(), Some(0.0));
+        let (u, v) = w.to_function_coords(w.params.domain_x / 2, w.params.domain_y / 2);
+        assert!(u.abs() < 1e-9 && v.abs() < 1e-9);
+        assert_eq!(w.min_height, 0);
+    }
+}
