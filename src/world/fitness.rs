@@ -13,7 +13,7 @@
 //! The host computes these from the final integers, so every backend gives the same
 //! floats.
 
-pub use super::weights::Weights;
+pub use super::scenario::Weights;
 
 use super::scenario::{Goal, World};
 use super::units::position_mm;

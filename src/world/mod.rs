@@ -17,12 +17,10 @@ pub mod geotiff;
 pub mod landscape;
 pub mod scenario;
 pub mod units;
-pub mod weights;
 
 pub use error::WorldError;
 pub use fitness::Components;
 pub use functions::Builtin;
 pub use landscape::Source;
-pub use scenario::{Goal, MapInfo, ScenarioConfig, World};
+pub use scenario::{Goal, MapInfo, ScenarioConfig, Weights, World};
 pub use units::{metres, position_mm};
-pub use weights::Weights;

@@ -4,6 +4,7 @@
 //!
 //! One concern a file, each importing only those before it:
 //! - `schema`: [`ScenarioConfig`] as a config writes it, its defaults and its checks;
+//! - `weights`: [`Weights`], the weights of equation 4 and each goal's defaults;
 //! - `maps`: loading the landscape (a built-in or a map file) and [`MapInfo`];
 //! - `world`: [`World`] and its queries ([`World::value_at`], [`World::goal_extreme`], …);
 //! - `lower`: [`World::build`], the scenario lowered to [`crate::layout::FlightParams`].
@@ -11,8 +12,10 @@
 mod lower;
 mod maps;
 mod schema;
+mod weights;
 mod world;
 
 pub use maps::MapInfo;
 pub use schema::{Goal, MoverConfig, ScenarioConfig, MAX_LIFESPAN};
+pub use weights::Weights;
 pub use world::World;

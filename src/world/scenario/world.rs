@@ -4,12 +4,12 @@
 
 use super::maps::MapInfo;
 use super::schema::{Goal, ScenarioConfig};
+use super::weights::Weights;
 use crate::layout::FlightParams;
 use crate::world::drone::height_at;
 use crate::world::fixed::Tables;
 use crate::world::functions::Builtin;
 use crate::world::landscape::Source;
-use crate::world::weights::Weights;
 
 /// The scenario resolved for flight: integer parameters, the heightmap in millimetres,
 /// the shared tables and the fitness weights.

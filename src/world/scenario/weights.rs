@@ -1,8 +1,9 @@
 //! [`Weights`]: the weights of equation 4, as a config's `[weights]` table writes them,
-//! and each goal's defaults. Apart from the fitness itself ([`super::fitness`]) because a
-//! [`super::World`] carries its weights and the fitness reads the world.
+//! and each goal's defaults. Part of the scenario, not of the fitness
+//! ([`crate::world::fitness`]), because a [`super::World`] carries its weights and the
+//! fitness reads the world.
 
-use super::scenario::Goal;
+use super::schema::Goal;
 
 /// The weights of equation 4.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
