@@ -1,0 +1,278 @@
+//! The body of a checkpoint: a run's state as records. The islands record (the island
+//! count), then per island its head record ([`Head`]: config identity, generation, id
+//! counter, population length, history, evaluation counts, landscape fingerprint, timing
+//! rows), one member record per member (the member codec, `member`) and its best_ever's
+//! record. Everything read is checked against the config's limits before it is used.
+
+use std::borrow::Cow;
+use std::io::{self, Read, Write};
+
+use serde::{Deserialize, Serialize};
+use xxhash_rust::xxh3::Xxh3;
+
+use super::frame::{
+    from_postcard, malformed, next_record, read_up_to, Failure, RecordWriter, RECORD_SLACK,
+};
+use super::legacy::has_islands_record;
+use super::member::{
+    member_record, population_of, record_alleles, record_member, stored_record, MemberRecord,
+};
+use crate::run::config::RunConfig;
+use crate::run::driver::{HistoryRow, RunState};
+use crate::run::timings::TimingRow;
+use crate::world::World;
+
+/// Most bytes one history row takes in postcard: three varints and seven f64.
+const HISTORY_ROW_MAX: usize = 3 * 10 + 7 * 8;
+/// Most bytes one timings row takes in postcard: a varint and three f64.
+const TIMING_ROW_MAX: usize = 10 + 3 * 8;
+
+/// The head record: everything but the members.
+#[derive(Serialize, Deserialize)]
+pub(super) struct Head<'a> {
+    pub(super) config: Cow<'a, str>,
+    pub(super) generation: u64,
+    pub(super) next_id: u64,
+    pub(super) population: u64,
+    pub(super) history: Cow<'a, [HistoryRow]>,
+    pub(super) evaluations: u64,
+    pub(super) node_evaluations: u64,
+    pub(super) landscape: u64,
+    pub(super) timings: Cow<'a, [TimingRow]>,
+}
+
+/// A 64-bit fingerprint of the landscape's contents: the grid's dimensions, cell size and
+/// extent, and every height (xxh3-64). An edited map gives another fingerprint.
+pub fn landscape_fingerprint(world: &World) -> u64 {
+    let p = &world.params;
+    let mut h = Xxh3::new();
+    h.update(b"landscape");
+    for v in [p.grid_w, p.grid_h] {
+        h.update(&v.to_le_bytes());
+    }
+    for v in [p.cell_x, p.cell_y, p.domain_x, p.domain_y] {
+        h.update(&v.to_le_bytes());
+    }
+    for v in &world.heights {
+        h.update(&v.to_le_bytes());
+    }
+    h.digest()
+}
+
+/// The config as compared between a checkpoint and a run: everything but the count of
+/// generations and the budget of evaluations, which `--resume --generations M
+/// --max-evaluations N` may change.
+pub(super) fn identity(cfg: &RunConfig) -> String {
+    RunConfig {
+        generations: 0,
+        max_evaluations: None,
+        ..cfg.clone()
+    }
+    .to_toml()
+}
+
+/// Writes the body of an island run's checkpoint (or, with one island, of a single
+/// population) as records to `z`: each island's state, and the run's timing rows in
+/// island 0's head.
+pub(super) fn write_body(
+    z: &mut dyn Write,
+    records: &mut RecordWriter,
+    cfg: &RunConfig,
+    world: &World,
+    islands: &[&RunState],
+    timings: &[TimingRow],
+) -> io::Result<()> {
+    records.put(z, &(islands.len() as u64))?;
+    let config = identity(cfg);
+    let landscape = landscape_fingerprint(world);
+    let mut rec = MemberRecord::default();
+    for (i, state) in islands.iter().enumerate() {
+        let head = Head {
+            config: Cow::Borrowed(&config),
+            generation: state.generation,
+            next_id: state.population.next_id,
+            population: state.population.len() as u64,
+            history: Cow::Borrowed(&state.history),
+            evaluations: state.evaluations,
+            node_evaluations: state.node_evaluations,
+            landscape,
+            timings: Cow::Borrowed(if i == 0 { timings } else { &[] }),
+        };
+        records.put(z, &head)?;
+        for i in 0..state.population.len() {
+            stored_record(&state.population, i, &mut rec);
+            records.put(z, &rec)?;
+        }
+        member_record(&state.best_ever, &mut rec);
+        records.put(z, &rec)?;
+    }
+    Ok(())
+}
+
+/// Refuses a record count (from the trailer) that the config cannot give in format
+/// `version`.
+pub(super) fn check_count(count: u64, version: u32, cfg: &RunConfig) -> Result<(), Failure> {
+    let max_population = (cfg.population as u64).saturating_mul(2);
+    let per_island = 3..=max_population.saturating_add(2);
+    let islands = cfg.islands.count as u64;
+    let (lead, most) = if has_islands_record(version) {
+        (
+            1,
+            islands.saturating_mul(*per_island.end()).saturating_add(1),
+        )
+    } else {
+        (0, *per_island.end())
+    };
+    if count < lead + 3 || count > most {
+        return Err(format!(
+            "it holds {count} records; the config allows {} to {most}",
+            lead + 3
+        )
+        .into());
+    }
+    Ok(())
+}
+
+/// Reads the `count` records of a body of format `version` from `z` (decompressed) for
+/// `cfg` in `world`: every island's state (the run's timing rows in island 0's). With
+/// `all_islands`, the body must hold every island of the config.
+pub(super) fn read_body(
+    z: &mut impl Read,
+    version: u32,
+    count: u64,
+    cfg: &RunConfig,
+    world: &World,
+    all_islands: bool,
+) -> Result<Vec<RunState>, Failure> {
+    let islands = cfg.islands.count as u64;
+    let lead = u64::from(has_islands_record(version));
+    let mut buf = Vec::new();
+    let n = if has_islands_record(version) {
+        from_postcard::<u64>(
+            next_record(z, &mut buf, RECORD_SLACK, "islands record")?,
+            "islands record",
+        )?
+    } else {
+        1
+    };
+    if n == 0 || n > islands || (all_islands && n != islands) {
+        return Err(format!(
+            "it holds {n} island(s); the run directory's config.toml has {islands}"
+        )
+        .into());
+    }
+    let mut left = count - lead;
+    let mut states = Vec::with_capacity(n as usize);
+    for i in 0..n {
+        let (island, records) = read_island(z, &mut buf, cfg, world, i == 0, left)?;
+        left -= records;
+        states.push(island);
+    }
+    let mut extra = [0u8; 1];
+    if left != 0 || read_up_to(z, &mut extra).map_err(malformed)? != 0 {
+        return Err("its body has more records than its trailer counts".into());
+    }
+    Ok(states)
+}
+
+/// Refuses islands at different generations.
+pub(super) fn check_islands_agree(states: &[RunState]) -> Result<(), Failure> {
+    let first = &states[0];
+    if states
+        .iter()
+        .any(|s| s.generation != first.generation || s.history.len() != first.history.len())
+    {
+        return Err("its islands are at different generations".into());
+    }
+    Ok(())
+}
+
+/// Reads one island's records (its head, members and best) of the `left` records still
+/// in the body; returns its state and the records read. `first`: island 0, whose head
+/// may hold the run's timing rows.
+fn read_island(
+    z: &mut impl Read,
+    buf: &mut Vec<u8>,
+    cfg: &RunConfig,
+    world: &World,
+    first: bool,
+    left: u64,
+) -> Result<(RunState, u64), Failure> {
+    let max_population = (cfg.population as u64).saturating_mul(2);
+    let config = identity(cfg);
+    let timing_rows = if first { TIMING_ROW_MAX } else { 0 };
+    let head_limit = config.len()
+        + RECORD_SLACK
+        + 10 * 8
+        + usize::try_from(cfg.generations.saturating_add(1))
+            .unwrap_or(usize::MAX)
+            .saturating_mul(HISTORY_ROW_MAX + timing_rows);
+    let head: Head<'static> = from_postcard(
+        next_record(z, buf, head_limit, "head record")?,
+        "head record",
+    )?;
+    if head.config != config {
+        return Err(
+            "it was written for a different config than the run directory's config.toml".into(),
+        );
+    }
+    if head.generation > cfg.generations {
+        return Err(format!(
+            "it is at generation {}, beyond the {} generations asked for",
+            head.generation, cfg.generations
+        )
+        .into());
+    }
+    if head.history.len() as u64 != head.generation + 1 {
+        return Err("its history and generation disagree".into());
+    }
+    let last = head.history.last().expect("generation + 1 rows");
+    if head.population == 0
+        || head.population > max_population
+        || head.population != last.population as u64
+        || head.population + 2 > left
+    {
+        return Err(format!(
+            "its population length {} disagrees with its history, its record count or the config",
+            head.population
+        )
+        .into());
+    }
+    let shape = cfg.shape();
+    let member_limit = RECORD_SLACK + 10 + shape.len().div_ceil(2) + 5 * shape.len() + 10 * 5;
+    let mut read_record = |what: &str| -> Result<MemberRecord, Failure> {
+        let bytes = next_record(z, buf, member_limit, what)?;
+        let rec: MemberRecord = from_postcard(bytes, what)?;
+        // Checked as it is read, so that nothing is built from a bad record.
+        record_alleles(&rec, shape, &mut Vec::new())?;
+        Ok(rec)
+    };
+    // The records are compact (about as large as the store); the store is built from them
+    // in parallel once all are read.
+    let mut records = Vec::with_capacity(head.population as usize);
+    for _ in 0..head.population {
+        records.push(read_record("member record")?);
+    }
+    let best_ever = record_member(&read_record("best member record")?, shape, world)?;
+    // Checked once the whole island has decoded (and zstd's content checksum has held up
+    // to here), so that damage behind a forged checksum is not taken for an edited map.
+    if head.landscape != landscape_fingerprint(world) {
+        return Err(format!(
+            "the landscape {} has changed since it was written (its contents differ); it cannot be resumed over another map",
+            world.source
+        )
+        .into());
+    }
+    Ok((
+        RunState {
+            generation: head.generation,
+            population: population_of(&records, shape, world, head.next_id),
+            history: head.history.into_owned(),
+            best_ever,
+            evaluations: head.evaluations,
+            node_evaluations: head.node_evaluations,
+            timings: head.timings.into_owned(),
+        },
+        head.population + 2,
+    ))
+}

@@ -1,0 +1,79 @@
+//! Checkpoints of earlier formats: version 1, the JSON `checkpoint.json` of
+//! immunooptidrone 0.1.0 (recognised by its text header and refused with a line naming
+//! it, in a file or in a run directory); version 2, whose history rows lack the running
+//! count of drones flown (refused); version 3, the single-population format before
+//! islands (read: version 4's body without the islands record).
+
+use std::io::BufReader;
+use std::path::PathBuf;
+
+use super::frame::{read_up_to, Failure, CHECKPOINT_FILE, VERSION};
+use crate::run::output::RunDir;
+
+/// The file name of format version 1's JSON checkpoints, which this build refuses.
+pub const OLD_CHECKPOINT_FILE: &str = "checkpoint.json";
+/// The single-population format before islands (version 3, whose history rows already
+/// count the drones flown), still read.
+pub const SINGLE_VERSION: u32 = 3;
+
+/// The first word of format version 1's text header.
+const V1_MAGIC: &[u8] = b"immunooptidrone-checkpoint ";
+/// What wrote format version 1.
+const V1_WRITER: &str = "the JSON checkpoints of immunooptidrone 0.1.0";
+
+/// Why a checkpoint whose first bytes are `first` is refused, if it is one of format
+/// version 1.
+pub(super) fn refuse_v1(first: &[u8]) -> Result<(), Failure> {
+    if first.starts_with(V1_MAGIC) {
+        return Err(old_format(first).into());
+    }
+    Ok(())
+}
+
+/// Refuses a format version that this build does not read.
+pub(super) fn check_version(version: u32) -> Result<(), Failure> {
+    if version != VERSION && version != SINGLE_VERSION {
+        return Err(format!(
+            "it has format version {version}, this build reads versions {SINGLE_VERSION} and {VERSION}; it cannot be resumed by this build"
+        )
+        .into());
+    }
+    Ok(())
+}
+
+/// Whether a body of format `version` begins with the islands record (version 3's holds
+/// one population and no such record).
+pub(super) fn has_islands_record(version: u32) -> bool {
+    version != SINGLE_VERSION
+}
+
+/// A format version 1 `checkpoint.json` in a run directory that has no `checkpoint.zst`:
+/// its path and why it is refused.
+pub(super) fn v1_in(dir: &RunDir) -> Option<(PathBuf, String)> {
+    let old = dir.file(OLD_CHECKPOINT_FILE);
+    let f = std::fs::File::open(&old).ok()?;
+    let mut first = [0u8; 64];
+    let n = read_up_to(&mut BufReader::new(f), &mut first).unwrap_or(0);
+    if first[..n].starts_with(V1_MAGIC) {
+        Some((old, old_format(&first[..n])))
+    } else {
+        None
+    }
+}
+
+/// Why a text (format version 1, JSON) checkpoint whose first line is `line` is refused.
+fn old_format(line: &[u8]) -> String {
+    let version = line
+        .get(V1_MAGIC.len()..)
+        .and_then(|rest| rest.split(|&b| b == b' ' || b == b'\n').next())
+        .map(String::from_utf8_lossy)
+        .unwrap_or_default();
+    let writer = if version == "1" {
+        format!("format version 1, {V1_WRITER}")
+    } else {
+        format!("text format version {version}")
+    };
+    format!(
+        "it is a checkpoint of {writer}; it cannot be resumed by this build, which reads format version {VERSION} ({CHECKPOINT_FILE})"
+    )
+}

@@ -1,0 +1,336 @@
+//! The checkpoint's tests: round trips, the member codec, and every refusal (flipped
+//! bytes, truncations, crafted records, other versions, configs and landscapes). In one
+//! file apart because they share a small run to checkpoint and cross every concern.
+
+use std::borrow::Cow;
+use std::io::Write;
+use std::sync::atomic::AtomicBool;
+
+use super::body::{identity, Head};
+use super::frame::RecordWriter;
+use super::*;
+use crate::eval::CpuEvaluator;
+use crate::genome::Symbol;
+use crate::run::timings::Timings;
+use crate::run::{execute, AlgorithmKind, RunConfig, RunError, RunState};
+use crate::world::World;
+
+fn small(algorithm: AlgorithmKind, genes: usize, head: usize) -> (RunConfig, World) {
+    let cfg = RunConfig {
+        algorithm,
+        population: 8,
+        genes,
+        head,
+        generations: 4,
+        seed: 3,
+        ..RunConfig::default()
+    };
+    let world = World::build(
+        &cfg.scenario,
+        cfg.default_constraints(),
+        cfg.weights().unwrap(),
+    )
+    .unwrap();
+    (cfg, world)
+}
+
+fn run(cfg: &RunConfig, world: &World) -> RunState {
+    let mut eval = CpuEvaluator::with_threads(1).unwrap();
+    let mut nothing = |_: &RunState| -> Result<(), RunError> { Ok(()) };
+    let mut s = execute(
+        cfg,
+        world,
+        &mut eval,
+        None,
+        &AtomicBool::new(false),
+        &mut nothing,
+    )
+    .unwrap();
+    s.timings[0].timings = Timings {
+        evaluation_s: 1.25,
+        host_s: 0.5,
+        output_s: 0.125,
+    };
+    s
+}
+
+fn refusal(bytes: &[u8], cfg: &RunConfig, world: &World) -> String {
+    match decode(bytes, "ck", cfg, world) {
+        Ok(_) => panic!("accepted"),
+        Err(e) => {
+            let m = e.to_string();
+            assert!(!m.contains('\n'), "{m}");
+            assert!(m.starts_with("refusing checkpoint ck: "), "{m}");
+            m
+        }
+    }
+}
+
+#[test]
+fn round_trips_exactly_with_timings() {
+    for (alg, genes, head) in [
+        (AlgorithmKind::Gep, 3, 5),
+        (AlgorithmKind::Clonal, 2, 4),
+        (AlgorithmKind::Clonalg, 2, 4),
+        // A gene of 9 alleles: an odd count leaves a spare nibble.
+        (AlgorithmKind::Gep, 1, 2),
+    ] {
+        let (cfg, world) = small(alg, genes, head);
+        let state = run(&cfg, &world);
+        let bytes = encode(&cfg, &world, &state);
+        assert_eq!(&bytes[..8], b"IODCKPT\0");
+        assert_eq!(&bytes[8..12], &VERSION.to_le_bytes());
+        let count = u64::from_le_bytes(bytes[bytes.len() - 8..].try_into().unwrap());
+        assert_eq!(count, state.population.len() as u64 + 3);
+        let back = decode(&bytes, "ck", &cfg, &world).unwrap();
+        assert_eq!(back, state);
+        assert_eq!(back.timings[0].timings.evaluation_s, 1.25);
+        // Writing what was read gives the same bytes.
+        assert_eq!(encode(&cfg, &world, &back), bytes);
+    }
+}
+
+#[test]
+fn member_records_pack_two_symbols_per_byte() {
+    let (cfg, world) = small(AlgorithmKind::Gep, 3, 5);
+    let state = run(&cfg, &world);
+    let m = &state.population.member(0);
+    let mut rec = MemberRecord::default();
+    member_record(m, &mut rec);
+    let n = cfg.shape().len();
+    assert_eq!(rec.symbols.len(), n.div_ceil(2));
+    let xs = m
+        .chromosome
+        .alleles()
+        .iter()
+        .filter(|a| a.symbol == Symbol::X)
+        .count();
+    assert_eq!(rec.constants.len(), xs);
+    assert_eq!(
+        u32::from(rec.symbols[0] & 0x0f),
+        m.chromosome.alleles()[0].symbol.opcode()
+    );
+    assert_eq!(
+        u32::from(rec.symbols[0] >> 4),
+        m.chromosome.alleles()[1].symbol.opcode()
+    );
+    assert_eq!(&record_member(&rec, cfg.shape(), &world).unwrap(), m);
+}
+
+#[test]
+fn bad_member_records_are_refused() {
+    let (cfg, world) = small(AlgorithmKind::Gep, 1, 2);
+    let shape = cfg.shape();
+    let state = run(&cfg, &world);
+    let mut good = MemberRecord::default();
+    member_record(&state.population.member(0), &mut good);
+    let check = |rec: &MemberRecord, needle: &str| {
+        let e = record_member(rec, shape, &world).unwrap_err();
+        assert!(e.contains(needle), "{needle:?} not in {e}");
+    };
+    let mut r = good.clone();
+    r.symbols.pop();
+    check(&r, "chromosome length");
+    let mut r = good.clone();
+    *r.symbols.last_mut().unwrap() |= 0x30;
+    check(&r, "spare nibble");
+    let mut r = good.clone();
+    r.symbols[0] = (r.symbols[0] & 0xf0) | 15;
+    check(&r, "unknown symbol opcode 15");
+    let mut r = good.clone();
+    r.constants.push(1);
+    check(&r, "more constants");
+    // A function (I, opcode 13) in the tail (allele 8 is the last of the gene).
+    let mut r = good.clone();
+    let last = r.symbols.len() - 1;
+    r.symbols[last] = 13;
+    // (The constants follow the x's left, whatever the last allele was.)
+    let xs = (0..shape.len())
+        .filter(|&i| r.symbols[i / 2] >> (4 * (i % 2)) & 0xf == 12)
+        .count();
+    r.constants.resize(xs, 0);
+    check(&r, "invalid");
+    // Every symbol a constant, one of them out of range.
+    let mut r = good.clone();
+    r.symbols = vec![0xcc; r.symbols.len()];
+    *r.symbols.last_mut().unwrap() = 0x0c;
+    r.constants = vec![0; shape.len()];
+    assert!(record_member(&r, shape, &world).is_ok());
+    r.constants[3] = crate::layout::MAX_CONST_MILLI + 1;
+    check(&r, "invalid");
+    r.constants.pop();
+    check(&r, "fewer constants");
+}
+
+#[test]
+fn every_flipped_byte_and_every_truncation_is_refused() {
+    let (cfg, world) = small(AlgorithmKind::Clonal, 2, 3);
+    let state = run(&cfg, &world);
+    let bytes = encode(&cfg, &world, &state);
+    for i in 0..bytes.len() {
+        for mask in [0x01u8, 0x80, 0xff] {
+            let mut b = bytes.clone();
+            b[i] ^= mask;
+            refusal(&b, &cfg, &world);
+            // Behind a repaired checksum the decoder meets the damage itself: it
+            // refuses it or (a flipped history float, say) reads some other state,
+            // never panics.
+            reseal(&mut b);
+            if let Err(e) = decode(&b, "ck", &cfg, &world) {
+                assert!(!e.to_string().contains('\n'), "{e}");
+            }
+        }
+    }
+    for len in 0..bytes.len() {
+        let m = refusal(&bytes[..len], &cfg, &world);
+        if len < HEADER_LEN {
+            assert!(m.contains("truncated"), "{len}: {m}");
+        }
+        let mut b = bytes[..len].to_vec();
+        reseal(&mut b);
+        refusal(&b, &cfg, &world);
+    }
+    let mut longer = bytes.clone();
+    longer.push(0);
+    refusal(&longer, &cfg, &world);
+}
+
+/// Checkpoint bytes with a hand-made head record and `members` member records.
+fn crafted(
+    head: &Head<'_>,
+    member: &MemberRecord,
+    members: u64,
+    frame_len: Option<u32>,
+) -> Vec<u8> {
+    let mut out = Vec::new();
+    out.extend_from_slice(&MAGIC);
+    out.extend_from_slice(&SINGLE_VERSION.to_le_bytes());
+    let mut z = zstd::Encoder::new(&mut out, 1).unwrap();
+    let mut w = RecordWriter {
+        buf: Vec::new(),
+        count: 0,
+    };
+    match frame_len {
+        Some(len) => {
+            z.write_all(&len.to_le_bytes()).unwrap();
+            w.count += 1;
+        }
+        None => w.put(&mut z, head).unwrap(),
+    }
+    for _ in 0..members {
+        w.put(&mut z, member).unwrap();
+    }
+    z.finish().unwrap();
+    out.extend_from_slice(&[0; 8]);
+    out.extend_from_slice(&w.count.to_le_bytes());
+    reseal(&mut out);
+    out
+}
+
+#[test]
+fn lengths_are_checked_against_the_config() {
+    let (cfg, world) = small(AlgorithmKind::Gep, 3, 5);
+    let state = run(&cfg, &world);
+    let mut rec = MemberRecord::default();
+    member_record(&state.best_ever, &mut rec);
+    let head = |population: u64| Head {
+        config: Cow::Owned(identity(&cfg)),
+        generation: state.generation,
+        next_id: state.population.next_id,
+        population,
+        history: Cow::Borrowed(&state.history),
+        evaluations: 0,
+        node_evaluations: 0,
+        landscape: landscape_fingerprint(&world),
+        timings: Cow::Owned(Vec::new()),
+    };
+    // The crafted form of a real state is accepted.
+    let n = state.population.len() as u64;
+    assert!(decode(&crafted(&head(n), &rec, n + 1, None), "ck", &cfg, &world).is_ok());
+    // A population beyond twice pSize, with as many records, is refused before any
+    // member is read.
+    let big = 2 * cfg.population as u64 + 1;
+    let m = refusal(&crafted(&head(big), &rec, big + 1, None), &cfg, &world);
+    assert!(m.contains("records; the config allows"), "{m}");
+    // A population that disagrees with the history.
+    let m = refusal(&crafted(&head(n - 1), &rec, n, None), &cfg, &world);
+    assert!(m.contains("population length"), "{m}");
+    // A head record declaring 4 GiB.
+    let m = refusal(
+        &crafted(&head(n), &rec, n + 1, Some(u32::MAX)),
+        &cfg,
+        &world,
+    );
+    assert!(m.contains("declares 4294967295 bytes"), "{m}");
+    // A member record too long for the shape.
+    let mut long = rec.clone();
+    long.constants = vec![0; 10_000];
+    let m = refusal(&crafted(&head(n), &long, n + 1, None), &cfg, &world);
+    assert!(m.contains("member record declares"), "{m}");
+    // One record fewer than the head says.
+    let m = refusal(&crafted(&head(n), &rec, n, None), &cfg, &world);
+    assert!(
+        m.contains("records") || m.contains("population length"),
+        "{m}"
+    );
+}
+
+#[test]
+fn other_versions_configs_and_landscapes_are_refused() {
+    let (cfg, world) = small(AlgorithmKind::Gep, 3, 5);
+    let state = run(&cfg, &world);
+    let bytes = encode(&cfg, &world, &state);
+    let mut v4 = bytes.clone();
+    v4[8] = 5;
+    let m = refusal(&v4, &cfg, &world);
+    assert!(
+        m.contains("format version 5, this build reads versions 3 and 4"),
+        "{m}"
+    );
+    let m = refusal(b"not a checkpoint at all", &cfg, &world);
+    assert!(m.contains("not an immunooptidrone checkpoint"), "{m}");
+    let m = refusal(
+        b"immunooptidrone-checkpoint 1 0123456789abcdef\n{\"config\": \"\"}\n",
+        &cfg,
+        &world,
+    );
+    assert!(
+        m.contains("format version 1, the JSON checkpoints of immunooptidrone 0.1.0")
+            && m.contains("cannot be resumed by this build"),
+        "{m}"
+    );
+    let other = RunConfig {
+        seed: 4,
+        ..cfg.clone()
+    };
+    let m = refusal(&bytes, &other, &world);
+    assert!(m.contains("different config"), "{m}");
+    // More generations asked for is fine (`--resume --generations M`), fewer is not.
+    let more = RunConfig {
+        generations: 9,
+        ..cfg.clone()
+    };
+    assert!(decode(&bytes, "ck", &more, &world).is_ok());
+    let fewer = RunConfig {
+        generations: 2,
+        ..cfg.clone()
+    };
+    assert!(refusal(&bytes, &fewer, &world).contains("beyond the 2 generations"));
+    let mut edited = World::build(
+        &cfg.scenario,
+        cfg.default_constraints(),
+        cfg.weights().unwrap(),
+    )
+    .unwrap();
+    assert_eq!(
+        landscape_fingerprint(&edited),
+        landscape_fingerprint(&world)
+    );
+    edited.heights[17] += 1;
+    assert_ne!(
+        landscape_fingerprint(&edited),
+        landscape_fingerprint(&world)
+    );
+    let m = refusal(&bytes, &cfg, &edited);
+    assert!(m.contains("the landscape sar has changed"), "{m}");
+}
