@@ -7,7 +7,6 @@
 
 use std::time::Instant;
 
-use clap::ValueEnum;
 use immunooptidrone::eval::backend::{make_evaluator, BackendKind};
 use immunooptidrone::eval::fallback::Counting;
 use immunooptidrone::eval::Evaluator;
@@ -18,7 +17,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let tables: Tables = args.first().map_or("table3", String::as_str).parse()?;
     let seeds: u64 = args.get(1).map_or(Ok(3), |s| s.parse())?;
-    let backend = BackendKind::from_str(args.get(2).map_or("cpu", String::as_str), true)?;
+    let backend: BackendKind = args.get(2).map_or("cpu", String::as_str).parse()?;
     let configs = rows(tables);
     let mut ev = Counting::new(make_evaluator(backend)?.0);
     let t = Instant::now();

@@ -161,7 +161,7 @@ struct DroneResult {
     end: u32,
 }
 
-// ---- Bindings (group 0; `src/eval/gpu/device.rs` builds the same layout) ----------------
+// ---- Bindings (group 0; `src/eval/gpu/resources.rs` builds the same layout) ----------------
 
 /// The flight parameters of each part of the batch: the populations of one landscape
 /// whose parameters differ (physical constraints on or off, say). A drone's part is the

@@ -18,9 +18,6 @@
 //! naming its parent is an import). `src/main.rs` is the binary, outside the library's
 //! modules. Code inside `#[cfg(test)]` modules counts, but for the layers (see
 //! [`LAYERS_COVER_TEST_CODE`]).
-//!
-//! The tests are ignored until the moves of issue 16 land (they fail on the tree it
-//! starts from); the scanner's own tests run.
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::Path;
@@ -673,7 +670,6 @@ fn assert_none(what: &str, offences: Vec<String>) {
 }
 
 #[test]
-#[ignore = "until issue 16's moves land"]
 fn no_module_outside_cli_imports_cli() {
     assert_none(
         "files outside src/cli/ and src/main.rs that name crate::cli",
@@ -682,7 +678,6 @@ fn no_module_outside_cli_imports_cli() {
 }
 
 #[test]
-#[ignore = "until issue 16's moves land"]
 fn no_two_files_import_each_other() {
     assert_none(
         "pairs of files under src/ that import each other",
@@ -691,7 +686,6 @@ fn no_two_files_import_each_other() {
 }
 
 #[test]
-#[ignore = "until issue 16's moves land"]
 fn no_file_is_over_600_lines() {
     let files = load_tree();
     for (path, why) in LONG_FILES {
@@ -711,7 +705,6 @@ fn no_file_is_over_600_lines() {
 }
 
 #[test]
-#[ignore = "until issue 16's moves land"]
 fn no_layer_imports_one_above_it() {
     assert_none(
         "imports of a higher layer (see LAYERS)",
@@ -849,19 +842,4 @@ fn the_rules_name_every_offence() {
         length_offences(&long),
         [format!("src/lib.rs: {} lines", MAX_LINES + 1)]
     );
-}
-
-/// The tree as it stands: what each rule finds, printed (`--nocapture`) for the record.
-#[test]
-fn the_tree_today() {
-    let files = load_tree();
-    assert!(files.len() > 10, "src/ is read");
-    for (what, offences) in [
-        ("names crate::cli", cli_offences(&files)),
-        ("import each other", mutual_offences(&files)),
-        ("too long", length_offences(&files)),
-        ("import a layer above", layer_offences(&files)),
-    ] {
-        eprintln!("{what}: {}\n  {}", offences.len(), offences.join("\n  "));
-    }
 }

@@ -164,7 +164,7 @@ fn clonal_selection_reaches_rastrigins_central_basins() {
 
 #[test]
 fn the_report_carries_the_papers_numbers() {
-    // Typed in again from the paper's text, independently of src/paper.rs.
+    // Typed in again from the paper's text, independently of src/run/paper.rs.
     let table2 = [
         (1, 1836.56, 3204.14),
         (2, 1905.25, 2204.65),

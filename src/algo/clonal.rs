@@ -64,7 +64,7 @@ pub enum PopulationRule {
 }
 
 /// How equation 6's value is read.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum MutationUnits {
     /// As the per-allele probability itself (default): 0.40 at affinity 1909 with
@@ -74,6 +74,16 @@ pub enum MutationUnits {
     /// with mFactor 12.
     Percent,
 }
+
+impl crate::names::Named for MutationUnits {
+    const WHAT: &'static str = "reading of equation 6";
+    const ALL: &'static [MutationUnits] = &[MutationUnits::Probability, MutationUnits::Percent];
+    fn name(self) -> &'static str {
+        MutationUnits::name(self)
+    }
+}
+
+crate::by_name!(MutationUnits);
 
 impl MutationUnits {
     /// The name in configs and reports.

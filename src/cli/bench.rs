@@ -41,7 +41,7 @@ pub struct BenchArgs {
     pub seed: Option<u64>,
     /// The backend to time beside the CPU reference (`cpu`: the reference alone); without
     /// it, every backend present.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::named::<BackendKind>())]
     pub backend: Option<BackendKind>,
     /// Drones whose programs a wgpu backend interleaves word by word in its upload
     /// (default: the adapter's; 1 lays programs end to end), for measuring the layouts.

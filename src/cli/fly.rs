@@ -40,7 +40,7 @@ pub struct FlyArgs {
     pub scenario: ScenarioArgs,
     /// Where to evaluate (the trajectory and picture always come from the CPU reference,
     /// which every backend matches bit for bit).
-    #[arg(long, value_enum, default_value = "auto")]
+    #[arg(long, value_parser = super::named::<BackendKind>(), default_value = "auto")]
     pub backend: BackendKind,
     /// Print `{"drones": [{"fitness", "components", "end", "position"}, …]}`.
     #[arg(long)]

@@ -25,7 +25,7 @@ pub struct ReproduceArgs {
     #[arg(long, value_parser = super::named::<Eq6>(), default_value = "probability")]
     pub eq6: Eq6,
     /// Where to evaluate.
-    #[arg(long, value_enum, default_value = "auto")]
+    #[arg(long, value_parser = super::named::<BackendKind>(), default_value = "auto")]
     pub backend: BackendKind,
     /// Where to write report.md and report.csv; default: a new folder under `runs/`.
     #[arg(long)]

@@ -48,7 +48,7 @@ pub struct RunArgs {
     #[command(flatten)]
     pub scenario: ScenarioArgs,
     /// Where to evaluate.
-    #[arg(long, value_enum, default_value = "auto")]
+    #[arg(long, value_parser = super::named::<BackendKind>(), default_value = "auto")]
     pub backend: BackendKind,
     /// The run directory; default: a new folder under `runs/`.
     #[arg(long)]
@@ -97,7 +97,7 @@ pub struct RunArgs {
 #[derive(Debug, Args, Default, Clone)]
 pub struct ScenarioArgs {
     /// What the distance term measures: the target, or the map's lowest or highest point.
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = super::named::<Goal>())]
     pub goal: Option<Goal>,
     /// The start, `X,Y` in metres from the map's origin corner.
     #[arg(long, value_name = "X,Y", value_parser = parse_point, allow_hyphen_values = true)]

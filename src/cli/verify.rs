@@ -37,7 +37,7 @@ pub struct VerifyArgs {
     pub seed: u64,
     /// The wgpu backend to compare with the CPU reference: `software` or `gpu` (`auto`: a
     /// hardware GPU if present, else software).
-    #[arg(long, value_enum, default_value = "software")]
+    #[arg(long, value_parser = super::named::<BackendKind>(), default_value = "software")]
     pub backend: BackendKind,
     /// Physical constraints (collision damage).
     #[arg(long, value_enum, default_value = "on")]

@@ -6,16 +6,7 @@ use super::{CpuEvaluator, EvalError, Evaluator};
 
 /// The backend a command evaluates on.
 #[derive(
-    Clone,
-    Copy,
-    Debug,
-    Default,
-    PartialEq,
-    Eq,
-    Hash,
-    clap::ValueEnum,
-    serde::Serialize,
-    serde::Deserialize,
+    Clone, Copy, Debug, Default, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
 )]
 #[serde(rename_all = "lowercase")]
 pub enum BackendKind {
@@ -29,6 +20,26 @@ pub enum BackendKind {
     /// wgpu on a CPU adapter (llvmpipe or lavapipe).
     Software,
 }
+
+impl crate::names::Named for BackendKind {
+    const WHAT: &'static str = "backend";
+    const ALL: &'static [BackendKind] = &[
+        BackendKind::Auto,
+        BackendKind::Cpu,
+        BackendKind::Gpu,
+        BackendKind::Software,
+    ];
+    fn name(self) -> &'static str {
+        match self {
+            BackendKind::Auto => "auto",
+            BackendKind::Cpu => "cpu",
+            BackendKind::Gpu => "gpu",
+            BackendKind::Software => "software",
+        }
+    }
+}
+
+crate::by_name!(BackendKind);
 
 /// The environment variable that injects a GPU fault for testing: with `N`, every wgpu
 /// evaluator a command opens fails on its N-th batch and every batch after (a device

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::algo::{Member, Population};
 use crate::eval::Evaluation;
+use crate::genome::packing;
 use crate::genome::program::Programs;
 use crate::genome::store::{all_changed, Genomes, SEGMENT};
 use crate::genome::{Allele, Chromosome, Shape, Symbol};
@@ -33,12 +34,7 @@ pub struct MemberRecord {
 pub fn member_record(m: &Member, rec: &mut MemberRecord) {
     let alleles = m.chromosome.alleles();
     rec.id = m.id;
-    rec.symbols.clear();
-    rec.symbols.extend(alleles.chunks(2).map(|pair| {
-        let lo = pair[0].symbol.opcode() as u8;
-        let hi = pair.get(1).map_or(0, |a| a.symbol.opcode() as u8);
-        lo | hi << 4
-    }));
+    packing::pack(alleles, &mut rec.symbols);
     rec.constants.clear();
     rec.constants.extend(
         alleles
@@ -84,19 +80,17 @@ pub fn record_alleles(
     alleles: &mut Vec<Allele>,
 ) -> Result<(), String> {
     let n = shape.len();
-    if rec.symbols.len() != n.div_ceil(2) {
+    if rec.symbols.len() != packing::packed_len(n) {
         return Err("a member does not have the config's chromosome length".into());
     }
-    if n % 2 == 1 && rec.symbols[n / 2] >> 4 != 0 {
+    if packing::spare_nibble(&rec.symbols, n) != 0 {
         return Err("a member's spare nibble is not zero".into());
     }
-    let table: [Option<Symbol>; 16] = std::array::from_fn(|op| Symbol::from_opcode(op as u32));
     let mut constants = rec.constants.iter();
     alleles.clear();
     for i in 0..n {
-        let byte = rec.symbols[i / 2];
-        let op = if i % 2 == 0 { byte & 0x0f } else { byte >> 4 };
-        let symbol = table[usize::from(op)]
+        let op = packing::opcode(&rec.symbols, i);
+        let symbol = packing::symbol_of(op)
             .ok_or_else(|| format!("a member has an unknown symbol opcode {op}"))?;
         let constant = if symbol == Symbol::X {
             *constants

@@ -11,7 +11,7 @@ use crate::world::functions::Builtin;
 use crate::world::landscape::Source;
 
 /// What the distance term of equation 4 measures.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize, clap::ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Goal {
     /// Distance to the fixed target (search and rescue; the paper's experiments).
@@ -21,6 +21,20 @@ pub enum Goal {
     /// Height gap to the landscape's lowest point (function minimisation).
     Lowest,
 }
+
+impl crate::names::Named for Goal {
+    const WHAT: &'static str = "goal";
+    const ALL: &'static [Goal] = &[Goal::Target, Goal::Highest, Goal::Lowest];
+    fn name(self) -> &'static str {
+        match self {
+            Goal::Target => "target",
+            Goal::Highest => "highest",
+            Goal::Lowest => "lowest",
+        }
+    }
+}
+
+crate::by_name!(Goal);
 
 impl Goal {
     /// What the distance term measures, for printouts: `m from the target` and so on.
