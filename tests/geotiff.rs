@@ -75,36 +75,58 @@ const READABLE: [&str; 9] = [
     "geographic",
 ];
 
+/// The fixtures of issue 20, each with the metres per unit of GDAL's (unscaled) heights
+/// in its `.asc`: scale and offset, feet by the band unit and by the vertical CRS, an
+/// internal mask, LZW in 16 × 16 tiles over flat ground, sparse tiles.
+const HEIGHTS_AS_GDAL: [(&str, f64); 8] = [
+    ("int16-scale-offset", 1.0),
+    ("float32-feet-unit", 0.3048),
+    ("float32-feet-vertical-crs", 1200.0 / 3937.0),
+    ("int16-internal-mask", 1.0),
+    ("int16-lzw-pred1-tiles16-lake", 1.0),
+    ("int16-lzw-pred2-tiles16-lake", 1.0),
+    ("int16-sparse-nodata", 1.0),
+    ("int16-sparse-zero", 1.0),
+];
+
+/// Reads a fixture and compares it with GDAL's export, sample by sample (GDAL's heights
+/// times `metres_per_unit`), with its nodata count and its origin.
+fn compare_with_gdal(name: &str, metres_per_unit: f64) -> (GeoRaster, Asc) {
+    let r = read(&format!("{name}.tif")).unwrap_or_else(|e| panic!("{name}: {e}"));
+    let g = asc(&format!("{name}.asc"));
+    assert_eq!((r.field.w, r.field.h), (g.w, g.h), "{name}");
+    let mut missing = 0;
+    for (row, values) in g.rows.iter().enumerate() {
+        // GDAL's first row is the north; the field's row 0 is the south.
+        let iy = g.h - 1 - row;
+        for (ix, &v) in values.iter().enumerate() {
+            if Some(v) == g.nodata {
+                missing += 1;
+                continue;
+            }
+            let v = v * metres_per_unit;
+            let got = r.field.at(ix, iy);
+            assert!(
+                (got - v).abs() <= 1e-6 * v.abs().max(1.0),
+                "{name} column {ix}, row {row}: {got} against GDAL's {v}"
+            );
+        }
+    }
+    assert_eq!(r.nodata, missing, "{name}");
+    // The origin is the south-west pixel's centre.
+    let (ox, oy) = (g.xll + g.cell / 2.0, g.yll + g.cell / 2.0);
+    assert!(
+        (r.georef.origin[0] - ox).abs() < 1e-6 && (r.georef.origin[1] - oy).abs() < 1e-6,
+        "{name}: origin {:?} against GDAL's ({ox}, {oy})",
+        r.georef.origin
+    );
+    (r, g)
+}
+
 #[test]
 fn every_fixture_reads_as_gdal_reads_it() {
     for name in READABLE {
-        let r = read(&format!("{name}.tif")).unwrap_or_else(|e| panic!("{name}: {e}"));
-        let g = asc(&format!("{name}.asc"));
-        assert_eq!((r.field.w, r.field.h), (g.w, g.h), "{name}");
-        let mut missing = 0;
-        for (row, values) in g.rows.iter().enumerate() {
-            // GDAL's first row is the north; the field's row 0 is the south.
-            let iy = g.h - 1 - row;
-            for (ix, &v) in values.iter().enumerate() {
-                if Some(v) == g.nodata {
-                    missing += 1;
-                    continue;
-                }
-                let got = r.field.at(ix, iy);
-                assert!(
-                    (got - v).abs() <= 1e-6 * v.abs().max(1.0),
-                    "{name} column {ix}, row {row}: {got} against GDAL's {v}"
-                );
-            }
-        }
-        assert_eq!(r.nodata, missing, "{name}");
-        // The origin is the south-west pixel's centre.
-        let (ox, oy) = (g.xll + g.cell / 2.0, g.yll + g.cell / 2.0);
-        assert!(
-            (r.georef.origin[0] - ox).abs() < 1e-6 && (r.georef.origin[1] - oy).abs() < 1e-6,
-            "{name}: origin {:?} against GDAL's ({ox}, {oy})",
-            r.georef.origin
-        );
+        let (r, g) = compare_with_gdal(name, 1.0);
         if name == "geographic" {
             assert!(r.georef.geographic);
             assert_eq!(r.georef.crs.as_deref(), Some("EPSG:4326"));
@@ -125,6 +147,79 @@ fn every_fixture_reads_as_gdal_reads_it() {
             assert_eq!(r.georef.cell, [30.0, 30.0], "{name}");
         }
     }
+}
+
+#[test]
+fn heights_are_gdals_with_scale_offset_units_masks_lzw_tiles_and_sparse_tiles() {
+    for (name, metres_per_unit) in HEIGHTS_AS_GDAL {
+        let (r, _) = compare_with_gdal(name, metres_per_unit);
+        assert_eq!(r.heights.metres_per_unit, metres_per_unit, "{name}");
+        assert_eq!(r.georef.cell, [30.0, 30.0], "{name}");
+        let crs = if name.contains("vertical-crs") {
+            "EPSG:26916"
+        } else {
+            "EPSG:32611"
+        };
+        assert_eq!(r.georef.crs.as_deref(), Some(crs), "{name}");
+    }
+    let h = |name: &str| read(&format!("{name}.tif")).unwrap();
+    let so = h("int16-scale-offset");
+    assert_eq!((so.heights.scale, so.heights.offset), (0.5, 100.0));
+    // The stored samples are int16-strips's: GDAL's heights are raw × 0.5 + 100.
+    let raw = h("int16-strips");
+    for (a, b) in so.field.samples.iter().zip(&raw.field.samples) {
+        assert_eq!(*a, b * 0.5 + 100.0);
+    }
+    let ft = h("float32-feet-unit").heights;
+    assert_eq!(
+        (ft.unit.as_deref(), ft.unit_from.as_deref()),
+        (Some("ft"), Some("band unit"))
+    );
+    let us = h("float32-feet-vertical-crs").heights;
+    assert_eq!(us.unit_from.as_deref(), Some("vertical CRS EPSG:6360"));
+    // The mask's 8 cells, and the sparse tile's 256, are nodata; with no nodata value a
+    // sparse tile is 0 m, as GDAL reads it.
+    assert_eq!(h("int16-internal-mask").nodata, 8);
+    assert_eq!(h("int16-sparse-nodata").nodata, 256);
+    let zero = h("int16-sparse-zero");
+    assert_eq!((zero.nodata, zero.field.at(0, 29)), (0, 0.0));
+}
+
+/// A copy of `int16-strips.tif` with its ModelPixelScale set to `cell` metres.
+fn with_pixel_scale(cell: f64) -> Vec<u8> {
+    let mut b = std::fs::read(dir().join("int16-strips.tif")).unwrap();
+    let u16_at = |b: &[u8], i: usize| u16::from_le_bytes([b[i], b[i + 1]]) as usize;
+    let u32_at = |b: &[u8], i: usize| u32::from_le_bytes(b[i..i + 4].try_into().unwrap()) as usize;
+    let ifd = u32_at(&b, 4);
+    for e in 0..u16_at(&b, ifd) {
+        let at = ifd + 2 + 12 * e;
+        if u16_at(&b, at) == 33550 {
+            let v = u32_at(&b, at + 8);
+            b[v..v + 8].copy_from_slice(&cell.to_le_bytes());
+            b[v + 8..v + 16].copy_from_slice(&cell.to_le_bytes());
+        }
+    }
+    b
+}
+
+#[test]
+fn causes_are_named_in_the_maps_terms() {
+    let e = read("corrupt-tag-count.tif").unwrap_err();
+    assert!(
+        e.contains("StripByteCounts tag (279) declares 2147483648 values"),
+        "{e}"
+    );
+    let e = parse_geotiff(&with_pixel_scale(50_000.0), MAX_GRID_SIDE, "").unwrap_err();
+    assert!(e.contains("the GeoTIFF spans 1950000 × 1450000 m"), "{e}");
+    let e = parse_geotiff(&with_pixel_scale(2e5), MAX_GRID_SIDE, "").unwrap_err();
+    assert!(
+        e.contains("the GeoTIFF's pixels are 200000 × 200000 m, out of range"),
+        "{e}"
+    );
+    let e = parse_geotiff(&with_pixel_scale(1e-4), MAX_GRID_SIDE, "").unwrap_err();
+    assert!(e.contains("out of range"), "{e}");
+    // The same file at 20 km pixels reads (780 km across).
+    assert!(parse_geotiff(&with_pixel_scale(20_000.0), MAX_GRID_SIDE, "").is_ok());
 }
 
 #[test]
@@ -174,7 +269,11 @@ fn unusable_rasters_are_refused_with_one_line() {
 /// many lengths: each variant is refused with one line or read into a consistent grid.
 #[test]
 fn flipped_and_truncated_files_never_panic() {
-    for name in READABLE {
+    let names = READABLE
+        .into_iter()
+        .chain(HEIGHTS_AS_GDAL.into_iter().map(|(n, _)| n))
+        .chain(["corrupt-tag-count"]);
+    for name in names {
         let bytes = std::fs::read(dir().join(format!("{name}.tif"))).unwrap();
         let check = |data: &[u8], what: &str| match parse_geotiff(data, MAX_GRID_SIDE, "") {
             Ok(r) => {

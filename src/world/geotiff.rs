@@ -1,27 +1,51 @@
-//! Single-band GeoTIFF elevation rasters (SRTM, USGS 3DEP, Copernicus …), read with the
-//! `tiff` crate.
+//! Single-band GeoTIFF elevation rasters (SRTM, USGS 3DEP, Copernicus …), read so that
+//! every height is the one GDAL gives, in metres.
 //!
-//! - Samples: Int16, UInt16, Int32, Float32 and Float64 (8-bit too), in strips or tiles,
-//!   uncompressed, deflate or LZW, predictors 1 (none), 2 (horizontal) and 3 (floating
-//!   point). Heights are metres, as they are in the file.
+//! - Samples: Byte, Int8, UInt16, Int16, UInt32, Int32, Float32 and Float64, in strips or
+//!   tiles of any size, uncompressed, deflate, LZW or PackBits, predictors 1 (none), 2
+//!   (horizontal) and 3 (floating point), little- or big-endian, classic TIFF or BigTIFF
+//!   (cloud-optimised GeoTIFFs included: the first, full-resolution image is read).
+//!   Decoded chunk by chunk by [`super::tiff_chunks`]; the tags are read with the `tiff`
+//!   crate.
+//! - Heights: `(raw · scale + offset) · metres per unit`, with the band's scale and
+//!   offset from GDAL's metadata (`SCALE`, `OFFSET`, as `gdal_edit.py -scale -offset`
+//!   writes) and its unit from the band unit (`UNITTYPE`: m, metre, ft, foot, US survey
+//!   foot) or else the vertical CRS (VerticalUnits, or the VerticalCSType of a common
+//!   vertical CRS such as EPSG:6360, NAVD88 in US survey feet); a unit it does not know is
+//!   refused. See [`super::geotiff_meta`].
 //! - Georeferencing: ModelPixelScale with one ModelTiepoint, or a ModelTransformation
 //!   without rotation or shear. A projected CRS in metres (or feet, converted) is used as
 //!   it is; a geographic one (degrees) is converted to metres at the latitude of the map's
 //!   centre. Pixel-is-area (GDAL's default) and pixel-is-point rasters are both honoured:
-//!   the map's origin is the centre of the south-west pixel.
-//! - GDAL's nodata (tag 42113), and NaN samples, are filled from their nearest valid
-//!   neighbours ([`fill_nodata`]) and counted.
+//!   the map's origin is the centre of the south-west pixel. Pixels of 0.001 to 100 000
+//!   m, and at most 1000 km a side.
+//! - Nodata: GDAL's nodata value (tag 42113), NaN samples, the pixels an internal mask
+//!   masks (`GDAL_TIFF_INTERNAL_MASK`: the directory after the image with NewSubfileType
+//!   4) and sparse chunks (`SPARSE_OK`, offset 0; GDAL reads them as nodata, or as 0 where
+//!   no nodata value is set) are filled from their nearest valid neighbours
+//!   ([`fill_nodata`]) and counted.
 //!
-//! Everything else (rotated or sheared rasters, several bands, other sample types, ground
-//! control points, truncated or corrupt files) is refused with one line. Sizes are checked
+//! Everything else (rotated or sheared rasters, several bands, complex or 1-bit samples,
+//! JPEG, ZSTD, LERC or other compressions, ground control points, truncated or corrupt
+//! files) is refused with one line; a corrupt tag count names the tag. Sizes are checked
 //! from the header before any pixel is decoded.
 
 use std::io::Cursor;
 
-use tiff::decoder::{Decoder, DecodingResult, Limits};
+use tiff::decoder::{Decoder, Limits};
 use tiff::tags::Tag;
 
+pub use super::geotiff_meta::Heights;
+use super::geotiff_meta::{epsg_unit, geo_keys, heights, GeoKeys};
 use super::landscape::{Heightfield, MAX_SOURCE_CELLS, MIN_GRID_SIDE};
+use super::tiff_chunks::{corrupt_entry, decode, layout, tiff_error};
+
+/// The most metres between neighbouring pixel centres, and the fewest (as a scenario's
+/// `cell_size` may be).
+pub const CELL_RANGE: (f64, f64) = (0.001, 1e5);
+/// The most metres a map may span, west to east or south to north (as a scenario's
+/// `extent`).
+pub const MAX_EXTENT: f64 = 1e6;
 
 /// Where a GeoTIFF's pixels lie on the earth.
 #[derive(Clone, Debug, PartialEq)]
@@ -45,69 +69,10 @@ pub struct GeoRaster {
     pub field: Heightfield,
     /// The georeferencing.
     pub georef: Georef,
-    /// Cells that held nodata (or NaN) and were filled.
+    /// Cells that held nodata (or NaN, or were masked or sparse) and were filled.
     pub nodata: usize,
-}
-
-const GT_MODEL_TYPE: u16 = 1024;
-const GT_RASTER_TYPE: u16 = 1025;
-const GT_CITATION: u16 = 1026;
-const GEOGRAPHIC_TYPE: u16 = 2048;
-const GEOG_CITATION: u16 = 2049;
-const GEOG_ANGULAR_UNITS: u16 = 2054;
-const PROJECTED_CS_TYPE: u16 = 3072;
-const PCS_CITATION: u16 = 3073;
-const PROJ_LINEAR_UNITS: u16 = 3076;
-
-/// The GeoKeys this loader reads: short values and ASCII citations.
-#[derive(Debug, Default)]
-struct GeoKeys {
-    model_type: Option<u16>,
-    raster_type: Option<u16>,
-    geographic_type: Option<u16>,
-    projected_type: Option<u16>,
-    linear_units: Option<u16>,
-    angular_units: Option<u16>,
-    citation: Option<String>,
-}
-
-fn geo_keys(dir: &[u16], ascii: Option<&str>) -> Result<GeoKeys, String> {
-    let mut k = GeoKeys::default();
-    if dir.len() < 4 {
-        return Err("corrupt GeoKeyDirectory (shorter than its header)".into());
-    }
-    let n = usize::from(dir[3]);
-    if dir.len() < 4 + 4 * n {
-        return Err("corrupt GeoKeyDirectory (fewer keys than it announces)".into());
-    }
-    for key in dir[4..4 + 4 * n].chunks(4) {
-        let (id, location, count, value) = (key[0], key[1], key[2], key[3]);
-        if location == 0 {
-            let v = Some(value);
-            match id {
-                GT_MODEL_TYPE => k.model_type = v,
-                GT_RASTER_TYPE => k.raster_type = v,
-                GEOGRAPHIC_TYPE => k.geographic_type = v,
-                PROJECTED_CS_TYPE => k.projected_type = v,
-                PROJ_LINEAR_UNITS => k.linear_units = v,
-                GEOG_ANGULAR_UNITS => k.angular_units = v,
-                _ => {}
-            }
-        } else if location == Tag::GeoAsciiParamsTag.to_u16()
-            && matches!(id, GT_CITATION | PCS_CITATION | GEOG_CITATION)
-        {
-            if let Some(text) = ascii {
-                let (start, end) = (usize::from(value), usize::from(value) + usize::from(count));
-                if let Some(s) = text.get(start..end.min(text.len())) {
-                    let s = s.trim_end_matches(['|', '\0']).trim();
-                    if !s.is_empty() && (k.citation.is_none() || id == PCS_CITATION) {
-                        k.citation = Some(s.to_string());
-                    }
-                }
-            }
-        }
-    }
-    Ok(k)
+    /// The scale, offset and vertical unit applied to the samples.
+    pub heights: Heights,
 }
 
 /// Metres per degree of latitude and of longitude at latitude `lat` (degrees), on the
@@ -117,16 +82,6 @@ pub fn metres_per_degree(lat: f64) -> (f64, f64) {
     let per_lat = 111_132.954 - 559.822 * (2.0 * p).cos() + 1.175 * (4.0 * p).cos();
     let per_lon = 111_412.84 * p.cos() - 93.5 * (3.0 * p).cos() + 0.118 * (5.0 * p).cos();
     (per_lat, per_lon)
-}
-
-fn tiff_error(e: tiff::TiffError) -> String {
-    let text = e.to_string().replace('\n', " ");
-    match e {
-        tiff::TiffError::IoError(_) => format!("truncated or unreadable TIFF: {text}"),
-        tiff::TiffError::UnsupportedError(_) => format!("unsupported TIFF: {text}"),
-        tiff::TiffError::LimitsExceeded => "the raster exceeds the decoder's memory limit".into(),
-        _ => format!("corrupt TIFF: {text}"),
-    }
 }
 
 /// Parses GeoTIFF bytes; the error is a one-line description. `max_side` is the largest
@@ -145,6 +100,8 @@ pub fn parse_geotiff(bytes: &[u8], max_side: usize, hint: &str) -> Result<GeoRas
         .min(MAX_SOURCE_CELLS)
         .saturating_mul(8);
     limits.intermediate_buffer_size = limits.decoding_buffer_size;
+    // A tag whose values lie beyond the file is the cause the `tiff` crate's error hides.
+    let tiff_error = |e| corrupt_entry(bytes).unwrap_or_else(|| tiff_error(e));
     let mut d = Decoder::new(Cursor::new(bytes))
         .map_err(tiff_error)?
         .with_limits(limits);
@@ -210,7 +167,7 @@ pub fn parse_geotiff(bytes: &[u8], max_side: usize, hint: &str) -> Result<GeoRas
     }
 
     // Georeferencing.
-    let f64s = |d: &mut Decoder<Cursor<&[u8]>>, tag: Tag| -> Result<Option<Vec<f64>>, String> {
+    let f64s = |d: &mut Decoder<Cursor<&'_ [u8]>>, tag: Tag| -> Result<Option<Vec<f64>>, String> {
         match d.find_tag(tag).map_err(tiff_error)? {
             None => Ok(None),
             Some(v) => v
@@ -244,6 +201,14 @@ pub fn parse_geotiff(bytes: &[u8], max_side: usize, hint: &str) -> Result<GeoRas
         ),
         None => None,
     };
+    let metadata = match d.find_tag(Tag::Unknown(42112)).map_err(tiff_error)? {
+        Some(v) => Some(
+            v.into_string()
+                .map_err(|_| "corrupt GDAL metadata tag (not text)".to_string())?,
+        ),
+        None => None,
+    };
+    let units = heights(metadata.as_deref(), &keys)?;
 
     // Pixel (col, row) corner to CRS: x = a·col + b·row + c, y = e·col + f·row + g.
     let (a, b, c, e, f, g) = if let Some(t) = &transform {
@@ -327,46 +292,26 @@ pub fn parse_geotiff(bytes: &[u8], max_side: usize, hint: &str) -> Result<GeoRas
         [a * per_lon, f.abs() * per_lat]
     } else {
         let unit = match keys.linear_units {
-            None | Some(9001) => 1.0,
-            Some(9002) => 0.3048,
-            Some(9003) => 1200.0 / 3937.0,
-            Some(9036) => 1000.0,
-            Some(u) => {
-                return Err(format!(
-                    "projected CRS in linear unit {u}; expected metres (9001) or feet"
-                ))
-            }
+            None => 1.0,
+            Some(u) => epsg_unit(u).ok_or_else(|| {
+                format!("projected CRS in linear unit {u}; expected metres (9001) or feet")
+            })?,
         };
         [a * unit, f.abs() * unit]
     };
     if !(cell[0] > 0.0 && cell[1] > 0.0 && cell[0].is_finite() && cell[1].is_finite()) {
         return Err("unusable pixel size".into());
     }
+    check_extent(cell, w, h)?;
     let crs = match (keys.projected_type, keys.geographic_type) {
         (Some(p), _) if p != 32767 && p != 0 && !geographic => Some(format!("EPSG:{p}")),
         (_, Some(g)) if g != 32767 && g != 0 && geographic => Some(format!("EPSG:{g}")),
         _ => keys.citation.clone(),
     };
 
-    // The pixels.
-    let data = d.read_image().map_err(tiff_error)?;
-    let values: Vec<f64> = match data {
-        DecodingResult::U8(v) => v.into_iter().map(f64::from).collect(),
-        DecodingResult::I8(v) => v.into_iter().map(f64::from).collect(),
-        DecodingResult::U16(v) => v.into_iter().map(f64::from).collect(),
-        DecodingResult::I16(v) => v.into_iter().map(f64::from).collect(),
-        DecodingResult::U32(v) => v.into_iter().map(f64::from).collect(),
-        DecodingResult::I32(v) => v.into_iter().map(f64::from).collect(),
-        DecodingResult::F32(v) => v.into_iter().map(f64::from).collect(),
-        DecodingResult::F64(v) => v,
-        _ => return Err(format!("unsupported sample type {kind}")),
-    };
-    if values.len() != w * h {
-        return Err(format!(
-            "corrupt TIFF: {} samples decoded for a {w} × {h} raster",
-            values.len()
-        ));
-    }
+    // The pixels, and the mask's (0: nodata) if there is one.
+    let big_endian = bytes.starts_with(b"MM");
+    let image = layout(&mut d, big_endian)?;
     let nodata_value = match nodata_text.as_deref().map(str::trim) {
         None => None,
         Some(t) => Some(
@@ -374,9 +319,23 @@ pub fn parse_geotiff(bytes: &[u8], max_side: usize, hint: &str) -> Result<GeoRas
                 .map_err(|_| format!("GDAL nodata value '{t}' is not a number"))?,
         ),
     };
+    // GDAL reads a sparse chunk as nodata, or 0 where no nodata is set.
+    let (values, _) = decode(bytes, &image, nodata_value.unwrap_or(0.0))?;
+    let mask = read_mask(&mut d, bytes, big_endian, w, h).map_err(|e| format!("its mask: {e}"))?;
     let mut valid: Vec<bool> = values
         .iter()
-        .map(|v| v.is_finite() && nodata_value.is_none_or(|n| *v != n))
+        .enumerate()
+        .map(|(i, v)| {
+            v.is_finite()
+                && nodata_value.is_none_or(|n| *v != n)
+                && mask.as_ref().is_none_or(|m| m[i] != 0.0)
+        })
+        .collect();
+    let metres = |v: f64| (v * units.scale + units.offset) * units.metres_per_unit;
+    let values: Vec<f64> = values
+        .into_iter()
+        .zip(&valid)
+        .map(|(v, ok)| if *ok { metres(v) } else { v })
         .collect();
     let mut values = values;
     // Rows north first unless the raster is south-up; row 0 of a field is south.
@@ -398,7 +357,55 @@ pub fn parse_geotiff(bytes: &[u8], max_side: usize, hint: &str) -> Result<GeoRas
             geographic,
         },
         nodata,
+        heights: units,
     })
+}
+
+/// Refuses a pixel size or an extent beyond what a map may have, in the map's terms.
+fn check_extent(cell: [f64; 2], w: usize, h: usize) -> Result<(), String> {
+    let (lo, hi) = CELL_RANGE;
+    if cell.iter().any(|c| !(lo..=hi).contains(c)) {
+        return Err(format!(
+            "the GeoTIFF's pixels are {} × {} m, out of range: a map's pixels must be {lo} to {hi} m",
+            cell[0], cell[1]
+        ));
+    }
+    let span = [cell[0] * (w - 1) as f64, cell[1] * (h - 1) as f64];
+    if span.iter().any(|s| *s > MAX_EXTENT) {
+        return Err(format!(
+            "the GeoTIFF spans {} × {} m ({w} × {h} pixels of {} × {} m), more than the {} km a map may span; cut it with gdal_translate -srcwin",
+            span[0], span[1], cell[0], cell[1], MAX_EXTENT / 1000.0
+        ));
+    }
+    Ok(())
+}
+
+/// The internal mask of the image (GDAL_TIFF_INTERNAL_MASK: the next directory with
+/// NewSubfileType 4, the image's size, 1 bit a pixel; 0 masks a pixel), if the file has one.
+fn read_mask(
+    d: &mut Decoder<Cursor<&[u8]>>,
+    bytes: &[u8],
+    big_endian: bool,
+    w: usize,
+    h: usize,
+) -> Result<Option<Vec<f64>>, String> {
+    let tiff_error = |e| corrupt_entry(bytes).unwrap_or_else(|| tiff_error(e));
+    while d.more_images() {
+        d.next_image().map_err(tiff_error)?;
+        let kind: Option<u32> = d
+            .find_tag_unsigned(Tag::NewSubfileType)
+            .map_err(tiff_error)?;
+        if kind != Some(4) {
+            continue;
+        }
+        let m = layout(d, big_endian)?;
+        if (m.w, m.h) != (w, h) {
+            continue;
+        }
+        // A sparse mask chunk masks nothing.
+        return Ok(Some(decode(bytes, &m, 1.0)?.0));
+    }
+    Ok(None)
 }
 
 fn flip_rows<T: Copy>(w: usize, v: Vec<T>) -> Vec<T> {

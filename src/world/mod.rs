@@ -10,8 +10,10 @@ pub mod fitness;
 pub mod fixed;
 pub mod functions;
 pub mod geotiff;
+pub mod geotiff_meta;
 pub mod landscape;
 pub mod scenario;
+pub mod tiff_chunks;
 
 use std::path::{Path, PathBuf};
 

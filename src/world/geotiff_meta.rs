@@ -1,0 +1,300 @@
+//! What a GeoTIFF says about its heights and its CRS beyond the pixels: the GeoKeys this
+//! loader reads (model and raster type, the CRS codes and their units, the citations, the
+//! vertical CRS and its unit) and the band's scale, offset and unit from GDAL's metadata
+//! (tag 42112, `GDAL_METADATA`), turned into the arithmetic that gives metres as GDAL
+//! gives heights: `(raw · scale + offset) · metres per unit`.
+
+use tiff::tags::Tag;
+
+const GT_MODEL_TYPE: u16 = 1024;
+const GT_RASTER_TYPE: u16 = 1025;
+const GT_CITATION: u16 = 1026;
+const GEOGRAPHIC_TYPE: u16 = 2048;
+const GEOG_CITATION: u16 = 2049;
+const GEOG_ANGULAR_UNITS: u16 = 2054;
+const PROJECTED_CS_TYPE: u16 = 3072;
+const PCS_CITATION: u16 = 3073;
+const PROJ_LINEAR_UNITS: u16 = 3076;
+const VERTICAL_CS_TYPE: u16 = 4096;
+const VERTICAL_UNITS: u16 = 4099;
+
+/// The GeoKeys this loader reads: short values and ASCII citations.
+#[derive(Debug, Default)]
+pub struct GeoKeys {
+    /// GTModelTypeGeoKey: 1 projected, 2 geographic, 3 geocentric.
+    pub model_type: Option<u16>,
+    /// GTRasterTypeGeoKey: 1 pixel-is-area, 2 pixel-is-point.
+    pub raster_type: Option<u16>,
+    /// GeographicTypeGeoKey (EPSG code).
+    pub geographic_type: Option<u16>,
+    /// ProjectedCSTypeGeoKey (EPSG code).
+    pub projected_type: Option<u16>,
+    /// ProjLinearUnitsGeoKey (EPSG unit code).
+    pub linear_units: Option<u16>,
+    /// GeogAngularUnitsGeoKey (EPSG unit code).
+    pub angular_units: Option<u16>,
+    /// VerticalCSTypeGeoKey (EPSG code of the vertical CRS).
+    pub vertical_type: Option<u16>,
+    /// VerticalUnitsGeoKey (EPSG unit code).
+    pub vertical_units: Option<u16>,
+    /// The projected CRS's citation, else the first other one.
+    pub citation: Option<String>,
+}
+
+/// Reads the GeoKeyDirectory (`dir`) with its ASCII parameters.
+pub fn geo_keys(dir: &[u16], ascii: Option<&str>) -> Result<GeoKeys, String> {
+    let mut k = GeoKeys::default();
+    if dir.len() < 4 {
+        return Err("corrupt GeoKeyDirectory (shorter than its header)".into());
+    }
+    let n = usize::from(dir[3]);
+    if dir.len() < 4 + 4 * n {
+        return Err("corrupt GeoKeyDirectory (fewer keys than it announces)".into());
+    }
+    for key in dir[4..4 + 4 * n].chunks(4) {
+        let (id, location, count, value) = (key[0], key[1], key[2], key[3]);
+        if location == 0 {
+            let v = Some(value);
+            match id {
+                GT_MODEL_TYPE => k.model_type = v,
+                GT_RASTER_TYPE => k.raster_type = v,
+                GEOGRAPHIC_TYPE => k.geographic_type = v,
+                PROJECTED_CS_TYPE => k.projected_type = v,
+                PROJ_LINEAR_UNITS => k.linear_units = v,
+                GEOG_ANGULAR_UNITS => k.angular_units = v,
+                VERTICAL_CS_TYPE => k.vertical_type = v,
+                VERTICAL_UNITS => k.vertical_units = v,
+                _ => {}
+            }
+        } else if location == Tag::GeoAsciiParamsTag.to_u16()
+            && matches!(id, GT_CITATION | PCS_CITATION | GEOG_CITATION)
+        {
+            if let Some(text) = ascii {
+                let (start, end) = (usize::from(value), usize::from(value) + usize::from(count));
+                if let Some(s) = text.get(start..end.min(text.len())) {
+                    let s = s.trim_end_matches(['|', '\0']).trim();
+                    if !s.is_empty() && (k.citation.is_none() || id == PCS_CITATION) {
+                        k.citation = Some(s.to_string());
+                    }
+                }
+            }
+        }
+    }
+    Ok(k)
+}
+
+/// How raw samples become metres: `(raw · scale + offset) · metres_per_unit`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Heights {
+    /// The band's scale (GDAL_METADATA `SCALE`), 1 if none.
+    pub scale: f64,
+    /// The band's offset (GDAL_METADATA `OFFSET`), 0 if none.
+    pub offset: f64,
+    /// The vertical unit, as the file names it, if it names one (else metres are assumed).
+    pub unit: Option<String>,
+    /// Where the unit comes from: `band unit` or `vertical CRS EPSG:…`.
+    pub unit_from: Option<String>,
+    /// Metres per unit.
+    pub metres_per_unit: f64,
+}
+
+impl Default for Heights {
+    fn default() -> Self {
+        Heights {
+            scale: 1.0,
+            offset: 0.0,
+            unit: None,
+            unit_from: None,
+            metres_per_unit: 1.0,
+        }
+    }
+}
+
+const US_FOOT: f64 = 1200.0 / 3937.0;
+
+/// Metres per unit of a band unit as GDAL writes it (`UNITTYPE`), if it is a length this
+/// loader knows.
+pub fn metres_per_unit(name: &str) -> Option<f64> {
+    match name.trim().to_ascii_lowercase().as_str() {
+        "m" | "metre" | "metres" | "meter" | "meters" => Some(1.0),
+        "ft" | "foot" | "feet" | "international foot" => Some(0.3048),
+        "us survey foot" | "us survey feet" | "ftus" | "us-ft" | "ft-us" | "us_survey_foot"
+        | "foot_us" => Some(US_FOOT),
+        _ => None,
+    }
+}
+
+/// Metres per EPSG linear unit code (9001 metre, 9002 foot, 9003 US survey foot, 9036
+/// kilometre).
+pub fn epsg_unit(code: u16) -> Option<f64> {
+    match code {
+        9001 => Some(1.0),
+        9002 => Some(0.3048),
+        9003 => Some(US_FOOT),
+        9036 => Some(1000.0),
+        _ => None,
+    }
+}
+
+/// The unit of common vertical CRSs (EPSG codes), for files that name the CRS but not its
+/// unit (GDAL writes VerticalCSType alone).
+fn vertical_crs_unit(code: u16) -> Option<(&'static str, f64)> {
+    match code {
+        // NAVD88, NGVD29 in US survey feet; NAVD88 in feet.
+        6360 | 5702 => Some(("US survey foot", US_FOOT)),
+        8228 => Some(("foot", 0.3048)),
+        // NAVD88, EGM96, EGM2008, MSL, ODN, DHHN92, DHHN2016, AHD, CGVD28, CGVD2013,
+        // NN2000, RH2000, NAP, EVRF2000, EVRF2007: metres.
+        5703 | 5773 | 3855 | 5714 | 5701 | 5783 | 7837 | 5711 | 5713 | 6647 | 5941 | 5613
+        | 5709 | 5730 | 5621 => Some(("metre", 1.0)),
+        _ => None,
+    }
+}
+
+fn unescape(s: &str) -> String {
+    s.replace("&lt;", "<")
+        .replace("&gt;", ">")
+        .replace("&quot;", "\"")
+        .replace("&apos;", "'")
+        .replace("&amp;", "&")
+}
+
+fn attribute<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
+    let at = tag.find(&format!(" {name}=\""))? + name.len() + 3;
+    let len = tag[at..].find('"')?;
+    Some(&tag[at..at + len])
+}
+
+/// The band-1 items of GDAL's metadata XML (`sample="0"`) by role: `(role, value)`.
+fn band_items(xml: &str) -> Vec<(String, String)> {
+    let mut items = Vec::new();
+    let mut rest = xml;
+    while let Some(start) = rest.find("<Item") {
+        rest = &rest[start..];
+        let Some(close) = rest.find('>') else { break };
+        let tag = &rest[..close];
+        let body = &rest[close + 1..];
+        let end = body.find("</Item>").unwrap_or(0);
+        if attribute(tag, "sample") == Some("0") && !tag.ends_with('/') {
+            let role = attribute(tag, "role").or_else(|| attribute(tag, "name"));
+            if let Some(role) = role {
+                items.push((role.to_ascii_lowercase(), unescape(body[..end].trim())));
+            }
+        }
+        rest = &body[end..];
+    }
+    items
+}
+
+/// The arithmetic from raw samples to metres, from GDAL's metadata (if any) and the
+/// GeoKeys. The band unit wins over the vertical CRS's, as in GDAL; a unit this loader
+/// does not know is refused.
+pub fn heights(gdal_metadata: Option<&str>, keys: &GeoKeys) -> Result<Heights, String> {
+    let mut h = Heights::default();
+    for (role, value) in band_items(gdal_metadata.unwrap_or("")) {
+        let number = || {
+            value
+                .parse::<f64>()
+                .ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| {
+                    format!("the band's {role} '{value}' (GDAL metadata) is not a number")
+                })
+        };
+        match role.as_str() {
+            "scale" => h.scale = number()?,
+            "offset" => h.offset = number()?,
+            "unittype" if !value.is_empty() => {
+                h.metres_per_unit = metres_per_unit(&value).ok_or_else(|| {
+                    format!(
+                        "the band's unit '{value}' is not one this loader knows (m, metre, ft, foot, US survey foot); set it with gdal_edit.py -units m (or ft) if the heights are in one of those"
+                    )
+                })?;
+                h.unit = Some(value.clone());
+                h.unit_from = Some("band unit".into());
+            }
+            _ => {}
+        }
+    }
+    if h.scale == 0.0 {
+        return Err("the band's scale (GDAL metadata) is 0: every height would be the same".into());
+    }
+    if h.unit.is_none() {
+        let code = keys.vertical_type.filter(|c| *c != 0 && *c != 32767);
+        let crs = code.map_or("vertical CRS".to_string(), |c| {
+            format!("vertical CRS EPSG:{c}")
+        });
+        if let Some(u) = keys.vertical_units {
+            h.metres_per_unit = epsg_unit(u).ok_or_else(|| {
+                format!("the {crs} is in linear unit {u}, not one this loader knows (9001 metre, 9002 foot, 9003 US survey foot)")
+            })?;
+            let name = match u {
+                9001 => "metre",
+                9002 => "foot",
+                9003 => "US survey foot",
+                _ => "kilometre",
+            };
+            h.unit = Some(name.into());
+            h.unit_from = Some(crs);
+        } else if let Some(c) = code {
+            let (name, m) = vertical_crs_unit(c).ok_or_else(|| {
+                format!(
+                    "the vertical CRS EPSG:{c} is not one whose unit this loader knows; name the heights' unit with gdal_edit.py -units m (or ft)"
+                )
+            })?;
+            h.metres_per_unit = m;
+            h.unit = Some(name.into());
+            h.unit_from = Some(crs);
+        }
+    }
+    Ok(h)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn gdal_metadata_gives_scale_offset_and_unit() {
+        let xml = r#"<GDALMetadata>
+  <Item name="OFFSET" sample="0" role="offset">100</Item>
+  <Item name="SCALE" sample="0" role="scale">0.5</Item>
+  <Item name="UNITTYPE" sample="0" role="unittype">ft</Item>
+  <Item name="SCALE">7</Item>
+</GDALMetadata>"#;
+        let h = heights(Some(xml), &GeoKeys::default()).unwrap();
+        assert_eq!((h.scale, h.offset, h.metres_per_unit), (0.5, 100.0, 0.3048));
+        assert_eq!(h.unit.as_deref(), Some("ft"));
+        let bad = xml.replace(">ft<", ">furlong<");
+        let e = heights(Some(&bad), &GeoKeys::default()).unwrap_err();
+        assert!(e.contains("'furlong'"), "{e}");
+    }
+
+    #[test]
+    fn a_vertical_crs_gives_the_unit() {
+        let keys = |t, u| GeoKeys {
+            vertical_type: t,
+            vertical_units: u,
+            ..GeoKeys::default()
+        };
+        let h = heights(None, &keys(Some(6360), None)).unwrap();
+        assert_eq!(h.metres_per_unit, US_FOOT);
+        assert_eq!(h.unit_from.as_deref(), Some("vertical CRS EPSG:6360"));
+        assert_eq!(
+            heights(None, &keys(Some(5703), Some(9002)))
+                .unwrap()
+                .metres_per_unit,
+            0.3048
+        );
+        assert!(heights(None, &keys(Some(1234), None))
+            .unwrap_err()
+            .contains("EPSG:1234"));
+        assert!(heights(None, &keys(None, Some(9999)))
+            .unwrap_err()
+            .contains("9999"));
+        assert_eq!(
+            heights(None, &keys(None, None)).unwrap(),
+            Heights::default()
+        );
+    }
+}
