@@ -97,6 +97,46 @@ fn inspect_reports_metres_crs_and_origin() {
 }
 
 #[test]
+fn inspect_reports_the_scale_offset_and_unit_it_applied() {
+    let v = json(&run(&[
+        "inspect",
+        "--json",
+        &fixture("geotiff/int16-scale-offset.tif"),
+    ]));
+    assert_eq!(
+        (v["scale"].as_f64(), v["offset"].as_f64()),
+        (Some(0.5), Some(100.0))
+    );
+    assert_eq!(v["vertical_unit"], serde_json::Value::Null);
+    assert_eq!(v["metres_per_unit"].as_f64(), Some(1.0));
+    // int16-strips's 264 … 1105, as GDAL gives them: × 0.5 + 100.
+    assert_eq!(v["min_height"].as_f64(), Some(232.0));
+    assert_eq!(v["max_height"].as_f64(), Some(652.5));
+    let v = json(&run(&[
+        "inspect",
+        "--json",
+        &fixture("geotiff/float32-feet-vertical-crs.tif"),
+    ]));
+    assert_eq!(v["vertical_unit"], "US survey foot");
+    assert_eq!(v["metres_per_unit"].as_f64(), Some(1200.0 / 3937.0));
+    let text = ok(&run(&[
+        "inspect",
+        &fixture("geotiff/float32-feet-unit.tif"),
+    ]));
+    assert!(
+        text.contains("vertical: samples × 1 + 0 (the band's scale and offset), unit ft (band unit), 0.3048 m each"),
+        "{text}"
+    );
+    let v = json(&run(&["inspect", "--json", &fixture("dunes16.png")]));
+    assert_eq!(v["scale"], serde_json::Value::Null);
+    // An oversize map names the flag at hand and the config key.
+    let huge = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/fuzz/geotiff/huge-width.tif");
+    let out = run(&["inspect", huge.to_str().unwrap()]);
+    assert_refused(&out, "inspect --max-side");
+    assert_refused(&out, "[scenario] max_side");
+}
+
+#[test]
 fn unusable_maps_are_refused_with_one_line() {
     assert_refused(
         &run(&["inspect", &fixture("geotiff/rotated.tif")]),

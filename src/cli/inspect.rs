@@ -1,12 +1,16 @@
 //! `immunooptidrone inspect MAP`: what the project makes of a map: its grid, extent and
 //! heights in metres, the nodata cells filled, its CRS and the CRS coordinates of its
-//! origin corner, and whether the GPU backend can hold it.
+//! origin corner, the scale, offset and vertical unit applied to a GeoTIFF's samples,
+//! and whether the GPU backend can hold it.
 
 use clap::Args;
 
 use super::CliError;
-use crate::world::landscape::MAX_GRID_SIDE;
-use crate::world::{ScenarioConfig, Source, Weights, World};
+use crate::world::landscape::{MAX_GRID_SIDE, RESAMPLE_HINT};
+use crate::world::{ScenarioConfig, Source, Weights, World, WorldError};
+
+/// The way out named when a map is over [`MAX_GRID_SIDE`], under `inspect`.
+const INSPECT_RESAMPLE_HINT: &str = "; set [scenario] max_side in a config, or inspect --max-side here (at most 8192), to resample it, or cut it smaller with gdal_translate -outsize";
 
 /// Arguments of `inspect`.
 #[derive(Debug, Args)]
@@ -14,7 +18,8 @@ pub struct InspectArgs {
     /// A map file (.tif GeoTIFF, .png, .csv) or a built-in landscape name.
     pub map: String,
     /// Print JSON: `width`, `height`, `extent`, `min_height`, `max_height`, `nodata`,
-    /// `crs`, `origin`, `fits_gpu`.
+    /// `crs`, `origin`, `scale`, `offset`, `vertical_unit`, `metres_per_unit` (the last
+    /// four of a GeoTIFF, else null), `fits_gpu`.
     #[arg(long)]
     pub json: bool,
     /// Resample a map larger than this many samples a side (as `[scenario] max_side`).
@@ -42,6 +47,10 @@ struct Report {
     nodata: usize,
     crs: Option<String>,
     origin: Option<[f64; 2]>,
+    scale: Option<f64>,
+    offset: Option<f64>,
+    vertical_unit: Option<String>,
+    metres_per_unit: Option<f64>,
     fits_gpu: bool,
 }
 
@@ -76,13 +85,21 @@ pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
         height_offset: args.height_offset,
         ..ScenarioConfig::default()
     };
-    let world = World::build(&cfg, true, Weights::default())?;
+    let world = World::build(&cfg, true, Weights::default()).map_err(|e| match e {
+        // The flag at hand, not only the config key.
+        WorldError::Heightmap { path, problem } => WorldError::Heightmap {
+            path,
+            problem: problem.replace(RESAMPLE_HINT, INSPECT_RESAMPLE_HINT),
+        },
+        e => e,
+    })?;
     let p = &world.params;
     let (limit, adapter) = match adapter_texture_limit() {
         Some((l, name)) => (l, Some(name)),
         None => (MAX_GRID_SIDE as u32, None),
     };
     let map = world.map.clone();
+    let heights = map.as_ref().and_then(|m| m.heights.clone());
     let report = Report {
         width: p.grid_w,
         height: p.grid_h,
@@ -95,6 +112,10 @@ pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
         nodata: map.as_ref().map_or(0, |m| m.nodata),
         crs: map.as_ref().and_then(|m| m.crs.clone()),
         origin: map.as_ref().and_then(|m| m.origin),
+        scale: heights.as_ref().map(|h| h.scale),
+        offset: heights.as_ref().map(|h| h.offset),
+        vertical_unit: heights.as_ref().and_then(|h| h.unit.clone()),
+        metres_per_unit: heights.as_ref().map(|h| h.metres_per_unit),
         fits_gpu: p.grid_w <= limit && p.grid_h <= limit,
     };
     if args.json {
@@ -133,6 +154,16 @@ pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
         report.extent[0], report.extent[1]
     );
     println!("heights: {} to {} m", report.min_height, report.max_height);
+    if let Some(h) = &heights {
+        let unit = match (&h.unit, &h.unit_from) {
+            (Some(u), Some(from)) => format!("{u} ({from}), {} m each", h.metres_per_unit),
+            _ => "none named, metres assumed".into(),
+        };
+        println!(
+            "vertical: samples × {} + {} (the band's scale and offset), unit {unit}",
+            h.scale, h.offset
+        );
+    }
     if let Some(m) = &map {
         println!("nodata: {} cells filled from their neighbours", m.nodata);
         println!(

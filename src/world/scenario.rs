@@ -291,6 +291,7 @@ impl MapInfo {
             crs: None,
             origin: None,
             geographic: false,
+            heights: None,
         }
     }
 }
@@ -334,6 +335,8 @@ pub struct MapInfo {
     pub origin: Option<[f64; 2]>,
     /// Whether the CRS is geographic (degrees converted to metres).
     pub geographic: bool,
+    /// The scale, offset and vertical unit applied to a GeoTIFF's samples.
+    pub heights: Option<super::geotiff::Heights>,
 }
 
 static NEXT_WORLD_ID: AtomicU64 = AtomicU64::new(1);
@@ -428,6 +431,7 @@ impl World {
                     crs: r.georef.crs.clone(),
                     origin: Some(r.georef.origin),
                     geographic: r.georef.geographic,
+                    heights: Some(r.heights.clone()),
                 };
                 (r.field, 1.0, Some(r.georef.cell), Some(info))
             }
