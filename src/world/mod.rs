@@ -14,8 +14,10 @@ pub mod fitness;
 pub mod fixed;
 pub mod functions;
 pub mod geotiff;
+pub mod geotiff_meta;
 pub mod landscape;
 pub mod scenario;
+pub mod tiff_chunks;
 pub mod units;
 
 pub use error::WorldError;

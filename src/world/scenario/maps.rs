@@ -21,6 +21,8 @@ pub struct MapInfo {
     pub origin: Option<[f64; 2]>,
     /// Whether the CRS is geographic (degrees converted to metres).
     pub geographic: bool,
+    /// The scale, offset and vertical unit applied to a GeoTIFF's samples.
+    pub heights: Option<crate::world::geotiff::Heights>,
 }
 
 impl MapInfo {
@@ -31,6 +33,7 @@ impl MapInfo {
             crs: None,
             origin: None,
             geographic: false,
+            heights: None,
         }
     }
 }
@@ -110,6 +113,7 @@ pub(super) fn load(cfg: &mut ScenarioConfig, source: &Source) -> Result<Loaded, 
                 crs: r.georef.crs.clone(),
                 origin: Some(r.georef.origin),
                 geographic: r.georef.geographic,
+                heights: Some(r.heights.clone()),
             };
             (r.field, 1.0, Some(r.georef.cell), Some(info))
         }
