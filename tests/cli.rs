@@ -405,3 +405,83 @@ fn usage_errors_exit_2() {
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--max-evaluations"));
 }
+
+#[test]
+fn a_closed_standard_output_stops_a_run_resumably_with_exit_141() {
+    use std::io::{BufRead, BufReader};
+    use std::process::Stdio;
+    let t = tempfile::tempdir().unwrap();
+    let dir = t.path().join("run");
+    let mut child = bin()
+        .args([
+            "run",
+            "--generations",
+            "30",
+            "--backend",
+            "cpu",
+            "--no-plots",
+            "--out",
+        ])
+        .arg(&dir)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Read the first line, as `| head -1` does, and close the pipe.
+    let mut first = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    assert!(first.starts_with("gep on sar"), "{first}");
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(141), "{err}");
+    assert!(
+        !err.contains("panicked") && !err.contains("Broken pipe"),
+        "{err}"
+    );
+    assert!(
+        err.contains("standard output closed") && err.contains("--resume"),
+        "{err}"
+    );
+    // What it left resumes to the end.
+    let r = bin()
+        .args([
+            "run",
+            "--backend",
+            "cpu",
+            "--quiet",
+            "--no-plots",
+            "--resume",
+        ])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let history = std::fs::read_to_string(dir.join("history.csv")).unwrap();
+    assert!(
+        history.lines().last().unwrap().starts_with("30,"),
+        "{history}"
+    );
+}
+
+#[test]
+fn other_commands_end_quietly_when_their_output_closes() {
+    use std::process::Stdio;
+    let mut child = bin()
+        .args(["decode", "IhIIG(25.1)jhhekccixhcifkcfab"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    // The reader went away before or after the lines were written: either way no panic.
+    assert!(
+        matches!(out.status.code(), Some(0) | Some(141)),
+        "{:?}: {err}",
+        out.status
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}

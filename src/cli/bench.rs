@@ -7,6 +7,7 @@ use clap::Args;
 use serde_json::{json, Value};
 
 use super::gpu::{check_population, shape_of, wgpu_choice};
+use super::out::outln;
 use super::CliError;
 use crate::eval::backend::BackendKind;
 use crate::eval::gpu::{adapter_available, AdapterChoice, GpuEvaluator};
@@ -222,9 +223,9 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
             "fixed_stride_bytes_per_drone": fixed_stride_bytes(shape),
             "notes": notes,
         });
-        println!("{report:#}");
+        outln!("{report:#}");
     } else {
-        println!(
+        outln!(
             "bench: {} {source} chromosomes ({} genes, head {}) on {}; median of {} timed \
              runs after a warm-up",
             population.len(),
@@ -233,7 +234,7 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
             world.config.landscape,
             args.repeats.max(1)
         );
-        println!(
+        outln!(
             "{:<9} {:>7} {:>10} {:>10} {:>14} {:>14} {:>16} {:>8}  adapter",
             "backend",
             "cycles",
@@ -251,7 +252,7 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
                 Some(u32::MAX) => "all".to_string(),
                 Some(c) => c.to_string(),
             };
-            println!(
+            outln!(
                 "{:<9} {:>7} {:>10.3} {:>10} {:>14} {:>14} {:>16} {:>8.2}  {}{}",
                 r.backend,
                 cycles,
@@ -270,14 +271,14 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
             );
         }
         for h in &host {
-            println!(
+            outln!(
                 "host: {} {:.2} µs per drone per generation",
                 h["algorithm"].as_str().unwrap_or("?"),
                 h["us_per_drone"].as_f64().unwrap_or(f64::NAN)
             );
         }
         for n in &notes {
-            println!("note: {n}");
+            outln!("note: {n}");
         }
     }
     if let Some(r) = all.iter().find(|r| !r.matches_cpu) {

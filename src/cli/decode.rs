@@ -2,6 +2,7 @@
 
 use clap::Args;
 
+use super::out::outln;
 use super::CliError;
 use crate::genome::karva::{decode_gene, Decoded};
 use crate::genome::kexpr::{parse_alleles, parse_chromosome};
@@ -53,15 +54,15 @@ pub fn decode(args: &DecodeArgs) -> Result<(), CliError> {
             serde_json::to_string_pretty(&v)
         }
         .map_err(CliError::new)?;
-        println!("{text}");
+        outln!("{text}");
     } else {
         for (i, d) in genes.iter().enumerate() {
             if genes.len() > 1 {
-                println!("gene {}", i + 1);
+                outln!("gene {}", i + 1);
             }
-            println!("orf:        {}", d.orf);
-            println!("orf length: {}", d.orf_length);
-            println!("tree:       {}", d.tree);
+            outln!("orf:        {}", d.orf);
+            outln!("orf length: {}", d.orf_length);
+            outln!("tree:       {}", d.tree);
         }
     }
     Ok(())

@@ -8,6 +8,7 @@ use std::path::{Path, PathBuf};
 
 use clap::Args;
 
+use super::out::outln;
 use super::run::ScenarioArgs;
 use super::CliError;
 use crate::eval::backend::{make_evaluator, BackendKind};
@@ -287,13 +288,13 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
         .collect();
     if args.json {
         let v = serde_json::json!({ "drones": reports });
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&v).map_err(CliError::new)?
         );
     } else {
         let goal = world.config.goal.expect("resolved");
-        println!(
+        outln!(
             "{} on {} ({}), goal {:?}",
             if reports.len() == 1 {
                 "1 drone".to_string()
@@ -305,7 +306,7 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
             goal
         );
         for (i, (r, e)) in reports.iter().zip(&evals).enumerate() {
-            println!(
+            outln!(
                 "drone {}: fitness {:.4} = {}; ended: {} at ({:.1}, {:.1}, {:.1}) m after {} cycles",
                 i + 1,
                 r.fitness,

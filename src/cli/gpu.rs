@@ -2,6 +2,7 @@
 //! share: the shape and population checks, and the one mapping from a `--backend` to the
 //! wgpu adapter they measure.
 
+use super::out::outln;
 use super::CliError;
 use crate::eval::backend::BackendKind;
 use crate::eval::gpu::{adapter_available, list_adapters, AdapterChoice};
@@ -54,19 +55,22 @@ pub(super) fn check_population(population: usize, shape: Shape) -> Result<(), Cl
 pub fn adapters() -> Result<(), CliError> {
     let list = list_adapters();
     if list.is_empty() {
-        println!("wgpu sees no adapters (the cpu backend still works)");
+        outln!("wgpu sees no adapters (the cpu backend still works)");
         return Ok(());
     }
-    println!("{:<48} {:<8} {:<14} driver", "adapter", "backend", "type");
+    outln!("{:<48} {:<8} {:<14} driver", "adapter", "backend", "type");
     for a in &list {
-        println!(
+        outln!(
             "{:<48} {:<8} {:<14} {}",
-            a.name, a.backend, a.device_type, a.driver
+            a.name,
+            a.backend,
+            a.device_type,
+            a.driver
         );
     }
     let software = list.iter().any(|a| a.is_cpu());
     let hardware = list.iter().any(|a| !a.is_cpu());
-    println!(
+    outln!(
         "software backend: {}; gpu backend: {}",
         if software { "available" } else { "none" },
         if hardware { "available" } else { "none" }

@@ -5,6 +5,7 @@
 
 use clap::Args;
 
+use super::out::outln;
 use super::CliError;
 use crate::world::landscape::{MAX_GRID_SIDE, RESAMPLE_HINT};
 use crate::world::{ScenarioConfig, Source, Weights, World, WorldError};
@@ -119,7 +120,7 @@ pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
         fits_gpu: p.grid_w <= limit && p.grid_h <= limit,
     };
     if args.json {
-        println!(
+        outln!(
             "{}",
             serde_json::to_string_pretty(&report).map_err(CliError::new)?
         );
@@ -131,7 +132,7 @@ pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
         Source::Csv(_) => "CSV grid",
         Source::GeoTiff(_) => "GeoTIFF elevation model",
     };
-    println!("{} ({kind})", world.source);
+    outln!("{} ({kind})", world.source);
     let resampled = map
         .as_ref()
         .filter(|m| m.file_size != [p.grid_w as usize, p.grid_h as usize])
@@ -142,31 +143,33 @@ pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
             )
         })
         .unwrap_or_default();
-    println!(
+    outln!(
         "grid: {} × {} samples{resampled}, {} × {} m apart",
         p.grid_w,
         p.grid_h,
         f64::from(p.cell_x) / 1000.0,
         f64::from(p.cell_y) / 1000.0
     );
-    println!(
+    outln!(
         "extent: {} × {} m, from the first to the last sample centre",
-        report.extent[0], report.extent[1]
+        report.extent[0],
+        report.extent[1]
     );
-    println!("heights: {} to {} m", report.min_height, report.max_height);
+    outln!("heights: {} to {} m", report.min_height, report.max_height);
     if let Some(h) = &heights {
         let unit = match (&h.unit, &h.unit_from) {
             (Some(u), Some(from)) => format!("{u} ({from}), {} m each", h.metres_per_unit),
             _ => "none named, metres assumed".into(),
         };
-        println!(
+        outln!(
             "vertical: samples × {} + {} (the band's scale and offset), unit {unit}",
-            h.scale, h.offset
+            h.scale,
+            h.offset
         );
     }
     if let Some(m) = &map {
-        println!("nodata: {} cells filled from their neighbours", m.nodata);
-        println!(
+        outln!("nodata: {} cells filled from their neighbours", m.nodata);
+        outln!(
             "crs: {}{}",
             m.crs.as_deref().unwrap_or("none named"),
             if m.geographic {
@@ -177,14 +180,14 @@ pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
         );
     }
     match report.origin {
-        Some([x, y]) => println!(
+        Some([x, y]) => outln!(
             "origin: ({x}, {y}) in the CRS: the south-west sample's centre; --start and --target are metres east and north of it"
         ),
-        None => println!(
+        None => outln!(
             "origin: the south-west sample's centre; --start and --target are metres east and north of it"
         ),
     }
-    println!(
+    outln!(
         "fits the GPU: {} (textures up to {limit} on a side{})",
         if report.fits_gpu { "yes" } else { "no" },
         adapter.map(|a| format!(", {a}")).unwrap_or_default()

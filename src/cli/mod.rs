@@ -2,13 +2,15 @@
 //!
 //! Exit codes: 0 on success, 2 on usage errors (clap's), 1 with one line on stderr for
 //! any other error, 130 when a run is interrupted by Ctrl-C (143 for SIGTERM) after its
-//! checkpoint is written.
+//! checkpoint is written, 141 when standard output closes (a run stops as on SIGTERM
+//! first).
 
 mod bench;
 mod decode;
 mod fly;
 mod gpu;
 mod inspect;
+pub(crate) mod out;
 mod plot;
 mod reproduce;
 mod run;
@@ -105,8 +107,10 @@ pub fn main() -> ExitCode {
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
-        Err(e) if e.code == 130 || e.code == 143 => {
-            eprintln!("{}", e.message);
+        Err(e) if e.code == 130 || e.code == 143 || e.code == out::EXIT_CLOSED => {
+            if !e.message.is_empty() {
+                eprintln!("{}", e.message);
+            }
             ExitCode::from(e.code)
         }
         Err(e) => {

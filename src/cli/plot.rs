@@ -4,6 +4,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
+use super::out::outln;
 use super::CliError;
 use crate::genome::kexpr::parse_chromosome;
 use crate::run::output::RunDir;
@@ -56,7 +57,7 @@ pub fn plot(args: &PlotArgs) -> Result<(), CliError> {
         .map_err(|e| CliError::new(format!("cannot draw the plots: {e}")))?
     {
         dir.write(name, &png)?;
-        println!("{}", dir.file(name).display());
+        outln!("{}", dir.file(name).display());
     }
     Ok(())
 }

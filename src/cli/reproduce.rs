@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
+use super::out::outln;
 use super::CliError;
 use crate::eval::backend::{make_evaluator, BackendKind};
 use crate::run::output::{default_run_dir, RunDir};
@@ -77,22 +78,22 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
     let json = serde_json::to_string_pretty(&report).map_err(CliError::new)?;
     dir.write("report.json", format!("{json}\n").as_bytes())?;
     if args.json {
-        println!("{json}");
+        outln!("{json}");
         return Ok(());
     }
     for l in report.table_lines() {
-        println!("{l}");
+        outln!("{l}");
     }
-    println!();
-    println!(
+    outln!();
+    outln!(
         "The paper's conclusions, each tested over the seeds at α = {}:",
         report.alpha
     );
     for l in report.conclusion_lines() {
-        println!("{l}");
+        outln!("{l}");
     }
-    println!();
-    println!(
+    outln!();
+    outln!(
         "{} runs on {} ({}); report: {}",
         configs.len() as u64 * args.seeds,
         report.backend,

@@ -6,6 +6,7 @@ use std::sync::OnceLock;
 
 use clap::Args;
 
+use super::out::{outln, EXIT_CLOSED, SIGPIPE};
 use super::CliError;
 use crate::eval::backend::{make_evaluator_on, BackendKind};
 use crate::run::config::{AlgorithmKind, Topology};
@@ -224,7 +225,7 @@ fn request(start: Start, args: &RunArgs) -> RunRequest<'static> {
 /// Runs `start` as `args` say, printing as they say, and maps the outcome to an exit.
 fn run_request(start: Start, args: &RunArgs) -> Result<RunResult, CliError> {
     let mut printer = Printer::new(args.quiet, args.json);
-    let result = session::run(request(start, args), &mut printer);
+    let result = super::out::during_run(|| session::run(request(start, args), &mut printer));
     printer.clear();
     let result = result?;
     let dir = result
@@ -233,7 +234,21 @@ fn run_request(start: Start, args: &RunArgs) -> Result<RunResult, CliError> {
         .map(|d| d.display().to_string())
         .unwrap_or_default();
     match &result.outcome {
+        // The run is complete, but its output was cut short.
+        Outcome::Finished | Outcome::BudgetSpent if super::out::closed() => Err(CliError {
+            message: String::new(),
+            code: EXIT_CLOSED,
+        }),
         Outcome::Finished | Outcome::BudgetSpent => Ok(result),
+        Outcome::Interrupted {
+            signal: Some(SIGPIPE),
+            generation,
+        } => Err(CliError {
+            message: format!(
+                "standard output closed: stopped after generation {generation}; checkpoint written; continue with: immunooptidrone run --resume {dir}"
+            ),
+            code: EXIT_CLOSED,
+        }),
         Outcome::Interrupted { signal, generation } => {
             let (name, code) = match signal {
                 #[cfg(unix)]
@@ -269,12 +284,13 @@ pub fn default_experiment() -> Result<(), CliError> {
             "clonal",
         ),
     ];
-    println!("ImmunoOptiDrone: the paper in miniature, on the default search-and-rescue terrain");
+    outln!("ImmunoOptiDrone: the paper in miniature, on the default search-and-rescue terrain");
     let mut done = Vec::new();
     for (name, cfg, sub) in runs {
-        println!(
+        outln!(
             "running {name} ({} drones, {} generations) …",
-            cfg.population, cfg.generations
+            cfg.population,
+            cfg.generations
         );
         let args = RunArgs {
             quiet: true,
@@ -297,25 +313,41 @@ pub fn default_experiment() -> Result<(), CliError> {
         done.push((name, cfg, summary, state));
     }
     let (g, c) = (&done[0], &done[1]);
-    println!();
-    println!(
+    outln!();
+    outln!(
         "{:>4}  {:>24}  {:>36}",
-        "", "GEP (fitness)", "ImmunoOptiDrone (affinity)"
+        "",
+        "GEP (fitness)",
+        "ImmunoOptiDrone (affinity)"
     );
-    println!(
+    outln!(
         "{:>4}  {:>11} {:>12}  {:>11} {:>12} {:>11}",
-        "gen", "best", "average", "best", "average", "population"
+        "gen",
+        "best",
+        "average",
+        "best",
+        "average",
+        "population"
     );
     for (a, b) in g.3.history.iter().zip(&c.3.history) {
-        println!(
+        outln!(
             "{:>4}  {:>11.2} {:>12.2}  {:>11.2} {:>12.2} {:>11}",
-            a.generation, a.best, a.average, b.best, b.average, b.population
+            a.generation,
+            a.best,
+            a.average,
+            b.best,
+            b.average,
+            b.population
         );
     }
-    println!();
-    println!(
+    outln!();
+    outln!(
         "{:<34} {:>10} {:>10}   {:>10} {:>10}",
-        "final generation", "best", "average", "paper best", "average"
+        "final generation",
+        "best",
+        "average",
+        "paper best",
+        "average"
     );
     let mut rows = Vec::new();
     for (name, cfg, s, state) in &done {
@@ -323,17 +355,18 @@ pub fn default_experiment() -> Result<(), CliError> {
             .paper
             .and_then(crate::run::paper::reported)
             .expect("a paper row");
-        println!(
+        outln!(
             "{name:<34} {:>10.2} {:>10.2}   {pb:>10.2} {pa:>10.2}",
-            s.best, s.average
+            s.best,
+            s.average
         );
         let seed = vec![crate::run::reproduce::SeedResult::of(cfg.seed, state)];
         rows.push(crate::run::reproduce::RowResult::new(cfg, seed));
     }
-    println!();
-    println!("the paper's conclusions on these two runs of seed 1: anecdotal evidence, since no test over one run can be significant; `immunooptidrone reproduce` decides each by a test over 10 seeds:");
+    outln!();
+    outln!("the paper's conclusions on these two runs of seed 1: anecdotal evidence, since no test over one run can be significant; `immunooptidrone reproduce` decides each by a test over 10 seeds:");
     for c in crate::run::reproduce::conclusions(&rows) {
-        println!(
+        outln!(
             "- [{}] {}: {}",
             if c.in_paper_direction {
                 "the paper's way"
@@ -344,8 +377,8 @@ pub fn default_experiment() -> Result<(), CliError> {
             c.evidence
         );
     }
-    println!();
-    println!(
+    outln!();
+    outln!(
         "evaluated on {} ({}); run directories: {} and {}",
         g.2.backend,
         g.2.adapter,
@@ -380,7 +413,7 @@ impl Printer {
             if self.json {
                 eprintln!("{text}");
             } else {
-                println!("{text}");
+                outln!("{text}");
             }
         };
         match &self.bar {
@@ -463,11 +496,16 @@ impl Events for Printer {
         self.clear();
         if self.json {
             let json = serde_json::to_string_pretty(summary).expect("a summary serialises");
-            println!("{json}");
+            outln!("{json}");
         } else {
             print_summary(self, summary, world, dir);
         }
     }
+}
+
+/// Stops the run in progress as SIGTERM does, naming SIGPIPE: its standard output closed.
+pub(super) fn stop_for_closed_output() {
+    signals().raise(Some(SIGPIPE));
 }
 
 /// The process's stop flag, raised by SIGINT or SIGTERM (a second one ends the process at

@@ -5,6 +5,7 @@ use clap::{Args, ValueEnum};
 use serde_json::{json, Value};
 
 use super::gpu::{check_population, shape_of, wgpu_choice};
+use super::out::outln;
 use super::CliError;
 use crate::eval::backend::BackendKind;
 use crate::eval::gpu::GpuEvaluator;
@@ -115,9 +116,9 @@ pub fn verify(args: &VerifyArgs) -> Result<(), CliError> {
             "wgpu_seconds": gpu_time,
             "first_mismatch": first,
         });
-        println!("{report:#}");
+        outln!("{report:#}");
     } else {
-        println!(
+        outln!(
             "verify: {} random chromosomes ({} genes, head {}, seed {}) on {}, physical \
              constraints {}",
             check.compared,
@@ -131,29 +132,29 @@ pub fn verify(args: &VerifyArgs) -> Result<(), CliError> {
                 "off"
             }
         );
-        println!("  cpu       {:<48} {:>8.2} s", check.cpu_adapter, cpu_time);
-        println!(
+        outln!("  cpu       {:<48} {:>8.2} s", check.cpu_adapter, cpu_time);
+        outln!(
             "  {:<9} {:<48} {:>8.2} s",
             gpu.backend(),
             gpu.adapter(),
             gpu_time
         );
-        println!(
+        outln!(
             "compared {}, mismatches {}",
             check.compared,
             mismatched.len()
         );
         if let Some(m) = mismatched.first() {
             let i = m.index;
-            println!("first mismatch: drone {i}");
-            println!(
+            outln!("first mismatch: drone {i}");
+            outln!(
                 "  chromosome (head {}): {}",
                 shape.head(),
                 format_chromosome(&population[i])
             );
-            println!("  fields differing: {}", m.fields.join(", "));
-            println!("  cpu:       {:?}", m.want);
-            println!("  {:<9}  {:?}", format!("{}:", gpu.backend()), m.got);
+            outln!("  fields differing: {}", m.fields.join(", "));
+            outln!("  cpu:       {:?}", m.want);
+            outln!("  {:<9}  {:?}", format!("{}:", gpu.backend()), m.got);
         }
     }
     if mismatched.is_empty() {
