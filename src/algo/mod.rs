@@ -157,6 +157,16 @@ pub struct Context<'a> {
     pub executed_node_evals: u64,
     /// Time spent in evaluator calls.
     pub eval_time: Duration,
+    /// Where the fitness comes from instead of the evaluator, if from outside (ask/tell,
+    /// [`crate::run::asktell`]); `None`: the evaluator flies the drones.
+    pub external: Option<&'a mut dyn External>,
+}
+
+/// Evaluations from outside the engine: each evaluation phase's chromosomes handed to a
+/// caller, who answers with their evaluations, in order (ask/tell).
+pub trait External {
+    /// The evaluations of `chromosomes`, one each, in their order.
+    fn evaluate(&mut self, chromosomes: Vec<Chromosome>) -> Result<Vec<Evaluation>, EvalError>;
 }
 
 impl<'a> Context<'a> {
@@ -176,6 +186,7 @@ impl<'a> Context<'a> {
             node_evals: 0,
             executed_node_evals: 0,
             eval_time: Duration::ZERO,
+            external: None,
         }
     }
 
@@ -189,7 +200,10 @@ impl<'a> Context<'a> {
     /// Evaluates chromosomes as one batch.
     pub fn evaluate(&mut self, chromosomes: &[Chromosome]) -> Result<Vec<Evaluation>, EvalError> {
         let t = Instant::now();
-        let evals = self.evaluator.evaluate(self.world, chromosomes)?;
+        let evals = match &mut self.external {
+            Some(x) => x.evaluate(chromosomes.to_vec())?,
+            None => self.evaluator.evaluate(self.world, chromosomes)?,
+        };
         self.count(&evals, t);
         Ok(evals)
     }
@@ -197,9 +211,12 @@ impl<'a> Context<'a> {
     /// Evaluates a store's chromosomes, through their kept programs, as one batch.
     pub fn evaluate_genomes(&mut self, genomes: &Genomes) -> Result<Vec<Evaluation>, EvalError> {
         let t = Instant::now();
-        let evals = self
-            .evaluator
-            .evaluate_programs(self.world, genomes.shape(), genomes)?;
+        let evals = match &mut self.external {
+            Some(x) => x.evaluate((0..genomes.len()).map(|d| genomes.chromosome(d)).collect())?,
+            None => self
+                .evaluator
+                .evaluate_programs(self.world, genomes.shape(), genomes)?,
+        };
         self.count(&evals, t);
         Ok(evals)
     }

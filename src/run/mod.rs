@@ -1,6 +1,7 @@
 //! Runs: configs (TOML plus flags), the generation loop driver and its observers, run
 //! directories. This layer does not know which backend evaluates.
 
+pub mod asktell;
 pub mod checkpoint;
 pub mod conclusions;
 pub mod config;
