@@ -1,0 +1,376 @@
+//! Flying populations from Python: `Evaluator` (a backend, chosen as `--backend` does),
+//! `compile` (`Programs`: genomes parsed and compiled once, as `bench` and a run keep
+//! them), `random_genomes` (the population `bench` draws) and `kexpr` (codes to text).
+
+use std::sync::Mutex;
+use std::time::Instant;
+
+use immunooptidrone::eval::gpu::{AdapterChoice, GpuEvaluator};
+use immunooptidrone::eval::{score, CpuEvaluator, EvalError, Evaluation, EvaluatorExt};
+use immunooptidrone::genome::program::{ProgramBatch, Programs};
+use immunooptidrone::genome::Shape;
+use immunooptidrone::layout::DroneResult;
+use immunooptidrone::measure::random_population;
+use immunooptidrone::world::{metres, position_mm, World};
+use numpy::ndarray::Array2;
+use numpy::IntoPyArray;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::arrays::{chromosomes, genomes_dict};
+use crate::config::PyWorld;
+use crate::value_error;
+
+/// The backend an `Evaluator` flies on.
+enum Backend {
+    Cpu(CpuEvaluator),
+    /// A wgpu adapter; with `fallback` (`auto`), a lost device turns into the CPU.
+    Gpu {
+        gpu: Box<GpuEvaluator>,
+        fallback: bool,
+    },
+}
+
+impl Backend {
+    fn open(kind: &str) -> PyResult<(Backend, Option<String>)> {
+        let gpu = |c: AdapterChoice| GpuEvaluator::new(c).map(Box::new).map_err(value_error);
+        Ok(match kind {
+            "cpu" => (Backend::Cpu(CpuEvaluator::new()), None),
+            "gpu" => (
+                Backend::Gpu {
+                    gpu: gpu(AdapterChoice::Hardware)?,
+                    fallback: false,
+                },
+                None,
+            ),
+            "software" => (
+                Backend::Gpu {
+                    gpu: gpu(AdapterChoice::Software)?,
+                    fallback: false,
+                },
+                None,
+            ),
+            "auto" => match GpuEvaluator::new(AdapterChoice::Hardware) {
+                Ok(g) => (
+                    Backend::Gpu {
+                        gpu: Box::new(g),
+                        fallback: true,
+                    },
+                    None,
+                ),
+                Err(e) => (
+                    Backend::Cpu(CpuEvaluator::new()),
+                    Some(format!("no hardware GPU ({e}); evaluating on the CPU")),
+                ),
+            },
+            other => {
+                return Err(value_error(format!(
+                    "unknown backend '{other}' (expected one of: auto, cpu, gpu, software)"
+                )))
+            }
+        })
+    }
+
+    fn fly(
+        &mut self,
+        world: &World,
+        shape: Shape,
+        batch: &dyn Programs,
+    ) -> Result<Vec<DroneResult>, EvalError> {
+        match self {
+            Backend::Cpu(c) => c.fly_programs(world, shape, batch),
+            Backend::Gpu { gpu, fallback } => match gpu.fly_programs(world, shape, batch) {
+                Err(e) if *fallback && e.is_device_lost() => {
+                    eprintln!("warning: the GPU failed ({e}); evaluating on the CPU from now on");
+                    *self = Backend::Cpu(CpuEvaluator::new());
+                    self.fly(world, shape, batch)
+                }
+                r => r,
+            },
+        }
+    }
+
+    fn name(&self) -> &'static str {
+        match self {
+            Backend::Cpu(_) => "cpu",
+            Backend::Gpu { gpu, .. } => immunooptidrone::eval::Evaluator::backend(&**gpu),
+        }
+    }
+
+    fn adapter(&self) -> String {
+        match self {
+            Backend::Cpu(c) => immunooptidrone::eval::Evaluator::adapter(c),
+            Backend::Gpu { gpu, .. } => immunooptidrone::eval::Evaluator::adapter(&**gpu),
+        }
+    }
+}
+
+/// Genomes parsed and compiled once, for flying again and again (`compile`).
+#[pyclass(name = "Programs", module = "immunooptidrone", frozen)]
+pub struct PyPrograms {
+    batch: ProgramBatch,
+    shape: Shape,
+    /// Seconds spent reading the genomes into chromosomes.
+    #[pyo3(get)]
+    parse_s: f64,
+    /// Seconds spent compiling them.
+    #[pyo3(get)]
+    compile_s: f64,
+}
+
+#[pymethods]
+impl PyPrograms {
+    fn __len__(&self) -> usize {
+        self.batch.len()
+    }
+
+    /// Genes per chromosome.
+    #[getter]
+    fn genes(&self) -> usize {
+        self.shape.genes()
+    }
+
+    /// Head length.
+    #[getter]
+    fn head(&self) -> usize {
+        self.shape.head()
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Programs({} drones, {} genes, head {})",
+            self.batch.len(),
+            self.shape.genes(),
+            self.shape.head()
+        )
+    }
+}
+
+fn compile_programs(
+    py: Python<'_>,
+    genomes: &Bound<'_, PyAny>,
+    head: Option<usize>,
+    constants: Option<&Bound<'_, PyAny>>,
+) -> PyResult<PyPrograms> {
+    let head = head.ok_or_else(|| value_error("give the head length: head=H"))?;
+    let t = Instant::now();
+    let c = chromosomes(genomes, head, constants)?;
+    let parse_s = t.elapsed().as_secs_f64();
+    let shape = match c.first() {
+        Some(first) => first.shape(),
+        None => Shape::new(1, head).map_err(value_error)?,
+    };
+    let t = Instant::now();
+    let batch = py.detach(|| ProgramBatch::new(shape, &c));
+    Ok(PyPrograms {
+        batch,
+        shape,
+        parse_s,
+        compile_s: t.elapsed().as_secs_f64(),
+    })
+}
+
+/// Parses and compiles genomes (a list of K-expressions, or a uint8 array of allele codes
+/// with optional float64 constants) with heads of `head`, once.
+#[pyfunction]
+#[pyo3(signature = (genomes, head, constants = None))]
+pub fn compile(
+    py: Python<'_>,
+    genomes: Bound<'_, PyAny>,
+    head: usize,
+    constants: Option<Bound<'_, PyAny>>,
+) -> PyResult<PyPrograms> {
+    compile_programs(py, &genomes, Some(head), constants.as_ref())
+}
+
+/// What an `Evaluator` holds.
+struct Inner {
+    backend: Backend,
+    timings: Vec<(&'static str, f64)>,
+}
+
+/// Flies populations on a backend: `"auto"` (a hardware GPU if there is one, else the
+/// CPU; a lost GPU falls back to the CPU), `"cpu"`, `"software"` or `"gpu"`.
+#[pyclass(name = "Evaluator", module = "immunooptidrone", frozen)]
+pub struct PyEvaluator {
+    inner: Mutex<Inner>,
+    /// Why `auto` evaluates on the CPU, if it does.
+    #[pyo3(get)]
+    note: Option<String>,
+}
+
+#[pymethods]
+impl PyEvaluator {
+    #[new]
+    #[pyo3(signature = (backend = "auto"))]
+    fn new(py: Python<'_>, backend: &str) -> PyResult<PyEvaluator> {
+        let kind = backend.to_string();
+        let (backend, note) = py.detach(move || Backend::open(&kind))?;
+        Ok(PyEvaluator {
+            inner: Mutex::new(Inner {
+                backend,
+                timings: Vec::new(),
+            }),
+            note,
+        })
+    }
+
+    /// `cpu`, `software` or `gpu`.
+    #[getter]
+    fn backend(&self) -> String {
+        self.lock().backend.name().into()
+    }
+
+    /// What runs the flights (thread count, or the wgpu adapter's name).
+    #[getter]
+    fn adapter(&self) -> String {
+        self.lock().backend.adapter()
+    }
+
+    /// Seconds of the last `fly`'s parts: `parse_s` and `compile_s` (0 for `Programs`),
+    /// `flight_s` (the backend's flight call alone), `score_s` and `output_s`.
+    #[getter]
+    fn last_timings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let d = PyDict::new(py);
+        for (k, v) in &self.lock().timings {
+            d.set_item(k, v)?;
+        }
+        Ok(d)
+    }
+
+    /// Flies every genome in `world` to the end of its life and returns a dict of
+    /// arrays, one entry per drone (see the stubs).
+    #[pyo3(signature = (world, genomes, head = None, constants = None))]
+    fn fly<'py>(
+        &self,
+        py: Python<'py>,
+        world: &PyWorld,
+        genomes: Bound<'py, PyAny>,
+        head: Option<usize>,
+        constants: Option<Bound<'py, PyAny>>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let owned;
+        let programs: &PyPrograms = match genomes.cast::<PyPrograms>() {
+            Ok(p) => {
+                owned = p.clone();
+                owned.get()
+            }
+            Err(_) => {
+                let p = compile_programs(py, &genomes, head, constants.as_ref())?;
+                owned = Bound::new(py, p)?;
+                owned.get()
+            }
+        };
+        let fresh = !genomes.is_instance_of::<PyPrograms>();
+        let (parse_s, compile_s) = if fresh {
+            (programs.parse_s, programs.compile_s)
+        } else {
+            (0.0, 0.0)
+        };
+        let world = &world.world;
+        let mut guard = self.lock();
+        let inner: &mut Inner = &mut guard;
+        let (evals, flight_s, score_s) = py
+            .detach(|| {
+                let t = Instant::now();
+                let results = inner.backend.fly(world, programs.shape, &programs.batch)?;
+                let flight_s = t.elapsed().as_secs_f64();
+                let t = Instant::now();
+                let evals = score(world, &programs.batch, results);
+                Ok::<_, EvalError>((evals, flight_s, t.elapsed().as_secs_f64()))
+            })
+            .map_err(value_error)?;
+        let t = Instant::now();
+        let d = flights_dict(py, &evals)?;
+        inner.timings = vec![
+            ("parse_s", parse_s),
+            ("compile_s", compile_s),
+            ("flight_s", flight_s),
+            ("score_s", score_s),
+            ("output_s", t.elapsed().as_secs_f64()),
+        ];
+        Ok(d)
+    }
+
+    fn __repr__(&self) -> String {
+        let i = self.lock();
+        format!("Evaluator({:?}: {})", i.backend.name(), i.backend.adapter())
+    }
+}
+
+impl PyEvaluator {
+    fn lock(&self) -> std::sync::MutexGuard<'_, Inner> {
+        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+/// The arrays of a batch of evaluations.
+pub fn flights_dict<'py>(py: Python<'py>, evals: &[Evaluation]) -> PyResult<Bound<'py, PyDict>> {
+    let n = evals.len();
+    let d = PyDict::new(py);
+    let col = |f: &dyn Fn(&Evaluation) -> f64| evals.iter().map(f).collect::<Vec<f64>>();
+    d.set_item("fitness", col(&|e| e.fitness).into_pyarray(py))?;
+    d.set_item("distance", col(&|e| e.components.distance).into_pyarray(py))?;
+    d.set_item("health", col(&|e| e.components.health).into_pyarray(py))?;
+    d.set_item("power", col(&|e| e.components.power).into_pyarray(py))?;
+    let mut comps = Vec::with_capacity(n * 4);
+    let mut pos = Vec::with_capacity(n * 3);
+    for e in evals {
+        let c = e.components;
+        comps.extend([c.distance, c.health, c.power, c.cycles]);
+        pos.extend(metres(position_mm(&e.result)).to_array());
+    }
+    let comps = Array2::from_shape_vec((n, 4), comps).map_err(value_error)?;
+    let pos = Array2::from_shape_vec((n, 3), pos).map_err(value_error)?;
+    d.set_item("components", comps.into_pyarray(py))?;
+    d.set_item("position", pos.into_pyarray(py))?;
+    let ends: Vec<u8> = evals.iter().map(|e| e.result.end.min(255) as u8).collect();
+    d.set_item("end", ends.into_pyarray(py))?;
+    let heading: Vec<i32> = evals.iter().map(|e| e.result.heading).collect();
+    d.set_item("heading", heading.into_pyarray(py))?;
+    let cycles: Vec<u32> = evals.iter().map(|e| e.result.cycles).collect();
+    d.set_item("cycles", cycles.into_pyarray(py))?;
+    let nodes: Vec<u64> = evals.iter().map(|e| e.nodes).collect();
+    d.set_item("nodes", nodes.into_pyarray(py))?;
+    Ok(d)
+}
+
+/// `n` random genomes of `genes` genes with heads of `head`, drone `i` drawn from the
+/// stream of individual `i` of `seed`'s generation 0: the population `immunooptidrone
+/// bench --seed SEED` flies. Returns `{"alleles": (n, L) uint8, "constants": (n, L)
+/// float64}` (and `"kexpr"`, a list of strings, with `strings=True`).
+#[pyfunction]
+#[pyo3(signature = (n, genes, head, seed = 1, strings = false))]
+pub fn random_genomes<'py>(
+    py: Python<'py>,
+    n: usize,
+    genes: usize,
+    head: usize,
+    seed: u64,
+    strings: bool,
+) -> PyResult<Bound<'py, PyDict>> {
+    let shape = Shape::new(genes, head).map_err(value_error)?;
+    if n as u64 * shape.len() as u64 > immunooptidrone::run::config::MAX_TOTAL_ALLELES {
+        return Err(value_error(format!(
+            "{n} genomes of {} alleles exceed the limit of {} alleles",
+            shape.len(),
+            immunooptidrone::run::config::MAX_TOTAL_ALLELES
+        )));
+    }
+    let c = py.detach(|| random_population(shape, n, seed));
+    genomes_dict(py, &c, shape, strings)
+}
+
+/// The K-expressions of genomes given as allele codes (and constants), heads of `head`.
+#[pyfunction]
+#[pyo3(signature = (alleles, head, constants = None))]
+pub fn kexpr(
+    alleles: Bound<'_, PyAny>,
+    head: usize,
+    constants: Option<Bound<'_, PyAny>>,
+) -> PyResult<Vec<String>> {
+    let c = chromosomes(&alleles, head, constants.as_ref())?;
+    Ok(c.iter()
+        .map(immunooptidrone::genome::kexpr::format_chromosome)
+        .collect())
+}

@@ -1,0 +1,48 @@
+//! The `immunooptidrone` Python module (`immunooptidrone._native`, re-exported by the
+//! package): worlds, flying populations with NumPy arrays in and out, random genomes,
+//! runs over the library's run lifecycle (`session::run`) and ask/tell over
+//! `run::asktell`. Every error is a `ValueError` carrying the command line's one-line
+//! message; the GIL is released while drones fly and while a run steps.
+
+use pyo3::exceptions::PyValueError;
+use pyo3::prelude::*;
+
+mod arrays;
+mod config;
+mod fly;
+mod optimizer;
+mod run;
+
+/// The allele codes: `ALPHABET[code]` is the letter of opcode `code` (`layout::OP_*`).
+pub const ALPHABET: &str = "lfkabcdeghijxIG";
+
+/// The end reasons, by code (`layout::END_*`).
+pub const END_REASONS: [&str; 6] = [
+    "flying",
+    "lifespan",
+    "power exhausted",
+    "destroyed",
+    "target reached",
+    "left the domain",
+];
+
+/// A `ValueError` of a one-line message.
+pub(crate) fn value_error(e: impl std::fmt::Display) -> PyErr {
+    PyValueError::new_err(e.to_string())
+}
+
+#[pymodule]
+fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add_class::<config::PyWorld>()?;
+    m.add_class::<fly::PyEvaluator>()?;
+    m.add_class::<fly::PyPrograms>()?;
+    m.add_class::<run::PyRun>()?;
+    m.add_class::<optimizer::PyOptimizer>()?;
+    m.add_function(wrap_pyfunction!(fly::random_genomes, m)?)?;
+    m.add_function(wrap_pyfunction!(fly::compile, m)?)?;
+    m.add_function(wrap_pyfunction!(fly::kexpr, m)?)?;
+    m.add("ALPHABET", ALPHABET)?;
+    m.add("END_REASONS", END_REASONS.to_vec())?;
+    m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    Ok(())
+}

@@ -1,0 +1,223 @@
+//! `Optimizer`: ask/tell over `run::asktell`, for a fitness computed outside the engine.
+
+use std::sync::Mutex;
+
+use immunooptidrone::eval::Evaluation;
+use immunooptidrone::layout::DroneResult;
+use immunooptidrone::run::asktell::AskTell;
+use immunooptidrone::run::config::AlgorithmKind;
+use immunooptidrone::world::Components;
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyUntypedArray, PyUntypedArrayMethods};
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+use crate::arrays::{genomes_dict, populations_dict};
+use crate::config::PyWorld;
+use crate::value_error;
+
+/// An evolution whose fitness the caller computes: `ask()` the genomes of each
+/// evaluation phase, `tell(fitness)` their fitness (see the stubs).
+#[pyclass(name = "Optimizer", module = "immunooptidrone", frozen)]
+pub struct PyOptimizer {
+    inner: Mutex<AskTell>,
+}
+
+impl PyOptimizer {
+    fn lock(&self) -> std::sync::MutexGuard<'_, AskTell> {
+        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    }
+}
+
+fn describe(a: &Bound<'_, PyAny>) -> String {
+    match a.cast::<PyUntypedArray>() {
+        Ok(u) => format!(
+            "a {} array of shape {:?}",
+            u.dtype().str().map(|s| s.to_string()).unwrap_or_default(),
+            u.shape()
+        ),
+        Err(_) => format!(
+            "a {}",
+            a.get_type()
+                .name()
+                .map(|n| n.to_string())
+                .unwrap_or_default()
+        ),
+    }
+}
+
+#[pymethods]
+impl PyOptimizer {
+    #[new]
+    #[pyo3(signature = (algorithm = None, config = None, seed = None))]
+    fn new(
+        py: Python<'_>,
+        algorithm: Option<&str>,
+        config: Option<Bound<'_, PyAny>>,
+        seed: Option<u64>,
+    ) -> PyResult<PyOptimizer> {
+        let mut cfg = crate::config::with_seed(crate::config::config_of(config.as_ref())?, seed);
+        if let Some(a) = algorithm {
+            cfg.algorithm = a.parse::<AlgorithmKind>().map_err(value_error)?;
+        }
+        if cfg.islands.count > 1 {
+            return Err(value_error(
+                "ask/tell drives a single population: set [islands] count = 1",
+            ));
+        }
+        let at = py.detach(move || AskTell::new(cfg)).map_err(value_error)?;
+        Ok(PyOptimizer {
+            inner: Mutex::new(at),
+        })
+    }
+
+    /// The genomes this evaluation phase needs evaluated, `{"kexpr", "alleles",
+    /// "constants"}`, or `None` once the run is over. Asking again before telling returns
+    /// the same genomes.
+    fn ask<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let mut guard = self.lock();
+        let at: &mut AskTell = &mut guard;
+        let asked = py.detach(|| at.ask().map(<[_]>::to_vec));
+        if let Some(f) = at.failure() {
+            return Err(value_error(f.to_string()));
+        }
+        match asked {
+            Some(c) => Ok(Some(genomes_dict(py, &c, at.config().shape(), true)?)),
+            None => Ok(None),
+        }
+    }
+
+    /// Answers the last `ask()`: a float64 array of one fitness per genome (lower is
+    /// better), and optionally the (n, 4) float64 components (distance, health, power,
+    /// cycles) that the generation records report.
+    #[pyo3(signature = (fitness, components = None))]
+    fn tell(
+        &self,
+        py: Python<'_>,
+        fitness: Bound<'_, PyAny>,
+        components: Option<Bound<'_, PyAny>>,
+    ) -> PyResult<()> {
+        let f = fitness.cast::<PyArray1<f64>>().map_err(|_| {
+            value_error(format!(
+                "fitness must be a 1-D float64 array; got {}",
+                describe(&fitness)
+            ))
+        })?;
+        let f: Vec<f64> = f.try_readonly().map_err(value_error)?.as_array().to_vec();
+        let comps: Option<Vec<[f64; 4]>> = match &components {
+            Some(c) if !c.is_none() => {
+                let a = c.cast::<PyArray2<f64>>().map_err(|_| {
+                    value_error(format!(
+                        "components must be a float64 array of shape (n, 4); got {}",
+                        describe(c)
+                    ))
+                })?;
+                let ro = a.try_readonly().map_err(value_error)?;
+                let v = ro.as_array();
+                if v.dim() != (f.len(), 4) {
+                    return Err(value_error(format!(
+                        "components must be a float64 array of shape ({}, 4); got {}",
+                        f.len(),
+                        describe(c)
+                    )));
+                }
+                Some(
+                    v.rows()
+                        .into_iter()
+                        .map(|r| [r[0], r[1], r[2], r[3]])
+                        .collect(),
+                )
+            }
+            _ => None,
+        };
+        let evals: Vec<Evaluation> = f
+            .iter()
+            .enumerate()
+            .map(|(i, &fit)| {
+                let [distance, health, power, cycles] = comps.as_ref().map_or([0.0; 4], |c| c[i]);
+                Evaluation {
+                    result: DroneResult::default(),
+                    components: Components {
+                        distance,
+                        health,
+                        power,
+                        cycles,
+                    },
+                    fitness: fit,
+                    nodes: 0,
+                    executed_nodes: 0,
+                }
+            })
+            .collect();
+        let mut guard = self.lock();
+        let at: &mut AskTell = &mut guard;
+        py.detach(|| at.tell(evals)).map_err(value_error)?;
+        if let Some(f) = at.failure() {
+            return Err(value_error(f.to_string()));
+        }
+        Ok(())
+    }
+
+    /// The last complete generation (`None` before generation 0 is told).
+    #[getter]
+    fn generation(&self) -> Option<u64> {
+        self.lock().state().map(|s| s.generation)
+    }
+
+    /// The best genome so far, `{"kexpr", "fitness", "id"}` (`None` before generation 0).
+    #[getter]
+    fn best<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
+        let at = self.lock();
+        let Some(s) = at.state() else {
+            return Ok(None);
+        };
+        let d = PyDict::new(py);
+        d.set_item(
+            "kexpr",
+            immunooptidrone::genome::kexpr::format_chromosome(&s.best_ever.chromosome),
+        )?;
+        d.set_item("fitness", s.best_ever.eval.fitness)?;
+        d.set_item("id", s.best_ever.id)?;
+        Ok(Some(d))
+    }
+
+    /// Whether the run is over (its generations done, or its budget spent).
+    #[getter]
+    fn done(&self) -> bool {
+        self.lock().is_over()
+    }
+
+    /// The last complete generation's genomes and fitness, as `Run.population()`.
+    fn population<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
+        let at = self.lock();
+        let s = at
+            .state()
+            .ok_or_else(|| value_error("no generation yet: ask() and tell() generation 0"))?;
+        populations_dict(py, std::slice::from_ref(&s.population))
+    }
+
+    /// The config's world, for flying the asked genomes with `Evaluator.fly`.
+    #[getter]
+    fn world(&self) -> PyWorld {
+        PyWorld {
+            world: self.lock().world().clone(),
+        }
+    }
+
+    /// Head length of the genomes.
+    #[getter]
+    fn head(&self) -> usize {
+        self.lock().config().head
+    }
+
+    /// Genes per genome.
+    #[getter]
+    fn genes(&self) -> usize {
+        self.lock().config().genes
+    }
+
+    /// `gep`, `clonal` or `clonalg`.
+    #[getter]
+    fn algorithm(&self) -> &'static str {
+        self.lock().config().algorithm.name()
+    }
+}
