@@ -277,7 +277,7 @@ pub fn bench(
     Ok((row, results))
 }
 
-/// Times a wgpu evaluator as [`bench`] does, after setting its interleave (`None`: the
+/// Times a wgpu evaluator as [`bench`](fn@bench) does, after setting its interleave (`None`: the
 /// adapter's), once per count of control cycles per dispatch in `cycles` (empty: the
 /// evaluator's own), each row with its upload bytes per drone and the cycles flown per
 /// slice. Returns the rows and notes for the report: the layout, a missing timestamp
