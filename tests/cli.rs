@@ -485,3 +485,29 @@ fn other_commands_end_quietly_when_their_output_closes() {
     );
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn fly_names_a_missing_file_or_a_directory() {
+    let t = tempfile::tempdir().unwrap();
+    let missing = t.path().join("runs/t6/best.kexpr");
+    let o = bin()
+        .args(["fly", "--head", "5"])
+        .arg(&missing)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(
+        err.contains("no such file") && !err.contains("K-expression"),
+        "{err}"
+    );
+    let o = bin()
+        .args(["fly", "--head", "5"])
+        .arg(t.path())
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("is a directory"), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+}

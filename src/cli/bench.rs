@@ -40,8 +40,9 @@ pub struct BenchArgs {
     /// The seed of the random chromosomes [default: 1].
     #[arg(long)]
     pub seed: Option<u64>,
-    /// The backend to time beside the CPU reference (`cpu`: the reference alone); without
-    /// it, every backend present.
+    /// The backend to time beside the CPU reference: `cpu`, the reference alone;
+    /// `software`, the shader on a CPU adapter; `gpu`, a hardware GPU; `auto`, a hardware GPU
+    /// if there is one, else software. Without it, every backend present.
     #[arg(long, value_parser = super::named::<BackendKind>())]
     pub backend: Option<BackendKind>,
     /// Drones whose programs a wgpu backend interleaves word by word in its upload

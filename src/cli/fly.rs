@@ -39,8 +39,11 @@ pub struct FlyArgs {
     /// The start, target and goal, overriding the config's.
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// Where to evaluate (the trajectory and picture always come from the CPU reference,
-    /// which every backend matches bit for bit).
+    /// Where to evaluate: `auto`, a hardware GPU if there is one (falling back to the CPU,
+    /// with a warning, if it fails mid-run), else the CPU; `cpu`, the reference; `gpu`, a
+    /// hardware GPU (an error without one); `software`, the shader on a CPU adapter
+    /// (lavapipe, llvmpipe). Every backend gives the same results.
+    /// The trajectory and picture always come from the CPU reference.
     #[arg(long, value_parser = super::named::<BackendKind>(), default_value = "auto")]
     pub backend: BackendKind,
     /// Print `{"drones": [{"fitness", "components", "end", "position"}, …]}`.
@@ -124,6 +127,18 @@ fn trace_actions(world: &World, c: &Chromosome) -> (DroneState, Vec<Cycle>) {
 
 fn read_chromosomes(spec: &str, head: usize) -> Result<Vec<Chromosome>, CliError> {
     let path = Path::new(spec);
+    if path.is_dir() {
+        return Err(CliError::new(format!(
+            "{spec} is a directory, not a K-expression or a file of them (a run's best.kexpr or top.kexpr, say)"
+        )));
+    }
+    // No K-expression holds a '/' or ends in a file extension.
+    let looks_like_a_path = spec.contains('/')
+        || spec.contains('\\')
+        || [".kexpr", ".txt", ".csv"].iter().any(|x| spec.ends_with(x));
+    if !path.exists() && looks_like_a_path {
+        return Err(CliError::new(format!("{spec}: no such file")));
+    }
     if path.is_file() {
         let text = std::fs::read_to_string(path)
             .map_err(|e| CliError::new(format!("cannot read {}: {e}", path.display())))?;

@@ -24,8 +24,15 @@ use clap::{Parser, Subcommand};
 /// ([`crate::names::Named`]): `--help` lists them, and the layer's own parse reads them.
 pub(crate) fn named<T: crate::names::Named + Send + Sync>(
 ) -> impl clap::builder::TypedValueParser<Value = T> {
+    named_of(T::ALL)
+}
+
+/// [`named`] for the values a command takes, where it refuses others.
+pub(crate) fn named_of<T: crate::names::Named + Send + Sync>(
+    values: &'static [T],
+) -> impl clap::builder::TypedValueParser<Value = T> {
     use clap::builder::TypedValueParser;
-    clap::builder::PossibleValuesParser::new(T::ALL.iter().map(|v| v.name()))
+    clap::builder::PossibleValuesParser::new(values.iter().map(|v| v.name()))
         .map(|s| crate::names::parse::<T>(&s).expect("a listed name parses"))
 }
 
@@ -65,7 +72,7 @@ pub struct Cli {
 
 #[derive(Debug, Subcommand)]
 enum Command {
-    /// Runs one experiment (GEP or clonal selection) and writes a run directory.
+    /// Runs one experiment (GEP, clonal selection or CLONALG) and writes a run directory.
     Run(run::RunArgs),
     /// Flies chromosomes (a K-expression, or a file of one per line) and reports each
     /// flight; writes its path and a picture on request.

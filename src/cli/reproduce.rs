@@ -25,10 +25,13 @@ pub struct ReproduceArgs {
     /// (each clonal row run under each).
     #[arg(long, value_parser = super::named::<Eq6>(), default_value = "probability")]
     pub eq6: Eq6,
-    /// Where to evaluate.
+    /// Where to evaluate: `auto`, a hardware GPU if there is one (falling back to the CPU,
+    /// with a warning, if it fails mid-run), else the CPU; `cpu`, the reference; `gpu`, a
+    /// hardware GPU (an error without one); `software`, the shader on a CPU adapter
+    /// (lavapipe, llvmpipe). Every backend gives the same results.
     #[arg(long, value_parser = super::named::<BackendKind>(), default_value = "auto")]
     pub backend: BackendKind,
-    /// Where to write report.md and report.csv; default: a new folder under `runs/`.
+    /// Where to write report.md, report.csv and report.json; default: a new folder under `runs/`.
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Overwrite an existing report directory.

@@ -48,7 +48,10 @@ pub struct RunArgs {
     /// The scenario's start, target and goal, overriding the config's.
     #[command(flatten)]
     pub scenario: ScenarioArgs,
-    /// Where to evaluate.
+    /// Where to evaluate: `auto`, a hardware GPU if there is one (falling back to the CPU,
+    /// with a warning, if it fails mid-run), else the CPU; `cpu`, the reference; `gpu`, a
+    /// hardware GPU (an error without one); `software`, the shader on a CPU adapter
+    /// (lavapipe, llvmpipe). Every backend gives the same results.
     #[arg(long, value_parser = super::named::<BackendKind>(), default_value = "auto")]
     pub backend: BackendKind,
     /// The run directory; default: a new folder under `runs/`.

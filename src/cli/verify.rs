@@ -30,15 +30,17 @@ pub struct VerifyArgs {
     /// Random chromosomes to fly on both evaluators.
     #[arg(long, default_value_t = 20_000)]
     pub population: usize,
-    /// The landscape: a built-in name or a .png / .csv file.
+    /// The landscape: a built-in name (sar, rastrigin, ackley, himmelblau, schwefel) or a
+    /// .tif (GeoTIFF), .png or .csv file.
     #[arg(long, default_value = "sar")]
     pub landscape: String,
     /// The seed of the random chromosomes.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-    /// The wgpu backend to compare with the CPU reference: `software` or `gpu` (`auto`: a
-    /// hardware GPU if present, else software).
-    #[arg(long, value_parser = super::named::<BackendKind>(), default_value = "software")]
+    /// The wgpu backend compared with the CPU reference: `software`, the shader on a CPU
+    /// adapter (lavapipe, llvmpipe); `gpu`, a hardware GPU; `auto`, a hardware GPU if there
+    /// is one, else software.
+    #[arg(long, value_parser = super::named_of(&[BackendKind::Software, BackendKind::Gpu, BackendKind::Auto]), default_value = "software")]
     pub backend: BackendKind,
     /// Physical constraints (collision damage).
     #[arg(long, value_enum, default_value = "on")]
