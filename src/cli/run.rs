@@ -447,6 +447,12 @@ impl Events for Printer {
             );
             self.bar = Some(b);
         }
+        if let Some(g) = s.resumed_at.filter(|&g| g >= cfg.generations) {
+            self.line(&format!(
+                "note: nothing to do: the run is at generation {g} of {}; extend it with --resume DIR --generations N (the new total, more than {g})",
+                cfg.generations
+            ));
+        }
         let resumed = s
             .resumed_at
             .map(|g| format!(", resumed at generation {g}"))
