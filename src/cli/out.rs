@@ -6,6 +6,9 @@
 
 use std::io::Write;
 use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Mutex;
+
+use crate::session::StopFlag;
 
 /// The exit code of a command whose standard output closed.
 pub(crate) const EXIT_CLOSED: u8 = 141;
@@ -13,7 +16,8 @@ pub(crate) const EXIT_CLOSED: u8 = 141;
 pub(crate) const SIGPIPE: i32 = 13;
 
 static CLOSED: AtomicBool = AtomicBool::new(false);
-static IN_RUN: AtomicBool = AtomicBool::new(false);
+/// The stop flag of the run in progress, if one is.
+static IN_RUN: Mutex<Option<StopFlag>> = Mutex::new(None);
 
 /// Writes one line to standard output, as `println!` does, but a closed output ends the
 /// command (or stops the run in progress) instead of panicking.
@@ -39,10 +43,11 @@ pub(crate) fn line(args: std::fmt::Arguments<'_>) {
             std::process::exit(1);
         }
         CLOSED.store(true, Ordering::SeqCst);
-        if IN_RUN.load(Ordering::SeqCst) {
-            super::run::stop_for_closed_output();
-        } else {
-            std::process::exit(i32::from(EXIT_CLOSED));
+        let run = IN_RUN.lock().unwrap_or_else(|e| e.into_inner()).clone();
+        match run {
+            // Stopped as on SIGTERM, naming SIGPIPE.
+            Some(stop) => stop.raise(Some(SIGPIPE)),
+            None => std::process::exit(i32::from(EXIT_CLOSED)),
         }
     }
 }
@@ -52,10 +57,11 @@ pub(crate) fn closed() -> bool {
     CLOSED.load(Ordering::SeqCst)
 }
 
-/// While `f` runs, a closed output stops the run instead of ending the process.
-pub(crate) fn during_run<R>(f: impl FnOnce() -> R) -> R {
-    IN_RUN.store(true, Ordering::SeqCst);
+/// While `f` runs, a closed output raises `stop` (a run's) instead of ending the process.
+pub(crate) fn during_run<R>(stop: &StopFlag, f: impl FnOnce() -> R) -> R {
+    let set = |s: Option<StopFlag>| *IN_RUN.lock().unwrap_or_else(|e| e.into_inner()) = s;
+    set(Some(stop.clone()));
     let r = f();
-    IN_RUN.store(false, Ordering::SeqCst);
+    set(None);
     r
 }

@@ -228,7 +228,9 @@ fn request(start: Start, args: &RunArgs) -> RunRequest<'static> {
 /// Runs `start` as `args` say, printing as they say, and maps the outcome to an exit.
 fn run_request(start: Start, args: &RunArgs) -> Result<RunResult, CliError> {
     let mut printer = Printer::new(args.quiet, args.json);
-    let result = super::out::during_run(|| session::run(request(start, args), &mut printer));
+    let result = super::out::during_run(signals(), || {
+        session::run(request(start, args), &mut printer)
+    });
     printer.clear();
     let result = result?;
     let dir = result
@@ -510,11 +512,6 @@ impl Events for Printer {
             print_summary(self, summary, world, dir);
         }
     }
-}
-
-/// Stops the run in progress as SIGTERM does, naming SIGPIPE: its standard output closed.
-pub(super) fn stop_for_closed_output() {
-    signals().raise(Some(SIGPIPE));
 }
 
 /// The process's stop flag, raised by SIGINT or SIGTERM (a second one ends the process at
