@@ -17,7 +17,7 @@ struct Progress;
 
 impl Events for Progress {
     fn generation(&mut self, s: &Snapshot<'_>) {
-        if s.generation % 5 == 0 {
+        if s.generation.is_multiple_of(5) {
             let r = s.row();
             println!(
                 "gen {:>3}  best {:>10.2}  average {:>10.2}",

@@ -42,7 +42,7 @@ pub fn opcode(packed: &[u8], i: usize) -> u8 {
 /// The spare high nibble of `alleles` alleles packed in `packed`: 0 when it is as
 /// written, or when `alleles` is even (there is none).
 pub fn spare_nibble(packed: &[u8], alleles: usize) -> u8 {
-    if alleles % 2 == 0 {
+    if alleles.is_multiple_of(2) {
         return 0;
     }
     packed.get(alleles / 2).map_or(0, |b| b >> 4)

@@ -345,7 +345,7 @@ impl Genomes {
     /// The lengths of segments of at most [`SEGMENT`] drones covering `n` drones.
     pub fn segment_lens(n: usize) -> Vec<usize> {
         let mut v = vec![SEGMENT; n / SEGMENT];
-        if n % SEGMENT > 0 {
+        if !n.is_multiple_of(SEGMENT) {
             v.push(n % SEGMENT);
         }
         v

@@ -407,7 +407,11 @@ mod tests {
             2,
             None,
             &seeds(|i| {
-                let s = if i as u32 % 2 == 0 { 1.0 } else { -1.0 };
+                let s = if (i as u32).is_multiple_of(2) {
+                    1.0
+                } else {
+                    -1.0
+                };
                 [3000.0, 4000.0, 2000.0, 3000.0 + s * (100.0 + i)]
             }),
         );

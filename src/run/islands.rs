@@ -40,7 +40,7 @@ pub fn migrates_after(cfg: &IslandsConfig, generation: u64) -> bool {
         && cfg.migrants > 0
         && cfg.migration_interval > 0
         && generation > 0
-        && generation % cfg.migration_interval == 0
+        && generation.is_multiple_of(cfg.migration_interval)
 }
 
 /// Where each island's emigrants go after `generation`: `plan[i]` lists island i's
@@ -258,7 +258,8 @@ pub fn execute_islands(
         while s.generation < cfg.generations && !stopping {
             step_all(cfg, streams, ls, exchange, s)?;
             stopping = exchange.any_stop(stop.load(Ordering::SeqCst))?;
-            last_full = stopping || s.generation % every == 0 || s.generation == cfg.generations;
+            last_full =
+                stopping || s.generation.is_multiple_of(every) || s.generation == cfg.generations;
             place = report(exchange, s, last_full, view, observer)?;
         }
         if last_full {

@@ -34,7 +34,7 @@ impl ObserverMode {
         match self {
             ObserverMode::Never => false,
             ObserverMode::Always => true,
-            ObserverMode::Every(n) => generation % n.max(1) == 0,
+            ObserverMode::Every(n) => generation.is_multiple_of(n.max(1)),
             ObserverMode::NewBest => new_best,
         }
     }
