@@ -48,6 +48,7 @@ fn request(start: Start, cpu: &mut CpuEvaluator, every: u64, plots: bool) -> Run
     r
 }
 
+/// Every file of a run directory but its lock file (which names its holder's pid).
 fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     std::fs::read_dir(dir)
         .unwrap()
@@ -58,6 +59,7 @@ fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
                 std::fs::read(e.path()).unwrap(),
             )
         })
+        .filter(|(name, _)| name != immunooptidrone::run::output::LOCK_FILE)
         .collect()
 }
 
@@ -357,4 +359,76 @@ fn a_spent_budget_is_its_own_outcome() {
     assert_eq!(r.outcome, Outcome::BudgetSpent);
     let s = r.single().unwrap();
     assert!(s.evaluations >= 100 && s.generation < 50);
+}
+
+#[test]
+fn a_second_run_on_a_live_directory_is_refused() {
+    let t = tempfile::tempdir().unwrap();
+    let dir = t.path().join("run");
+    let mut cpu = CpuEvaluator::new();
+    let start = Start::New {
+        config: config("fixtures/table2/test06.toml", 1, 4, 1),
+        output: Output::Dir {
+            path: Some(dir.clone()),
+            force: false,
+        },
+    };
+    /// At generation 2, tries a second run (new, forced, and a resume) on the directory.
+    struct Intruder {
+        dir: PathBuf,
+        refusals: Vec<String>,
+    }
+    impl Events for Intruder {
+        fn generation(&mut self, s: &Snapshot<'_>) {
+            if s.generation != 2 {
+                return;
+            }
+            let before = files(&self.dir);
+            for start in [
+                Start::New {
+                    config: config("fixtures/table2/test06.toml", 2, 4, 1),
+                    output: Output::Dir {
+                        path: Some(self.dir.clone()),
+                        force: true,
+                    },
+                },
+                Start::Resume {
+                    dir: self.dir.clone(),
+                    generations: Some(9),
+                    max_evaluations: None,
+                },
+            ] {
+                let mut cpu = CpuEvaluator::new();
+                match session::run(request(start, &mut cpu, 1, false), &mut Quiet) {
+                    Ok(_) => self.refusals.push("not refused".into()),
+                    Err(e) => self.refusals.push(e.to_string()),
+                }
+            }
+            assert_eq!(
+                files(&self.dir),
+                before,
+                "the live run's files are untouched"
+            );
+        }
+    }
+    let mut intruder = Intruder {
+        dir: dir.clone(),
+        refusals: Vec::new(),
+    };
+    let r = session::run(request(start, &mut cpu, 1, false), &mut intruder).unwrap();
+    assert_eq!(r.outcome, Outcome::Finished);
+    let me = format!("is in use by another run (pid {} on ", std::process::id());
+    assert_eq!(intruder.refusals.len(), 2);
+    for e in &intruder.refusals {
+        assert!(e.contains(&me), "{e}");
+    }
+    // Once the run is over, the directory is free again.
+    let mut cpu = CpuEvaluator::new();
+    let start = Start::Resume {
+        dir,
+        generations: Some(6),
+        max_evaluations: None,
+    };
+    let r = session::run(request(start, &mut cpu, 1, false), &mut Quiet).unwrap();
+    assert_eq!(r.outcome, Outcome::Finished);
 }

@@ -5,10 +5,17 @@
 //! atomically (a temporary file in the same folder, flushed to disk, then renamed over the
 //! target), so a run killed at any instant leaves either the old file or the new one,
 //! never a truncated one. An existing run directory is refused unless `--force` is given.
+//!
+//! One writer at a time: a run (new, `--force` or resumed) holds an exclusive advisory
+//! lock on [`LOCK_FILE`] in its directory for as long as it holds its [`RunDir`], taken
+//! before anything in the directory is touched; a second writer is refused in one line
+//! naming the holder's pid and host. The OS releases the lock when the process ends, so
+//! a killed run never leaves it stale. Readers (`plot`) take no lock.
 
 use std::fs;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use super::RunError;
 
@@ -19,6 +26,20 @@ pub const RUN_FILES: [&str; 5] = [
     "best.kexpr",
     "summary.json",
     "checkpoint.zst",
+];
+
+/// The lock file of a run directory (it holds the holder's pid and host; it is kept
+/// between runs).
+pub const LOCK_FILE: &str = ".immunooptidrone.lock";
+
+/// Files of an earlier run besides [`RUN_FILES`] that `--force` removes: timings, the
+/// final generation's best, the plots and a format version 1 checkpoint.
+const OTHER_RUN_FILES: [&str; 5] = [
+    "timings.csv",
+    "top.kexpr",
+    "fitness.png",
+    "landscape.png",
+    "checkpoint.json",
 ];
 
 /// Writes `bytes` to `path` atomically: temporary file, flush, fsync, rename.
@@ -61,15 +82,99 @@ pub fn write_atomic_with(
     result
 }
 
-/// A run directory, checked and created.
+/// An exclusive lock on a run directory's [`LOCK_FILE`], released when dropped.
+#[derive(Debug)]
+struct DirLock {
+    _file: fs::File,
+}
+
+/// Locks the run directory `dir` (which exists) for this process, or refuses in one line
+/// naming the holder.
+fn lock(dir: &Path) -> Result<DirLock, RunError> {
+    let p = dir.join(LOCK_FILE);
+    let mut file = fs::OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&p)
+        .map_err(|e| RunError::Output(format!("cannot open lock file {}: {e}", p.display())))?;
+    match file.try_lock() {
+        Ok(()) => {}
+        Err(fs::TryLockError::WouldBlock) => return Err(in_use(dir)),
+        Err(fs::TryLockError::Error(e)) => {
+            return Err(RunError::Output(format!(
+                "cannot lock {}: {e}",
+                p.display()
+            )))
+        }
+    }
+    // Who holds it, for the message of a second writer.
+    let holder = format!("pid {} on {}\n", std::process::id(), host());
+    let _ = file
+        .set_len(0)
+        .and_then(|()| file.write_all(holder.as_bytes()));
+    Ok(DirLock { _file: file })
+}
+
+/// The refusal of a second writer of `dir`, naming the holder written in its lock file.
+fn in_use(dir: &Path) -> RunError {
+    let p = dir.join(LOCK_FILE);
+    // The holder writes its pid and host just after locking: give it a moment.
+    let mut holder = String::new();
+    for _ in 0..40 {
+        holder = fs::read_to_string(&p)
+            .unwrap_or_default()
+            .trim()
+            .to_string();
+        if !holder.is_empty() {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(5));
+    }
+    if holder.is_empty() {
+        holder = "a process that has not said which".into();
+    }
+    RunError::Output(format!(
+        "run directory {} is in use by another run ({holder}); wait for it to end, or choose another directory",
+        dir.display()
+    ))
+}
+
+/// Whether another process holds the lock of `dir` (its refusal if so).
+fn held_elsewhere(dir: &Path) -> Option<RunError> {
+    let file = fs::File::open(dir.join(LOCK_FILE)).ok()?;
+    match file.try_lock() {
+        Err(fs::TryLockError::WouldBlock) => Some(in_use(dir)),
+        _ => None,
+    }
+}
+
+/// This machine's name.
+fn host() -> String {
+    fs::read_to_string("/proc/sys/kernel/hostname")
+        .ok()
+        .or_else(|| std::env::var("HOSTNAME").ok())
+        .or_else(|| std::env::var("COMPUTERNAME").ok())
+        .map(|h| h.trim().to_string())
+        .filter(|h| !h.is_empty())
+        .unwrap_or_else(|| "an unnamed host".into())
+}
+
+/// A run directory, checked and created. Opened for a run ([`RunDir::create`],
+/// [`RunDir::open_to_write`]), it holds the directory's lock for as long as it (or a
+/// clone) lives.
 #[derive(Clone, Debug)]
 pub struct RunDir {
     path: PathBuf,
+    lock: Option<Arc<DirLock>>,
 }
 
 impl RunDir {
     /// Opens `path` for a new run: refuses an existing run directory (or any non-empty
-    /// folder) unless `force`, and creates the folder.
+    /// folder) unless `force`, creates the folder and locks it (refusing a directory
+    /// another run holds). With `force`, every file of the earlier run is removed
+    /// (run files, timings, plots, temporaries; other files are kept).
     pub fn create(path: &Path, force: bool) -> Result<RunDir, RunError> {
         if path.exists() {
             if !path.is_dir() {
@@ -85,9 +190,12 @@ impl RunDir {
                         path.display()
                     ))
                 })?
-                .next()
-                .is_some();
+                .flatten()
+                .any(|e| e.file_name() != LOCK_FILE);
             if non_empty && !force {
+                if let Some(e) = held_elsewhere(path) {
+                    return Err(e);
+                }
                 return Err(RunError::Output(format!(
                     "output directory {} already exists and is not empty; pass --force to overwrite its run files, or choose another --out",
                     path.display()
@@ -100,12 +208,18 @@ impl RunDir {
                 path.display()
             ))
         })?;
-        Ok(RunDir {
+        let dir = RunDir {
             path: path.to_path_buf(),
-        })
+            lock: Some(Arc::new(lock(path)?)),
+        };
+        dir.remove_stale_temporaries();
+        if force {
+            dir.remove_earlier_run()?;
+        }
+        Ok(dir)
     }
 
-    /// Opens an existing run directory (to resume or plot it).
+    /// Opens an existing run directory to read it (`plot`): no lock, nothing touched.
     pub fn open(path: &Path) -> Result<RunDir, RunError> {
         if !path.is_dir() {
             return Err(RunError::Output(format!(
@@ -115,11 +229,31 @@ impl RunDir {
         }
         Ok(RunDir {
             path: path.to_path_buf(),
+            lock: None,
         })
     }
 
-    /// Removes temporary files left by a writer killed before its rename.
+    /// Opens an existing run directory to write it (to resume it): locks it (refusing a
+    /// directory another run holds), then removes temporary files left by a writer
+    /// killed before its rename.
+    pub fn open_to_write(path: &Path) -> Result<RunDir, RunError> {
+        let mut dir = RunDir::open(path)?;
+        dir.lock = Some(Arc::new(lock(path)?));
+        dir.remove_stale_temporaries();
+        Ok(dir)
+    }
+
+    /// Whether this process holds the directory's lock.
+    pub fn is_locked(&self) -> bool {
+        self.lock.is_some()
+    }
+
+    /// Removes temporary files left by a writer killed before its rename (only where
+    /// this process holds the lock, so no live writer's file is touched).
     pub fn remove_stale_temporaries(&self) {
+        if !self.is_locked() {
+            return;
+        }
         if let Ok(entries) = fs::read_dir(&self.path) {
             for e in entries.flatten() {
                 let name = e.file_name().to_string_lossy().into_owned();
@@ -128,6 +262,24 @@ impl RunDir {
                 }
             }
         }
+    }
+
+    /// Removes every file an earlier run left here (for `--force`).
+    fn remove_earlier_run(&self) -> Result<(), RunError> {
+        for name in RUN_FILES.iter().chain(&OTHER_RUN_FILES) {
+            let p = self.file(name);
+            match fs::remove_file(&p) {
+                Ok(()) => {}
+                Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+                Err(e) => {
+                    return Err(RunError::Output(format!(
+                        "cannot remove {} of the earlier run: {e}",
+                        p.display()
+                    )))
+                }
+            }
+        }
+        Ok(())
     }
 
     /// The folder.
@@ -235,7 +387,7 @@ mod tests {
             "{e}"
         );
         assert_eq!(fs::read(d.file("big.bin")).unwrap(), full);
-        assert_eq!(fs::read_dir(d.path()).unwrap().count(), 1);
+        assert_eq!(names(d.path()), ["big.bin"]);
     }
 
     #[test]
@@ -255,6 +407,58 @@ mod tests {
             .unwrap();
         assert_eq!(fs::read(d.join("history.csv")).unwrap(), b"new");
         // No temporary files are left behind.
-        assert_eq!(fs::read_dir(&d).unwrap().count(), 1);
+        assert_eq!(names(&d), ["history.csv"]);
+    }
+
+    /// The files of a folder but its lock file, sorted.
+    fn names(d: &Path) -> Vec<String> {
+        let mut v: Vec<String> = fs::read_dir(d)
+            .unwrap()
+            .flatten()
+            .map(|e| e.file_name().to_string_lossy().into_owned())
+            .filter(|n| n != LOCK_FILE)
+            .collect();
+        v.sort();
+        v
+    }
+
+    #[test]
+    fn a_second_writer_is_refused_naming_the_holder() {
+        let t = tempfile::tempdir().unwrap();
+        let p = t.path().join("run");
+        let first = RunDir::create(&p, false).unwrap();
+        first.write("config.toml", b"seed = 1").unwrap();
+        first.write("x.tmp", b"mine").unwrap();
+        fs::write(p.join(".checkpoint.zst.tmp-1"), b"in flight").unwrap();
+        let me = format!("pid {} on ", std::process::id());
+        for e in [
+            RunDir::create(&p, true).unwrap_err(),
+            RunDir::create(&p, false).unwrap_err(),
+            RunDir::open_to_write(&p).unwrap_err(),
+        ] {
+            let e = e.to_string();
+            assert!(
+                e.contains("is in use by another run") && e.contains(&me),
+                "{e}"
+            );
+        }
+        // Nothing of the live run was touched; a reader needs no lock.
+        assert!(p.join(".checkpoint.zst.tmp-1").exists());
+        assert_eq!(fs::read(p.join("config.toml")).unwrap(), b"seed = 1");
+        assert!(!RunDir::open(&p).unwrap().is_locked());
+        // A clone holds the lock too; once every holder is gone, the next writer gets it.
+        let clone = first.clone();
+        drop(first);
+        assert!(RunDir::open_to_write(&p).is_err());
+        drop(clone);
+        let again = RunDir::open_to_write(&p).unwrap();
+        assert!(!p.join(".checkpoint.zst.tmp-1").exists());
+        drop(again);
+        // --force removes the earlier run's files (plots too), keeping the others.
+        for f in ["history.csv", "fitness.png", "top.kexpr", "notes.txt"] {
+            fs::write(p.join(f), b"old").unwrap();
+        }
+        RunDir::create(&p, true).unwrap();
+        assert_eq!(names(&p), ["notes.txt", "x.tmp"]);
     }
 }

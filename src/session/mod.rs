@@ -29,7 +29,7 @@ use std::time::Instant;
 pub use observe::{
     CheckpointWriter, HistoryWriter, Observer, ObserverMode, Snapshot, DEFAULT_CHECKPOINT_EVERY,
 };
-pub use setup::{new_dir, open_resume, resolved, resume_islands_state};
+pub use setup::{new_dir, open_resume, resolved, resume_islands_state, Resumed};
 
 use crate::eval::{EvalError, Evaluator};
 use crate::run::driver::{budget_spent, execute_into};
@@ -372,17 +372,17 @@ pub fn run(request: RunRequest<'_>, events: &mut dyn Events) -> Result<RunResult
             generations,
             max_evaluations,
         } => {
-            let (dir, cfg) = open_resume(&dir, generations, max_evaluations)?;
-            let world = cfg.world()?;
+            let Resumed {
+                dir,
+                config: cfg,
+                world,
+                states,
+            } = open_resume(&dir, generations, max_evaluations)?;
             let resume = if cfg.islands.count > 1 {
-                let states = crate::run::checkpoint::load_islands(&dir, &cfg, &world)?;
                 resume_islands_state(states, 0..cfg.islands.count)?
             } else {
-                IslandsState::single(crate::run::checkpoint::load(&dir, &cfg, &world)?)
+                IslandsState::single(states.into_iter().next().expect("one population"))
             };
-            if generations.is_some() || max_evaluations.is_some() {
-                dir.write("config.toml", cfg.to_toml().as_bytes())?;
-            }
             let (mut held, note) = Held::open(evaluator, Placement::default())?;
             drive(Drive {
                 cfg: &cfg,

@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use crate::run::driver::budget_spent;
 use crate::run::output::{default_run_dir, RunDir};
 use crate::run::{IslandsState, RunConfig, RunError, RunState};
 use crate::world::{Source, World};
@@ -34,17 +35,39 @@ pub fn new_dir(cfg: &RunConfig, path: Option<PathBuf>, force: bool) -> Result<Ru
     Ok(dir)
 }
 
-/// The run directory to resume and its config, `generations` and `max_evaluations`
-/// applied and checked (the directory's config file is rewritten only once the
-/// checkpoint is read).
+/// A run directory opened to resume: locked, its config with the flags applied, its
+/// world and its checkpoint's states (every island).
+pub struct Resumed {
+    /// The run directory, locked for this process.
+    pub dir: RunDir,
+    /// Its config, `generations` and `max_evaluations` applied.
+    pub config: RunConfig,
+    /// The config's world.
+    pub world: World,
+    /// The checkpoint's states, one per island.
+    pub states: Vec<RunState>,
+}
+
+/// Opens the run directory at `path` to resume it (locking it), applies `generations` and
+/// `max_evaluations` to its config, reads its checkpoint and checks that the flags leave
+/// something to do: a generation count below the generations already run, or a budget
+/// already spent, is refused in one line. The directory's config file is rewritten with
+/// the flags only once every check has passed.
 pub fn open_resume(
     path: &Path,
     generations: Option<u64>,
     max_evaluations: Option<u64>,
-) -> Result<(RunDir, RunConfig), RunError> {
-    let dir = RunDir::open(path)?;
-    dir.remove_stale_temporaries();
-    let mut cfg = RunConfig::load(&dir.file("config.toml"))?;
+) -> Result<Resumed, RunError> {
+    let dir = RunDir::open_to_write(path)?;
+    let file = dir.file("config.toml");
+    if std::fs::read_to_string(&file).is_ok_and(|t| t.trim().is_empty()) {
+        return Err(RunError::Other(format!(
+            "cannot resume {}: its config.toml is empty, and the run cannot continue without the config it was written with",
+            path.display()
+        )));
+    }
+    let written = RunConfig::load(&file)?;
+    let mut cfg = written.clone();
     if let Some(g) = generations {
         cfg.generations = g;
     }
@@ -53,7 +76,45 @@ pub fn open_resume(
     }
     cfg.validate()
         .map_err(|m| RunError::Other(format!("invalid config: {m}")))?;
-    Ok((dir, cfg))
+    let world = cfg.world()?;
+    // Read under the generations it was written for (the checkpoint's size limits
+    // follow them); the two configs differ in nothing else it checks.
+    let as_written = RunConfig {
+        generations: written.generations.max(cfg.generations),
+        ..cfg.clone()
+    };
+    let states = if cfg.islands.count > 1 {
+        crate::run::checkpoint::load_islands(&dir, &as_written, &world)?
+    } else {
+        vec![crate::run::checkpoint::load(&dir, &as_written, &world)?]
+    };
+    let done = states.first().map_or(0, |s| s.generation);
+    if cfg.generations < done {
+        return Err(RunError::Other(format!(
+            "cannot resume {} to {} generations: it has already run {done} (--generations is the total; pass more than {done} to continue it)",
+            path.display(),
+            cfg.generations
+        )));
+    }
+    if let (Some(m), [s]) = (max_evaluations, states.as_slice()) {
+        if budget_spent(&cfg, s) {
+            return Err(RunError::Other(format!(
+                "cannot resume {} with --max-evaluations {m}: it has already flown {} drones (the budget is the total; pass more than {} to continue it)",
+                path.display(),
+                s.evaluations,
+                s.evaluations
+            )));
+        }
+    }
+    if generations.is_some() || max_evaluations.is_some() {
+        dir.write("config.toml", cfg.to_toml().as_bytes())?;
+    }
+    Ok(Resumed {
+        dir,
+        config: cfg,
+        world,
+        states,
+    })
 }
 
 /// The islands `local` of a checkpoint's states, the run's timing rows taken from
