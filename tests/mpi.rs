@@ -1,7 +1,8 @@
 //! Islands over MPI (built only with the `mpi` feature): `mpirun --oversubscribe -n 2`
 //! and `-n 3` give exactly the in-process run's history and best drone for the same seed
 //! and island count; a checkpoint written by 2 ranks resumes on 3; a rank's error ends
-//! the job with a line naming the rank.
+//! the job with a line naming the rank; SIGTERM to rank 1 ends the job as SIGTERM to rank
+//! 0 would (exit 143, the interrupted line, a checkpoint that resumes).
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -154,4 +155,92 @@ fn a_rank_that_cannot_run_ends_the_job_naming_the_rank() {
         err.contains("error: rank ") && err.contains("every rank needs one island at least"),
         "{err}"
     );
+}
+
+/// The pid of rank `rank` among mpirun's children (Open MPI tells each its rank in
+/// `OMPI_COMM_WORLD_RANK`).
+fn rank_pid(mpirun: u32, rank: usize) -> Option<u32> {
+    let o = Command::new("pgrep")
+        .args(["-P", &mpirun.to_string()])
+        .output()
+        .ok()?;
+    let want = format!("OMPI_COMM_WORLD_RANK={rank}");
+    String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .filter_map(|l| l.trim().parse::<u32>().ok())
+        .find(|pid| {
+            std::fs::read(format!("/proc/{pid}/environ"))
+                .is_ok_and(|env| env.split(|&b| b == 0).any(|v| v == want.as_bytes()))
+        })
+}
+
+#[test]
+fn sigterm_to_rank_1_stops_the_job_as_sigterm_to_rank_0_would() {
+    use std::process::Stdio;
+    use std::time::{Duration, Instant};
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("stopped");
+    let mut args = common(&out, "1000000", "ring");
+    args.insert(1, "--mpi".into());
+    args.retain(|a| a != "--quiet");
+    let child = Command::new("mpirun")
+        .args(["--oversubscribe", "-n", "2", BIN])
+        .args(&args)
+        .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+        .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+        .env("OMPI_MCA_rmaps_base_oversubscribe", "1")
+        .env_remove("RUST_LOG")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let started = Instant::now();
+    let rank1 = loop {
+        let h = std::fs::read_to_string(out.join("history.csv")).unwrap_or_default();
+        if h.lines().count() > 5 {
+            if let Some(p) = rank_pid(child.id(), 1) {
+                break p;
+            }
+        }
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "no rank 1 found"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    };
+    assert!(Command::new("kill")
+        .args(["-TERM", &rank1.to_string()])
+        .status()
+        .unwrap()
+        .success());
+    let o = child.wait_with_output().unwrap();
+    let (stdout, stderr) = (
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr),
+    );
+    assert_eq!(o.status.code(), Some(143), "{stdout}\n{stderr}");
+    let lines: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.starts_with("interrupted by"))
+        .collect();
+    assert_eq!(lines.len(), 1, "rank 0 alone says it: {stderr}");
+    let d = out.display().to_string();
+    assert!(
+        lines[0].starts_with("interrupted by SIGTERM after generation ")
+            && lines[0].ends_with(&format!("continue with: immunooptidrone run --resume {d}")),
+        "{stderr}"
+    );
+    assert!(
+        !stdout.contains("final generation") && !stdout.contains(" finished "),
+        "{stdout}"
+    );
+    // The checkpoint resumes, on the ranks or in one process.
+    let done = read(&out.join("history.csv")).lines().count() / 4;
+    let g = (done + 3).to_string();
+    let resume: Vec<String> = ["run", "--mpi", "--resume", &d, "--generations", &g]
+        .iter()
+        .map(|s| s.to_string())
+        .chain(["--quiet", "--no-plots", "--backend", "cpu"].map(String::from))
+        .collect();
+    ok(&mpirun(2, &resume));
 }

@@ -234,6 +234,8 @@ fn run_request(start: Start, args: &RunArgs) -> Result<RunResult, CliError> {
         .unwrap_or_default();
     match &result.outcome {
         Outcome::Finished | Outcome::BudgetSpent => Ok(result),
+        // An MPI rank but 0 (no summary): rank 0 reports the stop, and its exit code.
+        Outcome::Interrupted { .. } if args.mpi && result.summary.is_none() => Ok(result),
         Outcome::Interrupted { signal, generation } => {
             let (name, code) = match signal {
                 #[cfg(unix)]

@@ -7,8 +7,10 @@
 //! the sending island, so the run is the in-process run's ([`crate::run::islands`]). After
 //! each generation rank 0 gathers the islands' history rows; every `--checkpoint-every`
 //! generations, at a stop and at the end it gathers every island whole (as checkpoint
-//! records) and writes the run directory. A stop (SIGINT, SIGTERM) on any rank is agreed
-//! by all after the generation in flight. An error on a rank ends the whole job with
+//! records) and writes the run directory (holding its lock). A stop (SIGINT, SIGTERM) on
+//! any rank is agreed by all after the generation in flight, with its signal: every rank
+//! ends as the signalled one would, rank 0 reporting [`super::Outcome::Interrupted`] with
+//! that signal. An error on a rank ends the whole job with
 //! `MPI_Abort`, after one line naming the rank and the cause.
 
 use mpi::collective::SystemOperation;
@@ -19,7 +21,7 @@ use mpi::Count;
 
 use super::{
     drive, new_dir, open_resume, resolved, resume_islands_state, Drive, Events, Held, Output,
-    Placement, Quiet, RunRequest, RunResult, Start,
+    Placement, Quiet, RunRequest, RunResult, Start, StopFlag,
 };
 use crate::algo::Member;
 use crate::eval::gpu::GPU_INDEX_ENV;
@@ -114,6 +116,18 @@ pub struct MpiExchange<'a> {
     cfg: &'a RunConfig,
     land: &'a World,
     local: std::ops::Range<usize>,
+    /// This rank's stop flag, raised (with the agreed signal) when any rank stops.
+    stop: StopFlag,
+}
+
+/// A stop as the ranks agree on it: 0 none, 1 raised by no signal, `s + 1` raised by
+/// signal `s`; the largest of the ranks' codes wins.
+fn stop_code(stop: &StopFlag) -> i32 {
+    match (stop.is_raised(), stop.signal()) {
+        (false, _) => 0,
+        (true, None) => 1,
+        (true, Some(s)) => s.saturating_add(1),
+    }
 }
 
 /// One island's latest row and counts, as gathered between checkpoints.
@@ -180,10 +194,20 @@ impl Exchange for MpiExchange<'_> {
     }
 
     fn any_stop(&mut self, stop: bool) -> Result<bool, RunError> {
-        let mut any = 0i32;
+        // The signal travels with the stop, so every rank ends as the signalled one
+        // would (its flag raised with the agreed signal; rank 0 reports it).
+        let mine = if stop {
+            stop_code(&self.stop).max(1)
+        } else {
+            0
+        };
+        let mut agreed = 0i32;
         self.world
-            .all_reduce_into(&i32::from(stop), &mut any, SystemOperation::max());
-        Ok(any != 0)
+            .all_reduce_into(&mine, &mut agreed, SystemOperation::max());
+        if agreed != 0 {
+            self.stop.raise((agreed > 1).then(|| agreed - 1));
+        }
+        Ok(agreed != 0)
     }
 
     fn gather(
@@ -348,6 +372,7 @@ fn run_rank(
         cfg: &cfg,
         land: &land,
         local,
+        stop: settings.stop.clone(),
     };
     let mut quiet = Quiet;
     drive(Drive {
@@ -372,15 +397,13 @@ fn root_setup(start: &Start) -> Result<(String, Vec<u8>, Option<RunDir>), RunErr
             generations,
             max_evaluations,
         } => {
-            let (dir, cfg) = open_resume(dir, *generations, *max_evaluations)?;
-            let file = dir.file(checkpoint::CHECKPOINT_FILE);
+            // Checked here (the checkpoint read whole); every rank decodes its bytes.
+            let r = open_resume(dir, *generations, *max_evaluations)?;
+            let file = r.dir.file(checkpoint::CHECKPOINT_FILE);
             let ck = std::fs::read(&file).map_err(|e| {
                 RunError::Checkpoint(format!("cannot read checkpoint {}: {e}", file.display()))
             })?;
-            if generations.is_some() || max_evaluations.is_some() {
-                dir.write("config.toml", cfg.to_toml().as_bytes())?;
-            }
-            Ok((cfg.to_toml(), ck, Some(dir)))
+            Ok((r.config.to_toml(), ck, Some(r.dir)))
         }
         Start::New { config, output } => {
             let (cfg, _) = resolved(config)?;
