@@ -245,6 +245,8 @@ fn run_request(start: Start, args: &RunArgs) -> Result<RunResult, CliError> {
             code: EXIT_CLOSED,
         }),
         Outcome::Finished | Outcome::BudgetSpent => Ok(result),
+        // An MPI rank but 0 (no summary): rank 0 reports the stop, and its exit code.
+        Outcome::Interrupted { .. } if args.mpi && result.summary.is_none() => Ok(result),
         Outcome::Interrupted {
             signal: Some(SIGPIPE),
             generation,
