@@ -206,11 +206,16 @@ fn bench_backend_times_one_backend_with_its_kernel_time() {
 
 #[test]
 fn bad_requests_fail_with_one_line() {
+    // verify compares a wgpu backend with the CPU: `cpu` is not among its values, so clap
+    // refuses it as a usage error naming the ones it takes.
+    let out = run(&["verify", "--backend", "cpu"]);
+    let err = stderr(&out);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("invalid value 'cpu'") && err.contains("software, gpu, auto"),
+        "{err}"
+    );
     for (args, needle) in [
-        (
-            &["verify", "--backend", "cpu"][..],
-            "choose --backend software",
-        ),
         (&["verify", "--head", "40"][..], "invalid shape"),
         (&["bench", "--genes", "0"][..], "invalid shape"),
         (
