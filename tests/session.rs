@@ -49,6 +49,17 @@ fn request(start: Start, cpu: &mut CpuEvaluator, every: u64, plots: bool) -> Run
 }
 
 /// Every file of a run directory but its lock file (which names its holder's pid).
+/// A new run of `config` into the run directory `dir`.
+fn into_dir(config: RunConfig, dir: &Path) -> Start {
+    Start::New {
+        config,
+        output: Output::Dir {
+            path: Some(dir.to_path_buf()),
+            force: false,
+        },
+    }
+}
+
 fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
     std::fs::read_dir(dir)
         .unwrap()
@@ -131,13 +142,7 @@ fn a_library_run_writes_the_binarys_run_directory() {
         a.to_str().unwrap(),
     ]);
     let mut cpu = CpuEvaluator::new();
-    let start = Start::New {
-        config: config(cfg, 3, 12, 1),
-        output: Output::Dir {
-            path: Some(b.clone()),
-            force: false,
-        },
-    };
+    let start = into_dir(config(cfg, 3, 12, 1), &b);
     let r = session::run(request(start, &mut cpu, 5, true), &mut Quiet).unwrap();
     assert_eq!(r.outcome, Outcome::Finished);
     assert!(b.join("fitness.png").exists() && b.join("landscape.png").exists());
@@ -169,13 +174,7 @@ fn a_library_island_run_writes_the_binarys_run_directory() {
         a.to_str().unwrap(),
     ]);
     let mut cpu = CpuEvaluator::new();
-    let start = Start::New {
-        config: config(cfg, 2, 6, 4),
-        output: Output::Dir {
-            path: Some(b.clone()),
-            force: false,
-        },
-    };
+    let start = into_dir(config(cfg, 2, 6, 4), &b);
     let r = session::run(request(start, &mut cpu, 10, false), &mut Quiet).unwrap();
     assert_eq!(r.outcome, Outcome::Finished);
     assert_eq!(r.state.as_ref().unwrap().islands.len(), 4);
@@ -305,13 +304,7 @@ fn a_raised_stop_flag_interrupts_after_the_generation_in_flight() {
     let t = tempfile::tempdir().unwrap();
     let dir = t.path().join("run");
     let mut cpu = CpuEvaluator::new();
-    let start = Start::New {
-        config: config("fixtures/table2/test06.toml", 1, 50, 1),
-        output: Output::Dir {
-            path: Some(dir.clone()),
-            force: false,
-        },
-    };
+    let start = into_dir(config("fixtures/table2/test06.toml", 1, 50, 1), &dir);
     let req = request(start, &mut cpu, 10, true);
     let stop = req.stop.clone();
     /// Raises the stop flag at generation 3.
@@ -366,13 +359,7 @@ fn a_second_run_on_a_live_directory_is_refused() {
     let t = tempfile::tempdir().unwrap();
     let dir = t.path().join("run");
     let mut cpu = CpuEvaluator::new();
-    let start = Start::New {
-        config: config("fixtures/table2/test06.toml", 1, 4, 1),
-        output: Output::Dir {
-            path: Some(dir.clone()),
-            force: false,
-        },
-    };
+    let start = into_dir(config("fixtures/table2/test06.toml", 1, 4, 1), &dir);
     /// At generation 2, tries a second run (new, forced, and a resume) on the directory.
     struct Intruder {
         dir: PathBuf,
