@@ -32,6 +32,7 @@ fn small(sub: &str, dir: &std::path::Path) -> Option<Vec<String>> {
             "--out",
             &out,
         ])),
+        "export" => Some(s(&["export", "Ilfka"])),
         "verify" => Some(s(&[
             "verify",
             "--population",

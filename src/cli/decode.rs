@@ -4,8 +4,8 @@ use clap::Args;
 
 use super::out::outln;
 use super::CliError;
+use crate::genome::genes_text::parse_genes;
 use crate::genome::karva::{decode_gene, Decoded};
-use crate::genome::kexpr::{parse_alleles, parse_chromosome};
 
 /// Arguments of `decode`.
 #[derive(Debug, Args)]
@@ -14,7 +14,8 @@ pub struct DecodeArgs {
     /// genes may be separated by spaces).
     pub kexpr: String,
     /// Head length: the text must then be whole genes of h + 3h + 1 symbols with functions
-    /// only in the heads. Without it, the text is one gene of any length.
+    /// only in the heads. Without it, genes are separated by whitespace, each of any
+    /// length; one unbroken string that reads as several whole genes is refused.
     #[arg(long)]
     pub head: Option<usize>,
     /// Print JSON: an object with `orf`, `orf_length` and `tree` for one gene, an array of
@@ -32,13 +33,10 @@ struct Numbered<'a> {
 
 /// Runs `decode`.
 pub fn decode(args: &DecodeArgs) -> Result<(), CliError> {
-    let genes: Vec<Decoded> = match args.head {
-        Some(h) => {
-            let c = parse_chromosome(&args.kexpr, h)?;
-            c.genes().map(decode_gene).collect::<Result<_, _>>()?
-        }
-        None => vec![decode_gene(&parse_alleles(&args.kexpr)?)?],
-    };
+    let genes: Vec<Decoded> = parse_genes(&args.kexpr, args.head)?
+        .iter()
+        .map(|g| decode_gene(g))
+        .collect::<Result<_, _>>()?;
     if args.json {
         let text = if genes.len() == 1 {
             serde_json::to_string_pretty(&genes[0])

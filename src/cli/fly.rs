@@ -55,6 +55,10 @@ pub struct FlyArgs {
     /// Draw the flights on the map.
     #[arg(long, value_name = "FILE.png")]
     pub picture: Option<PathBuf>,
+    /// Write every gene's turn, one row per drone, cycle and gene: the sensors it read
+    /// (integer units) and the actions it chose.
+    #[arg(long, value_name = "FILE.csv")]
+    pub gene_trace: Option<PathBuf>,
     /// A K-expression, or a file of one per line (`best.kexpr`, `top.kexpr`).
     #[arg(value_name = "KEXPR_OR_FILE")]
     pub chromosomes: String,
@@ -264,6 +268,9 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
         }
         std::fs::write(path, text)
             .map_err(|e| CliError::new(format!("cannot write {}: {e}", path.display())))?;
+    }
+    if let Some(path) = &args.gene_trace {
+        super::gene_trace::write(path, &world, &chromosomes)?;
     }
     if let Some(path) = &args.picture {
         let tracks: Vec<crate::plot::Track> = paths

@@ -7,7 +7,9 @@
 
 mod bench;
 mod decode;
+mod export;
 mod fly;
+mod gene_trace;
 mod gpu;
 mod inspect;
 pub(crate) mod out;
@@ -82,6 +84,9 @@ enum Command {
     Inspect(inspect::InspectArgs),
     /// Decodes a K-expression: open reading frame, its length and the expression tree.
     Decode(decode::DecodeArgs),
+    /// Writes a controller readably: each gene's tree with sensor and action names, as
+    /// text, Python, JSON or Graphviz; genes that cannot change any action dropped.
+    Export(export::ExportArgs),
     /// Flies random chromosomes on the CPU reference and on a wgpu backend and compares
     /// every result bit for bit.
     Verify(verify::VerifyArgs),
@@ -106,6 +111,7 @@ pub fn main() -> ExitCode {
         Some(Command::Fly(args)) => fly::fly(&args),
         Some(Command::Inspect(args)) => inspect::inspect(&args),
         Some(Command::Decode(args)) => decode::decode(&args),
+        Some(Command::Export(args)) => export::export(&args),
         Some(Command::Verify(args)) => verify::verify(&args),
         Some(Command::Bench(args)) => bench::bench(&args),
         Some(Command::Adapters) => gpu::adapters(),

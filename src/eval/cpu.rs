@@ -170,6 +170,23 @@ pub fn fly_observed<A: FnMut(u32, bool, &Senses)>(
     on_act: &mut A,
     on_step: &mut dyn FnMut(&DroneState),
 ) -> DroneResult {
+    fly_genes(p, t, heights, program, &mut |_, _| {}, on_act, on_step)
+}
+
+/// [`fly_observed`], also telling `on_gene` the sensor snapshot each live gene record
+/// reads: `on_gene(r, sensors)` before record `r` (0-based, in gene order) with the 12
+/// readings it reads, and once more with `r` = the number of records after the last one,
+/// before the step (used by `immunooptidrone fly --gene-trace`). The hooks are generic,
+/// so with no-op closures ([`fly`]) they compile to nothing.
+pub fn fly_genes<G: FnMut(usize, &[i32]), A: FnMut(u32, bool, &Senses)>(
+    p: &FlightParams,
+    t: &Tables,
+    heights: &[i32],
+    program: &[u32],
+    on_gene: &mut G,
+    on_act: &mut A,
+    on_step: &mut dyn FnMut(&DroneState),
+) -> DroneResult {
     let mut s = start_drone(p);
     let mut regs = [0i32; REG_FILE];
     let n_records = program[0];
@@ -179,9 +196,11 @@ pub fn fly_observed<A: FnMut(u32, bool, &Senses)>(
         // changes, so each gene reads the state left by the genes before it.
         regs[..NUM_SENSORS as usize].copy_from_slice(&read_sensors(&s, &sn));
         let mut base = DRONE_HEADER_WORDS;
-        for _ in 0..n_records {
+        for r in 0..n_records as usize {
+            on_gene(r, &regs[..NUM_SENSORS as usize]);
             base += eval_gene_observed(p, &program[base..], &sn, &mut s, &mut regs, on_act);
         }
+        on_gene(n_records as usize, &regs[..NUM_SENSORS as usize]);
         step(p, t, heights, &mut s);
         on_step(&s);
     }

@@ -12,6 +12,7 @@
 pub mod backend;
 pub mod cpu;
 pub mod fallback;
+pub mod gene_trace;
 pub mod gpu;
 
 use rayon::prelude::*;

@@ -95,6 +95,22 @@ pub enum KexprError {
         /// Arguments still missing.
         missing: usize,
     },
+    /// One unbroken string, given without a head, that reads as several whole genes.
+    #[error("{length} symbols with no spaces between genes read as several genes ({fits}), not one: give --head, or separate the genes with spaces")]
+    NeedsHead {
+        /// Symbols read.
+        length: usize,
+        /// The shapes that fit, e.g. `5 genes of head 1`.
+        fits: String,
+    },
+    /// A gene of whitespace-separated text that does not read.
+    #[error("gene {gene}: {source}")]
+    InGene {
+        /// 1-based gene number.
+        gene: usize,
+        /// Why.
+        source: Box<KexprError>,
+    },
     /// The head length itself is invalid.
     #[error(transparent)]
     Shape(#[from] ShapeError),

@@ -6,6 +6,7 @@
 //! are terminals only (equation 1). This layer knows nothing about drones: a terminal is a
 //! symbol, and what it senses or does is the world's business.
 
+pub mod genes_text;
 pub mod karva;
 pub mod kexpr;
 pub mod lineage;

@@ -8,6 +8,8 @@
 //! This file only declares and re-exports: the files below import one another by their
 //! own paths, never through it.
 
+pub mod controller;
+pub mod controller_code;
 pub mod drone;
 pub mod error;
 pub mod fitness;
@@ -17,6 +19,7 @@ pub mod geotiff;
 pub mod geotiff_meta;
 pub mod landscape;
 pub mod scenario;
+pub mod terminals;
 pub mod tiff_chunks;
 pub mod units;
 

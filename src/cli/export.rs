@@ -1,0 +1,95 @@
+//! `immunooptidrone export KEXPR_OR_FILE [--head H] [--format text|python|json|dot]
+//! [--drone N]`: a controller made readable, its genes' expressed trees with sensor and
+//! action names, the genes that cannot change any action dropped and counted.
+
+use std::path::Path;
+
+use clap::{Args, ValueEnum};
+
+use super::out::outln;
+use super::CliError;
+use crate::genome::genes_text::parse_genes;
+use crate::world::controller::Controller;
+use crate::world::controller_code::{dot, python};
+
+/// The forms `export` writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Format {
+    /// Each live gene's tree in functional notation, with names.
+    Text,
+    /// A Python module: `gene_N(sensors) -> list[str]` per live gene, and `controller`.
+    Python,
+    /// The trees as JSON.
+    Json,
+    /// The trees for Graphviz (`dot -Tsvg`).
+    Dot,
+}
+
+/// Arguments of `export`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// A K-expression, or a file of one per line (`best.kexpr`, `top.kexpr`).
+    #[arg(value_name = "KEXPR_OR_FILE")]
+    pub kexpr: String,
+    /// Head length: the text must then be whole genes of h + 3h + 1 symbols. Without it,
+    /// genes are separated by whitespace.
+    #[arg(long)]
+    pub head: Option<usize>,
+    /// What to write on standard output.
+    #[arg(long, value_enum, default_value = "text")]
+    pub format: Format,
+    /// Which chromosome of a file (1-based, as `fly` numbers its drones).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
+    pub drone: u64,
+}
+
+/// The chromosome text `spec` names: itself, or line `drone` of the file it names.
+fn chromosome_text(spec: &str, drone: u64) -> Result<(String, String), CliError> {
+    let path = Path::new(spec);
+    if path.is_dir() {
+        return Err(CliError::new(format!(
+            "{spec} is a directory, not a K-expression or a file of them (a run's best.kexpr or top.kexpr, say)"
+        )));
+    }
+    let looks_like_a_path = spec.contains('/')
+        || spec.contains('\\')
+        || [".kexpr", ".txt", ".csv"].iter().any(|x| spec.ends_with(x));
+    if !path.is_file() {
+        if looks_like_a_path {
+            return Err(CliError::new(format!("{spec}: no such file")));
+        }
+        return Ok((spec.to_string(), "bad K-expression".into()));
+    }
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::new(format!("cannot read {}: {e}", path.display())))?;
+    let lines: Vec<(usize, &str)> = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
+        .collect();
+    match lines.get(drone as usize - 1) {
+        Some((i, l)) => Ok((l.to_string(), format!("{} line {}", path.display(), i + 1))),
+        None => Err(CliError::new(format!(
+            "{} holds {} K-expression(s), so there is no drone {drone}",
+            path.display(),
+            lines.len()
+        ))),
+    }
+}
+
+/// Runs `export`.
+pub fn export(args: &ExportArgs) -> Result<(), CliError> {
+    let (text, place) = chromosome_text(&args.kexpr, args.drone)?;
+    let genes =
+        parse_genes(&text, args.head).map_err(|e| CliError::new(format!("{place}: {e}")))?;
+    let c =
+        Controller::new(&genes, args.head).map_err(|e| CliError::new(format!("{place}: {e}")))?;
+    let out = match args.format {
+        Format::Text => c.text(),
+        Format::Python => python(&c),
+        Format::Json => serde_json::to_string_pretty(&c.json()).map_err(CliError::new)? + "\n",
+        Format::Dot => dot(&c),
+    };
+    outln!("{}", out.trim_end());
+    Ok(())
+}

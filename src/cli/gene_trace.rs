@@ -1,0 +1,36 @@
+//! `fly --gene-trace FILE.csv`: one row per drone, control cycle and gene, with the sensor
+//! snapshot the gene read (in the model's integer units) and the actions it chose.
+
+use std::path::Path;
+
+use super::CliError;
+use crate::eval::gene_trace::gene_trace;
+use crate::genome::Chromosome;
+use crate::world::terminals::SENSOR_NAMES;
+use crate::world::World;
+
+/// The columns of `--gene-trace`: `drone,cycle,gene`, the 12 sensors, `actions`.
+pub fn header() -> Vec<&'static str> {
+    let mut h = vec!["drone", "cycle", "gene"];
+    h.extend(SENSOR_NAMES);
+    h.push("actions");
+    h
+}
+
+/// Flies every chromosome on the CPU reference and writes its gene trace to `path`.
+pub fn write(path: &Path, world: &World, chromosomes: &[Chromosome]) -> Result<(), CliError> {
+    let fail =
+        |e: &dyn std::fmt::Display| CliError::new(format!("cannot write {}: {e}", path.display()));
+    let mut w = csv::Writer::from_path(path).map_err(|e| fail(&e))?;
+    w.write_record(header()).map_err(|e| fail(&e))?;
+    for (d, c) in chromosomes.iter().enumerate() {
+        let (_, rows) = gene_trace(world, c);
+        for r in rows {
+            let mut rec = vec![(d + 1).to_string(), r.cycle.to_string(), r.gene.to_string()];
+            rec.extend(r.sensors.iter().map(ToString::to_string));
+            rec.push(r.actions.join(";"));
+            w.write_record(&rec).map_err(|e| fail(&e))?;
+        }
+    }
+    w.flush().map_err(|e| fail(&e))
+}
