@@ -8,6 +8,7 @@
 //! cli        the binary: parses flags into requests, prints progress and endings
 //! session    the run lifecycle: request, run directory, resume, observers, end files, MPI
 //! measure    cross-checks and benchmarks       plot   the PNG pictures
+//!            viewer the 3-D flight viewer, one self-contained HTML page
 //! run        configs, the paper's tables, generation loops, islands, lockstep,
 //!            checkpoints, statistics
 //! algo       GEP, clonal selection, CLONALG
@@ -30,4 +31,5 @@ pub mod names;
 pub mod plot;
 pub mod run;
 pub mod session;
+pub mod viewer;
 pub mod world;

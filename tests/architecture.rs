@@ -37,8 +37,8 @@ const LAYERS: &[&[&str]] = &[
     &["cli"],
     // The run lifecycle: requests, run directories, observers, end files, MPI.
     &["session"],
-    // Measurements and plots of runs (both import `run`).
-    &["measure", "plot"],
+    // Measurements, plots and the 3-D flight viewer of runs (all import `run`).
+    &["measure", "plot", "viewer"],
     // Configs, the paper's tables, the generation loops, checkpoints, statistics.
     &["run"],
     &["algo"],

@@ -1,6 +1,7 @@
 //! `immunooptidrone fly`: flies evolved controllers again, on their run's map or another,
 //! and reports each flight: its fitness and components, how and where it ended; its path
-//! cycle by cycle (`--trajectory`) and a picture of the flights (`--picture`).
+//! cycle by cycle (`--trajectory`), a picture of the flights (`--picture`) and a 3-D
+//! viewer of them (`--html`).
 
 use std::cell::RefCell;
 use std::fmt::Write as _;
@@ -43,7 +44,7 @@ pub struct FlyArgs {
     /// with a warning, if it fails mid-run), else the CPU; `cpu`, the reference; `gpu`, a
     /// hardware GPU (an error without one); `software`, the shader on a CPU adapter
     /// (lavapipe, llvmpipe). Every backend gives the same results.
-    /// The trajectory and picture always come from the CPU reference.
+    /// The trajectory, picture and viewer always come from the CPU reference.
     #[arg(long, value_parser = super::named::<BackendKind>(), default_value = "auto")]
     pub backend: BackendKind,
     /// Print `{"drones": [{"fitness", "components", "end", "position"}, …]}`.
@@ -55,6 +56,10 @@ pub struct FlyArgs {
     /// Draw the flights on the map.
     #[arg(long, value_name = "FILE.png")]
     pub picture: Option<PathBuf>,
+    /// Write the flights as a 3-D viewer: one self-contained HTML page (plotly.js
+    /// embedded) of the terrain, the start, the target, the ceiling and every flight.
+    #[arg(long, value_name = "FILE.html")]
+    pub html: Option<PathBuf>,
     /// A K-expression, or a file of one per line (`best.kexpr`, `top.kexpr`).
     #[arg(value_name = "KEXPR_OR_FILE")]
     pub chromosomes: String,
@@ -219,7 +224,7 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
     }
     let evals: Vec<Evaluation> = evals.into_iter().map(|e| e.expect("evaluated")).collect();
 
-    let need_paths = args.trajectory.is_some() || args.picture.is_some();
+    let need_paths = args.trajectory.is_some() || args.picture.is_some() || args.html.is_some();
     let paths: Vec<Vec<Cycle>> = if need_paths {
         chromosomes
             .iter()
@@ -289,6 +294,28 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
         let png = crate::plot::landscape_png(&world, &tracks, &title)
             .map_err(|e| CliError::new(format!("cannot draw the picture: {e}")))?;
         std::fs::write(path, png)
+            .map_err(|e| CliError::new(format!("cannot write {}: {e}", path.display())))?;
+    }
+
+    if let Some(path) = &args.html {
+        let flights: Vec<crate::viewer::Flight> = paths
+            .iter()
+            .zip(&evals)
+            .enumerate()
+            .map(|(i, (cycles, e))| crate::viewer::Flight {
+                label: format!("#{} fitness {:.1}", i + 1, e.fitness),
+                states: cycles.iter().map(|c| c.state).collect(),
+            })
+            .collect();
+        let title = format!(
+            "{}: {} flight{}",
+            world.source.short_name(),
+            flights.len(),
+            if flights.len() == 1 { "" } else { "s" }
+        );
+        let page = crate::viewer::flights_html(&world, &flights, &title)
+            .map_err(|e| CliError::new(format!("cannot write the viewer: {e}")))?;
+        std::fs::write(path, page)
             .map_err(|e| CliError::new(format!("cannot write {}: {e}", path.display())))?;
     }
 

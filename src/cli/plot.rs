@@ -1,12 +1,13 @@
-//! `immunooptidrone plot RUN_DIR`: redraws a run directory's pictures.
+//! `immunooptidrone plot RUN_DIR`: redraws a run directory's pictures and its flight viewer.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use clap::Args;
 
 use super::out::outln;
 use super::CliError;
 use crate::genome::kexpr::parse_chromosome;
+use crate::genome::Chromosome;
 use crate::run::output::RunDir;
 use crate::run::{HistoryRow, RunConfig};
 use crate::session::TOP_FILE;
@@ -16,6 +17,9 @@ use crate::session::TOP_FILE;
 pub struct PlotArgs {
     /// A run directory written by `run`.
     pub run_dir: PathBuf,
+    /// Write the 3-D flight viewer here instead of the run directory's `flights.html`.
+    #[arg(long, value_name = "FILE.html")]
+    pub html: Option<PathBuf>,
 }
 
 /// Runs `plot`.
@@ -45,19 +49,42 @@ pub fn plot(args: &PlotArgs) -> Result<(), CliError> {
                 dir.path().display()
             ))
         })?;
-    let text = std::fs::read_to_string(&top_path)
-        .map_err(|e| CliError::new(format!("cannot read {}: {e}", top_path.display())))?;
-    let best = text
-        .lines()
-        .filter(|l| !l.trim().is_empty())
-        .map(|l| parse_chromosome(l, cfg.head))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| CliError::new(format!("bad {}: {e}", top_path.display())))?;
+    let read = |path: &Path| -> Result<Vec<Chromosome>, CliError> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| CliError::new(format!("cannot read {}: {e}", path.display())))?;
+        text.lines()
+            .filter(|l| !l.trim().is_empty())
+            .map(|l| parse_chromosome(l, cfg.head))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| CliError::new(format!("bad {}: {e}", path.display())))
+    };
+    let best = read(&top_path)?;
     for (name, png) in crate::plot::run_pictures(cfg.algorithm.name(), &world, &history, &best)
         .map_err(|e| CliError::new(format!("cannot draw the plots: {e}")))?
     {
         dir.write(name, &png)?;
         outln!("{}", dir.file(name).display());
+    }
+    // The viewer shows what `run` wrote it with: the best drone, then the final
+    // generation's best.
+    let mut shown = Vec::new();
+    for path in [dir.file("best.kexpr"), dir.file(TOP_FILE)] {
+        if path.exists() {
+            shown.extend(read(&path)?);
+        }
+    }
+    let page = crate::viewer::run_html(&world, &shown)
+        .map_err(|e| CliError::new(format!("cannot write the flight viewer: {e}")))?;
+    match &args.html {
+        Some(path) => {
+            std::fs::write(path, page)
+                .map_err(|e| CliError::new(format!("cannot write {}: {e}", path.display())))?;
+            outln!("{}", path.display());
+        }
+        None => {
+            dir.write(crate::viewer::FLIGHTS_HTML, page.as_bytes())?;
+            outln!("{}", dir.file(crate::viewer::FLIGHTS_HTML).display());
+        }
     }
     Ok(())
 }

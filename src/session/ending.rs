@@ -1,6 +1,6 @@
 //! The end of a run: its summary, and the files written once where the whole state is
 //! (the last checkpoint, history and timings, the best drone, the final generation's best,
-//! `summary.json` and the plots).
+//! `summary.json`, the plots and the flight viewer).
 
 use std::time::Instant;
 
@@ -49,7 +49,8 @@ pub(super) fn top(whole: &IslandsState) -> Vec<Chromosome> {
 }
 
 /// Writes the end files: checkpoint, history and timings, `best.kexpr`, `top.kexpr`,
-/// `summary.json` and, if `plots`, the pictures of every island's history.
+/// `summary.json` and, if `plots`, the pictures of every island's history and the flight
+/// viewer (`flights.html`).
 pub(super) fn write(
     dir: &RunDir,
     cfg: &RunConfig,
@@ -82,6 +83,12 @@ pub(super) fn write(
         {
             dir.write(name, &png)?;
         }
+        // The 3-D viewer of the best drone and the final generation's best.
+        let mut shown = vec![best.chromosome.clone()];
+        shown.extend(top.iter().cloned());
+        let page = crate::viewer::run_html(world, &shown)
+            .map_err(|e| RunError::Output(format!("cannot write the flight viewer: {e}")))?;
+        dir.write(crate::viewer::FLIGHTS_HTML, page.as_bytes())?;
     }
     Ok(())
 }

@@ -207,7 +207,7 @@ pub struct RunRequest<'a> {
     /// When `history.csv` and `timings.csv` are written besides the end (with the
     /// checkpoint by default).
     pub history: ObserverMode,
-    /// Draw `fitness.png` and `landscape.png` at the end.
+    /// Draw `fitness.png` and `landscape.png` and write `flights.html` at the end.
     pub plots: bool,
     /// What evaluates.
     pub evaluator: EvaluatorSource<'a>,

@@ -1,0 +1,122 @@
+use super::*;
+use crate::genome::Shape;
+use crate::world::{ScenarioConfig, Weights};
+
+fn world(resolution: usize) -> World {
+    let cfg = ScenarioConfig {
+        resolution,
+        ..ScenarioConfig::default()
+    };
+    World::build(&cfg, true, Weights::default()).expect("the default world")
+}
+
+fn drones(n: usize) -> Vec<Chromosome> {
+    crate::measure::random_population(Shape::new(6, 5).expect("a shape"), n, 3)
+}
+
+/// The JSON block of a page, parsed.
+fn embedded(page: &str) -> serde_json::Value {
+    let open = r#"<script type="application/json" id="flight-data">"#;
+    let at = page.find(open).expect("the data block") + open.len();
+    let end = at + page[at..].find("</script>").expect("its end");
+    serde_json::from_str(&page[at..end]).expect("the data block is JSON")
+}
+
+#[test]
+fn the_page_holds_one_trace_per_flight_with_every_state() {
+    let world = world(257);
+    let flights: Vec<Flight> = drones(4)
+        .iter()
+        .enumerate()
+        .map(|(i, c)| Flight {
+            label: format!("drone {i}"),
+            states: trace_states(&world, c).1,
+        })
+        .collect();
+    let page = flights_html(&world, &flights, "four drones").expect("a page");
+    let data = embedded(&page);
+    let shown = data["flights"].as_array().expect("flights");
+    assert_eq!(shown.len(), flights.len());
+    for (f, s) in flights.iter().zip(shown) {
+        assert_eq!(s["label"], f.label.as_str());
+        assert_eq!(s["end"], end_name(f.states.last().unwrap().end));
+        let col = |name: &str| -> Vec<f64> {
+            s[name]
+                .as_array()
+                .unwrap_or_else(|| panic!("column {name}"))
+                .iter()
+                .map(|v| v.as_f64().expect("a number"))
+                .collect()
+        };
+        let each = |get: &dyn Fn(&DroneState) -> i32| -> Vec<f64> {
+            f.states
+                .iter()
+                .map(|st| f64::from(get(st)) / 1000.0)
+                .collect()
+        };
+        assert_eq!(col("x"), each(&|st| st.x));
+        assert_eq!(col("y"), each(&|st| st.y));
+        assert_eq!(col("z"), each(&|st| st.z));
+        assert_eq!(col("power"), each(&|st| st.power));
+        assert_eq!(col("integrity"), each(&|st| st.integrity));
+        assert_eq!(
+            col("above_ground"),
+            each(&|st| st.z - world.ground(st.x, st.y))
+        );
+        let cycles: Vec<f64> = f.states.iter().map(|st| f64::from(st.cycles)).collect();
+        assert_eq!(col("cycle"), cycles);
+        assert_eq!(cycles[0], 0.0, "cycle 0 is the start");
+    }
+}
+
+#[test]
+fn the_terrain_is_decimated_to_256_a_side_with_its_edges() {
+    let world = world(257);
+    let t = terrain(&world);
+    assert_eq!(t.grid, [257, 257]);
+    assert_eq!((t.x.len(), t.y.len(), t.z.len()), (256, 256, 256));
+    assert!(t.z.iter().all(|row| row.len() == 256));
+    let p = &world.params;
+    assert_eq!(t.x[0], 0.0);
+    assert_eq!(*t.x.last().unwrap(), m(256 * p.cell_x));
+    assert_eq!(*t.y.last().unwrap(), m(256 * p.cell_y));
+    // The corner sample is the grid's corner, to 0.1 m.
+    assert!((t.z[255][255] - m(world.heights[257 * 257 - 1])).abs() <= 0.05);
+    let small = terrain(&self::world(65));
+    assert_eq!(
+        (small.x.len(), small.y.len()),
+        (65, 65),
+        "a small grid is kept whole"
+    );
+}
+
+#[test]
+fn run_flights_show_identical_paths_once() {
+    let world = world(65);
+    let c = drones(2);
+    let flights = run_flights(&world, &[c[0].clone(), c[0].clone(), c[1].clone()]);
+    let distinct = usize::from(trace_states(&world, &c[0]).1 != trace_states(&world, &c[1]).1);
+    assert_eq!(flights.len(), 1 + distinct);
+    assert!(flights[0].label.ends_with(if distinct == 1 {
+        "(×2 identical)"
+    } else {
+        "(×3 identical)"
+    }));
+}
+
+#[test]
+fn a_title_cannot_break_out_of_the_page() {
+    let world = world(65);
+    let flights = run_flights(&world, &drones(1));
+    let page = flights_html(&world, &flights, "</script><script>alert(1)</script>").unwrap();
+    assert!(!page.contains("<script>alert"));
+    assert_eq!(
+        embedded(&page)["title"],
+        "</script><script>alert(1)</script>"
+    );
+    assert_eq!(
+        page.matches("</script>").count(),
+        4,
+        "the page's own four scripts"
+    );
+}
