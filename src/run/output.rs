@@ -121,14 +121,16 @@ fn lock(dir: &Path) -> Result<DirLock, RunError> {
 /// The refusal of a second writer of `dir`, naming the holder written in its lock file.
 fn in_use(dir: &Path) -> RunError {
     let p = dir.join(LOCK_FILE);
-    // The holder writes its pid and host just after locking: give it a moment.
+    // The holder writes its pid and host just after locking: give it a moment. Until it
+    // has, the file may be empty, or still name an earlier holder that has ended (the
+    // file outlives its holders; the lock does not).
     let mut holder = String::new();
-    for _ in 0..40 {
+    for _ in 0..400 {
         holder = fs::read_to_string(&p)
             .unwrap_or_default()
             .trim()
             .to_string();
-        if !holder.is_empty() {
+        if !holder.is_empty() && !names_an_ended_process(&holder) {
             break;
         }
         std::thread::sleep(std::time::Duration::from_millis(5));
@@ -140,6 +142,22 @@ fn in_use(dir: &Path) -> RunError {
         "run directory {} is in use by another run ({holder}); wait for it to end, or choose another directory",
         dir.display()
     ))
+}
+
+/// Whether a lock file's `pid N on HOST` names a process of this machine that has ended
+/// (known only where `/proc` lists processes; elsewhere, never).
+fn names_an_ended_process(holder: &str) -> bool {
+    let Some((pid, on)) = holder
+        .strip_prefix("pid ")
+        .and_then(|rest| rest.split_once(" on "))
+    else {
+        return false;
+    };
+    let proc = Path::new("/proc");
+    on == host()
+        && pid.parse::<u32>().is_ok()
+        && proc.join("self").exists()
+        && !proc.join(pid).exists()
 }
 
 /// Whether another process holds the lock of `dir` (its refusal if so).
@@ -421,6 +439,25 @@ mod tests {
             .collect();
         v.sort();
         v
+    }
+
+    #[test]
+    fn a_lock_file_naming_an_ended_process_is_stale() {
+        let mut child = std::process::Command::new("true").spawn().unwrap();
+        let ended = child.id();
+        child.wait().unwrap();
+        let here = host();
+        assert!(!names_an_ended_process(&format!(
+            "pid {} on {here}",
+            std::process::id()
+        )));
+        assert!(!names_an_ended_process(&format!(
+            "pid {ended} on elsewhere"
+        )));
+        assert!(!names_an_ended_process("a process that has not said which"));
+        if Path::new("/proc/self").exists() {
+            assert!(names_an_ended_process(&format!("pid {ended} on {here}")));
+        }
     }
 
     #[test]
