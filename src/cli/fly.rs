@@ -10,6 +10,7 @@ use clap::Args;
 
 use super::out::outln;
 use super::run::ScenarioArgs;
+use super::verify::OnOff;
 use super::CliError;
 use crate::eval::backend::{make_evaluator, BackendKind};
 use crate::eval::{Evaluation, EvaluatorExt};
@@ -39,6 +40,11 @@ pub struct FlyArgs {
     /// The start, target and goal, overriding the config's.
     #[command(flatten)]
     pub scenario: ScenarioArgs,
+    /// Physical constraints (collision damage): sets `[scenario] physical_constraints`;
+    /// default: the config's, else as its algorithm flies (on for GEP, off for clonal
+    /// selection and CLONALG).
+    #[arg(long, value_enum)]
+    pub constraints: Option<OnOff>,
     /// Where to evaluate: `auto`, a hardware GPU if there is one (falling back to the CPU,
     /// with a warning, if it fails mid-run), else the CPU; `cpu`, the reference; `gpu`, a
     /// hardware GPU (an error without one); `software`, the shader on a CPU adapter
@@ -194,7 +200,13 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
         s.mover = None;
     }
     args.scenario.apply(&mut cfg);
+    if let Some(c) = args.constraints {
+        cfg.scenario.physical_constraints = Some(c == OnOff::On);
+    }
     let world = cfg.world()?;
+    if let Some(w) = world.reach_warning() {
+        eprintln!("{w}");
+    }
     let chromosomes = read_chromosomes(&args.chromosomes, head)?;
 
     // Evaluate with the chosen backend, in groups of one shape.
@@ -310,7 +322,7 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
     } else {
         let goal = world.config.goal.expect("resolved");
         outln!(
-            "{} on {} ({}), goal {:?}",
+            "{} on {} ({}), goal {:?}, physical constraints {}",
             if reports.len() == 1 {
                 "1 drone".to_string()
             } else {
@@ -318,7 +330,12 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
             },
             world.source.short_name(),
             evaluator.backend(),
-            goal
+            goal,
+            if world.params.constraints != 0 {
+                "on"
+            } else {
+                "off"
+            }
         );
         for (i, (r, e)) in reports.iter().zip(&evals).enumerate() {
             outln!(

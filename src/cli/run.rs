@@ -7,6 +7,7 @@ use std::sync::OnceLock;
 use clap::Args;
 
 use super::out::{outln, EXIT_CLOSED, SIGPIPE};
+use super::verify::OnOff;
 use super::CliError;
 use crate::eval::backend::{make_evaluator_on, BackendKind};
 use crate::run::config::{AlgorithmKind, Topology};
@@ -48,6 +49,10 @@ pub struct RunArgs {
     /// The scenario's start, target and goal, overriding the config's.
     #[command(flatten)]
     pub scenario: ScenarioArgs,
+    /// Physical constraints (collision damage): sets `[scenario] physical_constraints`;
+    /// default: the config's, else on for GEP and off for clonal selection and CLONALG.
+    #[arg(long, value_enum)]
+    pub constraints: Option<OnOff>,
     /// Where to evaluate: `auto`, a hardware GPU if there is one (falling back to the CPU,
     /// with a warning, if it fails mid-run), else the CPU; `cpu`, the reference; `gpu`, a
     /// hardware GPU (an error without one); `software`, the shader on a CPU adapter
@@ -74,7 +79,7 @@ pub struct RunArgs {
     pub checkpoint_every: u64,
     /// Continue the run in this directory from its checkpoint (with its own config;
     /// `--generations` and `--max-evaluations` may extend it).
-    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "seed", "population", "algorithm", "landscape", "goal", "start", "target", "out", "force", "islands", "migration_interval", "migrants", "topology"])]
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "seed", "population", "algorithm", "landscape", "goal", "start", "target", "out", "force", "constraints", "islands", "migration_interval", "migrants", "topology"])]
     pub resume: Option<PathBuf>,
     /// The island model: N populations of pSize each, in lockstep (overrides the
     /// config's `[islands] count`; 1: a single population).
@@ -184,6 +189,9 @@ pub fn resolve_config(args: &RunArgs) -> Result<RunConfig, CliError> {
         cfg.islands.topology = t;
     }
     args.scenario.apply(&mut cfg);
+    if let Some(c) = args.constraints {
+        cfg.scenario.physical_constraints = Some(c == OnOff::On);
+    }
     cfg.validate()
         .map_err(|m| CliError::new(format!("invalid config: {m}")))?;
     Ok(cfg)
@@ -478,7 +486,7 @@ impl Events for Printer {
             String::new()
         };
         self.line(&format!(
-            "{} on {} ({}), {sizes} × {} genes, head {}, seed {}, {} generations{migration}{resumed}",
+            "{} on {} ({}), {sizes} × {} genes, head {}, seed {}, {} generations, physical constraints {}{migration}{resumed}",
             cfg.algorithm.name(),
             s.world.source,
             s.adapter,
@@ -486,7 +494,16 @@ impl Events for Printer {
             cfg.head,
             cfg.seed,
             cfg.generations,
+            on_off(s.world.params.constraints != 0),
         ));
+        if let Some(w) = s.world.reach_warning() {
+            // A warning is shown even when quiet.
+            if self.quiet || self.json {
+                eprintln!("{w}");
+            } else {
+                self.line(&w);
+            }
+        }
     }
 
     fn generation(&mut self, s: &Snapshot<'_>) {
@@ -513,6 +530,15 @@ impl Events for Printer {
         } else {
             print_summary(self, summary, world, dir);
         }
+    }
+}
+
+/// `on` or `off`.
+pub(super) fn on_off(b: bool) -> &'static str {
+    if b {
+        "on"
+    } else {
+        "off"
     }
 }
 

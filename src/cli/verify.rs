@@ -15,7 +15,7 @@ use crate::layout::DroneResult;
 use crate::measure::{crosscheck, random_population, result_fields};
 use crate::world::{ScenarioConfig, Weights, World};
 
-/// Physical constraints on or off.
+/// Physical constraints on or off (`verify`, `run`, `fly`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum OnOff {
     /// Collisions damage the drone.

@@ -1,23 +1,26 @@
 //! The paper's four conclusions (sections V and VIII), each decided by a one-sided rank
-//! test over the seeds at α = 0.05 ([`super::stats`]).
+//! test over the seeds at α = 0.05 ([`super::stats`]). The unit of every test is the seed
+//! ([`super::by_seed`]): runs of one seed share draws (rows of one shape start from the
+//! same generation-0 chromosomes, within a table and across the two), so each algorithm's
+//! value at a seed is the mean over its rows' runs of that seed, and the tests pair the
+//! seeds.
 //!
 //! | conclusion | values | test | by construction |
 //! |---|---|---|---|
-//! | GEP's average converges toward its best | per (row, seed): the gap average − best at generation 0 minus the final gap | Wilcoxon signed-rank, paired by seed and row, H₁: the gap falls | yes: parent-offspring competition keeps every family's stronger parent and elitism the best |
-//! | ImmunoOptiDrone's average stays well above its best | per run: the final relative gap (average − best) / best | Mann–Whitney U, clonal runs against GEP runs, H₁: the clonal gap is larger (Table 3 alone: signed-rank of gap − 0.25, H₁: above a quarter of the best) | yes: fresh random lymphocytes replace the worst every generation |
-//! | the clonal average is higher than GEP's | per run: the final average | Mann–Whitney U, H₁: clonal higher | under the probability reading of equation 6: hypermutation at rates of 0.3 to 1 makes clones near-random drones, so the population is a random search whose average stays near a random drone's; under the percent reading clones are near-copies and the average follows the best |
-//! | the clonal best is worse (higher) than GEP's | per run: the final best | Mann–Whitney U, H₁: clonal higher | no |
+//! | GEP's average converges toward its best | per seed: the mean over GEP rows of the gap average − best at generation 0 minus the final gap | Wilcoxon signed-rank over the seeds, H₁: the gap falls | yes: parent-offspring competition keeps every family's stronger parent and elitism the best |
+//! | ImmunoOptiDrone's average stays well above its best | per seed: the mean over clonal rows of the final relative gap (average − best) / best, minus GEP's mean | Wilcoxon signed-rank paired by seed, H₁: the clonal gap is larger (Table 3 alone: the clonal mean − 0.25, H₁: above a quarter of the best) | yes: fresh random lymphocytes replace the worst every generation |
+//! | the clonal average is higher than GEP's | per seed: the clonal rows' mean final average minus GEP's | Wilcoxon signed-rank paired by seed, H₁: clonal higher | under the probability reading of equation 6: hypermutation at rates of 0.3 to 1 makes clones near-random drones, so the population is a random search whose average stays near a random drone's; under the percent reading clones are near-copies and the average follows the best |
+//! | the clonal best is worse (higher) than GEP's | per seed: the clonal rows' mean final best minus GEP's | Wilcoxon signed-rank paired by seed, H₁: clonal higher | no |
 //!
-//! GEP and clonal runs are not paired: they are different rows, and seed s of one
-//! algorithm draws nothing in common with seed s of the other, so the rank-sum test
-//! compares the pooled runs. A conclusion `holds` only when its test is significant in the
-//! paper's direction; on one seed per row none can be (the smallest one-sided p-value of
-//! one pair is ½).
+//! A conclusion `holds` only when its test is significant in the paper's direction; on one
+//! seed none can be (the smallest one-sided p-value of one difference is ½), and at 10
+//! seeds the smallest is 1/1024.
 
 use serde::Serialize;
 
 use super::results::{RowResult, SeedResult};
-use super::stats::{rank_sum_greater, signed_rank_greater, Outcome, ALPHA};
+use super::by_seed::{averaged, paired, seed_means};
+use super::stats::{signed_rank_greater, Outcome, ALPHA};
 use crate::algo::clonal::MutationUnits;
 
 /// The share of the best above which the clonal average counts as "well above" it when
@@ -88,27 +91,31 @@ fn relative_gap(s: &SeedResult) -> f64 {
 
 /// The measure of a signed-rank test's effect.
 fn rank_biserial(of: &str) -> String {
-    format!("matched-pairs rank-biserial correlation of {of}: −1 to 1, 0 no effect, 1 every run the paper's way")
-}
-
-fn superiority(what: &str) -> String {
-    format!("probability that {what}, ties counting half: 0.5 no effect, 1 always")
+    format!("matched-pairs rank-biserial correlation of {of}: −1 to 1, 0 no effect, 1 every seed the paper's way")
 }
 
 fn signed_rank_test(o: &Outcome, pairing: &str) -> String {
     format!(
-        "Wilcoxon signed-rank, one-sided, {pairing}: {} nonzero differences, {}",
+        "Wilcoxon signed-rank, one-sided, {pairing}: {} nonzero differences of {} seeds, {}",
         o.n[0],
+        o.n[1],
         o.method.name()
     )
 }
 
-fn rank_sum_test(o: &Outcome) -> String {
+/// The signed-rank test of `d` (one value per seed), with the seeds counted in `n[1]`.
+fn over_seeds(d: &[f64]) -> Outcome {
+    let mut o = signed_rank_greater(d);
+    o.n[1] = d.len();
+    o
+}
+
+/// How a clonal-against-GEP test pairs its values.
+fn clonal_against_gep(clonal: &[&RowResult], gep: &[&RowResult]) -> String {
     format!(
-        "Mann–Whitney U, one-sided, unpaired: {} clonal runs against {} GEP runs, {}",
-        o.n[0],
-        o.n[1],
-        o.method.name()
+        "paired by seed (per seed, {} minus {})",
+        averaged("clonal", clonal.len()),
+        averaged("GEP", gep.len())
     )
 }
 
@@ -147,8 +154,8 @@ fn decide(
 /// GEP: the average converges toward the best (Figure 5).
 pub fn gep_converges(gep: &[&RowResult]) -> Conclusion {
     let s: Vec<&SeedResult> = runs(gep).collect();
-    let d: Vec<f64> = s.iter().map(|r| gap_0(r) - gap(r)).collect();
-    let o = signed_rank_greater(&d);
+    let d: Vec<f64> = seed_means(gep, |r| gap_0(r) - gap(r)).into_values().collect();
+    let o = over_seeds(&d);
     let g0 = mean(&s.iter().map(|r| gap_0(r)).collect::<Vec<_>>());
     let g = mean(&s.iter().map(|r| gap(r)).collect::<Vec<_>>());
     decide(
@@ -158,7 +165,10 @@ pub fn gep_converges(gep: &[&RowResult]) -> Conclusion {
         0.0,
         rank_biserial("the gap between average and best at generation 0 minus at the last generation"),
         true,
-        signed_rank_test(&o, "paired by seed and row"),
+        signed_rank_test(
+            &o,
+            &format!("over seeds (per seed, {})", averaged("GEP", gep.len())),
+        ),
         format!(
             "mean gap between average and best: {g0:.1} at generation 0, {g:.1} at the last generation, over {} run{}",
             s.len(),
@@ -183,8 +193,9 @@ pub fn clonal_does_not_converge(
         "mean gap between average and best: {c_gap0:.1} at generation 0, {c_gap:.1} at the last generation (median {:.0} % of the best)",
         median(&c) * 100.0
     );
+    let c_seed = seed_means(clonal, relative_gap);
     if gep.is_empty() {
-        let o = signed_rank_greater(&c.iter().map(|x| x - WELL_ABOVE).collect::<Vec<_>>());
+        let o = over_seeds(&c_seed.values().map(|x| x - WELL_ABOVE).collect::<Vec<_>>());
         return decide(
             claim,
             eq6,
@@ -194,20 +205,26 @@ pub fn clonal_does_not_converge(
                 "the final (average − best) / best minus {WELL_ABOVE}"
             )),
             true,
-            signed_rank_test(&o, &format!("each run's relative gap against {WELL_ABOVE}")),
+            signed_rank_test(
+                &o,
+                &format!(
+                    "over seeds (per seed, {}) against {WELL_ABOVE}",
+                    averaged("clonal", clonal.len())
+                ),
+            ),
             evidence,
         );
     }
     let g: Vec<f64> = runs(gep).map(relative_gap).collect();
-    let o = rank_sum_greater(&c, &g);
+    let o = over_seeds(&paired(&c_seed, &seed_means(gep, relative_gap)));
     decide(
         claim,
         eq6,
         &o,
-        0.5,
-        superiority("a clonal run's final (average − best) / best exceeds a GEP run's"),
+        0.0,
+        rank_biserial("the seed's clonal final (average − best) / best minus GEP's"),
         true,
-        rank_sum_test(&o),
+        signed_rank_test(&o, &clonal_against_gep(clonal, gep)),
         format!(
             "{evidence}; GEP's median gap is {:.0} % of its best",
             median(&g) * 100.0
@@ -223,7 +240,10 @@ pub fn clonal_average_higher(
 ) -> Conclusion {
     let c: Vec<f64> = runs(clonal).map(|s| s.average).collect();
     let g: Vec<f64> = runs(gep).map(|s| s.average).collect();
-    let o = rank_sum_greater(&c, &g);
+    let o = over_seeds(&paired(
+        &seed_means(clonal, |s| s.average),
+        &seed_means(gep, |s| s.average),
+    ));
     let range = |rs: &[&RowResult]| {
         let v: Vec<f64> = rs.iter().map(|r| r.average_mean).collect();
         let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
@@ -238,10 +258,10 @@ pub fn clonal_average_higher(
         "The clonal model's average affinity is consistently higher than GEP's average fitness",
         eq6,
         &o,
-        0.5,
-        superiority("a clonal run's final average exceeds a GEP run's"),
+        0.0,
+        rank_biserial("the seed's clonal final average minus GEP's"),
         eq6 != Some(MutationUnits::Percent),
-        rank_sum_test(&o),
+        signed_rank_test(&o, &clonal_against_gep(clonal, gep)),
         format!(
             "mean final average per row: clonal {}, GEP {}; over all runs {:.1} against {:.1}",
             range(clonal),
@@ -260,15 +280,18 @@ pub fn clonal_best_worse(
 ) -> Conclusion {
     let c: Vec<f64> = runs(clonal).map(|s| s.best).collect();
     let g: Vec<f64> = runs(gep).map(|s| s.best).collect();
-    let o = rank_sum_greater(&c, &g);
+    let o = over_seeds(&paired(
+        &seed_means(clonal, |s| s.best),
+        &seed_means(gep, |s| s.best),
+    ));
     decide(
         "The clonal model's best affinity is also worse (higher) than GEP's best",
         eq6,
         &o,
-        0.5,
-        superiority("a clonal run's final best is higher (worse) than a GEP run's"),
+        0.0,
+        rank_biserial("the seed's clonal final best minus GEP's (higher is worse)"),
         false,
-        rank_sum_test(&o),
+        signed_rank_test(&o, &clonal_against_gep(clonal, gep)),
         format!(
             "mean final best over all runs: clonal {:.1}, GEP {:.1}",
             mean(&c),
@@ -364,6 +387,7 @@ mod tests {
             test: 1,
             algorithm: if table == 2 { "gep" } else { "clonal" }.into(),
             eq6,
+            constraints: table == 2,
             paper_best: 0.0,
             paper_average: 0.0,
             best_mean: mean(|s| s.best),
@@ -433,7 +457,7 @@ mod tests {
         let c = clonal_does_not_converge(&[&wide], &[&gep], P);
         assert!(c.holds, "{c:?}");
         assert_eq!(c.effect.value, 1.0);
-        assert!(c.test.contains("Mann–Whitney"));
+        assert!(c.test.contains("paired by seed"), "{}", c.test);
         // Clonal gaps as small as GEP's: does not hold.
         let narrow = row(3, P, &seeds(|i| [3000.0, 5000.0, 2000.0, 2099.5 + i]));
         let c = clonal_does_not_converge(&[&narrow], &[&gep], P);
@@ -471,12 +495,16 @@ mod tests {
         );
         assert!(!clonal_average_higher(&[&better], &[&gep], P).holds);
         assert!(!clonal_best_worse(&[&better], &[&gep], P).holds);
-        // Bests interleaved with GEP's (higher on average by a few units, as in the
-        // paper's one-standard-error case): in the paper's direction, not significant.
+        // Bests a little higher than GEP's in half the seeds and a little lower in the
+        // others (higher on average, as in the paper's one-standard-error case): in the
+        // paper's direction, not significant.
         let close = row(
             3,
             P,
-            &seeds(|i| [3000.0, 5000.0, 2005.0 + 10.0 * i, 3500.0]),
+            &seeds(|i| {
+                let d = if (i as u32).is_multiple_of(2) { 8.0 } else { -5.0 };
+                [3000.0, 5000.0, 2000.0 + 10.0 * i + d, 3500.0]
+            }),
         );
         let b = clonal_best_worse(&[&close], &[&gep], P);
         assert!(b.in_paper_direction && !b.holds, "{b:?}");

@@ -395,6 +395,14 @@ impl RunConfig {
         self.algorithm == AlgorithmKind::Gep
     }
 
+    /// Whether this config's drones fly with physical constraints: the scenario's
+    /// `physical_constraints`, or the algorithm's default.
+    pub fn constraints(&self) -> bool {
+        self.scenario
+            .physical_constraints
+            .unwrap_or_else(|| self.default_constraints())
+    }
+
     /// The world this config's drones fly in: its scenario, the algorithm's default
     /// constraints and the weights of equation 4.
     pub fn world(&self) -> Result<crate::world::World, crate::world::WorldError> {

@@ -2,6 +2,7 @@
 //! directories. This layer does not know which backend evaluates.
 
 pub mod asktell;
+pub mod by_seed;
 pub mod checkpoint;
 pub mod conclusions;
 pub mod config;

@@ -244,18 +244,19 @@ impl Report {
     pub fn table_lines(&self) -> Vec<String> {
         let mut out = vec![
             format!(
-                "| table | test | algorithm | eq. 6 | paper best | ours best (mean ± sd, {} seeds) | paper average | ours average (mean ± sd) |",
+                "| table | test | algorithm | eq. 6 | constraints | paper best | ours best (mean ± sd, {} seeds) | paper average | ours average (mean ± sd) |",
                 self.seeds
             ),
-            "|---|---|---|---|---|---|---|---|".to_string(),
+            "|---|---|---|---|---|---|---|---|---|".to_string(),
         ];
         for r in &self.rows {
             out.push(format!(
-                "| {} | {} | {} | {} | {:.2} | {:.1} ± {:.1} | {:.2} | {:.1} ± {:.1} |",
+                "| {} | {} | {} | {} | {} | {:.2} | {:.1} ± {:.1} | {:.2} | {:.1} ± {:.1} |",
                 r.table,
                 r.test,
                 r.algorithm,
                 r.eq6.map_or("—", MutationUnits::name),
+                if r.constraints { "on" } else { "off" },
                 r.paper_best,
                 r.best_mean,
                 r.best_sd,
@@ -267,6 +268,30 @@ impl Report {
         out
     }
 
+    /// Which rows were averaged per seed, for `report.md`.
+    fn averaged_rows(&self) -> String {
+        let tests = |table: u8| -> Vec<String> {
+            self.rows
+                .iter()
+                .filter(|r| r.table == table)
+                .map(|r| format!("{}{}", r.test, r.eq6.map(|u| format!(" ({})", u.name())).unwrap_or_default()))
+                .collect()
+        };
+        let mut parts = Vec::new();
+        for (table, name) in [(2, "GEP"), (3, "clonal")] {
+            let t = tests(table);
+            if !t.is_empty() {
+                parts.push(format!(
+                    "{name}: the {} row{} of Table {table}, tests {}",
+                    t.len(),
+                    if t.len() == 1 { "" } else { "s" },
+                    t.join(", ")
+                ));
+            }
+        }
+        parts.join("; ")
+    }
+
     /// The conclusions as text lines.
     pub fn conclusion_lines(&self) -> Vec<String> {
         self.conclusions.iter().map(Conclusion::line).collect()
@@ -275,7 +300,7 @@ impl Report {
     /// `report.md`.
     pub fn markdown(&self) -> String {
         let mut s = format!(
-            "# ImmunoOptiDrone: the paper's Tables 2 and 3 reproduced\n\nBackend: {}. Seeds 1 to {} per row; 50 generations each; the default `sar` terrain. \"best\" and \"average\" are the final generation's; \"eq. 6\" is the reading of equation 6's hypermutation rate (a probability, or a percentage: a hundredth of it).\n\n",
+            "# ImmunoOptiDrone: the paper's Tables 2 and 3 reproduced\n\nBackend: {}. Seeds 1 to {} per row; 50 generations each; the default `sar` terrain. \"best\" and \"average\" are the final generation's; \"eq. 6\" is the reading of equation 6's hypermutation rate (a probability, or a percentage: a hundredth of it); \"constraints\" is whether the row's drones flew with physical constraints (collision damage), as the paper flies each table.\n\n",
             self.backend, self.seeds
         );
         for l in self.table_lines() {
@@ -283,8 +308,9 @@ impl Report {
             s.push('\n');
         }
         s.push_str(&format!(
-            "\n## The paper's conclusions, tested on our data\n\nEach is decided by a one-sided rank test over the runs at α = {}: \"holds\" means significant in the paper's direction. The Wilcoxon signed-rank test pairs each run's generation 0 with its last generation (by seed and row); the Mann–Whitney U test compares clonal runs with GEP runs, which are not paired. \"By construction\" marks a claim the algorithms' design makes hold whatever the data.\n\n",
-            self.alpha
+            "\n## The paper's conclusions, tested on our data\n\nEach is decided by a one-sided Wilcoxon signed-rank test over the seeds at α = {}: \"holds\" means significant in the paper's direction. The unit is the seed, not the run: runs of one seed share draws (rows of one chromosome shape start from the same generation-0 chromosomes, within a table and across the two tables), so they are not independent. Per seed, each algorithm's value is the mean over its rows' runs of that seed ({}); GEP's convergence tests those seed means of the fall of its gap from generation 0 to the last, and each clonal claim tests the seed's clonal mean minus its GEP mean, paired by seed. \"By construction\" marks a claim the algorithms' design makes hold whatever the data.\n\n",
+            self.alpha,
+            self.averaged_rows()
         ));
         for l in self.conclusion_lines() {
             s.push_str(&l);

@@ -36,6 +36,8 @@ pub struct RowResult {
     pub algorithm: String,
     /// The reading of equation 6 (clonal rows); none for GEP.
     pub eq6: Option<MutationUnits>,
+    /// Whether its drones flew with physical constraints (collision damage).
+    pub constraints: bool,
     /// The paper's best.
     pub paper_best: f64,
     /// The paper's average.
@@ -83,6 +85,7 @@ impl RowResult {
             test: row.test,
             algorithm: cfg.algorithm.name().into(),
             eq6: (cfg.algorithm == AlgorithmKind::Clonal).then_some(cfg.clonal.mutation_units),
+            constraints: cfg.constraints(),
             paper_best,
             paper_average,
             best_mean,

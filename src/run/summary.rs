@@ -51,6 +51,10 @@ pub struct Summary {
     pub head: usize,
     /// The landscape.
     pub landscape: String,
+    /// Whether the drones flew with physical constraints (collision damage); absent from
+    /// the summaries of earlier versions.
+    #[serde(default)]
+    pub physical_constraints: Option<bool>,
     /// Best fitness of the final generation.
     pub best: f64,
     /// Mean fitness of the final generation.
@@ -136,6 +140,7 @@ impl Summary {
             genes: cfg.genes,
             head: cfg.head,
             landscape: world.source.to_string(),
+            physical_constraints: Some(world.params.constraints != 0),
             best: last.best,
             average: last.average,
             worst: last.worst,

@@ -91,9 +91,56 @@ impl World {
     }
 }
 
+impl World {
+    /// How far a drone can fly in its life, metres: the lifespan (cycles) times the top
+    /// speed (metres a cycle).
+    pub fn reach(&self) -> f64 {
+        f64::from(self.config.lifespan) * self.config.max_speed
+    }
+
+    /// One warning line when the goal is a target farther from the start (horizontally)
+    /// than [`World::reach`]: no flight can reach it, and the distance term alone ranks
+    /// the drones.
+    pub fn reach_warning(&self) -> Option<String> {
+        if self.config.goal != Some(Goal::Target) {
+            return None;
+        }
+        let (s, t) = (self.config.start?, self.config.target?);
+        let distance = (t[0] - s[0]).hypot(t[1] - s[1]);
+        let reach = self.reach();
+        (distance > reach).then(|| {
+            format!(
+                "warning: the target is {distance:.0} m from the start, farther than a drone can fly: its reach is {reach:.0} m (lifespan {} cycles × top speed {} m/cycle); no flight can reach it",
+                self.config.lifespan, self.config.max_speed
+            )
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_target_beyond_the_reach_is_warned_of() {
+        let mut cfg = ScenarioConfig::default();
+        let w = World::build(&cfg, true, Weights::default()).unwrap();
+        assert_eq!(w.reach(), f64::from(cfg.lifespan) * cfg.max_speed);
+        // The default terrain's target is reachable.
+        assert_eq!(w.reach_warning(), None);
+        // A reach of 300 m; the target 300.8 m away, then 299.2 m.
+        cfg.max_speed = 1.0;
+        cfg.start = Some([100.0, 100.0]);
+        cfg.target = Some([280.0, 341.0]);
+        let far = World::build(&cfg, true, Weights::default()).unwrap();
+        assert_eq!(far.reach(), 300.0);
+        let line = far.reach_warning().expect("beyond the reach");
+        assert!(line.starts_with("warning: ") && !line.contains('\n'), "{line}");
+        assert!(line.contains("301 m from the start") && line.contains("300 m"), "{line}");
+        cfg.target = Some([280.0, 339.0]);
+        let near = World::build(&cfg, true, Weights::default()).unwrap();
+        assert_eq!(near.reach_warning(), None);
+    }
 
     #[test]
     fn functions_default_to_their_lowest_point() {
