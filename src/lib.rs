@@ -7,7 +7,7 @@
 //! ```text
 //! cli        the binary: parses flags into requests, prints progress and endings
 //! session    the run lifecycle: request, run directory, resume, observers, end files, MPI
-//! measure    cross-checks and benchmarks       plot   the PNG pictures
+//! measure    cross-checks and benchmarks       plot, plot_compare   the PNG pictures
 //! run        configs, the paper's tables, generation loops, islands, lockstep,
 //!            checkpoints, statistics
 //! algo       GEP, clonal selection, CLONALG
@@ -28,6 +28,7 @@ pub mod layout;
 pub mod measure;
 pub mod names;
 pub mod plot;
+pub mod plot_compare;
 pub mod run;
 pub mod session;
 pub mod world;

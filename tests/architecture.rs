@@ -38,7 +38,7 @@ const LAYERS: &[&[&str]] = &[
     // The run lifecycle: requests, run directories, observers, end files, MPI.
     &["session"],
     // Measurements and plots of runs (both import `run`).
-    &["measure", "plot"],
+    &["measure", "plot", "plot_compare"],
     // Configs, the paper's tables, the generation loops, checkpoints, statistics.
     &["run"],
     &["algo"],

@@ -54,6 +54,16 @@ fn small(sub: &str, dir: &std::path::Path) -> Option<Vec<String>> {
             "--no-host",
         ])),
         "fly" => Some(s(&["fly", "--head", "1", "lk"])),
+        "compare" => Some(s(&[
+            "compare",
+            "--max-evaluations",
+            "5",
+            "--seeds",
+            "1",
+            "--force",
+            "--out",
+            &out,
+        ])),
         _ => None,
     }
 }

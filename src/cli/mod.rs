@@ -6,10 +6,12 @@
 //! first).
 
 mod bench;
+mod compare;
 mod decode;
 mod fly;
 mod gpu;
 mod inspect;
+mod main_job;
 pub(crate) mod out;
 mod plot;
 mod reproduce;
@@ -94,6 +96,10 @@ enum Command {
     Plot(plot::PlotArgs),
     /// Runs the paper's Tables 2 and 3 over several seeds and checks its conclusions.
     Reproduce(reproduce::ReproduceArgs),
+    /// Compares algorithms on one scenario: every run in lockstep to the same budget of
+    /// drones flown, tested pairwise by seed; writes runs.csv, report.md, report.json and
+    /// convergence.png.
+    Compare(compare::CompareArgs),
 }
 
 /// Parses the arguments and runs the command.
@@ -101,7 +107,7 @@ pub fn main() -> ExitCode {
     init_logging();
     let cli = Cli::parse();
     let result = match cli.command {
-        None => run::default_experiment(),
+        None => main_job::default_experiment(),
         Some(Command::Run(args)) => run::run(&args),
         Some(Command::Fly(args)) => fly::fly(&args),
         Some(Command::Inspect(args)) => inspect::inspect(&args),
@@ -111,6 +117,7 @@ pub fn main() -> ExitCode {
         Some(Command::Adapters) => gpu::adapters(),
         Some(Command::Plot(args)) => plot::plot(&args),
         Some(Command::Reproduce(args)) => reproduce::reproduce(&args),
+        Some(Command::Compare(args)) => compare::compare(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -11,7 +11,6 @@ use super::verify::OnOff;
 use super::CliError;
 use crate::eval::backend::{make_evaluator_on, BackendKind};
 use crate::run::config::{AlgorithmKind, Topology};
-use crate::run::output::default_run_dir;
 use crate::run::{RunConfig, Summary};
 use crate::session::{
     self, EvaluatorSource, Events, ObserverMode, Outcome, Output, RunRequest, RunResult, Snapshot,
@@ -234,7 +233,7 @@ fn request(start: Start, args: &RunArgs) -> RunRequest<'static> {
 }
 
 /// Runs `start` as `args` say, printing as they say, and maps the outcome to an exit.
-fn run_request(start: Start, args: &RunArgs) -> Result<RunResult, CliError> {
+pub(super) fn run_request(start: Start, args: &RunArgs) -> Result<RunResult, CliError> {
     let mut printer = Printer::new(args.quiet, args.json);
     let result = super::out::during_run(signals(), || {
         session::run(request(start, args), &mut printer)
@@ -281,126 +280,6 @@ fn run_request(start: Start, args: &RunArgs) -> Result<RunResult, CliError> {
             "{cause}; checkpoint of generation {generation} written; continue with: immunooptidrone run --resume {dir} --backend cpu"
         ))),
     }
-}
-
-/// The default experiment, the paper in miniature: GEP (Table 2, Test 6) and then
-/// ImmunoOptiDrone (Table 3, Test 2) on the default terrain, side by side.
-pub fn default_experiment() -> Result<(), CliError> {
-    let root = default_run_dir("default", 1);
-    let runs = [
-        (
-            "GEP, Table 2 Test 6",
-            crate::run::paper::TABLE2[5].config(),
-            "gep",
-        ),
-        (
-            "ImmunoOptiDrone, Table 3 Test 2",
-            crate::run::paper::TABLE3[1].config(),
-            "clonal",
-        ),
-    ];
-    outln!("ImmunoOptiDrone: the paper in miniature, on the default search-and-rescue terrain");
-    let mut done = Vec::new();
-    for (name, cfg, sub) in runs {
-        outln!(
-            "running {name} ({} drones, {} generations) …",
-            cfg.population,
-            cfg.generations
-        );
-        let args = RunArgs {
-            quiet: true,
-            checkpoint_every: 10,
-            ..RunArgs::default()
-        };
-        let start = Start::New {
-            config: cfg.clone(),
-            output: Output::Dir {
-                path: Some(root.join(sub)),
-                force: false,
-            },
-        };
-        let result = run_request(start, &args)?;
-        let summary = result
-            .summary
-            .clone()
-            .expect("a finished run has a summary");
-        let state = result.single().expect("a single population").clone();
-        done.push((name, cfg, summary, state));
-    }
-    let (g, c) = (&done[0], &done[1]);
-    outln!();
-    outln!(
-        "{:>4}  {:>24}  {:>36}",
-        "",
-        "GEP (fitness)",
-        "ImmunoOptiDrone (affinity)"
-    );
-    outln!(
-        "{:>4}  {:>11} {:>12}  {:>11} {:>12} {:>11}",
-        "gen",
-        "best",
-        "average",
-        "best",
-        "average",
-        "population"
-    );
-    for (a, b) in g.3.history.iter().zip(&c.3.history) {
-        outln!(
-            "{:>4}  {:>11.2} {:>12.2}  {:>11.2} {:>12.2} {:>11}",
-            a.generation,
-            a.best,
-            a.average,
-            b.best,
-            b.average,
-            b.population
-        );
-    }
-    outln!();
-    outln!(
-        "{:<34} {:>10} {:>10}   {:>10} {:>10}",
-        "final generation",
-        "best",
-        "average",
-        "paper best",
-        "average"
-    );
-    let mut rows = Vec::new();
-    for (name, cfg, s, state) in &done {
-        let (pb, pa) = cfg
-            .paper
-            .and_then(crate::run::paper::reported)
-            .expect("a paper row");
-        outln!(
-            "{name:<34} {:>10.2} {:>10.2}   {pb:>10.2} {pa:>10.2}",
-            s.best,
-            s.average
-        );
-        let seed = vec![crate::run::reproduce::SeedResult::of(cfg.seed, state)];
-        rows.push(crate::run::reproduce::RowResult::new(cfg, seed));
-    }
-    outln!();
-    outln!("the paper's conclusions on these two runs of seed 1: anecdotal evidence, since no test over one run can be significant; `immunooptidrone reproduce` decides each by a test over 10 seeds:");
-    for c in crate::run::reproduce::conclusions(&rows) {
-        outln!(
-            "- [{}] {}: {}",
-            if c.in_paper_direction {
-                "the paper's way"
-            } else {
-                "against the paper"
-            },
-            c.claim,
-            c.evidence
-        );
-    }
-    outln!();
-    outln!(
-        "evaluated on {} ({}); run directories: {} and {}",
-        g.2.backend,
-        g.2.adapter,
-        root.join("gep").display(),
-        root.join("clonal").display()
-    );
-    Ok(())
 }
 
 /// Prints a run's progress and ending: lines to stdout, or to stderr when stdout

@@ -96,7 +96,10 @@ mod tests {
         let a = row(vec![result(1, 1.0), result(2, 4.0)]);
         let b = row(vec![result(2, 6.0), result(1, 3.0), result(3, 9.0)]);
         let m = seed_means(&[&a, &b], |s| s.best);
-        assert_eq!(m.into_iter().collect::<Vec<_>>(), [(1, 2.0), (2, 5.0), (3, 9.0)]);
+        assert_eq!(
+            m.into_iter().collect::<Vec<_>>(),
+            [(1, 2.0), (2, 5.0), (3, 9.0)]
+        );
         let one = seed_means(&[&a], |s| s.best);
         let two = seed_means(&[&b], |s| s.best);
         // Seed 3 is only in b: no pair.

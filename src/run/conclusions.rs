@@ -18,8 +18,8 @@
 
 use serde::Serialize;
 
-use super::results::{RowResult, SeedResult};
 use super::by_seed::{averaged, paired, seed_means};
+use super::results::{RowResult, SeedResult};
 use super::stats::{signed_rank_greater, Outcome, ALPHA};
 use crate::algo::clonal::MutationUnits;
 
@@ -154,7 +154,9 @@ fn decide(
 /// GEP: the average converges toward the best (Figure 5).
 pub fn gep_converges(gep: &[&RowResult]) -> Conclusion {
     let s: Vec<&SeedResult> = runs(gep).collect();
-    let d: Vec<f64> = seed_means(gep, |r| gap_0(r) - gap(r)).into_values().collect();
+    let d: Vec<f64> = seed_means(gep, |r| gap_0(r) - gap(r))
+        .into_values()
+        .collect();
     let o = over_seeds(&d);
     let g0 = mean(&s.iter().map(|r| gap_0(r)).collect::<Vec<_>>());
     let g = mean(&s.iter().map(|r| gap(r)).collect::<Vec<_>>());
@@ -502,7 +504,11 @@ mod tests {
             3,
             P,
             &seeds(|i| {
-                let d = if (i as u32).is_multiple_of(2) { 8.0 } else { -5.0 };
+                let d = if (i as u32).is_multiple_of(2) {
+                    8.0
+                } else {
+                    -5.0
+                };
                 [3000.0, 5000.0, 2000.0 + 10.0 * i + d, 3500.0]
             }),
         );

@@ -21,7 +21,7 @@ use std::sync::mpsc::{channel, Receiver, Sender};
 use std::time::{Duration, Instant};
 
 use super::config::RunConfig;
-use super::driver::{algorithm, RunState};
+use super::driver::{algorithm, budget_spent, RunState};
 use crate::algo::{Context, Population, Streams};
 use crate::eval::{same_landscape, EvalError, Evaluator, MixedBatch, Part};
 use crate::genome::program::{Nodes, ProgramBatch, Programs};
@@ -430,8 +430,10 @@ fn population_thread(
     }
 }
 
-/// Runs every lane from its initial population to its config's last generation, all in
-/// lockstep, calling `progress(generation)` after each generation. Returns each lane's
+/// Runs every lane from its initial population to its config's last generation or until
+/// it has flown its `max_evaluations` drones (checked after each generation, as
+/// [`super::driver::execute`] does), all in lockstep, calling `progress(generation)` after
+/// each generation. Returns each lane's
 /// final state (no timings) and the evaluator calls made.
 pub fn run_all(
     lanes: Vec<Lane<'_>>,
@@ -455,8 +457,15 @@ pub fn run_all(
         progress(0);
         let last = ls.lanes().iter().map(|l| l.cfg.generations).max();
         for g in 1..=last.unwrap_or(0) {
-            let going: Vec<(usize, Population)> = (0..states.len())
-                .filter(|&i| ls.lanes()[i].cfg.generations >= g)
+            let stepping: Vec<usize> = (0..states.len())
+                .filter(|&i| {
+                    let cfg = &ls.lanes()[i].cfg;
+                    cfg.generations >= g
+                        && !budget_spent(cfg, states[i].as_ref().expect("every lane has a state"))
+                })
+                .collect();
+            let going: Vec<(usize, Population)> = stepping
+                .into_iter()
                 .map(|i| {
                     let s = states[i].as_mut().expect("every lane has a state");
                     (
@@ -468,6 +477,9 @@ pub fn run_all(
                     )
                 })
                 .collect();
+            if going.is_empty() {
+                break;
+            }
             let which: Vec<usize> = going.iter().map(|(i, _)| *i).collect();
             for (i, stepped) in which.into_iter().zip(ls.step(g, going)?) {
                 let s = states[i].as_mut().expect("every lane has a state");

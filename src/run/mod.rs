@@ -4,6 +4,8 @@
 pub mod asktell;
 pub mod by_seed;
 pub mod checkpoint;
+pub mod compare;
+pub mod compare_report;
 pub mod conclusions;
 pub mod config;
 pub mod driver;

@@ -274,7 +274,15 @@ impl Report {
             self.rows
                 .iter()
                 .filter(|r| r.table == table)
-                .map(|r| format!("{}{}", r.test, r.eq6.map(|u| format!(" ({})", u.name())).unwrap_or_default()))
+                .map(|r| {
+                    format!(
+                        "{}{}",
+                        r.test,
+                        r.eq6
+                            .map(|u| format!(" ({})", u.name()))
+                            .unwrap_or_default()
+                    )
+                })
                 .collect()
         };
         let mut parts = Vec::new();

@@ -135,8 +135,14 @@ mod tests {
         let far = World::build(&cfg, true, Weights::default()).unwrap();
         assert_eq!(far.reach(), 300.0);
         let line = far.reach_warning().expect("beyond the reach");
-        assert!(line.starts_with("warning: ") && !line.contains('\n'), "{line}");
-        assert!(line.contains("301 m from the start") && line.contains("300 m"), "{line}");
+        assert!(
+            line.starts_with("warning: ") && !line.contains('\n'),
+            "{line}"
+        );
+        assert!(
+            line.contains("301 m from the start") && line.contains("300 m"),
+            "{line}"
+        );
         cfg.target = Some([280.0, 339.0]);
         let near = World::build(&cfg, true, Weights::default()).unwrap();
         assert_eq!(near.reach_warning(), None);

@@ -1,0 +1,175 @@
+//! `immunooptidrone compare`: algorithms side by side on one scenario, every run in
+//! lockstep to the same budget of drones flown, tested pairwise by seed
+//! ([`crate::run::compare`]); writes `runs.csv`, `report.md`, `report.json` and
+//! `convergence.png`.
+
+use std::path::PathBuf;
+
+use clap::Args;
+
+use super::out::outln;
+use super::run::ScenarioArgs;
+use super::CliError;
+use crate::eval::backend::{make_evaluator, BackendKind};
+use crate::eval::fallback::Counting;
+use crate::eval::Evaluator;
+use crate::names::Named;
+use crate::run::compare::{compare as run_compare, config_of, Constraints, Request};
+use crate::run::config::AlgorithmKind;
+use crate::run::output::{default_run_dir, RunDir};
+use crate::run::RunConfig;
+
+/// Arguments of `compare`.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    /// A TOML config (see `fixtures/`) every algorithm starts from (its scenario, sizes
+    /// and operator settings); without one, the default experiment's.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// The landscape, overriding the config's: a built-in name or a .tif (GeoTIFF), .png
+    /// or .csv file.
+    #[arg(long)]
+    pub landscape: Option<String>,
+    /// The scenario's start, target and goal, overriding the config's.
+    #[command(flatten)]
+    pub scenario: ScenarioArgs,
+    /// The algorithms, comma-separated.
+    #[arg(long, value_delimiter = ',', value_parser = super::named::<AlgorithmKind>(), default_value = "gep,clonal,clonalg")]
+    pub algorithms: Vec<AlgorithmKind>,
+    /// Seeds per algorithm (1 to N); seed s of every algorithm is paired in the tests.
+    #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=1000))]
+    pub seeds: u64,
+    /// The budget of every run, in drones flown (the generation that crosses it
+    /// completes); the generation count is raised so that only the budget stops a run.
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
+    pub max_evaluations: u64,
+    /// Physical constraints (collision damage) for every algorithm, or `per-algorithm`:
+    /// each algorithm's default (on for GEP, off for clonal selection and CLONALG, the
+    /// paper's way). Default: the config's `[scenario] physical_constraints`, else on.
+    #[arg(long, value_parser = super::named::<Constraints>())]
+    pub constraints: Option<Constraints>,
+    /// Where to evaluate: `auto`, a hardware GPU if there is one (falling back to the CPU,
+    /// with a warning, if it fails mid-run), else the CPU; `cpu`, the reference; `gpu`, a
+    /// hardware GPU (an error without one); `software`, the shader on a CPU adapter.
+    /// Every backend gives the same results.
+    #[arg(long, value_parser = super::named::<BackendKind>(), default_value = "auto")]
+    pub backend: BackendKind,
+    /// Where to write runs.csv, report.md, report.json and convergence.png; default: a
+    /// new folder under `runs/`.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Overwrite an existing report directory.
+    #[arg(long)]
+    pub force: bool,
+    /// Print the report as JSON on stdout.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `compare`.
+pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
+    let mut algorithms: Vec<AlgorithmKind> = Vec::new();
+    for &a in &args.algorithms {
+        if algorithms.contains(&a) {
+            return Err(CliError {
+                message: format!("--algorithms names {} twice", a.name()),
+                code: 2,
+            });
+        }
+        algorithms.push(a);
+    }
+    let mut base = match &args.config {
+        Some(p) => RunConfig::load(p)?,
+        None => RunConfig::default(),
+    };
+    if let Some(l) = &args.landscape {
+        base.scenario.landscape = l.clone();
+    }
+    args.scenario.apply(&mut base);
+    let req = Request {
+        base,
+        algorithms,
+        seeds: args.seeds,
+        max_evaluations: args.max_evaluations,
+        constraints: args.constraints,
+    };
+    for &a in &req.algorithms {
+        config_of(&req, a)
+            .validate()
+            .map_err(|m| CliError::new(format!("invalid config for {}: {m}", a.name())))?;
+    }
+    let world = config_of(&req, req.algorithms[0]).world()?;
+    if let Some(w) = world.reach_warning() {
+        eprintln!("{w}");
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| default_run_dir("compare", 1));
+    let dir = RunDir::create(&out, args.force)?;
+    let (evaluator, note) = make_evaluator(args.backend)?;
+    if let Some(n) = note {
+        eprintln!("note: {n}");
+    }
+    let mut counting = Counting::new(evaluator);
+    let say = |text: &str| {
+        if args.json {
+            eprintln!("{text}");
+        } else {
+            outln!("{text}");
+        }
+    };
+    say(&format!(
+        "comparing {} on {} over seeds 1 to {}, {} drones a run, in lockstep ({}) …",
+        req.algorithms
+            .iter()
+            .map(|a| a.name())
+            .collect::<Vec<_>>()
+            .join(", "),
+        world.source,
+        req.seeds,
+        req.max_evaluations,
+        counting.adapter()
+    ));
+    let report = run_compare(&req, &mut counting, &mut |_| {})?;
+    let config = args
+        .config
+        .as_ref()
+        .map_or("the default experiment's".to_string(), |p| {
+            format!("`{}`", p.display())
+        });
+    dir.write("runs.csv", report.csv().map_err(CliError::new)?.as_bytes())?;
+    dir.write("report.md", report.markdown(&config).as_bytes())?;
+    let json = serde_json::to_string_pretty(&report).map_err(CliError::new)?;
+    dir.write("report.json", format!("{json}\n").as_bytes())?;
+    let title = format!(
+        "{}: best so far over {} seeds ({})",
+        world.source.short_name(),
+        req.seeds,
+        match report.constraints {
+            Constraints::PerAlgorithm => "constraints per algorithm".to_string(),
+            c => format!("constraints {}", c.name()),
+        }
+    );
+    let png = crate::plot_compare::convergence_png(&report, &title)
+        .map_err(|e| CliError::new(format!("cannot draw convergence.png: {e}")))?;
+    dir.write("convergence.png", &png)?;
+    if args.json {
+        outln!("{json}");
+        return Ok(());
+    }
+    outln!("{}", report.constraints_line());
+    for l in report.lines() {
+        outln!("{l}");
+    }
+    outln!();
+    outln!(
+        "{} runs on {}: {} evaluator calls, the longest run {} generations; report: {}",
+        report.runs.len(),
+        report.backend,
+        report.evaluator_calls,
+        report.longest_generations,
+        dir.file("report.md").display()
+    );
+    Ok(())
+}

@@ -1,0 +1,142 @@
+//! The main job, `immunooptidrone` with no subcommand: the paper in miniature on the
+//! default terrain. GEP (Table 2, Test 6) and ImmunoOptiDrone (Table 3, Test 2) run seed
+//! 1 with run directories (for the plots), then both over seeds 1 to 10 in lockstep, and
+//! the paper's four conclusions are decided by tests over those 10 seeds, as `reproduce`
+//! decides them.
+
+use super::out::outln;
+use super::run::{run_request, RunArgs};
+use super::CliError;
+use crate::eval::backend::make_evaluator;
+use crate::run::output::{default_run_dir, write_atomic};
+use crate::run::paper::{reported, TABLE2, TABLE3};
+use crate::run::reproduce::reproduce;
+use crate::session::{Output, Start};
+
+/// Seeds the conclusions are tested over.
+pub const SEEDS: u64 = 10;
+
+/// Runs the main job.
+pub fn default_experiment() -> Result<(), CliError> {
+    let root = default_run_dir("default", 1);
+    let runs = [
+        ("GEP, Table 2 Test 6", TABLE2[5].config(), "gep"),
+        (
+            "ImmunoOptiDrone, Table 3 Test 2",
+            TABLE3[1].config(),
+            "clonal",
+        ),
+    ];
+    outln!("ImmunoOptiDrone: the paper in miniature, on the default search-and-rescue terrain");
+    let args = RunArgs {
+        quiet: true,
+        checkpoint_every: 10,
+        ..RunArgs::default()
+    };
+    let mut done = Vec::new();
+    for (name, cfg, sub) in &runs {
+        outln!(
+            "running {name} ({} drones, {} generations, physical constraints {}), seed 1 …",
+            cfg.population,
+            cfg.generations,
+            if cfg.constraints() { "on" } else { "off" }
+        );
+        let start = Start::New {
+            config: cfg.clone(),
+            output: Output::Dir {
+                path: Some(root.join(sub)),
+                force: false,
+            },
+        };
+        let result = run_request(start, &args)?;
+        let summary = result
+            .summary
+            .clone()
+            .expect("a finished run has a summary");
+        let state = result.single().expect("a single population").clone();
+        done.push((*name, cfg, summary, state));
+    }
+    let (g, c) = (&done[0], &done[1]);
+    outln!();
+    outln!(
+        "{:>4}  {:>24}  {:>36}",
+        "",
+        "GEP (fitness)",
+        "ImmunoOptiDrone (affinity)"
+    );
+    outln!(
+        "{:>4}  {:>11} {:>12}  {:>11} {:>12} {:>11}",
+        "gen",
+        "best",
+        "average",
+        "best",
+        "average",
+        "population"
+    );
+    for (a, b) in g.3.history.iter().zip(&c.3.history) {
+        outln!(
+            "{:>4}  {:>11.2} {:>12.2}  {:>11.2} {:>12.2} {:>11}",
+            a.generation,
+            a.best,
+            a.average,
+            b.best,
+            b.average,
+            b.population
+        );
+    }
+    outln!();
+    outln!(
+        "{:<34} {:>10} {:>10}   {:>10} {:>10}",
+        "final generation, seed 1",
+        "best",
+        "average",
+        "paper best",
+        "average"
+    );
+    for (name, cfg, s, _) in &done {
+        let (pb, pa) = cfg.paper.and_then(reported).expect("a paper row");
+        outln!(
+            "{name:<34} {:>10.2} {:>10.2}   {pb:>10.2} {pa:>10.2}",
+            s.best,
+            s.average
+        );
+    }
+
+    // The conclusions over 10 seeds, every run in lockstep. The two rows have different
+    // chromosome shapes, so their runs of one seed share no draws; the tests pair them by
+    // seed all the same, as `reproduce` does.
+    outln!();
+    outln!("running both over seeds 1 to {SEEDS} in lockstep …");
+    let (mut evaluator, note) = make_evaluator(args.backend)?;
+    if let Some(n) = note {
+        eprintln!("note: {n}");
+    }
+    let configs: Vec<_> = runs.iter().map(|r| r.1.clone()).collect();
+    let report = reproduce(&configs, SEEDS, evaluator.as_mut(), &mut |_, _| {})?;
+    for l in report.table_lines() {
+        outln!("{l}");
+    }
+    outln!();
+    outln!(
+        "the paper's conclusions, each tested over {SEEDS} seeds at α = {}:",
+        report.alpha
+    );
+    for l in report.conclusion_lines() {
+        outln!("{l}");
+    }
+    let md = root.join("report.md");
+    write_atomic(&md, report.markdown().as_bytes())
+        .map_err(|e| CliError::new(format!("cannot write {}: {e}", md.display())))?;
+    outln!();
+    outln!(
+        "evaluated on {} ({}); {} evaluator calls for the {} runs of the tests; seed 1's run directories: {} and {}; the tests' report: {}",
+        g.2.backend,
+        g.2.adapter,
+        report.evaluator_calls,
+        2 * SEEDS,
+        root.join("gep").display(),
+        root.join("clonal").display(),
+        md.display()
+    );
+    Ok(())
+}

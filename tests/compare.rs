@@ -1,0 +1,220 @@
+//! `immunooptidrone compare` on a GeoTIFF: three algorithms × 10 seeds in lockstep to one
+//! budget of drones flown; the report's numbers checked against its own `runs.csv`.
+
+use std::path::Path;
+use std::process::Command;
+
+use immunooptidrone::run::stats::signed_rank_greater;
+use serde_json::Value;
+
+const BUDGET: u64 = 600;
+
+fn compare(dir: &Path, extra: &[&str]) -> std::process::Output {
+    let config = dir.join("dem.toml");
+    let tif = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/maps/geotiff/int16-nodata.tif");
+    std::fs::write(
+        &config,
+        format!(
+            "population = 30\n[scenario]\nlandscape = \"{}\"\nstart = [200.0, 200.0]\ntarget = [800.0, 600.0]\n",
+            tif.display()
+        ),
+    )
+    .unwrap();
+    Command::new(env!("CARGO_BIN_EXE_immunooptidrone"))
+        .arg("compare")
+        .arg("--config")
+        .arg(&config)
+        .args(["--backend", "cpu", "--out"])
+        .arg(dir.join("out"))
+        .args(extra)
+        .output()
+        .unwrap()
+}
+
+/// runs.csv as (algorithm, seed, best, average, evaluations, overshoot, end, constraints).
+type Row = (String, u64, f64, f64, u64, u64, String, bool);
+
+fn read_runs(path: &Path) -> Vec<Row> {
+    let mut r = csv::Reader::from_path(path).unwrap();
+    assert_eq!(
+        r.headers().unwrap().iter().collect::<Vec<_>>(),
+        [
+            "algorithm",
+            "seed",
+            "best",
+            "average",
+            "evaluations",
+            "overshoot",
+            "generations",
+            "end",
+            "constraints"
+        ]
+    );
+    r.records()
+        .map(|rec| {
+            let rec = rec.unwrap();
+            (
+                rec[0].to_string(),
+                rec[1].parse().unwrap(),
+                rec[2].parse().unwrap(),
+                rec[3].parse().unwrap(),
+                rec[4].parse().unwrap(),
+                rec[5].parse().unwrap(),
+                rec[7].to_string(),
+                rec[8].parse().unwrap(),
+            )
+        })
+        .collect()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        (v[n / 2 - 1] + v[n / 2]) / 2.0
+    }
+}
+
+#[test]
+fn three_algorithms_over_ten_seeds_on_a_geotiff() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = compare(
+        tmp.path(),
+        &["--max-evaluations", &BUDGET.to_string(), "--seeds", "10"],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        stdout.contains("physical constraints on for every algorithm"),
+        "{stdout}"
+    );
+    let dir = tmp.path().join("out");
+    let runs = read_runs(&dir.join("runs.csv"));
+    assert_eq!(runs.len(), 30);
+    for r in &runs {
+        // Only the budget stops a run, and the overshoot is what lies beyond it.
+        assert!(r.4 >= BUDGET, "{r:?}");
+        assert_eq!(r.5, r.4 - BUDGET, "{r:?}");
+        assert_eq!(r.6, "budget");
+        assert!(r.7, "{r:?}");
+    }
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["constraints"], "on");
+    // Lockstep: at most two evaluator calls a generation and one for generation 0.
+    let longest = report["longest_generations"].as_u64().unwrap();
+    let calls = report["evaluator_calls"].as_u64().unwrap();
+    assert!(
+        longest > 0 && calls <= 2 * longest + 2,
+        "{calls} calls, {longest} generations"
+    );
+    // Clonal selection draws fewer drones a generation than GEP, CLONALG more: one
+    // generation count would not have been a fair budget.
+    let per_gen: Vec<f64> = report["algorithms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a["drones_per_generation"].as_f64().unwrap())
+        .collect();
+    assert!(
+        per_gen[1] < per_gen[0] && per_gen[0] < per_gen[2],
+        "{per_gen:?}"
+    );
+    let of = |alg: &str| -> Vec<&Row> { runs.iter().filter(|r| r.0 == alg).collect() };
+    for a in report["algorithms"].as_array().unwrap() {
+        let name = a["algorithm"].as_str().unwrap();
+        let mine = of(name);
+        assert_eq!(mine.len(), 10);
+        assert_eq!(a["runs"], 10);
+        assert_eq!(
+            a["best_median"].as_f64().unwrap(),
+            median(mine.iter().map(|r| r.2).collect())
+        );
+        assert_eq!(
+            a["average_median"].as_f64().unwrap(),
+            median(mine.iter().map(|r| r.3).collect())
+        );
+    }
+    let tests = report["tests"].as_array().unwrap();
+    assert_eq!(tests.len(), 6);
+    for t in tests {
+        let (a, b) = (t["a"].as_str().unwrap(), t["b"].as_str().unwrap());
+        let col = if t["measure"] == "best" { 2 } else { 3 };
+        let value = |r: &Row| if col == 2 { r.2 } else { r.3 };
+        let d: Vec<f64> = (1..=10)
+            .map(|s| {
+                let x = of(a).into_iter().find(|r| r.1 == s).unwrap();
+                let y = of(b).into_iter().find(|r| r.1 == s).unwrap();
+                value(x) - value(y)
+            })
+            .collect();
+        let up = signed_rank_greater(&d);
+        let down = signed_rank_greater(&d.iter().map(|x| -x).collect::<Vec<_>>());
+        let p = (2.0 * up.p_value.min(down.p_value)).min(1.0);
+        assert_eq!(t["p_value"].as_f64().unwrap(), p, "{t}");
+        assert_eq!(t["effect"].as_f64().unwrap(), up.effect, "{t}");
+        assert_eq!(t["n"], 10);
+        assert!(t["test"].as_str().unwrap().contains("paired by seed"));
+    }
+    let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
+    assert!(
+        md.contains("physical constraints on for every algorithm"),
+        "{md}"
+    );
+    assert!(md.contains(&format!("{calls} evaluator calls")), "{md}");
+    let png = std::fs::read(dir.join("convergence.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    // Nothing is overwritten without --force.
+    let again = compare(tmp.path(), &["--max-evaluations", "50", "--seeds", "1"]);
+    assert!(!again.status.success());
+    assert_eq!(read_runs(&dir.join("runs.csv")).len(), 30);
+}
+
+#[test]
+fn per_algorithm_constraints_and_bad_input() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = compare(
+        tmp.path(),
+        &[
+            "--max-evaluations",
+            "100",
+            "--seeds",
+            "2",
+            "--algorithms",
+            "gep,clonal",
+            "--constraints",
+            "per-algorithm",
+        ],
+    );
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let runs = read_runs(&tmp.path().join("out/runs.csv"));
+    assert_eq!(runs.len(), 4);
+    for r in &runs {
+        assert_eq!(r.7, r.0 == "gep", "{r:?}");
+    }
+    let md = std::fs::read_to_string(tmp.path().join("out/report.md")).unwrap();
+    assert!(
+        md.contains("per algorithm, the paper's way (gep on, clonal off)"),
+        "{md}"
+    );
+    // A repeated algorithm and a bad setting are usage errors, one line each.
+    for bad in [
+        &["--max-evaluations", "100", "--algorithms", "gep,gep"][..],
+        &["--max-evaluations", "100", "--constraints", "maybe"][..],
+        &["--seeds", "2"][..],
+    ] {
+        let o = compare(tmp.path(), bad);
+        assert_eq!(o.status.code(), Some(2), "{bad:?}");
+        assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"));
+    }
+}
