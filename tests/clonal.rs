@@ -206,11 +206,18 @@ fn the_report_carries_the_papers_numbers() {
     assert_eq!(got, want);
     assert_eq!(report.conclusions.len(), 4);
     let md = report.markdown();
-    assert!(md.contains("| 2 | 6 | gep | — | 1450.31 |"), "{md}");
+    // Each row names its physical constraints: on for Table 2, off for Table 3.
+    assert!(md.contains("| 2 | 6 | gep | — | on | 1450.31 |"), "{md}");
     assert!(
-        md.contains("| 3 | 2 | clonal | probability | 1909.05 |"),
+        md.contains("| 3 | 2 | clonal | probability | off | 1909.05 |"),
         "{md}"
     );
+    // The tests take the seed as the unit, and say which rows were averaged per seed.
+    assert!(md.contains("GEP: the 10 rows of Table 2"), "{md}");
+    assert!(md.contains("clonal: the 9 rows of Table 3"), "{md}");
+    for c in &report.conclusions {
+        assert!(c.test.contains("of 1 seeds"), "{}", c.test);
+    }
     let csv = report.csv();
     assert_eq!(csv.lines().count(), 1 + 19);
 }
