@@ -38,7 +38,7 @@ const LAYERS: &[&[&str]] = &[
     // The run lifecycle: requests, run directories, observers, end files, MPI.
     &["session"],
     // Measurements, plots and the 3-D flight viewer of runs (all import `run`).
-    &["measure", "plot", "viewer"],
+    &["measure", "plot", "plot_compare", "viewer"],
     // Configs, the paper's tables, the generation loops, checkpoints, statistics.
     &["run"],
     &["algo"],

@@ -7,10 +7,10 @@ use std::sync::OnceLock;
 use clap::Args;
 
 use super::out::{outln, EXIT_CLOSED, SIGPIPE};
+use super::verify::OnOff;
 use super::CliError;
 use crate::eval::backend::{make_evaluator_on, BackendKind};
 use crate::run::config::{AlgorithmKind, Topology};
-use crate::run::output::default_run_dir;
 use crate::run::{RunConfig, Summary};
 use crate::session::{
     self, EvaluatorSource, Events, ObserverMode, Outcome, Output, RunRequest, RunResult, Snapshot,
@@ -48,6 +48,10 @@ pub struct RunArgs {
     /// The scenario's start, target and goal, overriding the config's.
     #[command(flatten)]
     pub scenario: ScenarioArgs,
+    /// Physical constraints (collision damage): sets `[scenario] physical_constraints`;
+    /// default: the config's, else on for GEP and off for clonal selection and CLONALG.
+    #[arg(long, value_enum)]
+    pub constraints: Option<OnOff>,
     /// Where to evaluate: `auto`, a hardware GPU if there is one (falling back to the CPU,
     /// with a warning, if it fails mid-run), else the CPU; `cpu`, the reference; `gpu`, a
     /// hardware GPU (an error without one); `software`, the shader on a CPU adapter
@@ -74,7 +78,7 @@ pub struct RunArgs {
     pub checkpoint_every: u64,
     /// Continue the run in this directory from its checkpoint (with its own config;
     /// `--generations` and `--max-evaluations` may extend it).
-    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "seed", "population", "algorithm", "landscape", "goal", "start", "target", "out", "force", "islands", "migration_interval", "migrants", "topology"])]
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = ["config", "seed", "population", "algorithm", "landscape", "goal", "start", "target", "out", "force", "constraints", "islands", "migration_interval", "migrants", "topology"])]
     pub resume: Option<PathBuf>,
     /// The island model: N populations of pSize each, in lockstep (overrides the
     /// config's `[islands] count`; 1: a single population).
@@ -184,6 +188,9 @@ pub fn resolve_config(args: &RunArgs) -> Result<RunConfig, CliError> {
         cfg.islands.topology = t;
     }
     args.scenario.apply(&mut cfg);
+    if let Some(c) = args.constraints {
+        cfg.scenario.physical_constraints = Some(c == OnOff::On);
+    }
     cfg.validate()
         .map_err(|m| CliError::new(format!("invalid config: {m}")))?;
     Ok(cfg)
@@ -226,7 +233,7 @@ fn request(start: Start, args: &RunArgs) -> RunRequest<'static> {
 }
 
 /// Runs `start` as `args` say, printing as they say, and maps the outcome to an exit.
-fn run_request(start: Start, args: &RunArgs) -> Result<RunResult, CliError> {
+pub(super) fn run_request(start: Start, args: &RunArgs) -> Result<RunResult, CliError> {
     let mut printer = Printer::new(args.quiet, args.json);
     let result = super::out::during_run(signals(), || {
         session::run(request(start, args), &mut printer)
@@ -273,126 +280,6 @@ fn run_request(start: Start, args: &RunArgs) -> Result<RunResult, CliError> {
             "{cause}; checkpoint of generation {generation} written; continue with: immunooptidrone run --resume {dir} --backend cpu"
         ))),
     }
-}
-
-/// The default experiment, the paper in miniature: GEP (Table 2, Test 6) and then
-/// ImmunoOptiDrone (Table 3, Test 2) on the default terrain, side by side.
-pub fn default_experiment() -> Result<(), CliError> {
-    let root = default_run_dir("default", 1);
-    let runs = [
-        (
-            "GEP, Table 2 Test 6",
-            crate::run::paper::TABLE2[5].config(),
-            "gep",
-        ),
-        (
-            "ImmunoOptiDrone, Table 3 Test 2",
-            crate::run::paper::TABLE3[1].config(),
-            "clonal",
-        ),
-    ];
-    outln!("ImmunoOptiDrone: the paper in miniature, on the default search-and-rescue terrain");
-    let mut done = Vec::new();
-    for (name, cfg, sub) in runs {
-        outln!(
-            "running {name} ({} drones, {} generations) …",
-            cfg.population,
-            cfg.generations
-        );
-        let args = RunArgs {
-            quiet: true,
-            checkpoint_every: 10,
-            ..RunArgs::default()
-        };
-        let start = Start::New {
-            config: cfg.clone(),
-            output: Output::Dir {
-                path: Some(root.join(sub)),
-                force: false,
-            },
-        };
-        let result = run_request(start, &args)?;
-        let summary = result
-            .summary
-            .clone()
-            .expect("a finished run has a summary");
-        let state = result.single().expect("a single population").clone();
-        done.push((name, cfg, summary, state));
-    }
-    let (g, c) = (&done[0], &done[1]);
-    outln!();
-    outln!(
-        "{:>4}  {:>24}  {:>36}",
-        "",
-        "GEP (fitness)",
-        "ImmunoOptiDrone (affinity)"
-    );
-    outln!(
-        "{:>4}  {:>11} {:>12}  {:>11} {:>12} {:>11}",
-        "gen",
-        "best",
-        "average",
-        "best",
-        "average",
-        "population"
-    );
-    for (a, b) in g.3.history.iter().zip(&c.3.history) {
-        outln!(
-            "{:>4}  {:>11.2} {:>12.2}  {:>11.2} {:>12.2} {:>11}",
-            a.generation,
-            a.best,
-            a.average,
-            b.best,
-            b.average,
-            b.population
-        );
-    }
-    outln!();
-    outln!(
-        "{:<34} {:>10} {:>10}   {:>10} {:>10}",
-        "final generation",
-        "best",
-        "average",
-        "paper best",
-        "average"
-    );
-    let mut rows = Vec::new();
-    for (name, cfg, s, state) in &done {
-        let (pb, pa) = cfg
-            .paper
-            .and_then(crate::run::paper::reported)
-            .expect("a paper row");
-        outln!(
-            "{name:<34} {:>10.2} {:>10.2}   {pb:>10.2} {pa:>10.2}",
-            s.best,
-            s.average
-        );
-        let seed = vec![crate::run::reproduce::SeedResult::of(cfg.seed, state)];
-        rows.push(crate::run::reproduce::RowResult::new(cfg, seed));
-    }
-    outln!();
-    outln!("the paper's conclusions on these two runs of seed 1: anecdotal evidence, since no test over one run can be significant; `immunooptidrone reproduce` decides each by a test over 10 seeds:");
-    for c in crate::run::reproduce::conclusions(&rows) {
-        outln!(
-            "- [{}] {}: {}",
-            if c.in_paper_direction {
-                "the paper's way"
-            } else {
-                "against the paper"
-            },
-            c.claim,
-            c.evidence
-        );
-    }
-    outln!();
-    outln!(
-        "evaluated on {} ({}); run directories: {} and {}",
-        g.2.backend,
-        g.2.adapter,
-        root.join("gep").display(),
-        root.join("clonal").display()
-    );
-    Ok(())
 }
 
 /// Prints a run's progress and ending: lines to stdout, or to stderr when stdout
@@ -478,7 +365,7 @@ impl Events for Printer {
             String::new()
         };
         self.line(&format!(
-            "{} on {} ({}), {sizes} × {} genes, head {}, seed {}, {} generations{migration}{resumed}",
+            "{} on {} ({}), {sizes} × {} genes, head {}, seed {}, {} generations, physical constraints {}{migration}{resumed}",
             cfg.algorithm.name(),
             s.world.source,
             s.adapter,
@@ -486,7 +373,16 @@ impl Events for Printer {
             cfg.head,
             cfg.seed,
             cfg.generations,
+            on_off(s.world.params.constraints != 0),
         ));
+        if let Some(w) = s.world.reach_warning() {
+            // A warning is shown even when quiet.
+            if self.quiet || self.json {
+                eprintln!("{w}");
+            } else {
+                self.line(&w);
+            }
+        }
     }
 
     fn generation(&mut self, s: &Snapshot<'_>) {
@@ -513,6 +409,15 @@ impl Events for Printer {
         } else {
             print_summary(self, summary, world, dir);
         }
+    }
+}
+
+/// `on` or `off`.
+pub(super) fn on_off(b: bool) -> &'static str {
+    if b {
+        "on"
+    } else {
+        "off"
     }
 }
 

@@ -2,7 +2,10 @@
 //! directories. This layer does not know which backend evaluates.
 
 pub mod asktell;
+pub mod by_seed;
 pub mod checkpoint;
+pub mod compare;
+pub mod compare_report;
 pub mod conclusions;
 pub mod config;
 pub mod driver;
