@@ -8,10 +8,11 @@ use serde_json::{json, Value};
 
 use super::gpu::{check_population, shape_of, wgpu_choice};
 use super::out::outln;
+use super::progress::Progress;
 use super::CliError;
 use crate::eval::backend::BackendKind;
 use crate::eval::gpu::{adapter_available, AdapterChoice, GpuEvaluator};
-use crate::eval::CpuEvaluator;
+use crate::eval::{CpuEvaluator, Evaluator};
 use crate::genome::{Chromosome, Shape};
 use crate::measure::{self, random_population};
 use crate::world::{ScenarioConfig, Weights, World};
@@ -159,47 +160,10 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
         chromosomes: population,
         source,
     } = bench_population(args)?;
-    let mut notes = Vec::new();
-    let mut all = Vec::new();
-
-    let mut cpu = CpuEvaluator::new();
-    let (row, reference) =
-        measure::bench(&mut cpu, &world, shape, &population, args.repeats, None)?;
-    all.push(row);
-    for choice in bench_choices(args.backend) {
-        // A backend the user named must be there; without --backend, absent ones are
-        // skipped with a note.
-        if args.backend.is_none() && !adapter_available(choice) {
-            notes.push(format!("no {} adapter: skipped", choice.backend_name()));
-            continue;
-        }
-        // The device is created outside the timed region.
-        let mut e = match GpuEvaluator::new(choice) {
-            Ok(e) => e,
-            Err(err) if args.backend.is_none() => {
-                notes.push(format!("{}: skipped ({err})", choice.backend_name()));
-                continue;
-            }
-            Err(err) => return Err(err.into()),
-        };
-        let (rows, mut said) = measure::bench_wgpu(
-            &mut e,
-            &world,
-            shape,
-            &population,
-            args.repeats,
-            &reference,
-            args.interleave,
-            &args.cycles_per_dispatch,
-        )?;
-        notes.append(&mut said);
-        all.extend(rows);
-    }
-    let host = if args.no_host {
-        Vec::new()
-    } else {
-        host_rows(args, shape, population.len())?
-    };
+    let progress = Progress::new("bench", false);
+    let measured = measure_all(args, &progress, &world, shape, &population);
+    progress.finish();
+    let (all, notes, host) = measured?;
 
     let cpu_rate = all[0].drone_evals_per_s;
     if args.json {
@@ -291,6 +255,123 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     Ok(())
 }
 
+/// Shows the stage of `e`'s flights: `flights` of `n` drones each, of which `warm_ups`
+/// untimed; on a terminal, the bar follows each chunk `e` flies.
+fn flights(progress: &Progress, e: &mut dyn Evaluator, flights: usize, warm_ups: usize, n: usize) {
+    let stage = format!(
+        "{} ({}): {flights} flights of {n} drones ({warm_ups} untimed)",
+        e.backend(),
+        e.adapter()
+    );
+    progress.stage(&stage, 0, (flights * n) as u64, "drones");
+    if progress.is_bar() {
+        e.set_flight_hook(Some(progress.flight_hook()));
+    }
+}
+
+/// Times wgpu evaluator `e` ([`measure::bench_wgpu`]) as `args` say, adding its rows to
+/// `all`; returns its notes.
+#[allow(
+    clippy::too_many_arguments,
+    reason = "the measurement's parts, each needed"
+)]
+fn flights_wgpu(
+    progress: &Progress,
+    args: &BenchArgs,
+    mut e: GpuEvaluator,
+    world: &World,
+    shape: Shape,
+    population: &[Chromosome],
+    reference: &[crate::layout::DroneResult],
+    all: &mut Vec<measure::BenchRow>,
+) -> Result<Vec<String>, CliError> {
+    let rows = args.cycles_per_dispatch.len().max(1);
+    flights(
+        progress,
+        &mut e,
+        (1 + args.repeats.max(1)) * rows,
+        rows,
+        population.len(),
+    );
+    let (rows, said) = measure::bench_wgpu(
+        &mut e,
+        world,
+        shape,
+        population,
+        args.repeats,
+        reference,
+        args.interleave,
+        &args.cycles_per_dispatch,
+    )?;
+    all.extend(rows);
+    Ok(said)
+}
+
+/// Every row `bench` times, its notes and the host's rows.
+type Measured = (Vec<measure::BenchRow>, Vec<String>, Vec<Value>);
+
+/// Times every backend `args` asks for on `population`, and the host, each stage shown
+/// by `progress`.
+fn measure_all(
+    args: &BenchArgs,
+    progress: &Progress,
+    world: &World,
+    shape: Shape,
+    population: &[Chromosome],
+) -> Result<Measured, CliError> {
+    let n = population.len();
+    let mut notes = Vec::new();
+    let mut all = Vec::new();
+    // A backend the user named is opened first, so that a missing one is an error before
+    // anything is flown.
+    let choices = bench_choices(args.backend);
+    let mut named = Vec::new();
+    for &choice in choices.iter().filter(|_| args.backend.is_some()) {
+        named.push(Some(GpuEvaluator::new(choice)?));
+    }
+
+    let mut cpu = CpuEvaluator::new();
+    flights(progress, &mut cpu, 1 + args.repeats.max(1), 1, n);
+    let (row, reference) = measure::bench(&mut cpu, world, shape, population, args.repeats, None)?;
+    all.push(row);
+    for (i, choice) in choices.into_iter().enumerate() {
+        if let Some(e) = named.get_mut(i).and_then(Option::take) {
+            let said = flights_wgpu(
+                progress, args, e, world, shape, population, &reference, &mut all,
+            )?;
+            notes.extend(said);
+            continue;
+        }
+        // Without --backend, absent backends are skipped with a note.
+        if !adapter_available(choice) {
+            notes.push(format!("no {} adapter: skipped", choice.backend_name()));
+            continue;
+        }
+        // The device is created outside the timed region.
+        progress.stage(
+            &format!("opening the {} adapter", choice.backend_name()),
+            0,
+            0,
+            "",
+        );
+        match GpuEvaluator::new(choice) {
+            Ok(e) => {
+                let said = flights_wgpu(
+                    progress, args, e, world, shape, population, &reference, &mut all,
+                )?;
+                notes.extend(said);
+            }
+            Err(err) => notes.push(format!("{}: skipped ({err})", choice.backend_name())),
+        }
+    }
+    let host = if args.no_host {
+        Vec::new()
+    } else {
+        host_rows(args, shape, population.len(), progress)?
+    };
+    Ok((all, notes, host))
+}
+
 /// Bytes a drone's programs took in the upload before programs were packed: every gene at
 /// a fixed stride of 2 + 8h + 1 words, for comparison with `upload_bytes_per_drone`.
 fn fixed_stride_bytes(shape: Shape) -> usize {
@@ -300,7 +381,12 @@ fn fixed_stride_bytes(shape: Shape) -> usize {
 /// Host microseconds per drone per generation for GEP and clonal selection (clones in
 /// total, since the per-selected reading is refused at large sizes) at `--population`
 /// and the bench's shape: two generations each on the CPU.
-fn host_rows(args: &BenchArgs, shape: Shape, population: usize) -> Result<Vec<Value>, CliError> {
+fn host_rows(
+    args: &BenchArgs,
+    shape: Shape,
+    population: usize,
+    progress: &Progress,
+) -> Result<Vec<Value>, CliError> {
     use crate::algo::clonal::CloneCount;
     use crate::run::AlgorithmKind;
     let mut rows = Vec::new();
@@ -316,6 +402,11 @@ fn host_rows(args: &BenchArgs, shape: Shape, population: usize) -> Result<Vec<Va
         };
         cfg.clonal.clones = CloneCount::Total;
         cfg.validate().map_err(CliError::new)?;
+        let stage = format!(
+            "host: {}, 2 generations of {population} drones on the CPU",
+            alg.name()
+        );
+        progress.stage(&stage, 0, 0, "");
         let us = measure::host_us_per_drone(&cfg).map_err(CliError::new)?;
         rows.push(json!({"algorithm": alg.name(), "us_per_drone": us}));
     }

@@ -12,8 +12,10 @@ mod gpu;
 mod inspect;
 pub(crate) mod out;
 mod plot;
+mod progress;
 mod reproduce;
 mod run;
+mod run_bar;
 mod verify;
 
 use std::process::ExitCode;

@@ -1,12 +1,12 @@
 //! `immunooptidrone reproduce [table2|table3|all]`: the paper's rows over several seeds,
 //! side by side with its numbers, and its conclusions tested.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use clap::Args;
 
 use super::out::outln;
+use super::progress::Progress;
 use super::CliError;
 use crate::eval::backend::{make_evaluator, BackendKind};
 use crate::run::output::{default_run_dir, RunDir};
@@ -56,26 +56,19 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
         .unwrap_or_else(|| default_run_dir("reproduce", 1));
     let dir = RunDir::create(&out, args.force)?;
     let (mut evaluator, note) = make_evaluator(args.backend)?;
+    let progress = Progress::new("reproduce", false).with_tenths();
     if let Some(n) = note {
-        eprintln!("note: {n}");
+        progress.println(&format!("note: {n}"));
     }
     let configs = args.eq6.expand(rows(args.tables));
-    let bar = std::io::stderr().is_terminal().then(|| {
-        let b = indicatif::ProgressBar::new((configs.len() as u64) * args.seeds);
-        b.set_style(
-            indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} runs {elapsed}")
-                .expect("a valid template"),
-        );
-        b
-    });
+    let runs = (configs.len() as u64) * args.seeds;
+    let stage = format!("{runs} runs in lockstep on {}", evaluator.adapter());
+    progress.stage(&stage, 0, runs, "runs");
     let report = run_rows(&configs, args.seeds, evaluator.as_mut(), &mut |done, _| {
-        if let Some(b) = &bar {
-            b.set_position(done as u64);
-        }
-    })?;
-    if let Some(b) = &bar {
-        b.finish_and_clear();
-    }
+        progress.update(done as u64);
+    });
+    progress.finish();
+    let report = report?;
     dir.write("report.md", report.markdown().as_bytes())?;
     dir.write("report.csv", report.csv().as_bytes())?;
     let json = serde_json::to_string_pretty(&report).map_err(CliError::new)?;

@@ -7,8 +7,10 @@ use std::sync::OnceLock;
 use clap::Args;
 
 use super::out::{outln, EXIT_CLOSED, SIGPIPE};
+use super::run_bar::RunBar;
 use super::CliError;
 use crate::eval::backend::{make_evaluator_on, BackendKind};
+use crate::eval::FlightHook;
 use crate::run::config::{AlgorithmKind, Topology};
 use crate::run::output::default_run_dir;
 use crate::run::{RunConfig, Summary};
@@ -209,12 +211,16 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
 }
 
 /// The request `args` make of `start`: the backend's evaluator, the checkpoint cadence,
-/// plots, the process's signal flag, MPI.
-fn request(start: Start, args: &RunArgs) -> RunRequest<'static> {
+/// plots, the process's signal flag, MPI; the evaluator reports its chunks to `hook`.
+fn request(start: Start, args: &RunArgs, hook: Option<FlightHook>) -> RunRequest<'static> {
     let backend = args.backend;
     let mut r = RunRequest::new(
         start,
-        EvaluatorSource::make(move |place| make_evaluator_on(backend, place.gpu_index)),
+        EvaluatorSource::make(move |place| {
+            let (mut e, note) = make_evaluator_on(backend, place.gpu_index)?;
+            e.set_flight_hook(hook.clone());
+            Ok((e, note))
+        }),
     );
     let every = ObserverMode::Every(args.checkpoint_every.max(1));
     r.checkpoint = every;
@@ -228,8 +234,9 @@ fn request(start: Start, args: &RunArgs) -> RunRequest<'static> {
 /// Runs `start` as `args` say, printing as they say, and maps the outcome to an exit.
 fn run_request(start: Start, args: &RunArgs) -> Result<RunResult, CliError> {
     let mut printer = Printer::new(args.quiet, args.json);
+    let hook = printer.bar.as_ref().map(RunBar::flight_hook);
     let result = super::out::during_run(signals(), || {
-        session::run(request(start, args), &mut printer)
+        session::run(request(start, args, hook), &mut printer)
     });
     printer.clear();
     let result = result?;
@@ -396,20 +403,17 @@ pub fn default_experiment() -> Result<(), CliError> {
 }
 
 /// Prints a run's progress and ending: lines to stdout, or to stderr when stdout
-/// carries JSON, nothing when quiet; a progress bar on a terminal.
+/// carries JSON, nothing when quiet; a progress bar on stderr when it is a terminal.
 pub(super) struct Printer {
     quiet: bool,
     json: bool,
-    bar: Option<indicatif::ProgressBar>,
+    bar: Option<RunBar>,
 }
 
 impl Printer {
     pub(super) fn new(quiet: bool, json: bool) -> Printer {
-        Printer {
-            quiet,
-            json,
-            bar: None,
-        }
+        let bar = (!quiet && std::io::stderr().is_terminal()).then(RunBar::new);
+        Printer { quiet, json, bar }
     }
 
     pub(super) fn line(&self, text: &str) {
@@ -431,7 +435,7 @@ impl Printer {
 
     fn clear(&mut self) {
         if let Some(b) = self.bar.take() {
-            b.finish_and_clear();
+            b.clear();
         }
     }
 }
@@ -443,13 +447,8 @@ impl Events for Printer {
 
     fn started(&mut self, s: &Started<'_>) {
         let cfg = s.config;
-        if !self.quiet && std::io::stderr().is_terminal() {
-            let b = indicatif::ProgressBar::new(cfg.generations);
-            b.set_style(
-                indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} generations {msg}")
-                    .expect("a valid template"),
-            );
-            self.bar = Some(b);
+        if let Some(b) = &mut self.bar {
+            b.start(cfg.generations, cfg.max_evaluations, s.resumed_at);
         }
         if let Some(g) = s.resumed_at.filter(|&g| g >= cfg.generations) {
             self.line(&format!(
@@ -500,8 +499,7 @@ impl Events for Printer {
             r.generation, r.best, r.average, r.population
         ));
         if let Some(b) = &self.bar {
-            b.set_position(s.generation);
-            b.set_message(format!("best {:.2}", r.best));
+            b.generation(s.generation, r.evaluations, r.best);
         }
     }
 

@@ -22,7 +22,8 @@
 
 use rayon::prelude::*;
 
-use super::{EvalError, Evaluator, MixedBatch};
+use super::progress::Flown;
+use super::{EvalError, Evaluator, FlightHook, MixedBatch};
 use crate::genome::program::{ProgramBatch, Programs, DRONE_HEADER_WORDS};
 use crate::genome::Chromosome;
 use crate::layout::*;
@@ -41,6 +42,7 @@ pub const REG_FILE: usize = 256;
 pub struct CpuEvaluator {
     threads: Option<usize>,
     pool: Option<rayon::ThreadPool>,
+    hook: Option<FlightHook>,
 }
 
 impl CpuEvaluator {
@@ -58,6 +60,7 @@ impl CpuEvaluator {
         Ok(CpuEvaluator {
             threads: Some(threads),
             pool: Some(pool),
+            hook: None,
         })
     }
 
@@ -69,41 +72,71 @@ impl CpuEvaluator {
 
 /// Flies every drone of a compiled batch.
 pub fn fly_batch(world: &World, batch: &dyn Programs) -> Vec<DroneResult> {
-    (0..batch.len())
-        .into_par_iter()
-        .with_min_len(16)
-        .map(|d| {
-            fly(
-                &world.params,
-                &world.tables,
-                &world.heights,
-                batch.program(d),
-                &mut |_| {},
-            )
-        })
-        .collect()
+    fly_batch_counted(world, batch, None)
+}
+
+/// [`fly_batch`], telling `flown` after each chunk.
+fn fly_batch_counted(
+    world: &World,
+    batch: &dyn Programs,
+    flown: Option<&Flown<'_>>,
+) -> Vec<DroneResult> {
+    fly_each(batch.len(), flown, |d| {
+        fly(
+            &world.params,
+            &world.tables,
+            &world.heights,
+            batch.program(d),
+            &mut |_| {},
+        )
+    })
 }
 
 /// Flies every drone of a mixed batch, each with its own part's flight parameters.
 pub fn fly_mixed_batch(batch: &MixedBatch<'_>) -> Vec<DroneResult> {
+    fly_mixed_counted(batch, None)
+}
+
+/// [`fly_mixed_batch`], telling `flown` after each chunk.
+fn fly_mixed_counted(batch: &MixedBatch<'_>, flown: Option<&Flown<'_>>) -> Vec<DroneResult> {
     let Some(first) = batch.parts.first() else {
         return Vec::new();
     };
     let (tables, heights) = (&first.world.tables, &first.world.heights);
-    (0..batch.programs.len())
-        .into_par_iter()
-        .with_min_len(16)
-        .map(|d| {
-            let world = batch.parts[batch.part(d)].world;
-            fly(
-                &world.params,
-                tables,
-                heights,
-                batch.programs.program(d),
-                &mut |_| {},
-            )
-        })
-        .collect()
+    fly_each(batch.programs.len(), flown, |d| {
+        let world = batch.parts[batch.part(d)].world;
+        fly(
+            &world.params,
+            tables,
+            heights,
+            batch.programs.program(d),
+            &mut |_| {},
+        )
+    })
+}
+
+/// Drones `0..n` flown by `one`, in parallel. Without a counter, rayon splits the drones
+/// as it likes (16 at least to a task); with one, they are cut into chunks of 16 to 4 096
+/// (about 16 per thread), each written in place and then counted.
+fn fly_each(
+    n: usize,
+    flown: Option<&Flown<'_>>,
+    one: impl Fn(usize) -> DroneResult + Sync + Send,
+) -> Vec<DroneResult> {
+    let Some(flown) = flown else {
+        return (0..n).into_par_iter().with_min_len(16).map(one).collect();
+    };
+    let chunk = (n / (16 * rayon::current_num_threads())).clamp(16, 4096);
+    let mut out = vec![<DroneResult as bytemuck::Zeroable>::zeroed(); n];
+    out.par_chunks_mut(chunk)
+        .enumerate()
+        .for_each(|(c, slots)| {
+            for (i, slot) in slots.iter_mut().enumerate() {
+                *slot = one(c * chunk + i);
+            }
+            flown.add(slots.len());
+        });
+    out
 }
 
 impl Evaluator for CpuEvaluator {
@@ -119,14 +152,21 @@ impl Evaluator for CpuEvaluator {
     /// [`fly_mixed_batch`].
     fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
         batch.check()?;
+        let flown = self.hook.as_ref().map(|h| h.batch(batch.programs.len()));
         let fly = || match batch.parts {
-            [part] if batch.is_single() => fly_batch(part.world, batch.programs),
-            _ => fly_mixed_batch(batch),
+            [part] if batch.is_single() => {
+                fly_batch_counted(part.world, batch.programs, flown.as_ref())
+            }
+            _ => fly_mixed_counted(batch, flown.as_ref()),
         };
         Ok(match &self.pool {
             Some(pool) => pool.install(fly),
             None => fly(),
         })
+    }
+
+    fn set_flight_hook(&mut self, hook: Option<FlightHook>) {
+        self.hook = hook;
     }
 }
 

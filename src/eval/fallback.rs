@@ -8,7 +8,7 @@
 //! generation is lost or evaluated twice, and since the backends agree bit for bit the run
 //! goes on exactly as it would have.
 
-use super::{CpuEvaluator, EvalError, Evaluator, MixedBatch};
+use super::{CpuEvaluator, EvalError, Evaluator, FlightHook, MixedBatch};
 use crate::layout::DroneResult;
 
 /// A primary evaluator with the CPU reference behind it.
@@ -51,6 +51,14 @@ impl Evaluator for Fallback {
 
     fn kernel_seconds(&self) -> Option<f64> {
         self.primary.as_ref().and_then(|p| p.kernel_seconds())
+    }
+
+    /// The primary evaluator and the CPU behind it both report.
+    fn set_flight_hook(&mut self, hook: Option<FlightHook>) {
+        if let Some(p) = &mut self.primary {
+            p.set_flight_hook(hook.clone());
+        }
+        self.cpu.set_flight_hook(hook);
     }
 
     fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
@@ -119,6 +127,10 @@ impl<E: Evaluator> Evaluator for Counting<E> {
         self.inner.kernel_seconds()
     }
 
+    fn set_flight_hook(&mut self, hook: Option<FlightHook>) {
+        self.inner.set_flight_hook(hook)
+    }
+
     fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
         if batch.is_single() {
             self.single += 1;
@@ -152,6 +164,10 @@ impl<E: Evaluator> Evaluator for FailAfter<E> {
 
     fn kernel_seconds(&self) -> Option<f64> {
         self.inner.kernel_seconds()
+    }
+
+    fn set_flight_hook(&mut self, hook: Option<FlightHook>) {
+        self.inner.set_flight_hook(hook)
     }
 
     fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
@@ -194,6 +210,10 @@ impl<E: Evaluator> Evaluator for Perturb<E> {
 
     fn kernel_seconds(&self) -> Option<f64> {
         self.inner.kernel_seconds()
+    }
+
+    fn set_flight_hook(&mut self, hook: Option<FlightHook>) {
+        self.inner.set_flight_hook(hook)
     }
 
     fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {

@@ -13,6 +13,7 @@ pub mod backend;
 pub mod cpu;
 pub mod fallback;
 pub mod gpu;
+pub mod progress;
 
 use rayon::prelude::*;
 
@@ -22,6 +23,7 @@ use crate::layout::DroneResult;
 use crate::world::{Components, World};
 
 pub use cpu::CpuEvaluator;
+pub use progress::FlightHook;
 
 /// Why a batch could not be evaluated.
 #[derive(Debug, thiserror::Error)]
@@ -228,6 +230,12 @@ pub trait Evaluator {
     fn kernel_seconds(&self) -> Option<f64> {
         None
     }
+
+    /// Reports each batch's progress to `hook` from now on (`None`: stops), after every
+    /// chunk the backend evaluates ([`progress`]); the results do not change. A backend
+    /// that cannot report ignores it (the default); a wrapper hands it to the evaluator it
+    /// wraps.
+    fn set_flight_hook(&mut self, _hook: Option<FlightHook>) {}
 }
 
 /// What every [`Evaluator`] does through its one entry point: fly a single population
@@ -316,5 +324,8 @@ impl<E: Evaluator + ?Sized> Evaluator for Box<E> {
     }
     fn kernel_seconds(&self) -> Option<f64> {
         (**self).kernel_seconds()
+    }
+    fn set_flight_hook(&mut self, hook: Option<FlightHook>) {
+        (**self).set_flight_hook(hook)
     }
 }

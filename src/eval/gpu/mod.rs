@@ -64,7 +64,7 @@ pub use shader::{
     SHADER_SOURCE, SLICE_ENTRY_POINTS,
 };
 
-use super::{EvalError, Evaluator, MixedBatch};
+use super::{EvalError, Evaluator, FlightHook, MixedBatch};
 use crate::genome::program::Programs;
 use crate::genome::Shape;
 use crate::layout::{DroneResult, FlightParams, DRONE_PART_SHIFT};
@@ -115,6 +115,8 @@ pub struct GpuEvaluator {
     kernel_ns: f64,
     /// Seconds of kernel time of the last batch flown.
     last_kernel: Option<f64>,
+    /// Told after each chunk ([`Evaluator::set_flight_hook`]).
+    hook: Option<FlightHook>,
 }
 
 impl fmt::Debug for GpuEvaluator {
@@ -205,6 +207,12 @@ impl Evaluator for GpuEvaluator {
         self.last_kernel
     }
 
+    /// Told once a chunk's results are read back (a batch of one chunk reports once, at
+    /// its end).
+    fn set_flight_hook(&mut self, hook: Option<FlightHook>) {
+        self.hook = hook;
+    }
+
     /// Every drone of the mixed batch in the same dispatches, each with its part's flight
     /// parameters (one copy of each distinct set on the device, indexed from the drone's
     /// header word), sized for the batch's envelope shape. A one-part batch is uploaded
@@ -266,6 +274,8 @@ impl GpuEvaluator {
         let mut next = std::mem::take(&mut self.scratch_next);
         lay_out_chunk(batch, part_of, chunks[0], g, &mut words);
         let lifespan = params.iter().map(|p| p.lifespan).max().unwrap_or(0);
+        let hook = self.hook.clone();
+        let flown = hook.as_ref().map(|h| h.batch(batch.len()));
         let mut result = Ok(());
         for (i, &(start, end)) in chunks.iter().enumerate() {
             let mapped = match self.submit_chunk(shape, lifespan, end - start, &words) {
@@ -283,6 +293,7 @@ impl GpuEvaluator {
                 result = Err(e);
                 break;
             }
+            super::progress::add(flown.as_ref(), end - start);
             std::mem::swap(&mut words, &mut next);
         }
         self.scratch_words = words;

@@ -127,6 +127,7 @@ impl GpuEvaluator {
             timestamps,
             kernel_ns: 0.0,
             last_kernel: None,
+            hook: None,
         };
         e.interleave = if e.is_cpu_adapter() {
             DEFAULT_INTERLEAVE_CPU
