@@ -6,7 +6,7 @@
 
 use std::path::{Path, PathBuf};
 
-use immunooptidrone::world::geotiff::{metres_per_degree, parse_geotiff, GeoRaster};
+use immunooptidrone::world::geotiff::{metres_per_degree, parse_geotiff, read_geotiff, GeoRaster};
 use immunooptidrone::world::landscape::MAX_GRID_SIDE;
 use immunooptidrone::world::{Goal, ScenarioConfig, Weights, World};
 
@@ -14,7 +14,13 @@ fn dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/maps/geotiff")
 }
 
+/// Reads a fixture with its GDAL side files, if it has any.
 fn read(name: &str) -> Result<GeoRaster, String> {
+    read_geotiff(&dir().join(name), MAX_GRID_SIDE, "")
+}
+
+/// Reads a fixture's bytes alone, without its side files.
+fn read_bytes(name: &str) -> Result<GeoRaster, String> {
     parse_geotiff(&std::fs::read(dir().join(name)).unwrap(), MAX_GRID_SIDE, "")
 }
 
@@ -263,6 +269,64 @@ fn unusable_rasters_are_refused_with_one_line() {
     let bytes = std::fs::read(dir().join("int16-strips.tif")).unwrap();
     let e = parse_geotiff(&bytes, 32, " (hint)").unwrap_err();
     assert!(e.contains("width 40 exceeds the limit of 32 (hint)"), "{e}");
+}
+
+/// GDAL's side files: an external mask (`.tif.msk`), and nodata, scale and offset in a PAM
+/// sidecar (`.tif.aux.xml`), each with GDAL's reading of it.
+const SIDECARS: [&str; 3] = [
+    "int16-external-mask",
+    "int16-pam-nodata",
+    "int16-pam-scale-offset",
+];
+
+#[test]
+fn side_files_are_read_as_gdal_reads_them() {
+    for name in SIDECARS {
+        compare_with_gdal(name, 1.0);
+    }
+    let tif = |n: &str| format!("{n}.tif");
+    // Without its side files each reads otherwise: nothing masked, -9999 m heights, raw
+    // samples.
+    let (with, without) = (
+        read(&tif("int16-external-mask")).unwrap(),
+        read_bytes(&tif("int16-external-mask")).unwrap(),
+    );
+    assert_eq!((with.nodata, without.nodata), (8, 0));
+    let (with, without) = (
+        read(&tif("int16-pam-nodata")).unwrap(),
+        read_bytes(&tif("int16-pam-nodata")).unwrap(),
+    );
+    assert_eq!((with.nodata, without.nodata), (8, 0));
+    assert!(without.field.samples.contains(&-9999.0));
+    let (with, without) = (
+        read(&tif("int16-pam-scale-offset")).unwrap(),
+        read_bytes(&tif("int16-pam-scale-offset")).unwrap(),
+    );
+    assert_eq!((with.heights.scale, with.heights.offset), (0.5, 100.0));
+    for (a, b) in with.field.samples.iter().zip(&without.field.samples) {
+        assert_eq!(*a, b * 0.5 + 100.0);
+    }
+    // The TIFF's own scale wins over the PAM's, as in GDAL.
+    let t = tempfile::tempdir().unwrap();
+    let own = t.path().join("own.tif");
+    std::fs::copy(dir().join("int16-scale-offset.tif"), &own).unwrap();
+    std::fs::write(
+        t.path().join("own.tif.aux.xml"),
+        r#"<PAMDataset><PAMRasterBand band="1"><Scale>3</Scale><Offset>7</Offset></PAMRasterBand></PAMDataset>"#,
+    )
+    .unwrap();
+    let r = read_geotiff(&own, MAX_GRID_SIDE, "").unwrap();
+    assert_eq!((r.heights.scale, r.heights.offset), (0.5, 100.0));
+    // A mask file beside another raster of its size masks it; one that is not a TIFF is
+    // refused with one line naming it.
+    let m = t.path().join("m.tif");
+    std::fs::copy(dir().join("int16-strips.tif"), &m).unwrap();
+    let msk = t.path().join("m.tif.msk");
+    std::fs::copy(dir().join("int16-external-mask.tif.msk"), &msk).unwrap();
+    assert_eq!(read_geotiff(&m, MAX_GRID_SIDE, "").unwrap().nodata, 8);
+    std::fs::write(&msk, b"not a tiff").unwrap();
+    let e = read_geotiff(&m, MAX_GRID_SIDE, "").unwrap_err();
+    assert!(e.contains("m.tif.msk") && !e.contains('\n'), "{e}");
 }
 
 /// Flips every byte of each readable fixture in turn (at a stride) and truncates it at

@@ -24,6 +24,9 @@
 //!   4) and sparse chunks (`SPARSE_OK`, offset 0; GDAL reads them as nodata, or as 0 where
 //!   no nodata value is set) are filled from their nearest valid neighbours
 //!   ([`fill_nodata`]) and counted.
+//! - GDAL's side files ([`read_geotiff`], [`super::geotiff_sidecar`]): an external mask
+//!   `FILE.tif.msk` where there is no internal one, and the PAM sidecar
+//!   `FILE.tif.aux.xml`'s nodata value, scale, offset and unit where the TIFF has none.
 //!
 //! Everything else (rotated or sheared rasters, several bands, complex or 1-bit samples,
 //! JPEG, ZSTD, LERC or other compressions, ground control points, truncated or corrupt
@@ -31,12 +34,14 @@
 //! from the header before any pixel is decoded.
 
 use std::io::Cursor;
+use std::path::Path;
 
 use tiff::decoder::{Decoder, Limits};
 use tiff::tags::Tag;
 
 pub use super::geotiff_meta::Heights;
 use super::geotiff_meta::{epsg_unit, geo_keys, heights, GeoKeys};
+use super::geotiff_sidecar::{with_pam, Sidecars};
 use super::landscape::{Heightfield, MAX_SOURCE_CELLS, MIN_GRID_SIDE};
 use super::tiff_chunks::{corrupt_entry, decode, layout, tiff_error};
 
@@ -88,6 +93,26 @@ pub fn metres_per_degree(lat: f64) -> (f64, f64) {
 /// side accepted (checked from the header, before any pixel is decoded) and `hint` is
 /// appended to the message of a raster over it.
 pub fn parse_geotiff(bytes: &[u8], max_side: usize, hint: &str) -> Result<GeoRaster, String> {
+    parse_geotiff_with(bytes, &Sidecars::default(), max_side, hint)
+}
+
+/// Reads the GeoTIFF at `path` with GDAL's side files beside it (an external mask
+/// `path.msk`, a PAM sidecar `path.aux.xml`: [`super::geotiff_sidecar`]), as
+/// [`parse_geotiff`] reads bytes.
+pub fn read_geotiff(path: &Path, max_side: usize, hint: &str) -> Result<GeoRaster, String> {
+    let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    parse_geotiff_with(&bytes, &Sidecars::beside(path)?, max_side, hint)
+}
+
+/// [`parse_geotiff`] with the GeoTIFF's side files: the PAM's nodata value, scale, offset
+/// and unit where the TIFF has none of its own, the external mask where it has no
+/// internal one.
+pub fn parse_geotiff_with(
+    bytes: &[u8],
+    sidecars: &Sidecars,
+    max_side: usize,
+    hint: &str,
+) -> Result<GeoRaster, String> {
     if bytes.is_empty() {
         return Err("the file is empty".into());
     }
@@ -208,7 +233,11 @@ pub fn parse_geotiff(bytes: &[u8], max_side: usize, hint: &str) -> Result<GeoRas
         ),
         None => None,
     };
-    let units = heights(metadata.as_deref(), &keys)?;
+    let nodata_text = nodata_text.or_else(|| sidecars.pam.nodata.clone());
+    let units = heights(
+        with_pam(metadata.as_deref(), &sidecars.pam).as_deref(),
+        &keys,
+    )?;
 
     // Pixel (col, row) corner to CRS: x = a·col + b·row + c, y = e·col + f·row + g.
     let (a, b, c, e, f, g) = if let Some(t) = &transform {
@@ -321,7 +350,12 @@ pub fn parse_geotiff(bytes: &[u8], max_side: usize, hint: &str) -> Result<GeoRas
     };
     // GDAL reads a sparse chunk as nodata, or 0 where no nodata is set.
     let (values, _) = decode(bytes, &image, nodata_value.unwrap_or(0.0))?;
-    let mask = read_mask(&mut d, bytes, big_endian, w, h).map_err(|e| format!("its mask: {e}"))?;
+    let mut mask =
+        read_mask(&mut d, bytes, big_endian, w, h).map_err(|e| format!("its mask: {e}"))?;
+    if let (None, Some((path, b))) = (&mask, &sidecars.mask) {
+        let m = external_mask(b, w, h).map_err(|e| format!("its mask {}: {e}", path.display()))?;
+        mask = Some(m);
+    }
     let mut valid: Vec<bool> = values
         .iter()
         .enumerate()
@@ -406,6 +440,20 @@ fn read_mask(
         return Ok(Some(decode(bytes, &m, 1.0)?.0));
     }
     Ok(None)
+}
+
+/// An external mask (`.msk`): its first image, of the image's size (any sample type);
+/// 0 masks a pixel.
+fn external_mask(bytes: &[u8], w: usize, h: usize) -> Result<Vec<f64>, String> {
+    let tiff_error = |e| corrupt_entry(bytes).unwrap_or_else(|| tiff_error(e));
+    let mut d = Decoder::new(Cursor::new(bytes)).map_err(tiff_error)?;
+    let (mw, mh) = d.dimensions().map_err(tiff_error)?;
+    if (mw as usize, mh as usize) != (w, h) {
+        return Err(format!("is {mw} × {mh} pixels; the image is {w} × {h}"));
+    }
+    let m = layout(&mut d, bytes.starts_with(b"MM"))?;
+    // A sparse mask chunk masks nothing.
+    Ok(decode(bytes, &m, 1.0)?.0)
 }
 
 fn flip_rows<T: Copy>(w: usize, v: Vec<T>) -> Vec<T> {

@@ -151,7 +151,7 @@ fn vertical_crs_unit(code: u16) -> Option<(&'static str, f64)> {
     }
 }
 
-fn unescape(s: &str) -> String {
+pub(super) fn unescape(s: &str) -> String {
     s.replace("&lt;", "<")
         .replace("&gt;", ">")
         .replace("&quot;", "\"")
@@ -166,7 +166,7 @@ fn attribute<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
 }
 
 /// The band-1 items of GDAL's metadata XML (`sample="0"`) by role: `(role, value)`.
-fn band_items(xml: &str) -> Vec<(String, String)> {
+pub(super) fn band_items(xml: &str) -> Vec<(String, String)> {
     let mut items = Vec::new();
     let mut rest = xml;
     while let Some(start) = rest.find("<Item") {

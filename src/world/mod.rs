@@ -15,6 +15,7 @@ pub mod fixed;
 pub mod functions;
 pub mod geotiff;
 pub mod geotiff_meta;
+pub mod geotiff_sidecar;
 pub mod landscape;
 pub mod scenario;
 pub mod tiff_chunks;

@@ -5,7 +5,8 @@
 
 use super::schema::{check, check_range, ScenarioConfig};
 use crate::world::error::WorldError;
-use crate::world::geotiff::parse_geotiff;
+use crate::world::geotiff::parse_geotiff_with;
+use crate::world::geotiff_sidecar::Sidecars;
 use crate::world::landscape::{self, Heightfield, Source};
 
 /// What a map file held beyond its heights.
@@ -106,7 +107,11 @@ pub(super) fn load(cfg: &mut ScenarioConfig, source: &Source) -> Result<Loaded, 
             } else {
                 ""
             };
-            let r = parse_geotiff(&read(p)?, limit, hint).map_err(bad(p))?;
+            // GDAL's side files too: an external mask, a PAM sidecar.
+            let bytes = read(p)?;
+            let r = Sidecars::beside(p)
+                .and_then(|s| parse_geotiff_with(&bytes, &s, limit, hint))
+                .map_err(bad(p))?;
             let info = MapInfo {
                 file_size: [r.field.w, r.field.h],
                 nodata: r.nodata,
