@@ -16,8 +16,10 @@ mod inspect;
 mod main_job;
 pub(crate) mod out;
 mod plot;
+mod progress;
 mod reproduce;
 mod run;
+mod run_bar;
 mod verify;
 
 use std::process::ExitCode;

@@ -17,6 +17,7 @@ pub mod fixed;
 pub mod functions;
 pub mod geotiff;
 pub mod geotiff_meta;
+pub mod geotiff_sidecar;
 pub mod landscape;
 pub mod scenario;
 pub mod terminals;
