@@ -94,6 +94,18 @@ fn three_algorithms_over_ten_seeds_on_a_geotiff() {
         stdout.contains("physical constraints on for every algorithm"),
         "{stdout}"
     );
+    // Off a terminal, progress is a line per tenth on stderr, with the time left.
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    let progress: Vec<&str> = stderr
+        .lines()
+        .filter(|l| l.starts_with("compare"))
+        .collect();
+    assert!(progress.len() >= 2, "{stderr}");
+    assert!(
+        progress.iter().all(|l| l.contains("runs in lockstep")),
+        "{stderr}"
+    );
+    assert!(progress.iter().any(|l| l.contains("ETA")), "{stderr}");
     let dir = tmp.path().join("out");
     let runs = read_runs(&dir.join("runs.csv"));
     assert_eq!(runs.len(), 30);

@@ -8,6 +8,7 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::out::outln;
+use super::progress::Progress;
 use super::run::ScenarioArgs;
 use super::CliError;
 use crate::eval::backend::{make_evaluator, BackendKind};
@@ -131,7 +132,14 @@ pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
         req.max_evaluations,
         counting.adapter()
     ));
-    let report = run_compare(&req, &mut counting, &mut |_| {})?;
+    let progress = Progress::new("compare", false).with_tenths();
+    let budget = req.algorithms.len() as u64 * req.seeds * req.max_evaluations;
+    progress.stage("runs in lockstep", 0, budget, "drones");
+    let report = run_compare(&req, &mut counting, &mut |_, flown| {
+        progress.update(flown.min(budget));
+    });
+    progress.finish();
+    let report = report?;
     let config = args
         .config
         .as_ref()

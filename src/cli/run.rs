@@ -7,8 +7,8 @@ use std::sync::OnceLock;
 use clap::Args;
 
 use super::out::{outln, EXIT_CLOSED, SIGPIPE};
-use super::verify::OnOff;
 use super::run_bar::RunBar;
+use super::verify::OnOff;
 use super::CliError;
 use crate::eval::backend::{make_evaluator_on, BackendKind};
 use crate::eval::FlightHook;

@@ -191,11 +191,13 @@ pub fn setting(req: &Request) -> Constraints {
 }
 
 /// Runs every algorithm over seeds `1 ..= seeds`, all in lockstep, each run to the budget.
-/// `progress(generation)` is called after each generation of the lockstep.
+/// `progress(generation, drones)` is called after each generation of the lockstep, with
+/// the drones flown so far by every run together (of `algorithms × seeds ×
+/// max_evaluations`, overshoot aside).
 pub fn compare<E: Evaluator>(
     req: &Request,
     evaluator: &mut Counting<E>,
-    progress: &mut dyn FnMut(u64),
+    progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Report, RunError> {
     if req.algorithms.is_empty() || req.seeds == 0 {
         return Err(RunError::Other(

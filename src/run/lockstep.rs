@@ -432,13 +432,14 @@ fn population_thread(
 
 /// Runs every lane from its initial population to its config's last generation or until
 /// it has flown its `max_evaluations` drones (checked after each generation, as
-/// [`super::driver::execute`] does), all in lockstep, calling `progress(generation)` after
-/// each generation. Returns each lane's
+/// [`super::driver::execute`] does), all in lockstep, calling `progress(generation,
+/// drones)` after each generation, with the drones flown so far by every lane together.
+/// Returns each lane's
 /// final state (no timings) and the evaluator calls made.
 pub fn run_all(
     lanes: Vec<Lane<'_>>,
     evaluator: &mut dyn Evaluator,
-    progress: &mut dyn FnMut(u64),
+    progress: &mut dyn FnMut(u64, u64),
 ) -> Result<(Vec<RunState>, u64), EvalError> {
     with_lockstep(lanes, evaluator, |ls| {
         let all: Vec<usize> = (0..ls.lanes().len()).collect();
@@ -454,7 +455,10 @@ pub fn run_all(
                 ))
             })
             .collect();
-        progress(0);
+        let flown = |states: &[Option<RunState>]| {
+            states.iter().flatten().map(|s| s.evaluations).sum::<u64>()
+        };
+        progress(0, flown(&states));
         let last = ls.lanes().iter().map(|l| l.cfg.generations).max();
         for g in 1..=last.unwrap_or(0) {
             let stepping: Vec<usize> = (0..states.len())
@@ -486,7 +490,7 @@ pub fn run_all(
                 s.population = stepped.population;
                 s.advance(stepped.evaluations, stepped.node_evaluations, None);
             }
-            progress(g);
+            progress(g, flown(&states));
         }
         Ok((
             states

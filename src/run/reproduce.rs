@@ -188,7 +188,7 @@ pub fn reproduce(
         .max()
         .unwrap_or(0)
         .max(1);
-    let (states, evaluator_calls) = run_all(lanes, evaluator, &mut |g| {
+    let (states, evaluator_calls) = run_all(lanes, evaluator, &mut |g, _| {
         progress((total as u64 * g / generations) as usize, total)
     })?;
     let mut states = states.into_iter();
