@@ -8,7 +8,8 @@
 # stdout:
 #
 #   {"backend": B, "adapter": "...", "verify": {"compared": N, "mismatches": M},
-#    "bench": [bench rows ...], "host": [{"algorithm", "us_per_drone"} ...],
+#    "bench": [bench rows ...], "host": [{"algorithm", "us_per_drone",
+#             "us_per_population_drone", "floor_us_per_drone", "floor_ratio", ...} ...],
 #    "slices": [bench rows of the sweep, one per cycles per dispatch, the cpu row first],
 #    "run": {"elapsed_s": S, "timings": {...} or null}}
 #

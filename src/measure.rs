@@ -346,11 +346,28 @@ pub fn bench_wgpu(
 /// [`crate::run::timings`]) over generations 1 and later, divided by the drones those
 /// generations flew.
 pub fn host_us_per_drone(cfg: &RunConfig) -> Result<f64, RunError> {
+    Ok(host_figures(cfg)?.us_per_drone)
+}
+
+/// A run's host time per generation over two denominators ([`host_figures`]).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct HostFigures {
+    /// Host microseconds per *evaluated* drone (the drones generations 1 and later flew).
+    pub us_per_drone: f64,
+    /// Host microseconds per *population* drone (the members at the start of each of
+    /// generations 1 and later): the denominator of the copy floor.
+    pub us_per_population_drone: f64,
+}
+
+/// [`host_us_per_drone`], and the same host time over the population's members.
+pub fn host_figures(cfg: &RunConfig) -> Result<HostFigures, RunError> {
     let world = cfg.world()?;
     let mut e = CpuEvaluator::new();
     let mut first = None;
-    let mut nothing = |s: &RunState| -> Result<(), RunError> {
+    let mut members = Vec::new();
+    let mut sizes = |s: &RunState| -> Result<(), RunError> {
         first.get_or_insert(s.evaluations);
+        members.push(s.population.len() as u64);
         Ok(())
     };
     let state = crate::run::execute(
@@ -359,17 +376,87 @@ pub fn host_us_per_drone(cfg: &RunConfig) -> Result<f64, RunError> {
         &mut e,
         None,
         &AtomicBool::new(false),
-        &mut nothing,
+        &mut sizes,
     )?;
     let host: f64 = state.timings.iter().skip(1).map(|r| r.timings.host_s).sum();
     let drones = state.evaluations - first.unwrap_or(0);
-    Ok(host * 1e6 / drones.max(1) as f64)
+    // Generation g (g ≥ 1) breeds from the members generation g − 1 left.
+    let bred: u64 = members
+        .iter()
+        .take(state.timings.len().saturating_sub(1))
+        .sum();
+    Ok(HostFigures {
+        us_per_drone: host * 1e6 / drones.max(1) as f64,
+        us_per_population_drone: host * 1e6 / bred.max(1) as f64,
+    })
+}
+
+/// The floor under a generation's host work: microseconds per *population* drone of a
+/// pass that copies a store of `population` random drones of `shape` (from `seed`) into a
+/// second store, drone by drone with its compiled program, as the algorithms write their
+/// children, but with no selection, no operator and no compilation. The median of
+/// `repeats` (at least one) timed passes after one untimed pass that sizes the second
+/// store (a run reuses its stores, so it pays no page faults either). Returns the time
+/// and the bytes each drone occupies in the store.
+pub fn copy_floor(shape: Shape, population: usize, seed: u64, repeats: usize) -> (f64, f64) {
+    use crate::genome::store::{Genomes, SEGMENT};
+    let n = population.max(1);
+    let mut parents = Genomes::new(shape);
+    crate::algo::random_genomes(
+        Streams::new(seed),
+        &Alphabet::default(),
+        0,
+        0,
+        n,
+        &mut parents,
+    );
+    let mut children = Genomes::new(shape);
+    let mut times = Vec::with_capacity(repeats.max(1));
+    for pass in 0..=repeats.max(1) {
+        let t = Instant::now();
+        let src = &parents;
+        children.rebuild(&Genomes::segment_lens(n), |_, first, w| {
+            for d in first..first + (n - first).min(SEGMENT) {
+                w.copy(src, d);
+            }
+        });
+        if pass > 0 {
+            times.push(t.elapsed());
+        }
+    }
+    std::hint::black_box(&children);
+    let us = median(times).as_secs_f64() * 1e6 / n as f64;
+    (us, parents.heap_bytes() as f64 / n as f64)
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::world::{ScenarioConfig, Weights};
+
+    #[test]
+    fn the_floor_copies_and_host_figures_name_both_denominators() {
+        let s = Shape::new(6, 3).unwrap();
+        let (us, bytes) = copy_floor(s, 3000, 1, 2);
+        assert!(us > 0.0 && us.is_finite());
+        // Packed codes alone are ⌈L / 2⌉ bytes; constants and programs come on top.
+        assert!(bytes > (s.len() / 2) as f64, "{bytes} bytes per drone");
+        let cfg = RunConfig {
+            algorithm: crate::run::AlgorithmKind::Clonal,
+            population: 400,
+            genes: 6,
+            head: 3,
+            generations: 2,
+            ..Default::default()
+        };
+        let mut cfg = cfg;
+        cfg.clonal.clones = crate::algo::clonal::CloneCount::Total;
+        let h = host_figures(&cfg).unwrap();
+        // Clonal selection flies fewer drones a generation than it holds, so its host
+        // time is spread over fewer evaluated drones than population drones.
+        assert!(h.us_per_drone > h.us_per_population_drone, "{h:?}");
+        assert!(h.us_per_population_drone > 0.0);
+    }
 
     #[test]
     fn compare_names_the_drone_and_every_differing_field() {

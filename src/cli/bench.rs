@@ -272,10 +272,15 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
             );
         }
         for h in &host {
+            let f = |k: &str| h[k].as_f64().unwrap_or(f64::NAN);
             outln!(
-                "host: {} {:.2} µs per drone per generation",
+                "host: {} {:.2} µs per evaluated drone per generation, {:.2} µs per population \
+                 drone = {:.1}× the copy floor ({:.3} µs per population drone)",
                 h["algorithm"].as_str().unwrap_or("?"),
-                h["us_per_drone"].as_f64().unwrap_or(f64::NAN)
+                f("us_per_drone"),
+                f("us_per_population_drone"),
+                f("floor_ratio"),
+                f("floor_us_per_drone")
             );
         }
         for n in &notes {
@@ -299,10 +304,14 @@ fn fixed_stride_bytes(shape: Shape) -> usize {
 
 /// Host microseconds per drone per generation for GEP and clonal selection (clones in
 /// total, since the per-selected reading is refused at large sizes) at `--population`
-/// and the bench's shape: two generations each on the CPU.
+/// and the bench's shape: two generations each on the CPU. Beside each, the copy floor
+/// ([`measure::copy_floor`], per population drone) and the algorithm's host time over the
+/// same denominator as a multiple of it.
 fn host_rows(args: &BenchArgs, shape: Shape, population: usize) -> Result<Vec<Value>, CliError> {
     use crate::algo::clonal::CloneCount;
     use crate::run::AlgorithmKind;
+    let seed = args.seed.unwrap_or(1);
+    let (floor, floor_bytes) = measure::copy_floor(shape, population, seed, 3);
     let mut rows = Vec::new();
     for alg in [AlgorithmKind::Gep, AlgorithmKind::Clonal] {
         let mut cfg = crate::run::RunConfig {
@@ -311,13 +320,22 @@ fn host_rows(args: &BenchArgs, shape: Shape, population: usize) -> Result<Vec<Va
             genes: shape.genes(),
             head: shape.head(),
             generations: 2,
-            seed: args.seed.unwrap_or(1),
+            seed,
             ..Default::default()
         };
         cfg.clonal.clones = CloneCount::Total;
         cfg.validate().map_err(CliError::new)?;
-        let us = measure::host_us_per_drone(&cfg).map_err(CliError::new)?;
-        rows.push(json!({"algorithm": alg.name(), "us_per_drone": us}));
+        let h = measure::host_figures(&cfg).map_err(CliError::new)?;
+        rows.push(json!({
+            "algorithm": alg.name(),
+            "us_per_drone": h.us_per_drone,
+            "us_per_drone_denominator": "evaluated drones",
+            "us_per_population_drone": h.us_per_population_drone,
+            "floor_us_per_drone": floor,
+            "floor_denominator": "population drones",
+            "floor_bytes_per_drone": floor_bytes,
+            "floor_ratio": h.us_per_population_drone / floor.max(1e-12),
+        }));
     }
     Ok(rows)
 }

@@ -15,7 +15,7 @@ use super::{orf_length, Allele, Shape, Symbol};
 const GENE_AT_OFFSET: u32 = 0xff_ffff;
 
 /// One segment's variable-length data.
-#[derive(Clone, Debug, Default)]
+#[derive(Debug, Default)]
 pub struct Segment {
     consts: Vec<i32>,
     const_end: Vec<u32>,
@@ -23,6 +23,24 @@ pub struct Segment {
     word_end: Vec<u32>,
     gene_at: Vec<u32>,
     nodes: Vec<Nodes>,
+}
+
+impl Clone for Segment {
+    fn clone(&self) -> Self {
+        let mut s = Segment::default();
+        s.clone_from(self);
+        s
+    }
+
+    /// Copies `source` into this segment's buffers, keeping their capacity.
+    fn clone_from(&mut self, source: &Self) {
+        self.consts.clone_from(&source.consts);
+        self.const_end.clone_from(&source.const_end);
+        self.words.clone_from(&source.words);
+        self.word_end.clone_from(&source.word_end);
+        self.gene_at.clone_from(&source.gene_at);
+        self.nodes.clone_from(&source.nodes);
+    }
 }
 
 impl Segment {

@@ -53,6 +53,16 @@ impl Clone for Genomes {
             spare: Mutex::new(Vec::new()),
         }
     }
+
+    /// Copies `source` into this store's buffers, keeping their capacity (a checkpoint's
+    /// copy, made again every generation without allocating).
+    fn clone_from(&mut self, source: &Self) {
+        self.shape = source.shape;
+        self.bytes_per = source.bytes_per;
+        self.codes.clone_from(&source.codes);
+        self.segs.clone_from(&source.segs);
+        self.starts.clone_from(&source.starts);
+    }
 }
 
 impl PartialEq for Genomes {

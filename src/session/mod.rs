@@ -20,6 +20,7 @@ mod ending;
 pub mod mpi;
 mod observe;
 mod setup;
+mod writer;
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
@@ -461,7 +462,7 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
     } = settings;
     let mut watch = observe::Watchers::new(world, dir, checkpoint, history, from, observers);
     let single = cfg.islands.count == 1 && exchange.is_none();
-    let whole = if single {
+    let (whole, mut writer) = if single {
         let mut slot = resume.map(IslandsState::into_single);
         let ran = execute_into(
             cfg,
@@ -471,10 +472,11 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
             stop.flag(),
             &mut |s: &RunState| watch.see(&Snapshot::single(cfg, s), events),
         );
-        drop(watch);
+        let mut writer = watch.detach();
         if let Err(e) = ran {
             // A backend fault mid-run: the last complete generation is still whole, so
-            // write it (every backend gives the same results).
+            // write it (every backend gives the same results) once the writer is done.
+            writer.wait()?;
             return match (&e, slot) {
                 (RunError::Eval(_), Some(s)) if s.generation > from || from == 0 => {
                     if let Some(dir) = dir {
@@ -494,7 +496,10 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
                 _ => Err(e),
             };
         }
-        IslandsState::single(slot.expect("a run that succeeds has a state"))
+        (
+            IslandsState::single(slot.expect("a run that succeeds has a state")),
+            writer,
+        )
     } else {
         let mut in_process = InProcess {
             count: cfg.islands.count,
@@ -517,7 +522,8 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
             &mut |s: &IslandsState, full: bool| watch.see(&Snapshot::islands(cfg, s, full), events),
         );
         let saved = watch.last_saved();
-        drop(watch);
+        let mut writer = watch.detach();
+        writer.wait()?;
         let place = match ran {
             Ok(p) => p,
             // The populations in flight are gone: the last checkpoint is what remains.
@@ -538,8 +544,8 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
             Err(e) => return Err(e),
         };
         match place {
-            Gathered::Here => state.expect("a run that succeeds has a state"),
-            Gathered::View => view.expect("gathered"),
+            Gathered::Here => (state.expect("a run that succeeds has a state"), writer),
+            Gathered::View => (view.expect("gathered"), writer),
             Gathered::Elsewhere => {
                 let local = state.expect("a run that succeeds has a state");
                 return Ok(RunResult {
@@ -554,6 +560,8 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
     };
     let summary = ending::summary(cfg, world, &*evaluator, &whole, started);
     let outcome = outcome(cfg, &whole, &stop);
+    // The last generation's files land before the end files replace them.
+    writer.wait()?;
     if let Some(dir) = dir {
         ending::write(
             dir,

@@ -3,6 +3,9 @@
 //! `timings.csv` writer, the caller's [`super::Events`] and the caller's own observers all
 //! see the same [`Snapshot`] after every generation.
 
+use std::sync::Arc;
+
+use super::writer::Background;
 use super::Events;
 use crate::run::checkpoint;
 use crate::run::islands::{combined_row, island_history_csv};
@@ -154,13 +157,9 @@ pub struct HistoryWriter<'a> {
 
 impl Observer for HistoryWriter<'_> {
     fn observe(&mut self, s: &Snapshot<'_>) -> Result<(), RunError> {
-        let history = match s.islands {
-            [one] => history_csv(&one.history),
-            many => island_history_csv(many),
-        };
+        let (history, timings) = history_files(s);
         self.dir.write("history.csv", history.as_bytes())?;
-        self.dir
-            .write(TIMINGS_FILE, timings_csv(s.timings).as_bytes())?;
+        self.dir.write(TIMINGS_FILE, timings.as_bytes())?;
         Ok(())
     }
 }
@@ -176,7 +175,8 @@ pub fn persist(dir: &RunDir, world: &World, s: &Snapshot<'_>) -> Result<(), RunE
     HistoryWriter { dir }.observe(s)
 }
 
-/// Every observer of a run, and what decides whether each is due.
+/// Every observer of a run, and what decides whether each is due. The checkpoint and the
+/// history files are written by a [`Background`] thread, off the loop's path.
 pub(super) struct Watchers<'a> {
     checkpoint: Option<(ObserverMode, CheckpointWriter<'a>)>,
     history: Option<(ObserverMode, HistoryWriter<'a>)>,
@@ -184,6 +184,9 @@ pub(super) struct Watchers<'a> {
     /// The generation the run started or resumed from: the files already hold it.
     from: u64,
     best: f64,
+    writer: Background,
+    /// The world, shared with the writer thread (copied once, at the first checkpoint).
+    shared_world: Option<Arc<World>>,
 }
 
 impl<'a> Watchers<'a> {
@@ -210,12 +213,20 @@ impl<'a> Watchers<'a> {
             extra,
             from,
             best: f64::INFINITY,
+            writer: Background::new(),
+            shared_world: None,
         }
     }
 
-    /// The last generation the checkpoint writer wrote.
+    /// The last generation whose checkpoint was handed to the writer (landed once the
+    /// writer has been waited for).
     pub(super) fn last_saved(&self) -> Option<u64> {
         self.checkpoint.as_ref().and_then(|(_, c)| c.last)
+    }
+
+    /// The writer, with whatever it still writes; the observers are dropped.
+    pub(super) fn detach(self) -> Background {
+        self.writer
     }
 
     /// Tells every observer due about `s`, and the events.
@@ -227,19 +238,55 @@ impl<'a> Watchers<'a> {
         let best = s.best_ever();
         let new_best = best < self.best;
         self.best = self.best.min(best);
+        // The generation before's files have landed (a generation's flights take longer
+        // than its files, so this seldom waits): the events see a settled directory, and
+        // that job's copy of the states is free to reuse.
+        self.writer.wait()?;
         events.generation(s);
         let fresh = s.generation > self.from;
         let due = |mode: ObserverMode, o: &dyn Observer| {
             fresh && mode.due(s.generation, new_best) && (s.full || !o.needs_populations())
         };
-        if let Some((mode, c)) = &mut self.checkpoint {
-            if due(*mode, c) {
-                c.observe(s)?;
-            }
-        }
-        if let Some((mode, h)) = &mut self.history {
-            if due(*mode, h) {
-                h.observe(s)?;
+        let checkpoint = self.checkpoint.as_ref().filter(|(m, c)| due(*m, c));
+        let history = self.history.as_ref().filter(|(m, h)| due(*m, h));
+        if let Some(dir) = checkpoint
+            .map(|(_, c)| c.dir)
+            .or(history.map(|(_, h)| h.dir))
+        {
+            let files = history.is_some().then(|| history_files(s));
+            let saving = checkpoint.is_some();
+            let save = checkpoint.map(|(_, c)| {
+                let world = self
+                    .shared_world
+                    .get_or_insert_with(|| Arc::new(c.world.clone()));
+                (
+                    self.writer.copy(s.islands),
+                    s.config.clone(),
+                    Arc::clone(world),
+                    s.timings.to_vec(),
+                )
+            });
+            let (dir, spare) = (dir.clone(), self.writer.spare());
+            self.writer.submit(Box::new(move || {
+                if let Some((states, cfg, world, timings)) = save {
+                    let refs: Vec<&RunState> = states.iter().collect();
+                    checkpoint::save_islands(&dir, &cfg, &world, &refs, &timings)?;
+                    drop(refs);
+                    spare
+                        .lock()
+                        .unwrap_or_else(|p| p.into_inner())
+                        .extend(states);
+                }
+                if let Some((history, timings)) = files {
+                    dir.write("history.csv", history.as_bytes())?;
+                    dir.write(TIMINGS_FILE, timings.as_bytes())?;
+                }
+                Ok(())
+            }))?;
+            if saving {
+                if let Some((_, c)) = &mut self.checkpoint {
+                    c.last = Some(s.generation);
+                }
             }
         }
         // The caller's observers see generation 0 and a resumed run's first generation too.
@@ -250,4 +297,13 @@ impl<'a> Watchers<'a> {
         }
         Ok(())
     }
+}
+
+/// The texts of `history.csv` and `timings.csv` for `s`, as [`HistoryWriter`] writes them.
+fn history_files(s: &Snapshot<'_>) -> (String, String) {
+    let history = match s.islands {
+        [one] => history_csv(&one.history),
+        many => island_history_csv(many),
+    };
+    (history, timings_csv(s.timings))
 }
