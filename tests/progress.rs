@@ -117,7 +117,7 @@ fn bench_writes_one_line_per_stage_on_stderr_and_its_report_on_stdout() {
     let (stdout, stderr) = (text(&out.stdout), text(&out.stderr));
     assert!(out.status.success(), "{stderr}");
     let lines: Vec<&str> = stderr.lines().collect();
-    assert_eq!(lines.len(), 3, "{stderr}");
+    assert_eq!(lines.len(), 4, "{stderr}");
     assert!(lines.iter().all(|l| l.starts_with("bench [")), "{stderr}");
     assert!(
         lines[0].ends_with("3 flights of 40 drones (1 untimed)"),
@@ -125,10 +125,14 @@ fn bench_writes_one_line_per_stage_on_stderr_and_its_report_on_stdout() {
     );
     assert!(lines[0].contains("]: cpu (rayon, "), "{stderr}");
     assert!(
-        lines[1].contains("]: host: gep, 2 generations of 40 drones"),
+        lines[1].contains("]: host: the copy floor, 40 drones"),
         "{stderr}"
     );
-    assert!(lines[2].contains("]: host: clonal, "), "{stderr}");
+    assert!(
+        lines[2].contains("]: host: gep, 2 generations of 40 drones"),
+        "{stderr}"
+    );
+    assert!(lines[3].contains("]: host: clonal, "), "{stderr}");
     assert!(!stdout.contains("bench ["), "{stdout}");
     assert!(!stderr.contains('\u{1b}'), "no terminal codes: {stderr}");
     assert!(stdout.contains("drones/s"), "{stdout}");
