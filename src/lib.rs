@@ -7,7 +7,7 @@
 //! ```text
 //! cli        the binary: parses flags into requests, prints progress and endings
 //! session    the run lifecycle: request, run directory, resume, observers, end files, MPI
-//! measure    cross-checks and benchmarks       plot   the PNG pictures
+//! measure    cross-checks and benchmarks       plot   the pictures (PNG, SVG)
 //! run        configs, the paper's tables, generation loops, islands, lockstep,
 //!            checkpoints, statistics
 //! algo       GEP, clonal selection, CLONALG

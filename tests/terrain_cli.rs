@@ -311,7 +311,7 @@ fn fly_writes_the_trajectory_and_the_picture() {
     let mut lines = text.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "drone,cycle,x,y,z,heading,speed,power,integrity,actions"
+        "drone,cycle,x,y,z,heading,speed,power,integrity,actions,ground,above_ground"
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
     let total: u64 = drones
@@ -338,6 +338,17 @@ fn fly_writes_the_trajectory_and_the_picture() {
         }
     }
     assert!(rows.iter().any(|r| !r[9].is_empty()), "no actions recorded");
+    // The ground below each position, and the height above it.
+    for r in &rows {
+        assert_eq!(r.len(), 12, "{r:?}");
+        let f = |k: usize| r[k].parse::<f64>().unwrap();
+        assert!((f(10) + f(11) - f(4)).abs() < 1e-6, "{r:?}");
+    }
+    let grounds: std::collections::BTreeSet<&str> = rows.iter().map(|r| r[10]).collect();
+    assert!(
+        grounds.len() > 1,
+        "the ground below never changed: {grounds:?}"
+    );
     let names = [
         "ascend",
         "descend",

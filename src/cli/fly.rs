@@ -52,9 +52,13 @@ pub struct FlyArgs {
     /// Write every drone's path, one row per drone per cycle (cycle 0 is the start).
     #[arg(long, value_name = "FILE.csv")]
     pub trajectory: Option<PathBuf>,
-    /// Draw the flights on the map.
+    /// Draw the flights on the map, with their altitude profiles under it.
     #[arg(long, value_name = "FILE.png")]
     pub picture: Option<PathBuf>,
+    /// The picture's format, `png` or `svg`; default: the picture's extension (`.svg`,
+    /// else PNG).
+    #[arg(long, requires = "picture", value_parser = super::named::<crate::plot::Format>())]
+    pub format: Option<crate::plot::Format>,
     /// A K-expression, or a file of one per line (`best.kexpr`, `top.kexpr`).
     #[arg(value_name = "KEXPR_OR_FILE")]
     pub chromosomes: String,
@@ -70,7 +74,8 @@ struct FlightReport {
 }
 
 /// The header of `--trajectory`.
-pub const TRAJECTORY_HEADER: &str = "drone,cycle,x,y,z,heading,speed,power,integrity,actions";
+pub const TRAJECTORY_HEADER: &str =
+    "drone,cycle,x,y,z,heading,speed,power,integrity,actions,ground,above_ground";
 
 /// The name of the action of terminal `op` in a true or false position, if it did
 /// anything that cycle.
@@ -246,9 +251,10 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
         for (d, cycles) in paths.iter().enumerate() {
             for s in cycles {
                 let st = &s.state;
+                let ground = world.ground(st.x, st.y);
                 let _ = writeln!(
                     text,
-                    "{},{},{},{},{},{},{},{},{},{}",
+                    "{},{},{},{},{},{},{},{},{},{},{},{}",
                     d + 1,
                     st.cycles,
                     m(st.x),
@@ -258,7 +264,9 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
                     m(st.velocity),
                     m(st.power),
                     m(st.integrity),
-                    s.actions.join(";")
+                    s.actions.join(";"),
+                    m(ground),
+                    m(st.z - ground)
                 );
             }
         }
@@ -266,29 +274,35 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
             .map_err(|e| CliError::new(format!("cannot write {}: {e}", path.display())))?;
     }
     if let Some(path) = &args.picture {
+        let objective = crate::plot::objective(cfg.algorithm.name());
         let tracks: Vec<crate::plot::Track> = paths
             .iter()
             .zip(&evals)
             .enumerate()
             .map(|(i, (cycles, e))| crate::plot::Track {
-                label: format!("#{} fitness {:.1}", i + 1, e.fitness),
+                label: format!("#{} {objective} {:.1}", i + 1, e.fitness),
                 path: cycles
                     .iter()
                     .map(|c| glam::IVec3::new(c.state.x, c.state.y, c.state.z))
                     .collect(),
+                end: e.result.end,
             })
             .collect();
+        let tracks = crate::plot::merge_identical(tracks);
         let title = format!(
             "{}: {} flight{} (heights {:.0} to {:.0} m)",
             world.source.short_name(),
-            tracks.len(),
-            if tracks.len() == 1 { "" } else { "s" },
+            paths.len(),
+            if paths.len() == 1 { "" } else { "s" },
             f64::from(world.min_height) / 1000.0,
             f64::from(world.max_height) / 1000.0
         );
-        let png = crate::plot::landscape_png(&world, &tracks, &title)
+        let format = args
+            .format
+            .unwrap_or_else(|| crate::plot::Format::of_path(path));
+        let bytes = crate::plot::flight_picture(&world, &tracks, &title, format)
             .map_err(|e| CliError::new(format!("cannot draw the picture: {e}")))?;
-        std::fs::write(path, png)
+        std::fs::write(path, bytes)
             .map_err(|e| CliError::new(format!("cannot write {}: {e}", path.display())))?;
     }
 

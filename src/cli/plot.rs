@@ -1,4 +1,5 @@
-//! `immunooptidrone plot RUN_DIR`: redraws a run directory's pictures.
+//! `immunooptidrone plot RUN_DIR`: redraws a run directory's pictures, as PNG or SVG; an
+//! island run's history as its best island and the islands' quartiles, or every island.
 
 use std::path::PathBuf;
 
@@ -16,6 +17,14 @@ use crate::session::TOP_FILE;
 pub struct PlotArgs {
     /// A run directory written by `run`.
     pub run_dir: PathBuf,
+    /// The pictures' format: `png` (`fitness.png`, `landscape.png`) or `svg`
+    /// (`fitness.svg`, `landscape.svg`).
+    #[arg(long, value_parser = super::named::<crate::plot::Format>(), default_value = "png")]
+    pub format: crate::plot::Format,
+    /// An island run: draw every island's average and best, not the best island and the
+    /// islands' median and quartiles.
+    #[arg(long)]
+    pub every_island: bool,
 }
 
 /// Runs `plot`.
@@ -26,11 +35,35 @@ pub fn plot(args: &PlotArgs) -> Result<(), CliError> {
     let history_path = dir.file("history.csv");
     let mut reader = csv::Reader::from_path(&history_path)
         .map_err(|e| CliError::new(format!("cannot read {}: {e}", history_path.display())))?;
-    let history: Vec<HistoryRow> = reader
-        .deserialize()
-        .collect::<Result<_, _>>()
-        .map_err(|e| CliError::new(format!("bad {}: {e}", history_path.display())))?;
-    if history.is_empty() {
+    let bad =
+        |e: &dyn std::fmt::Display| CliError::new(format!("bad {}: {e}", history_path.display()));
+    // An island run's history has its island first.
+    let headers = reader.headers().map_err(|e| bad(&e))?.clone();
+    let by_island = headers.get(0) == Some("island");
+    let skip = usize::from(by_island);
+    let row_headers: csv::StringRecord = headers.iter().skip(skip).collect();
+    let mut histories: Vec<Vec<HistoryRow>> = vec![Vec::new()];
+    for record in reader.records() {
+        let record = record.map_err(|e| bad(&e))?;
+        let island: usize = if by_island {
+            record
+                .get(0)
+                .and_then(|s| s.parse().ok())
+                .ok_or_else(|| bad(&"an island that is not a number"))?
+        } else {
+            0
+        };
+        if island >= 4096 {
+            return Err(bad(&format!("island {island}")));
+        }
+        let rest: csv::StringRecord = record.iter().skip(skip).collect();
+        let row: HistoryRow = rest.deserialize(Some(&row_headers)).map_err(|e| bad(&e))?;
+        if histories.len() <= island {
+            histories.resize(island + 1, Vec::new());
+        }
+        histories[island].push(row);
+    }
+    if histories.iter().any(|h| h.is_empty()) {
         return Err(CliError::new(format!(
             "{} holds no generations",
             history_path.display()
@@ -53,11 +86,21 @@ pub fn plot(args: &PlotArgs) -> Result<(), CliError> {
         .map(|l| parse_chromosome(l, cfg.head))
         .collect::<Result<Vec<_>, _>>()
         .map_err(|e| CliError::new(format!("bad {}: {e}", top_path.display())))?;
-    for (name, png) in crate::plot::run_pictures(cfg.algorithm.name(), &world, &history, &best)
-        .map_err(|e| CliError::new(format!("cannot draw the plots: {e}")))?
+    let histories: Vec<&[HistoryRow]> = histories.iter().map(|h| h.as_slice()).collect();
+    let options = crate::plot::Options {
+        format: args.format,
+        islands: if args.every_island {
+            crate::plot::Islands::Every
+        } else {
+            crate::plot::Islands::Band
+        },
+    };
+    for (name, bytes) in
+        crate::plot::pictures(cfg.algorithm.name(), &world, &histories, &best, options)
+            .map_err(|e| CliError::new(format!("cannot draw the plots: {e}")))?
     {
-        dir.write(name, &png)?;
-        outln!("{}", dir.file(name).display());
+        dir.write(&name, &bytes)?;
+        outln!("{}", dir.file(&name).display());
     }
     Ok(())
 }

@@ -33,12 +33,14 @@ pub const RUN_FILES: [&str; 5] = [
 pub const LOCK_FILE: &str = ".immunooptidrone.lock";
 
 /// Files of an earlier run besides [`RUN_FILES`] that `--force` removes: timings, the
-/// final generation's best, the plots and a format version 1 checkpoint.
-const OTHER_RUN_FILES: [&str; 5] = [
+/// final generation's best, the plots (PNG, and SVG from `plot --format svg`) and a format version 1 checkpoint.
+const OTHER_RUN_FILES: [&str; 7] = [
     "timings.csv",
     "top.kexpr",
     "fitness.png",
     "landscape.png",
+    "fitness.svg",
+    "landscape.svg",
     "checkpoint.json",
 ];
 
