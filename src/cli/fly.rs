@@ -55,9 +55,9 @@ pub struct FlyArgs {
     /// Draw the flights on the map, with their altitude profiles under it.
     #[arg(long, value_name = "FILE.png")]
     pub picture: Option<PathBuf>,
-    /// The picture's format, `png` or `svg`; default: the picture's extension (`.svg`,
-    /// else PNG).
-    #[arg(long, requires = "picture", value_parser = super::named::<crate::plot::Format>())]
+    /// The format of `--picture`, `png` or `svg`; default: the picture's extension
+    /// (`.svg`, else PNG).
+    #[arg(long, value_parser = super::named::<crate::plot::Format>())]
     pub format: Option<crate::plot::Format>,
     /// A K-expression, or a file of one per line (`best.kexpr`, `top.kexpr`).
     #[arg(value_name = "KEXPR_OR_FILE")]
