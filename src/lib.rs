@@ -7,7 +7,7 @@
 //! ```text
 //! cli        the binary: parses flags into requests, prints progress and endings
 //! session    the run lifecycle: request, run directory, resume, observers, end files, MPI
-//! measure    cross-checks and benchmarks       plot, plot_compare   the PNG pictures
+//! measure    cross-checks and benchmarks       plot, plot_compare   the pictures (PNG, SVG)
 //!            viewer the 3-D flight viewer, one self-contained HTML page
 //! run        configs, the paper's tables, generation loops, islands, lockstep,
 //!            checkpoints, statistics

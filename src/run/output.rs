@@ -33,13 +33,16 @@ pub const RUN_FILES: [&str; 5] = [
 pub const LOCK_FILE: &str = ".immunooptidrone.lock";
 
 /// Files of an earlier run besides [`RUN_FILES`] that `--force` removes: timings, the
-/// final generation's best, the plots, the flight viewer and a format version 1 checkpoint.
-const OTHER_RUN_FILES: [&str; 6] = [
+/// final generation's best, the plots (PNG, and SVG from `plot --format svg`), the flight
+/// viewer and a format version 1 checkpoint.
+const OTHER_RUN_FILES: [&str; 8] = [
     "timings.csv",
     "top.kexpr",
     "fitness.png",
     "landscape.png",
     "flights.html",
+    "fitness.svg",
+    "landscape.svg",
     "checkpoint.json",
 ];
 
