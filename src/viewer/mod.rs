@@ -193,6 +193,16 @@ pub fn terrain(world: &World) -> Terrain {
     }
 }
 
+/// The vertical exaggeration a page opens with, for a domain whose height is `ratio` times
+/// its longer side: the one that draws the height at 0.35 of that side (×1 is true to
+/// scale; a map taller than it is wide opens below ×1), between ×0.02 and ×50, to two
+/// significant digits.
+pub fn opening_exaggeration(ratio: f64) -> f64 {
+    let e = (0.35 / ratio).clamp(0.02, 50.0);
+    let scale = 10f64.powi(1 - e.log10().floor() as i32);
+    (e * scale).round() / scale
+}
+
 /// The page's data: the terrain and scenario of `world` and `flights`.
 pub fn page_data(world: &World, flights: &[Flight], title: &str) -> PageData {
     let p = &world.params;
@@ -202,10 +212,8 @@ pub fn page_data(world: &World, flights: &[Flight], title: &str) -> PageData {
         floor: m(p.domain_z_min),
         ceiling: m(p.domain_z_max),
     };
-    // Open with the height at about a third of the longer side, never flatter than true.
     let span = (domain.ceiling - m(world.min_height)).max(1.0);
-    let ratio = span / domain.x.max(domain.y).max(1.0);
-    let exaggeration = ((0.35 / ratio).clamp(1.0, 50.0) * 10.0).round() / 10.0;
+    let exaggeration = opening_exaggeration(span / domain.x.max(domain.y).max(1.0));
     let flights = flights
         .iter()
         .enumerate()

@@ -120,3 +120,19 @@ fn a_title_cannot_break_out_of_the_page() {
         "the page's own four scripts"
     );
 }
+
+#[test]
+fn the_opening_exaggeration_draws_the_height_at_a_third_of_the_side() {
+    // The default `sar` domain: 235 m of height over 1024 m.
+    assert_eq!(opening_exaggeration(235.0 / 1024.0), 1.5);
+    assert_eq!(opening_exaggeration(0.35), 1.0);
+    // A small map whose domain is three times taller than wide opens below true scale.
+    assert_eq!(opening_exaggeration(3.0), 0.12);
+    assert_eq!(opening_exaggeration(1e-6), 50.0);
+    assert_eq!(opening_exaggeration(1e6), 0.02);
+    let world = world(65);
+    let data = page_data(&world, &[], "no flights");
+    let ratio = (data.domain.ceiling - m(world.min_height)) / data.domain.x.max(data.domain.y);
+    assert_eq!(data.exaggeration, opening_exaggeration(ratio));
+    assert!(data.flights.is_empty() && data.target.is_some());
+}
