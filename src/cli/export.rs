@@ -2,8 +2,6 @@
 //! [--drone N]`: a controller made readable, its genes' expressed trees with sensor and
 //! action names, the genes that cannot change any action dropped and counted.
 
-use std::path::Path;
-
 use clap::{Args, ValueEnum};
 
 use super::out::outln;
@@ -45,30 +43,11 @@ pub struct ExportArgs {
 
 /// The chromosome text `spec` names: itself, or line `drone` of the file it names.
 fn chromosome_text(spec: &str, drone: u64) -> Result<(String, String), CliError> {
-    let path = Path::new(spec);
-    if path.is_dir() {
-        return Err(CliError::new(format!(
-            "{spec} is a directory, not a K-expression or a file of them (a run's best.kexpr or top.kexpr, say)"
-        )));
-    }
-    let looks_like_a_path = spec.contains('/')
-        || spec.contains('\\')
-        || [".kexpr", ".txt", ".csv"].iter().any(|x| spec.ends_with(x));
-    if !path.is_file() {
-        if looks_like_a_path {
-            return Err(CliError::new(format!("{spec}: no such file")));
-        }
+    let Some((path, lines)) = super::fly::kexpr_file(spec)? else {
         return Ok((spec.to_string(), "bad K-expression".into()));
-    }
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CliError::new(format!("cannot read {}: {e}", path.display())))?;
-    let lines: Vec<(usize, &str)> = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
-        .collect();
+    };
     match lines.get(drone as usize - 1) {
-        Some((i, l)) => Ok((l.to_string(), format!("{} line {}", path.display(), i + 1))),
+        Some((n, l)) => Ok((l.clone(), format!("{} line {n}", path.display()))),
         None => Err(CliError::new(format!(
             "{} holds {} K-expression(s), so there is no drone {drone}",
             path.display(),

@@ -145,46 +145,58 @@ fn trace_actions(world: &World, c: &Chromosome) -> (DroneState, Vec<Cycle>) {
     (r, cycles)
 }
 
-fn read_chromosomes(spec: &str, head: usize) -> Result<Vec<Chromosome>, CliError> {
+/// A file's K-expressions, each with its line number (1-based).
+pub(super) type KexprLines = Vec<(usize, String)>;
+
+/// The K-expressions a file named by `spec` holds (blank lines and `#` comments skipped),
+/// or `None` when `spec` is a K-expression itself. A directory, or a missing file named
+/// like a path, is refused in one line.
+pub(super) fn kexpr_file(spec: &str) -> Result<Option<(&Path, KexprLines)>, CliError> {
     let path = Path::new(spec);
     if path.is_dir() {
         return Err(CliError::new(format!(
             "{spec} is a directory, not a K-expression or a file of them (a run's best.kexpr or top.kexpr, say)"
         )));
     }
-    // No K-expression holds a '/' or ends in a file extension.
-    let looks_like_a_path = spec.contains('/')
-        || spec.contains('\\')
-        || [".kexpr", ".txt", ".csv"].iter().any(|x| spec.ends_with(x));
-    if !path.exists() && looks_like_a_path {
-        return Err(CliError::new(format!("{spec}: no such file")));
-    }
-    if path.is_file() {
-        let text = std::fs::read_to_string(path)
-            .map_err(|e| CliError::new(format!("cannot read {}: {e}", path.display())))?;
-        let mut out = Vec::new();
-        for (i, line) in text.lines().enumerate() {
-            if line.trim().is_empty() || line.trim_start().starts_with('#') {
-                continue;
-            }
-            out.push(
-                parse_chromosome(line.trim(), head).map_err(|e| {
-                    CliError::new(format!("{} line {}: {e}", path.display(), i + 1))
-                })?,
-            );
+    if !path.is_file() {
+        // No K-expression holds a '/' or ends in a file extension.
+        let looks_like_a_path = spec.contains('/')
+            || spec.contains('\\')
+            || [".kexpr", ".txt", ".csv"].iter().any(|x| spec.ends_with(x));
+        if looks_like_a_path {
+            return Err(CliError::new(format!("{spec}: no such file")));
         }
-        if out.is_empty() {
-            return Err(CliError::new(format!(
-                "{} holds no K-expression",
-                path.display()
-            )));
-        }
-        Ok(out)
-    } else {
-        Ok(vec![parse_chromosome(spec.trim(), head).map_err(|e| {
-            CliError::new(format!("bad K-expression: {e}"))
-        })?])
+        return Ok(None);
     }
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| CliError::new(format!("cannot read {}: {e}", path.display())))?;
+    let lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
+        .map(|(i, l)| (i + 1, l.trim().to_string()))
+        .collect();
+    Ok(Some((path, lines)))
+}
+
+fn read_chromosomes(spec: &str, head: usize) -> Result<Vec<Chromosome>, CliError> {
+    let Some((path, lines)) = kexpr_file(spec)? else {
+        return Ok(vec![parse_chromosome(spec.trim(), head)
+            .map_err(|e| CliError::new(format!("bad K-expression: {e}")))?]);
+    };
+    if lines.is_empty() {
+        return Err(CliError::new(format!(
+            "{} holds no K-expression",
+            path.display()
+        )));
+    }
+    lines
+        .iter()
+        .map(|(n, line)| {
+            parse_chromosome(line, head)
+                .map_err(|e| CliError::new(format!("{} line {n}: {e}", path.display())))
+        })
+        .collect()
 }
 
 /// Runs `fly`.
