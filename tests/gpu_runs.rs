@@ -45,6 +45,19 @@ fn same_run_on_cpu_and_software(config: &str) {
         let b = std::fs::read_to_string(sw.join(file)).unwrap();
         assert_eq!(a, b, "{config}: {file} differs");
     }
+    // The comparison covers the diversity columns: every row has both.
+    let history = std::fs::read_to_string(cpu.join("history.csv")).unwrap();
+    assert!(history
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with(",distinct_flights,mean_hamming"));
+    for line in history.lines().skip(1) {
+        let cells: Vec<&str> = line.split(',').collect();
+        let distinct: u64 = cells[cells.len() - 2].parse().unwrap();
+        let hamming: f64 = cells[cells.len() - 1].parse().unwrap();
+        assert!(distinct >= 1 && hamming >= 0.0, "{line}");
+    }
     let summary = |d: &Path| -> serde_json::Value {
         serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap()
     };

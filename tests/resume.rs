@@ -197,7 +197,8 @@ fn an_evaluation_budget_stops_a_run_and_a_resume_can_raise_it() {
     let counts: Vec<u64> = h
         .lines()
         .skip(1)
-        .map(|l| l.rsplit(',').next().unwrap().parse().unwrap())
+        // The evaluations column, the tenth.
+        .map(|l| l.split(',').nth(9).unwrap().parse().unwrap())
         .collect();
     assert_eq!(*counts.last().unwrap(), used);
     assert!(used >= 900, "{used}");
@@ -304,10 +305,10 @@ fn bad_checkpoints_are_refused() {
         (
             {
                 let mut v = original.clone();
-                v[8] = 5;
+                v[8] = 6;
                 v
             },
-            "format version 5, this build reads versions 3 and 4",
+            "format version 6, this build reads versions 3, 4 and 5",
         ),
         (
             b"{\"hello\": 1}\n".to_vec(),
@@ -409,4 +410,70 @@ fn resume_takes_the_runs_own_config() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
+}
+
+/// A copy, in `into`, of `fixtures/checkpoint-v4`: the run directory that the build before
+/// checkpoint format 5 (commit 361e801) wrote with `run --algorithm clonalg --generations 5
+/// --seed 4 --backend cpu --quiet --no-plots --checkpoint-every 1`: a format 4 checkpoint
+/// and a `history.csv` without the diversity columns.
+fn format_4_run(into: &Path) -> PathBuf {
+    let from = Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/checkpoint-v4");
+    std::fs::create_dir_all(into).unwrap();
+    for e in std::fs::read_dir(&from).unwrap() {
+        let p = e.unwrap().path();
+        std::fs::copy(&p, into.join(p.file_name().unwrap())).unwrap();
+    }
+    let ck = std::fs::read(into.join("checkpoint.zst")).unwrap();
+    assert_eq!(&ck[8..12], &4u32.to_le_bytes(), "the fixture is format 4");
+    into.to_path_buf()
+}
+
+#[test]
+fn a_format_4_checkpoint_resumes_its_old_rows_with_empty_diversity_cells() {
+    let t = tempfile::tempdir().unwrap();
+    let old = format_4_run(&t.path().join("old"));
+    let before = read(&old.join("history.csv"));
+    let o = resume_with(&old, &["--generations", "9"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let whole = uninterrupted("clonalg", "9", &t.path().join("whole"));
+    let (got, want) = (
+        read(&old.join("history.csv")),
+        read(&whole.join("history.csv")),
+    );
+    let (got, want): (Vec<&str>, Vec<&str>) = (got.lines().collect(), want.lines().collect());
+    assert_eq!(got.len(), 11);
+    assert_eq!(got[0], want[0]);
+    assert!(got[0].ends_with(",distinct_flights,mean_hamming"));
+    // Generations 0 to 5, from the old checkpoint: the old rows, two empty cells added.
+    for (g, line) in before.lines().skip(1).enumerate() {
+        assert_eq!(got[g + 1], format!("{line},,"), "generation {g}");
+        assert!(want[g + 1].starts_with(&format!("{line},")));
+        assert!(!want[g + 1].ends_with(",,"));
+    }
+    // Generations 6 to 9: the uninterrupted run's rows, diversity included.
+    assert_eq!(got[7..], want[7..]);
+    assert_eq!(
+        read(&old.join("best.kexpr")),
+        read(&whole.join("best.kexpr"))
+    );
+    // The checkpoint written is format 5, and resumes again.
+    let ck = std::fs::read(old.join("checkpoint.zst")).unwrap();
+    assert_eq!(&ck[8..12], &5u32.to_le_bytes());
+    let o = resume_with(&old, &["--generations", "10"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(read(&old.join("history.csv"))
+        .lines()
+        .nth(1)
+        .unwrap()
+        .ends_with(",,"));
+}
+
+#[test]
+fn plot_reads_a_history_without_the_diversity_columns() {
+    let t = tempfile::tempdir().unwrap();
+    let old = format_4_run(&t.path().join("old"));
+    assert!(!read(&old.join("history.csv")).contains("distinct_flights"));
+    let o = bin().arg("plot").arg(&old).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(old.join("fitness.png").exists());
 }

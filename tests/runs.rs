@@ -35,6 +35,17 @@ fn run(cfg: &RunConfig, threads: usize) -> RunState {
         .unwrap()
 }
 
+/// Every row of `s` has its diversity columns (so that comparing histories compares
+/// them), within their bounds.
+fn diversity_recorded(s: &RunState) {
+    for r in &s.history {
+        let distinct = r.distinct_flights.expect("recorded");
+        let hamming = r.mean_hamming.expect("recorded");
+        assert!(distinct >= 1 && distinct <= r.population as u64, "{r:?}");
+        assert!(hamming >= 0.0 && hamming <= s.population.genomes.shape().len() as f64);
+    }
+}
+
 #[test]
 fn populations_of_many_segments_run_the_same_on_any_thread_count() {
     // Larger than one store segment (1024 drones), so that breeding, cloning and
@@ -68,6 +79,7 @@ fn populations_of_many_segments_run_the_same_on_any_thread_count() {
             "{algorithm:?}"
         );
         assert_eq!(a.population, c.population, "{algorithm:?}");
+        diversity_recorded(&a);
         assert_eq!(a.best_ever, b.best_ever, "{algorithm:?}");
     }
 }
@@ -91,6 +103,7 @@ fn same_seed_same_history_on_any_thread_count() {
         assert_eq!(history_csv(&a.history), history_csv(&b.history));
         assert_eq!(history_csv(&a.history), history_csv(&c.history));
         assert_eq!(a.best_ever.chromosome, c.best_ever.chromosome);
+        diversity_recorded(&a);
         let other = run(
             &RunConfig {
                 seed: 12,

@@ -30,6 +30,9 @@ pub enum Op {
     Misc = 8,
     /// Where an island's emigrants go (the `random` topology).
     Migrate = 9,
+    /// The pairs of members whose alleles `history.csv`'s diversity columns compare
+    /// (drawn by the run layer; no operator's draws depend on it).
+    Diversity = 10,
 }
 
 /// The run's seed, from which every stream is derived.

@@ -261,6 +261,8 @@ mod tests {
             best_power: 0.0,
             best_cycles: 0.0,
             evaluations: 0,
+            distinct_flights: None,
+            mean_hamming: None,
         }
     }
 

@@ -206,11 +206,13 @@ fn drive(
 ) -> Result<(), String> {
     let mut nowhere = Nowhere;
     let mut alg = algorithm(cfg);
-    let mut ctx = Context::new(world, &mut nowhere, Streams::new(cfg.seed), cfg.shape());
+    let streams = Streams::new(cfg.seed);
+    let mut ctx = Context::new(world, &mut nowhere, streams, cfg.shape());
     ctx.external = Some(&mut teller);
     let stopped = || "the ask/tell caller stopped".to_string();
     let population = alg.init(&mut ctx).map_err(|e| e.to_string())?;
     let mut state = RunState::initial(population, ctx.drone_evals, ctx.node_evals, None);
+    state.record_diversity(streams);
     up.send(Up::Generation(Box::new(state.clone())))
         .map_err(|_| stopped())?;
     while state.generation < cfg.generations && !budget_spent(cfg, &state) {
@@ -219,6 +221,7 @@ fn drive(
         alg.step(g, &mut state.population, &mut ctx)
             .map_err(|e| e.to_string())?;
         state.advance(ctx.drone_evals - drones, ctx.node_evals - nodes, None);
+        state.record_diversity(streams);
         up.send(Up::Generation(Box::new(state.clone())))
             .map_err(|_| stopped())?;
     }

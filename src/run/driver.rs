@@ -76,7 +76,8 @@ pub fn execute_into(
     observer: &mut dyn Observer,
 ) -> Result<(), super::RunError> {
     let mut alg = algorithm(cfg);
-    let mut ctx = Context::new(world, evaluator, Streams::new(cfg.seed), cfg.shape());
+    let streams = Streams::new(cfg.seed);
+    let mut ctx = Context::new(world, evaluator, streams, cfg.shape());
     if state.is_none() {
         let t = Instant::now();
         let population = alg.init(&mut ctx)?;
@@ -85,8 +86,14 @@ pub fn execute_into(
             host_s: (t.elapsed() - ctx.eval_time).as_secs_f64(),
             output_s: 0.0,
         };
-        let s = RunState::initial(population, ctx.drone_evals, ctx.node_evals, Some(timings));
-        observe(observer, state.insert(s))?;
+        let s = state.insert(RunState::initial(
+            population,
+            ctx.drone_evals,
+            ctx.node_evals,
+            Some(timings),
+        ));
+        s.record_diversity(streams);
+        observe(observer, s)?;
     }
     let state = state.as_mut().expect("set above");
     while state.generation < cfg.generations
@@ -107,6 +114,7 @@ pub fn execute_into(
                 output_s: 0.0,
             }),
         );
+        state.record_diversity(streams);
         observe(observer, state)?;
     }
     Ok(())

@@ -245,7 +245,7 @@ pub fn execute_islands(
                     },
                 }],
             });
-            place = report(exchange, s, true, view, observer)?;
+            place = report(streams, exchange, s, true, view, observer)?;
             last_full = true;
         }
         let s = state.as_mut().expect("set above");
@@ -260,7 +260,7 @@ pub fn execute_islands(
             stopping = exchange.any_stop(stop.load(Ordering::SeqCst))?;
             last_full =
                 stopping || s.generation.is_multiple_of(every) || s.generation == cfg.generations;
-            place = report(exchange, s, last_full, view, observer)?;
+            place = report(streams, exchange, s, last_full, view, observer)?;
         }
         if last_full {
             Ok(place)
@@ -270,8 +270,10 @@ pub fn execute_islands(
     })
 }
 
-/// Gathers the state and tells the observer, timing that as the generation's output.
+/// Fills the local islands' diversity columns, gathers the state and tells the observer,
+/// timing all that as the generation's output.
 fn report(
+    streams: Streams,
     exchange: &mut dyn Exchange,
     s: &mut IslandsState,
     full: bool,
@@ -279,6 +281,9 @@ fn report(
     observer: &mut dyn FnMut(&IslandsState, bool) -> Result<(), RunError>,
 ) -> Result<Gathered, RunError> {
     let t = Instant::now();
+    for (k, island) in s.islands.iter_mut().enumerate() {
+        island.record_diversity(streams.island((s.first + k) as u64));
+    }
     let place = exchange.gather(s, full, view)?;
     match place {
         Gathered::Here => observer(s, full)?,

@@ -446,13 +446,12 @@ pub fn run_all(
         let mut states: Vec<Option<RunState>> = ls
             .init(&all)?
             .into_iter()
-            .map(|s| {
-                Some(RunState::initial(
-                    s.population,
-                    s.evaluations,
-                    s.node_evaluations,
-                    None,
-                ))
+            .zip(ls.lanes())
+            .map(|(s, lane)| {
+                let mut s =
+                    RunState::initial(s.population, s.evaluations, s.node_evaluations, None);
+                s.record_diversity(lane.streams);
+                Some(s)
             })
             .collect();
         let flown = |states: &[Option<RunState>]| {
@@ -489,6 +488,7 @@ pub fn run_all(
                 let s = states[i].as_mut().expect("every lane has a state");
                 s.population = stepped.population;
                 s.advance(stepped.evaluations, stepped.node_evaluations, None);
+                s.record_diversity(ls.lanes()[i].streams);
             }
             progress(g, flown(&states));
         }

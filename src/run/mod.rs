@@ -8,6 +8,7 @@ pub mod compare;
 pub mod compare_report;
 pub mod conclusions;
 pub mod config;
+pub mod diversity;
 pub mod driver;
 pub mod islands;
 pub mod lockstep;

@@ -7,7 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use super::config::RunConfig;
 use super::timings::{TimingRow, Timings};
-use crate::algo::{Member, Population};
+use crate::algo::{Member, Population, Streams};
 
 /// One generation's line of `history.csv`.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -34,10 +34,19 @@ pub struct HistoryRow {
     /// the column existed).
     #[serde(default)]
     pub evaluations: u64,
+    /// Distinct final fitness values (bitwise) in the population (empty in a row written
+    /// before the column existed; see [`super::diversity`]).
+    #[serde(default)]
+    pub distinct_flights: Option<u64>,
+    /// Mean Hamming distance between the alleles of a sample of pairs of members (empty
+    /// in a row written before the column existed; see [`super::diversity`]).
+    #[serde(default)]
+    pub mean_hamming: Option<f64>,
 }
 
 impl HistoryRow {
-    /// The row of `pop` at `generation`, after `evaluations` drones flown in all.
+    /// The row of `pop` at `generation`, after `evaluations` drones flown in all; its
+    /// diversity columns are left empty for [`RunState::record_diversity`] (output time).
     pub fn of(generation: u64, pop: &Population, evaluations: u64) -> HistoryRow {
         let best = pop.best();
         let c = best.eval.components;
@@ -52,13 +61,15 @@ impl HistoryRow {
             best_power: c.power,
             best_cycles: c.cycles,
             evaluations,
+            distinct_flights: None,
+            mean_hamming: None,
         }
     }
 }
 
 /// The header of `history.csv`.
 pub const HISTORY_HEADER: &str =
-    "generation,population,best,average,worst,best_distance,best_health,best_power,best_cycles,evaluations";
+    "generation,population,best,average,worst,best_distance,best_health,best_power,best_cycles,evaluations,distinct_flights,mean_hamming";
 
 /// `history.csv`: a header and one line per generation, floats in shortest round-trip form.
 pub fn history_csv(rows: &[HistoryRow]) -> String {
@@ -71,10 +82,12 @@ pub fn history_csv(rows: &[HistoryRow]) -> String {
 }
 
 impl HistoryRow {
-    /// The row's fields as a `history.csv` line (with its newline).
+    /// The row's fields as a `history.csv` line (with its newline); a diversity column
+    /// the row lacks (a row of a format 4 or 3 checkpoint) is an empty cell.
     pub fn csv_line(&self) -> String {
+        let or_empty = |v: Option<String>| v.unwrap_or_default();
         format!(
-            "{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
             self.generation,
             self.population,
             self.best,
@@ -84,7 +97,9 @@ impl HistoryRow {
             self.best_health,
             self.best_power,
             self.best_cycles,
-            self.evaluations
+            self.evaluations,
+            or_empty(self.distinct_flights.map(|d| d.to_string())),
+            or_empty(self.mean_hamming.map(|h| h.to_string())),
         )
     }
 }
@@ -135,6 +150,26 @@ impl RunState {
         }
     }
 
+    /// Fills the diversity columns of the last history row from the population (their
+    /// sample drawn from `streams`, this population's own: an island's streams for an
+    /// island), and counts the time as the last timing row's output time. The generation
+    /// loops call it once a generation is recorded, before telling their observer.
+    pub fn record_diversity(&mut self, streams: Streams) -> std::time::Duration {
+        let t = std::time::Instant::now();
+        let g = self.generation;
+        let distinct = super::diversity::distinct_flights(&self.population);
+        let hamming = super::diversity::mean_hamming(&self.population, streams, g);
+        if let Some(row) = self.history.last_mut() {
+            row.distinct_flights = Some(distinct);
+            row.mean_hamming = Some(hamming);
+        }
+        let spent = t.elapsed();
+        if let Some(row) = self.timings.last_mut().filter(|r| r.generation == g) {
+            row.timings.output_s += spent.as_secs_f64();
+        }
+        spent
+    }
+
     /// Records the next generation, whose population is already in `self.population`.
     pub fn advance(&mut self, evaluations: u64, node_evaluations: u64, timings: Option<Timings>) {
         let g = self.generation + 1;
@@ -171,7 +206,8 @@ pub struct IslandsState {
 }
 
 /// The history row summing several islands' rows of one generation: the lowest best
-/// (its components with it), the mean over every member, the highest worst.
+/// (its components and its island's diversity columns with it), the mean over every
+/// member, the highest worst.
 pub fn combined_row(rows: &[&HistoryRow]) -> HistoryRow {
     if let [one] = rows {
         return **one;
@@ -276,7 +312,7 @@ impl IslandsState {
 }
 
 /// The header of an island run's `history.csv`.
-pub const ISLAND_HISTORY_HEADER: &str = "island,generation,population,best,average,worst,best_distance,best_health,best_power,best_cycles,evaluations";
+pub const ISLAND_HISTORY_HEADER: &str = "island,generation,population,best,average,worst,best_distance,best_health,best_power,best_cycles,evaluations,distinct_flights,mean_hamming";
 
 /// An island run's `history.csv`: one line per island per generation (generation 0
 /// included), by generation and then island, floats in shortest round-trip form.
@@ -290,4 +326,39 @@ pub fn island_history_csv(islands: &[RunState]) -> String {
         }
     }
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn combined_islands_take_the_best_islands_diversity_columns() {
+        let row = |best: f64, distinct: u64, hamming: f64| HistoryRow {
+            generation: 3,
+            population: 4,
+            best,
+            average: best + 1.0,
+            worst: best + 2.0,
+            best_distance: 0.0,
+            best_health: 0.0,
+            best_power: 0.0,
+            best_cycles: 0.0,
+            evaluations: 40,
+            distinct_flights: Some(distinct),
+            mean_hamming: Some(hamming),
+        };
+        let (a, b, c) = (row(9.0, 4, 100.5), row(2.0, 1, 50.25), row(5.0, 4, 300.0));
+        let r = combined_row(&[&a, &b, &c]);
+        assert_eq!((r.distinct_flights, r.mean_hamming), (Some(1), Some(50.25)));
+        assert_eq!((r.population, r.evaluations), (12, 120));
+        // An empty column is an empty cell.
+        let old = HistoryRow {
+            distinct_flights: None,
+            mean_hamming: None,
+            ..a
+        };
+        assert!(old.csv_line().ends_with(",40,,\n"));
+        assert!(a.csv_line().ends_with(",40,4,100.5\n"));
+    }
 }

@@ -13,7 +13,7 @@ use xxhash_rust::xxh3::Xxh3;
 use super::frame::{
     from_postcard, malformed, next_record, read_up_to, Failure, RecordWriter, RECORD_SLACK,
 };
-use super::legacy::has_islands_record;
+use super::legacy::{has_islands_record, rows_have_diversity, OldRow};
 use super::member::{
     member_record, population_of, record_alleles, record_member, stored_record, MemberRecord,
 };
@@ -22,23 +22,42 @@ use crate::run::driver::{HistoryRow, RunState};
 use crate::run::timings::TimingRow;
 use crate::world::World;
 
-/// Most bytes one history row takes in postcard: three varints and seven f64.
-const HISTORY_ROW_MAX: usize = 3 * 10 + 7 * 8;
+/// Most bytes one history row takes in postcard: three varints, seven f64 and the two
+/// diversity options (a tag and a varint, a tag and an f64).
+const HISTORY_ROW_MAX: usize = 3 * 10 + 7 * 8 + (1 + 10) + (1 + 8);
 /// Most bytes one timings row takes in postcard: a varint and three f64.
 const TIMING_ROW_MAX: usize = 10 + 3 * 8;
 
-/// The head record: everything but the members.
+/// The head record: everything but the members. Its history rows are `R`: today's, or
+/// [`OldRow`] in formats 3 and 4.
 #[derive(Serialize, Deserialize)]
-pub(super) struct Head<'a> {
+pub(super) struct Head<'a, R: Clone = HistoryRow> {
     pub(super) config: Cow<'a, str>,
     pub(super) generation: u64,
     pub(super) next_id: u64,
     pub(super) population: u64,
-    pub(super) history: Cow<'a, [HistoryRow]>,
+    pub(super) history: Cow<'a, [R]>,
     pub(super) evaluations: u64,
     pub(super) node_evaluations: u64,
     pub(super) landscape: u64,
     pub(super) timings: Cow<'a, [TimingRow]>,
+}
+
+impl Head<'static, OldRow> {
+    /// The head with today's rows, their diversity columns empty.
+    fn upgrade(self) -> Head<'static> {
+        Head {
+            config: self.config,
+            generation: self.generation,
+            next_id: self.next_id,
+            population: self.population,
+            history: Cow::Owned(self.history.iter().map(OldRow::upgrade).collect()),
+            evaluations: self.evaluations,
+            node_evaluations: self.node_evaluations,
+            landscape: self.landscape,
+            timings: self.timings,
+        }
+    }
 }
 
 /// A 64-bit fingerprint of the landscape's contents: the grid's dimensions, cell size and
@@ -164,7 +183,7 @@ pub(super) fn read_body(
     let mut left = count - lead;
     let mut states = Vec::with_capacity(n as usize);
     for i in 0..n {
-        let (island, records) = read_island(z, &mut buf, cfg, world, i == 0, left)?;
+        let (island, records) = read_island(z, &mut buf, version, cfg, world, i == 0, left)?;
         left -= records;
         states.push(island);
     }
@@ -188,11 +207,12 @@ pub(super) fn check_islands_agree(states: &[RunState]) -> Result<(), Failure> {
 }
 
 /// Reads one island's records (its head, members and best) of the `left` records still
-/// in the body; returns its state and the records read. `first`: island 0, whose head
-/// may hold the run's timing rows.
+/// in the body of format `version`; returns its state and the records read. `first`:
+/// island 0, whose head may hold the run's timing rows.
 fn read_island(
     z: &mut impl Read,
     buf: &mut Vec<u8>,
+    version: u32,
     cfg: &RunConfig,
     world: &World,
     first: bool,
@@ -207,10 +227,12 @@ fn read_island(
         + usize::try_from(cfg.generations.saturating_add(1))
             .unwrap_or(usize::MAX)
             .saturating_mul(HISTORY_ROW_MAX + timing_rows);
-    let head: Head<'static> = from_postcard(
-        next_record(z, buf, head_limit, "head record")?,
-        "head record",
-    )?;
+    let bytes = next_record(z, buf, head_limit, "head record")?;
+    let head: Head<'static> = if rows_have_diversity(version) {
+        from_postcard(bytes, "head record")?
+    } else {
+        from_postcard::<Head<'static, OldRow>>(bytes, "head record")?.upgrade()
+    };
     if head.config != config {
         return Err(
             "it was written for a different config than the run directory's config.toml".into(),

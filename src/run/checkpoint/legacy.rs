@@ -2,19 +2,25 @@
 //! immunooptidrone 0.1.0 (recognised by its text header and refused with a line naming
 //! it, in a file or in a run directory); version 2, whose history rows lack the running
 //! count of drones flown (refused); version 3, the single-population format before
-//! islands (read: version 4's body without the islands record).
+//! islands (read: version 4's body without the islands record); version 4, whose history
+//! rows lack the diversity columns (read: those columns are empty in its rows).
 
 use std::io::BufReader;
 use std::path::PathBuf;
 
+use serde::{Deserialize, Serialize};
+
 use super::frame::{read_up_to, Failure, CHECKPOINT_FILE, VERSION};
 use crate::run::output::RunDir;
+use crate::run::state::HistoryRow;
 
 /// The file name of format version 1's JSON checkpoints, which this build refuses.
 pub const OLD_CHECKPOINT_FILE: &str = "checkpoint.json";
 /// The single-population format before islands (version 3, whose history rows already
 /// count the drones flown), still read.
 pub const SINGLE_VERSION: u32 = 3;
+/// The island format before the diversity columns (version 4), still read.
+pub const UNDIVERSE_VERSION: u32 = 4;
 
 /// The first word of format version 1's text header.
 const V1_MAGIC: &[u8] = b"immunooptidrone-checkpoint ";
@@ -32,9 +38,9 @@ pub(super) fn refuse_v1(first: &[u8]) -> Result<(), Failure> {
 
 /// Refuses a format version that this build does not read.
 pub(super) fn check_version(version: u32) -> Result<(), Failure> {
-    if version != VERSION && version != SINGLE_VERSION {
+    if version != VERSION && version != UNDIVERSE_VERSION && version != SINGLE_VERSION {
         return Err(format!(
-            "it has format version {version}, this build reads versions {SINGLE_VERSION} and {VERSION}; it cannot be resumed by this build"
+            "it has format version {version}, this build reads versions {SINGLE_VERSION}, {UNDIVERSE_VERSION} and {VERSION}; it cannot be resumed by this build"
         )
         .into());
     }
@@ -45,6 +51,64 @@ pub(super) fn check_version(version: u32) -> Result<(), Failure> {
 /// one population and no such record).
 pub(super) fn has_islands_record(version: u32) -> bool {
     version != SINGLE_VERSION
+}
+
+/// Whether the history rows of format `version` hold the diversity columns (version 5 on).
+pub(super) fn rows_have_diversity(version: u32) -> bool {
+    version > UNDIVERSE_VERSION
+}
+
+/// A history row of formats 3 and 4: today's without the diversity columns.
+#[derive(Clone, Serialize, Deserialize)]
+pub(super) struct OldRow {
+    generation: u64,
+    population: usize,
+    best: f64,
+    average: f64,
+    worst: f64,
+    best_distance: f64,
+    best_health: f64,
+    best_power: f64,
+    best_cycles: f64,
+    evaluations: u64,
+}
+
+impl OldRow {
+    /// The row, its diversity columns empty (`history.csv` writes empty cells).
+    pub(super) fn upgrade(&self) -> HistoryRow {
+        HistoryRow {
+            generation: self.generation,
+            population: self.population,
+            best: self.best,
+            average: self.average,
+            worst: self.worst,
+            best_distance: self.best_distance,
+            best_health: self.best_health,
+            best_power: self.best_power,
+            best_cycles: self.best_cycles,
+            evaluations: self.evaluations,
+            distinct_flights: None,
+            mean_hamming: None,
+        }
+    }
+
+    /// A row of today's in the old format (its diversity columns dropped), for tests
+    /// that write old checkpoints.
+    #[cfg(test)]
+    pub(super) fn of(r: &HistoryRow) -> OldRow {
+        OldRow {
+            generation: r.generation,
+            population: r.population,
+            best: r.best,
+            average: r.average,
+            worst: r.worst,
+            best_distance: r.best_distance,
+            best_health: r.best_health,
+            best_power: r.best_power,
+            best_cycles: r.best_cycles,
+            evaluations: r.evaluations,
+        }
+    }
 }
 
 /// A format version 1 `checkpoint.json` in a run directory that has no `checkpoint.zst`:

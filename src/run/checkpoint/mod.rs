@@ -6,11 +6,11 @@
 //! history so far, the best member seen, the run's per-generation timing rows and a fingerprint of
 //! the landscape it flew over.
 //!
-//! ## Format (version 4)
+//! ## Format (version 5)
 //!
 //! ```text
 //! header   8 bytes  magic "IODCKPT\0"
-//!          4 bytes  format version, u32 little-endian (4)
+//!          4 bytes  format version, u32 little-endian (5)
 //! body     one zstd frame (with zstd's own content checksum) of records, each a u32
 //!          little-endian length and a postcard value: the islands record (the island
 //!          count, 1 for a single-population run), then per island its head record, one
@@ -19,8 +19,10 @@
 //!          8 bytes  the number of records, u64 little-endian
 //! ```
 //!
-//! Version 3, the single-population format before islands, is version 4's body without
-//! the islands record; this build still reads it. Version 2, whose history rows lack the
+//! Version 4 is version 5 with history rows that lack the diversity columns
+//! (`distinct_flights`, `mean_hamming`); version 3, the single-population format before
+//! islands, is version 4's body without the islands record. This build still reads both:
+//! their rows' diversity columns are empty (`None`, empty cells in `history.csv`). Version 2, whose history rows lack the
 //! running count of drones flown, is refused. An island run's timing rows (one per
 //! generation for the whole run) are in island 0's head record; the other islands' are
 //! empty.
@@ -28,7 +30,7 @@
 //! The head record holds the config identity (the resolved config without its generation
 //! count and evaluation budget, as TOML), the generation, the id counter, the population
 //! length, the history rows (with each row's running count of drone evaluations, new in
-//! version 3), the drone and node evaluation counts, the landscape fingerprint
+//! version 3, and its diversity columns, new in version 5), the drone and node evaluation counts, the landscape fingerprint
 //! ([`landscape_fingerprint`]) and the per-generation timing rows ([`TimingRow`](crate::run::timings::TimingRow)). A
 //! member record holds the id, the alleles' symbol opcodes packed two per byte (low nibble
 //! first, the population store's own packing), the constants of the `x` alleles in order
@@ -46,7 +48,7 @@
 //! One concern a file, each importing only those above it in this list:
 //! - `member`: the member codec ([`MemberRecord`]), shared with MPI migration;
 //! - `frame`: the file name, header, zstd body of records, trailer and checksum;
-//! - `legacy`: earlier formats (version 1's JSON refused, 2 refused, 3 read);
+//! - `legacy`: earlier formats (version 1's JSON refused, 2 refused, 3 and 4 read);
 //! - `body`: a run's state as records (the islands, head and member records);
 //! - `io`: whole checkpoints to and from streams, bytes and run directories.
 

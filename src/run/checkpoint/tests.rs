@@ -8,6 +8,7 @@ use std::sync::atomic::AtomicBool;
 
 use super::body::{identity, Head};
 use super::frame::RecordWriter;
+use super::legacy::OldRow;
 use super::*;
 use crate::eval::CpuEvaluator;
 use crate::genome::Symbol;
@@ -195,9 +196,9 @@ fn every_flipped_byte_and_every_truncation_is_refused() {
     refusal(&longer, &cfg, &world);
 }
 
-/// Checkpoint bytes with a hand-made head record and `members` member records.
+/// Format 3 checkpoint bytes with a hand-made head record and `members` member records.
 fn crafted(
-    head: &Head<'_>,
+    head: &Head<'_, OldRow>,
     member: &MemberRecord,
     members: u64,
     frame_len: Option<u32>,
@@ -238,7 +239,7 @@ fn lengths_are_checked_against_the_config() {
         generation: state.generation,
         next_id: state.population.next_id,
         population,
-        history: Cow::Borrowed(&state.history),
+        history: Cow::Owned(state.history.iter().map(OldRow::of).collect()),
         evaluations: 0,
         node_evaluations: 0,
         landscape: landscape_fingerprint(&world),
@@ -280,11 +281,11 @@ fn other_versions_configs_and_landscapes_are_refused() {
     let (cfg, world) = small(AlgorithmKind::Gep, 3, 5);
     let state = run(&cfg, &world);
     let bytes = encode(&cfg, &world, &state);
-    let mut v4 = bytes.clone();
-    v4[8] = 5;
-    let m = refusal(&v4, &cfg, &world);
+    let mut v6 = bytes.clone();
+    v6[8] = 6;
+    let m = refusal(&v6, &cfg, &world);
     assert!(
-        m.contains("format version 5, this build reads versions 3 and 4"),
+        m.contains("format version 6, this build reads versions 3, 4 and 5"),
         "{m}"
     );
     let m = refusal(b"not a checkpoint at all", &cfg, &world);
@@ -333,4 +334,98 @@ fn other_versions_configs_and_landscapes_are_refused() {
     );
     let m = refusal(&bytes, &cfg, &edited);
     assert!(m.contains("the landscape sar has changed"), "{m}");
+}
+
+/// `state` as a checkpoint of format 4 (with the islands record) or 3 (without), written
+/// by hand as those formats were: history rows without the diversity columns.
+fn old_format(version: u32, cfg: &RunConfig, world: &World, state: &RunState) -> Vec<u8> {
+    let mut out = Vec::new();
+    out.extend_from_slice(&MAGIC);
+    out.extend_from_slice(&version.to_le_bytes());
+    let mut z = zstd::Encoder::new(&mut out, 3).unwrap();
+    z.include_checksum(true).unwrap();
+    let mut w = RecordWriter {
+        buf: Vec::new(),
+        count: 0,
+    };
+    if version == 4 {
+        w.put(&mut z, &1u64).unwrap();
+    }
+    let head = Head {
+        config: Cow::Owned(identity(cfg)),
+        generation: state.generation,
+        next_id: state.population.next_id,
+        population: state.population.len() as u64,
+        history: Cow::Owned(state.history.iter().map(OldRow::of).collect()),
+        evaluations: state.evaluations,
+        node_evaluations: state.node_evaluations,
+        landscape: landscape_fingerprint(world),
+        timings: Cow::Borrowed(&state.timings),
+    };
+    w.put(&mut z, &head).unwrap();
+    let mut rec = MemberRecord::default();
+    for i in 0..state.population.len() {
+        stored_record(&state.population, i, &mut rec);
+        w.put(&mut z, &rec).unwrap();
+    }
+    member_record(&state.best_ever, &mut rec);
+    w.put(&mut z, &rec).unwrap();
+    z.finish().unwrap();
+    out.extend_from_slice(&[0; 8]);
+    out.extend_from_slice(&w.count.to_le_bytes());
+    reseal(&mut out);
+    out
+}
+
+#[test]
+fn formats_4_and_3_read_with_empty_diversity_columns_and_resume_exactly() {
+    let (cfg, world) = small(AlgorithmKind::Clonalg, 2, 4);
+    let state = run(&cfg, &world);
+    assert!(state
+        .history
+        .iter()
+        .all(|r| r.distinct_flights.is_some() && r.mean_hamming.is_some()));
+    // What an old checkpoint gives: the state with the diversity columns emptied.
+    let mut emptied = state.clone();
+    for r in &mut emptied.history {
+        r.distinct_flights = None;
+        r.mean_hamming = None;
+    }
+    let longer = RunConfig {
+        generations: 7,
+        ..cfg.clone()
+    };
+    let whole = run(&longer, &world);
+    for version in [4, 3] {
+        let bytes = old_format(version, &cfg, &world, &state);
+        let back = decode(&bytes, "ck", &cfg, &world).unwrap();
+        assert_eq!(back, emptied, "format {version}");
+        // Written again, it is format 5 and keeps the empty columns.
+        let again = encode(&cfg, &world, &back);
+        assert_eq!(&again[8..12], &VERSION.to_le_bytes());
+        assert_eq!(decode(&again, "ck", &cfg, &world).unwrap(), emptied);
+        let text = crate::run::state::history_csv(&back.history);
+        assert!(text.lines().nth(1).unwrap().ends_with(",,"), "{text}");
+        // Resumed, the new generations' rows are the uninterrupted run's, diversity
+        // included; the old ones keep their empty columns.
+        let mut eval = CpuEvaluator::with_threads(2).unwrap();
+        let mut nothing = |_: &RunState| -> Result<(), RunError> { Ok(()) };
+        let resumed = execute(
+            &longer,
+            &world,
+            &mut eval,
+            Some(back),
+            &AtomicBool::new(false),
+            &mut nothing,
+        )
+        .unwrap();
+        let g = state.history.len();
+        assert_eq!(
+            resumed.history[..g],
+            emptied.history[..],
+            "format {version}"
+        );
+        assert_eq!(resumed.history[g..], whole.history[g..], "format {version}");
+        assert_eq!(resumed.population, whole.population);
+    }
 }
