@@ -75,6 +75,11 @@ class Record(TypedDict):
     best_power: float
     best_cycles: float
     evaluations: int
+    distinct_flights: Optional[int]
+    """Distinct final fitness values in the population (``None`` in a row resumed from a
+    checkpoint of format 4 or 3, which lacked it)."""
+    mean_hamming: Optional[float]
+    """Mean Hamming distance of the alleles over 256 sampled pairs (``None`` likewise)."""
     evaluation_s: float
     host_s: float
     output_s: float

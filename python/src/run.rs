@@ -259,6 +259,8 @@ fn record<'py>(py: Python<'py>, r: &Record) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("best_power", row.best_power)?;
     d.set_item("best_cycles", row.best_cycles)?;
     d.set_item("evaluations", row.evaluations)?;
+    d.set_item("distinct_flights", row.distinct_flights)?;
+    d.set_item("mean_hamming", row.mean_hamming)?;
     let [e, h, o] = r.timings.unwrap_or([f64::NAN; 3]);
     d.set_item("evaluation_s", e)?;
     d.set_item("host_s", h)?;

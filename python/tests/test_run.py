@@ -28,6 +28,7 @@ def test_history_equals_the_cli(algorithm, extra, small_config, cli, tmp_path):
     assert (tmp_path / "py" / "summary.json").is_file()
     last = records[-1]
     assert set(last) >= {"best", "average", "worst", "evaluations", "evaluation_s", "host_s"}
+    assert last["distinct_flights"] >= 1 and last["mean_hamming"] >= 0.0
     pop = run.population()
     assert pop["fitness"].min() == last["best"] if not extra else True
     assert pop["alleles"].dtype == np.uint8 and len(pop["kexpr"]) == len(pop["fitness"])
