@@ -7,7 +7,7 @@
 //! generations 1 and later (wall clock, so as noisy as the machine) and, under callgrind,
 //! the instruction counts are the figure to compare.
 //!
-//! `cargo run --release --example host_only -- [N] [gep|clonal|both]`
+//! `cargo run --release --example host_only -- [N] [gep|clonal|both] [generations, 2]`
 use std::sync::atomic::AtomicBool;
 
 use immunooptidrone::eval::{EvalError, Evaluator, MixedBatch};
@@ -51,6 +51,9 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let n: usize = args.next().and_then(|s| s.parse().ok()).unwrap_or(20_000);
     let which = args.next().unwrap_or_else(|| "both".into());
+    // Generations after generation 0's random draw: the instructions of `g` generations
+    // less those of 0 are the breeding alone.
+    let generations: u64 = args.next().and_then(|s| s.parse().ok()).unwrap_or(2);
     for alg in [AlgorithmKind::Gep, AlgorithmKind::Clonal] {
         if which != "both" && which != alg.name() {
             continue;
@@ -60,7 +63,7 @@ fn main() {
             population: n,
             genes: 30,
             head: 5,
-            generations: 2,
+            generations,
             seed: 1,
             ..Default::default()
         };

@@ -282,9 +282,11 @@ impl Algorithm for Gep {
         // Elitism: the generation's best survives, replacing the new worst.
         if self.config.elitism {
             let elite = pop.best_index();
-            let present = (0..n)
-                .into_par_iter()
-                .any(|d| kids.same(d, &pop.genomes, elite));
+            // A strong parent's copy is the elite itself: no search needed then.
+            let present = used[elite]
+                || (0..n)
+                    .into_par_iter()
+                    .any(|d| kids.same(d, &pop.genomes, elite));
             if !present {
                 let worst = (0..n)
                     .max_by(|&a, &b| {

@@ -95,7 +95,9 @@ impl Population {
     /// Member indices in order of fitness, best first (ties by id).
     pub fn ranked(&self) -> Vec<usize> {
         let mut v: Vec<usize> = (0..self.len()).collect();
-        v.par_sort_unstable_by(|&a, &b| by_fitness(self.key(a), self.key(b)));
+        // Stable and adaptive (see `survivors::merge`): the keys are unique, and a
+        // population kept by clonal selection is ranked but for its new members.
+        v.sort_by(|&a, &b| by_fitness(self.key(a), self.key(b)));
         v
     }
 

@@ -90,8 +90,19 @@ impl Alphabet {
     /// draw decides: its high half against the probability (in 2⁻³² steps), its low half
     /// which function or terminal.
     pub fn head(&self, rng: &mut Rng) -> Allele {
+        self.head_below(self.head_threshold(), rng)
+    }
+
+    /// `head_function_prob` in steps of 2⁻³²: what [`Alphabet::head`] compares a draw's
+    /// high half with (worked out once for many draws).
+    fn head_threshold(&self) -> u64 {
+        (self.head_function_prob * 4_294_967_296.0) as u64
+    }
+
+    /// [`Alphabet::head`] with its threshold worked out.
+    #[inline]
+    fn head_below(&self, threshold: u64, rng: &mut Rng) -> Allele {
         let r = rng.next_u64();
-        let threshold = (self.head_function_prob * 4_294_967_296.0) as u64;
         if r >> 32 < threshold {
             Allele::symbol(Symbol::FUNCTIONS[(r & 1) as usize])
         } else {
@@ -109,13 +120,14 @@ impl Alphabet {
     /// A random chromosome's alleles, into `out`.
     pub fn alleles(&self, shape: Shape, rng: &mut Rng, out: &mut Vec<Allele>) {
         out.clear();
-        out.extend((0..shape.len()).map(|i| {
-            if shape.is_head(i) {
-                self.head(rng)
-            } else {
-                self.terminal(rng)
-            }
-        }));
+        out.reserve(shape.len());
+        // Gene by gene, head then tail: the same draws in the same order as asking
+        // `shape.is_head(i)` of every position, without a division per allele.
+        let threshold = self.head_threshold();
+        for _ in 0..shape.genes() {
+            out.extend((0..shape.head()).map(|_| self.head_below(threshold, rng)));
+            out.extend((0..shape.tail()).map(|_| self.terminal(rng)));
+        }
     }
 }
 
@@ -173,14 +185,23 @@ pub fn mutate_alleles(
             skip(rng, ln_keep)
         }
     };
+    let head_threshold = alphabet.head_threshold();
+    let (gene_len, head) = (shape.gene_len(), shape.head());
+    // The start of the gene that holds allele i, moved on as i grows: `shape.is_head(i)`
+    // without a division per hit.
+    let mut gene_start = 0;
     let mut n = 0;
     let mut i = next(rng);
     while i < alleles.len() {
         n += 1;
         hit(i);
+        while i - gene_start >= gene_len {
+            gene_start += gene_len;
+        }
+        debug_assert_eq!(i - gene_start < head, shape.is_head(i));
         let a = &mut alleles[i];
-        let new = if shape.is_head(i) {
-            alphabet.head(rng)
+        let new = if i - gene_start < head {
+            alphabet.head_below(head_threshold, rng)
         } else {
             alphabet.terminal(rng)
         };

@@ -4,8 +4,6 @@
 //! members ([`assemble`]). Both algorithms keep the best of that set; they differ only in
 //! how many.
 
-use rayon::prelude::*;
-
 use super::Population;
 use crate::eval::Evaluation;
 use crate::genome::store::{Genomes, SEGMENT};
@@ -41,7 +39,11 @@ pub(super) fn merge(pop: &Population, clone_evals: &[Evaluation], first_id: u64)
             index: c,
         }))
         .collect();
-    merged.par_sort_unstable_by(entry_cmp);
+    // Keys are unique (ids are), so a stable sort gives the one order an unstable one
+    // would; the standard library's is adaptive, and the population arrives mostly ranked
+    // (the survivors of the last merge, best first, then the new members), so it costs
+    // about a pass plus the sort of the unranked rest.
+    merged.sort_by(entry_cmp);
     merged
 }
 

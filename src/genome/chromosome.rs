@@ -30,6 +30,15 @@ impl Allele {
         }
     }
 
+    /// `symbol` with a constant of 0, whatever the symbol (an `x` gets its value later).
+    #[inline]
+    pub(crate) fn symbol_or_zero(symbol: Symbol) -> Self {
+        Allele {
+            symbol,
+            constant: 0,
+        }
+    }
+
     /// A constant `x` worth `milli` thousandths.
     pub fn constant(milli: i32) -> Self {
         Allele {

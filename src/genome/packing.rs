@@ -71,6 +71,64 @@ pub fn symbol_of(op: u8) -> Option<Symbol> {
     BY_OPCODE.get(usize::from(op)).copied().flatten()
 }
 
+/// The two symbols a packed byte holds, low nibble first, by the byte: [`symbol_of`]
+/// for both nibbles at once, an opcode no symbol has read as `l` (the store writes known
+/// opcodes only).
+pub const PAIRS: [[Symbol; 2]; 256] = {
+    let mut t = [[Symbol::L; 2]; 256];
+    let mut b = 0;
+    while b < 256 {
+        if let Some(s) = BY_OPCODE[b & 0xf] {
+            t[b][0] = s;
+        }
+        if let Some(s) = BY_OPCODE[b >> 4] {
+            t[b][1] = s;
+        }
+        b += 1;
+    }
+    t
+};
+
+/// Which of a packed byte's two alleles are constants (`x`), by the byte: bit 0 for the
+/// low nibble, bit 1 for the high one.
+pub const X_BITS: [u8; 256] = {
+    let mut t = [0u8; 256];
+    let x = Symbol::X as usize;
+    let mut b = 0;
+    while b < 256 {
+        t[b] = (b & 0xf == x) as u8 | ((b >> 4 == x) as u8) << 1;
+        b += 1;
+    }
+    t
+};
+
+/// For each run of 64 alleles packed in `codes` (32 bytes), a mask of which are constants
+/// (`x`): bit `j` of mask `r` for allele `64 r + j`. The spare nibble of an odd count is
+/// not an allele: read it only within the alleles.
+pub fn x_masks(codes: &[u8]) -> impl Iterator<Item = u64> + '_ {
+    codes.chunks(32).map(|bytes| {
+        bytes.iter().enumerate().fold(0u64, |m, (j, &b)| {
+            m | u64::from(X_BITS[usize::from(b)]) << (2 * j)
+        })
+    })
+}
+
+/// Appends to `out` the constants of `alleles` (packed: `codes`), in position order:
+/// found a run of 64 alleles at a time from a mask of their `x`'s, so that the work goes
+/// with the constants, not with the alleles.
+pub fn constants_into(alleles: &[Allele], codes: &[u8], out: &mut Vec<i32>) {
+    debug_assert_eq!(codes.len(), packed_len(alleles.len()));
+    for (r, mut m) in x_masks(codes).enumerate() {
+        while m != 0 {
+            let i = 64 * r + m.trailing_zeros() as usize;
+            if let Some(a) = alleles.get(i) {
+                out.push(a.constant);
+            }
+            m &= m - 1;
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -104,5 +162,58 @@ mod tests {
         assert_eq!((0..16).filter_map(symbol_of).count(), known);
         assert_eq!(symbol_of(15), None);
         assert_eq!(symbol_of(16), None);
+    }
+
+    #[test]
+    fn constants_come_out_in_order_from_any_chunk() {
+        // 601 alleles: several 256-allele chunks and an odd one at the end; a constant
+        // wherever i % 7 == 3 or i % 11 == 0.
+        let alleles: Vec<Allele> = (0..601)
+            .map(|i| {
+                if i % 7 == 3 || i % 11 == 0 {
+                    Allele::constant(i as i32 - 300)
+                } else {
+                    Allele::symbol(Symbol::TERMINALS[i % 5])
+                }
+            })
+            .collect();
+        let mut codes = Vec::new();
+        pack(&alleles, &mut codes);
+        let mut got = vec![7];
+        constants_into(&alleles, &codes, &mut got);
+        let want: Vec<i32> = std::iter::once(7)
+            .chain(
+                alleles
+                    .iter()
+                    .filter(|a| a.symbol == Symbol::X)
+                    .map(|a| a.constant),
+            )
+            .collect();
+        assert_eq!(got, want);
+        assert_eq!(
+            X_BITS[usize::from(Symbol::X as u8 | (Symbol::X as u8) << 4)],
+            3
+        );
+        assert_eq!(
+            X_BITS[usize::from(Symbol::A as u8 | (Symbol::X as u8) << 4)],
+            2
+        );
+    }
+
+    #[test]
+    fn the_pair_table_reads_both_nibbles() {
+        for b in 0..=255u8 {
+            let [lo, hi] = PAIRS[usize::from(b)];
+            assert_eq!(Some(lo), symbol_of(b & 0xf).or(Some(Symbol::L)));
+            assert_eq!(Some(hi), symbol_of(b >> 4).or(Some(Symbol::L)));
+            assert_eq!(
+                lo as u8,
+                if symbol_of(b & 0xf).is_some() {
+                    b & 0xf
+                } else {
+                    Symbol::L as u8
+                }
+            );
+        }
     }
 }

@@ -174,12 +174,13 @@ pub fn compile_gene(gene: &[Allele], out: &mut Vec<u32>) -> (usize, bool) {
     // in order finds them all. The kept ones are renumbered in order.
     let mut keep = [false; F];
     let mut value = [false; F];
-    for &site in &sites[..n_sites] {
+    // The functions on some site's path, as bits, gathered first and spread once.
+    let on_paths = sites[..n_sites].iter().fold(0u32, |acc, &site| {
         let f = (site >> 5 & 0x1f) as usize;
-        let bits = masks[f].0 | masks[f].1 | 1 << f;
-        for (j, k) in keep.iter_mut().enumerate().take(n_fn) {
-            *k |= bits >> j & 1 == 1;
-        }
+        acc | masks[f].0 | masks[f].1 | 1 << f
+    });
+    for (j, k) in keep.iter_mut().enumerate().take(n_fn) {
+        *k = on_paths >> j & 1 == 1;
     }
     let mut renumber = [0u8; F];
     let mut kept = 0usize;

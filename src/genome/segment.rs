@@ -6,8 +6,9 @@
 //! of the unchanged ones ([`super::lineage`]).
 
 use super::lineage::Origin;
+use super::packing;
 use super::program::{self, compile_gene, Nodes};
-use super::{orf_length, Allele, Shape, Symbol};
+use super::{orf_length, Allele, Shape};
 
 /// The bits of a segment's `gene_at` entry that hold the record's offset within its
 /// drone's program (0: compiled away); the top byte holds the gene's ORF length (at most
@@ -111,27 +112,18 @@ impl Segment {
     }
 
     /// Appends the constants and the program of a drone of `shape` whose alleles are
-    /// `alleles`. Gene `g` whose `origins[g]` names an unchanged gene of a source drone
+    /// `alleles` (packed: `codes`). Gene `g` whose `origins[g]` names an unchanged gene of a source drone
     /// that `locate` finds (its segment and index there) reuses its compiled record; the
     /// others are compiled.
     pub(super) fn push_drone<'s>(
         &mut self,
         shape: Shape,
         alleles: &[Allele],
+        codes: &[u8],
         origins: &[Origin],
         mut locate: impl FnMut(usize) -> Option<(&'s Segment, usize)>,
     ) {
-        // Branch-free: write every allele's constant into a buffer on the stack, advancing
-        // only past those of the x's, and keep those.
-        let mut buf = [0i32; 256];
-        for chunk in alleles.chunks(buf.len()) {
-            let mut k = 0;
-            for a in chunk {
-                buf[k] = a.constant;
-                k += usize::from(a.symbol == Symbol::X);
-            }
-            self.consts.extend_from_slice(&buf[..k]);
-        }
+        packing::constants_into(alleles, codes, &mut self.consts);
         self.const_end.push(self.consts.len() as u32);
         // The program: copy unchanged records, compile the others.
         let words = &mut self.words;

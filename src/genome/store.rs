@@ -100,7 +100,7 @@ impl Writer<'_> {
         debug_assert_eq!(alleles.len(), shape.len());
         let out = &mut self.codes[self.n * self.bytes_per..(self.n + 1) * self.bytes_per];
         packing::pack_into(alleles, out);
-        self.seg.push_drone(shape, alleles, origins, |d| {
+        self.seg.push_drone(shape, alleles, out, origins, |d| {
             source.map(|s| {
                 let (k, i) = s.locate(d);
                 (&s.segs[k], i)
@@ -208,15 +208,27 @@ impl Genomes {
         }
         let codes = self.codes(d);
         let consts = self.constants(d);
+        // A byte at a time, both of its symbols from one table look-up; then the
+        // constants, found from masks of the x's (the work goes with the constants).
+        let mut pairs = out.chunks_exact_mut(2);
+        for (pair, &b) in (&mut pairs).zip(codes) {
+            let [lo, hi] = packing::PAIRS[usize::from(b)];
+            pair[0] = Allele::symbol_or_zero(lo);
+            pair[1] = Allele::symbol_or_zero(hi);
+        }
+        if let ([a], Some(&b)) = (pairs.into_remainder(), codes.last()) {
+            *a = Allele::symbol_or_zero(packing::PAIRS[usize::from(b)][0]);
+        }
         let mut k = 0;
-        for (i, a) in out.iter_mut().enumerate() {
-            // The store writes known opcodes only.
-            let s = packing::symbol_of(packing::opcode(codes, i)).unwrap_or(Symbol::L);
-            let x = s == Symbol::X;
-            a.symbol = s;
-            // Branch-free: constants are too irregular to predict.
-            a.constant = consts.get(k).copied().unwrap_or(0) & -i32::from(x);
-            k += usize::from(x);
+        for (r, mut m) in packing::x_masks(codes).enumerate() {
+            while m != 0 {
+                let i = 64 * r + m.trailing_zeros() as usize;
+                if let (Some(a), Some(&c)) = (out.get_mut(i), consts.get(k)) {
+                    a.constant = c;
+                    k += 1;
+                }
+                m &= m - 1;
+            }
         }
         debug_assert_eq!(k, consts.len());
     }
