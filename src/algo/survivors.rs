@@ -64,12 +64,24 @@ pub(super) fn assemble(
         out.genomes
             .rebuild(&Genomes::segment_lens(n + r), |_, first, w| {
                 let len = (n + r - first).min(SEGMENT);
-                for d in first..first + len {
-                    match kept.get(d) {
-                        Some(m) if m.clone => w.copy(clones, m.index),
-                        Some(m) => w.copy(old, m.index),
-                        None => w.copy(fresh, d - n),
+                // Where member d comes from: the population (0), the clones (1) or the
+                // new members (2), and its index there.
+                let from = |d: usize| match kept.get(d) {
+                    Some(m) => (usize::from(m.clone), m.index),
+                    None => (2, d - n),
+                };
+                let stores = [old, clones, fresh];
+                // Runs of members that lie side by side in one store are copied whole:
+                // a ranked population's survivors keep their order, so most are.
+                let mut d = first;
+                while d < first + len {
+                    let (s, i) = from(d);
+                    let mut run = 1;
+                    while d + run < first + len && from(d + run) == (s, i + run) {
+                        run += 1;
                     }
+                    w.copy_run(stores[s], i, run);
+                    d += run;
                 }
             });
     }

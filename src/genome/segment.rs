@@ -111,6 +111,30 @@ impl Segment {
         self.nodes.push(from.nodes[i]);
     }
 
+    /// Appends copies of the `n` drones `i .. i + n` of `from` (of `genes` genes): as
+    /// [`Segment::copy_drone`] drone by drone, with one copy of each buffer's range and
+    /// the ends moved by one offset.
+    pub(super) fn copy_run(&mut self, from: &Segment, i: usize, n: usize, genes: usize) {
+        if n == 0 {
+            return;
+        }
+        let before = |ends: &[u32]| if i == 0 { 0 } else { ends[i - 1] };
+        let (c0, w0) = (before(&from.const_end), before(&from.word_end));
+        let (c1, w1) = (from.const_end[i + n - 1], from.word_end[i + n - 1]);
+        let (cb, wb) = (self.consts.len() as u32, self.words.len() as u32);
+        self.consts
+            .extend_from_slice(&from.consts[c0 as usize..c1 as usize]);
+        self.const_end
+            .extend(from.const_end[i..i + n].iter().map(|&e| e - c0 + cb));
+        self.words
+            .extend_from_slice(&from.words[w0 as usize..w1 as usize]);
+        self.word_end
+            .extend(from.word_end[i..i + n].iter().map(|&e| e - w0 + wb));
+        self.gene_at
+            .extend_from_slice(&from.gene_at[i * genes..(i + n) * genes]);
+        self.nodes.extend_from_slice(&from.nodes[i..i + n]);
+    }
+
     /// Appends the constants and the program of a drone of `shape` whose alleles are
     /// `alleles` (packed: `codes`). Gene `g` whose `origins[g]` names an unchanged gene of a source drone
     /// that `locate` finds (its segment and index there) reuses its compiled record; the

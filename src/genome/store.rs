@@ -121,6 +121,28 @@ impl Writer<'_> {
     }
 }
 
+impl Writer<'_> {
+    /// Appends copies of the `n` drones `d .. d + n` of `source` (of the same shape), as
+    /// `n` calls of [`Writer::copy`] would, a run of drones within one of `source`'s
+    /// segments at a time: a survivor set that keeps whole runs of a ranked population
+    /// copies at the speed of its bytes.
+    pub fn copy_run(&mut self, source: &Genomes, mut d: usize, mut n: usize) {
+        debug_assert_eq!(source.shape, self.shape);
+        let b = self.bytes_per;
+        while n > 0 {
+            let (seg, i) = source.locate(d);
+            let m = n.min(source.starts[seg + 1] - d);
+            self.codes[self.n * b..(self.n + m) * b]
+                .copy_from_slice(&source.codes[d * b..(d + m) * b]);
+            self.seg
+                .copy_run(&source.segs[seg], i, m, self.shape.genes());
+            self.n += m;
+            d += m;
+            n -= m;
+        }
+    }
+}
+
 impl Genomes {
     /// An empty store for chromosomes of `shape`.
     pub fn new(shape: Shape) -> Genomes {
