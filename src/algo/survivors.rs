@@ -4,8 +4,6 @@
 //! members ([`assemble`]). Both algorithms keep the best of that set; they differ only in
 //! how many.
 
-use rayon::prelude::*;
-
 use super::Population;
 use crate::eval::Evaluation;
 use crate::genome::store::{Genomes, SEGMENT};
@@ -41,7 +39,11 @@ pub(super) fn merge(pop: &Population, clone_evals: &[Evaluation], first_id: u64)
             index: c,
         }))
         .collect();
-    merged.par_sort_unstable_by(entry_cmp);
+    // Keys are unique (ids are), so a stable sort gives the one order an unstable one
+    // would; the standard library's is adaptive, and the population arrives mostly ranked
+    // (the survivors of the last merge, best first, then the new members), so it costs
+    // about a pass plus the sort of the unranked rest.
+    merged.sort_by(entry_cmp);
     merged
 }
 
@@ -62,12 +64,24 @@ pub(super) fn assemble(
         out.genomes
             .rebuild(&Genomes::segment_lens(n + r), |_, first, w| {
                 let len = (n + r - first).min(SEGMENT);
-                for d in first..first + len {
-                    match kept.get(d) {
-                        Some(m) if m.clone => w.copy(clones, m.index),
-                        Some(m) => w.copy(old, m.index),
-                        None => w.copy(fresh, d - n),
+                // Where member d comes from: the population (0), the clones (1) or the
+                // new members (2), and its index there.
+                let from = |d: usize| match kept.get(d) {
+                    Some(m) => (usize::from(m.clone), m.index),
+                    None => (2, d - n),
+                };
+                let stores = [old, clones, fresh];
+                // Runs of members that lie side by side in one store are copied whole:
+                // a ranked population's survivors keep their order, so most are.
+                let mut d = first;
+                while d < first + len {
+                    let (s, i) = from(d);
+                    let mut run = 1;
+                    while d + run < first + len && from(d + run) == (s, i + run) {
+                        run += 1;
                     }
+                    w.copy_run(stores[s], i, run);
+                    d += run;
                 }
             });
     }
