@@ -16,12 +16,12 @@ pub const fn packed_len(alleles: usize) -> usize {
 /// [`packed_len`]`(alleles.len())` bytes long; every byte of `out` is written.
 pub fn pack_into(alleles: &[Allele], out: &mut [u8]) {
     debug_assert_eq!(out.len(), packed_len(alleles.len()));
-    let pairs = alleles.chunks_exact(2);
-    if let ([a], Some(b)) = (pairs.remainder(), out.last_mut()) {
+    let (pairs, rest) = alleles.as_chunks::<2>();
+    if let ([a], Some(b)) = (rest, out.last_mut()) {
         *b = a.symbol as u8;
     }
-    for (b, pair) in out.iter_mut().zip(pairs) {
-        *b = pair[0].symbol as u8 | (pair[1].symbol as u8) << 4;
+    for (b, [lo, hi]) in out.iter_mut().zip(pairs) {
+        *b = lo.symbol as u8 | (hi.symbol as u8) << 4;
     }
 }
 
@@ -89,6 +89,22 @@ pub const PAIRS: [[Symbol; 2]; 256] = {
     t
 };
 
+/// [`PAIRS`] as alleles (every constant 0; an `x` gets its value from the constants):
+/// decoding copies one 16-byte entry a packed byte.
+pub const ALLELE_PAIRS: [[Allele; 2]; 256] = {
+    let mut t = [[Allele {
+        symbol: Symbol::L,
+        constant: 0,
+    }; 2]; 256];
+    let mut b = 0;
+    while b < 256 {
+        t[b][0].symbol = PAIRS[b][0];
+        t[b][1].symbol = PAIRS[b][1];
+        b += 1;
+    }
+    t
+};
+
 /// Which of a packed byte's two alleles are constants (`x`), by the byte: bit 0 for the
 /// low nibble, bit 1 for the high one.
 pub const X_BITS: [u8; 256] = {
@@ -104,13 +120,46 @@ pub const X_BITS: [u8; 256] = {
 
 /// For each run of 64 alleles packed in `codes` (32 bytes), a mask of which are constants
 /// (`x`): bit `j` of mask `r` for allele `64 r + j`. The spare nibble of an odd count is
-/// not an allele: read it only within the alleles.
+/// not an allele: read it only within the alleles. Eight bytes (16 alleles) at a time
+/// (`x_mask16`); the same masks as [`X_BITS`] gives byte by byte.
 pub fn x_masks(codes: &[u8]) -> impl Iterator<Item = u64> + '_ {
-    codes.chunks(32).map(|bytes| {
-        bytes.iter().enumerate().fold(0u64, |m, (j, &b)| {
-            m | u64::from(X_BITS[usize::from(b)]) << (2 * j)
-        })
+    codes.chunks(32).map(|run| {
+        let mut words = run.chunks_exact(8);
+        let mut m = 0u64;
+        let mut shift = 0;
+        for w in &mut words {
+            let w = u64::from_le_bytes(w.try_into().expect("eight bytes"));
+            m |= x_mask16(w) << shift;
+            shift += 16;
+        }
+        let rest = words.remainder();
+        if !rest.is_empty() {
+            // Padded with a byte neither of whose nibbles is `x`.
+            let mut w = [NOT_X_BYTE; 8];
+            w[..rest.len()].copy_from_slice(rest);
+            m |= x_mask16(u64::from_le_bytes(w)) << shift;
+        }
+        m
     })
+}
+
+/// A byte neither of whose nibbles is the opcode of `x`.
+const NOT_X_BYTE: u8 = (!(Symbol::X as u8) & 0xf) * 0x11;
+
+/// Which of the 16 nibbles of `w` (eight packed bytes, little-endian) are `x`: bit `i`
+/// for nibble `i`. A nibble equal to `x` is zero after the exclusive or; its top bit is
+/// then set by no carry from its low three bits, and the 16 top bits are gathered into
+/// the low 16 by halving steps.
+#[inline]
+fn x_mask16(w: u64) -> u64 {
+    const LOW3: u64 = 0x7777_7777_7777_7777;
+    let t = w ^ (0x1111_1111_1111_1111 * u64::from(Symbol::X as u8));
+    let zero = !(((t & LOW3) + LOW3) | t) & 0x8888_8888_8888_8888;
+    let mut v = zero >> 3;
+    v = (v | v >> 3) & 0x0303_0303_0303_0303;
+    v = (v | v >> 6) & 0x000f_000f_000f_000f;
+    v = (v | v >> 12) & 0x0000_00ff_0000_00ff;
+    (v | v >> 24) & 0xffff
 }
 
 /// Appends to `out` the constants of `alleles` (packed: `codes`), in position order:
@@ -198,6 +247,54 @@ mod tests {
             X_BITS[usize::from(Symbol::A as u8 | (Symbol::X as u8) << 4)],
             2
         );
+    }
+
+    #[test]
+    fn masks_eight_bytes_at_a_time_are_the_byte_tables() {
+        // Every byte value at every place of a run, and runs of every length to 70
+        // bytes (full, partial and trailing words).
+        let by_table = |codes: &[u8]| -> Vec<u64> {
+            codes
+                .chunks(32)
+                .map(|run| {
+                    run.iter().enumerate().fold(0u64, |m, (j, &b)| {
+                        m | u64::from(X_BITS[usize::from(b)]) << (2 * j)
+                    })
+                })
+                .collect()
+        };
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        for len in 0..=70 {
+            for round in 0..40 {
+                let codes: Vec<u8> = (0..len)
+                    .map(|i| {
+                        state = state
+                            .wrapping_mul(6364136223846793005)
+                            .wrapping_add(1442695040888963407);
+                        if round == 0 {
+                            ((i * 37 + len) % 256) as u8
+                        } else if round % 3 == 0 {
+                            // Many x's: each nibble x or a random one.
+                            let r = (state >> 33) as u8;
+                            let x = Symbol::X as u8;
+                            (if r & 1 == 0 { x } else { r >> 4 & 0xf })
+                                | (if r & 2 == 0 { x } else { r & 0xf }) << 4
+                        } else {
+                            (state >> 40) as u8
+                        }
+                    })
+                    .collect();
+                assert_eq!(
+                    x_masks(&codes).collect::<Vec<_>>(),
+                    by_table(&codes),
+                    "{codes:?}"
+                );
+            }
+        }
+        for b in 0..=255u8 {
+            let codes = [b; 32];
+            assert_eq!(x_masks(&codes).collect::<Vec<_>>(), by_table(&codes));
+        }
     }
 
     #[test]

@@ -232,13 +232,11 @@ impl Genomes {
         let consts = self.constants(d);
         // A byte at a time, both of its symbols from one table look-up; then the
         // constants, found from masks of the x's (the work goes with the constants).
-        let mut pairs = out.chunks_exact_mut(2);
-        for (pair, &b) in (&mut pairs).zip(codes) {
-            let [lo, hi] = packing::PAIRS[usize::from(b)];
-            pair[0] = Allele::symbol_or_zero(lo);
-            pair[1] = Allele::symbol_or_zero(hi);
+        let (pairs, rest) = out.as_chunks_mut::<2>();
+        for (pair, &b) in pairs.iter_mut().zip(codes) {
+            *pair = packing::ALLELE_PAIRS[usize::from(b)];
         }
-        if let ([a], Some(&b)) = (pairs.into_remainder(), codes.last()) {
+        if let ([a], Some(&b)) = (rest, codes.last()) {
             *a = Allele::symbol_or_zero(packing::PAIRS[usize::from(b)][0]);
         }
         let mut k = 0;
