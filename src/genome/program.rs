@@ -42,11 +42,11 @@
 //! segments that both evaluators read without a copy on the CPU.
 
 use super::{Allele, Chromosome, Shape, Symbol};
-use crate::layout::{MAX_GENE_LEN, MAX_HEAD, NUM_SENSORS};
+use crate::layout::{ARITY, MAX_GENE_LEN, MAX_HEAD, NUM_SENSORS};
 
 /// Whether terminal `s` does something in a function's true (`truth`) or false argument
 /// (Table 1): `l f k` both ways, `g h i j` only when true.
-pub fn has_action(s: Symbol, truth: bool) -> bool {
+pub const fn has_action(s: Symbol, truth: bool) -> bool {
     match s {
         Symbol::L | Symbol::F | Symbol::K => true,
         Symbol::Gt | Symbol::H | Symbol::It | Symbol::J => truth,
@@ -108,40 +108,37 @@ pub fn registers(head: usize) -> usize {
 pub fn compile_gene(gene: &[Allele], out: &mut Vec<u32>) -> (usize, bool) {
     const N: usize = MAX_GENE_LEN as usize;
     const F: usize = MAX_HEAD as usize;
-    // One pass over the ORF: each position's register, counting functions and constants.
-    let mut reg = [0u8; N];
+    // One pass over the ORF gives each position's value: a sensor terminal's opcode (its
+    // register), constant `c` as `CONST | c`, function `f` (position order) as `FUNC | f`.
+    // Registers follow once the constants are counted (see [`register_of`]).
+    let mut val = [0u16; N];
     let mut fn_pos = [0u8; F];
     let (mut n_fn, mut n_const) = (0usize, 0usize);
     let mut need = 1usize;
     let mut len = 0usize;
     while need > 0 {
-        let a = gene[len];
-        need = need - 1 + a.symbol.arity();
-        if a.symbol.is_function() {
+        let s = gene[len].symbol;
+        if s.is_function() {
+            need += ARITY as usize - 1;
+            val[len] = FUNC | n_fn as u16;
             fn_pos[n_fn] = len as u8;
             n_fn += 1;
-        } else if a.symbol == Symbol::X {
-            n_const += 1;
+        } else {
+            need -= 1;
+            val[len] = if s == Symbol::X {
+                n_const += 1;
+                CONST | (n_const - 1) as u16
+            } else {
+                s.opcode() as u16
+            };
         }
         len += 1;
     }
-    let orf = &gene[..len];
+    let (orf, val) = (&gene[..len], &val[..len]);
     if n_fn == 0 {
         return (len, false);
     }
     let results = NUM_SENSORS as usize + n_const;
-    let (mut c, mut f) = (0usize, 0usize);
-    for (i, a) in orf.iter().enumerate() {
-        reg[i] = if a.symbol.is_function() {
-            f += 1;
-            (results + f - 1) as u8
-        } else if a.symbol == Symbol::X {
-            c += 1;
-            (NUM_SENSORS as usize + c - 1) as u8
-        } else {
-            a.symbol.opcode() as u8
-        };
-    }
     // Path masks, root first: function j's arguments are at 4j + 1 … 4j + 4. Sites come
     // out in position order, since positions grow with (j, slot).
     let mut masks = [(0u32, 0u32); F];
@@ -149,18 +146,18 @@ pub fn compile_gene(gene: &[Allele], out: &mut Vec<u32>) -> (usize, bool) {
     let mut n_sites = 0usize;
     for j in 0..n_fn {
         let (t, fm) = masks[j];
-        for slot in 0..4 {
-            let pos = 4 * j + 1 + slot;
-            let (ct, cf) = match slot {
-                2 => (t | 1 << j, fm),
-                3 => (t, fm | 1 << j),
-                _ => (t, fm),
-            };
-            let s = orf[pos].symbol;
-            if s.is_function() {
-                masks[reg[pos] as usize - results] = (ct, cf);
-            } else if slot >= 2 && has_action(s, slot == 2) {
-                sites[n_sites] = s.opcode() | (j as u32) << 5 | u32::from(slot == 2) << 10;
+        let args: &[u16; 4] = val[4 * j + 1..4 * j + 5]
+            .try_into()
+            .expect("four arguments");
+        for (slot, &v) in args.iter().enumerate() {
+            if v & FUNC != 0 {
+                masks[usize::from(v & INDEX)] = match slot {
+                    2 => (t | 1 << j, fm),
+                    3 => (t, fm | 1 << j),
+                    _ => (t, fm),
+                };
+            } else if slot >= 2 && v & CONST == 0 && ACTS[slot - 2] >> v & 1 == 1 {
+                sites[n_sites] = u32::from(v) | (j as u32) << 5 | u32::from(slot == 2) << 10;
                 n_sites += 1;
             }
         }
@@ -172,29 +169,25 @@ pub fn compile_gene(gene: &[Allele], out: &mut Vec<u32>) -> (usize, bool) {
     // an action site (their outcomes decide it), and those whose values the kept ones
     // compare or pass on, transitively. A parent comes before its arguments, so one pass
     // in order finds them all. The kept ones are renumbered in order.
-    let mut keep = [false; F];
-    let mut value = [false; F];
     // The functions on some site's path, as bits, gathered first and spread once.
     let on_paths = sites[..n_sites].iter().fold(0u32, |acc, &site| {
         let f = (site >> 5 & 0x1f) as usize;
         acc | masks[f].0 | masks[f].1 | 1 << f
     });
-    for (j, k) in keep.iter_mut().enumerate().take(n_fn) {
-        *k = on_paths >> j & 1 == 1;
-    }
+    let mut keep = [false; F];
+    let mut value = [false; F];
     let mut renumber = [0u8; F];
     let mut kept = 0usize;
     for j in 0..n_fn {
-        if !(keep[j] || value[j]) {
+        if on_paths >> j & 1 == 0 && !value[j] {
             continue;
         }
         keep[j] = true;
         renumber[j] = kept as u8;
         kept += 1;
-        for slot in 0..4 {
-            let pos = 4 * j + 1 + slot;
-            if orf[pos].symbol.is_function() && (slot < 2 || value[j]) {
-                value[reg[pos] as usize - results] = true;
+        for (slot, &v) in val[4 * j + 1..4 * j + 5].iter().enumerate() {
+            if v & FUNC != 0 && (slot < 2 || value[j]) {
+                value[usize::from(v & INDEX)] = true;
             }
         }
     }
@@ -203,14 +196,18 @@ pub fn compile_gene(gene: &[Allele], out: &mut Vec<u32>) -> (usize, bool) {
     // what it reads there (register 0) does not matter.
     // Every function kept (the common case): numbers and masks stay as they are.
     let identity = kept == n_fn;
-    let remap = |r: u8| -> u32 {
-        let r = usize::from(r);
-        if identity || r < results {
-            r as u32
-        } else if keep[r - results] {
-            (results + usize::from(renumber[r - results])) as u32
+    let register = |v: u16| -> u32 {
+        if v & FUNC == 0 {
+            register_of(v)
         } else {
-            0
+            let f = usize::from(v & INDEX);
+            if identity {
+                (results + f) as u32
+            } else if keep[f] {
+                (results + usize::from(renumber[f])) as u32
+            } else {
+                0
+            }
         }
     };
     let bits = |m: u32| -> u32 {
@@ -221,44 +218,79 @@ pub fn compile_gene(gene: &[Allele], out: &mut Vec<u32>) -> (usize, bool) {
             .filter(|&j| m >> j & 1 == 1)
             .fold(0, |acc, j| acc | 1 << renumber[j])
     };
+    let m_words = mask_words(kept as u32) as usize;
+    out.reserve(1 + kept * (1 + m_words) + n_const + n_sites.div_ceil(2));
     out.push(kept as u32 | (n_const as u32) << 8 | (n_sites as u32) << 16);
     // Arguments: function j (the j-th function in position order) takes positions
-    // 4j + 1 … 4j + 4.
+    // 4j + 1 … 4j + 4; G's first two are stored swapped (see the module's notes).
     for (j, &p) in fn_pos[..n_fn].iter().enumerate() {
         if !keep[j] {
             continue;
         }
-        let args = 4 * j + 1;
-        let mut r = [reg[args], reg[args + 1], reg[args + 2], reg[args + 3]].map(remap);
-        if orf[p as usize].symbol == Symbol::G {
-            r.swap(0, 1);
-        }
-        out.push((0..4).fold(0u32, |w, k| w | r[k] << (8 * k)));
+        let a = 4 * j + 1;
+        let (r0, r1) = (register(val[a]), register(val[a + 1]));
+        let (r0, r1) = if orf[usize::from(p)].symbol == Symbol::G {
+            (r1, r0)
+        } else {
+            (r0, r1)
+        };
+        out.push(r0 | r1 << 8 | register(val[a + 2]) << 16 | register(val[a + 3]) << 24);
     }
-    let kept_masks = (0..n_fn)
-        .filter(|&j| keep[j])
-        .map(|j| (bits(masks[j].0), bits(masks[j].1)));
-    if mask_words(kept as u32) == 1 {
-        out.extend(kept_masks.map(|(t, f)| t | f << 16));
-    } else {
-        for (t, f) in kept_masks {
+    for j in (0..n_fn).filter(|&j| keep[j]) {
+        let (t, f) = (bits(masks[j].0), bits(masks[j].1));
+        if m_words == 1 {
+            out.push(t | f << 16);
+        } else {
             out.extend([t, f]);
+        }
+    }
+    for (&v, a) in val.iter().zip(orf) {
+        if v & CONST != 0 {
+            out.push(a.constant as u32);
         }
     }
     for site in &mut sites[..n_sites] {
         let f = (*site >> 5 & 0x1f) as usize;
         *site = (*site & !(0x1f << 5)) | u32::from(renumber[f]) << 5;
     }
-    out.extend(
-        orf.iter()
-            .filter(|a| a.symbol == Symbol::X)
-            .map(|a| a.constant as u32),
-    );
     for pair in sites[..n_sites].chunks(2) {
         out.push(pair[0] | pair.get(1).map_or(0, |s| s << 16));
     }
     (len, true)
 }
+
+/// [`compile_gene`]'s value tags: a function's, and a constant's (the index below).
+const FUNC: u16 = 1 << 8;
+const CONST: u16 = 1 << 9;
+const INDEX: u16 = 0xff;
+
+/// The register of a value that is not a function's: a sensor's opcode, or constant `c`
+/// after the sensors.
+#[inline]
+fn register_of(v: u16) -> u32 {
+    if v & CONST != 0 {
+        NUM_SENSORS + u32::from(v & INDEX)
+    } else {
+        u32::from(v)
+    }
+}
+
+/// [`has_action`] by opcode, as bits: in a true argument (`[0]`) and a false one (`[1]`).
+const ACTS: [u16; 2] = {
+    let mut t = [0u16; 2];
+    let mut i = 0;
+    while i < Symbol::TERMINALS.len() {
+        let s = Symbol::TERMINALS[i];
+        if has_action(s, true) {
+            t[0] |= 1 << s as u16;
+        }
+        if has_action(s, false) {
+            t[1] |= 1 << s as u16;
+        }
+        i += 1;
+    }
+    t
+};
 
 /// What compiling a drone gives besides its words: node counts per control cycle.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
