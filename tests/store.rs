@@ -1,5 +1,6 @@
-//! The population store's run copy (`Writer::copy_run`, which `survivors::assemble` uses
-//! for the members a ranked population keeps side by side) against drone-by-drone copies.
+//! The population store's copies: the run copy (`Writer::copy_run`, which
+//! `survivors::assemble` uses for the members a ranked population keeps side by side)
+//! against drone-by-drone copies, and the whole-store copy a checkpoint takes.
 
 use immunooptidrone::algo::operators::Alphabet;
 use immunooptidrone::algo::rng::{Op, Streams};
@@ -74,4 +75,37 @@ fn a_run_copies_as_drone_by_drone_copies_do() {
         assert_eq!(runs_g.nodes(k), src.nodes(d));
         assert_eq!(runs_g.constants(k), src.constants(d));
     }
+}
+
+/// The checkpoint's copy (`Clone` and `clone_from`, made in parallel over segments and
+/// runs of codes) is whole whether the copy's buffers were empty, larger, smaller or of
+/// the same length.
+#[test]
+fn parallel_copies_are_whole_whatever_the_buffers_held() {
+    let shape = Shape::new(7, 4).unwrap();
+    let pop = random(shape, 3 * SEGMENT + 5);
+    let big = store_of(shape, &pop);
+    let mut rev: Vec<Chromosome> = pop[..SEGMENT / 2].to_vec();
+    rev.reverse();
+    let small = store_of(shape, &rev);
+    let shifted = store_of(shape, &pop[1..SEGMENT / 2 + 1]);
+    let check = |a: &Genomes, b: &Genomes| {
+        assert_eq!(a.len(), b.len());
+        for d in 0..a.len() {
+            assert_eq!(a.chromosome(d), b.chromosome(d));
+            assert_eq!(a.codes(d), b.codes(d));
+            assert_eq!(a.program(d), b.program(d));
+            assert_eq!(a.nodes(d), b.nodes(d));
+            assert_eq!(a.constants(d), b.constants(d));
+        }
+    };
+    check(&big.clone(), &big);
+    let mut into = small.clone();
+    into.clone_from(&big); // grows: new segments and codes
+    check(&into, &big);
+    into.clone_from(&small); // shrinks
+    check(&into, &small);
+    into.clone_from(&shifted); // the same length: copied in place
+    check(&into, &shifted);
+    assert_ne!(small.chromosome(0), shifted.chromosome(0));
 }

@@ -43,24 +43,37 @@ pub struct Genomes {
 }
 
 impl Clone for Genomes {
+    /// A copy made in parallel, as [`Genomes::clone_from`] makes it.
     fn clone(&self) -> Self {
-        Genomes {
-            shape: self.shape,
-            bytes_per: self.bytes_per,
-            codes: self.codes.clone(),
-            segs: self.segs.clone(),
-            starts: self.starts.clone(),
-            spare: Mutex::new(Vec::new()),
-        }
+        let mut g = Genomes::new(self.shape);
+        g.clone_from(self);
+        g
     }
 
     /// Copies `source` into this store's buffers, keeping their capacity (a checkpoint's
-    /// copy, made again every generation without allocating).
+    /// copy, made again every generation without allocating). Segment by segment in
+    /// parallel, and the codes in parallel runs, so that a copy of 10⁶ drones (about
+    /// 1.3 GB, allocated and first touched by the first copy) uses every core.
     fn clone_from(&mut self, source: &Self) {
         self.shape = source.shape;
         self.bytes_per = source.bytes_per;
-        self.codes.clone_from(&source.codes);
-        self.segs.clone_from(&source.segs);
+        if self.codes.len() == source.codes.len() {
+            self.codes
+                .par_chunks_mut(1 << 16)
+                .zip(source.codes.par_chunks(1 << 16))
+                .for_each(|(d, s)| d.copy_from_slice(s));
+        } else {
+            self.codes.clear();
+            self.codes.par_extend(source.codes.par_iter().copied());
+        }
+        self.segs.truncate(source.segs.len());
+        let have = self.segs.len();
+        self.segs
+            .par_iter_mut()
+            .zip(&source.segs[..have])
+            .for_each(|(d, s)| d.clone_from(s));
+        self.segs
+            .par_extend(source.segs[have..].par_iter().cloned());
         self.starts.clone_from(&source.starts);
     }
 }
