@@ -203,24 +203,39 @@ fn crafted(
     members: u64,
     frame_len: Option<u32>,
 ) -> Vec<u8> {
+    by_hand(SINGLE_VERSION, 1, false, |z, w| {
+        match frame_len {
+            Some(len) => {
+                z.write_all(&len.to_le_bytes()).unwrap();
+                w.count += 1;
+            }
+            None => w.put(z, head).unwrap(),
+        }
+        for _ in 0..members {
+            w.put(z, member).unwrap();
+        }
+    })
+}
+
+/// Checkpoint bytes of format `version` written by hand: the magic and the version, one
+/// zstd frame (at `level`, with its checksum if `checksum`) of the records `body` writes,
+/// then the trailer (eight zero bytes and the record count), sealed.
+fn by_hand(
+    version: u32,
+    level: i32,
+    checksum: bool,
+    body: impl FnOnce(&mut zstd::Encoder<'static, &mut Vec<u8>>, &mut RecordWriter),
+) -> Vec<u8> {
     let mut out = Vec::new();
     out.extend_from_slice(&MAGIC);
-    out.extend_from_slice(&SINGLE_VERSION.to_le_bytes());
-    let mut z = zstd::Encoder::new(&mut out, 1).unwrap();
+    out.extend_from_slice(&version.to_le_bytes());
+    let mut z = zstd::Encoder::new(&mut out, level).unwrap();
+    z.include_checksum(checksum).unwrap();
     let mut w = RecordWriter {
         buf: Vec::new(),
         count: 0,
     };
-    match frame_len {
-        Some(len) => {
-            z.write_all(&len.to_le_bytes()).unwrap();
-            w.count += 1;
-        }
-        None => w.put(&mut z, head).unwrap(),
-    }
-    for _ in 0..members {
-        w.put(&mut z, member).unwrap();
-    }
+    body(&mut z, &mut w);
     z.finish().unwrap();
     out.extend_from_slice(&[0; 8]);
     out.extend_from_slice(&w.count.to_le_bytes());
@@ -339,42 +354,30 @@ fn other_versions_configs_and_landscapes_are_refused() {
 /// `state` as a checkpoint of format 4 (with the islands record) or 3 (without), written
 /// by hand as those formats were: history rows without the diversity columns.
 fn old_format(version: u32, cfg: &RunConfig, world: &World, state: &RunState) -> Vec<u8> {
-    let mut out = Vec::new();
-    out.extend_from_slice(&MAGIC);
-    out.extend_from_slice(&version.to_le_bytes());
-    let mut z = zstd::Encoder::new(&mut out, 3).unwrap();
-    z.include_checksum(true).unwrap();
-    let mut w = RecordWriter {
-        buf: Vec::new(),
-        count: 0,
-    };
-    if version == 4 {
-        w.put(&mut z, &1u64).unwrap();
-    }
-    let head = Head {
-        config: Cow::Owned(identity(cfg)),
-        generation: state.generation,
-        next_id: state.population.next_id,
-        population: state.population.len() as u64,
-        history: Cow::Owned(state.history.iter().map(OldRow::of).collect()),
-        evaluations: state.evaluations,
-        node_evaluations: state.node_evaluations,
-        landscape: landscape_fingerprint(world),
-        timings: Cow::Borrowed(&state.timings),
-    };
-    w.put(&mut z, &head).unwrap();
-    let mut rec = MemberRecord::default();
-    for i in 0..state.population.len() {
-        stored_record(&state.population, i, &mut rec);
-        w.put(&mut z, &rec).unwrap();
-    }
-    member_record(&state.best_ever, &mut rec);
-    w.put(&mut z, &rec).unwrap();
-    z.finish().unwrap();
-    out.extend_from_slice(&[0; 8]);
-    out.extend_from_slice(&w.count.to_le_bytes());
-    reseal(&mut out);
-    out
+    by_hand(version, 3, true, |z, w| {
+        if version == 4 {
+            w.put(z, &1u64).unwrap();
+        }
+        let head = Head {
+            config: Cow::Owned(identity(cfg)),
+            generation: state.generation,
+            next_id: state.population.next_id,
+            population: state.population.len() as u64,
+            history: Cow::Owned(state.history.iter().map(OldRow::of).collect()),
+            evaluations: state.evaluations,
+            node_evaluations: state.node_evaluations,
+            landscape: landscape_fingerprint(world),
+            timings: Cow::Borrowed(&state.timings),
+        };
+        w.put(z, &head).unwrap();
+        let mut rec = MemberRecord::default();
+        for i in 0..state.population.len() {
+            stored_record(&state.population, i, &mut rec);
+            w.put(z, &rec).unwrap();
+        }
+        member_record(&state.best_ever, &mut rec);
+        w.put(z, &rec).unwrap();
+    })
 }
 
 #[test]
