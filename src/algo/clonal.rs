@@ -362,7 +362,7 @@ impl Clonal {
                     }
                     hits.clear();
                     operators::mutate_alleles(
-                        &mut kids[c],
+                        kids[c].as_mut_slice(),
                         shape,
                         rate,
                         &self.alphabet,

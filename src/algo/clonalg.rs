@@ -227,9 +227,14 @@ impl Clonalg {
                     *o = Origin::of(p, g);
                 }
                 hits.clear();
-                operators::mutate_alleles(&mut kid, shape, rate, &self.alphabet, &mut rng, |i| {
-                    hits.push(i as u32)
-                });
+                operators::mutate_alleles(
+                    kid.as_mut_slice(),
+                    shape,
+                    rate,
+                    &self.alphabet,
+                    &mut rng,
+                    |i| hits.push(i as u32),
+                );
                 after_mutation(&kid, shape, &hits, &mut origins);
                 if rng.random_bool(rate) {
                     if let Some(g) = operators::transpose_gene_alleles(&mut kid, shape, &mut rng) {

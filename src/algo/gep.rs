@@ -22,7 +22,8 @@ use super::rng::Op;
 use super::selection::{roulette_weight, Wheel};
 use super::{initial_population, Algorithm, Context, Population};
 use crate::eval::{EvalError, Evaluation};
-use crate::genome::store::{after_mutation, after_recombination, Genomes, Origin, SEGMENT};
+use crate::genome::packed::Packed;
+use crate::genome::store::{after_mutation_by, after_recombination_by, Genomes, Origin, SEGMENT};
 
 /// GEP's settings: the paper's tuple P less nGenes and hLength, which are the shape's.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -140,10 +141,9 @@ impl Gep {
         let source = &pop.genomes;
         out.rebuild(&Genomes::segment_lens(parents.len()), |_, first, w| {
             let len = (parents.len() - first).min(SEGMENT);
-            let mut kids = [
-                Vec::with_capacity(shape.len()),
-                Vec::with_capacity(shape.len()),
-            ];
+            // The children held packed, as the store holds them: a gene no operator
+            // touches is copied as bytes, never unpacked.
+            let mut kids = [Packed::new(shape), Packed::new(shape)];
             let mut origins = [vec![Origin::CHANGED; genes], vec![Origin::CHANGED; genes]];
             let mut hits = Vec::new();
             let mine = &parents[first..first + len];
@@ -157,16 +157,16 @@ impl Gep {
                     let _: f64 = rng.random(); // the family's spins (see `parents`)
                 }
                 for (c, &p) in fam.iter().enumerate() {
-                    source.decode(p, &mut kids[c]);
+                    source.load(p, &mut kids[c]);
                     for (g, o) in origins[c].iter_mut().enumerate() {
                         *o = Origin::of(p, g);
                     }
                 }
                 if fam.len() == 2 && rng.random_bool(cfg.recombination_rate) {
                     let [a, b] = &mut kids;
-                    let range = operators::recombine_alleles(a, b, cfg.recombination, &mut rng);
+                    let range = operators::recombine_packed(a, b, cfg.recombination, &mut rng);
                     let [oa, ob] = &mut origins;
-                    after_recombination([a, b], shape, range, [oa, ob]);
+                    after_recombination_by(|_, _, o| source.orf_of(o), shape, range, [oa, ob]);
                 }
                 for c in 0..fam.len() {
                     let (kid, o) = (&mut kids[c], &mut origins[c]);
@@ -179,26 +179,27 @@ impl Gep {
                         &mut rng,
                         |i| hits.push(i as u32),
                     );
-                    after_mutation(kid, shape, &hits, o);
+                    after_mutation_by(|_, o| source.orf_of(o), shape, &hits, o);
                     if rng.random_bool(cfg.transposition_rate) {
+                        // Too rare to be worth writing over nibbles: edited unpacked.
                         match cfg.transposition {
                             Transposition::Gene => {
-                                if let Some(g) =
-                                    operators::transpose_gene_alleles(kid, shape, &mut rng)
+                                if let Some(g) = kid
+                                    .edit(|a| operators::transpose_gene_alleles(a, shape, &mut rng))
                                 {
                                     o[..=g].rotate_right(1);
                                 }
                             }
                             Transposition::Root => {
-                                if let Some((g, _, _)) =
-                                    operators::transpose_root_alleles(kid, shape, &mut rng)
+                                if let Some((g, _, _)) = kid
+                                    .edit(|a| operators::transpose_root_alleles(a, shape, &mut rng))
                                 {
                                     o[g] = Origin::CHANGED;
                                 }
                             }
                         }
                     }
-                    w.push(kid, o, Some(source));
+                    w.push_packed(kid, o, Some(source));
                 }
             }
         });

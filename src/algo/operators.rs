@@ -7,6 +7,7 @@ use rand::{Rng as _, RngExt};
 use serde::{Deserialize, Serialize};
 
 use super::rng::Rng;
+use crate::genome::packed::Packed;
 use crate::genome::{Allele, Chromosome, Shape, Symbol};
 use crate::layout;
 
@@ -149,6 +150,49 @@ fn skip(rng: &mut Rng, ln_keep: f64) -> usize {
 /// skip ahead geometrically, one draw per hit.
 pub const DENSE_MUTATION_RATE: f64 = 0.125;
 
+/// A chromosome the operators edit in place: its alleles, or the chromosome packed
+/// ([`Packed`]). One operator body serves both, so both make the same draws.
+pub trait Genes {
+    /// Alleles held.
+    fn count(&self) -> usize;
+    /// The symbol of allele `i`.
+    fn symbol_at(&self, i: usize) -> Symbol;
+    /// Allele `i`, its constant included (`&mut`: a packed chromosome counts on).
+    fn get(&mut self, i: usize) -> Allele;
+    /// Makes allele `i` `a`.
+    fn set(&mut self, i: usize, a: Allele);
+}
+
+impl Genes for [Allele] {
+    fn count(&self) -> usize {
+        self.len()
+    }
+    fn symbol_at(&self, i: usize) -> Symbol {
+        self[i].symbol
+    }
+    fn get(&mut self, i: usize) -> Allele {
+        self[i]
+    }
+    fn set(&mut self, i: usize, a: Allele) {
+        self[i] = a;
+    }
+}
+
+impl Genes for Packed {
+    fn count(&self) -> usize {
+        self.len()
+    }
+    fn symbol_at(&self, i: usize) -> Symbol {
+        self.symbol(i)
+    }
+    fn get(&mut self, i: usize) -> Allele {
+        self.allele(i)
+    }
+    fn set(&mut self, i: usize, a: Allele) {
+        Packed::set(self, i, a);
+    }
+}
+
 /// Per-allele mutation: each allele, with probability `rate`, is replaced by a random
 /// symbol (a function or terminal in a head, a terminal in a tail). When a constant is
 /// replaced by a constant, its value is either regenerated or moved by ±0.1, with equal
@@ -156,8 +200,8 @@ pub const DENSE_MUTATION_RATE: f64 = 0.125;
 /// (`⌊ln u / ln(1 − rate)⌋` alleles passed over, `u` uniform on (0, 1]), one draw per hit; at or above it, by one 32-bit draw per allele against
 /// `rate` in steps of 2⁻³² (the same law, fewer draws for each). `hit(i)` is told of each.
 /// Returns the number of alleles mutated.
-pub fn mutate_alleles(
-    alleles: &mut [Allele],
+pub fn mutate_alleles<G: Genes + ?Sized>(
+    alleles: &mut G,
     shape: Shape,
     rate: f64,
     alphabet: &Alphabet,
@@ -192,20 +236,19 @@ pub fn mutate_alleles(
     let mut gene_start = 0;
     let mut n = 0;
     let mut i = next(rng);
-    while i < alleles.len() {
+    while i < alleles.count() {
         n += 1;
         hit(i);
         while i - gene_start >= gene_len {
             gene_start += gene_len;
         }
         debug_assert_eq!(i - gene_start < head, shape.is_head(i));
-        let a = &mut alleles[i];
         let new = if i - gene_start < head {
             alphabet.head_below(head_threshold, rng)
         } else {
             alphabet.terminal(rng)
         };
-        *a = if new.symbol == Symbol::X && a.symbol == Symbol::X {
+        let new = if new.symbol == Symbol::X && alleles.symbol_at(i) == Symbol::X {
             if rng.random_bool(0.5) {
                 Allele::constant(alphabet.constant(rng))
             } else {
@@ -215,12 +258,14 @@ pub fn mutate_alleles(
                     -CONST_STEP_MILLI
                 };
                 Allele::constant(
-                    (a.constant + step).clamp(-layout::MAX_CONST_MILLI, layout::MAX_CONST_MILLI),
+                    (alleles.get(i).constant + step)
+                        .clamp(-layout::MAX_CONST_MILLI, layout::MAX_CONST_MILLI),
                 )
             }
         } else {
             new
         };
+        alleles.set(i, new);
         i = i.saturating_add(1).saturating_add(next(rng));
     }
     n
@@ -263,12 +308,31 @@ pub fn recombine_alleles(
     op: Recombination,
     rng: &mut Rng,
 ) -> (usize, usize) {
-    let len = a.len();
-    debug_assert_eq!(len, b.len());
+    debug_assert_eq!(a.len(), b.len());
+    let (from, to) = recombination_range(a.len(), op, rng);
+    a[from..to].swap_with_slice(&mut b[from..to]);
+    (from, to)
+}
+
+/// [`recombine`] on two chromosomes held packed (of one shape).
+pub fn recombine_packed(
+    a: &mut Packed,
+    b: &mut Packed,
+    op: Recombination,
+    rng: &mut Rng,
+) -> (usize, usize) {
+    let (from, to) = recombination_range(a.len(), op, rng);
+    a.exchange(b, from, to);
+    (from, to)
+}
+
+/// The range of alleles that recombination `op` exchanges between chromosomes of `len`
+/// alleles: after one random point (one-point) or between two (two-point).
+fn recombination_range(len: usize, op: Recombination, rng: &mut Rng) -> (usize, usize) {
     if len < 2 {
         return (0, 0);
     }
-    let (from, to) = match op {
+    match op {
         Recombination::OnePoint => (rng.random_range(1..len), len),
         Recombination::TwoPoint if len >= 3 => {
             let p = rng.random_range(1..len);
@@ -279,9 +343,7 @@ pub fn recombine_alleles(
             (p.min(q), p.max(q))
         }
         Recombination::TwoPoint => (1, len),
-    };
-    a[from..to].swap_with_slice(&mut b[from..to]);
-    (from, to)
+    }
 }
 
 /// The transposition operator.

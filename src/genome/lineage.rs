@@ -30,9 +30,28 @@ impl Origin {
 /// frame, which then (and so its compiled record) is unchanged.
 pub fn after_mutation(alleles: &[Allele], shape: Shape, hits: &[u32], origins: &mut [Origin]) {
     let n = shape.gene_len();
+    after_mutation_by(
+        |g, _| orf_length(&alleles[g * n..(g + 1) * n]),
+        shape,
+        hits,
+        origins,
+    );
+}
+
+/// [`after_mutation`] with the genes' ORF lengths from `orf(gene, origin)`, which is
+/// asked only of a gene whose origin is kept: a kept gene's open reading frame is its
+/// origin's, so a caller that knows the origins' lengths (the source store's records,
+/// [`super::store::Genomes::orf_of`]) need not read the child's alleles.
+pub fn after_mutation_by(
+    orf: impl Fn(usize, Origin) -> usize,
+    shape: Shape,
+    hits: &[u32],
+    origins: &mut [Origin],
+) {
+    let n = shape.gene_len();
     for &i in hits {
         let (g, at) = (i as usize / n, i as usize % n);
-        if origins[g] != Origin::CHANGED && at < orf_length(&alleles[g * n..(g + 1) * n]) {
+        if origins[g] != Origin::CHANGED && at < orf(g, origins[g]) {
             origins[g] = Origin::CHANGED;
         }
     }
@@ -45,34 +64,53 @@ pub fn after_mutation(alleles: &[Allele], shape: Shape, hits: &[u32], origins: &
 pub fn after_recombination(
     children: [&[Allele]; 2],
     shape: Shape,
+    range: (usize, usize),
+    origins: [&mut [Origin]; 2],
+) {
+    let n = shape.gene_len();
+    let orf = |c: usize, g: usize, _| orf_length(&children[c][g * n..(g + 1) * n]);
+    after_recombination_by(orf, shape, range, origins);
+}
+
+/// [`after_recombination`] with the ORF lengths from `orf(child, gene, origin)`: the
+/// frame of the child's gene after the exchange, asked only where `origin`, the origin
+/// that the child's gene would keep, is not changed. That frame is the origin's: a
+/// child cut at `s'` holds its own parent's first `s'` alleles of the gene, so its frame
+/// lies within them exactly when its own parent's does, and is then that frame (Karva
+/// reads a frame from its front); likewise for the other parent's alleles of a gene
+/// taken from its start. So a caller that knows the origins' lengths (the source store's
+/// records, [`super::store::Genomes::orf_of`]) need not read the children's alleles.
+pub fn after_recombination_by(
+    orf: impl Fn(usize, usize, Origin) -> usize,
+    shape: Shape,
     (from, to): (usize, usize),
     origins: [&mut [Origin]; 2],
 ) {
     let n = shape.gene_len();
     let [oa, ob] = origins;
-    for g in 0..shape.genes() {
+    // Only the genes the range touches change.
+    for g in from / n..to.div_ceil(n).min(shape.genes()) {
         let (s, e) = (g * n, (g + 1) * n);
         if from <= s && e <= to {
             std::mem::swap(&mut oa[g], &mut ob[g]);
-        } else if from < e && s < to {
-            // Within the gene, alleles s' .. e' were exchanged.
+        } else {
+            // Within the gene, alleles s' .. e' were exchanged: a child keeps its own
+            // origin if its frame lies within its first s' alleles, or takes the other's
+            // if s' is 0 and its frame lies within the e' exchanged.
             let (cs, ce) = (from.max(s) - s, to.min(e) - s);
             let (was_a, was_b) = (oa[g], ob[g]);
-            for (c, o) in [(0, &mut oa[g]), (1, &mut ob[g])] {
-                let orf = orf_length(&children[c][s..e]);
-                let (own, other) = if c == 0 {
-                    (was_a, was_b)
-                } else {
-                    (was_b, was_a)
-                };
-                *o = if cs > 0 && orf <= cs {
-                    own
-                } else if cs == 0 && orf <= ce {
-                    other
+            let keep = |c: usize, o: Origin, within: usize| {
+                if o != Origin::CHANGED && orf(c, g, o) <= within {
+                    o
                 } else {
                     Origin::CHANGED
-                };
-            }
+                }
+            };
+            (oa[g], ob[g]) = if cs > 0 {
+                (keep(0, was_a, cs), keep(1, was_b, cs))
+            } else {
+                (keep(0, was_b, ce), keep(1, was_a, ce))
+            };
         }
     }
 }

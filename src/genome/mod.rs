@@ -10,6 +10,7 @@ pub mod genes_text;
 pub mod karva;
 pub mod kexpr;
 pub mod lineage;
+pub mod packed;
 pub mod packing;
 pub mod program;
 pub mod segment;

@@ -143,6 +143,15 @@ pub fn x_masks(codes: &[u8]) -> impl Iterator<Item = u64> + '_ {
     })
 }
 
+/// The top bit of each nibble of `w` that is `x`'s opcode: a nibble equal to `x` is zero
+/// after the exclusive or, and its top bit is then set by no carry from its low three.
+#[inline]
+fn x_nibbles(w: u64) -> u64 {
+    const LOW3: u64 = 0x7777_7777_7777_7777;
+    let t = w ^ (0x1111_1111_1111_1111 * u64::from(Symbol::X as u8));
+    !(((t & LOW3) + LOW3) | t) & 0x8888_8888_8888_8888
+}
+
 /// A byte neither of whose nibbles is the opcode of `x`.
 const NOT_X_BYTE: u8 = (!(Symbol::X as u8) & 0xf) * 0x11;
 
@@ -152,14 +161,118 @@ const NOT_X_BYTE: u8 = (!(Symbol::X as u8) & 0xf) * 0x11;
 /// the low 16 by halving steps.
 #[inline]
 fn x_mask16(w: u64) -> u64 {
-    const LOW3: u64 = 0x7777_7777_7777_7777;
-    let t = w ^ (0x1111_1111_1111_1111 * u64::from(Symbol::X as u8));
-    let zero = !(((t & LOW3) + LOW3) | t) & 0x8888_8888_8888_8888;
-    let mut v = zero >> 3;
+    let mut v = x_nibbles(w) >> 3;
     v = (v | v >> 3) & 0x0303_0303_0303_0303;
     v = (v | v >> 6) & 0x000f_000f_000f_000f;
     v = (v | v >> 12) & 0x0000_00ff_0000_00ff;
     (v | v >> 24) & 0xffff
+}
+
+/// The constants (`x`) among the first `j` (at most 16) of the 16 alleles of run `w`
+/// packed in `codes` (its eight bytes from `8 w`; past the end, none): the run's `x`
+/// nibbles found as [`x_masks`] finds them, and summed by one multiplication.
+#[inline]
+pub fn x_in_run(codes: &[u8], w: usize, j: usize) -> usize {
+    let word = match codes.get(8 * w..8 * w + 8) {
+        Some(b) => u64::from_le_bytes(b.try_into().expect("eight bytes")),
+        None => {
+            let mut b = [NOT_X_BYTE; 8];
+            let rest = codes.get(8 * w..).unwrap_or(&[]);
+            b[..rest.len()].copy_from_slice(rest);
+            u64::from_le_bytes(b)
+        }
+    };
+    // One bit a nibble, at the nibble's foot.
+    let bits = x_nibbles(word) >> 3;
+    if j >= 16 {
+        // Sixteen may not fit a nibble: summed in byte lanes.
+        let lanes = (bits & 0x0f0f_0f0f_0f0f_0f0f) + (bits >> 4 & 0x0f0f_0f0f_0f0f_0f0f);
+        (lanes.wrapping_mul(0x0101_0101_0101_0101) >> 56) as usize
+    } else {
+        // At most fifteen: every partial sum fits its nibble.
+        let mine = bits & ((1u64 << (4 * j)) - 1);
+        (mine.wrapping_mul(0x1111_1111_1111_1111) >> 60) as usize
+    }
+}
+
+/// Writes opcode `op` (a nibble) as allele `i` in `packed`.
+#[inline]
+pub fn set_opcode(packed: &mut [u8], i: usize, op: u8) {
+    let shift = 4 * (i % 2);
+    let b = &mut packed[i / 2];
+    *b = *b & !(0xf << shift) | (op & 0xf) << shift;
+}
+
+/// The symbol of allele `i` in `packed` (an opcode no symbol has read as `l`, as in
+/// [`PAIRS`]).
+#[inline]
+pub fn symbol_at(packed: &[u8], i: usize) -> Symbol {
+    PAIRS[usize::from(packed[i / 2])][i % 2]
+}
+
+/// Exchanges the symbols of alleles `from .. to` between `a` and `b` (of one length): the
+/// whole bytes at once, the nibbles at either end alone.
+pub fn exchange(a: &mut [u8], b: &mut [u8], from: usize, to: usize) {
+    if from >= to {
+        return;
+    }
+    let nibble = |a: &mut [u8], b: &mut [u8], i: usize| {
+        let (x, y) = (opcode(a, i), opcode(b, i));
+        set_opcode(a, i, y);
+        set_opcode(b, i, x);
+    };
+    if from % 2 == 1 {
+        nibble(a, b, from);
+    }
+    let (lo, hi) = (from.div_ceil(2), to / 2);
+    if lo < hi {
+        a[lo..hi].swap_with_slice(&mut b[lo..hi]);
+    }
+    if to % 2 == 1 {
+        nibble(a, b, to - 1);
+    }
+}
+
+/// The open reading frame's length of the gene of `n` alleles that starts at allele
+/// `start` in `packed` (Karva: as [`super::karva::orf_length`] reads it).
+pub fn orf_length(packed: &[u8], start: usize, n: usize) -> usize {
+    let mut need = 1usize;
+    let mut i = 0;
+    while need > 0 && i < n {
+        need = need - 1 + symbol_at(packed, start + i).arity();
+        i += 1;
+    }
+    i
+}
+
+/// Writes into `out` (resized to `len`) the `len` alleles packed in `codes` whose
+/// constants are `consts`, in position order: a byte at a time, both of its symbols from
+/// one table look-up; then the constants, found from masks of the `x`'s (the work goes
+/// with the constants).
+pub fn unpack(codes: &[u8], consts: &[i32], len: usize, out: &mut Vec<Allele>) {
+    if out.len() != len {
+        out.clear();
+        out.resize(len, Allele::symbol(Symbol::A));
+    }
+    let (pairs, rest) = out.as_chunks_mut::<2>();
+    for (pair, &b) in pairs.iter_mut().zip(codes) {
+        *pair = ALLELE_PAIRS[usize::from(b)];
+    }
+    if let ([a], Some(&b)) = (rest, codes.last()) {
+        *a = Allele::symbol_or_zero(PAIRS[usize::from(b)][0]);
+    }
+    let mut k = 0;
+    for (r, mut m) in x_masks(codes).enumerate() {
+        while m != 0 {
+            let i = 64 * r + m.trailing_zeros() as usize;
+            if let (Some(a), Some(&c)) = (out.get_mut(i), consts.get(k)) {
+                a.constant = c;
+                k += 1;
+            }
+            m &= m - 1;
+        }
+    }
+    debug_assert_eq!(k, consts.len());
 }
 
 /// Appends to `out` the constants of `alleles` (packed: `codes`), in position order:
@@ -289,6 +402,16 @@ mod tests {
                     by_table(&codes),
                     "{codes:?}"
                 );
+                // Counts within each run of 16, against the byte table.
+                let is_x = |i: usize| X_BITS[usize::from(codes[i / 2])] >> (i % 2) & 1 == 1;
+                for w in 0..codes.len().div_ceil(8) + 1 {
+                    for j in 0..=16 {
+                        let want = (16 * w..(16 * w + j).min(2 * codes.len()))
+                            .filter(|&i| is_x(i))
+                            .count();
+                        assert_eq!(x_in_run(&codes, w, j), want, "{w} {j} {codes:?}");
+                    }
+                }
             }
         }
         for b in 0..=255u8 {

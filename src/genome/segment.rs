@@ -6,6 +6,7 @@
 //! of the unchanged ones ([`super::lineage`]).
 
 use super::lineage::Origin;
+use super::packed::{gene_into, Packed};
 use super::packing;
 use super::program::{self, compile_gene, Nodes};
 use super::{orf_length, Allele, Shape};
@@ -90,6 +91,11 @@ impl Segment {
         &self.gene_at[i * genes..(i + 1) * genes]
     }
 
+    /// The ORF length of gene `g` of drone `i` (of `genes` genes), as its record keeps it.
+    pub(super) fn orf(&self, i: usize, genes: usize, g: usize) -> usize {
+        (self.gene_at[i * genes + g] >> 24) as usize
+    }
+
     /// Bytes held on the heap (capacity, not length).
     pub(super) fn bytes(&self) -> usize {
         self.consts.capacity() * 4
@@ -136,18 +142,75 @@ impl Segment {
     }
 
     /// Appends the constants and the program of a drone of `shape` whose alleles are
-    /// `alleles` (packed: `codes`). Gene `g` whose `origins[g]` names an unchanged gene of a source drone
-    /// that `locate` finds (its segment and index there) reuses its compiled record; the
-    /// others are compiled.
+    /// `alleles` (packed: `codes`). Gene `g` whose `origins[g]` names an unchanged gene of a
+    /// source drone that `locate` finds (its segment and index there) reuses its compiled
+    /// record; the others are compiled.
     pub(super) fn push_drone<'s>(
         &mut self,
         shape: Shape,
         alleles: &[Allele],
         codes: &[u8],
         origins: &[Origin],
-        mut locate: impl FnMut(usize) -> Option<(&'s Segment, usize)>,
+        locate: impl FnMut(usize) -> Option<(&'s Segment, usize)>,
     ) {
         packing::constants_into(alleles, codes, &mut self.consts);
+        let n = shape.gene_len();
+        let gene = |g: usize| &alleles[g * n..(g + 1) * n];
+        self.push_program(
+            shape,
+            origins,
+            locate,
+            |g, words| compile_gene(gene(g), words),
+            |g| orf_length(gene(g)),
+        );
+    }
+
+    /// [`Segment::push_drone`] for a drone held packed ([`Packed`]): its constants are
+    /// copied as they are, and only the genes to compile are unpacked (into `scratch`).
+    pub(super) fn push_packed<'s>(
+        &mut self,
+        child: &mut Packed,
+        origins: &[Origin],
+        locate: impl FnMut(usize) -> Option<(&'s Segment, usize)>,
+        scratch: &mut Vec<Allele>,
+    ) {
+        child.count_all();
+        let child = &*child;
+        let shape = child.shape();
+        let (codes, consts) = (child.codes(), child.constants());
+        self.consts.extend_from_slice(consts);
+        let n = shape.gene_len();
+        self.push_program(
+            shape,
+            origins,
+            locate,
+            |g, words| {
+                gene_into(
+                    shape,
+                    codes,
+                    consts,
+                    g,
+                    child.x_before_counted(g * n),
+                    scratch,
+                );
+                compile_gene(scratch, words)
+            },
+            |g| child.orf_length(g),
+        );
+    }
+
+    /// The program of a drone whose constants were just appended: each gene's record
+    /// copied from its origin's where `locate` finds one, compiled by `compile` otherwise
+    /// (called in gene order); `orf(g)` is gene `g`'s ORF length, checked against a
+    /// reused record's in debug builds.
+    fn push_program<'s>(
+        &mut self,
+        shape: Shape,
+        origins: &[Origin],
+        mut locate: impl FnMut(usize) -> Option<(&'s Segment, usize)>,
+        mut compile: impl FnMut(usize, &mut Vec<u32>) -> (usize, bool),
+        orf: impl Fn(usize) -> usize,
+    ) {
         self.const_end.push(self.consts.len() as u32);
         // The program: copy unchanged records, compile the others.
         let words = &mut self.words;
@@ -155,9 +218,8 @@ impl Segment {
         words.push(0);
         let mut nodes = Nodes::default();
         let mut live = 0;
-        let n = shape.gene_len();
         let mut cached: Option<(usize, Option<(&Segment, usize)>)> = None;
-        for (g, gene) in alleles.chunks(n).enumerate() {
+        for g in 0..shape.genes() {
             let at = (words.len() - start) as u32;
             let reuse = origins.get(g).and_then(|o| o.parts()).and_then(|(d, sg)| {
                 let loc = match cached {
@@ -170,27 +232,27 @@ impl Segment {
                 };
                 loc.map(|(s, i)| (s, i, sg))
             });
-            let (orf, is_live) = match reuse {
+            let (orf_len, is_live) = match reuse {
                 Some((s, i, sg)) => {
                     let at = s.gene_at[i * shape.genes() + sg];
-                    let (rec, orf) = ((at & GENE_AT_OFFSET) as usize, (at >> 24) as usize);
-                    debug_assert_eq!(orf, orf_length(gene));
+                    let (rec, orf_len) = ((at & GENE_AT_OFFSET) as usize, (at >> 24) as usize);
+                    debug_assert_eq!(orf_len, orf(g));
                     if rec == 0 {
-                        (orf, false)
+                        (orf_len, false)
                     } else {
                         let prog = s.words(i);
                         let len = program::record_len(prog[rec]);
                         words.extend_from_slice(&prog[rec..rec + len]);
-                        (orf, true)
+                        (orf_len, true)
                     }
                 }
-                None => compile_gene(gene, words),
+                None => compile(g, words),
             };
-            nodes.orf += orf as u32;
+            nodes.orf += orf_len as u32;
             // The record's offset, and the gene's ORF length in the top byte.
-            let orf_bits = (orf as u32) << 24;
+            let orf_bits = (orf_len as u32) << 24;
             if is_live {
-                nodes.live += orf as u32;
+                nodes.live += orf_len as u32;
                 live += 1;
                 self.gene_at.push(at | orf_bits);
             } else {

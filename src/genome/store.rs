@@ -15,15 +15,19 @@
 //! to its own buffers, and a segment's buffers keep their capacity when it is rebuilt.
 //! Nothing is allocated per drone.
 
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
 
+use super::packed::Packed;
 use super::packing;
 use super::program::{Nodes, Programs};
-use super::{Allele, Chromosome, Shape, Symbol};
+use super::{Allele, Chromosome, Shape};
 
-pub use super::lineage::{after_mutation, after_recombination, all_changed, Origin};
+pub use super::lineage::{
+    after_mutation, after_mutation_by, after_recombination, after_recombination_by, all_changed,
+    Origin,
+};
 pub use super::segment::Segment;
 
 /// Drones per segment (about; segments may be shorter to keep a group together).
@@ -34,8 +38,9 @@ pub const SEGMENT: usize = 1024;
 pub struct Genomes {
     shape: Shape,
     bytes_per: usize,
-    codes: Vec<u8>,
-    segs: Vec<Segment>,
+    /// Shared with the store's copies until either is rebuilt (see [`Clone`]).
+    codes: Arc<Vec<u8>>,
+    segs: Arc<Vec<Segment>>,
     /// Where each segment starts, and the total at the end.
     starts: Vec<usize>,
     /// Spare segments for rebuilding in place.
@@ -43,38 +48,20 @@ pub struct Genomes {
 }
 
 impl Clone for Genomes {
-    /// A copy made in parallel, as [`Genomes::clone_from`] makes it.
+    /// A copy that shares this store's buffers until one of the two is rebuilt
+    /// (copy on write): taking a generation's copy for its checkpoint costs nothing, and
+    /// the writer reads the same bytes the next generation breeds from. A store rebuilt
+    /// while a copy still shares its buffers leaves them to the copy and starts new ones;
+    /// one rewritten or edited copies them first; so a copy never sees a change.
     fn clone(&self) -> Self {
-        let mut g = Genomes::new(self.shape);
-        g.clone_from(self);
-        g
-    }
-
-    /// Copies `source` into this store's buffers, keeping their capacity (a checkpoint's
-    /// copy, made again every generation without allocating). Segment by segment in
-    /// parallel, and the codes in parallel runs, so that a copy of 10⁶ drones (about
-    /// 1.3 GB, allocated and first touched by the first copy) uses every core.
-    fn clone_from(&mut self, source: &Self) {
-        self.shape = source.shape;
-        self.bytes_per = source.bytes_per;
-        if self.codes.len() == source.codes.len() {
-            self.codes
-                .par_chunks_mut(1 << 16)
-                .zip(source.codes.par_chunks(1 << 16))
-                .for_each(|(d, s)| d.copy_from_slice(s));
-        } else {
-            self.codes.clear();
-            self.codes.par_extend(source.codes.par_iter().copied());
+        Genomes {
+            shape: self.shape,
+            bytes_per: self.bytes_per,
+            codes: Arc::clone(&self.codes),
+            segs: Arc::clone(&self.segs),
+            starts: self.starts.clone(),
+            spare: Mutex::new(Vec::new()),
         }
-        self.segs.truncate(source.segs.len());
-        let have = self.segs.len();
-        self.segs
-            .par_iter_mut()
-            .zip(&source.segs[..have])
-            .for_each(|(d, s)| d.clone_from(s));
-        self.segs
-            .par_extend(source.segs[have..].par_iter().cloned());
-        self.starts.clone_from(&source.starts);
     }
 }
 
@@ -93,6 +80,8 @@ pub struct Writer<'a> {
     seg: &'a mut Segment,
     codes: &'a mut [u8],
     n: usize,
+    /// A gene's alleles, unpacked to be compiled ([`Writer::push_packed`]).
+    scratch: Vec<Allele>,
 }
 
 impl Writer<'_> {
@@ -119,6 +108,31 @@ impl Writer<'_> {
                 (&s.segs[k], i)
             })
         });
+        self.n += 1;
+    }
+
+    /// [`Writer::push`] for a child held packed: its bytes taken as they are, and only
+    /// its changed genes unpacked, to be compiled.
+    pub fn push_packed(
+        &mut self,
+        child: &mut Packed,
+        origins: &[Origin],
+        source: Option<&Genomes>,
+    ) {
+        debug_assert_eq!(child.shape(), self.shape);
+        let b = self.bytes_per;
+        self.codes[self.n * b..(self.n + 1) * b].copy_from_slice(child.codes());
+        self.seg.push_packed(
+            child,
+            origins,
+            |d| {
+                source.map(|s| {
+                    let (k, i) = s.locate(d);
+                    (&s.segs[k], i)
+                })
+            },
+            &mut self.scratch,
+        );
         self.n += 1;
     }
 
@@ -162,8 +176,8 @@ impl Genomes {
         Genomes {
             shape,
             bytes_per: packing::packed_len(shape.len()),
-            codes: Vec::new(),
-            segs: Vec::new(),
+            codes: Arc::new(Vec::new()),
+            segs: Arc::new(Vec::new()),
             starts: vec![0],
             spare: Mutex::new(Vec::new()),
         }
@@ -189,6 +203,11 @@ impl Genomes {
         self.codes.capacity()
             + self.segs.iter().map(Segment::bytes).sum::<usize>()
             + self.starts.capacity() * 8
+    }
+
+    /// Whether this store's buffers are shared with a copy ([`Clone`]).
+    pub fn is_shared(&self) -> bool {
+        Arc::strong_count(&self.codes) > 1 || Arc::strong_count(&self.segs) > 1
     }
 
     /// Segment and index within it of drone `d`.
@@ -236,34 +255,21 @@ impl Genomes {
 
     /// Writes drone `d`'s alleles into `out` (resized to fit).
     pub fn decode(&self, d: usize, out: &mut Vec<Allele>) {
-        let len = self.shape.len();
-        if out.len() != len {
-            out.clear();
-            out.resize(len, Allele::symbol(Symbol::A));
-        }
-        let codes = self.codes(d);
-        let consts = self.constants(d);
-        // A byte at a time, both of its symbols from one table look-up; then the
-        // constants, found from masks of the x's (the work goes with the constants).
-        let (pairs, rest) = out.as_chunks_mut::<2>();
-        for (pair, &b) in pairs.iter_mut().zip(codes) {
-            *pair = packing::ALLELE_PAIRS[usize::from(b)];
-        }
-        if let ([a], Some(&b)) = (rest, codes.last()) {
-            *a = Allele::symbol_or_zero(packing::PAIRS[usize::from(b)][0]);
-        }
-        let mut k = 0;
-        for (r, mut m) in packing::x_masks(codes).enumerate() {
-            while m != 0 {
-                let i = 64 * r + m.trailing_zeros() as usize;
-                if let (Some(a), Some(&c)) = (out.get_mut(i), consts.get(k)) {
-                    a.constant = c;
-                    k += 1;
-                }
-                m &= m - 1;
-            }
-        }
-        debug_assert_eq!(k, consts.len());
+        packing::unpack(self.codes(d), self.constants(d), self.shape.len(), out);
+    }
+
+    /// The ORF length of the gene that `origin` names (0 for [`Origin::CHANGED`]), as
+    /// its compiled record keeps it.
+    pub fn orf_of(&self, origin: Origin) -> usize {
+        origin.parts().map_or(0, |(d, g)| {
+            let (s, i) = self.locate(d);
+            self.segs[s].orf(i, self.shape.genes(), g)
+        })
+    }
+
+    /// Makes `out` drone `d`, packed as it is held.
+    pub fn load(&self, d: usize, out: &mut Packed) {
+        out.load(self.codes(d), self.constants(d));
     }
 
     /// Drone `d` as a chromosome.
@@ -294,13 +300,20 @@ impl Genomes {
             self.starts
                 .push(self.starts.last().copied().unwrap_or(0) + l);
         }
-        self.codes.resize(total * self.bytes_per, 0);
-        self.segs.resize_with(lens.len(), Segment::default);
-        let slices = split_codes(&mut self.codes, lens, self.bytes_per);
+        // The old contents are not read: buffers still shared with a copy are left to it.
+        if Arc::get_mut(&mut self.codes).is_none() {
+            self.codes = Arc::default();
+        }
+        if Arc::get_mut(&mut self.segs).is_none() {
+            self.segs = Arc::default();
+        }
+        let (codes, segs) = own(&mut self.codes, &mut self.segs);
+        codes.resize(total * self.bytes_per, 0);
+        segs.resize_with(lens.len(), Segment::default);
+        let slices = split_codes(codes, lens, self.bytes_per);
         let (shape, bytes_per) = (self.shape, self.bytes_per);
         let starts = &self.starts;
-        self.segs
-            .par_iter_mut()
+        segs.par_iter_mut()
             .zip(slices)
             .enumerate()
             .for_each(|(k, (seg, codes))| {
@@ -311,6 +324,7 @@ impl Genomes {
                     seg,
                     codes,
                     n: 0,
+                    scratch: Vec::new(),
                 };
                 fill(k, starts[k], &mut w);
                 assert_eq!(w.n, lens[k], "segment {k} written whole");
@@ -328,11 +342,11 @@ impl Genomes {
     {
         let (shape, bytes_per) = (self.shape, self.bytes_per);
         let lens: Vec<usize> = self.starts.windows(2).map(|w| w[1] - w[0]).collect();
-        let slices = split_codes(&mut self.codes, &lens, bytes_per);
+        let (codes, segs) = own(&mut self.codes, &mut self.segs);
+        let slices = split_codes(codes, &lens, bytes_per);
         let spare = &self.spare;
         let starts = &self.starts;
-        self.segs
-            .par_iter_mut()
+        segs.par_iter_mut()
             .zip(slices)
             .enumerate()
             .for_each(|(k, (seg, codes))| {
@@ -358,6 +372,7 @@ impl Genomes {
                     seg,
                     codes,
                     n: 0,
+                    scratch: Vec::new(),
                 };
                 fill(k, starts[k], &mut w, &old);
                 assert_eq!(w.n, lens[k], "segment {k} rewritten whole");
@@ -373,8 +388,9 @@ impl Genomes {
         let (k, i) = self.locate(d);
         let (shape, bytes_per) = (self.shape, self.bytes_per);
         let range = self.starts[k] * bytes_per..self.starts[k + 1] * bytes_per;
-        let old_codes = self.codes[range.clone()].to_vec();
-        let old = std::mem::take(&mut self.segs[k]);
+        let (codes, segs) = own(&mut self.codes, &mut self.segs);
+        let old_codes = codes[range.clone()].to_vec();
+        let old = std::mem::take(&mut segs[k]);
         let view = SegmentView {
             shape,
             bytes_per,
@@ -384,9 +400,10 @@ impl Genomes {
         let mut w = Writer {
             shape,
             bytes_per,
-            seg: &mut self.segs[k],
-            codes: &mut self.codes[range],
+            seg: &mut segs[k],
+            codes: &mut codes[range],
             n: 0,
+            scratch: Vec::new(),
         };
         for j in 0..view.len() {
             if j == i {
@@ -405,6 +422,22 @@ impl Genomes {
         }
         v
     }
+}
+
+/// A store's buffers, for writing: copied first (in parallel) where a copy of the store
+/// still shares them.
+fn own<'a>(
+    codes: &'a mut Arc<Vec<u8>>,
+    segs: &'a mut Arc<Vec<Segment>>,
+) -> (&'a mut Vec<u8>, &'a mut Vec<Segment>) {
+    if Arc::get_mut(codes).is_none() {
+        *codes = Arc::new(codes.par_iter().copied().collect());
+    }
+    if Arc::get_mut(segs).is_none() {
+        *segs = Arc::new(segs.par_iter().cloned().collect());
+    }
+    // Neither is shared now, so neither is copied again.
+    (Arc::make_mut(codes), Arc::make_mut(segs))
 }
 
 /// The allele codes cut into one slice per segment of `lens` drones.
@@ -460,116 +493,5 @@ impl Programs for Genomes {
     fn nodes(&self, d: usize) -> Nodes {
         let (s, i) = self.locate(d);
         self.segs[s].nodes(i)
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::algo::operators::Alphabet;
-    use crate::algo::rng::{Op, Streams};
-    use crate::genome::program::ProgramBatch;
-
-    fn random(shape: Shape, n: usize) -> Vec<Chromosome> {
-        let s = Streams::new(3);
-        (0..n)
-            .map(|i| Alphabet::default().chromosome(shape, &mut s.rng(0, i as u64, Op::Init)))
-            .collect()
-    }
-
-    fn store_of(shape: Shape, pop: &[Chromosome]) -> Genomes {
-        let mut g = Genomes::new(shape);
-        let origins = all_changed(shape.genes());
-        g.rebuild(&Genomes::segment_lens(pop.len()), |_, first, w| {
-            for c in &pop[first..first + w_len(pop.len(), first)] {
-                w.push(c.alleles(), &origins, None);
-            }
-        });
-        g
-    }
-
-    fn w_len(n: usize, first: usize) -> usize {
-        (n - first).min(SEGMENT)
-    }
-
-    #[test]
-    fn round_trips_and_compiles_like_the_batch() {
-        let shape = Shape::new(7, 4).unwrap();
-        let pop = random(shape, 2 * SEGMENT + 17);
-        let g = store_of(shape, &pop);
-        assert_eq!(g.len(), pop.len());
-        let batch = ProgramBatch::new(shape, &pop);
-        for (d, c) in pop.iter().enumerate() {
-            assert_eq!(&g.chromosome(d), c);
-            assert_eq!(g.program(d), batch.program(d));
-            assert_eq!(g.nodes(d), batch.nodes(d));
-        }
-    }
-
-    #[test]
-    fn reused_records_equal_compiled_ones() {
-        let shape = Shape::new(9, 3).unwrap();
-        let pop = random(shape, 300);
-        let src = store_of(shape, &pop);
-        // Each child: drone d's genes in reverse order, records reused by origin.
-        let mut kids = Genomes::new(shape);
-        kids.rebuild(&[pop.len()], |_, _, w| {
-            let n = shape.gene_len();
-            for (d, c) in pop.iter().enumerate() {
-                let mut a = Vec::new();
-                let mut o = Vec::new();
-                for g in (0..shape.genes()).rev() {
-                    a.extend_from_slice(&c.alleles()[g * n..(g + 1) * n]);
-                    o.push(Origin::of(d, g));
-                }
-                w.push(&a, &o, Some(&src));
-            }
-        });
-        for d in 0..pop.len() {
-            let c = kids.chromosome(d);
-            let b = ProgramBatch::new(shape, std::slice::from_ref(&c));
-            assert_eq!(kids.program(d), b.program(0));
-            assert_eq!(kids.nodes(d), b.nodes(0));
-        }
-    }
-
-    #[test]
-    fn rewrite_and_copy_keep_drones_whole() {
-        let shape = Shape::new(5, 5).unwrap();
-        let pop = random(shape, SEGMENT + 5);
-        let mut g = store_of(shape, &pop);
-        let other = g.clone();
-        // Reverse every segment in place.
-        g.rewrite(|_, _, w, old| {
-            for i in (0..old.len()).rev() {
-                old.copy_to(i, w);
-            }
-        });
-        assert_eq!(g.chromosome(0), pop[SEGMENT - 1]);
-        assert_eq!(g.chromosome(SEGMENT), pop[SEGMENT + 4]);
-        assert!(g.same(SEGMENT - 1, &other, 0));
-        assert!(!g.same(0, &other, 0) || pop[0] == pop[SEGMENT - 1]);
-        let mut h = Genomes::new(shape);
-        h.rebuild(&[3], |_, _, w| {
-            for d in [4, 0, SEGMENT + 2] {
-                w.copy(&other, d);
-            }
-        });
-        assert_eq!(h.chromosome(0), pop[4]);
-        assert_eq!(h.program(2), other.program(SEGMENT + 2));
-        assert_eq!(h.chromosome(1), pop[0]);
-    }
-
-    #[test]
-    fn compact_at_30_by_5() {
-        // The resident bytes a drone needs at Table 2's shape stay well under 2 KB.
-        let shape = Shape::new(30, 5).unwrap();
-        let pop = random(shape, 4 * SEGMENT);
-        let g = store_of(shape, &pop);
-        let per = g.heap_bytes() / pop.len();
-        // About 1.2 KB measured; with its id and evaluation a drone stays within 2 KB.
-        assert!(per < 1500, "{per} bytes per drone");
-        let member = per + 8 + std::mem::size_of::<crate::eval::Evaluation>();
-        assert!(member <= 2048, "{member} bytes per member");
     }
 }

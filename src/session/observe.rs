@@ -5,7 +5,7 @@
 
 use std::sync::Arc;
 
-use super::writer::Background;
+use super::writer::{self, Background};
 use super::Events;
 use crate::run::checkpoint;
 use crate::run::islands::{combined_row, island_history_csv};
@@ -272,10 +272,7 @@ impl<'a> Watchers<'a> {
                     let refs: Vec<&RunState> = states.iter().collect();
                     checkpoint::save_islands(&dir, &cfg, &world, &refs, &timings)?;
                     drop(refs);
-                    spare
-                        .lock()
-                        .unwrap_or_else(|p| p.into_inner())
-                        .extend(states);
+                    writer::give_back(&spare, states);
                 }
                 if let Some((history, timings)) = files {
                     dir.write("history.csv", history.as_bytes())?;

@@ -17,6 +17,7 @@ use std::sync::{Arc, Mutex};
 use std::thread::JoinHandle;
 
 use crate::algo::Population;
+use crate::genome::store::Genomes;
 use crate::run::{RunError, RunState};
 
 /// One generation's output.
@@ -129,7 +130,23 @@ impl Drop for Background {
     }
 }
 
-/// Makes `dst` a copy of `src`, reusing `dst`'s buffers (the population store's included).
+/// Gives a job's written `states` back to `spare` for the next copy to reuse, less their
+/// population stores: those share their buffers with the loop's (copy on write,
+/// [`Genomes`]'s `Clone`), and are let go here so that the loop finds them its own again
+/// when it next breeds into them, and copies nothing.
+pub(super) fn give_back(spare: &Mutex<Vec<RunState>>, mut states: Vec<RunState>) {
+    for s in &mut states {
+        let shape = s.population.genomes.shape();
+        s.population.genomes = Genomes::new(shape);
+    }
+    spare
+        .lock()
+        .unwrap_or_else(|p| p.into_inner())
+        .extend(states);
+}
+
+/// Makes `dst` a copy of `src`, reusing `dst`'s buffers; the population store is shared,
+/// not copied (copy on write).
 pub(super) fn copy_state(dst: &mut RunState, src: &RunState) {
     // Destructured so that a field added to either type is not forgotten here.
     let RunState {
