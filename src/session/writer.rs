@@ -4,8 +4,10 @@
 //! Generation g + 1 depends on g's flights, but not on g's files, so the loop hands each
 //! generation's output to this thread as one job and goes on. The queue is bounded: a new
 //! job first waits for the one before it to land ([`Background::submit`]), so at most one
-//! copy of the populations is held for writing, and a job's files land in the order the
-//! generations completed. Each file is still written atomically (a temporary file renamed
+//! generation's states are held for writing, and a job's files land in the order the
+//! generations completed. A job's copy of the population stores costs nothing: it shares
+//! the loop's buffers (copy on write), which generation g + 1 only reads (its parents),
+//! and lets them go ([`give_back`]) before generation g + 2 breeds into them. Each file is still written atomically (a temporary file renamed
 //! into place), so a checkpoint is whole when it appears. The end of a run, a stop and a
 //! fault wait for the last job ([`Background::wait`]; dropping the writer waits too), and
 //! a job's failure is returned by the next `submit` or `wait`.
