@@ -23,7 +23,7 @@ pub struct Packed {
 }
 
 impl Packed {
-    /// An empty chromosome of `shape` (every allele `A`'s opcode until loaded).
+    /// An empty chromosome of `shape` (every code 0 until loaded).
     pub fn new(shape: Shape) -> Packed {
         Packed {
             shape,
