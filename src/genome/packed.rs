@@ -58,13 +58,33 @@ impl Packed {
     /// runs of 16 alleles, counted on as far as needed, and the run that holds `i`.
     pub fn x_before(&mut self, i: usize) -> usize {
         let w = i / 16;
-        while self.counted <= w {
-            let v = self.counted;
-            let run = packing::x_in_run(&self.codes, v - 1, 16);
-            self.prefix[v] = self.prefix[v - 1] + run as u32;
-            self.counted += 1;
+        if self.counted <= w {
+            self.count_to(w);
         }
-        self.prefix[w] as usize + packing::x_in_run(&self.codes, w, i % 16)
+        self.x_before_counted(i)
+    }
+
+    /// Counts `prefix[counted ..= w]` (with `counted <= w`): the runs wholly within the
+    /// codes word by word, the last, short one as if padded.
+    fn count_to(&mut self, w: usize) {
+        let mut v = self.counted;
+        let mut acc = self.prefix[v - 1];
+        let full = self.codes.len() / 8;
+        if v <= full {
+            let stop = (w + 1).min(full + 1);
+            let runs = self.codes[8 * (v - 1)..8 * (stop - 1)].chunks_exact(8);
+            for (run, p) in runs.zip(&mut self.prefix[v..stop]) {
+                acc +=
+                    packing::x_in_word(u64::from_le_bytes(run.try_into().expect("8 bytes"))) as u32;
+                *p = acc;
+            }
+            v = stop;
+        }
+        for v in v..=w {
+            acc += packing::x_in_run(&self.codes, v - 1, 16) as u32;
+            self.prefix[v] = acc;
+        }
+        self.counted = w + 1;
     }
 
     /// Forgets the counts that an edit at allele `i` may change.
@@ -188,28 +208,4 @@ impl Packed {
     pub fn alleles_into(&self, out: &mut Vec<Allele>) {
         packing::unpack(&self.codes, &self.consts, self.shape.len(), out);
     }
-}
-
-/// Writes into `out` the alleles of gene `g` of the chromosome packed in `codes` whose
-/// constants are `consts`, given `x_before`, the constants before the gene.
-pub fn gene_into(
-    shape: Shape,
-    codes: &[u8],
-    consts: &[i32],
-    g: usize,
-    x_before: usize,
-    out: &mut Vec<Allele>,
-) {
-    let n = shape.gene_len();
-    out.clear();
-    let mut k = x_before;
-    out.extend(
-        (g * n..(g + 1) * n).map(|i| match packing::symbol_at(codes, i) {
-            Symbol::X => {
-                k += 1;
-                Allele::constant(consts[k - 1])
-            }
-            s => Allele::symbol(s),
-        }),
-    );
 }

@@ -182,17 +182,24 @@ pub fn x_in_run(codes: &[u8], w: usize, j: usize) -> usize {
             u64::from_le_bytes(b)
         }
     };
-    // One bit a nibble, at the nibble's foot.
-    let bits = x_nibbles(word) >> 3;
     if j >= 16 {
-        // Sixteen may not fit a nibble: summed in byte lanes.
-        let lanes = (bits & 0x0f0f_0f0f_0f0f_0f0f) + (bits >> 4 & 0x0f0f_0f0f_0f0f_0f0f);
-        (lanes.wrapping_mul(0x0101_0101_0101_0101) >> 56) as usize
+        x_in_word(word)
     } else {
+        // One bit a nibble, at the nibble's foot.
+        let bits = x_nibbles(word) >> 3;
         // At most fifteen: every partial sum fits its nibble.
         let mine = bits & ((1u64 << (4 * j)) - 1);
         (mine.wrapping_mul(0x1111_1111_1111_1111) >> 60) as usize
     }
+}
+
+/// The constants (`x`) among the 16 alleles packed in `word` (eight bytes, little-endian):
+/// one bit a nibble, at its foot, summed in byte lanes (sixteen may not fit a nibble).
+#[inline]
+pub fn x_in_word(word: u64) -> usize {
+    let bits = x_nibbles(word) >> 3;
+    let lanes = (bits & 0x0f0f_0f0f_0f0f_0f0f) + (bits >> 4 & 0x0f0f_0f0f_0f0f_0f0f);
+    (lanes.wrapping_mul(0x0101_0101_0101_0101) >> 56) as usize
 }
 
 /// Writes opcode `op` (a nibble) as allele `i` in `packed`.

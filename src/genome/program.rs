@@ -42,7 +42,7 @@
 //! segments that both evaluators read without a copy on the CPU.
 
 use super::{Allele, Chromosome, Shape, Symbol};
-use crate::layout::{ARITY, MAX_GENE_LEN, MAX_HEAD, NUM_SENSORS};
+use crate::layout::{ARITY, MAX_GENE_LEN, MAX_HEAD, NUM_SENSORS, OP_FIRST_FUNCTION};
 
 /// Whether terminal `s` does something in a function's true (`truth`) or false argument
 /// (Table 1): `l f k` both ways, `g h i j` only when true.
@@ -106,58 +106,70 @@ pub fn registers(head: usize) -> usize {
 /// Compiles one gene and appends its record to `out`. Returns the gene's ORF length and
 /// whether it is live (a gene that can do nothing appends nothing).
 pub fn compile_gene(gene: &[Allele], out: &mut Vec<u32>) -> (usize, bool) {
+    compile_with(|i| gene[i].symbol, |p, _| gene[p].constant, out)
+}
+
+/// [`compile_gene`] for a gene read through `symbol(i)`, its allele `i`'s symbol, and
+/// `constant(p, c)`, the constant of its allele `p`, which is its `c`-th constant: so
+/// that a gene held packed is compiled without being unpacked first. `symbol` is asked
+/// for the positions of the open reading frame only, in order.
+#[inline(always)]
+pub fn compile_with(
+    symbol: impl Fn(usize) -> Symbol,
+    constant: impl Fn(usize, usize) -> i32,
+    out: &mut Vec<u32>,
+) -> (usize, bool) {
     const N: usize = MAX_GENE_LEN as usize;
     const F: usize = MAX_HEAD as usize;
-    // One pass over the ORF gives each position's value: a sensor terminal's opcode (its
-    // register), constant `c` as `CONST | c`, function `f` (position order) as `FUNC | f`.
-    // Registers follow once the constants are counted (see [`register_of`]).
-    let mut val = [0u16; N];
-    let mut fn_pos = [0u8; F];
-    let (mut n_fn, mut n_const) = (0usize, 0usize);
+    // One pass over the ORF gives each position's value: a sensor terminal's register
+    // (its opcode), constant `c`'s register (`NUM_SENSORS + c`, at most 108), or function
+    // `j` (position order) as `FUNC | j`, whose register waits for the count of constants.
+    // It also notes where the constants are and which functions are G.
+    let mut val = [0u8; N];
+    let mut const_pos = [0u8; N];
+    let (mut n_fn, mut n_const, mut is_g) = (0usize, 0usize, 0u32);
     let mut need = 1usize;
     let mut len = 0usize;
     while need > 0 {
-        let s = gene[len].symbol;
-        if s.is_function() {
+        let s = symbol(len) as u8;
+        if u32::from(s) >= OP_FIRST_FUNCTION {
             need += ARITY as usize - 1;
-            val[len] = FUNC | n_fn as u16;
-            fn_pos[n_fn] = len as u8;
+            val[len] = FUNC | n_fn as u8;
+            is_g |= u32::from(s == Symbol::G as u8) << n_fn;
             n_fn += 1;
         } else {
             need -= 1;
-            val[len] = if s == Symbol::X {
+            val[len] = if s == Symbol::X as u8 {
+                const_pos[n_const] = len as u8;
                 n_const += 1;
-                CONST | (n_const - 1) as u16
+                (NUM_SENSORS as usize + n_const - 1) as u8
             } else {
-                s.opcode() as u16
+                s
             };
         }
         len += 1;
     }
-    let (orf, val) = (&gene[..len], &val[..len]);
     if n_fn == 0 {
         return (len, false);
     }
     let results = NUM_SENSORS as usize + n_const;
-    // Path masks, root first: function j's arguments are at 4j + 1 … 4j + 4. Sites come
-    // out in position order, since positions grow with (j, slot).
-    let mut masks = [(0u32, 0u32); F];
-    let mut sites = [0u32; 2 * F];
+    // Path masks, root first, as `t | f << 32`: function j's arguments are at 4j + 1 …
+    // 4j + 4. Sites come out in position order, since positions grow with (j, slot).
+    let mut masks = [0u64; F];
+    let mut sites = [0u16; 2 * F];
     let mut n_sites = 0usize;
     for j in 0..n_fn {
-        let (t, fm) = masks[j];
-        let args: &[u16; 4] = val[4 * j + 1..4 * j + 5]
-            .try_into()
-            .expect("four arguments");
-        for (slot, &v) in args.iter().enumerate() {
+        let m = masks[j];
+        for (slot, &v) in val[4 * j + 1..4 * j + 5].iter().enumerate() {
             if v & FUNC != 0 {
-                masks[usize::from(v & INDEX)] = match slot {
-                    2 => (t | 1 << j, fm),
-                    3 => (t, fm | 1 << j),
-                    _ => (t, fm),
+                let branch = match slot {
+                    2 => 1u64 << j,
+                    3 => 1u64 << (j + 32),
+                    _ => 0,
                 };
-            } else if slot >= 2 && v & CONST == 0 && ACTS[slot - 2] >> v & 1 == 1 {
-                sites[n_sites] = u32::from(v) | (j as u32) << 5 | u32::from(slot == 2) << 10;
+                masks[usize::from(v & !FUNC)] = m | branch;
+            } else if slot >= 2 && u32::from(v) < NUM_SENSORS && ACTS[slot - 2] >> v & 1 == 1 {
+                sites[n_sites] = u16::from(v) | (j as u16) << 5 | u16::from(slot == 2) << 10;
                 n_sites += 1;
             }
         }
@@ -168,112 +180,119 @@ pub fn compile_gene(gene: &[Allele], out: &mut Vec<u32>) -> (usize, bool) {
     // Only functions whose outcome or value something uses are kept: those on the path to
     // an action site (their outcomes decide it), and those whose values the kept ones
     // compare or pass on, transitively. A parent comes before its arguments, so one pass
-    // in order finds them all. The kept ones are renumbered in order.
-    // The functions on some site's path, as bits, gathered first and spread once.
+    // in order finds them all. The kept ones are renumbered in order. Sets of functions
+    // are bits.
     let on_paths = sites[..n_sites].iter().fold(0u32, |acc, &site| {
-        let f = (site >> 5 & 0x1f) as usize;
-        acc | masks[f].0 | masks[f].1 | 1 << f
+        let f = usize::from(site >> 5 & 0x1f);
+        acc | masks[f] as u32 | (masks[f] >> 32) as u32 | 1 << f
     });
-    let mut keep = [false; F];
-    let mut value = [false; F];
-    let mut renumber = [0u8; F];
-    let mut kept = 0usize;
+    let (mut keep, mut value) = (0u32, 0u32);
     for j in 0..n_fn {
-        if on_paths >> j & 1 == 0 && !value[j] {
+        if (on_paths | value) >> j & 1 == 0 {
             continue;
         }
-        keep[j] = true;
-        renumber[j] = kept as u8;
-        kept += 1;
+        keep |= 1 << j;
+        let passes_on = value >> j & 1 == 1;
         for (slot, &v) in val[4 * j + 1..4 * j + 5].iter().enumerate() {
-            if v & FUNC != 0 && (slot < 2 || value[j]) {
-                value[usize::from(v & INDEX)] = true;
+            if v & FUNC != 0 && (slot < 2 || passes_on) {
+                value |= 1 << (v & !FUNC);
             }
         }
     }
+    let kept = keep.count_ones() as usize;
+    // Every function kept (the common case): numbers and masks stay as they are.
+    // Otherwise kept function j becomes the number of kept ones before it (a dropped one,
+    // which no kept mask or site names, 0).
+    let identity = kept == n_fn;
+    let mut renumber = [0u8; F];
+    if !identity {
+        let mut k = 0;
+        for (j, r) in renumber[..n_fn].iter_mut().enumerate() {
+            if keep >> j & 1 == 1 {
+                *r = k;
+                k += 1;
+            }
+        }
+    }
+    let number = |f: usize| -> u32 {
+        if identity {
+            f as u32
+        } else {
+            u32::from(renumber[f])
+        }
+    };
     // A dropped function's register is never read by a kept one's comparison; a kept
     // function that passes on a dropped one's value is kept for its outcome alone, so
     // what it reads there (register 0) does not matter.
-    // Every function kept (the common case): numbers and masks stay as they are.
-    let identity = kept == n_fn;
-    let register = |v: u16| -> u32 {
+    let register = |v: u8| -> u32 {
         if v & FUNC == 0 {
-            register_of(v)
+            u32::from(v)
         } else {
-            let f = usize::from(v & INDEX);
-            if identity {
-                (results + f) as u32
-            } else if keep[f] {
-                (results + usize::from(renumber[f])) as u32
+            let f = usize::from(v & !FUNC);
+            if keep >> f & 1 == 1 {
+                results as u32 + number(f)
             } else {
                 0
             }
         }
     };
-    let bits = |m: u32| -> u32 {
+    let bits = |mut m: u32| -> u32 {
         if identity {
             return m;
         }
-        (0..n_fn)
-            .filter(|&j| m >> j & 1 == 1)
-            .fold(0, |acc, j| acc | 1 << renumber[j])
-    };
-    let m_words = mask_words(kept as u32) as usize;
-    out.reserve(1 + kept * (1 + m_words) + n_const + n_sites.div_ceil(2));
-    out.push(kept as u32 | (n_const as u32) << 8 | (n_sites as u32) << 16);
-    // Arguments: function j (the j-th function in position order) takes positions
-    // 4j + 1 … 4j + 4; G's first two are stored swapped (see the module's notes).
-    for (j, &p) in fn_pos[..n_fn].iter().enumerate() {
-        if !keep[j] {
-            continue;
+        let mut acc = 0;
+        while m != 0 {
+            acc |= 1 << renumber[m.trailing_zeros() as usize];
+            m &= m - 1;
         }
+        acc
+    };
+    // The record, written in place: header, arguments, masks, constants, sites.
+    let m_words = mask_words(kept as u32) as usize;
+    let (first_mask, first_const) = (1 + kept, 1 + kept * (1 + m_words));
+    let first_site = first_const + n_const;
+    let base = out.len();
+    out.resize(base + first_site + n_sites.div_ceil(2), 0);
+    let rec = &mut out[base..];
+    rec[0] = kept as u32 | (n_const as u32) << 8 | (n_sites as u32) << 16;
+    for (k, j) in (0..n_fn).filter(|&j| keep >> j & 1 == 1).enumerate() {
+        // Function j takes positions 4j + 1 … 4j + 4; G's first two are stored swapped
+        // (see the module's notes).
         let a = 4 * j + 1;
         let (r0, r1) = (register(val[a]), register(val[a + 1]));
-        let (r0, r1) = if orf[usize::from(p)].symbol == Symbol::G {
+        let (r0, r1) = if is_g >> j & 1 == 1 {
             (r1, r0)
         } else {
             (r0, r1)
         };
-        out.push(r0 | r1 << 8 | register(val[a + 2]) << 16 | register(val[a + 3]) << 24);
-    }
-    for j in (0..n_fn).filter(|&j| keep[j]) {
-        let (t, f) = (bits(masks[j].0), bits(masks[j].1));
+        rec[1 + k] = r0 | r1 << 8 | register(val[a + 2]) << 16 | register(val[a + 3]) << 24;
+        let (t, f) = (bits(masks[j] as u32), bits((masks[j] >> 32) as u32));
         if m_words == 1 {
-            out.push(t | f << 16);
+            rec[first_mask + k] = t | f << 16;
         } else {
-            out.extend([t, f]);
+            rec[first_mask + 2 * k] = t;
+            rec[first_mask + 2 * k + 1] = f;
         }
     }
-    for (&v, a) in val.iter().zip(orf) {
-        if v & CONST != 0 {
-            out.push(a.constant as u32);
-        }
+    for (c, (w, &p)) in rec[first_const..first_site]
+        .iter_mut()
+        .zip(&const_pos[..n_const])
+        .enumerate()
+    {
+        *w = constant(usize::from(p), c) as u32;
     }
-    for site in &mut sites[..n_sites] {
-        let f = (*site >> 5 & 0x1f) as usize;
-        *site = (*site & !(0x1f << 5)) | u32::from(renumber[f]) << 5;
-    }
-    for pair in sites[..n_sites].chunks(2) {
-        out.push(pair[0] | pair.get(1).map_or(0, |s| s << 16));
+    let site = |s: u16| -> u32 {
+        let f = usize::from(s >> 5 & 0x1f);
+        u32::from(s & !(0x1f << 5)) | number(f) << 5
+    };
+    for (w, pair) in rec[first_site..].iter_mut().zip(sites[..n_sites].chunks(2)) {
+        *w = site(pair[0]) | pair.get(1).map_or(0, |&s| site(s) << 16);
     }
     (len, true)
 }
 
-/// [`compile_gene`]'s value tags: a function's, and a constant's (the index below).
-const FUNC: u16 = 1 << 8;
-const CONST: u16 = 1 << 9;
-const INDEX: u16 = 0xff;
-
-/// The register of a value that is not a function's: a sensor's opcode, or constant `c`
-/// after the sensors.
-#[inline]
-fn register_of(v: u16) -> u32 {
-    if v & CONST != 0 {
-        NUM_SENSORS + u32::from(v & INDEX)
-    } else {
-        u32::from(v)
-    }
-}
+/// [`compile_gene`]'s tag for a function's value (its number below).
+const FUNC: u8 = 1 << 7;
 
 /// [`has_action`] by opcode, as bits: in a true argument (`[0]`) and a false one (`[1]`).
 const ACTS: [u16; 2] = {

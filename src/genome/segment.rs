@@ -6,7 +6,7 @@
 //! of the unchanged ones ([`super::lineage`]).
 
 use super::lineage::Origin;
-use super::packed::{gene_into, Packed};
+use super::packed::Packed;
 use super::packing;
 use super::program::{self, compile_gene, Nodes};
 use super::{orf_length, Allele, Shape};
@@ -54,6 +54,20 @@ impl Segment {
         self.word_end.clear();
         self.gene_at.clear();
         self.nodes.clear();
+    }
+
+    /// Makes room, in this empty segment, for `drones` drones the size of `like`'s on
+    /// average (and an eighth more): so that filling it does not grow each buffer by
+    /// doubling, copying what it holds each time.
+    pub(super) fn reserve_like(&mut self, like: &Segment, drones: usize) {
+        let n = like.len().max(1);
+        let room = |held: usize| (held * drones).div_ceil(n) * 9 / 8;
+        self.consts.reserve(room(like.consts.len()));
+        self.const_end.reserve(drones);
+        self.words.reserve(room(like.words.len()));
+        self.word_end.reserve(drones);
+        self.gene_at.reserve(room(like.gene_at.len()));
+        self.nodes.reserve(drones);
     }
 
     /// Drones held.
@@ -166,13 +180,12 @@ impl Segment {
     }
 
     /// [`Segment::push_drone`] for a drone held packed ([`Packed`]): its constants are
-    /// copied as they are, and only the genes to compile are unpacked (into `scratch`).
+    /// copied as they are, and the genes to compile are read from the packed codes.
     pub(super) fn push_packed<'s>(
         &mut self,
         child: &mut Packed,
         origins: &[Origin],
         locate: impl FnMut(usize) -> Option<(&'s Segment, usize)>,
-        scratch: &mut Vec<Allele>,
     ) {
         child.count_all();
         let child = &*child;
@@ -185,15 +198,12 @@ impl Segment {
             origins,
             locate,
             |g, words| {
-                gene_into(
-                    shape,
-                    codes,
-                    consts,
-                    g,
-                    child.x_before_counted(g * n),
-                    scratch,
-                );
-                compile_gene(scratch, words)
+                let consts = &consts[child.x_before_counted(g * n)..];
+                program::compile_with(
+                    |i| packing::symbol_at(codes, g * n + i),
+                    |_, c| consts[c],
+                    words,
+                )
             },
             |g| child.orf_length(g),
         );

@@ -80,8 +80,6 @@ pub struct Writer<'a> {
     seg: &'a mut Segment,
     codes: &'a mut [u8],
     n: usize,
-    /// A gene's alleles, unpacked to be compiled ([`Writer::push_packed`]).
-    scratch: Vec<Allele>,
 }
 
 impl Writer<'_> {
@@ -122,17 +120,12 @@ impl Writer<'_> {
         debug_assert_eq!(child.shape(), self.shape);
         let b = self.bytes_per;
         self.codes[self.n * b..(self.n + 1) * b].copy_from_slice(child.codes());
-        self.seg.push_packed(
-            child,
-            origins,
-            |d| {
-                source.map(|s| {
-                    let (k, i) = s.locate(d);
-                    (&s.segs[k], i)
-                })
-            },
-            &mut self.scratch,
-        );
+        self.seg.push_packed(child, origins, |d| {
+            source.map(|s| {
+                let (k, i) = s.locate(d);
+                (&s.segs[k], i)
+            })
+        });
         self.n += 1;
     }
 
@@ -293,6 +286,24 @@ impl Genomes {
     where
         F: Fn(usize, usize, &mut Writer<'_>) + Sync,
     {
+        self.rebuild_sized(lens, None, fill);
+    }
+
+    /// [`Genomes::rebuild`] with each segment's buffers first made large enough for
+    /// `lens[segment]` drones the size of `like`'s (a store whose drones are like the ones
+    /// to write: their parents), so that a store filled for the first time does not grow
+    /// its buffers drone by drone. Changes no content.
+    pub fn rebuild_like<F>(&mut self, lens: &[usize], like: &Genomes, fill: F)
+    where
+        F: Fn(usize, usize, &mut Writer<'_>) + Sync,
+    {
+        self.rebuild_sized(lens, Some(like), fill);
+    }
+
+    fn rebuild_sized<F>(&mut self, lens: &[usize], like: Option<&Genomes>, fill: F)
+    where
+        F: Fn(usize, usize, &mut Writer<'_>) + Sync,
+    {
         let total: usize = lens.iter().sum();
         self.starts.clear();
         self.starts.push(0);
@@ -318,13 +329,15 @@ impl Genomes {
             .enumerate()
             .for_each(|(k, (seg, codes))| {
                 seg.clear();
+                if let Some(like) = like.and_then(|l| l.segs.get(k.min(l.segs.len().max(1) - 1))) {
+                    seg.reserve_like(like, lens[k]);
+                }
                 let mut w = Writer {
                     shape,
                     bytes_per,
                     seg,
                     codes,
                     n: 0,
-                    scratch: Vec::new(),
                 };
                 fill(k, starts[k], &mut w);
                 assert_eq!(w.n, lens[k], "segment {k} written whole");
@@ -360,6 +373,7 @@ impl Genomes {
                 old_codes.extend_from_slice(codes);
                 fresh.clear();
                 std::mem::swap(seg, &mut fresh);
+                seg.reserve_like(&fresh, lens[k]);
                 let old = SegmentView {
                     shape,
                     bytes_per,
@@ -372,7 +386,6 @@ impl Genomes {
                     seg,
                     codes,
                     n: 0,
-                    scratch: Vec::new(),
                 };
                 fill(k, starts[k], &mut w, &old);
                 assert_eq!(w.n, lens[k], "segment {k} rewritten whole");
@@ -403,7 +416,6 @@ impl Genomes {
             seg: &mut segs[k],
             codes: &mut codes[range],
             n: 0,
-            scratch: Vec::new(),
         };
         for j in 0..view.len() {
             if j == i {
