@@ -37,7 +37,7 @@ use super::rng::Op;
 use super::survivors::{assemble, merge};
 use super::{initial_population, Algorithm, Context, Population};
 use crate::eval::EvalError;
-use crate::genome::store::{after_mutation, after_recombination, Genomes, Origin, SEGMENT};
+use crate::genome::store::{after_mutation_by, after_recombination_by, Genomes, Origin, SEGMENT};
 
 /// Most clones one generation may make.
 pub const MAX_CLONES_PER_GENERATION: u64 = 10_000_000;
@@ -369,7 +369,7 @@ impl Clonal {
                         &mut rngs[c],
                         |i| hits.push(i as u32),
                     );
-                    after_mutation(&kids[c], shape, &hits, &mut origins[c]);
+                    after_mutation_by(|_, o| source.orf_of(o), shape, &hits, &mut origins[c]);
                 }
                 if count == 2 {
                     let mut rng = streams.rng(generation, first_id + u.first, Op::Recombine);
@@ -378,7 +378,7 @@ impl Clonal {
                         let range =
                             operators::recombine_alleles(a, b, Recombination::OnePoint, &mut rng);
                         let [oa, ob] = &mut origins;
-                        after_recombination([a, b], shape, range, [oa, ob]);
+                        after_recombination_by(|_, _, o| source.orf_of(o), shape, range, [oa, ob]);
                     }
                 }
                 for c in 0..count {

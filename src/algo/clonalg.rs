@@ -43,7 +43,7 @@ use super::rng::Op;
 use super::survivors::{assemble, merge};
 use super::{initial_population, Algorithm, Context, Population};
 use crate::eval::EvalError;
-use crate::genome::store::{after_mutation, Genomes, Origin, SEGMENT};
+use crate::genome::store::{after_mutation_by, Genomes, Origin, SEGMENT};
 
 /// CLONALG's settings, named as in de Castro and Von Zuben's paper.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -240,7 +240,7 @@ impl Clonalg {
                         &mut rng,
                         |i| hits.push(i as u32),
                     );
-                    after_mutation(&kid, shape, &hits, &mut origins);
+                    after_mutation_by(|_, o| source.orf_of(o), shape, &hits, &mut origins);
                     if rng.random_bool(rate) {
                         if let Some(g) =
                             operators::transpose_gene_alleles(&mut kid, shape, &mut rng)

@@ -49,9 +49,18 @@ pub fn after_mutation_by(
     origins: &mut [Origin],
 ) {
     let n = shape.gene_len();
+    // The gene that holds hit i, moved on as the hits grow (the operators report them in
+    // order): no division per hit.
+    let (mut g, mut start) = (0, 0);
     for &i in hits {
-        let (g, at) = (i as usize / n, i as usize % n);
-        if origins[g] != Origin::CHANGED && at < orf(g, origins[g]) {
+        let i = i as usize;
+        if i < start {
+            (g, start) = (i / n, i / n * n);
+        }
+        while i - start >= n {
+            (g, start) = (g + 1, start + n);
+        }
+        if origins[g] != Origin::CHANGED && i - start < orf(g, origins[g]) {
             origins[g] = Origin::CHANGED;
         }
     }
@@ -118,4 +127,24 @@ pub fn after_recombination_by(
 /// Every gene changed: compile the whole drone.
 pub fn all_changed(genes: usize) -> Vec<Origin> {
     vec![Origin::CHANGED; genes]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hits_in_any_order_change_the_genes_whose_frames_they_hit() {
+        let shape = Shape::new(4, 2).expect("a valid shape"); // genes of 9 alleles
+        let frames = [1, 5, 9, 5];
+        let orf = |g: usize, _| frames[g];
+        let kept: Vec<Origin> = (0..4).map(|g| Origin::of(7, g)).collect();
+        // Gene 0 hit past its frame, gene 1 within it, gene 2 at its last allele, gene 3
+        // past it; then the same hits out of order.
+        for hits in [[3u32, 13, 26, 33], [33, 3, 26, 13]] {
+            let mut o = kept.clone();
+            after_mutation_by(orf, shape, &hits, &mut o);
+            assert_eq!(o, [kept[0], Origin::CHANGED, Origin::CHANGED, kept[3]]);
+        }
+    }
 }
