@@ -334,7 +334,7 @@ impl Clonal {
         let streams = ctx.streams;
         let source = &pop.genomes;
         let cfg = &self.config;
-        out.rebuild_like(&lens, source, |k, _, w| {
+        out.rebuild(&lens, |k, _, w| {
             let mut base = Vec::with_capacity(shape.len());
             let mut last_parent = usize::MAX;
             let mut kids = [

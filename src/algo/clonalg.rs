@@ -204,54 +204,46 @@ impl Clonalg {
         let streams = ctx.streams;
         let source = &pop.genomes;
         let parents_ref = &parents;
-        out.rebuild_like(
-            &Genomes::segment_lens(parents.len()),
-            source,
-            |_, first, w| {
-                let len = (parents_ref.len() - first).min(SEGMENT);
-                let mut base = Vec::with_capacity(shape.len());
-                let mut kid = Vec::with_capacity(shape.len());
-                let mut origins = vec![Origin::CHANGED; genes];
-                let mut hits = Vec::new();
-                let (mut last, mut rate) = (usize::MAX, 0.0);
-                for (c, &p) in parents_ref[first..first + len].iter().enumerate() {
-                    if p != last {
-                        source.decode(p, &mut base);
-                        rate = self.config.rate(normalised_affinity(
-                            pop.evals[p].fitness,
-                            best,
-                            worst,
-                        ));
-                        last = p;
-                    }
-                    let mut rng =
-                        streams.rng(generation, first_id + (first + c) as u64, Op::Hypermutate);
-                    kid.clear();
-                    kid.extend_from_slice(&base);
-                    for (g, o) in origins.iter_mut().enumerate() {
-                        *o = Origin::of(p, g);
-                    }
-                    hits.clear();
-                    operators::mutate_alleles(
-                        kid.as_mut_slice(),
-                        shape,
-                        rate,
-                        &self.alphabet,
-                        &mut rng,
-                        |i| hits.push(i as u32),
-                    );
-                    after_mutation_by(|_, o| source.orf_of(o), shape, &hits, &mut origins);
-                    if rng.random_bool(rate) {
-                        if let Some(g) =
-                            operators::transpose_gene_alleles(&mut kid, shape, &mut rng)
-                        {
-                            origins[..=g].rotate_right(1);
-                        }
-                    }
-                    w.push(&kid, &origins, Some(source));
+        out.rebuild(&Genomes::segment_lens(parents.len()), |_, first, w| {
+            let len = (parents_ref.len() - first).min(SEGMENT);
+            let mut base = Vec::with_capacity(shape.len());
+            let mut kid = Vec::with_capacity(shape.len());
+            let mut origins = vec![Origin::CHANGED; genes];
+            let mut hits = Vec::new();
+            let (mut last, mut rate) = (usize::MAX, 0.0);
+            for (c, &p) in parents_ref[first..first + len].iter().enumerate() {
+                if p != last {
+                    source.decode(p, &mut base);
+                    rate = self
+                        .config
+                        .rate(normalised_affinity(pop.evals[p].fitness, best, worst));
+                    last = p;
                 }
-            },
-        );
+                let mut rng =
+                    streams.rng(generation, first_id + (first + c) as u64, Op::Hypermutate);
+                kid.clear();
+                kid.extend_from_slice(&base);
+                for (g, o) in origins.iter_mut().enumerate() {
+                    *o = Origin::of(p, g);
+                }
+                hits.clear();
+                operators::mutate_alleles(
+                    kid.as_mut_slice(),
+                    shape,
+                    rate,
+                    &self.alphabet,
+                    &mut rng,
+                    |i| hits.push(i as u32),
+                );
+                after_mutation_by(|_, o| source.orf_of(o), shape, &hits, &mut origins);
+                if rng.random_bool(rate) {
+                    if let Some(g) = operators::transpose_gene_alleles(&mut kid, shape, &mut rng) {
+                        origins[..=g].rotate_right(1);
+                    }
+                }
+                w.push(&kid, &origins, Some(source));
+            }
+        });
         parents
     }
 }

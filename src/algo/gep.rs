@@ -139,74 +139,70 @@ impl Gep {
         let genes = shape.genes();
         let streams = ctx.streams;
         let source = &pop.genomes;
-        out.rebuild_like(
-            &Genomes::segment_lens(parents.len()),
-            source,
-            |_, first, w| {
-                let len = (parents.len() - first).min(SEGMENT);
-                // The children held packed, as the store holds them: a gene no operator
-                // touches is copied as bytes, never unpacked.
-                let mut kids = [Packed::new(shape), Packed::new(shape)];
-                let mut origins = [vec![Origin::CHANGED; genes], vec![Origin::CHANGED; genes]];
-                let mut hits = Vec::new();
-                let mine = &parents[first..first + len];
-                for (k, fam) in mine.chunks(2).enumerate() {
-                    for &p in mine.get(2 * k + 2..2 * k + 4).unwrap_or(&[]) {
-                        source.prefetch(p);
+        out.rebuild(&Genomes::segment_lens(parents.len()), |_, first, w| {
+            let len = (parents.len() - first).min(SEGMENT);
+            // The children held packed, as the store holds them: a gene no operator
+            // touches is copied as bytes, never unpacked.
+            let mut kids = [Packed::new(shape), Packed::new(shape)];
+            let mut origins = [vec![Origin::CHANGED; genes], vec![Origin::CHANGED; genes]];
+            let mut hits = Vec::new();
+            let mine = &parents[first..first + len];
+            for (k, fam) in mine.chunks(2).enumerate() {
+                for &p in mine.get(2 * k + 2..2 * k + 4).unwrap_or(&[]) {
+                    source.prefetch(p);
+                }
+                let f = (first / 2 + (w.len() / 2)) as u64;
+                let mut rng = streams.rng(generation, f, Op::Select);
+                for _ in fam {
+                    let _: f64 = rng.random(); // the family's spins (see `parents`)
+                }
+                for (c, &p) in fam.iter().enumerate() {
+                    source.load(p, &mut kids[c]);
+                    for (g, o) in origins[c].iter_mut().enumerate() {
+                        *o = Origin::of(p, g);
                     }
-                    let f = (first / 2 + (w.len() / 2)) as u64;
-                    let mut rng = streams.rng(generation, f, Op::Select);
-                    for _ in fam {
-                        let _: f64 = rng.random(); // the family's spins (see `parents`)
-                    }
-                    for (c, &p) in fam.iter().enumerate() {
-                        source.load(p, &mut kids[c]);
-                        for (g, o) in origins[c].iter_mut().enumerate() {
-                            *o = Origin::of(p, g);
-                        }
-                    }
-                    if fam.len() == 2 && rng.random_bool(cfg.recombination_rate) {
-                        let [a, b] = &mut kids;
-                        let range = operators::recombine_packed(a, b, cfg.recombination, &mut rng);
-                        let [oa, ob] = &mut origins;
-                        after_recombination_by(|_, _, o| source.orf_of(o), shape, range, [oa, ob]);
-                    }
-                    for c in 0..fam.len() {
-                        let (kid, o) = (&mut kids[c], &mut origins[c]);
-                        hits.clear();
-                        operators::mutate_alleles(
-                            kid,
-                            shape,
-                            cfg.mutation_rate,
-                            &self.alphabet,
-                            &mut rng,
-                            |i| hits.push(i as u32),
-                        );
-                        after_mutation_by(|_, o| source.orf_of(o), shape, &hits, o);
-                        if rng.random_bool(cfg.transposition_rate) {
-                            // Too rare to be worth writing over nibbles: edited unpacked.
-                            match cfg.transposition {
-                                Transposition::Gene => {
-                                    if let Some(g) = kid.edit(|a| {
-                                        operators::transpose_gene_alleles(a, shape, &mut rng)
-                                    }) {
-                                        o[..=g].rotate_right(1);
-                                    }
+                }
+                if fam.len() == 2 && rng.random_bool(cfg.recombination_rate) {
+                    let [a, b] = &mut kids;
+                    let range = operators::recombine_packed(a, b, cfg.recombination, &mut rng);
+                    let [oa, ob] = &mut origins;
+                    after_recombination_by(|_, _, o| source.orf_of(o), shape, range, [oa, ob]);
+                }
+                for c in 0..fam.len() {
+                    let (kid, o) = (&mut kids[c], &mut origins[c]);
+                    hits.clear();
+                    operators::mutate_alleles(
+                        kid,
+                        shape,
+                        cfg.mutation_rate,
+                        &self.alphabet,
+                        &mut rng,
+                        |i| hits.push(i as u32),
+                    );
+                    after_mutation_by(|_, o| source.orf_of(o), shape, &hits, o);
+                    if rng.random_bool(cfg.transposition_rate) {
+                        // Too rare to be worth writing over nibbles: edited unpacked.
+                        match cfg.transposition {
+                            Transposition::Gene => {
+                                if let Some(g) = kid
+                                    .edit(|a| operators::transpose_gene_alleles(a, shape, &mut rng))
+                                {
+                                    o[..=g].rotate_right(1);
                                 }
-                                Transposition::Root => {
-                                    if let Some((g, _, _)) = kid.edit(|a| {
-                                        operators::transpose_root_alleles(a, shape, &mut rng)
-                                    }) {
-                                        o[g] = Origin::CHANGED;
-                                    }
+                            }
+                            Transposition::Root => {
+                                if let Some((g, _, _)) = kid
+                                    .edit(|a| operators::transpose_root_alleles(a, shape, &mut rng))
+                                {
+                                    o[g] = Origin::CHANGED;
                                 }
                             }
                         }
-                        w.push_packed(kid, o, Some(source));
                     }
+                    w.push_packed(kid, o, Some(source));
                 }
-            },
-        );
+            }
+        });
     }
 }
 

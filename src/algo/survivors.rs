@@ -62,7 +62,7 @@ pub(super) fn assemble(
     {
         let old = &pop.genomes;
         out.genomes
-            .rebuild_like(&Genomes::segment_lens(n + r), old, |_, first, w| {
+            .rebuild(&Genomes::segment_lens(n + r), |_, first, w| {
                 let len = (n + r - first).min(SEGMENT);
                 // Where member d comes from: the population (0), the clones (1) or the
                 // new members (2), and its index there.

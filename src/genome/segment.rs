@@ -56,20 +56,6 @@ impl Segment {
         self.nodes.clear();
     }
 
-    /// Makes room, in this empty segment, for `drones` drones the size of `like`'s on
-    /// average (and an eighth more): so that filling it does not grow each buffer by
-    /// doubling, copying what it holds each time.
-    pub(super) fn reserve_like(&mut self, like: &Segment, drones: usize) {
-        let n = like.len().max(1);
-        let room = |held: usize| (held * drones).div_ceil(n) * 9 / 8;
-        self.consts.reserve(room(like.consts.len()));
-        self.const_end.reserve(drones);
-        self.words.reserve(room(like.words.len()));
-        self.word_end.reserve(drones);
-        self.gene_at.reserve(room(like.gene_at.len()));
-        self.nodes.reserve(drones);
-    }
-
     /// Drones held.
     pub(super) fn len(&self) -> usize {
         self.nodes.len()

@@ -286,24 +286,6 @@ impl Genomes {
     where
         F: Fn(usize, usize, &mut Writer<'_>) + Sync,
     {
-        self.rebuild_sized(lens, None, fill);
-    }
-
-    /// [`Genomes::rebuild`] with each segment's buffers first made large enough for
-    /// `lens[segment]` drones the size of `like`'s (a store whose drones are like the ones
-    /// to write: their parents), so that a store filled for the first time does not grow
-    /// its buffers drone by drone. Changes no content.
-    pub fn rebuild_like<F>(&mut self, lens: &[usize], like: &Genomes, fill: F)
-    where
-        F: Fn(usize, usize, &mut Writer<'_>) + Sync,
-    {
-        self.rebuild_sized(lens, Some(like), fill);
-    }
-
-    fn rebuild_sized<F>(&mut self, lens: &[usize], like: Option<&Genomes>, fill: F)
-    where
-        F: Fn(usize, usize, &mut Writer<'_>) + Sync,
-    {
         let total: usize = lens.iter().sum();
         self.starts.clear();
         self.starts.push(0);
@@ -329,9 +311,6 @@ impl Genomes {
             .enumerate()
             .for_each(|(k, (seg, codes))| {
                 seg.clear();
-                if let Some(like) = like.and_then(|l| l.segs.get(k.min(l.segs.len().max(1) - 1))) {
-                    seg.reserve_like(like, lens[k]);
-                }
                 let mut w = Writer {
                     shape,
                     bytes_per,
@@ -373,7 +352,6 @@ impl Genomes {
                 old_codes.extend_from_slice(codes);
                 fresh.clear();
                 std::mem::swap(seg, &mut fresh);
-                seg.reserve_like(&fresh, lens[k]);
                 let old = SegmentView {
                     shape,
                     bytes_per,
