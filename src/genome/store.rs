@@ -109,8 +109,8 @@ impl Writer<'_> {
         self.n += 1;
     }
 
-    /// [`Writer::push`] for a child held packed: its bytes taken as they are, and only
-    /// its changed genes unpacked, to be compiled.
+    /// [`Writer::push`] for a child held packed: its bytes taken as they are, and its
+    /// changed genes compiled straight from them.
     pub fn push_packed(
         &mut self,
         child: &mut Packed,
