@@ -217,10 +217,11 @@ fn an_evaluation_budget_stops_a_run_and_a_resume_can_raise_it() {
 
 #[test]
 fn sigint_and_sigterm_leave_a_usable_checkpoint() {
+    // One uninterrupted run to compare both resumed runs with: the same config.
+    let t = tempfile::tempdir().unwrap();
+    let whole = uninterrupted("gep", "800", &t.path().join("whole"));
     for (signal, code) in [("-INT", 130), ("-TERM", 143)] {
-        let t = tempfile::tempdir().unwrap();
-        let whole = uninterrupted("gep", "800", &t.path().join("whole"));
-        let part = t.path().join("part");
+        let part = t.path().join(format!("part{signal}"));
         let out = interrupt("gep", "800", &part, signal);
         assert_eq!(
             out.status.code(),
@@ -305,10 +306,10 @@ fn bad_checkpoints_are_refused() {
         (
             {
                 let mut v = original.clone();
-                v[8] = 6;
+                v[8] = 7;
                 v
             },
-            "format version 6, this build reads versions 3, 4 and 5",
+            "format version 7, this build reads versions 3 to 6",
         ),
         (
             b"{\"hello\": 1}\n".to_vec(),
@@ -456,9 +457,9 @@ fn a_format_4_checkpoint_resumes_its_old_rows_with_empty_diversity_cells() {
         read(&old.join("best.kexpr")),
         read(&whole.join("best.kexpr"))
     );
-    // The checkpoint written is format 5, and resumes again.
+    // The checkpoint written is today's format (6), and resumes again.
     let ck = std::fs::read(old.join("checkpoint.zst")).unwrap();
-    assert_eq!(&ck[8..12], &5u32.to_le_bytes());
+    assert_eq!(&ck[8..12], &6u32.to_le_bytes());
     let o = resume_with(&old, &["--generations", "10"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(read(&old.join("history.csv"))

@@ -163,6 +163,13 @@ pub struct Context<'a> {
     /// Where the fitness comes from instead of the evaluator, if from outside (ask/tell,
     /// [`crate::run::asktell`]); `None`: the evaluator flies the drones.
     pub external: Option<&'a mut dyn External>,
+    /// The lowest fitness flown through this context.
+    best_flown: f64,
+    /// Drones flown since the last [`Context::take_minima`].
+    since_take: u64,
+    /// The drones since the last [`Context::take_minima`] that flew lower than every drone
+    /// before them: (their 1-based place among those drones, their fitness).
+    minima: Vec<(u64, f64)>,
 }
 
 /// Evaluations from outside the engine: each evaluation phase's chromosomes handed to a
@@ -190,14 +197,33 @@ impl<'a> Context<'a> {
             executed_node_evals: 0,
             eval_time: Duration::ZERO,
             external: None,
+            best_flown: f64::INFINITY,
+            since_take: 0,
+            minima: Vec::new(),
         }
     }
 
     fn count(&mut self, evals: &[Evaluation], t: Instant) {
         self.eval_time += t.elapsed();
+        for e in evals {
+            self.since_take += 1;
+            if e.fitness < self.best_flown {
+                self.best_flown = e.fitness;
+                self.minima.push((self.since_take, e.fitness));
+            }
+        }
         self.drone_evals += evals.len() as u64;
         self.node_evals += evals.iter().map(|e| e.nodes).sum::<u64>();
         self.executed_node_evals += evals.iter().map(|e| e.executed_nodes).sum::<u64>();
+    }
+
+    /// The drones flown since the last call that flew lower than every drone flown
+    /// through this context before them, in the order they flew: (their 1-based place
+    /// among the drones flown since the last call, their fitness). The fixed-budget
+    /// record of a run ([`crate::run::RunState::improvements`]) is made of them.
+    pub fn take_minima(&mut self) -> Vec<(u64, f64)> {
+        self.since_take = 0;
+        std::mem::take(&mut self.minima)
     }
 
     /// Evaluates chromosomes as one batch.

@@ -211,7 +211,13 @@ fn drive(
     ctx.external = Some(&mut teller);
     let stopped = || "the ask/tell caller stopped".to_string();
     let population = alg.init(&mut ctx).map_err(|e| e.to_string())?;
-    let mut state = RunState::initial(population, ctx.drone_evals, ctx.node_evals, None);
+    let mut state = RunState::initial(
+        population,
+        ctx.drone_evals,
+        ctx.node_evals,
+        None,
+        &ctx.take_minima(),
+    );
     state.record_diversity(streams);
     up.send(Up::Generation(Box::new(state.clone())))
         .map_err(|_| stopped())?;
@@ -220,7 +226,12 @@ fn drive(
         let g = state.generation + 1;
         alg.step(g, &mut state.population, &mut ctx)
             .map_err(|e| e.to_string())?;
-        state.advance(ctx.drone_evals - drones, ctx.node_evals - nodes, None);
+        state.advance(
+            ctx.drone_evals - drones,
+            ctx.node_evals - nodes,
+            None,
+            &ctx.take_minima(),
+        );
         state.record_diversity(streams);
         up.send(Up::Generation(Box::new(state.clone())))
             .map_err(|_| stopped())?;

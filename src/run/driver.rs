@@ -91,6 +91,7 @@ pub fn execute_into(
             ctx.drone_evals,
             ctx.node_evals,
             Some(timings),
+            &ctx.take_minima(),
         ));
         s.record_diversity(streams);
         observe(observer, s)?;
@@ -113,6 +114,7 @@ pub fn execute_into(
                 host_s: (t.elapsed() - evaluation).as_secs_f64(),
                 output_s: 0.0,
             }),
+            &ctx.take_minima(),
         );
         state.record_diversity(streams);
         observe(observer, state)?;

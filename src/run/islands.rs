@@ -229,7 +229,15 @@ pub fn execute_islands(
             let islands = ls
                 .init(&all)?
                 .into_iter()
-                .map(|s| RunState::initial(s.population, s.evaluations, s.node_evaluations, None))
+                .map(|s| {
+                    RunState::initial(
+                        s.population,
+                        s.evaluations,
+                        s.node_evaluations,
+                        None,
+                        &s.minima,
+                    )
+                })
                 .collect();
             let evaluation = ls.eval_time();
             let s = state.insert(IslandsState {
@@ -329,7 +337,7 @@ fn step_all(
     let mut counts = Vec::with_capacity(stepped.len());
     let mut pops: Vec<Population> = Vec::with_capacity(stepped.len());
     for st in stepped {
-        counts.push((st.evaluations, st.node_evaluations));
+        counts.push((st.evaluations, st.node_evaluations, st.minima));
         pops.push(st.population);
     }
     if migrates_after(&cfg.islands, g) {
@@ -343,9 +351,9 @@ fn step_all(
             immigrate(p, inc);
         }
     }
-    for ((island, p), (e, n)) in s.islands.iter_mut().zip(pops).zip(counts) {
+    for ((island, p), (e, n, minima)) in s.islands.iter_mut().zip(pops).zip(counts) {
         island.population = p;
-        island.advance(e, n, None);
+        island.advance(e, n, None, &minima);
     }
     s.generation = g;
     let evaluation = ls.eval_time() - eval0;

@@ -49,6 +49,9 @@ pub struct Stepped {
     pub evaluations: u64,
     /// Node evaluations (ORF-counted).
     pub node_evaluations: u64,
+    /// The drones that flew lower than every drone before them
+    /// ([`crate::algo::Context::take_minima`]).
+    pub minima: Vec<(u64, f64)>,
 }
 
 enum Cmd {
@@ -423,6 +426,7 @@ fn population_thread(
             population,
             evaluations: ctx.drone_evals - drones,
             node_evaluations: ctx.node_evals - nodes,
+            minima: ctx.take_minima(),
         });
         if up.send(Up::Done(i, r)).is_err() {
             return;
@@ -448,8 +452,13 @@ pub fn run_all(
             .into_iter()
             .zip(ls.lanes())
             .map(|(s, lane)| {
-                let mut s =
-                    RunState::initial(s.population, s.evaluations, s.node_evaluations, None);
+                let mut s = RunState::initial(
+                    s.population,
+                    s.evaluations,
+                    s.node_evaluations,
+                    None,
+                    &s.minima,
+                );
                 s.record_diversity(lane.streams);
                 Some(s)
             })
@@ -487,7 +496,12 @@ pub fn run_all(
             for (i, stepped) in which.into_iter().zip(ls.step(g, going)?) {
                 let s = states[i].as_mut().expect("every lane has a state");
                 s.population = stepped.population;
-                s.advance(stepped.evaluations, stepped.node_evaluations, None);
+                s.advance(
+                    stepped.evaluations,
+                    stepped.node_evaluations,
+                    None,
+                    &stepped.minima,
+                );
                 s.record_diversity(ls.lanes()[i].streams);
             }
             progress(g, flown(&states));

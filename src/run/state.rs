@@ -122,18 +122,25 @@ pub struct RunState {
     /// Where the time went, one row per generation so far (the last generation's output
     /// time is added once its observer returns).
     pub timings: Vec<TimingRow>,
+    /// Every improvement of the lowest fitness flown, in the order the drones flew
+    /// (within a generation, the order of its batches): (drones flown when it flew, this
+    /// one included; its fitness). The fixed-budget view of the run
+    /// ([`RunState::best_at`]).
+    pub improvements: Vec<(u64, f64)>,
 }
 
 impl RunState {
     /// The state of a run at generation 0, whose initial population took `evaluations`
-    /// drone and `node_evaluations` node evaluations (and `timings`, where recorded).
+    /// drone and `node_evaluations` node evaluations (and `timings`, where recorded), and
+    /// whose drones flew these `minima` ([`crate::algo::Context::take_minima`]).
     pub fn initial(
         population: Population,
         evaluations: u64,
         node_evaluations: u64,
         timings: Option<Timings>,
+        minima: &[(u64, f64)],
     ) -> RunState {
-        RunState {
+        let mut s = RunState {
             generation: 0,
             history: vec![HistoryRow::of(0, &population, evaluations)],
             best_ever: population.best(),
@@ -147,7 +154,49 @@ impl RunState {
                 })
                 .into_iter()
                 .collect(),
+            improvements: Vec::new(),
+        };
+        s.record_minima(0, minima);
+        s
+    }
+
+    /// Records the `minima` of the drones flown after the first `before` that improve on
+    /// every drone flown before them.
+    fn record_minima(&mut self, before: u64, minima: &[(u64, f64)]) {
+        for &(at, fitness) in minima {
+            if self.improvements.last().is_none_or(|&(_, b)| fitness < b) {
+                self.improvements.push((before + at, fitness));
+            }
         }
+    }
+
+    /// The lowest fitness among the first `drones` drones flown: the fixed-budget best
+    /// (every drone past `drones` left out, wherever its generation ends); none before
+    /// the first drone.
+    pub fn best_at(&self, drones: u64) -> Option<f64> {
+        let k = self.improvements.partition_point(|&(at, _)| at <= drones);
+        (k > 0).then(|| self.improvements[k - 1].1)
+    }
+
+    /// The history row of the last generation completed within the first `drones` drones
+    /// flown; none if generation 0 did not.
+    pub fn row_at(&self, drones: u64) -> Option<&HistoryRow> {
+        let k = self.history.partition_point(|r| r.evaluations <= drones);
+        k.checked_sub(1).map(|k| &self.history[k])
+    }
+
+    /// The improvements a history implies where no better record exists (a checkpoint
+    /// of format 5 or before): each generation's best where it improves, at the drones
+    /// flown by the end of that generation. Never early: a budget cut inside a
+    /// generation sees the best of the generations completed before it.
+    pub fn improvements_of(history: &[HistoryRow]) -> Vec<(u64, f64)> {
+        let mut out: Vec<(u64, f64)> = Vec::new();
+        for r in history {
+            if out.last().is_none_or(|&(_, b)| r.best < b) {
+                out.push((r.evaluations, r.best));
+            }
+        }
+        out
     }
 
     /// Fills the diversity columns of the last history row from the population (their
@@ -170,10 +219,18 @@ impl RunState {
         spent
     }
 
-    /// Records the next generation, whose population is already in `self.population`.
-    pub fn advance(&mut self, evaluations: u64, node_evaluations: u64, timings: Option<Timings>) {
+    /// Records the next generation, whose population is already in `self.population`,
+    /// and whose drones flew these `minima` ([`crate::algo::Context::take_minima`]).
+    pub fn advance(
+        &mut self,
+        evaluations: u64,
+        node_evaluations: u64,
+        timings: Option<Timings>,
+        minima: &[(u64, f64)],
+    ) {
         let g = self.generation + 1;
         self.generation = g;
+        self.record_minima(self.evaluations, minima);
         self.evaluations += evaluations;
         self.history
             .push(HistoryRow::of(g, &self.population, self.evaluations));
@@ -232,8 +289,10 @@ pub fn combined_row(rows: &[&HistoryRow]) -> HistoryRow {
 
 impl IslandsState {
     /// The run as one population for summaries and progress lines: per generation the
-    /// [`combined_row`] of the islands, the best member of any island, the summed counts
-    /// and the run's timings (the population itself is left empty).
+    /// [`combined_row`] of the islands, the best member of any island, the summed counts,
+    /// the run's timings and, for several islands, the improvements of the combined
+    /// history (generation by generation, [`RunState::improvements_of`]); the population
+    /// itself is left empty.
     pub fn combined(&self, cfg: &RunConfig) -> RunState {
         let history = match &self.islands[..] {
             // A single run's rows as they are (a mean over one island could round).
@@ -244,6 +303,11 @@ impl IslandsState {
         RunState {
             generation: self.generation,
             population: Population::new(cfg.shape()),
+            improvements: match &self.islands[..] {
+                [one] => one.improvements.clone(),
+                // Islands fly side by side: generation by generation.
+                _ => RunState::improvements_of(&history),
+            },
             history,
             best_ever: best.clone(),
             evaluations: self.islands.iter().map(|s| s.evaluations).sum(),

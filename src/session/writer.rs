@@ -159,6 +159,7 @@ pub(super) fn copy_state(dst: &mut RunState, src: &RunState) {
         evaluations,
         node_evaluations,
         timings,
+        improvements,
     } = src;
     let Population {
         genomes,
@@ -176,6 +177,7 @@ pub(super) fn copy_state(dst: &mut RunState, src: &RunState) {
     dst.evaluations = *evaluations;
     dst.node_evaluations = *node_evaluations;
     dst.timings.clone_from(timings);
+    dst.improvements.clone_from(improvements);
 }
 
 #[cfg(test)]

@@ -1,8 +1,9 @@
 //! The body of a checkpoint: a run's state as records. The islands record (the island
 //! count), then per island its head record ([`Head`]: config identity, generation, id
 //! counter, population length, history, evaluation counts, landscape fingerprint, timing
-//! rows), one member record per member (the member codec, `member`) and its best_ever's
-//! record. Everything read is checked against the config's limits before it is used.
+//! rows), one member record per member (the member codec, `member`), its best_ever's
+//! record and its improvements record (format 6 on: the run's
+//! [`RunState::improvements`], a postcard sequence of (varint, f64) pairs). Everything read is checked against the config's limits before it is used.
 
 use std::borrow::Cow;
 use std::io::{self, Read, Write};
@@ -13,7 +14,7 @@ use xxhash_rust::xxh3::Xxh3;
 use super::frame::{
     from_postcard, malformed, next_record, read_up_to, Failure, RecordWriter, RECORD_SLACK,
 };
-use super::legacy::{has_islands_record, rows_have_diversity, OldRow};
+use super::legacy::{has_improvements_record, has_islands_record, rows_have_diversity, OldRow};
 use super::member::{
     member_record, population_of, record_alleles, record_member, stored_record, MemberRecord,
 };
@@ -124,6 +125,7 @@ pub(super) fn write_body(
         }
         member_record(&state.best_ever, &mut rec);
         records.put(z, &rec)?;
+        records.put(z, &state.improvements)?;
     }
     Ok(())
 }
@@ -132,7 +134,8 @@ pub(super) fn write_body(
 /// `version`.
 pub(super) fn check_count(count: u64, version: u32, cfg: &RunConfig) -> Result<(), Failure> {
     let max_population = (cfg.population as u64).saturating_mul(2);
-    let per_island = 3..=max_population.saturating_add(2);
+    let tail = 2 + u64::from(has_improvements_record(version));
+    let per_island = tail + 1..=max_population.saturating_add(tail);
     let islands = cfg.islands.count as u64;
     let (lead, most) = if has_islands_record(version) {
         (
@@ -142,10 +145,10 @@ pub(super) fn check_count(count: u64, version: u32, cfg: &RunConfig) -> Result<(
     } else {
         (0, *per_island.end())
     };
-    if count < lead + 3 || count > most {
+    if count < lead + per_island.start() || count > most {
         return Err(format!(
             "it holds {count} records; the config allows {} to {most}",
-            lead + 3
+            lead + per_island.start()
         )
         .into());
     }
@@ -249,10 +252,11 @@ fn read_island(
         return Err("its history and generation disagree".into());
     }
     let last = head.history.last().expect("generation + 1 rows");
+    let tail = 2 + u64::from(has_improvements_record(version));
     if head.population == 0
         || head.population > max_population
         || head.population != last.population as u64
-        || head.population + 2 > left
+        || head.population + tail > left
     {
         return Err(format!(
             "its population length {} disagrees with its history, its record count or the config",
@@ -276,6 +280,27 @@ fn read_island(
         records.push(read_record("member record")?);
     }
     let best_ever = record_member(&read_record("best member record")?, shape, world)?;
+    let improvements = if has_improvements_record(version) {
+        // A varint place and an f64 fitness each, at most one per drone flown.
+        let limit = usize::try_from(head.evaluations)
+            .unwrap_or(usize::MAX)
+            .saturating_mul(10 + 8)
+            .saturating_add(RECORD_SLACK + 10);
+        let what = "improvements record";
+        let v: Vec<(u64, f64)> = from_postcard(next_record(z, buf, limit, what)?, what)?;
+        let ordered = v.windows(2).all(|w| w[0].0 < w[1].0 && w[1].1 < w[0].1);
+        if !ordered
+            || v.first().is_some_and(|f| f.0 == 0)
+            || v.last().is_some_and(|l| l.0 > head.evaluations)
+        {
+            return Err(
+                "its improvements record is out of order or beyond the drones it has flown".into(),
+            );
+        }
+        v
+    } else {
+        RunState::improvements_of(&head.history)
+    };
     // Checked once the whole island has decoded (and zstd's content checksum has held up
     // to here), so that damage behind a forged checksum is not taken for an edited map.
     if head.landscape != landscape_fingerprint(world) {
@@ -294,7 +319,8 @@ fn read_island(
             evaluations: head.evaluations,
             node_evaluations: head.node_evaluations,
             timings: head.timings.into_owned(),
+            improvements,
         },
-        head.population + 2,
+        head.population + tail,
     ))
 }

@@ -3,7 +3,9 @@
 //! it, in a file or in a run directory); version 2, whose history rows lack the running
 //! count of drones flown (refused); version 3, the single-population format before
 //! islands (read: version 4's body without the islands record); version 4, whose history
-//! rows lack the diversity columns (read: those columns are empty in its rows).
+//! rows lack the diversity columns (read: those columns are empty in its rows); version
+//! 5, whose islands lack the improvements record (read: the improvements are taken from
+//! the history, generation by generation).
 
 use std::io::BufReader;
 use std::path::PathBuf;
@@ -22,6 +24,9 @@ pub const SINGLE_VERSION: u32 = 3;
 /// The island format before the diversity columns (version 4), still read.
 pub const UNDIVERSE_VERSION: u32 = 4;
 
+/// The format before the improvements record (version 5), still read.
+pub const UNIMPROVED_VERSION: u32 = 5;
+
 /// The first word of format version 1's text header.
 const V1_MAGIC: &[u8] = b"immunooptidrone-checkpoint ";
 /// What wrote format version 1.
@@ -38,9 +43,9 @@ pub(super) fn refuse_v1(first: &[u8]) -> Result<(), Failure> {
 
 /// Refuses a format version that this build does not read.
 pub(super) fn check_version(version: u32) -> Result<(), Failure> {
-    if version != VERSION && version != UNDIVERSE_VERSION && version != SINGLE_VERSION {
+    if !(SINGLE_VERSION..=VERSION).contains(&version) {
         return Err(format!(
-            "it has format version {version}, this build reads versions {SINGLE_VERSION}, {UNDIVERSE_VERSION} and {VERSION}; it cannot be resumed by this build"
+            "it has format version {version}, this build reads versions {SINGLE_VERSION} to {VERSION}; it cannot be resumed by this build"
         )
         .into());
     }
@@ -56,6 +61,13 @@ pub(super) fn has_islands_record(version: u32) -> bool {
 /// Whether the history rows of format `version` hold the diversity columns (version 5 on).
 pub(super) fn rows_have_diversity(version: u32) -> bool {
     version > UNDIVERSE_VERSION
+}
+
+/// Whether each island of format `version` ends with its improvements record (version 6
+/// on); before, the improvements are taken from the history, generation by generation
+/// ([`crate::run::RunState::improvements_of`]).
+pub(super) fn has_improvements_record(version: u32) -> bool {
+    version > UNIMPROVED_VERSION
 }
 
 /// A history row of formats 3 and 4: today's without the diversity columns.

@@ -6,19 +6,26 @@
 //! history so far, the best member seen, the run's per-generation timing rows and a fingerprint of
 //! the landscape it flew over.
 //!
-//! ## Format (version 5)
+//! ## Format (version 6)
 //!
 //! ```text
 //! header   8 bytes  magic "IODCKPT\0"
-//!          4 bytes  format version, u32 little-endian (5)
+//!          4 bytes  format version, u32 little-endian (6)
 //! body     one zstd frame (with zstd's own content checksum) of records, each a u32
 //!          little-endian length and a postcard value: the islands record (the island
 //!          count, 1 for a single-population run), then per island its head record, one
-//!          member record per member and its best_ever's record
+//!          member record per member, its best_ever's record and its improvements record
 //! trailer  8 bytes  xxh3-64 of the header and the body, u64 little-endian
 //!          8 bytes  the number of records, u64 little-endian
 //! ```
 //!
+//! The improvements record (new in version 6) is the island's
+//! [`RunState::improvements`](crate::run::RunState::improvements): every drone that flew
+//! lower than all before it, as (drones flown when it flew, its fitness), so that a
+//! resumed run's fixed-budget best ([`RunState::best_at`](crate::run::RunState::best_at))
+//! is the uninterrupted run's, inside a generation too. Version 5 is version 6 without it:
+//! its improvements are read from the history, generation by generation (each
+//! generation's best at the drones flown by its end), never earlier than they flew.
 //! Version 4 is version 5 with history rows that lack the diversity columns
 //! (`distinct_flights`, `mean_hamming`); version 3, the single-population format before
 //! islands, is version 4's body without the islands record. This build still reads both:

@@ -82,7 +82,7 @@ fn round_trips_exactly_with_timings() {
         assert_eq!(&bytes[..8], b"IODCKPT\0");
         assert_eq!(&bytes[8..12], &VERSION.to_le_bytes());
         let count = u64::from_le_bytes(bytes[bytes.len() - 8..].try_into().unwrap());
-        assert_eq!(count, state.population.len() as u64 + 3);
+        assert_eq!(count, state.population.len() as u64 + 4);
         let back = decode(&bytes, "ck", &cfg, &world).unwrap();
         assert_eq!(back, state);
         assert_eq!(back.timings[0].timings.evaluation_s, 1.25);
@@ -296,11 +296,11 @@ fn other_versions_configs_and_landscapes_are_refused() {
     let (cfg, world) = small(AlgorithmKind::Gep, 3, 5);
     let state = run(&cfg, &world);
     let bytes = encode(&cfg, &world, &state);
-    let mut v6 = bytes.clone();
-    v6[8] = 6;
-    let m = refusal(&v6, &cfg, &world);
+    let mut v7 = bytes.clone();
+    v7[8] = 7;
+    let m = refusal(&v7, &cfg, &world);
     assert!(
-        m.contains("format version 6, this build reads versions 3, 4 and 5"),
+        m.contains("format version 7, this build reads versions 3 to 6"),
         "{m}"
     );
     let m = refusal(b"not a checkpoint at all", &cfg, &world);
@@ -351,25 +351,43 @@ fn other_versions_configs_and_landscapes_are_refused() {
     assert!(m.contains("the landscape sar has changed"), "{m}");
 }
 
-/// `state` as a checkpoint of format 4 (with the islands record) or 3 (without), written
-/// by hand as those formats were: history rows without the diversity columns.
+/// `state` as a checkpoint of format 5 (no improvements record), 4 (history rows without
+/// the diversity columns) or 3 (no islands record either), written by hand as those
+/// formats were.
 fn old_format(version: u32, cfg: &RunConfig, world: &World, state: &RunState) -> Vec<u8> {
     by_hand(version, 3, true, |z, w| {
-        if version == 4 {
+        if version >= 4 {
             w.put(z, &1u64).unwrap();
         }
-        let head = Head {
-            config: Cow::Owned(identity(cfg)),
-            generation: state.generation,
-            next_id: state.population.next_id,
-            population: state.population.len() as u64,
-            history: Cow::Owned(state.history.iter().map(OldRow::of).collect()),
-            evaluations: state.evaluations,
-            node_evaluations: state.node_evaluations,
-            landscape: landscape_fingerprint(world),
-            timings: Cow::Borrowed(&state.timings),
-        };
-        w.put(z, &head).unwrap();
+        fn head<'a, R: Clone>(
+            cfg: &RunConfig,
+            world: &World,
+            state: &'a RunState,
+            history: Cow<'a, [R]>,
+        ) -> Head<'a, R> {
+            Head {
+                config: Cow::Owned(identity(cfg)),
+                generation: state.generation,
+                next_id: state.population.next_id,
+                population: state.population.len() as u64,
+                history,
+                evaluations: state.evaluations,
+                node_evaluations: state.node_evaluations,
+                landscape: landscape_fingerprint(world),
+                timings: Cow::Borrowed(&state.timings),
+            }
+        }
+        if version == 5 {
+            w.put(
+                z,
+                &head(cfg, world, state, Cow::Borrowed(&state.history[..])),
+            )
+            .unwrap();
+        } else {
+            let rows: Vec<OldRow> = state.history.iter().map(OldRow::of).collect();
+            w.put(z, &head(cfg, world, state, Cow::Owned(rows)))
+                .unwrap();
+        }
         let mut rec = MemberRecord::default();
         for i in 0..state.population.len() {
             stored_record(&state.population, i, &mut rec);
@@ -381,15 +399,19 @@ fn old_format(version: u32, cfg: &RunConfig, world: &World, state: &RunState) ->
 }
 
 #[test]
-fn formats_4_and_3_read_with_empty_diversity_columns_and_resume_exactly() {
+fn formats_5_4_and_3_read_with_improvements_from_the_history_and_resume_exactly() {
     let (cfg, world) = small(AlgorithmKind::Clonalg, 2, 4);
     let state = run(&cfg, &world);
     assert!(state
         .history
         .iter()
         .all(|r| r.distinct_flights.is_some() && r.mean_hamming.is_some()));
-    // What an old checkpoint gives: the state with the diversity columns emptied.
-    let mut emptied = state.clone();
+    // What an old checkpoint gives: the improvements generation by generation, and
+    // before format 5 the diversity columns emptied.
+    let mut coarse = state.clone();
+    coarse.improvements = RunState::improvements_of(&state.history);
+    assert_ne!(coarse.improvements, state.improvements);
+    let mut emptied = coarse.clone();
     for r in &mut emptied.history {
         r.distinct_flights = None;
         r.mean_hamming = None;
@@ -399,16 +421,29 @@ fn formats_4_and_3_read_with_empty_diversity_columns_and_resume_exactly() {
         ..cfg.clone()
     };
     let whole = run(&longer, &world);
-    for version in [4, 3] {
+    for version in [5, 4, 3] {
         let bytes = old_format(version, &cfg, &world, &state);
         let back = decode(&bytes, "ck", &cfg, &world).unwrap();
-        assert_eq!(back, emptied, "format {version}");
-        // Written again, it is format 5 and keeps the empty columns.
+        let want = if version == 5 { &coarse } else { &emptied };
+        assert_eq!(&back, want, "format {version}");
+        // Never earlier than the drones flew: at every budget the coarse best is no
+        // better than the exact one.
+        for n in 0..=state.evaluations {
+            assert!(
+                back.best_at(n).unwrap_or(f64::INFINITY)
+                    >= state.best_at(n).unwrap_or(f64::INFINITY)
+            );
+        }
+        // Written again, it is today's format and keeps what it had.
         let again = encode(&cfg, &world, &back);
         assert_eq!(&again[8..12], &VERSION.to_le_bytes());
-        assert_eq!(decode(&again, "ck", &cfg, &world).unwrap(), emptied);
+        assert_eq!(&decode(&again, "ck", &cfg, &world).unwrap(), want);
         let text = crate::run::state::history_csv(&back.history);
-        assert!(text.lines().nth(1).unwrap().ends_with(",,"), "{text}");
+        assert_eq!(
+            text.lines().nth(1).unwrap().ends_with(",,"),
+            version < 5,
+            "{text}"
+        );
         // Resumed, the new generations' rows are the uninterrupted run's, diversity
         // included; the old ones keep their empty columns.
         let mut eval = CpuEvaluator::with_threads(2).unwrap();
@@ -423,11 +458,7 @@ fn formats_4_and_3_read_with_empty_diversity_columns_and_resume_exactly() {
         )
         .unwrap();
         let g = state.history.len();
-        assert_eq!(
-            resumed.history[..g],
-            emptied.history[..],
-            "format {version}"
-        );
+        assert_eq!(resumed.history[..g], want.history[..], "format {version}");
         assert_eq!(resumed.history[g..], whole.history[g..], "format {version}");
         assert_eq!(resumed.population, whole.population);
     }
