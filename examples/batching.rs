@@ -10,7 +10,7 @@ use std::time::Instant;
 use immunooptidrone::eval::backend::{make_evaluator, BackendKind};
 use immunooptidrone::eval::fallback::Counting;
 use immunooptidrone::eval::Evaluator;
-use immunooptidrone::run::reproduce::{reproduce, rows, run_one, Tables};
+use immunooptidrone::run::reproduce::{reproduce, rows, run_one, Design, Tables};
 use immunooptidrone::run::RunConfig;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -35,7 +35,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let (one_calls, one_s) = (ev.calls(), t.elapsed().as_secs_f64());
     (ev.single, ev.mixed) = (0, 0);
     let t = Instant::now();
-    let report = reproduce(&configs, seeds, &mut ev, &mut |_, _| {})?;
+    let report = reproduce(&configs, seeds, 1, Design::Paper, &mut ev, &mut |_, _| {})?;
     let (lock_s, lock_calls) = (t.elapsed().as_secs_f64(), ev.calls());
     assert_eq!(lock_calls, report.evaluator_calls);
     println!(

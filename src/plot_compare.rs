@@ -49,6 +49,13 @@ pub fn convergence_png(report: &Report, title: &str) -> Result<Vec<u8>, String> 
             (0.0, 1.0)
         };
         let pad = (hi - lo) * 0.05;
+        // Tick labels with as many decimals as the range needs: 4500, not 4500.0.
+        let decimals = match hi - lo {
+            r if r >= 20.0 => 0,
+            r if r >= 2.0 => 1,
+            _ => 3,
+        };
+        let y_label = move |v: &f64| format!("{v:.decimals$}");
         let mut chart = ChartBuilder::on(&root)
             .caption(title, ("sans-serif", 24))
             .margin(16)
@@ -60,6 +67,7 @@ pub fn convergence_png(report: &Report, title: &str) -> Result<Vec<u8>, String> 
             .configure_mesh()
             .x_desc("drones flown")
             .y_desc("best fitness so far (lower is better)")
+            .y_label_formatter(&y_label)
             .label_style(("sans-serif", 15))
             .axis_desc_style(("sans-serif", 17))
             .draw()

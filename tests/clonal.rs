@@ -9,7 +9,7 @@ use immunooptidrone::algo::{Algorithm, Context, Streams};
 use immunooptidrone::eval::CpuEvaluator;
 use immunooptidrone::genome::kexpr::parse_chromosome;
 use immunooptidrone::run::paper::{TABLE2, TABLE3};
-use immunooptidrone::run::reproduce::{reproduce, rows, Tables};
+use immunooptidrone::run::reproduce::{csv, markdown, reproduce, rows, Design, Tables};
 use immunooptidrone::run::{AlgorithmKind, RunConfig};
 use immunooptidrone::world::{ScenarioConfig, Weights, World};
 
@@ -192,7 +192,15 @@ fn the_report_carries_the_papers_numbers() {
     for c in &mut configs {
         c.generations = 2; // the paper columns do not depend on the run's length
     }
-    let report = reproduce(&configs, 1, &mut CpuEvaluator::new(), &mut |_, _| {}).unwrap();
+    let report = reproduce(
+        &configs,
+        1,
+        1,
+        Design::Paper,
+        &mut CpuEvaluator::new(),
+        &mut |_, _| {},
+    )
+    .unwrap();
     let got: Vec<(u8, u8, f64, f64)> = report
         .rows
         .iter()
@@ -205,7 +213,7 @@ fn the_report_carries_the_papers_numbers() {
         .collect();
     assert_eq!(got, want);
     assert_eq!(report.conclusions.len(), 4);
-    let md = report.markdown();
+    let md = markdown(&[&report]);
     // Each row names its physical constraints: on for Table 2, off for Table 3.
     assert!(md.contains("| 2 | 6 | gep | — | on | 1450.31 |"), "{md}");
     assert!(
@@ -214,11 +222,14 @@ fn the_report_carries_the_papers_numbers() {
     );
     // The tests take the seed as the unit, and say which rows were averaged per seed.
     assert!(md.contains("GEP: the 10 rows of Table 2"), "{md}");
-    assert!(md.contains("clonal: the 9 rows of Table 3"), "{md}");
+    assert!(
+        md.contains("clonal, eq. 6 as a probability: the 9 rows of Table 3"),
+        "{md}"
+    );
     for c in &report.conclusions {
         assert!(c.test.contains("of 1 seeds"), "{}", c.test);
     }
-    let csv = report.csv();
+    let csv = csv(&[&report]);
     assert_eq!(csv.lines().count(), 1 + 19);
 }
 

@@ -4,7 +4,14 @@
 use std::path::Path;
 use std::process::Command;
 
+use immunooptidrone::eval::cpu::CpuEvaluator;
+use immunooptidrone::eval::fallback::Counting;
+use immunooptidrone::eval::EvaluatorExt;
+use immunooptidrone::run::asktell::AskTell;
+use immunooptidrone::run::compare::{compare as compare_runs, config_of, Request};
+use immunooptidrone::run::config::AlgorithmKind;
 use immunooptidrone::run::stats::signed_rank_greater;
+use immunooptidrone::run::RunConfig;
 use serde_json::Value;
 
 const BUDGET: u64 = 600;
@@ -31,18 +38,24 @@ fn compare(dir: &Path, extra: &[&str]) -> std::process::Output {
         .unwrap()
 }
 
-/// runs.csv as (algorithm, seed, best, average, evaluations, overshoot, end, constraints).
-type Row = (String, u64, f64, f64, u64, u64, String, bool);
+/// runs.csv as (algorithm, seed, best at budget, average, evaluations, overshoot, end,
+/// constraints, best overall).
+type Row = (String, u64, f64, f64, u64, u64, String, bool, f64);
 
 fn read_runs(path: &Path) -> Vec<Row> {
     let mut r = csv::Reader::from_path(path).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
     assert_eq!(
-        r.headers().unwrap().iter().collect::<Vec<_>>(),
+        header,
         [
             "algorithm",
             "seed",
             "best",
+            "best_at_budget",
             "average",
+            "distinct_flights",
+            "mean_hamming",
+            "population",
             "evaluations",
             "overshoot",
             "generations",
@@ -50,18 +63,21 @@ fn read_runs(path: &Path) -> Vec<Row> {
             "constraints"
         ]
     );
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
     r.records()
         .map(|rec| {
             let rec = rec.unwrap();
+            let f = |name: &str| rec[col(name)].to_string();
             (
-                rec[0].to_string(),
-                rec[1].parse().unwrap(),
-                rec[2].parse().unwrap(),
-                rec[3].parse().unwrap(),
-                rec[4].parse().unwrap(),
-                rec[5].parse().unwrap(),
-                rec[7].to_string(),
-                rec[8].parse().unwrap(),
+                f("algorithm"),
+                f("seed").parse().unwrap(),
+                f("best_at_budget").parse().unwrap(),
+                f("average").parse().unwrap(),
+                f("evaluations").parse().unwrap(),
+                f("overshoot").parse().unwrap(),
+                f("end"),
+                f("constraints").parse().unwrap(),
+                f("best").parse().unwrap(),
             )
         })
         .collect()
@@ -115,7 +131,11 @@ fn three_algorithms_over_ten_seeds_on_a_geotiff() {
         assert_eq!(r.5, r.4 - BUDGET, "{r:?}");
         assert_eq!(r.6, "budget");
         assert!(r.7, "{r:?}");
+        // The overshoot's drones may only improve the overall best.
+        assert!(r.8 <= r.2, "{r:?}");
     }
+    // CLONALG's generations overshoot the budget, and those drones are not counted.
+    assert!(runs.iter().any(|r| r.0 == "clonalg" && r.5 > 0), "{runs:?}");
     let report: Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("report.json")).unwrap()).unwrap();
     assert_eq!(report["constraints"], "on");
@@ -155,9 +175,14 @@ fn three_algorithms_over_ten_seeds_on_a_geotiff() {
     }
     let tests = report["tests"].as_array().unwrap();
     assert_eq!(tests.len(), 6);
+    let mut raw = Vec::new();
     for t in tests {
         let (a, b) = (t["a"].as_str().unwrap(), t["b"].as_str().unwrap());
-        let col = if t["measure"] == "best" { 2 } else { 3 };
+        let col = if t["measure"] == "best_at_budget" {
+            2
+        } else {
+            3
+        };
         let value = |r: &Row| if col == 2 { r.2 } else { r.3 };
         let d: Vec<f64> = (1..=10)
             .map(|s| {
@@ -169,10 +194,25 @@ fn three_algorithms_over_ten_seeds_on_a_geotiff() {
         let up = signed_rank_greater(&d);
         let down = signed_rank_greater(&d.iter().map(|x| -x).collect::<Vec<_>>());
         let p = (2.0 * up.p_value.min(down.p_value)).min(1.0);
-        assert_eq!(t["p_value"].as_f64().unwrap(), p, "{t}");
-        assert_eq!(t["effect"].as_f64().unwrap(), up.effect, "{t}");
-        assert_eq!(t["n"], 10);
+        let c = &t["comparison"];
+        assert_eq!(c["p_raw"].as_f64().unwrap(), p, "{t}");
+        assert_eq!(c["effect"].as_f64().unwrap(), up.effect, "{t}");
+        assert_eq!(c["n"], 10);
         assert!(t["test"].as_str().unwrap().contains("paired by seed"));
+        let e = &c["estimate"];
+        let (lo, hi) = (
+            e["interval"][0].as_f64().unwrap(),
+            e["interval"][1].as_f64().unwrap(),
+        );
+        let v = e["value"].as_f64().unwrap();
+        assert!(lo <= v && v <= hi, "{t}");
+        raw.push((p, c["p_holm"].as_f64().unwrap(), t["finding"].clone()));
+    }
+    // Holm over the six: each adjusted p at least its raw one and at most six times it,
+    // and a finding only where the adjusted p is below α.
+    for (p, q, finding) in &raw {
+        assert!(*q >= *p && *q <= (6.0 * p).min(1.0) + 1e-12, "{p} {q}");
+        assert_eq!(*q < 0.05, finding != "not shown", "{p} {q} {finding}");
     }
     let md = std::fs::read_to_string(dir.join("report.md")).unwrap();
     assert!(
@@ -180,6 +220,10 @@ fn three_algorithms_over_ten_seeds_on_a_geotiff() {
         "{md}"
     );
     assert!(md.contains(&format!("{calls} evaluator calls")), "{md}");
+    assert!(
+        md.contains("p Holm") && md.contains("Hodges–Lehmann"),
+        "{md}"
+    );
     let png = std::fs::read(dir.join("convergence.png")).unwrap();
     assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
     // Nothing is overwritten without --force.
@@ -209,6 +253,13 @@ fn per_algorithm_constraints_and_bad_input() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
+    // Two seeds cannot reach α after Holm over two tests: said before the run.
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        stderr.contains("2 seeds cannot show any difference")
+            && stderr.contains("7 seeds at least"),
+        "{stderr}"
+    );
     let runs = read_runs(&tmp.path().join("out/runs.csv"));
     assert_eq!(runs.len(), 4);
     for r in &runs {
@@ -228,5 +279,74 @@ fn per_algorithm_constraints_and_bad_input() {
         let o = compare(tmp.path(), bad);
         assert_eq!(o.status.code(), Some(2), "{bad:?}");
         assert!(!String::from_utf8_lossy(&o.stderr).contains("panicked"));
+    }
+}
+
+/// The fixed-budget best of each run is the lowest fitness among its first N drones in
+/// the order they flew, checked against the same runs flown one drone at a time through
+/// ask/tell (which gives the populations of a run bit for bit), for a budget that every
+/// algorithm's last generation crosses.
+#[test]
+fn best_at_budget_is_the_best_of_the_first_drones_flown_one_by_one() {
+    const N: u64 = 157;
+    for algorithm in [
+        AlgorithmKind::Gep,
+        AlgorithmKind::Clonal,
+        AlgorithmKind::Clonalg,
+    ] {
+        let req = Request {
+            base: RunConfig {
+                population: 12,
+                ..RunConfig::default()
+            },
+            algorithms: vec![algorithm],
+            seeds: 3,
+            first_seed: 5,
+            max_evaluations: N,
+            constraints: None,
+        };
+        let mut evaluator = Counting::new(CpuEvaluator::new());
+        let report = compare_runs(&req, &mut evaluator, &mut |_, _| {}).unwrap();
+        assert_eq!(report.runs.len(), 3);
+        for run in &report.runs {
+            let mut cfg = config_of(&req, algorithm);
+            cfg.seed = run.seed;
+            let mut at = AskTell::new(cfg).unwrap();
+            let world = at.world().clone();
+            let mut cpu = CpuEvaluator::new();
+            let mut flown = Vec::new();
+            while let Some(asked) = at.ask() {
+                let asked = asked.to_vec();
+                let evals: Vec<_> = asked
+                    .iter()
+                    .map(|c| {
+                        cpu.evaluate(&world, std::slice::from_ref(c))
+                            .unwrap()
+                            .remove(0)
+                    })
+                    .collect();
+                flown.extend(evals.iter().map(|e| e.fitness));
+                at.tell(evals).unwrap();
+            }
+            let lowest = |v: &[f64]| v.iter().copied().fold(f64::INFINITY, f64::min);
+            assert_eq!(run.evaluations, flown.len() as u64, "{run:?}");
+            assert_eq!(run.best_at_budget, lowest(&flown[..N as usize]), "{run:?}");
+            assert_eq!(run.best, lowest(&flown), "{run:?}");
+            let state = at.state().unwrap();
+            let within = state
+                .history
+                .iter()
+                .rev()
+                .find(|r| r.evaluations <= N)
+                .unwrap();
+            assert_eq!(run.average, within.average, "{run:?}");
+            assert!((5..=7).contains(&run.seed), "{run:?}");
+            // Every prefix of the flights agrees with the record of improvements.
+            for k in 1..=flown.len() {
+                assert_eq!(run.best_at(k as u64), Some(lowest(&flown[..k])));
+            }
+        }
+        // The budget falls inside a generation, and the drones past it flew.
+        assert!(report.runs.iter().any(|r| r.overshoot > 0), "{algorithm:?}");
     }
 }

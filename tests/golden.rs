@@ -19,7 +19,7 @@
 use immunooptidrone::eval::{CpuEvaluator, EvaluatorExt};
 use immunooptidrone::measure::random_population;
 use immunooptidrone::run::paper::{TABLE2, TABLE3};
-use immunooptidrone::run::reproduce::{reproduce, run_one, Eq6, SeedResult};
+use immunooptidrone::run::reproduce::{reproduce, run_one, Design, Eq6, SeedResult};
 use immunooptidrone::run::{AlgorithmKind, RunConfig};
 use immunooptidrone::world::{Builtin, World};
 
@@ -156,10 +156,10 @@ fn flights_on_every_builtin_landscape() {
 }
 
 const REPRODUCE_ROWS: &str = "\
-table 2 test 1 gep eq6 None: best 0x40944d15116c48de (1299.2705742759204) ± 0x408e69f16aa6604b (973.242879199804), average 0x40a0e64e74ca8162 (2163.153234794897) ± 0x40874e5a863b8e42 (745.7942013409413)\n\
+table 2 test 1 gep eq6 None: best 0x40944d15116c48de (1299.2705742759204) ± 0x4095817e3cea3f7a (1376.3732792474025), average 0x40a0e64e74ca8162 (2163.153234794897) ± 0x40907ad95e6d7d6b (1054.7122742755698)\n\
 seed 1: best 0x40a1c106e35fbc82 (2272.5134534757244), average 0x40a6b9e5165964f3 (2908.9474361358384), best_0 0x40b0ffb14fc1dc27 (4351.692623249291), average_0 0x40b4283deb67725d (5160.241873231335), population 30\n\
 seed 2: best 0x40746071706462e4 (326.0276950761165), average 0x4096256fa6773ba4 (1417.3590334539558), best_0 0x40b1c865095ec3ff (4552.394674227572), average_0 0x40b4428999a44046 (5186.537500634853), population 30\n\
-table 3 test 2 clonal eq6 Some(Percent): best 0x4086dbba9db89324 (731.4661211414245) ± 0x40700115db2bdc3a (256.0678359711925), average 0x4093069368f15140 (1217.6439550119248) ± 0x40723d388163fd22 (291.8262952714741)\n\
+table 3 test 2 clonal eq6 Some(Percent): best 0x4086dbba9db89324 (731.4661211414245) ± 0x4076a227592a097f (362.13460651798954), average 0x4093069368f15140 (1217.6439550119248) ± 0x4079cb46785cb401 (412.7047046300141)\n\
 seed 1: best 0x408edc458b4e8141 (987.533957112617), average 0x409795e1894a5089 (1509.470250283399), best_0 0x40afb11330f8eb1c (4056.537483004284), average_0 0x40b470c1f891c6e3 (5232.757699118668), population 30\n\
 seed 2: best 0x407db65f60454a0e (475.39828517023204), average 0x408cee8a9130a3f0 (925.8176597404508), best_0 0x40abba70fe155c6f (3549.2206885028204), average_0 0x40b43fd40480f4cd (5183.828193721548), population 30\n\
 ";
@@ -171,7 +171,15 @@ fn two_reproduce_rows() {
         Eq6::Percent.expand(vec![TABLE3[1].config()]),
     ]
     .concat();
-    let report = reproduce(&configs, 2, &mut CpuEvaluator::new(), &mut |_, _| {}).unwrap();
+    let report = reproduce(
+        &configs,
+        2,
+        1,
+        Design::Paper,
+        &mut CpuEvaluator::new(),
+        &mut |_, _| {},
+    )
+    .unwrap();
     let mut actual = String::new();
     for r in &report.rows {
         actual.push_str(&format!(

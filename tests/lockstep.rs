@@ -8,7 +8,7 @@ mod common;
 
 use immunooptidrone::eval::{CpuEvaluator, Evaluator, EvaluatorExt, MixedBatch, Part};
 use immunooptidrone::genome::program::{Nodes, ProgramBatch, Programs};
-use immunooptidrone::run::reproduce::{reproduce, rows, run_one, SeedResult, Tables};
+use immunooptidrone::run::reproduce::{reproduce, rows, run_one, Design, SeedResult, Tables};
 use immunooptidrone::world::{ScenarioConfig, Weights, World};
 
 #[test]
@@ -20,7 +20,7 @@ fn reproduce_all_matches_each_row_alone_within_the_call_bound() {
     }
     let seeds = 2;
     let mut ev = common::counting();
-    let report = reproduce(&configs, seeds, &mut ev, &mut |_, _| {}).unwrap();
+    let report = reproduce(&configs, seeds, 1, Design::Paper, &mut ev, &mut |_, _| {}).unwrap();
     assert_eq!(report.evaluator_calls, ev.mixed);
     assert_eq!(ev.single, 0, "every flight goes through the mixed batch");
     assert!(
@@ -59,8 +59,24 @@ fn more_seeds_take_no_more_calls() {
     for c in &mut configs {
         c.generations = 3;
     }
-    let one = reproduce(&configs, 1, &mut CpuEvaluator::new(), &mut |_, _| {}).unwrap();
-    let three = reproduce(&configs, 3, &mut CpuEvaluator::new(), &mut |_, _| {}).unwrap();
+    let one = reproduce(
+        &configs,
+        1,
+        1,
+        Design::Paper,
+        &mut CpuEvaluator::new(),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    let three = reproduce(
+        &configs,
+        3,
+        1,
+        Design::Paper,
+        &mut CpuEvaluator::new(),
+        &mut |_, _| {},
+    )
+    .unwrap();
     assert_eq!(one.evaluator_calls, three.evaluator_calls);
     assert_eq!(one.evaluator_calls, 1 + 2 * 3);
 }
@@ -222,4 +238,53 @@ fn a_mixed_batch_over_two_landscapes_is_refused() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("another landscape"), "{e}");
+}
+
+#[test]
+fn the_fair_replicate_gives_every_run_one_budget_and_one_setting() {
+    use immunooptidrone::run::paper::{TABLE2, TABLE3};
+    use immunooptidrone::run::reproduce::fair_design;
+    let configs: Vec<_> = [TABLE2[5].config(), TABLE3[1].config()]
+        .into_iter()
+        .map(|mut c| {
+            c.generations = 6;
+            c
+        })
+        .collect();
+    // GEP's 30 drones over 7 generations, constraints on for both.
+    let design = fair_design(&configs);
+    assert_eq!(
+        design,
+        Design::Budget {
+            drones: 210,
+            constraints: true
+        }
+    );
+    let report = reproduce(
+        &configs,
+        2,
+        3,
+        design,
+        &mut CpuEvaluator::new(),
+        &mut |_, _| {},
+    )
+    .unwrap();
+    assert_eq!(report.first_seed, 3);
+    for (cfg, row) in design.configs(&configs).iter().zip(&report.rows) {
+        assert!(row.constraints);
+        assert_eq!(cfg.max_evaluations, Some(210));
+        for (k, seed) in (3..=4).enumerate() {
+            let alone = run_one(
+                &immunooptidrone::run::RunConfig {
+                    seed,
+                    ..cfg.clone()
+                },
+                &mut CpuEvaluator::new(),
+            )
+            .unwrap();
+            assert!(alone.evaluations >= 210);
+            assert_eq!(row.seeds[k], SeedResult::at_budget(seed, &alone, 210));
+            assert_eq!(row.seeds[k].best, alone.best_at(210).unwrap());
+        }
+    }
 }

@@ -15,9 +15,12 @@ use crate::eval::backend::{make_evaluator, BackendKind};
 use crate::eval::fallback::Counting;
 use crate::eval::Evaluator;
 use crate::names::Named;
-use crate::run::compare::{compare as run_compare, config_of, Constraints, Request};
+use crate::run::compare::{
+    compare as run_compare, config_of, family_size, Constraints, Report, Request,
+};
 use crate::run::config::AlgorithmKind;
 use crate::run::output::{default_run_dir, RunDir};
+use crate::run::stats::ALPHA;
 use crate::run::RunConfig;
 
 /// Arguments of `compare`.
@@ -37,9 +40,14 @@ pub struct CompareArgs {
     /// The algorithms, comma-separated.
     #[arg(long, value_delimiter = ',', value_parser = super::named::<AlgorithmKind>(), default_value = "gep,clonal,clonalg")]
     pub algorithms: Vec<AlgorithmKind>,
-    /// Seeds per algorithm (1 to N); seed s of every algorithm is paired in the tests.
+    /// Seeds per algorithm (from --first-seed on); seed s of every algorithm is paired
+    /// in the tests.
     #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..=1000))]
     pub seeds: u64,
+    /// The first seed: seeds run from it to it + N − 1 (keep them apart from seeds a
+    /// parameter was tuned on).
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1_000_000_000))]
+    pub first_seed: u64,
     /// The budget of every run, in drones flown (the generation that crosses it
     /// completes); the generation count is raised so that only the budget stops a run.
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
@@ -91,9 +99,14 @@ pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
         base,
         algorithms,
         seeds: args.seeds,
+        first_seed: args.first_seed,
         max_evaluations: args.max_evaluations,
         constraints: args.constraints,
     };
+    let pairs = req.algorithms.len() * req.algorithms.len().saturating_sub(1) / 2;
+    if let Some(w) = Report::too_few_seeds(req.seeds, family_size(pairs), ALPHA) {
+        eprintln!("warning: {w}");
+    }
     for &a in &req.algorithms {
         config_of(&req, a)
             .validate()
@@ -121,14 +134,15 @@ pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
         }
     };
     say(&format!(
-        "comparing {} on {} over seeds 1 to {}, {} drones a run, in lockstep ({}) …",
+        "comparing {} on {} over seeds {} to {}, {} drones a run, in lockstep ({}) …",
         req.algorithms
             .iter()
             .map(|a| a.name())
             .collect::<Vec<_>>()
             .join(", "),
         world.source,
-        req.seeds,
+        req.first_seed,
+        req.seeds_range().end(),
         req.max_evaluations,
         counting.adapter()
     ));

@@ -1,8 +1,9 @@
 //! The main job, `immunooptidrone` with no subcommand: the paper in miniature on the
 //! default terrain. GEP (Table 2, Test 6) and ImmunoOptiDrone (Table 3, Test 2) run seed
-//! 1 with run directories (for the plots), then both over seeds 1 to 10 in lockstep, and
-//! the paper's four conclusions are decided by tests over those 10 seeds, as `reproduce`
-//! decides them.
+//! 1 with run directories (for the plots), then both over seeds 1 to 10 in lockstep, in
+//! the paper's design and in a fair replicate (one budget of drones flown, constraints
+//! on for both), and the paper's four conclusions are tested over those 10 seeds in each,
+//! as `reproduce` tests them.
 
 use super::out::outln;
 use super::run::{run_request, RunArgs};
@@ -10,7 +11,7 @@ use super::CliError;
 use crate::eval::backend::make_evaluator;
 use crate::run::output::{default_run_dir, write_atomic};
 use crate::run::paper::{reported, TABLE2, TABLE3};
-use crate::run::reproduce::reproduce;
+use crate::run::reproduce::{fair_design, markdown, reproduce, survival_lines, Design};
 use crate::session::{Output, Start};
 
 /// Seeds the conclusions are tested over.
@@ -112,28 +113,43 @@ pub fn default_experiment() -> Result<(), CliError> {
         eprintln!("note: {n}");
     }
     let configs: Vec<_> = runs.iter().map(|r| r.1.clone()).collect();
-    let report = reproduce(&configs, SEEDS, evaluator.as_mut(), &mut |_, _| {})?;
-    for l in report.table_lines() {
-        outln!("{l}");
+    let mut reports = Vec::new();
+    for design in [Design::Paper, fair_design(&configs)] {
+        let report = reproduce(
+            &configs,
+            SEEDS,
+            1,
+            design,
+            evaluator.as_mut(),
+            &mut |_, _| {},
+        )?;
+        outln!();
+        outln!("{}:", report.design.describe());
+        for l in report.table_lines() {
+            outln!("{l}");
+        }
+        outln!();
+        outln!("the paper's conclusions, tested over {SEEDS} seeds:");
+        for l in report.conclusion_lines() {
+            outln!("{l}");
+        }
+        reports.push(report);
     }
     outln!();
-    outln!(
-        "the paper's conclusions, each tested over {SEEDS} seeds at α = {}:",
-        report.alpha
-    );
-    for l in report.conclusion_lines() {
+    outln!("what survives a fair design:");
+    for l in survival_lines(&reports[0], &reports[1]) {
         outln!("{l}");
     }
     let md = root.join("report.md");
-    write_atomic(&md, report.markdown().as_bytes())
+    write_atomic(&md, markdown(&[&reports[0], &reports[1]]).as_bytes())
         .map_err(|e| CliError::new(format!("cannot write {}: {e}", md.display())))?;
     outln!();
     outln!(
         "evaluated on {} ({}); {} evaluator calls for the {} runs of the tests; seed 1's run directories: {} and {}; the tests' report: {}",
         g.2.backend,
         g.2.adapter,
-        report.evaluator_calls,
-        2 * SEEDS,
+        reports.iter().map(|r| r.evaluator_calls).sum::<u64>(),
+        4 * SEEDS,
         root.join("gep").display(),
         root.join("clonal").display(),
         md.display()

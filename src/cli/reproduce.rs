@@ -1,5 +1,6 @@
 //! `immunooptidrone reproduce [table2|table3|all]`: the paper's rows over several seeds,
-//! side by side with its numbers, and its conclusions tested.
+//! side by side with its numbers, and its conclusions tested, in the paper's design and
+//! in a fair replicate beside it (one budget of drones flown, one constraints setting).
 
 use std::path::PathBuf;
 
@@ -10,7 +11,9 @@ use super::progress::Progress;
 use super::CliError;
 use crate::eval::backend::{make_evaluator, BackendKind};
 use crate::run::output::{default_run_dir, RunDir};
-use crate::run::reproduce::{reproduce as run_rows, rows, Eq6, Tables};
+use crate::run::reproduce::{
+    csv, fair_design, markdown, reproduce as run_rows, rows, survival_lines, Design, Eq6, Tables,
+};
 
 /// Arguments of `reproduce`.
 #[derive(Debug, Args)]
@@ -18,12 +21,15 @@ pub struct ReproduceArgs {
     /// Which table(s).
     #[arg(value_parser = super::named::<Tables>(), default_value = "all")]
     pub tables: Tables,
-    /// Seeds per row (1 to N).
+    /// Seeds per row (from --first-seed on).
     #[arg(long, default_value_t = 10)]
     pub seeds: u64,
+    /// The first seed: seeds run from it to it + N − 1.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=1_000_000_000))]
+    pub first_seed: u64,
     /// How Table 3's rows read equation 6: as a probability, as a percentage, or both
-    /// (each clonal row run under each).
-    #[arg(long, value_parser = super::named::<Eq6>(), default_value = "probability")]
+    /// (each clonal row run under each, and the report says whether the verdicts differ).
+    #[arg(long, value_parser = super::named::<Eq6>(), default_value = "both")]
     pub eq6: Eq6,
     /// Where to evaluate: `auto`, a hardware GPU if there is one (falling back to the CPU,
     /// with a warning, if it fails mid-run), else the CPU; `cpu`, the reference; `gpu`, a
@@ -62,37 +68,61 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
     }
     let configs = args.eq6.expand(rows(args.tables));
     let runs = (configs.len() as u64) * args.seeds;
-    let stage = format!("{runs} runs in lockstep on {}", evaluator.adapter());
-    progress.stage(&stage, 0, runs, "runs");
-    let report = run_rows(&configs, args.seeds, evaluator.as_mut(), &mut |done, _| {
-        progress.update(done as u64);
-    });
-    progress.finish();
-    let report = report?;
-    dir.write("report.md", report.markdown().as_bytes())?;
-    dir.write("report.csv", report.csv().as_bytes())?;
-    let json = serde_json::to_string_pretty(&report).map_err(CliError::new)?;
+    let mut reports = Vec::new();
+    for design in [Design::Paper, fair_design(&configs)] {
+        let stage = format!(
+            "{runs} runs in lockstep on {}, {}",
+            evaluator.adapter(),
+            match design {
+                Design::Paper => "the paper's design".to_string(),
+                Design::Budget { drones, .. } => format!("a fair replicate at {drones} drones"),
+            }
+        );
+        progress.stage(&stage, 0, runs, "runs");
+        let report = run_rows(
+            &configs,
+            args.seeds,
+            args.first_seed,
+            design,
+            evaluator.as_mut(),
+            &mut |done, _| progress.update(done as u64),
+        );
+        progress.finish();
+        reports.push(report?);
+    }
+    let all: Vec<&_> = reports.iter().collect();
+    dir.write("report.md", markdown(&all).as_bytes())?;
+    dir.write("report.csv", csv(&all).as_bytes())?;
+    let json = serde_json::to_string_pretty(&serde_json::json!({
+        "paper": &reports[0],
+        "fair": &reports[1],
+    }))
+    .map_err(CliError::new)?;
     dir.write("report.json", format!("{json}\n").as_bytes())?;
     if args.json {
         outln!("{json}");
         return Ok(());
     }
-    for l in report.table_lines() {
-        outln!("{l}");
+    for r in &reports {
+        outln!("{}:", r.design.describe());
+        for l in r.table_lines() {
+            outln!("{l}");
+        }
+        outln!();
+        for l in r.conclusion_lines() {
+            outln!("{l}");
+        }
+        outln!();
     }
-    outln!();
-    outln!(
-        "The paper's conclusions, each tested over the seeds at α = {}:",
-        report.alpha
-    );
-    for l in report.conclusion_lines() {
+    outln!("What survives a fair design:");
+    for l in survival_lines(&reports[0], &reports[1]) {
         outln!("{l}");
     }
     outln!();
     outln!(
         "{} runs on {} ({}); report: {}",
-        configs.len() as u64 * args.seeds,
-        report.backend,
+        2 * runs,
+        reports[0].backend,
         evaluator.adapter(),
         dir.file("report.md").display()
     );

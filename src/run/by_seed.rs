@@ -33,6 +33,26 @@ pub fn seed_means(rows: &[&RowResult], f: impl Fn(&SeedResult) -> f64) -> BTreeM
         .collect()
 }
 
+/// Per seed, the median of `f` over the runs of that seed in `rows` (seeds in order).
+pub fn seed_medians(rows: &[&RowResult], f: impl Fn(&SeedResult) -> f64) -> BTreeMap<u64, f64> {
+    let mut all: BTreeMap<u64, Vec<f64>> = BTreeMap::new();
+    for s in rows.iter().flat_map(|r| r.seeds.iter()) {
+        all.entry(s.seed).or_default().push(f(s));
+    }
+    all.into_iter()
+        .map(|(seed, mut v)| {
+            v.sort_by(f64::total_cmp);
+            let n = v.len();
+            let m = if n % 2 == 1 {
+                v[n / 2]
+            } else {
+                (v[n / 2 - 1] + v[n / 2]) / 2.0
+            };
+            (seed, m)
+        })
+        .collect()
+}
+
 /// `a[s] − b[s]` for every seed `s` in both, in seed order.
 pub fn paired(a: &BTreeMap<u64, f64>, b: &BTreeMap<u64, f64>) -> Vec<f64> {
     a.iter()
@@ -76,6 +96,9 @@ mod tests {
             best_sd: 0.0,
             average_mean: 0.0,
             average_sd: 0.0,
+            distinct_flights_median: f64::NAN,
+            mean_hamming_median: f64::NAN,
+            collapsed: false,
             seeds,
         }
     }
@@ -88,6 +111,8 @@ mod tests {
             best_0: 0.0,
             average_0: 0.0,
             population: 1,
+            distinct_flights: None,
+            mean_hamming: None,
         }
     }
 

@@ -8,9 +8,10 @@
 use serde::Serialize;
 
 use super::config::{AlgorithmKind, RunConfig, MAX_GENERATIONS};
+use super::estimate::{adjust_family, Paired, Verdict};
 use super::lockstep::{run_all, Lane};
 use super::state::RunState;
-use super::stats::{signed_rank_greater, Method, ALPHA};
+use super::stats::ALPHA;
 use super::RunError;
 use crate::algo::Streams;
 use crate::eval::fallback::Counting;
@@ -54,8 +55,11 @@ pub struct Request {
     pub base: RunConfig,
     /// The algorithms, in report order (no repeats).
     pub algorithms: Vec<AlgorithmKind>,
-    /// Seeds `1 ..= seeds`.
+    /// How many seeds: `first_seed ..= first_seed + seeds − 1`.
     pub seeds: u64,
+    /// The first seed (1 by default; another range keeps seeds apart, e.g. those a
+    /// parameter was tuned on).
+    pub first_seed: u64,
     /// The budget of every run, in drones flown.
     pub max_evaluations: u64,
     /// The constraints; `None`: the base config's `[scenario] physical_constraints` for
@@ -70,10 +74,19 @@ pub struct Run {
     pub algorithm: String,
     /// The seed.
     pub seed: u64,
-    /// The lowest fitness it flew (best so far at its end).
+    /// The lowest fitness it flew, the overshoot's drones included.
     pub best: f64,
-    /// The mean fitness of its final generation.
+    /// The lowest fitness among its first `max_evaluations` drones, in the order they
+    /// flew: the fixed-budget best, no drone past the budget counted.
+    pub best_at_budget: f64,
+    /// The mean fitness of the last generation completed within the budget.
     pub average: f64,
+    /// Distinct final fitness values in that generation ([`super::diversity`]).
+    pub distinct_flights: Option<u64>,
+    /// The mean Hamming distance of that generation's sampled pairs.
+    pub mean_hamming: Option<f64>,
+    /// Members of that generation.
+    pub population: usize,
     /// Drones flown.
     pub evaluations: u64,
     /// Drones flown beyond the budget (the generation that crosses it completes).
@@ -85,9 +98,13 @@ pub struct Run {
     pub end: String,
     /// Whether its drones flew with physical constraints.
     pub constraints: bool,
-    /// Best so far against drones flown, one point per generation.
+    /// Best so far against drones flown: each improvement, at the drone that made it
+    /// ([`RunState::improvements`]).
     #[serde(skip)]
     pub curve: Vec<(u64, f64)>,
+    /// The drones flown by the end of generation 0.
+    #[serde(skip)]
+    pub first_generation: u64,
 }
 
 /// A pairwise test of two algorithms on one measure.
@@ -97,21 +114,20 @@ pub struct PairTest {
     pub a: String,
     /// The second.
     pub b: String,
-    /// `best` or `average`.
+    /// `best_at_budget` or `average`.
     pub measure: String,
     /// The test and its pairing.
     pub test: String,
-    /// The two-sided p-value: twice the smaller one-sided one, at most 1.
-    pub p_value: f64,
-    /// The matched-pairs rank-biserial correlation of a − b, −1 to 1: negative when `a`'s
-    /// values are lower (better) in most seeds.
-    pub effect: f64,
-    /// Seeds paired.
-    pub n: usize,
-    /// Nonzero differences among them.
-    pub nonzero: usize,
-    /// How the p-value was computed.
-    pub method: Method,
+    /// The paired differences a − b, one per seed in seed order: their estimate and
+    /// interval, the two-sided signed-rank p (raw and Holm-adjusted over the
+    /// comparison's tests), the rank-biserial r of a − b (negative when `a` is lower,
+    /// better, in most seeds), n, and for a test not shown the shift it could detect.
+    pub comparison: Paired,
+    /// `a lower` or `b lower` (significant after Holm, the direction of the estimate),
+    /// or `not shown`.
+    pub finding: String,
+    /// The differences a − b, in seed order.
+    pub differences: Vec<f64>,
 }
 
 /// One algorithm over its seeds.
@@ -133,7 +149,18 @@ pub struct AlgorithmSummary {
     pub drones_per_generation: f64,
     /// Mean overshoot of the budget.
     pub overshoot_mean: f64,
+    /// Median over its runs of the distinct final fitness values in the last generation
+    /// within the budget.
+    pub distinct_flights_median: f64,
+    /// Median over its runs of that generation's mean Hamming distance.
+    pub mean_hamming_median: f64,
+    /// Whether its population collapsed: the median distinct flights at most
+    /// [`COLLAPSED`] of the median population.
+    pub collapsed: bool,
 }
+
+/// The share of a population at or below which its distinct flights mark it collapsed.
+pub const COLLAPSED: f64 = 0.1;
 
 /// A comparison's results.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -144,6 +171,8 @@ pub struct Report {
     pub backend: String,
     /// Seeds per algorithm.
     pub seeds: u64,
+    /// The first seed.
+    pub first_seed: u64,
     /// The budget of every run, drones flown.
     pub max_evaluations: u64,
     /// The constraints setting: `on`, `off` or `per-algorithm`.
@@ -179,6 +208,24 @@ pub fn config_of(req: &Request, algorithm: AlgorithmKind) -> RunConfig {
     cfg.generations = req.max_evaluations.min(MAX_GENERATIONS);
     cfg.islands.count = 1;
     cfg
+}
+
+impl Request {
+    /// The seeds, in order.
+    pub fn seeds_range(&self) -> std::ops::RangeInclusive<u64> {
+        self.first_seed..=self.first_seed + self.seeds.saturating_sub(1)
+    }
+}
+
+impl Report {
+    /// "1 to 10".
+    pub fn seed_range(&self) -> String {
+        format!(
+            "{} to {}",
+            self.first_seed,
+            self.first_seed + self.seeds.saturating_sub(1)
+        )
+    }
 }
 
 /// The setting a request resolves to.
@@ -228,7 +275,7 @@ pub fn compare<E: Evaluator>(
     }
     let mut lanes = Vec::new();
     for (cfg, &w) in configs.iter().zip(&world_of) {
-        for seed in 1..=req.seeds {
+        for seed in req.seeds_range() {
             lanes.push(Lane {
                 cfg: RunConfig {
                     seed,
@@ -246,7 +293,7 @@ pub fn compare<E: Evaluator>(
     let mut runs = Vec::with_capacity(states.len());
     let mut states = states.into_iter();
     for (cfg, &w) in configs.iter().zip(&world_of) {
-        for seed in 1..=req.seeds {
+        for seed in req.seeds_range() {
             let s = states.next().expect("one state per algorithm and seed");
             runs.push(Run::of(cfg, seed, &s, worlds[w].params.constraints != 0));
         }
@@ -259,15 +306,17 @@ pub fn compare<E: Evaluator>(
     let mut tests = Vec::new();
     for (i, &a) in req.algorithms.iter().enumerate() {
         for &b in &req.algorithms[i + 1..] {
-            for measure in ["best", "average"] {
+            for measure in MEASURES {
                 tests.push(PairTest::of(a.name(), b.name(), measure, &runs));
             }
         }
     }
+    PairTest::adjust(&mut tests);
     Ok(Report {
         landscape: worlds[0].source.to_string(),
         backend: evaluator.backend().into(),
         seeds: req.seeds,
+        first_seed: req.first_seed,
         max_evaluations: req.max_evaluations,
         constraints: setting(req),
         alpha: ALPHA,
@@ -279,23 +328,30 @@ pub fn compare<E: Evaluator>(
     })
 }
 
+/// The measures every pair is tested on.
+pub const MEASURES: [&str; 2] = ["best_at_budget", "average"];
+
+/// Tests of `pairs` pairs of algorithms on [`MEASURES`]: the family Holm corrects over.
+pub fn family_size(pairs: usize) -> usize {
+    pairs * MEASURES.len()
+}
+
 impl Run {
-    fn of(cfg: &RunConfig, seed: u64, s: &RunState, constraints: bool) -> Run {
-        let mut so_far = f64::INFINITY;
-        let curve = s
-            .history
-            .iter()
-            .map(|h| {
-                so_far = so_far.min(h.best);
-                (h.evaluations, so_far)
-            })
-            .collect();
+    /// The run of `cfg` and `seed` as its state ended; a budget cut inside generation 0
+    /// takes generation 0 as the last completed generation all the same.
+    pub fn of(cfg: &RunConfig, seed: u64, s: &RunState, constraints: bool) -> Run {
         let budget = cfg.max_evaluations.unwrap_or(u64::MAX);
+        let row = s.row_at(budget).unwrap_or(&s.history[0]);
+        let best = s.improvements.last().map_or(f64::INFINITY, |i| i.1);
         Run {
             algorithm: cfg.algorithm.name().into(),
             seed,
-            best: s.best_ever.eval.fitness,
-            average: s.history.last().expect("generation 0").average,
+            best,
+            best_at_budget: s.best_at(budget).unwrap_or(best),
+            average: row.average,
+            distinct_flights: row.distinct_flights,
+            mean_hamming: row.mean_hamming,
+            population: row.population,
             evaluations: s.evaluations,
             overshoot: s.evaluations.saturating_sub(budget),
             generations: s.generation,
@@ -306,12 +362,12 @@ impl Run {
             }
             .into(),
             constraints,
-            curve,
+            curve: s.improvements.clone(),
+            first_generation: s.history[0].evaluations,
         }
     }
 
-    /// Best so far once `drones` drones had been flown: the last generation completed by
-    /// then; none before generation 0 completed.
+    /// The lowest fitness among the first `drones` drones flown; none before the first.
     pub fn best_at(&self, drones: u64) -> Option<f64> {
         let k = self.curve.partition_point(|&(e, _)| e <= drones);
         (k > 0).then(|| self.curve[k - 1].1)
@@ -329,7 +385,8 @@ pub fn quantile(v: &[f64], q: f64) -> f64 {
     v[lo] + (h - lo as f64) * (v[hi] - v[lo])
 }
 
-fn sorted(mut v: Vec<f64>) -> Vec<f64> {
+/// `v` in ascending order.
+pub fn sorted(mut v: Vec<f64>) -> Vec<f64> {
     v.sort_by(f64::total_cmp);
     v
 }
@@ -338,13 +395,18 @@ impl AlgorithmSummary {
     fn of(algorithm: &str, runs: &[Run]) -> AlgorithmSummary {
         let mine: Vec<&Run> = runs.iter().filter(|r| r.algorithm == algorithm).collect();
         let n = mine.len().max(1) as f64;
-        let best = sorted(mine.iter().map(|r| r.best).collect());
+        let best = sorted(mine.iter().map(|r| r.best_at_budget).collect());
         let average = sorted(mine.iter().map(|r| r.average).collect());
         let per_generation: Vec<f64> = mine
             .iter()
             .filter(|r| r.generations > 0)
-            .map(|r| (r.evaluations - r.curve[0].0) as f64 / r.generations as f64)
+            .map(|r| (r.evaluations - r.first_generation) as f64 / r.generations as f64)
             .collect();
+        let median_of = |f: &dyn Fn(&Run) -> Option<f64>| {
+            quantile(&sorted(mine.iter().filter_map(|r| f(r)).collect()), 0.5)
+        };
+        let distinct = median_of(&|r| r.distinct_flights.map(|d| d as f64));
+        let population = median_of(&|r| Some(r.population as f64));
         AlgorithmSummary {
             algorithm: algorithm.into(),
             constraints: mine.first().is_some_and(|r| r.constraints),
@@ -355,82 +417,79 @@ impl AlgorithmSummary {
             drones_per_generation: per_generation.iter().sum::<f64>()
                 / per_generation.len().max(1) as f64,
             overshoot_mean: mine.iter().map(|r| r.overshoot as f64).sum::<f64>() / n,
+            distinct_flights_median: distinct,
+            mean_hamming_median: median_of(&|r| r.mean_hamming),
+            collapsed: distinct <= COLLAPSED * population,
         }
     }
 }
 
 impl PairTest {
-    /// The test of `a` against `b` on `measure`, paired by seed.
+    /// The test of `a` against `b` on `measure` (`best_at_budget` or `average`), paired
+    /// by seed, outside its family (see [`PairTest::adjust`]).
     pub fn of(a: &str, b: &str, measure: &str, runs: &[Run]) -> PairTest {
-        let value = |r: &Run| if measure == "best" { r.best } else { r.average };
-        let d: Vec<f64> = runs
+        let value = |r: &Run| {
+            if measure == "average" {
+                r.average
+            } else {
+                r.best_at_budget
+            }
+        };
+        let mut pairs: Vec<(u64, f64)> = runs
             .iter()
             .filter(|r| r.algorithm == a)
             .filter_map(|ra| {
                 runs.iter()
                     .find(|rb| rb.algorithm == b && rb.seed == ra.seed)
-                    .map(|rb| value(ra) - value(rb))
+                    .map(|rb| (ra.seed, value(ra) - value(rb)))
             })
             .collect();
-        let up = signed_rank_greater(&d);
-        let down = signed_rank_greater(&d.iter().map(|x| -x).collect::<Vec<_>>());
-        PairTest {
+        pairs.sort_by_key(|p| p.0);
+        let d: Vec<f64> = pairs.into_iter().map(|p| p.1).collect();
+        let mut t = PairTest {
             a: a.into(),
             b: b.into(),
             measure: measure.into(),
             test: format!(
                 "Wilcoxon signed-rank, two-sided, paired by seed ({a} − {b} of each seed's run)"
             ),
-            p_value: (2.0 * up.p_value.min(down.p_value)).min(1.0),
-            effect: up.effect,
-            n: d.len(),
-            nonzero: up.n[0],
-            method: up.method,
+            comparison: Paired::of(&d),
+            finding: String::new(),
+            differences: d,
+        };
+        t.finding = t.finding_of();
+        t
+    }
+
+    /// Holm's correction over a comparison's tests, their findings from the adjusted p,
+    /// and for each test not shown the shift it could detect (in the direction of its
+    /// estimate).
+    pub fn adjust(tests: &mut [PairTest]) {
+        let d: Vec<Vec<f64>> = tests.iter().map(|t| t.differences.clone()).collect();
+        let mut family: Vec<(&mut Paired, f64)> = tests
+            .iter_mut()
+            .map(|t| {
+                let lean = if t.comparison.value() > 0.0 {
+                    1.0
+                } else {
+                    -1.0
+                };
+                (&mut t.comparison, lean)
+            })
+            .collect();
+        let d: Vec<&[f64]> = d.iter().map(Vec::as_slice).collect();
+        adjust_family(&mut family, &d);
+        for t in tests.iter_mut() {
+            t.finding = t.finding_of();
         }
     }
-}
 
-/// The convergence band of one algorithm: at each number of drones flown, the median
-/// and quartiles over its runs of the best so far.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Band {
-    /// The algorithm.
-    pub algorithm: String,
-    /// `(drones, first quartile, median, third quartile)`, where every run has a value.
-    pub points: Vec<(u64, f64, f64, f64)>,
-}
-
-impl Report {
-    /// Each algorithm's band over `steps` + 1 evenly spaced budgets from 0 to the budget.
-    pub fn bands(&self, steps: u64) -> Vec<Band> {
-        let steps = steps.max(1);
-        self.algorithms
-            .iter()
-            .map(|a| {
-                let mine: Vec<&Run> = self
-                    .runs
-                    .iter()
-                    .filter(|r| r.algorithm == a.algorithm)
-                    .collect();
-                let points = (0..=steps)
-                    .filter_map(|k| {
-                        let drones = self.max_evaluations * k / steps;
-                        let v: Option<Vec<f64>> = mine.iter().map(|r| r.best_at(drones)).collect();
-                        let v = sorted(v?);
-                        Some((
-                            drones,
-                            quantile(&v, 0.25),
-                            quantile(&v, 0.5),
-                            quantile(&v, 0.75),
-                        ))
-                    })
-                    .collect();
-                Band {
-                    algorithm: a.algorithm.clone(),
-                    points,
-                }
-            })
-            .collect()
+    fn finding_of(&self) -> String {
+        match self.comparison.verdict(-1.0) {
+            Verdict::Supported => format!("{} lower", self.a),
+            Verdict::Contradicted => format!("{} lower", self.b),
+            Verdict::NotShown => Verdict::NotShown.name().into(),
+        }
     }
 }
 
@@ -443,12 +502,17 @@ mod tests {
             algorithm: algorithm.into(),
             seed,
             best,
+            best_at_budget: best,
             average: best + 1.0,
+            distinct_flights: Some(3),
+            mean_hamming: Some(0.5),
+            population: 30,
             evaluations: curve.last().map_or(0, |c| c.0),
             overshoot: 0,
             generations: curve.len() as u64 - 1,
             end: "budget".into(),
             constraints: true,
+            first_generation: curve.first().map_or(0, |c| c.0),
             curve,
         }
     }
@@ -464,7 +528,7 @@ mod tests {
     }
 
     #[test]
-    fn best_so_far_steps_at_each_generation() {
+    fn best_so_far_steps_at_each_improvement() {
         let r = run("gep", 1, 3.0, vec![(10, 9.0), (20, 5.0), (30, 3.0)]);
         assert_eq!(r.best_at(9), None);
         assert_eq!(r.best_at(10), Some(9.0));
@@ -483,15 +547,33 @@ mod tests {
                 .rev()
                 .map(|s| run("b", s, s as f64 + 0.5, vec![(1, 0.0)])),
         );
-        let t = PairTest::of("a", "b", "best", &runs);
-        assert_eq!((t.n, t.nonzero), (10, 10));
-        assert_eq!(t.effect, -1.0);
-        assert!((t.p_value - 2.0 / 1024.0).abs() < 1e-15, "{}", t.p_value);
-        let back = PairTest::of("b", "a", "best", &runs);
-        assert_eq!((back.effect, back.p_value), (1.0, t.p_value));
+        let t = PairTest::of("a", "b", "best_at_budget", &runs);
+        let c = &t.comparison;
+        assert_eq!((c.n, c.nonzero), (10, 10));
+        assert_eq!(c.effect, -1.0);
+        assert!((c.p_raw - 2.0 / 1024.0).abs() < 1e-15, "{}", c.p_raw);
+        assert_eq!(c.value(), -0.5);
+        assert_eq!(t.finding, "a lower");
+        let back = PairTest::of("b", "a", "best_at_budget", &runs);
+        assert_eq!(
+            (back.comparison.effect, back.comparison.p_raw),
+            (1.0, c.p_raw)
+        );
+        assert_eq!(back.finding, "a lower");
         // Unpaired, the values would interleave; paired, the difference is clear. And
         // with no difference, p = 1.
-        let same = PairTest::of("a", "a", "best", &runs);
-        assert_eq!((same.p_value, same.nonzero), (1.0, 0));
+        let same = PairTest::of("a", "a", "best_at_budget", &runs);
+        assert_eq!((same.comparison.p_raw, same.comparison.nonzero), (1.0, 0));
+        assert_eq!(same.finding, "not shown");
+        // Six tests of this one: Holm multiplies the smallest by six, still below α;
+        // the one with no difference stays not shown and gets its detectable shift.
+        let mut family = vec![t.clone(), t.clone(), t.clone(), t.clone(), t, same];
+        PairTest::adjust(&mut family);
+        assert!((family[0].comparison.p_holm.unwrap() - 6.0 * 2.0 / 1024.0).abs() < 1e-12);
+        assert_eq!(family[0].finding, "a lower");
+        assert_eq!(family[5].comparison.p_holm, Some(1.0));
+        assert_eq!(family[5].finding, "not shown");
+        // All ten differences are 0: any shift would be detected.
+        assert_eq!(family[5].comparison.detectable_shift, Some(0.0));
     }
 }

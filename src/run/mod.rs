@@ -10,6 +10,7 @@ pub mod conclusions;
 pub mod config;
 pub mod diversity;
 pub mod driver;
+pub mod estimate;
 pub mod islands;
 pub mod lockstep;
 pub mod output;

@@ -4,6 +4,7 @@
 
 use serde::Serialize;
 
+use super::compare::{quantile, sorted, COLLAPSED};
 use super::config::{AlgorithmKind, RunConfig};
 use super::state::RunState;
 use crate::algo::clonal::MutationUnits;
@@ -23,6 +24,10 @@ pub struct SeedResult {
     pub average_0: f64,
     /// Final population size.
     pub population: usize,
+    /// Distinct final fitness values in the final population ([`super::diversity`]).
+    pub distinct_flights: Option<u64>,
+    /// The final population's mean Hamming distance over sampled pairs.
+    pub mean_hamming: Option<f64>,
 }
 
 /// One row: the paper's numbers and ours.
@@ -44,12 +49,20 @@ pub struct RowResult {
     pub paper_average: f64,
     /// Mean over seeds of our final best.
     pub best_mean: f64,
-    /// Population standard deviation over seeds of our final best.
+    /// Sample standard deviation (n − 1 in the denominator) over seeds of our final
+    /// best; 0 for one seed.
     pub best_sd: f64,
     /// Mean over seeds of our final average.
     pub average_mean: f64,
-    /// Standard deviation over seeds of our final average.
+    /// Sample standard deviation over seeds of our final average; 0 for one seed.
     pub average_sd: f64,
+    /// Median over seeds of the final population's distinct flights.
+    pub distinct_flights_median: f64,
+    /// Median over seeds of the final population's mean Hamming distance.
+    pub mean_hamming_median: f64,
+    /// Whether the population collapsed: its median distinct flights at most
+    /// [`super::compare::COLLAPSED`] of its median population.
+    pub collapsed: bool,
     /// Each seed.
     pub seeds: Vec<SeedResult>,
 }
@@ -68,6 +81,26 @@ impl SeedResult {
             best_0: first.best,
             average_0: first.average,
             population: last.population,
+            distinct_flights: last.distinct_flights,
+            mean_hamming: last.mean_hamming,
+        }
+    }
+
+    /// The result of a run of `seed` at a budget of `drones`: its best is the lowest
+    /// fitness among its first `drones` drones flown ([`RunState::best_at`]), its average
+    /// and population those of its last generation completed within them.
+    pub fn at_budget(seed: u64, state: &RunState, drones: u64) -> SeedResult {
+        let first = &state.history[0];
+        let row = state.row_at(drones).unwrap_or(first);
+        SeedResult {
+            seed,
+            best: state.best_at(drones).unwrap_or(row.best),
+            average: row.average,
+            best_0: first.best,
+            average_0: first.average,
+            population: row.population,
+            distinct_flights: row.distinct_flights,
+            mean_hamming: row.mean_hamming,
         }
     }
 }
@@ -80,6 +113,14 @@ impl RowResult {
         let (best_mean, best_sd) = mean_sd(&seeds.iter().map(|r| r.best).collect::<Vec<_>>());
         let (average_mean, average_sd) =
             mean_sd(&seeds.iter().map(|r| r.average).collect::<Vec<_>>());
+        let median = |v: Vec<f64>| quantile(&sorted(v), 0.5);
+        let distinct_flights_median = median(
+            seeds
+                .iter()
+                .filter_map(|s| s.distinct_flights.map(|d| d as f64))
+                .collect(),
+        );
+        let population = median(seeds.iter().map(|s| s.population as f64).collect());
         RowResult {
             table: row.table,
             test: row.test,
@@ -92,15 +133,19 @@ impl RowResult {
             best_sd,
             average_mean,
             average_sd,
+            distinct_flights_median,
+            mean_hamming_median: median(seeds.iter().filter_map(|s| s.mean_hamming).collect()),
+            collapsed: distinct_flights_median <= COLLAPSED * population,
             seeds,
         }
     }
 }
 
+/// The mean and the sample standard deviation (n − 1), 0 below two values.
 fn mean_sd(v: &[f64]) -> (f64, f64) {
     let n = v.len().max(1) as f64;
     let m = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / n;
+    let var = v.iter().map(|x| (x - m) * (x - m)).sum::<f64>() / (n - 1.0).max(1.0);
     (m, var.sqrt())
 }
 

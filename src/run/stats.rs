@@ -167,6 +167,24 @@ fn signed_rank(d: &[f64], exact_max: usize) -> Outcome {
     }
 }
 
+/// The two-sided Wilcoxon signed-rank test of "the differences `d` are centred at 0":
+/// twice the smaller one-sided p-value, at most 1; the effect is the rank-biserial
+/// correlation of `d` (positive when the positive differences outrank the negative).
+pub fn signed_rank_two_sided(d: &[f64]) -> Outcome {
+    signed_rank_two_sided_within(d, EXACT_SIGNED_RANK_MAX)
+}
+
+/// [`signed_rank_two_sided`], exact up to `exact_max` nonzero differences.
+pub fn signed_rank_two_sided_within(d: &[f64], exact_max: usize) -> Outcome {
+    let up = signed_rank(d, exact_max);
+    let neg: Vec<f64> = d.iter().map(|x| -x).collect();
+    let down = signed_rank(&neg, exact_max);
+    Outcome {
+        p_value: (2.0 * up.p_value.min(down.p_value)).min(1.0),
+        ..up
+    }
+}
+
 /// P(X ≥ x) for a statistic of this mean and variance, by the normal approximation with
 /// a continuity correction of ½; 1 when the variance is 0.
 fn continuity_upper(x: f64, mean: f64, var: f64) -> f64 {
