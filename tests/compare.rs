@@ -348,5 +348,14 @@ fn best_at_budget_is_the_best_of_the_first_drones_flown_one_by_one() {
         }
         // The budget falls inside a generation, and the drones past it flew.
         assert!(report.runs.iter().any(|r| r.overshoot > 0), "{algorithm:?}");
+        // The convergence plot's band ends at the budget, at the runs' best at budget.
+        for band in report.bands(20) {
+            let last = band.points.last().unwrap();
+            assert_eq!(last.0, N);
+            assert!(band.points.iter().all(|p| p.0 <= N));
+            let mut at: Vec<f64> = report.runs.iter().map(|r| r.best_at_budget).collect();
+            at.sort_by(f64::total_cmp);
+            assert_eq!(last.2, at[1], "the median of three runs");
+        }
     }
 }
