@@ -69,7 +69,10 @@ fn asc(name: &str) -> Asc {
     a
 }
 
-const READABLE: [&str; 9] = [
+const READABLE: [&str; 12] = [
+    "float32-nodata-fraction",
+    "float32-nodata-lowest",
+    "int16-nodata-fraction",
     "int16-strips",
     "uint16-deflate-pred2",
     "int32-lzw-tiled",
@@ -461,4 +464,36 @@ fn max_side_resamples_keeping_the_extent() {
         .unwrap_err()
         .to_string();
     assert!(e.contains("max_side = 1"), "{e}");
+}
+
+/// Nodata in the samples' own type, as GDAL compares it: a Float32 nodata of −9999.9 (not
+/// a float) marks the cells its writer stored as the float nearest −9999.9, as does
+/// Float32's lowest value; a fractional nodata on Int16 samples matches none of them, and
+/// says so.
+#[test]
+fn nodata_is_compared_in_the_samples_type() {
+    let r = read("float32-nodata-fraction.tif").unwrap();
+    assert_eq!(r.nodata, 8);
+    assert!(
+        r.field.samples.iter().all(|v| *v > 200.0),
+        "no nodata read as a height"
+    );
+    assert_eq!(r.nodata_unmatched, None);
+    let r = read("float32-nodata-lowest.tif").unwrap();
+    assert_eq!(r.nodata, 8);
+    let r = read("int16-nodata-fraction.tif").unwrap();
+    assert_eq!(r.nodata, 0);
+    assert_eq!(r.nodata_unmatched, Some("a fraction"));
+    use immunooptidrone::world::geotiff_meta::nodata_in_type;
+    let t = nodata_in_type(-9999.9, 32, 3);
+    assert_eq!(t.matches, Some(f64::from(-9999.9f32)));
+    assert_eq!(nodata_in_type(-9999.9, 64, 3).matches, Some(-9999.9));
+    assert_eq!(
+        nodata_in_type(40000.0, 16, 2).unmatched,
+        Some("beyond the range of its type")
+    );
+    assert_eq!(nodata_in_type(40000.0, 16, 2).fill, 32767.0);
+    assert_eq!(nodata_in_type(-1.0, 16, 1).matches, None);
+    assert_eq!(nodata_in_type(65535.0, 16, 1).matches, Some(65535.0));
+    assert_eq!(nodata_in_type(0.5, 8, 1).fill, 1.0);
 }

@@ -19,7 +19,7 @@ pub struct InspectArgs {
     /// A map file (.tif GeoTIFF, .png, .csv) or a built-in landscape name.
     pub map: String,
     /// Print JSON: `width`, `height`, `extent`, `min_height`, `max_height`, `nodata`,
-    /// `crs`, `origin`, `scale`, `offset`, `vertical_unit`, `metres_per_unit` (the last
+    /// `nodata_unmatched` (why a nodata value matches no sample, else null), `crs`, `origin`, `scale`, `offset`, `vertical_unit`, `metres_per_unit` (the last
     /// four of a GeoTIFF, else null), `fits_gpu`.
     #[arg(long)]
     pub json: bool,
@@ -46,6 +46,8 @@ struct Report {
     min_height: f64,
     max_height: f64,
     nodata: usize,
+    /// Why the file's nodata value matches no sample, if its type cannot hold it.
+    nodata_unmatched: Option<&'static str>,
     crs: Option<String>,
     origin: Option<[f64; 2]>,
     scale: Option<f64>,
@@ -111,6 +113,7 @@ pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
         min_height: f64::from(world.min_height) / 1000.0,
         max_height: f64::from(world.max_height) / 1000.0,
         nodata: map.as_ref().map_or(0, |m| m.nodata),
+        nodata_unmatched: map.as_ref().and_then(|m| m.nodata_unmatched),
         crs: map.as_ref().and_then(|m| m.crs.clone()),
         origin: map.as_ref().and_then(|m| m.origin),
         scale: heights.as_ref().map(|h| h.scale),
@@ -169,6 +172,11 @@ pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
     }
     if let Some(m) = &map {
         outln!("nodata: {} cells filled from their neighbours", m.nodata);
+        if let Some(why) = m.nodata_unmatched {
+            outln!(
+                "nodata: the file's nodata value ({why}) cannot be held by its integer samples, so it matches none of them (as in GDAL)"
+            );
+        }
         outln!(
             "crs: {}{}",
             m.crs.as_deref().unwrap_or("none named"),

@@ -40,7 +40,8 @@ use tiff::decoder::{Decoder, Limits};
 use tiff::tags::Tag;
 
 pub use super::geotiff_meta::Heights;
-use super::geotiff_meta::{epsg_unit, geo_keys, heights, GeoKeys};
+pub use super::geotiff_meta::TypedNodata;
+use super::geotiff_meta::{epsg_unit, geo_keys, heights, nodata_in_type, GeoKeys};
 use super::geotiff_sidecar::{with_pam, Sidecars};
 use super::landscape::{Heightfield, MAX_SOURCE_CELLS, MIN_GRID_SIDE};
 use super::tiff_chunks::{corrupt_entry, decode, layout, tiff_error};
@@ -76,6 +77,9 @@ pub struct GeoRaster {
     pub georef: Georef,
     /// Cells that held nodata (or NaN, or were masked or sparse) and were filled.
     pub nodata: usize,
+    /// Why the file's nodata value matches none of its samples, if it cannot be held in
+    /// their type (as in GDAL): "a fraction" or "beyond the range".
+    pub nodata_unmatched: Option<&'static str>,
     /// The scale, offset and vertical unit applied to the samples.
     pub heights: Heights,
 }
@@ -341,15 +345,20 @@ pub fn parse_geotiff_with(
     // The pixels, and the mask's (0: nodata) if there is one.
     let big_endian = bytes.starts_with(b"MM");
     let image = layout(&mut d, big_endian)?;
-    let nodata_value = match nodata_text.as_deref().map(str::trim) {
+    let nodata_text_value = match nodata_text.as_deref().map(str::trim) {
         None => None,
         Some(t) => Some(
             t.parse::<f64>()
                 .map_err(|_| format!("GDAL nodata value '{t}' is not a number"))?,
         ),
     };
-    // GDAL reads a sparse chunk as nodata, or 0 where no nodata is set.
-    let (values, _) = decode(bytes, &image, nodata_value.unwrap_or(0.0))?;
+    // The nodata value in the samples' own type, as GDAL compares it.
+    let typed = nodata_text_value.map(|v| nodata_in_type(v, image.bits, image.format));
+    let nodata_value = typed.and_then(|t| t.matches);
+    let nodata_unmatched = typed.and_then(|t| t.unmatched);
+    // GDAL reads a sparse chunk as nodata (converted to the samples' type), or 0 where no
+    // nodata is set.
+    let (values, _) = decode(bytes, &image, typed.map_or(0.0, |t| t.fill))?;
     let mut mask =
         read_mask(&mut d, bytes, big_endian, w, h).map_err(|e| format!("its mask: {e}"))?;
     if let (None, Some((path, b))) = (&mask, &sidecars.mask) {
@@ -391,6 +400,7 @@ pub fn parse_geotiff_with(
             geographic,
         },
         nodata,
+        nodata_unmatched,
         heights: units,
     })
 }

@@ -2,7 +2,8 @@
 //! loader reads (model and raster type, the CRS codes and their units, the citations, the
 //! vertical CRS and its unit) and the band's scale, offset and unit from GDAL's metadata
 //! (tag 42112, `GDAL_METADATA`), turned into the arithmetic that gives metres as GDAL
-//! gives heights: `(raw · scale + offset) · metres per unit`.
+//! gives heights: `(raw · scale + offset) · metres per unit`; and the nodata value in the
+//! samples' own type, as GDAL compares it ([`nodata_in_type`]).
 
 use tiff::tags::Tag;
 
@@ -248,6 +249,61 @@ pub fn heights(gdal_metadata: Option<&str>, keys: &GeoKeys) -> Result<Heights, S
         }
     }
     Ok(h)
+}
+
+/// A nodata value as GDAL compares it with samples of `bits` bits of TIFF SampleFormat
+/// `format` (1 unsigned, 2 signed, 3 floating point).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TypedNodata {
+    /// The value a sample equal to is nodata: the value rounded to `f32` for 32-bit
+    /// floats, the value itself for 64-bit floats and for an integer type that holds it
+    /// exactly; none for an integer type that cannot (a fraction, or beyond its range),
+    /// which matches no sample.
+    pub matches: Option<f64>,
+    /// A sparse chunk's fill: the value converted to the samples' type (rounded to the
+    /// nearest and clamped to its range for an integer type).
+    pub fill: f64,
+    /// Why the value matches no sample, when it does not.
+    pub unmatched: Option<&'static str>,
+}
+
+/// The nodata value `v` in the samples' own type, as GDAL compares it: GDAL's GTiff
+/// reader compares `(float)nodata` with Float32 samples, so a nodata of −9999.9 (not a
+/// float) still marks the −9999.9 its writer stored as a float; an integer type that
+/// cannot hold the value has no sample equal to it.
+pub fn nodata_in_type(v: f64, bits: u16, format: u16) -> TypedNodata {
+    if format == 3 {
+        let x = if bits == 32 { f64::from(v as f32) } else { v };
+        return TypedNodata {
+            matches: Some(x),
+            fill: x,
+            unmatched: None,
+        };
+    }
+    let (lo, hi) = match (format, bits) {
+        (2, b) => (
+            -(2f64.powi(i32::from(b) - 1)),
+            2f64.powi(i32::from(b) - 1) - 1.0,
+        ),
+        (_, b) => (0.0, 2f64.powi(i32::from(b)) - 1.0),
+    };
+    let fill = if v.is_nan() {
+        0.0
+    } else {
+        v.round().clamp(lo, hi)
+    };
+    let unmatched = if v.fract() != 0.0 || v.is_nan() {
+        Some("a fraction")
+    } else if v < lo || v > hi {
+        Some("beyond the range of its type")
+    } else {
+        None
+    };
+    TypedNodata {
+        matches: unmatched.is_none().then_some(v),
+        fill,
+        unmatched,
+    }
 }
 
 #[cfg(test)]

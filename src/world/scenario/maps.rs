@@ -16,6 +16,9 @@ pub struct MapInfo {
     pub file_size: [usize; 2],
     /// Cells that held nodata and were filled from their neighbours.
     pub nodata: usize,
+    /// Why a GeoTIFF's nodata value matches none of its samples, when its samples' type
+    /// cannot hold it ("a fraction", "beyond the range"), as in GDAL.
+    pub nodata_unmatched: Option<&'static str>,
     /// The CRS as the file names it.
     pub crs: Option<String>,
     /// The CRS coordinates of the map's origin corner (the south-west sample's centre).
@@ -31,6 +34,7 @@ impl MapInfo {
         MapInfo {
             file_size: [f.w, f.h],
             nodata: 0,
+            nodata_unmatched: None,
             crs: None,
             origin: None,
             geographic: false,
@@ -115,6 +119,7 @@ pub(super) fn load(cfg: &mut ScenarioConfig, source: &Source) -> Result<Loaded, 
             let info = MapInfo {
                 file_size: [r.field.w, r.field.h],
                 nodata: r.nodata,
+                nodata_unmatched: r.nodata_unmatched,
                 crs: r.georef.crs.clone(),
                 origin: Some(r.georef.origin),
                 geographic: r.georef.geographic,
