@@ -497,3 +497,17 @@ fn nodata_is_compared_in_the_samples_type() {
     assert_eq!(nodata_in_type(65535.0, 16, 1).matches, Some(65535.0));
     assert_eq!(nodata_in_type(0.5, 8, 1).fill, 1.0);
 }
+
+/// GDAL ranks a PAM sidecar's nodata above the TIFF's own: with the sidecar's 1234 (no
+/// cell holds it), the cells that hold the TIFF's −9999 are heights, sample for sample as
+/// GDAL reads them; without the sidecar they are nodata again.
+#[test]
+fn a_pam_nodata_wins_over_the_tiff_s_own() {
+    let (r, _) = compare_with_gdal("int16-pam-over-tiff-nodata", 1.0);
+    assert_eq!(r.nodata, 0);
+    assert_eq!(r.field.at(0, 29), -9999.0);
+    assert_eq!(
+        read_bytes("int16-pam-over-tiff-nodata.tif").unwrap().nodata,
+        8
+    );
+}

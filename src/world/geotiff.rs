@@ -26,7 +26,8 @@
 //!   ([`fill_nodata`]) and counted.
 //! - GDAL's side files ([`read_geotiff`], [`super::geotiff_sidecar`]): an external mask
 //!   `FILE.tif.msk` where there is no internal one, and the PAM sidecar
-//!   `FILE.tif.aux.xml`'s nodata value, scale, offset and unit where the TIFF has none.
+//!   `FILE.tif.aux.xml`'s nodata value (over the TIFF's own, as GDAL ranks them) and its
+//!   scale, offset and unit where the TIFF has none.
 //!
 //! Everything else (rotated or sheared rasters, several bands, complex or 1-bit samples,
 //! JPEG, ZSTD, LERC or other compressions, ground control points, truncated or corrupt
@@ -108,9 +109,9 @@ pub fn read_geotiff(path: &Path, max_side: usize, hint: &str) -> Result<GeoRaste
     parse_geotiff_with(&bytes, &Sidecars::beside(path)?, max_side, hint)
 }
 
-/// [`parse_geotiff`] with the GeoTIFF's side files: the PAM's nodata value, scale, offset
-/// and unit where the TIFF has none of its own, the external mask where it has no
-/// internal one.
+/// [`parse_geotiff`] with the GeoTIFF's side files: the PAM's nodata value over the
+/// TIFF's, its scale, offset and unit where the TIFF has none of its own, the external
+/// mask where it has no internal one.
 pub fn parse_geotiff_with(
     bytes: &[u8],
     sidecars: &Sidecars,
@@ -237,7 +238,9 @@ pub fn parse_geotiff_with(
         ),
         None => None,
     };
-    let nodata_text = nodata_text.or_else(|| sidecars.pam.nodata.clone());
+    // GDAL ranks a PAM sidecar's nodata above the TIFF's own (scale, offset and unit the
+    // other way round: `with_pam`).
+    let nodata_text = sidecars.pam.nodata.clone().or(nodata_text);
     let units = heights(
         with_pam(metadata.as_deref(), &sidecars.pam).as_deref(),
         &keys,

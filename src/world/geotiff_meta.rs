@@ -166,7 +166,9 @@ fn attribute<'a>(tag: &'a str, name: &str) -> Option<&'a str> {
     Some(&tag[at..at + len])
 }
 
-/// The band-1 items of GDAL's metadata XML (`sample="0"`) by role: `(role, value)`.
+/// The band-1 items of GDAL's metadata XML (`sample="0"`) that carry a role, by role:
+/// `(role, value)`. As in GDAL, the role makes an item the band's scale, offset or unit;
+/// an item merely named SCALE, OFFSET or UNITTYPE is plain metadata, and ignored.
 pub(super) fn band_items(xml: &str) -> Vec<(String, String)> {
     let mut items = Vec::new();
     let mut rest = xml;
@@ -177,8 +179,7 @@ pub(super) fn band_items(xml: &str) -> Vec<(String, String)> {
         let body = &rest[close + 1..];
         let end = body.find("</Item>").unwrap_or(0);
         if attribute(tag, "sample") == Some("0") && !tag.ends_with('/') {
-            let role = attribute(tag, "role").or_else(|| attribute(tag, "name"));
-            if let Some(role) = role {
+            if let Some(role) = attribute(tag, "role") {
                 items.push((role.to_ascii_lowercase(), unescape(body[..end].trim())));
             }
         }
@@ -320,6 +321,15 @@ mod tests {
 </GDALMetadata>"#;
         let h = heights(Some(xml), &GeoKeys::default()).unwrap();
         assert_eq!((h.scale, h.offset, h.metres_per_unit), (0.5, 100.0, 0.3048));
+        // Items named like the roles but without one are plain band metadata, as in GDAL.
+        let plain = r#"<GDALMetadata>
+  <Item name="SCALE" sample="0">10</Item>
+  <Item name="OFFSET" sample="0">5</Item>
+  <Item name="UNITTYPE" sample="0">ft</Item>
+</GDALMetadata>"#;
+        let p = heights(Some(plain), &GeoKeys::default()).unwrap();
+        assert_eq!((p.scale, p.offset, p.metres_per_unit), (1.0, 0.0, 1.0));
+        assert_eq!(p.unit, None);
         assert_eq!(h.unit.as_deref(), Some("ft"));
         let bad = xml.replace(">ft<", ">furlong<");
         let e = heights(Some(&bad), &GeoKeys::default()).unwrap_err();

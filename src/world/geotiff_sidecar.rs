@@ -6,8 +6,10 @@
 //!   valid. An internal mask wins over it, as in GDAL.
 //! - `FILE.tif.aux.xml`, the PAM sidecar (written where GDAL cannot write the TIFF's own
 //!   tags, e.g. `gdal_edit.py -ro -a_nodata … -scale … -offset …`): band 1's
-//!   `<NoDataValue>`, `<Scale>`, `<Offset>` and `<UnitType>`, each used where the TIFF has
-//!   none of its own (GDAL's order: the TIFF's tags, then the PAM's).
+//!   `<NoDataValue>`, which wins over the TIFF's own nodata as in GDAL, and `<Scale>`,
+//!   `<Offset>` and `<UnitType>`, each used where the TIFF has none of its own (for these
+//!   GDAL's order is the TIFF's tags, then the PAM's). The PAM's `<GeoTransform>` and
+//!   `<SRS>`, which GDAL also ranks above the TIFF's, are not read yet.
 
 use std::path::{Path, PathBuf};
 
