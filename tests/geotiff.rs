@@ -264,11 +264,18 @@ fn unusable_rasters_are_refused_with_one_line() {
         ("two-bands.tif", "2 bands"),
         ("complex.tif", "unsupported sample type"),
         ("plain.tif", "no georeferencing"),
+        ("gcp-only.tif", "ground control points; warp it"),
     ] {
         let e = read(name).unwrap_err();
         assert!(e.contains(needle), "{name}: {e}");
         assert!(!e.contains('\n'), "{name}: {e}");
     }
+    // A TIFF cut inside its header is truncated, not without a byte-order mark.
+    let e = parse_geotiff(b"II*\0\x08\0", MAX_GRID_SIDE, "").unwrap_err();
+    assert!(e.contains("truncated TIFF: 6 bytes"), "{e}");
+    assert!(parse_geotiff(b"GIF89a..", MAX_GRID_SIDE, "")
+        .unwrap_err()
+        .contains("no TIFF byte-order mark"));
     let bytes = std::fs::read(dir().join("int16-strips.tif")).unwrap();
     let e = parse_geotiff(&bytes, 32, " (hint)").unwrap_err();
     assert!(e.contains("width 40 exceeds the limit of 32 (hint)"), "{e}");
@@ -510,4 +517,13 @@ fn a_pam_nodata_wins_over_the_tiff_s_own() {
         read_bytes("int16-pam-over-tiff-nodata.tif").unwrap().nodata,
         8
     );
+}
+
+/// Tiles of any size the file allows: GDAL's 4096 × 4096 tiles on a 40 × 30 image, read
+/// sample for sample as GDAL reads them (kept out of the flip-and-cut test, where each
+/// variant would decode a 32 MiB tile).
+#[test]
+fn tiles_larger_than_the_image_are_read() {
+    let (r, _) = compare_with_gdal("int16-tiles4096", 1.0);
+    assert_eq!((r.field.w, r.field.h), (40, 30));
 }

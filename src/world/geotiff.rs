@@ -121,8 +121,14 @@ pub fn parse_geotiff_with(
     if bytes.is_empty() {
         return Err("the file is empty".into());
     }
-    if !(bytes.starts_with(b"II") || bytes.starts_with(b"MM")) || bytes.len() < 8 {
+    if !(bytes.starts_with(b"II") || bytes.starts_with(b"MM")) {
         return Err("not a TIFF file (no TIFF byte-order mark)".into());
+    }
+    if bytes.len() < 8 {
+        return Err(format!(
+            "truncated TIFF: {} bytes, shorter than the 8-byte TIFF header",
+            bytes.len()
+        ));
     }
     let mut limits = Limits::default();
     limits.decoding_buffer_size = max_side
@@ -253,6 +259,13 @@ pub fn parse_geotiff_with(
         }
         (t[0], t[1], t[3], t[4], t[5], t[7])
     } else {
+        // Several tiepoints are ground control points (with or without a pixel scale).
+        if tie.as_ref().is_some_and(|t| t.len() > 6) {
+            return Err(
+                "georeferenced by ground control points; warp it onto a grid with gdalwarp first (gdalwarp in.tif out.tif)"
+                    .into(),
+            );
+        }
         let s = scale.as_ref().ok_or(
             "no georeferencing (ModelPixelScale with ModelTiepoint, or ModelTransformation); assign it with gdal_translate -a_srs … -a_ullr …",
         )?;
@@ -261,12 +274,6 @@ pub fn parse_geotiff_with(
             .ok_or("ModelPixelScale without a ModelTiepoint: the raster is not placed")?;
         if s.len() < 2 || t.len() < 6 {
             return Err("corrupt ModelPixelScale or ModelTiepoint (too few values)".into());
-        }
-        if t.len() > 6 {
-            return Err(
-                "georeferenced by ground control points; warp it onto a grid with gdalwarp first"
-                    .into(),
-            );
         }
         // Tiepoint (i, j, k) ↔ (X, Y, Z): x = X + (col − i)·sx, y = Y − (row − j)·sy.
         (

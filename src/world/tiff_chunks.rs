@@ -13,6 +13,9 @@ use std::io::{Cursor, Read};
 use tiff::decoder::Decoder;
 use tiff::tags::Tag;
 
+/// The most bytes one chunk (a strip or a tile) may decode to.
+pub const MAX_CHUNK_BYTES: usize = 256 << 20;
+
 /// Where and how the chunks of an image are stored.
 #[derive(Clone, Debug)]
 pub struct Layout {
@@ -95,12 +98,22 @@ pub fn layout(d: &mut Decoder<Cursor<&[u8]>>, big_endian: bool) -> Result<Layout
             )
         }
     };
-    // A chunk is never much larger than the image (GDAL's tiles: at most its side rounded
-    // up to 16, or 256 … 1024 on a small image).
-    let fits = |c: usize, side: usize| c >= 1 && c <= side.max(1024) * 2;
-    if !fits(chunk_w, w) || !fits(chunk_h, h) {
+    // Tiles of any size TIFF allows (a side of at most 65 535; GDAL writes tiles larger
+    // than a small image, `-co BLOCKXSIZE=4096` on a 40 × 30 one), as long as one chunk
+    // decodes within MAX_CHUNK_BYTES.
+    if chunk_w == 0 || chunk_h == 0 || chunk_w > 65_535 || chunk_h > 65_535 {
         return Err(format!(
             "corrupt TIFF: chunks of {chunk_w} × {chunk_h} pixels on a {w} × {h} image"
+        ));
+    }
+    let chunk_bytes = (chunk_w * chunk_h)
+        .saturating_mul(bits as usize)
+        .div_ceil(8);
+    if chunk_bytes > MAX_CHUNK_BYTES {
+        return Err(format!(
+            "unsupported TIFF: its chunks of {chunk_w} × {chunk_h} pixels take {} MiB each, more than the {} MiB this reader decodes at once; rewrite it in smaller tiles (gdal_translate -co TILED=YES in.tif out.tif)",
+            chunk_bytes >> 20,
+            MAX_CHUNK_BYTES >> 20
         ));
     }
     let l = Layout {
