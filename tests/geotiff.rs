@@ -87,9 +87,10 @@ const READABLE: [&str; 12] = [
 /// The fixtures of issue 20, each with the metres per unit of GDAL's (unscaled) heights
 /// in its `.asc`: scale and offset, feet by the band unit and by the vertical CRS, an
 /// internal mask, LZW in 16 × 16 tiles over flat ground, sparse tiles.
-const HEIGHTS_AS_GDAL: [(&str, f64); 8] = [
+const HEIGHTS_AS_GDAL: [(&str, f64); 9] = [
     ("int16-scale-offset", 1.0),
     ("float32-feet-unit", 0.3048),
+    ("float32-cm-unit", 0.01),
     ("float32-feet-vertical-crs", 1200.0 / 3937.0),
     ("int16-internal-mask", 1.0),
     ("int16-lzw-pred1-tiles16-lake", 1.0),

@@ -198,7 +198,7 @@ pub fn parse_geotiff_with(
             _ => "unknown",
         };
         return Err(format!(
-            "unsupported sample type: {bits}-bit {name} (expected Int16, UInt16, Int32, Float32 or Float64)"
+            "unsupported sample type: {bits}-bit {name} (expected Byte, Int8, UInt16, Int16, UInt32, Int32, Float32 or Float64)"
         ));
     }
 

@@ -118,7 +118,9 @@ const US_FOOT: f64 = 1200.0 / 3937.0;
 pub fn metres_per_unit(name: &str) -> Option<f64> {
     match name.trim().to_ascii_lowercase().as_str() {
         "m" | "metre" | "metres" | "meter" | "meters" => Some(1.0),
-        "ft" | "foot" | "feet" | "international foot" => Some(0.3048),
+        "km" | "kilometre" | "kilometres" | "kilometer" | "kilometers" => Some(1000.0),
+        "cm" | "centimetre" | "centimetres" | "centimeter" | "centimeters" => Some(0.01),
+        "ft" | "foot" | "feet" | "international foot" | "foot (international)" => Some(0.3048),
         "us survey foot" | "us survey feet" | "ftus" | "us-ft" | "ft-us" | "us_survey_foot"
         | "foot_us" => Some(US_FOOT),
         _ => None,
@@ -126,10 +128,11 @@ pub fn metres_per_unit(name: &str) -> Option<f64> {
 }
 
 /// Metres per EPSG linear unit code (9001 metre, 9002 foot, 9003 US survey foot, 9036
-/// kilometre).
+/// kilometre, 1033 centimetre).
 pub fn epsg_unit(code: u16) -> Option<f64> {
     match code {
         9001 => Some(1.0),
+        1033 => Some(0.01),
         9002 => Some(0.3048),
         9003 => Some(US_FOOT),
         9036 => Some(1000.0),
@@ -334,6 +337,15 @@ mod tests {
         let bad = xml.replace(">ft<", ">furlong<");
         let e = heights(Some(&bad), &GeoKeys::default()).unwrap_err();
         assert!(e.contains("'furlong'"), "{e}");
+    }
+
+    #[test]
+    fn kilometres_centimetres_and_international_feet_are_lengths() {
+        assert_eq!(metres_per_unit("km"), Some(1000.0));
+        assert_eq!(metres_per_unit("Centimetre"), Some(0.01));
+        assert_eq!(metres_per_unit("foot (International)"), Some(0.3048));
+        assert_eq!(epsg_unit(1033), Some(0.01));
+        assert_eq!(metres_per_unit("furlong"), None);
     }
 
     #[test]
