@@ -69,7 +69,8 @@ fn asc(name: &str) -> Asc {
     a
 }
 
-const READABLE: [&str; 12] = [
+const READABLE: [&str; 13] = [
+    "float32-deflate-pred2",
     "float32-nodata-fraction",
     "float32-nodata-lowest",
     "int16-nodata-fraction",

@@ -213,14 +213,15 @@ fn decompress(l: &Layout, raw: &[u8], expected: usize) -> Result<Vec<u8>, String
     Ok(out)
 }
 
-/// Undoes predictor 2 (horizontal differencing of samples) or 3 (of the bytes of
-/// floating-point samples, stored most significant byte plane first) on one row; after
-/// predictor 3 the samples are big-endian whatever the file's order.
+/// Undoes predictor 2 (horizontal differencing of samples, as libtiff does it: of the
+/// samples' words as unsigned integers, floating-point samples included) or 3 (of the
+/// bytes of floating-point samples, stored most significant byte plane first) on one
+/// row; after predictor 3 the samples are big-endian whatever the file's order.
 fn unpredict(l: &Layout, row: &mut [u8]) -> Result<(), String> {
     let size = usize::from(l.bits / 8);
     match l.predictor {
         1 => {}
-        2 if l.bits >= 8 && l.format != 3 => {
+        2 if l.bits >= 8 => {
             let get = |b: &[u8]| {
                 let mut v = 0u64;
                 for k in 0..size {
