@@ -529,3 +529,40 @@ fn tiles_larger_than_the_image_are_read() {
     let (r, _) = compare_with_gdal("int16-tiles4096", 1.0);
     assert_eq!((r.field.w, r.field.h), (40, 30));
 }
+
+/// Georeferencing from side files, in GDAL's order: a PAM GeoTransform wins over the TIFF's
+/// own (the map moved 100 km and its cells 25 m), and a world file is read where neither
+/// georeferences the image; each read sample for sample, origin included, as GDAL reads
+/// it. Where the TIFF has its own georeferencing the world file is not read.
+#[test]
+fn side_file_georeferencing_is_ranked_as_gdal_ranks_it() {
+    let (r, _) = compare_with_gdal("int16-pam-geotransform", 1.0);
+    assert_eq!(r.georef.cell, [25.0, 25.0]);
+    assert_eq!(
+        read_bytes("int16-pam-geotransform.tif")
+            .unwrap()
+            .georef
+            .cell,
+        [30.0, 30.0]
+    );
+    let (r, _) = compare_with_gdal("int16-world-file", 1.0);
+    assert_eq!(r.georef.cell, [30.0, 30.0]);
+    let e = read_bytes("int16-world-file.tif").unwrap_err();
+    assert!(e.contains("no georeferencing"), "{e}");
+    // A world file beside a georeferenced TIFF loses to the TIFF's tags.
+    let t = tempfile::tempdir().unwrap();
+    let own = t.path().join("own.tif");
+    std::fs::copy(dir().join("int16-strips.tif"), &own).unwrap();
+    std::fs::write(t.path().join("own.tfw"), "5\n0\n0\n-5\n100\n200\n").unwrap();
+    let r = read_geotiff(&own, MAX_GRID_SIDE, "").unwrap();
+    assert_eq!(r.georef.cell, [30.0, 30.0]);
+    // A world file that is not six numbers is refused with one line naming it.
+    let bare = t.path().join("bare.tif");
+    std::fs::copy(dir().join("int16-world-file.tif"), &bare).unwrap();
+    std::fs::write(t.path().join("bare.tfw"), "30\n0\n0\n").unwrap();
+    let e = read_geotiff(&bare, MAX_GRID_SIDE, "").unwrap_err();
+    assert!(
+        e.contains("bare.tfw") && e.contains("six numbers") && !e.contains('\n'),
+        "{e}"
+    );
+}

@@ -252,8 +252,19 @@ pub fn parse_geotiff_with(
         &keys,
     )?;
 
-    // Pixel (col, row) corner to CRS: x = a·col + b·row + c, y = e·col + f·row + g.
-    let (a, b, c, e, f, g) = if let Some(t) = &transform {
+    // Pixel (col, row) corner to CRS: x = a·col + b·row + c, y = e·col + f·row + g. The
+    // sources in GDAL's order (GTiff's GEOREF_SOURCES): the PAM's GeoTransform, the
+    // TIFF's tags, the world file. A side file's transform names corners whatever the
+    // raster type.
+    let internal = transform.is_some() || scale.is_some() || tie.is_some();
+    let side = sidecars.pam_geotransform.or_else(|| {
+        (!internal)
+            .then(|| sidecars.world.as_ref().map(|w| w.1))
+            .flatten()
+    });
+    let (a, b, c, e, f, g) = if let Some(gt) = side {
+        (gt[1], gt[2], gt[0], gt[4], gt[5], gt[3])
+    } else if let Some(t) = &transform {
         if t.len() < 16 {
             return Err("corrupt ModelTransformation (fewer than 16 values)".into());
         }
@@ -302,7 +313,7 @@ pub fn parse_geotiff_with(
     let south_up = f > 0.0;
     // Pixel-is-point: the coordinates name pixel centres; pixel-is-area (the default):
     // corners, so a centre is half a pixel in.
-    let half = if keys.raster_type == Some(2) {
+    let half = if keys.raster_type == Some(2) && side.is_none() {
         0.0
     } else {
         0.5

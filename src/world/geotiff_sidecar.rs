@@ -8,8 +8,11 @@
 //!   tags, e.g. `gdal_edit.py -ro -a_nodata … -scale … -offset …`): band 1's
 //!   `<NoDataValue>`, which wins over the TIFF's own nodata as in GDAL, and `<Scale>`,
 //!   `<Offset>` and `<UnitType>`, each used where the TIFF has none of its own (for these
-//!   GDAL's order is the TIFF's tags, then the PAM's). The PAM's `<GeoTransform>` and
-//!   `<SRS>`, which GDAL also ranks above the TIFF's, are not read yet.
+//!   GDAL's order is the TIFF's tags, then the PAM's); and the dataset's `<GeoTransform>`,
+//!   which wins over the TIFF's georeferencing as in GDAL. Its `<SRS>` is not read yet.
+//! - A world file, `FILE.tfw` (or `.tifw`, `.wld`, as GDAL looks for them): the
+//!   transform, used only where neither the PAM nor the TIFF georeferences the image
+//!   (GDAL's GTiff order: PAM, internal, TAB file, world file).
 
 use std::path::{Path, PathBuf};
 
@@ -22,6 +25,11 @@ pub struct Sidecars {
     pub mask: Option<(PathBuf, Vec<u8>)>,
     /// Band 1's values in the PAM sidecar.
     pub pam: Pam,
+    /// The PAM sidecar's `<GeoTransform>` (GDAL's six coefficients, corner-based).
+    pub pam_geotransform: Option<[f64; 6]>,
+    /// A world file (`FILE.tfw`, `.tifw` or `.wld`) and its transform as GDAL's six
+    /// coefficients (corner-based).
+    pub world: Option<(PathBuf, [f64; 6])>,
 }
 
 /// Band 1's values in a PAM sidecar (`.aux.xml`), as text.
@@ -56,12 +64,54 @@ impl Sidecars {
         let msk = with(".msk");
         let mask = read(&msk)?.map(|b| (msk, b));
         let aux = with(".aux.xml");
-        let pam = match read(&aux)? {
-            None => Pam::default(),
-            Some(b) => parse_pam(&String::from_utf8_lossy(&b)),
+        let (pam, pam_geotransform) = match read(&aux)? {
+            None => (Pam::default(), None),
+            Some(b) => {
+                let xml = String::from_utf8_lossy(&b);
+                let gt = match element(&xml, "GeoTransform") {
+                    None => None,
+                    Some(t) => Some(numbers(t, ',').ok_or_else(|| {
+                        format!("{}: its GeoTransform is not six numbers", aux.display())
+                    })?),
+                };
+                (parse_pam(&xml), gt)
+            }
         };
-        Ok(Sidecars { mask, pam })
+        let mut world = None;
+        for ext in ["tfw", "TFW", "tifw", "wld"] {
+            let p = path.with_extension(ext);
+            if let Some(b) = read(&p)? {
+                let a = numbers(&String::from_utf8_lossy(&b), '\n').ok_or_else(|| {
+                    format!("{}: a world file is six numbers, one a line", p.display())
+                })?;
+                world = Some((p, world_to_geotransform(a)));
+                break;
+            }
+        }
+        Ok(Sidecars {
+            mask,
+            pam,
+            pam_geotransform,
+            world,
+        })
     }
+}
+
+/// Six numbers separated by `sep` (and white space), if that is what `text` holds.
+fn numbers(text: &str, sep: char) -> Option<[f64; 6]> {
+    let v: Vec<f64> = text
+        .split(sep)
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(|s| s.parse().ok())
+        .collect::<Option<_>>()?;
+    v.try_into().ok()
+}
+
+/// A world file's lines (A, D, B, E, C, F: pixel sizes and rotations, then the centre of
+/// the upper-left pixel) as GDAL's geotransform, which names the upper-left corner.
+pub fn world_to_geotransform([a, d, b, e, c, f]: [f64; 6]) -> [f64; 6] {
+    [c - 0.5 * a - 0.5 * b, a, b, f - 0.5 * d - 0.5 * e, d, e]
 }
 
 /// Band 1's values in a PAM document (`<PAMDataset><PAMRasterBand band="1">…`); what
