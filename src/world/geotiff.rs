@@ -252,16 +252,9 @@ pub fn parse_geotiff_with(
         &keys,
     )?;
 
-    // Pixel (col, row) corner to CRS: x = a·col + b·row + c, y = e·col + f·row + g. The
-    // sources in GDAL's order (GTiff's GEOREF_SOURCES): the PAM's GeoTransform, the
-    // TIFF's tags, the world file. A side file's transform names corners whatever the
-    // raster type.
-    let internal = transform.is_some() || scale.is_some() || tie.is_some();
-    let side = sidecars.pam_geotransform.or_else(|| {
-        (!internal)
-            .then(|| sidecars.world.as_ref().map(|w| w.1))
-            .flatten()
-    });
+    // Pixel (col, row) corner to CRS: x = a·col + b·row + c, y = e·col + f·row + g, from
+    // the sources in GDAL's order (`Sidecars::transform`); a side file's names corners.
+    let side = sidecars.transform(transform.is_some() || scale.is_some() || tie.is_some());
     let (a, b, c, e, f, g) = if let Some(gt) = side {
         (gt[1], gt[2], gt[0], gt[4], gt[5], gt[3])
     } else if let Some(t) = &transform {

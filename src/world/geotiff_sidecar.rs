@@ -97,6 +97,16 @@ impl Sidecars {
     }
 }
 
+impl Sidecars {
+    /// The side files' transform where GDAL takes it (GTiff's `GEOREF_SOURCES`: PAM,
+    /// internal, TAB file, world file): the PAM's GeoTransform always, the world file's
+    /// only where the TIFF has no georeferencing of its own (`internal` false).
+    pub fn transform(&self, internal: bool) -> Option<[f64; 6]> {
+        let world = || self.world.as_ref().filter(|_| !internal).map(|w| w.1);
+        self.pam_geotransform.or_else(world)
+    }
+}
+
 /// Six numbers separated by `sep` (and white space), if that is what `text` holds.
 fn numbers(text: &str, sep: char) -> Option<[f64; 6]> {
     let v: Vec<f64> = text
