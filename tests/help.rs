@@ -164,3 +164,19 @@ fn each_help_names_what_its_command_takes() {
         "{values}"
     );
 }
+
+/// What a newcomer reads first: the top-level help says what no command does, and
+/// `run --help` says that `--no-plots` skips the 3-D viewer too.
+#[test]
+fn the_top_level_help_names_the_default_experiment() {
+    let out = bin().arg("--help").output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("With no command, runs the default experiment"),
+        "{text}"
+    );
+    let out = bin().args(["run", "--help"]).output().unwrap();
+    let text = String::from_utf8_lossy(&out.stdout);
+    let at = text.find("--no-plots").unwrap();
+    assert!(text[at..at + 200].contains("flights.html"), "{text}");
+}

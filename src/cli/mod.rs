@@ -70,7 +70,13 @@ impl<E: std::error::Error> From<E> for CliError {
 /// Evolves drone controllers with moGEP and re-uses the drones as lymphocytes of a
 /// clonal-selection optimiser. With no subcommand, runs the default experiment.
 #[derive(Debug, Parser)]
-#[command(name = "immunooptidrone", version, about, long_about = None)]
+#[command(
+    name = "immunooptidrone",
+    version,
+    about,
+    long_about = None,
+    after_help = "With no command, runs the default experiment (as `cargo run --release` does): Table 2's Test 6 (GEP) and Table 3's Test 2 (ImmunoOptiDrone) on the built-in terrain, seed 1 with run directories, then both over seeds 1 to 10 in the paper's design and in a fair replicate, with the paper's conclusions tested."
+)]
 pub struct Cli {
     #[command(subcommand)]
     command: Option<Command>,

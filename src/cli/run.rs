@@ -72,7 +72,8 @@ pub struct RunArgs {
     /// Print nothing but errors (and the JSON summary with --json).
     #[arg(long)]
     pub quiet: bool,
-    /// Do not draw the PNG plots.
+    /// Do not draw the pictures: the PNG plots (fitness.png, landscape.png) and the 3-D
+    /// flight viewer (flights.html).
     #[arg(long)]
     pub no_plots: bool,
     /// Write a checkpoint every N generations (and always at the end).
