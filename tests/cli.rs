@@ -511,3 +511,40 @@ fn fly_names_a_missing_file_or_a_directory() {
     assert!(err.contains("is a directory"), "{err}");
     assert_eq!(err.lines().count(), 1, "{err}");
 }
+
+/// A run's closing lines name the pictures it wrote, and none with --no-plots.
+#[test]
+fn a_run_names_the_pictures_it_wrote() {
+    let t = tempfile::tempdir().unwrap();
+    for (plots, dir) in [(true, "with"), (false, "without")] {
+        let out = t.path().join(dir);
+        let mut c = bin();
+        c.args([
+            "run",
+            "--generations",
+            "1",
+            "--population",
+            "6",
+            "--backend",
+            "cpu",
+            "--out",
+        ])
+        .arg(&out);
+        if !plots {
+            c.arg("--no-plots");
+        }
+        let o = c.output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let text = String::from_utf8_lossy(&o.stdout);
+        let line = text.lines().find(|l| l.starts_with("pictures: "));
+        if plots {
+            let line = line.unwrap_or_else(|| panic!("{text}"));
+            for name in ["fitness.png", "landscape.png", "flights.html"] {
+                assert!(line.contains(name), "{line}");
+                assert!(out.join(name).exists(), "{name}");
+            }
+        } else {
+            assert!(line.is_none(), "{text}");
+        }
+    }
+}

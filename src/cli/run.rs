@@ -478,4 +478,19 @@ fn print_summary(p: &Printer, s: &Summary, world: &World, dir: Option<&Path>) {
         s.node_evaluations,
         dir.map(|d| d.display().to_string()).unwrap_or_default()
     ));
+    // The pictures the run wrote (none with --no-plots).
+    let mut pictures: Vec<String> = dir
+        .and_then(|d| std::fs::read_dir(d).ok())
+        .into_iter()
+        .flatten()
+        .filter_map(|e| e.ok()?.file_name().into_string().ok())
+        .filter(|n| n.ends_with(".png") || n.ends_with(".svg") || n.ends_with(".html"))
+        .collect();
+    pictures.sort();
+    if !pictures.is_empty() {
+        p.line(&format!(
+            "pictures: {} (open the .html in a browser for the 3-D flights)",
+            pictures.join(", ")
+        ));
+    }
 }
