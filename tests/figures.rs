@@ -333,3 +333,36 @@ fn a_test_function_is_drawn_in_its_own_coordinates_with_its_optimum() {
     assert!(!all.iter().any(|t| t.text == "1000"), "{all:?}");
     assert!(!Path::new(&out.join("landscape.png")).exists());
 }
+
+/// A picture of a run without physical constraints says so (its drones pass through the
+/// ground); one with them does not.
+#[test]
+fn a_picture_says_when_constraints_were_off() {
+    let dir = tempfile::tempdir().unwrap();
+    for (algorithm, off) in [("clonal", true), ("gep", false)] {
+        let out = dir.path().join(algorithm);
+        let out_s = out.to_str().unwrap();
+        bin(&[
+            "run",
+            "--algorithm",
+            algorithm,
+            "--generations",
+            "1",
+            "--population",
+            "6",
+            "--backend",
+            "cpu",
+            "--quiet",
+            "--no-plots",
+            "--out",
+            out_s,
+        ]);
+        bin(&["plot", out_s, "--format", "svg"]);
+        let svg = std::fs::read_to_string(out.join("landscape.svg")).unwrap();
+        assert_eq!(
+            svg.contains("constraints off: drones pass through the ground"),
+            off,
+            "{algorithm}"
+        );
+    }
+}

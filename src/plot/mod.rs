@@ -131,11 +131,17 @@ pub fn pictures(
         })
         .collect();
     let tracks = merge_identical(tracks);
+    // A run without physical constraints says so: its drones pass through the ground.
     let land_title = format!(
-        "{}: the best drones' flights (heights {:.0} to {:.0} m)",
+        "{}: the best drones' flights (heights {:.0} to {:.0} m{})",
         world.source.short_name(),
         f64::from(world.min_height) / 1000.0,
-        f64::from(world.max_height) / 1000.0
+        f64::from(world.max_height) / 1000.0,
+        if world.params.constraints == 0 {
+            "; constraints off: drones pass through the ground"
+        } else {
+            ""
+        }
     );
     let ext = options.format.extension();
     Ok(vec![
