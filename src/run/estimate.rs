@@ -368,7 +368,7 @@ impl Paired {
         )
     }
 
-    /// "HL 12.3 [95.1 % CI 4.5, 20.1]".
+    /// "estimate 12.3000 (95.1 % interval 4.5000 to 20.1000)".
     pub fn estimate_text(&self) -> String {
         match self.estimate {
             Some(e) => format!(

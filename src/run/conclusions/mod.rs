@@ -318,18 +318,25 @@ pub fn clonal_does_not_converge(
     c
 }
 
+/// Per seed, the clonal rows' mean of `f` minus GEP's, and the mean of `f` over every
+/// clonal run and every GEP run.
+fn clonal_minus_gep(
+    clonal: &[&RowResult],
+    gep: &[&RowResult],
+    f: fn(&SeedResult) -> f64,
+) -> (Vec<f64>, f64, f64) {
+    let d = paired(&seed_means(clonal, f), &seed_means(gep, f));
+    let over = |rows| mean(&runs(rows).map(f).collect::<Vec<_>>());
+    (d, over(clonal), over(gep))
+}
+
 /// The clonal model's final average is higher than GEP's.
 pub fn clonal_average_higher(
     clonal: &[&RowResult],
     gep: &[&RowResult],
     eq6: Option<MutationUnits>,
 ) -> Conclusion {
-    let c: Vec<f64> = runs(clonal).map(|s| s.average).collect();
-    let g: Vec<f64> = runs(gep).map(|s| s.average).collect();
-    let d = paired(
-        &seed_means(clonal, |s| s.average),
-        &seed_means(gep, |s| s.average),
-    );
+    let (d, c, g) = clonal_minus_gep(clonal, gep, |s| s.average);
     decide(
         "The clonal model's average affinity is consistently higher than GEP's average fitness",
         eq6,
@@ -337,11 +344,7 @@ pub fn clonal_average_higher(
         "the seed's clonal final average minus GEP's (fitness)".into(),
         (eq6 != Some(MutationUnits::Percent)).then_some(CLONES_STRUCTURE),
         &clonal_against_gep(clonal, gep),
-        format!(
-            "mean final average over all runs: clonal {:.1}, GEP {:.1}",
-            mean(&c),
-            mean(&g)
-        ),
+        format!("mean final average over all runs: clonal {c:.1}, GEP {g:.1}"),
     )
 }
 
@@ -351,12 +354,7 @@ pub fn clonal_best_worse(
     gep: &[&RowResult],
     eq6: Option<MutationUnits>,
 ) -> Conclusion {
-    let c: Vec<f64> = runs(clonal).map(|s| s.best).collect();
-    let g: Vec<f64> = runs(gep).map(|s| s.best).collect();
-    let d = paired(
-        &seed_means(clonal, |s| s.best),
-        &seed_means(gep, |s| s.best),
-    );
+    let (d, c, g) = clonal_minus_gep(clonal, gep, |s| s.best);
     decide(
         "The clonal model's best affinity is also worse (higher) than GEP's best",
         eq6,
@@ -364,11 +362,7 @@ pub fn clonal_best_worse(
         "the seed's clonal final best minus GEP's (fitness; higher is worse)".into(),
         None,
         &clonal_against_gep(clonal, gep),
-        format!(
-            "mean final best over all runs: clonal {:.1}, GEP {:.1}",
-            mean(&c),
-            mean(&g)
-        ),
+        format!("mean final best over all runs: clonal {c:.1}, GEP {g:.1}"),
     )
 }
 
