@@ -86,13 +86,19 @@ const READABLE: [&str; 13] = [
 ];
 
 /// The fixtures of issue 20, each with the metres per unit of GDAL's (unscaled) heights
-/// in its `.asc`: scale and offset, feet by the band unit and by the vertical CRS, an
+/// in its `.asc`: scale and offset, feet, centimetres and kilometres by the band unit
+/// (and items named like the roles but without one), feet by the vertical CRS, an
 /// internal mask, LZW in 16 × 16 tiles over flat ground, sparse tiles.
-const HEIGHTS_AS_GDAL: [(&str, f64); 9] = [
+const HEIGHTS_AS_GDAL: [(&str, f64); 12] = [
     ("int16-scale-offset", 1.0),
     ("float32-feet-unit", 0.3048),
     ("float32-cm-unit", 0.01),
-    ("float32-feet-vertical-crs", 1200.0 / 3937.0),
+    ("float32-km-unit", 1000.0),
+    ("float32-intl-foot-unit", 0.3048),
+    // SCALE, OFFSET and UNITTYPE items without a role: plain metadata, as in GDAL.
+    ("int16-plain-metadata", 1.0),
+    // The US survey foot as the EPSG registry (proj.db) gives it, a ulp above 1200 / 3937.
+    ("float32-feet-vertical-crs", 0.30480060960121924),
     ("int16-internal-mask", 1.0),
     ("int16-lzw-pred1-tiles16-lake", 1.0),
     ("int16-lzw-pred2-tiles16-lake", 1.0),
@@ -187,7 +193,10 @@ fn heights_are_gdals_with_scale_offset_units_masks_lzw_tiles_and_sparse_tiles() 
         (Some("ft"), Some("band unit"))
     );
     let us = h("float32-feet-vertical-crs").heights;
-    assert_eq!(us.unit_from.as_deref(), Some("vertical CRS EPSG:6360"));
+    assert_eq!(
+        us.unit_from.as_deref(),
+        Some("vertical CRS EPSG:6360 (NAVD88 height (ftUS))")
+    );
     // The mask's 8 cells, and the sparse tile's 256, are nodata; with no nodata value a
     // sparse tile is 0 m, as GDAL reads it.
     assert_eq!(h("int16-internal-mask").nodata, 8);
@@ -565,4 +574,167 @@ fn side_file_georeferencing_is_ranked_as_gdal_ranks_it() {
         e.contains("bare.tfw") && e.contains("six numbers") && !e.contains('\n'),
         "{e}"
     );
+}
+
+/// Random valid GeoTIFFs written by the `tiff` crate's encoder, read by the loader and by
+/// the crate's own `read_image`, sample for sample. The variants the encoder can write:
+/// Byte, Int8, UInt16, Int16, UInt32, Int32, Float32 and Float64 samples; uncompressed,
+/// LZW, deflate or PackBits; predictor 1, or 2 on integers (it writes no predictor 3);
+/// any rows per strip (it writes no tiles); classic TIFF or BigTIFF; little-endian.
+/// GDAL's fixtures above cover what it cannot write (tiles, predictor 3, big-endian,
+/// masks, sparse chunks).
+mod encoder {
+    use std::io::Cursor;
+
+    use immunooptidrone::world::geotiff::parse_geotiff;
+    use immunooptidrone::world::landscape::MAX_GRID_SIDE;
+    use proptest::prelude::*;
+    use tiff::decoder::{Decoder, DecodingResult};
+    use tiff::encoder::colortype::{self, ColorType};
+    use tiff::encoder::compression::DeflateLevel;
+    use tiff::encoder::{Compression, TiffEncoder, TiffKind, TiffValue};
+    use tiff::tags::{Predictor, Tag};
+
+    #[derive(Clone, Copy, Debug)]
+    enum Kind {
+        U8,
+        I8,
+        U16,
+        I16,
+        U32,
+        I32,
+        F32,
+        F64,
+    }
+
+    /// The file: `w` × `h` samples (`data`, rows north first), georeferenced as 30 m cells
+    /// in UTM 11N.
+    fn write<K: TiffKind, C: ColorType>(
+        mut e: TiffEncoder<&mut Cursor<Vec<u8>>, K>,
+        (w, h, rows): (u32, u32, u32),
+        data: &[C::Inner],
+    ) where
+        [C::Inner]: TiffValue,
+    {
+        let mut image = e.new_image::<C>(w, h).unwrap();
+        image.rows_per_strip(rows).unwrap();
+        let d = image.encoder();
+        d.write_tag(Tag::ModelPixelScaleTag, &[30.0f64, 30.0, 0.0][..])
+            .unwrap();
+        d.write_tag(
+            Tag::ModelTiepointTag,
+            &[0.0f64, 0.0, 0.0, 500_000.0, 4_000_000.0, 0.0][..],
+        )
+        .unwrap();
+        let keys: [u16; 16] = [1, 1, 0, 3, 1024, 0, 1, 1, 1025, 0, 1, 1, 3072, 0, 1, 32611];
+        d.write_tag(Tag::GeoKeyDirectoryTag, &keys[..]).unwrap();
+        image.write_data(data).unwrap();
+    }
+
+    fn file<C: ColorType>(
+        data: &[C::Inner],
+        size: (u32, u32, u32),
+        compression: Compression,
+        predictor: Predictor,
+        big: bool,
+    ) -> Vec<u8>
+    where
+        [C::Inner]: TiffValue,
+    {
+        let mut out = Cursor::new(Vec::new());
+        if big {
+            let e = TiffEncoder::new_big(&mut out).unwrap();
+            write::<_, C>(
+                e.with_compression(compression).with_predictor(predictor),
+                size,
+                data,
+            );
+        } else {
+            let e = TiffEncoder::new(&mut out).unwrap();
+            write::<_, C>(
+                e.with_compression(compression).with_predictor(predictor),
+                size,
+                data,
+            );
+        }
+        out.into_inner()
+    }
+
+    fn crate_samples(bytes: &[u8]) -> Vec<f64> {
+        let mut d = Decoder::new(Cursor::new(bytes)).unwrap();
+        match d.read_image().unwrap() {
+            DecodingResult::U8(v) => v.into_iter().map(f64::from).collect(),
+            DecodingResult::I8(v) => v.into_iter().map(f64::from).collect(),
+            DecodingResult::U16(v) => v.into_iter().map(f64::from).collect(),
+            DecodingResult::I16(v) => v.into_iter().map(f64::from).collect(),
+            DecodingResult::U32(v) => v.into_iter().map(f64::from).collect(),
+            DecodingResult::I32(v) => v.into_iter().map(f64::from).collect(),
+            DecodingResult::F32(v) => v.into_iter().map(f64::from).collect(),
+            DecodingResult::F64(v) => v,
+            other => panic!("unexpected {:?}", std::mem::discriminant(&other)),
+        }
+    }
+
+    fn kinds() -> impl Strategy<Value = Kind> {
+        prop_oneof![
+            Just(Kind::U8),
+            Just(Kind::I8),
+            Just(Kind::U16),
+            Just(Kind::I16),
+            Just(Kind::U32),
+            Just(Kind::I32),
+            Just(Kind::F32),
+            Just(Kind::F64),
+        ]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(64))]
+        #[test]
+        fn encoder_files_read_as_the_crate_reads_them(
+            kind in kinds(),
+            (w, h) in (2u32..24, 2u32..24),
+            rows_frac in 0.0f64..1.0,
+            compression in 0u8..4,
+            horizontal in any::<bool>(),
+            big in any::<bool>(),
+            unit in proptest::collection::vec(0.0f64..1.0, 24 * 24),
+        ) {
+            let n = (w * h) as usize;
+            let rows = 1 + (rows_frac * f64::from(h - 1)) as u32;
+            let compression = match compression {
+                0 => Compression::Uncompressed,
+                1 => Compression::Lzw,
+                2 => Compression::Deflate(DeflateLevel::Fast),
+                _ => Compression::Packbits,
+            };
+            let float = matches!(kind, Kind::F32 | Kind::F64);
+            let predictor = if horizontal && !float { Predictor::Horizontal } else { Predictor::None };
+            // Values across each type's range (within ±100 km for the wide ones).
+            let at = |lo: f64, hi: f64| unit[..n].iter().map(move |u| lo + u * (hi - lo));
+            let size = (w, h, rows);
+            let bytes = match kind {
+                Kind::U8 => file::<colortype::Gray8>(&at(0.0, 255.99).map(|v| v as u8).collect::<Vec<_>>(), size, compression, predictor, big),
+                Kind::I8 => file::<colortype::GrayI8>(&at(-128.0, 127.99).map(|v| v.floor() as i8).collect::<Vec<_>>(), size, compression, predictor, big),
+                Kind::U16 => file::<colortype::Gray16>(&at(0.0, 65535.99).map(|v| v as u16).collect::<Vec<_>>(), size, compression, predictor, big),
+                Kind::I16 => file::<colortype::GrayI16>(&at(-32768.0, 32767.99).map(|v| v.floor() as i16).collect::<Vec<_>>(), size, compression, predictor, big),
+                Kind::U32 => file::<colortype::Gray32>(&at(0.0, 99_999.0).map(|v| v as u32).collect::<Vec<_>>(), size, compression, predictor, big),
+                Kind::I32 => file::<colortype::GrayI32>(&at(-99_999.0, 99_999.0).map(|v| v as i32).collect::<Vec<_>>(), size, compression, predictor, big),
+                Kind::F32 => file::<colortype::Gray32Float>(&at(-9_000.0, 9_000.0).map(|v| v as f32).collect::<Vec<_>>(), size, compression, predictor, big),
+                Kind::F64 => file::<colortype::Gray64Float>(&at(-9_000.0, 9_000.0).collect::<Vec<_>>(), size, compression, predictor, big),
+            };
+            let want = crate_samples(&bytes);
+            let r = parse_geotiff(&bytes, MAX_GRID_SIDE, "").map_err(TestCaseError::fail)?;
+            prop_assert_eq!((r.field.w, r.field.h), (w as usize, h as usize));
+            prop_assert_eq!(r.nodata, 0);
+            prop_assert_eq!(r.georef.cell, [30.0, 30.0]);
+            for row in 0..h as usize {
+                for col in 0..w as usize {
+                    // The loader's row 0 is the south; the file's the north.
+                    let got = r.field.at(col, h as usize - 1 - row);
+                    prop_assert_eq!(got, want[row * w as usize + col], "{:?} at column {}, row {}", kind, col, row);
+                }
+            }
+        }
+    }
 }

@@ -118,7 +118,8 @@ fn inspect_reports_the_scale_offset_and_unit_it_applied() {
         &fixture("geotiff/float32-feet-vertical-crs.tif"),
     ]));
     assert_eq!(v["vertical_unit"], "US survey foot");
-    assert_eq!(v["metres_per_unit"].as_f64(), Some(1200.0 / 3937.0));
+    // The US survey foot as the EPSG registry (proj.db) gives it, a ulp above 1200 / 3937.
+    assert_eq!(v["metres_per_unit"].as_f64(), Some(0.30480060960121924));
     let text = ok(&run(&[
         "inspect",
         &fixture("geotiff/float32-feet-unit.tif"),

@@ -19,8 +19,11 @@ pub struct InspectArgs {
     /// A map file (.tif GeoTIFF, .png, .csv) or a built-in landscape name.
     pub map: String,
     /// Print JSON: `width`, `height`, `extent`, `min_height`, `max_height`, `nodata`,
-    /// `nodata_unmatched` (why a nodata value matches no sample, else null), `crs`, `origin`, `scale`, `offset`, `vertical_unit`, `metres_per_unit` (the last
-    /// four of a GeoTIFF, else null), `fits_gpu`.
+    /// `nodata_unmatched` (why a nodata value matches no sample, else null), `crs`, `origin`,
+    /// `horizontal_unit` (`name`, `factor`: metres or degrees per unit, `from`: the key,
+    /// code or side file it comes from), `scale`, `offset`, `vertical_unit`,
+    /// `metres_per_unit`, `depths_negated` (the last six of a GeoTIFF, else null),
+    /// `fits_gpu`.
     #[arg(long)]
     pub json: bool,
     /// Resample a map larger than this many samples a side (as `[scenario] max_side`).
@@ -35,6 +38,10 @@ pub struct InspectArgs {
     /// Metres added to every height of a PNG or CSV map (as `[scenario] height_offset`).
     #[arg(long, allow_hyphen_values = true)]
     pub height_offset: Option<f64>,
+    /// Read a GeoTIFF of depths (a vertical CRS whose axis points down) as heights, the
+    /// depths negated (as `[scenario] negate_depths`).
+    #[arg(long)]
+    pub negate_depths: bool,
 }
 
 /// What `inspect --json` prints.
@@ -50,10 +57,12 @@ struct Report {
     nodata_unmatched: Option<&'static str>,
     crs: Option<String>,
     origin: Option<[f64; 2]>,
+    horizontal_unit: Option<crate::world::crs::Unit>,
     scale: Option<f64>,
     offset: Option<f64>,
     vertical_unit: Option<String>,
     metres_per_unit: Option<f64>,
+    depths_negated: Option<bool>,
     fits_gpu: bool,
 }
 
@@ -86,6 +95,7 @@ pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
         cell_size: args.cell_size,
         height_scale: args.height_scale,
         height_offset: args.height_offset,
+        negate_depths: args.negate_depths,
         ..ScenarioConfig::default()
     };
     let world = World::build(&cfg, true, Weights::default()).map_err(|e| match e {
@@ -116,10 +126,12 @@ pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
         nodata_unmatched: map.as_ref().and_then(|m| m.nodata_unmatched),
         crs: map.as_ref().and_then(|m| m.crs.clone()),
         origin: map.as_ref().and_then(|m| m.origin),
+        horizontal_unit: map.as_ref().and_then(|m| m.horizontal_unit.clone()),
         scale: heights.as_ref().map(|h| h.scale),
         offset: heights.as_ref().map(|h| h.offset),
         vertical_unit: heights.as_ref().and_then(|h| h.unit.clone()),
         metres_per_unit: heights.as_ref().map(|h| h.metres_per_unit),
+        depths_negated: heights.as_ref().map(|h| h.depths_negated),
         fits_gpu: p.grid_w <= limit && p.grid_h <= limit,
     };
     if args.json {
@@ -169,6 +181,9 @@ pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
             h.scale,
             h.offset
         );
+        if h.depths_negated {
+            outln!("vertical: the file holds depths (its vertical CRS's axis points down), negated into heights (negate_depths)");
+        }
     }
     if let Some(m) = &map {
         outln!("nodata: {} cells filled from their neighbours", m.nodata);
@@ -181,11 +196,20 @@ pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
             "crs: {}{}",
             m.crs.as_deref().unwrap_or("none named"),
             if m.geographic {
-                " (geographic: degrees converted to metres at the map's centre latitude)"
+                " (geographic: angles converted to metres at the map's centre latitude)"
             } else {
                 ""
             }
         );
+        if let Some(u) = &m.horizontal_unit {
+            let each = if m.geographic { "°" } else { " m" };
+            outln!(
+                "horizontal unit: {} ({}{each} each), from {}",
+                u.name,
+                u.factor,
+                u.from
+            );
+        }
     }
     match report.origin {
         Some([x, y]) => outln!(

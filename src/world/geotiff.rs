@@ -10,12 +10,13 @@
 //! - Heights: `(raw · scale + offset) · metres per unit`, with the band's scale and
 //!   offset from GDAL's metadata (`SCALE`, `OFFSET`, as `gdal_edit.py -scale -offset`
 //!   writes) and its unit from the band unit (`UNITTYPE`: m, metre, ft, foot, US survey
-//!   foot) or else the vertical CRS (VerticalUnits, or the VerticalCSType of a common
-//!   vertical CRS such as EPSG:6360, NAVD88 in US survey feet); a unit it does not know is
-//!   refused. See [`super::geotiff_meta`].
+//!   foot, any EPSG length) or else the vertical CRS (VerticalUnits, or the unit of the
+//!   VerticalCSType in the EPSG registry, [`super::epsg`]); depths (a vertical axis
+//!   pointing down) are refused unless negated. See [`super::geotiff_meta`].
 //! - Georeferencing: ModelPixelScale with one ModelTiepoint, or a ModelTransformation
-//!   without rotation or shear. A projected CRS in metres (or feet, converted) is used as
-//!   it is; a geographic one (degrees) is converted to metres at the latitude of the map's
+//!   without rotation or shear. The CRS's horizontal unit comes from its units key or its
+//!   CRS code ([`super::crs`]), or from the PAM's SRS; a projected CRS is converted to
+//!   metres by it, a geographic one (any angle unit) at the latitude of the map's
 //!   centre. Pixel-is-area (GDAL's default) and pixel-is-point rasters are both honoured:
 //!   the map's origin is the centre of the south-west pixel. Pixels of 0.001 to 100 000
 //!   m, and at most 1000 km a side.
@@ -26,8 +27,9 @@
 //!   ([`fill_nodata`]) and counted.
 //! - GDAL's side files ([`read_geotiff`], [`super::geotiff_sidecar`]): an external mask
 //!   `FILE.tif.msk` where there is no internal one, and the PAM sidecar
-//!   `FILE.tif.aux.xml`'s nodata value (over the TIFF's own, as GDAL ranks them) and its
-//!   scale, offset and unit where the TIFF has none.
+//!   `FILE.tif.aux.xml`'s nodata value, GeoTransform and SRS (over the TIFF's own, as
+//!   GDAL ranks them) and its scale, offset and unit where the TIFF has none; a world
+//!   file and a `.prj` where the TIFF has no georeferencing or CRS of its own.
 //!
 //! Everything else (rotated or sheared rasters, several bands, complex or 1-bit samples,
 //! JPEG, ZSTD, LERC or other compressions, ground control points, truncated or corrupt
@@ -40,9 +42,11 @@ use std::path::Path;
 use tiff::decoder::{Decoder, Limits};
 use tiff::tags::Tag;
 
+pub use super::crs::metres_per_degree;
+use super::crs::{self, Crs};
 pub use super::geotiff_meta::Heights;
 pub use super::geotiff_meta::TypedNodata;
-use super::geotiff_meta::{epsg_unit, geo_keys, heights, nodata_in_type, GeoKeys};
+use super::geotiff_meta::{geo_keys, heights, nodata_in_type, GeoKeys};
 use super::geotiff_sidecar::{with_pam, Sidecars};
 use super::landscape::{Heightfield, MAX_SOURCE_CELLS, MIN_GRID_SIDE};
 use super::tiff_chunks::{corrupt_entry, decode, layout, tiff_error};
@@ -66,6 +70,8 @@ pub struct Georef {
     pub origin: [f64; 2],
     /// Whether the CRS is geographic (degrees, converted to metres).
     pub geographic: bool,
+    /// The horizontal unit applied and where it comes from.
+    pub unit: crs::Unit,
 }
 
 /// A GeoTIFF as read: its heights in metres (row 0 south), its georeferencing and the
@@ -85,20 +91,11 @@ pub struct GeoRaster {
     pub heights: Heights,
 }
 
-/// Metres per degree of latitude and of longitude at latitude `lat` (degrees), on the
-/// WGS 84 ellipsoid (the usual series expansion).
-pub fn metres_per_degree(lat: f64) -> (f64, f64) {
-    let p = lat.to_radians();
-    let per_lat = 111_132.954 - 559.822 * (2.0 * p).cos() + 1.175 * (4.0 * p).cos();
-    let per_lon = 111_412.84 * p.cos() - 93.5 * (3.0 * p).cos() + 0.118 * (5.0 * p).cos();
-    (per_lat, per_lon)
-}
-
 /// Parses GeoTIFF bytes; the error is a one-line description. `max_side` is the largest
 /// side accepted (checked from the header, before any pixel is decoded) and `hint` is
 /// appended to the message of a raster over it.
 pub fn parse_geotiff(bytes: &[u8], max_side: usize, hint: &str) -> Result<GeoRaster, String> {
-    parse_geotiff_with(bytes, &Sidecars::default(), max_side, hint)
+    parse_geotiff_with(bytes, &Sidecars::default(), max_side, hint, false)
 }
 
 /// Reads the GeoTIFF at `path` with GDAL's side files beside it (an external mask
@@ -106,17 +103,19 @@ pub fn parse_geotiff(bytes: &[u8], max_side: usize, hint: &str) -> Result<GeoRas
 /// [`parse_geotiff`] reads bytes.
 pub fn read_geotiff(path: &Path, max_side: usize, hint: &str) -> Result<GeoRaster, String> {
     let bytes = std::fs::read(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
-    parse_geotiff_with(&bytes, &Sidecars::beside(path)?, max_side, hint)
+    parse_geotiff_with(&bytes, &Sidecars::beside(path)?, max_side, hint, false)
 }
 
 /// [`parse_geotiff`] with the GeoTIFF's side files: the PAM's nodata value over the
 /// TIFF's, its scale, offset and unit where the TIFF has none of its own, the external
-/// mask where it has no internal one.
+/// mask where it has no internal one, its SRS over the TIFF's; depths (a vertical CRS
+/// whose axis points down) negated into heights if `negate_depths`, else refused.
 pub fn parse_geotiff_with(
     bytes: &[u8],
     sidecars: &Sidecars,
     max_side: usize,
     hint: &str,
+    negate_depths: bool,
 ) -> Result<GeoRaster, String> {
     if bytes.is_empty() {
         return Err("the file is empty".into());
@@ -247,10 +246,16 @@ pub fn parse_geotiff_with(
     // GDAL ranks a PAM sidecar's nodata above the TIFF's own (scale, offset and unit the
     // other way round: `with_pam`).
     let nodata_text = sidecars.pam.nodata.clone().or(nodata_text);
-    let units = heights(
-        with_pam(metadata.as_deref(), &sidecars.pam).as_deref(),
-        &keys,
-    )?;
+    // The CRS: the PAM's SRS over the TIFF's keys (a `.prj` only where neither names one).
+    let internal = keys.model_type.is_some()
+        || keys.projected_type.is_some()
+        || keys.geographic_type.is_some();
+    let crs: Crs = match sidecars.crs(internal) {
+        Some(c) => c?,
+        None => crs::from_keys(&keys)?,
+    };
+    let metadata = with_pam(metadata.as_deref(), &sidecars.pam);
+    let units = heights(metadata.as_deref(), crs.vertical.as_ref(), negate_depths)?;
 
     // Pixel (col, row) corner to CRS: x = a·col + b·row + c, y = e·col + f·row + g, from
     // the sources in GDAL's order (`Sidecars::transform`); a side file's names corners.
@@ -315,47 +320,11 @@ pub fn parse_geotiff_with(
     let origin = [c + a * half, g + f * (south_row + half)];
     let centre_y = g + f * ((h - 1) as f64 / 2.0 + half);
 
-    let geographic = match keys.model_type {
-        Some(2) => true,
-        Some(1) | Some(3) => false,
-        // No model type: degrees if the extent fits the globe and the sizes look like
-        // degrees is a guess GDAL does not make; treat it as projected metres.
-        _ => keys.geographic_type.is_some() && keys.projected_type.is_none(),
-    };
-    let cell = if geographic {
-        if let Some(u) = keys.angular_units {
-            if u != 9102 {
-                return Err(format!(
-                    "geographic CRS in angular unit {u}; only degrees (9102) are supported"
-                ));
-            }
-        }
-        if !(-90.0..=90.0).contains(&centre_y) {
-            return Err(format!(
-                "geographic raster centred at latitude {centre_y}, beyond ±90°"
-            ));
-        }
-        let (per_lat, per_lon) = metres_per_degree(centre_y);
-        [a * per_lon, f.abs() * per_lat]
-    } else {
-        let unit = match keys.linear_units {
-            None => 1.0,
-            Some(u) => epsg_unit(u).ok_or_else(|| {
-                format!("projected CRS in linear unit {u}; expected metres (9001) or feet")
-            })?,
-        };
-        [a * unit, f.abs() * unit]
-    };
+    let cell = crs.cell(a, f, centre_y)?;
     if !(cell[0] > 0.0 && cell[1] > 0.0 && cell[0].is_finite() && cell[1].is_finite()) {
         return Err("unusable pixel size".into());
     }
     check_extent(cell, w, h)?;
-    let crs = match (keys.projected_type, keys.geographic_type) {
-        (Some(p), _) if p != 32767 && p != 0 && !geographic => Some(format!("EPSG:{p}")),
-        (_, Some(g)) if g != 32767 && g != 0 && geographic => Some(format!("EPSG:{g}")),
-        _ => keys.citation.clone(),
-    };
-
     // The pixels, and the mask's (0: nodata) if there is one.
     let big_endian = bytes.starts_with(b"MM");
     let image = layout(&mut d, big_endian)?;
@@ -388,11 +357,10 @@ pub fn parse_geotiff_with(
                 && mask.as_ref().is_none_or(|m| m[i] != 0.0)
         })
         .collect();
-    let metres = |v: f64| (v * units.scale + units.offset) * units.metres_per_unit;
     let values: Vec<f64> = values
         .into_iter()
         .zip(&valid)
-        .map(|(v, ok)| if *ok { metres(v) } else { v })
+        .map(|(v, ok)| if *ok { units.metres(v) } else { v })
         .collect();
     let mut values = values;
     // Rows north first unless the raster is south-up; row 0 of a field is south.
@@ -409,9 +377,10 @@ pub fn parse_geotiff_with(
         },
         georef: Georef {
             cell,
-            crs,
+            unit: crs.horizontal,
+            crs: crs.label,
             origin,
-            geographic,
+            geographic: crs.geographic,
         },
         nodata,
         nodata_unmatched,

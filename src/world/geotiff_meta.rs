@@ -7,6 +7,8 @@
 
 use tiff::tags::Tag;
 
+use super::epsg;
+
 const GT_MODEL_TYPE: u16 = 1024;
 const GT_RASTER_TYPE: u16 = 1025;
 const GT_CITATION: u16 = 1026;
@@ -84,7 +86,8 @@ pub fn geo_keys(dir: &[u16], ascii: Option<&str>) -> Result<GeoKeys, String> {
     Ok(k)
 }
 
-/// How raw samples become metres: `(raw · scale + offset) · metres_per_unit`.
+/// How raw samples become metres: `(raw · scale + offset) · metres_per_unit`, negated
+/// where the file holds depths and the config asks for them as heights.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Heights {
     /// The band's scale (GDAL_METADATA `SCALE`), 1 if none.
@@ -97,6 +100,9 @@ pub struct Heights {
     pub unit_from: Option<String>,
     /// Metres per unit.
     pub metres_per_unit: f64,
+    /// Whether the samples are depths (a vertical CRS whose axis points down), negated
+    /// into heights (`[scenario] negate_depths`).
+    pub depths_negated: bool,
 }
 
 impl Default for Heights {
@@ -107,14 +113,36 @@ impl Default for Heights {
             unit: None,
             unit_from: None,
             metres_per_unit: 1.0,
+            depths_negated: false,
         }
     }
 }
 
-const US_FOOT: f64 = 1200.0 / 3937.0;
+impl Heights {
+    /// The height in metres of a raw sample.
+    pub fn metres(&self, raw: f64) -> f64 {
+        let m = (raw * self.scale + self.offset) * self.metres_per_unit;
+        if self.depths_negated {
+            -m
+        } else {
+            m
+        }
+    }
+}
 
-/// Metres per unit of a band unit as GDAL writes it (`UNITTYPE`), if it is a length this
-/// loader knows.
+/// The vertical part of a file's CRS, as [`super::crs`] resolves it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Vertical {
+    /// "vertical CRS EPSG:6360", or where it is described.
+    pub label: String,
+    /// Its unit's name and metres per unit, if it names one.
+    pub unit: Option<(String, f64)>,
+    /// Whether its axis points down (a depth datum).
+    pub down: bool,
+}
+
+/// Metres per unit of a band unit as GDAL writes it (`UNITTYPE`), if it is a length:
+/// the usual spellings, else an EPSG length unit by its name or PROJ's short name.
 pub fn metres_per_unit(name: &str) -> Option<f64> {
     match name.trim().to_ascii_lowercase().as_str() {
         "m" | "metre" | "metres" | "meter" | "meters" => Some(1.0),
@@ -122,36 +150,8 @@ pub fn metres_per_unit(name: &str) -> Option<f64> {
         "cm" | "centimetre" | "centimetres" | "centimeter" | "centimeters" => Some(0.01),
         "ft" | "foot" | "feet" | "international foot" | "foot (international)" => Some(0.3048),
         "us survey foot" | "us survey feet" | "ftus" | "us-ft" | "ft-us" | "us_survey_foot"
-        | "foot_us" => Some(US_FOOT),
-        _ => None,
-    }
-}
-
-/// Metres per EPSG linear unit code (9001 metre, 9002 foot, 9003 US survey foot, 9036
-/// kilometre, 1033 centimetre).
-pub fn epsg_unit(code: u16) -> Option<f64> {
-    match code {
-        9001 => Some(1.0),
-        1033 => Some(0.01),
-        9002 => Some(0.3048),
-        9003 => Some(US_FOOT),
-        9036 => Some(1000.0),
-        _ => None,
-    }
-}
-
-/// The unit of common vertical CRSs (EPSG codes), for files that name the CRS but not its
-/// unit (GDAL writes VerticalCSType alone).
-fn vertical_crs_unit(code: u16) -> Option<(&'static str, f64)> {
-    match code {
-        // NAVD88, NGVD29 in US survey feet; NAVD88 in feet.
-        6360 | 5702 => Some(("US survey foot", US_FOOT)),
-        8228 => Some(("foot", 0.3048)),
-        // NAVD88, EGM96, EGM2008, MSL, ODN, DHHN92, DHHN2016, AHD, CGVD28, CGVD2013,
-        // NN2000, RH2000, NAP, EVRF2000, EVRF2007: metres.
-        5703 | 5773 | 3855 | 5714 | 5701 | 5783 | 7837 | 5711 | 5713 | 6647 | 5941 | 5613
-        | 5709 | 5730 | 5621 => Some(("metre", 1.0)),
-        _ => None,
+        | "foot_us" => epsg::unit(9003).map(|u| u.factor),
+        _ => epsg::length_unit_named(name).map(|u| u.factor),
     }
 }
 
@@ -192,9 +192,14 @@ pub(super) fn band_items(xml: &str) -> Vec<(String, String)> {
 }
 
 /// The arithmetic from raw samples to metres, from GDAL's metadata (if any) and the
-/// GeoKeys. The band unit wins over the vertical CRS's, as in GDAL; a unit this loader
-/// does not know is refused.
-pub fn heights(gdal_metadata: Option<&str>, keys: &GeoKeys) -> Result<Heights, String> {
+/// vertical part of the file's CRS. The band unit wins over the vertical CRS's, as in
+/// GDAL; a unit this loader does not know is refused, and so are depths (a vertical
+/// axis pointing down) unless `negate_depths` asks for them as heights.
+pub fn heights(
+    gdal_metadata: Option<&str>,
+    vertical: Option<&Vertical>,
+    negate_depths: bool,
+) -> Result<Heights, String> {
     let mut h = Heights::default();
     for (role, value) in band_items(gdal_metadata.unwrap_or("")) {
         let number = || {
@@ -212,7 +217,7 @@ pub fn heights(gdal_metadata: Option<&str>, keys: &GeoKeys) -> Result<Heights, S
             "unittype" if !value.is_empty() => {
                 h.metres_per_unit = metres_per_unit(&value).ok_or_else(|| {
                     format!(
-                        "the band's unit '{value}' is not one this loader knows (m, metre, ft, foot, US survey foot); set it with gdal_edit.py -units m (or ft) if the heights are in one of those"
+                        "the band's unit '{value}' is not a length unit of the EPSG registry (m, ft, US survey foot, km, …); set it with gdal_edit.py -units m (or ft) if the heights are in one of those"
                     )
                 })?;
                 h.unit = Some(value.clone());
@@ -224,32 +229,22 @@ pub fn heights(gdal_metadata: Option<&str>, keys: &GeoKeys) -> Result<Heights, S
     if h.scale == 0.0 {
         return Err("the band's scale (GDAL metadata) is 0: every height would be the same".into());
     }
-    if h.unit.is_none() {
-        let code = keys.vertical_type.filter(|c| *c != 0 && *c != 32767);
-        let crs = code.map_or("vertical CRS".to_string(), |c| {
-            format!("vertical CRS EPSG:{c}")
-        });
-        if let Some(u) = keys.vertical_units {
-            h.metres_per_unit = epsg_unit(u).ok_or_else(|| {
-                format!("the {crs} is in linear unit {u}, not one this loader knows (9001 metre, 9002 foot, 9003 US survey foot)")
-            })?;
-            let name = match u {
-                9001 => "metre",
-                9002 => "foot",
-                9003 => "US survey foot",
-                _ => "kilometre",
-            };
-            h.unit = Some(name.into());
-            h.unit_from = Some(crs);
-        } else if let Some(c) = code {
-            let (name, m) = vertical_crs_unit(c).ok_or_else(|| {
-                format!(
-                    "the vertical CRS EPSG:{c} is not one whose unit this loader knows; name the heights' unit with gdal_edit.py -units m (or ft)"
-                )
-            })?;
-            h.metres_per_unit = m;
-            h.unit = Some(name.into());
-            h.unit_from = Some(crs);
+    if let Some(v) = vertical {
+        if h.unit.is_none() {
+            if let Some((name, m)) = &v.unit {
+                h.metres_per_unit = *m;
+                h.unit = Some(name.clone());
+                h.unit_from = Some(v.label.clone());
+            }
+        }
+        if v.down {
+            if !negate_depths {
+                return Err(format!(
+                    "its {} measures depths (its axis points down), not heights; set negate_depths = true in [scenario] to fly over the depths negated, or convert them to heights with gdal_calc.py",
+                    v.label
+                ));
+            }
+            h.depths_negated = true;
         }
     }
     Ok(h)
@@ -322,7 +317,7 @@ mod tests {
   <Item name="UNITTYPE" sample="0" role="unittype">ft</Item>
   <Item name="SCALE">7</Item>
 </GDALMetadata>"#;
-        let h = heights(Some(xml), &GeoKeys::default()).unwrap();
+        let h = heights(Some(xml), None, false).unwrap();
         assert_eq!((h.scale, h.offset, h.metres_per_unit), (0.5, 100.0, 0.3048));
         // Items named like the roles but without one are plain band metadata, as in GDAL.
         let plain = r#"<GDALMetadata>
@@ -330,12 +325,12 @@ mod tests {
   <Item name="OFFSET" sample="0">5</Item>
   <Item name="UNITTYPE" sample="0">ft</Item>
 </GDALMetadata>"#;
-        let p = heights(Some(plain), &GeoKeys::default()).unwrap();
+        let p = heights(Some(plain), None, false).unwrap();
         assert_eq!((p.scale, p.offset, p.metres_per_unit), (1.0, 0.0, 1.0));
         assert_eq!(p.unit, None);
         assert_eq!(h.unit.as_deref(), Some("ft"));
         let bad = xml.replace(">ft<", ">furlong<");
-        let e = heights(Some(&bad), &GeoKeys::default()).unwrap_err();
+        let e = heights(Some(&bad), None, false).unwrap_err();
         assert!(e.contains("'furlong'"), "{e}");
     }
 
@@ -344,35 +339,39 @@ mod tests {
         assert_eq!(metres_per_unit("km"), Some(1000.0));
         assert_eq!(metres_per_unit("Centimetre"), Some(0.01));
         assert_eq!(metres_per_unit("foot (International)"), Some(0.3048));
-        assert_eq!(epsg_unit(1033), Some(0.01));
+        assert_eq!(
+            metres_per_unit("Clarke's foot"),
+            epsg::unit(9005).map(|u| u.factor)
+        );
         assert_eq!(metres_per_unit("furlong"), None);
     }
 
     #[test]
-    fn a_vertical_crs_gives_the_unit() {
-        let keys = |t, u| GeoKeys {
-            vertical_type: t,
-            vertical_units: u,
-            ..GeoKeys::default()
+    fn a_vertical_crs_gives_the_unit_and_depths_are_refused_or_negated() {
+        let v = |unit: Option<(&str, f64)>, down| Vertical {
+            label: "vertical CRS EPSG:6360".into(),
+            unit: unit.map(|(n, m)| (n.to_string(), m)),
+            down,
         };
-        let h = heights(None, &keys(Some(6360), None)).unwrap();
-        assert_eq!(h.metres_per_unit, US_FOOT);
+        let feet = v(Some(("US survey foot", 0.3048006096012192)), false);
+        let h = heights(None, Some(&feet), false).unwrap();
+        assert_eq!(h.metres_per_unit, 0.3048006096012192);
         assert_eq!(h.unit_from.as_deref(), Some("vertical CRS EPSG:6360"));
+        // The band's unit wins.
+        let xml = r#"<Item name="UNITTYPE" sample="0" role="unittype">m</Item>"#;
         assert_eq!(
-            heights(None, &keys(Some(5703), Some(9002)))
+            heights(Some(xml), Some(&feet), false)
                 .unwrap()
                 .metres_per_unit,
-            0.3048
+            1.0
         );
-        assert!(heights(None, &keys(Some(1234), None))
-            .unwrap_err()
-            .contains("EPSG:1234"));
-        assert!(heights(None, &keys(None, Some(9999)))
-            .unwrap_err()
-            .contains("9999"));
-        assert_eq!(
-            heights(None, &keys(None, None)).unwrap(),
-            Heights::default()
-        );
+        let depth = v(Some(("metre", 1.0)), true);
+        let e = heights(Some(xml), Some(&depth), false).unwrap_err();
+        assert!(e.contains("depths") && e.contains("negate_depths"), "{e}");
+        assert!(!e.contains("-units"), "{e}");
+        let d = heights(None, Some(&depth), true).unwrap();
+        assert!(d.depths_negated);
+        assert_eq!(d.metres(12.5), -12.5);
+        assert_eq!(heights(None, None, false).unwrap(), Heights::default());
     }
 }

@@ -9,13 +9,18 @@
 //!   `<NoDataValue>`, which wins over the TIFF's own nodata as in GDAL, and `<Scale>`,
 //!   `<Offset>` and `<UnitType>`, each used where the TIFF has none of its own (for these
 //!   GDAL's order is the TIFF's tags, then the PAM's); and the dataset's `<GeoTransform>`,
-//!   which wins over the TIFF's georeferencing as in GDAL. Its `<SRS>` is not read yet.
+//!   which wins over the TIFF's georeferencing as in GDAL, and its `<SRS>`, which wins
+//!   over the TIFF's GeoKeys as in GDAL (its UNIT and AXIS read: [`super::crs::from_wkt`]).
 //! - A world file, `FILE.tfw` (or `.tifw`, `.wld`, as GDAL looks for them): the
 //!   transform, used only where neither the PAM nor the TIFF georeferences the image
 //!   (GDAL's GTiff order: PAM, internal, TAB file, world file).
+//! - `FILE.prj`, a CRS as WKT beside the world file: read only where neither the PAM nor
+//!   the TIFF's keys name a CRS. GDAL's GTiff driver ignores it (gdalinfo reports no
+//!   CRS); the loader reads its unit rather than assume metres (docs/model.md).
 
 use std::path::{Path, PathBuf};
 
+use super::crs::{self, Crs};
 use super::geotiff_meta::{band_items, unescape};
 
 /// The side files found beside a GeoTIFF.
@@ -30,6 +35,10 @@ pub struct Sidecars {
     /// A world file (`FILE.tfw`, `.tifw` or `.wld`) and its transform as GDAL's six
     /// coefficients (corner-based).
     pub world: Option<(PathBuf, [f64; 6])>,
+    /// The PAM sidecar's `<SRS>` (WKT): its path and text.
+    pub pam_srs: Option<(PathBuf, String)>,
+    /// A `.prj` beside the TIFF (WKT): its path and text.
+    pub prj: Option<(PathBuf, String)>,
 }
 
 /// Band 1's values in a PAM sidecar (`.aux.xml`), as text.
@@ -64,6 +73,7 @@ impl Sidecars {
         let msk = with(".msk");
         let mask = read(&msk)?.map(|b| (msk, b));
         let aux = with(".aux.xml");
+        let mut pam_srs = None;
         let (pam, pam_geotransform) = match read(&aux)? {
             None => (Pam::default(), None),
             Some(b) => {
@@ -74,6 +84,10 @@ impl Sidecars {
                         format!("{}: its GeoTransform is not six numbers", aux.display())
                     })?),
                 };
+                pam_srs = element(&xml, "SRS")
+                    .map(|t| unescape(t.trim()))
+                    .filter(|t| !t.is_empty())
+                    .map(|t| (aux.clone(), t));
                 (parse_pam(&xml), gt)
             }
         };
@@ -88,11 +102,15 @@ impl Sidecars {
                 break;
             }
         }
+        let prj = path.with_extension("prj");
+        let prj = read(&prj)?.map(|b| (prj, String::from_utf8_lossy(&b).trim().to_string()));
         Ok(Sidecars {
             mask,
             pam,
             pam_geotransform,
             world,
+            pam_srs,
+            prj,
         })
     }
 }
@@ -104,6 +122,17 @@ impl Sidecars {
     pub fn transform(&self, internal: bool) -> Option<[f64; 6]> {
         let world = || self.world.as_ref().filter(|_| !internal).map(|w| w.1);
         self.pam_geotransform.or_else(world)
+    }
+
+    /// The side files' CRS where GDAL takes it: the PAM's SRS always; a `.prj`'s only
+    /// where the TIFF's keys name no CRS (`internal` false). None: the keys decide.
+    pub fn crs(&self, internal: bool) -> Option<Result<Crs, String>> {
+        if let Some((p, wkt)) = &self.pam_srs {
+            let from = format!("the PAM sidecar's SRS ({})", p.display());
+            return Some(crs::from_wkt(wkt, &from));
+        }
+        let (p, wkt) = self.prj.as_ref().filter(|_| !internal)?;
+        Some(crs::from_wkt(wkt, &p.display().to_string()))
     }
 }
 

@@ -10,7 +10,9 @@
 
 pub mod controller;
 pub mod controller_code;
+pub mod crs;
 pub mod drone;
+pub mod epsg;
 pub mod error;
 pub mod fitness;
 pub mod fixed;
@@ -23,6 +25,7 @@ pub mod scenario;
 pub mod terminals;
 pub mod tiff_chunks;
 pub mod units;
+pub mod wkt;
 
 pub use error::WorldError;
 pub use fitness::Components;

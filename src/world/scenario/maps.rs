@@ -25,6 +25,8 @@ pub struct MapInfo {
     pub origin: Option<[f64; 2]>,
     /// Whether the CRS is geographic (degrees converted to metres).
     pub geographic: bool,
+    /// A GeoTIFF's horizontal unit (metres or degrees per unit) and where it comes from.
+    pub horizontal_unit: Option<crate::world::crs::Unit>,
     /// The scale, offset and vertical unit applied to a GeoTIFF's samples.
     pub heights: Option<crate::world::geotiff::Heights>,
 }
@@ -38,6 +40,7 @@ impl MapInfo {
             crs: None,
             origin: None,
             geographic: false,
+            horizontal_unit: None,
             heights: None,
         }
     }
@@ -114,7 +117,7 @@ pub(super) fn load(cfg: &mut ScenarioConfig, source: &Source) -> Result<Loaded, 
             // GDAL's side files too: an external mask, a PAM sidecar.
             let bytes = read(p)?;
             let r = Sidecars::beside(p)
-                .and_then(|s| parse_geotiff_with(&bytes, &s, limit, hint))
+                .and_then(|s| parse_geotiff_with(&bytes, &s, limit, hint, cfg.negate_depths))
                 .map_err(bad(p))?;
             let info = MapInfo {
                 file_size: [r.field.w, r.field.h],
@@ -123,6 +126,7 @@ pub(super) fn load(cfg: &mut ScenarioConfig, source: &Source) -> Result<Loaded, 
                 crs: r.georef.crs.clone(),
                 origin: Some(r.georef.origin),
                 geographic: r.georef.geographic,
+                horizontal_unit: Some(r.georef.unit.clone()),
                 heights: Some(r.heights.clone()),
             };
             (r.field, 1.0, Some(r.georef.cell), Some(info))

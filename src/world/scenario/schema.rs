@@ -103,6 +103,10 @@ pub struct ScenarioConfig {
     /// Largest side of a map file's grid: a larger map is resampled to it (with a
     /// warning) instead of refused. At most 8192.
     pub max_side: Option<usize>,
+    /// Fly over a GeoTIFF of depths (its vertical CRS's axis points down, e.g. EPSG:5715
+    /// MSL depth) with the depths negated into heights; without it such a map is refused.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub negate_depths: bool,
     /// Samples per side of a built-in landscape's grid.
     pub resolution: usize,
     /// Start position `[x, y]`, metres.
@@ -166,6 +170,7 @@ impl Default for ScenarioConfig {
             height_scale: None,
             height_offset: None,
             max_side: None,
+            negate_depths: false,
             resolution: 257,
             start: None,
             start_altitude: 15.0,
@@ -274,6 +279,7 @@ pub(super) fn check_map_keys(cfg: &ScenarioConfig, source: &Source) -> Result<()
                 ("height_scale", cfg.height_scale.is_some()),
                 ("height_offset", cfg.height_offset.is_some()),
                 ("max_side", cfg.max_side.is_some()),
+                ("negate_depths", cfg.negate_depths),
             ]);
             check(keys.is_empty(), || {
                 format!(
@@ -284,6 +290,9 @@ pub(super) fn check_map_keys(cfg: &ScenarioConfig, source: &Source) -> Result<()
             })
         }
         Source::Png(_) | Source::Csv(_) => {
+            check(!cfg.negate_depths, || {
+                "negate_depths applies to GeoTIFF maps, whose vertical CRS can say they hold depths; a PNG or CSV map has none".into()
+            })?;
             check(cfg.extent.is_none() || cfg.cell_size.is_none(), || {
                 "extent and cell_size contradict each other: give one of them".into()
             })?;
