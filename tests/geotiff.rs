@@ -69,7 +69,7 @@ fn asc(name: &str) -> Asc {
     a
 }
 
-const READABLE: [&str; 13] = [
+const READABLE: [&str; 15] = [
     "float32-deflate-pred2",
     "float32-nodata-fraction",
     "float32-nodata-lowest",
@@ -83,6 +83,8 @@ const READABLE: [&str; 13] = [
     "float32-point",
     "int16-nodata",
     "geographic",
+    "float64-nodata-fraction",
+    "float32-pam-nodata-fraction",
 ];
 
 /// The fixtures of issue 20, each with the metres per unit of GDAL's (unscaled) heights
@@ -497,6 +499,15 @@ fn nodata_is_compared_in_the_samples_type() {
         "no nodata read as a height"
     );
     assert_eq!(r.nodata_unmatched, None);
+    // The same on Float64 samples, and from a PAM sidecar's nodata on Float32 ones.
+    for name in [
+        "float64-nodata-fraction.tif",
+        "float32-pam-nodata-fraction.tif",
+    ] {
+        let r = read(name).unwrap();
+        assert_eq!(r.nodata, 8, "{name}");
+        assert!(r.field.samples.iter().all(|v| *v > 200.0), "{name}");
+    }
     let r = read("float32-nodata-lowest.tif").unwrap();
     assert_eq!(r.nodata, 8);
     let r = read("int16-nodata-fraction.tif").unwrap();
@@ -514,6 +525,17 @@ fn nodata_is_compared_in_the_samples_type() {
     assert_eq!(nodata_in_type(-1.0, 16, 1).matches, None);
     assert_eq!(nodata_in_type(65535.0, 16, 1).matches, Some(65535.0));
     assert_eq!(nodata_in_type(0.5, 8, 1).fill, 1.0);
+    // GDAL's tolerance on floating-point samples (GDALNoDataMaskBand's ARE_REAL_EQUAL):
+    // within about 4.8e-7 relative, measured on GDAL 3.6.2 at 4e-7 (masked) and 5e-7 (not).
+    let f64_nodata = nodata_in_type(-9999.9, 64, 3);
+    assert!(f64_nodata.is_nodata(-9999.9 * (1.0 + 4e-7)));
+    assert!(!f64_nodata.is_nodata(-9999.9 * (1.0 + 5e-7)));
+    assert!(f64_nodata.is_nodata(f64::from(-9999.9f32)));
+    let f32_nodata = nodata_in_type(-9999.9, 32, 3);
+    assert!(f32_nodata.is_nodata(f64::from((-9999.9f64 * (1.0 + 4e-7)) as f32)));
+    assert!(!f32_nodata.is_nodata(f64::from((-9999.9f64 * (1.0 + 5e-7)) as f32)));
+    assert!(!nodata_in_type(-9999.0, 16, 2).is_nodata(-9998.0));
+    assert!(nodata_in_type(-9999.0, 16, 2).is_nodata(-9999.0));
 }
 
 /// GDAL ranks a PAM sidecar's nodata above the TIFF's own: with the sidecar's 1234 (no

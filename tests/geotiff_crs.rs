@@ -114,6 +114,10 @@ fn horizontal_units_come_from_the_crs_code_where_no_key_names_them() {
         r.georef.unit
     );
     assert_eq!(r.georef.unit.name, "US survey foot");
+    // The same CRS alone, with GeoTIFF 1.0 keys: its ProjLinearUnits key names the unit.
+    let r = read("int16-ftus-state-plane.tif");
+    same_as_gdal("int16-ftus-state-plane", &r, 1.0, [30.0 * ft_us; 2]);
+    assert_eq!(r.georef.unit.from, "ProjLinearUnits key (EPSG unit 9003)");
     // International feet, by the code alone.
     let r = read("int16-ft-by-code.tif");
     same_as_gdal("int16-ft-by-code", &r, 1.0, [30.0 * 0.3048; 2]);

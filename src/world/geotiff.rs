@@ -337,7 +337,6 @@ pub fn parse_geotiff_with(
     };
     // The nodata value in the samples' own type, as GDAL compares it.
     let typed = nodata_text_value.map(|v| nodata_in_type(v, image.bits, image.format));
-    let nodata_value = typed.and_then(|t| t.matches);
     let nodata_unmatched = typed.and_then(|t| t.unmatched);
     // GDAL reads a sparse chunk as nodata (converted to the samples' type), or 0 where no
     // nodata is set.
@@ -353,7 +352,7 @@ pub fn parse_geotiff_with(
         .enumerate()
         .map(|(i, v)| {
             v.is_finite()
-                && nodata_value.is_none_or(|n| *v != n)
+                && typed.is_none_or(|t| !t.is_nodata(*v))
                 && mask.as_ref().is_none_or(|m| m[i] != 0.0)
         })
         .collect();

@@ -264,6 +264,30 @@ pub struct TypedNodata {
     pub fill: f64,
     /// Why the value matches no sample, when it does not.
     pub unmatched: Option<&'static str>,
+    /// The bits of floating-point samples (32, 64), compared with GDAL's tolerance; none
+    /// for integer samples, compared exactly.
+    pub float_bits: Option<u16>,
+}
+
+impl TypedNodata {
+    /// Whether sample `v` is nodata, as GDAL's nodata mask (GDALNoDataMaskBand) decides:
+    /// an integer sample if it equals [`TypedNodata::matches`]; a floating-point one if
+    /// it equals it or lies within GDAL's `ARE_REAL_EQUAL`, `|v − n| < FLT_EPSILON ·
+    /// |v + n| · 2`, computed in the samples' own precision (about 4.8 · 10⁻⁷ relative:
+    /// GDAL 3.6.2 masks a Float64 sample 4 · 10⁻⁷ off −9999.9, and not one 5 · 10⁻⁷ off).
+    pub fn is_nodata(&self, v: f64) -> bool {
+        let Some(n) = self.matches else {
+            return false;
+        };
+        match self.float_bits {
+            Some(32) => {
+                let (a, b) = (v as f32, n as f32);
+                a == b || (a - b).abs() < f32::EPSILON * (a + b).abs() * 2.0
+            }
+            Some(_) => v == n || (v - n).abs() < f64::from(f32::EPSILON) * (v + n).abs() * 2.0,
+            None => v == n,
+        }
+    }
 }
 
 /// The nodata value `v` in the samples' own type, as GDAL compares it: GDAL's GTiff
@@ -277,6 +301,7 @@ pub fn nodata_in_type(v: f64, bits: u16, format: u16) -> TypedNodata {
             matches: Some(x),
             fill: x,
             unmatched: None,
+            float_bits: Some(bits),
         };
     }
     let (lo, hi) = match (format, bits) {
@@ -302,6 +327,7 @@ pub fn nodata_in_type(v: f64, bits: u16, format: u16) -> TypedNodata {
         matches: unmatched.is_none().then_some(v),
         fill,
         unmatched,
+        float_bits: None,
     }
 }
 
