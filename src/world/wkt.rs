@@ -27,7 +27,7 @@ pub enum Arg {
 pub fn parse(text: &str) -> Result<Node, String> {
     let chars: Vec<char> = text.chars().collect();
     let mut at = 0;
-    let node = element(&chars, &mut at)?;
+    let node = element(&chars, &mut at, 0)?;
     skip_space(&chars, &mut at);
     if at != chars.len() {
         return Err(format!("unexpected text after the WKT at character {at}"));
@@ -41,7 +41,13 @@ fn skip_space(c: &[char], at: &mut usize) {
     }
 }
 
-fn element(c: &[char], at: &mut usize) -> Result<Node, String> {
+/// The deepest nesting read (a CRS in WKT nests a handful of levels).
+const MAX_DEPTH: usize = 32;
+
+fn element(c: &[char], at: &mut usize, depth: usize) -> Result<Node, String> {
+    if depth > MAX_DEPTH {
+        return Err(format!("the WKT nests deeper than {MAX_DEPTH} levels"));
+    }
     skip_space(c, at);
     let start = *at;
     while *at < c.len() && (c[*at].is_ascii_alphanumeric() || c[*at] == '_') {
@@ -97,7 +103,7 @@ fn element(c: &[char], at: &mut usize) -> Result<Node, String> {
                 }
                 if matches!(c.get(*at), Some('[') | Some('(')) {
                     *at = start;
-                    args.push(Arg::Node(element(c, at)?));
+                    args.push(Arg::Node(element(c, at, depth + 1)?));
                 } else {
                     let w: String = c[start..*at].iter().collect();
                     if w.trim().is_empty() {
@@ -287,6 +293,8 @@ mod tests {
         ] {
             assert!(parse(bad).is_err(), "{bad}");
         }
+        let deep = "A[".repeat(100_000) + &"]".repeat(100_000);
+        assert!(parse(&deep).unwrap_err().contains("deeper"));
         assert_eq!(
             parse(r#"A["say ""hi"""]"#).unwrap().name(),
             Some("say \"hi\"")
