@@ -266,3 +266,103 @@ fn text_that_is_no_whole_number_of_genes_is_refused() {
         "no such file",
     );
 }
+
+#[test]
+fn export_simplifies_fixed_tests_and_genes_that_face_what_the_scenario_lacks() {
+    // G(integrity, integrity, ascend, …) is always true; I(x, y, I(x, y, …), …)'s inner
+    // test is decided by the outer one.
+    let text = ok(run(&["export", "GeelIabkf IabIlabkf"]));
+    assert!(
+        text.contains("# simplified: gene 1: G(integrity, integrity, …) always takes its true branch (it compares a value with itself); its false branch is dropped"),
+        "{text}"
+    );
+    assert!(text.contains("gene 1: always(ascent->ascend)"), "{text}");
+    assert!(text.contains("path has decided it"), "{text}");
+    assert!(
+        text.contains(
+            "# simplified K-expression (flies as the original): Geel(0)(0)(0)(0)(0) IabIlabk(0)"
+        ),
+        "{text}"
+    );
+    let raw = ok(run(&["export", "--no-simplify", "GeelIabkf"]));
+    assert!(
+        raw.contains("gene 1: G(integrity, integrity, ascent->ascend, I("),
+        "{raw}"
+    );
+    assert!(!raw.contains("simplified:"), "{raw}");
+    let json: serde_json::Value =
+        serde_json::from_str(&ok(run(&["export", "--format", "json", "GeelIabkf"]))).unwrap();
+    assert_eq!(json["simplified"].as_array().unwrap().len(), 1);
+    assert_eq!(json["kexpr"], "Geel(0)(0)(0)(0)(0)");
+    // A scenario without a moving object (a blind movement sensor): a gene whose only
+    // action faces it is dropped, and said; without the config it is kept.
+    let tmp = tempfile::tempdir().unwrap();
+    let cfg = tmp.path().join("blind.toml");
+    std::fs::write(&cfg, "[scenario]\nmovement_range = 0.0\n").unwrap();
+    let gone = ok(run(&[
+        "export",
+        "--config",
+        cfg.to_str().unwrap(),
+        "Iabhj Iabkf",
+    ]));
+    assert!(
+        gone.contains("# simplified: gene 1 dropped: its only actions face the moving object, which the scenario lacks"),
+        "{gone}"
+    );
+    assert!(!gone.contains("gene 1: I("), "{gone}");
+    assert!(
+        gone.contains("gene 2: I(x, y, velocity->accelerate"),
+        "{gone}"
+    );
+    assert!(ok(run(&["export", "Iabhj"]))
+        .contains("gene 1: I(x, y, movement_angle->face the moving object"));
+}
+
+#[test]
+fn the_gene_trace_says_which_branch_each_test_took_and_which_actions_changed_nothing() {
+    let tmp = tempfile::tempdir().unwrap();
+    let trace = tmp.path().join("genes.csv");
+    // Gene 1 always faces the moving object (velocity >= 0), which a blind movement
+    // sensor never sees; gene 2 accelerates while altitude <= velocity, else turns right.
+    let cfg = tmp.path().join("blind.toml");
+    std::fs::write(&cfg, "[scenario]\nmovement_range = 0.0\n").unwrap();
+    ok(run(&[
+        "fly",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--head",
+        "1",
+        "--backend",
+        "cpu",
+        "--gene-trace",
+        trace.to_str().unwrap(),
+        "Gk(0)hl Ickkf",
+    ]));
+    let mut r = csv::Reader::from_path(&trace).unwrap();
+    let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
+    assert_eq!(
+        &header[header.len() - 3..],
+        ["actions", "unchanged", "branches"]
+    );
+    let rows: Vec<csv::StringRecord> = r.records().map(Result::unwrap).collect();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let first = &rows[0];
+    assert_eq!(&first[col("gene")], "1");
+    assert_eq!(
+        &first[col("branches")],
+        format!("G0({}>=0)=true", &first[col("velocity")])
+    );
+    assert_eq!(&first[col("actions")], "face the moving object");
+    // Unseen, facing it changes nothing, on every cycle.
+    for row in rows.iter().filter(|r| &r[col("gene")] == "1") {
+        assert_eq!(&row[col("unchanged")], "face the moving object", "{row:?}");
+    }
+    let second = &rows[1];
+    let v: i64 = second[col("velocity")].parse().unwrap();
+    let c: i64 = second[col("altitude")].parse().unwrap();
+    assert_eq!(&second[col("branches")], format!("I0({c}<={v})={}", c <= v));
+    assert_eq!(
+        &second[col("actions")],
+        if c <= v { "accelerate" } else { "rotate right" }
+    );
+}

@@ -28,6 +28,8 @@ pub struct GeneRow {
     pub sensors: [i32; NUM_SENSORS as usize],
     /// The actions it chose, in the order performed.
     pub actions: Vec<&'static str>,
+    /// Those of them that changed nothing: a "face …" while its sensor detects nothing.
+    pub unchanged: Vec<&'static str>,
 }
 
 struct Recorder {
@@ -47,6 +49,7 @@ impl Recorder {
             gene: gene + 1,
             sensors: sensors.try_into().expect("12 readings"),
             actions: Vec::new(),
+            unchanged: Vec::new(),
         });
     }
 
@@ -89,11 +92,21 @@ pub fn gene_trace(world: &World, chromosome: &Chromosome) -> (DroneResult, Vec<G
         &world.heights,
         batch.program(0),
         &mut |record, sensors| rec.borrow_mut().gene(record, sensors),
-        &mut |op: u32, truth: bool, _: &Senses| {
-            let name = Symbol::from_opcode(op).and_then(|s| action_name(s, truth));
+        &mut |op: u32, truth: bool, sn: &Senses| {
+            let symbol = Symbol::from_opcode(op);
+            let name = symbol.and_then(|s| action_name(s, truth));
+            // Facing what the sensor does not detect leaves the heading as it is.
+            let idle = match symbol {
+                Some(Symbol::Gt | Symbol::It) => !sn.heat_found,
+                Some(Symbol::H | Symbol::J) => !sn.move_found,
+                _ => false,
+            };
             let mut rec = rec.borrow_mut();
             if let (Some(name), Some(row)) = (name, rec.rows.last_mut()) {
                 row.actions.push(name);
+                if idle {
+                    row.unchanged.push(name);
+                }
             }
         },
         &mut |_| {},

@@ -27,6 +27,10 @@ pub struct GeneView {
     pub orf: Vec<Allele>,
     /// Whether the gene can change any action.
     pub live: bool,
+    /// The ORF positions of the functions whose test is fixed, with the branch they
+    /// always take (true: the 3rd argument), as [`super::controller_eval::simplify`]
+    /// found them; the text form writes such a function `always(…)`.
+    pub fixed: Vec<(usize, bool)>,
 }
 
 impl GeneView {
@@ -81,6 +85,7 @@ impl Controller {
                     number: i + 1,
                     live: can_act(&orf),
                     orf,
+                    fixed: Vec::new(),
                 })
             })
             .collect::<Result<_, KexprError>>()?;
@@ -124,7 +129,8 @@ impl Controller {
         let mut out = format!(
             "# controller: {}\n\
              # I(a, b, c, d) is c if a <= b, else d; G(a, b, c, d) is c if a >= b, else d.\n\
-             # sensor->action: the action chosen when that branch is taken; genes run in order,\n\
+             # sensor->action: the action chosen when that branch is taken; always(c): a test\n\
+             # that always takes the same branch, c, simplified (below); genes run in order,\n\
              # each reading the sensors of the state the genes before it left.\n",
             self.summary()
         );
@@ -182,6 +188,10 @@ fn terminal_text(a: &Allele) -> String {
 
 fn named_tree(g: &GeneView, p: usize, slot: Option<usize>) -> String {
     let a = &g.orf[p];
+    if let Some(&(_, holds)) = g.fixed.iter().find(|f| f.0 == p) {
+        let k = if holds { 2 } else { 3 };
+        return format!("always({})", named_tree(g, g.argument(p, k), Some(k)));
+    }
     if a.symbol.is_function() {
         let args: Vec<String> = (0..4)
             .map(|k| named_tree(g, g.argument(p, k), Some(k)))

@@ -11,6 +11,9 @@
 //!
 //! **Graphviz.** One cluster per live gene; functions are diamonds, their edges labelled
 //! by argument (`a`, `b`, `true`, `false`), terminals that choose an action are filled.
+//! The clusters are laid out in a grid of ⌈√n⌉ columns (an invisible edge from each
+//! gene's root to the root of the gene below it, as long as the upper tree is deep), not
+//! in one strip: nine genes of head 6 draw three by three.
 
 use std::fmt::Write as _;
 
@@ -146,12 +149,35 @@ fn label(s: &str) -> String {
     s.replace('\\', "\\\\").replace('"', "\\\"")
 }
 
+/// The levels of the tree below ORF position `p` (1 for a terminal).
+fn depth(g: &GeneView, p: usize) -> usize {
+    if g.orf[p].symbol.is_function() {
+        1 + (0..4)
+            .map(|k| depth(g, g.argument(p, k)))
+            .max()
+            .unwrap_or(0)
+    } else {
+        1
+    }
+}
+
 /// The Graphviz (DOT) drawing of a controller's live genes.
 pub fn dot(c: &Controller) -> String {
     let mut out = String::from("digraph controller {\n");
     let _ = writeln!(out, "  label=\"{}\";", label(&c.summary()));
     out.push_str("  node [fontname=\"Helvetica\", shape=box];\n  edge [fontname=\"Helvetica\"];\n");
-    for g in c.live() {
+    let live: Vec<&GeneView> = c.live().collect();
+    let columns = (live.len() as f64).sqrt().ceil().max(1.0) as usize;
+    for (upper, lower) in live.iter().zip(live.iter().skip(columns)) {
+        let _ = writeln!(
+            out,
+            "  g{}_0 -> g{}_0 [style=invis, minlen={}];",
+            upper.number,
+            lower.number,
+            depth(upper, 0) + 1
+        );
+    }
+    for g in live {
         let n = g.number;
         let _ = writeln!(out, "  subgraph cluster_gene_{n} {{");
         let _ = writeln!(out, "    label=\"gene {n}\";");
@@ -206,6 +232,27 @@ mod tests {
 
     fn controller(text: &str) -> Controller {
         Controller::new(&parse_genes(text, None).unwrap(), None).unwrap()
+    }
+
+    #[test]
+    fn dot_lays_genes_out_in_a_grid() {
+        // Nine live genes: three columns, each gene's root above the one three later, by
+        // the depth of its tree plus one.
+        let genes = ["Iabkf", "IIabkfabkf", "Iabkf"].repeat(3).join(" ");
+        let d = dot(&controller(&genes));
+        let invisible: Vec<&str> = d.lines().filter(|l| l.contains("style=invis")).collect();
+        assert_eq!(invisible.len(), 6, "{d}");
+        assert!(
+            invisible.contains(&"  g1_0 -> g4_0 [style=invis, minlen=3];"),
+            "{d}"
+        );
+        assert!(
+            invisible.contains(&"  g2_0 -> g5_0 [style=invis, minlen=4];"),
+            "{d}"
+        );
+        assert!(!d.contains("g7_0 -> g10_0"));
+        // One gene: no grid edges.
+        assert!(!dot(&controller("Iabkf")).contains("invis"));
     }
 
     #[test]

@@ -10,6 +10,7 @@
 
 pub mod controller;
 pub mod controller_code;
+pub mod controller_eval;
 pub mod crs;
 pub mod drone;
 pub mod epsg;
