@@ -280,8 +280,36 @@ fn fly_html_holds_the_trajectory_csvs_points_and_chromium_draws_them() {
     let csv = trajectory(&csv_path);
     let data = embedded(&page);
     let flights = data["flights"].as_array().unwrap();
-    assert_eq!(flights.len(), csv.len(), "one trace per drone of the CSV");
-    for (f, rows) in flights.iter().zip(&csv) {
+    // One trace per flight, identical flights once (as `fly --picture` draws them): every
+    // drone of the CSV is in exactly one trace, whose points are that drone's rows.
+    let mut listed: Vec<usize> = flights
+        .iter()
+        .flat_map(|f| f["drones"].as_array().unwrap().iter())
+        .map(|d| d.as_u64().unwrap() as usize)
+        .collect();
+    listed.sort_unstable();
+    assert_eq!(
+        listed,
+        (1..=csv.len()).collect::<Vec<_>>(),
+        "every drone once"
+    );
+    for f in flights {
+        let drones: Vec<usize> = f["drones"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|d| d.as_u64().unwrap() as usize)
+            .collect();
+        assert_eq!(f["number"].as_u64(), Some(drones[0] as u64));
+        for d in &drones {
+            assert_eq!(
+                csv[d - 1],
+                csv[drones[0] - 1],
+                "drone {d} flies as #{}",
+                drones[0]
+            );
+        }
+        let rows = &csv[drones[0] - 1];
         for (k, name) in ["cycle", "x", "y", "z", "power", "integrity"]
             .iter()
             .enumerate()
@@ -299,8 +327,18 @@ fn fly_html_holds_the_trajectory_csvs_points_and_chromium_draws_them() {
     let Some(chromium) = chromium() else { return };
     let shown = render(&chromium, &page, t.path());
     shown.assert_drawn();
-    let csv_points: Vec<usize> = csv.iter().map(Vec::len).collect();
-    assert_eq!(shown.drawn_points(), csv_points);
+    let points: Vec<usize> = flights
+        .iter()
+        .map(|f| csv[f["number"].as_u64().unwrap() as usize - 1].len())
+        .collect();
+    assert_eq!(shown.drawn_points(), points);
+    // Every collision has its marker in the scene.
+    let hits: usize = flights
+        .iter()
+        .map(|f| f["hits"].as_array().unwrap().len())
+        .sum();
+    assert!(hits > 0, "this run's drones collide");
+    assert_eq!(shown.text("v-hits"), hits.to_string(), "collision markers");
 }
 
 #[test]

@@ -309,56 +309,42 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
     if let Some(path) = &args.gene_trace {
         super::gene_trace::write(path, &world, &chromosomes)?;
     }
-    if let Some(path) = &args.picture {
-        let objective = crate::plot::objective(cfg.algorithm.name());
-        let tracks: Vec<crate::plot::Track> = paths
+    // The picture and the viewer show the same flights, numbered by drone (the
+    // trajectory's `drone`) and merged alike.
+    let objective = crate::plot::objective(cfg.algorithm.name());
+    let shown = crate::plot::marks::show(
+        &world,
+        objective,
+        paths
             .iter()
             .zip(&evals)
-            .enumerate()
-            .map(|(i, (cycles, e))| crate::plot::Track {
-                label: format!("#{} {objective} {:.1}", i + 1, e.fitness),
-                path: cycles
-                    .iter()
-                    .map(|c| glam::IVec3::new(c.state.x, c.state.y, c.state.z))
-                    .collect(),
-                end: e.result.end,
+            .map(|(cycles, e)| crate::plot::marks::Drone {
+                fitness: e.fitness,
+                states: cycles.iter().map(|c| c.state).collect(),
             })
-            .collect();
-        let tracks = crate::plot::merge_identical(tracks);
+            .collect(),
+    );
+    let flights = |n: usize| format!("{n} flight{}", if n == 1 { "" } else { "s" });
+    if let Some(path) = &args.picture {
         let title = format!(
-            "{}: {} flight{} (heights {:.0} to {:.0} m)",
+            "{}: {} (heights {:.0} to {:.0} m)",
             world.source.short_name(),
-            paths.len(),
-            if paths.len() == 1 { "" } else { "s" },
+            flights(paths.len()),
             f64::from(world.min_height) / 1000.0,
             f64::from(world.max_height) / 1000.0
         );
         let format = args
             .format
             .unwrap_or_else(|| crate::plot::Format::of_path(path));
-        let bytes = crate::plot::flight_picture(&world, &tracks, &title, format)
+        let bytes = crate::plot::flight_picture(&world, &shown, &title, format)
             .map_err(|e| CliError::new(format!("cannot draw the picture: {e}")))?;
         std::fs::write(path, bytes)
             .map_err(|e| CliError::new(format!("cannot write {}: {e}", path.display())))?;
     }
 
     if let Some(path) = &args.html {
-        let flights: Vec<crate::viewer::Flight> = paths
-            .iter()
-            .zip(&evals)
-            .enumerate()
-            .map(|(i, (cycles, e))| crate::viewer::Flight {
-                label: format!("#{} fitness {:.1}", i + 1, e.fitness),
-                states: cycles.iter().map(|c| c.state).collect(),
-            })
-            .collect();
-        let title = format!(
-            "{}: {} flight{}",
-            world.source.short_name(),
-            flights.len(),
-            if flights.len() == 1 { "" } else { "s" }
-        );
-        let page = crate::viewer::flights_html(&world, &flights, &title)
+        let title = format!("{}: {}", world.source.short_name(), flights(paths.len()));
+        let page = crate::viewer::flights_html(&world, &shown, &title)
             .map_err(|e| CliError::new(format!("cannot write the viewer: {e}")))?;
         std::fs::write(path, page)
             .map_err(|e| CliError::new(format!("cannot write {}: {e}", path.display())))?;

@@ -74,16 +74,17 @@ pub fn plot(args: &PlotArgs) -> Result<(), CliError> {
             history_path.display()
         )));
     }
-    let top_path = [dir.file(TOP_FILE), dir.file("best.kexpr")]
-        .into_iter()
-        .find(|p| p.exists())
-        .ok_or_else(|| {
-            CliError::new(format!(
-                "{} holds no {TOP_FILE} or best.kexpr",
-                dir.path().display()
-            ))
-        })?;
+    let (best_path, top_path) = (dir.file("best.kexpr"), dir.file(TOP_FILE));
+    if !best_path.exists() && !top_path.exists() {
+        return Err(CliError::new(format!(
+            "{} holds no {TOP_FILE} or best.kexpr",
+            dir.path().display()
+        )));
+    }
     let read = |path: &Path| -> Result<Vec<Chromosome>, CliError> {
+        if !path.exists() {
+            return Ok(Vec::new());
+        }
         let text = std::fs::read_to_string(path)
             .map_err(|e| CliError::new(format!("cannot read {}: {e}", path.display())))?;
         text.lines()
@@ -92,7 +93,11 @@ pub fn plot(args: &PlotArgs) -> Result<(), CliError> {
             .collect::<Result<Vec<_>, _>>()
             .map_err(|e| CliError::new(format!("bad {}: {e}", path.display())))
     };
-    let best = read(&top_path)?;
+    let best = read(&best_path)?;
+    let top = read(&top_path)?;
+    // Every picture shows what `run` drew: the final generation's best, led by the best
+    // drone where it is not among them.
+    let shown = crate::plot::marks::run_drones(best.first(), &top);
     let histories: Vec<&[HistoryRow]> = histories.iter().map(|h| h.as_slice()).collect();
     let options = crate::plot::Options {
         format: args.format,
@@ -103,21 +108,13 @@ pub fn plot(args: &PlotArgs) -> Result<(), CliError> {
         },
     };
     for (name, bytes) in
-        crate::plot::pictures(cfg.algorithm.name(), &world, &histories, &best, options)
+        crate::plot::pictures(cfg.algorithm.name(), &world, &histories, &shown, options)
             .map_err(|e| CliError::new(format!("cannot draw the plots: {e}")))?
     {
         dir.write(&name, &bytes)?;
         outln!("{}", dir.file(&name).display());
     }
-    // The viewer shows what `run` wrote it with: the best drone, then the final
-    // generation's best.
-    let mut shown = Vec::new();
-    for path in [dir.file("best.kexpr"), dir.file(TOP_FILE)] {
-        if path.exists() {
-            shown.extend(read(&path)?);
-        }
-    }
-    let page = crate::viewer::run_html(&world, &shown)
+    let page = crate::viewer::run_html(&world, cfg.algorithm.name(), &shown)
         .map_err(|e| CliError::new(format!("cannot write the flight viewer: {e}")))?;
     match &args.html {
         Some(path) => {

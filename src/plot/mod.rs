@@ -1,19 +1,25 @@
 //! Pictures of runs and flights, as PNG or SVG ([`Format`]): the history of a run
 //! (Figures 5 and 8; [`history_picture`]) and the flights over the landscape with their altitude
-//! profiles (Figure 4; [`flight_picture`]).
+//! profiles (Figure 4; [`flight_picture`]), numbered and marked as the 3-D viewer marks
+//! them ([`marks`]).
 //!
 //! Text is drawn with DejaVu Sans, embedded in the binary (`assets/fonts`), so no system
 //! fonts are needed; label areas are measured with it, so tick labels never overprint the
 //! axis labels. An SVG names the font `sans-serif` and embeds the shaded relief as a PNG.
 
+mod altitude;
 mod canvas;
 mod fitness;
 mod flight;
+pub mod marks;
+mod strokes;
 mod terrain;
 
 pub use canvas::{tick_label, Format};
 pub use fitness::{objective, Islands};
-pub use flight::{flight_picture, merge_identical, Track};
+pub use flight::{flight_picture, flight_picture_drawn};
+pub use marks::Shown;
+pub use strokes::{Drawn, DrawnFlight};
 
 use crate::run::HistoryRow;
 use crate::world::World;
@@ -49,8 +55,8 @@ pub fn fitness_png(history: &[HistoryRow], title: &str) -> Result<Vec<u8>, Strin
 }
 
 /// [`flight_picture`] as PNG.
-pub fn landscape_png(world: &World, tracks: &[Track], title: &str) -> Result<Vec<u8>, String> {
-    flight_picture(world, tracks, title, Format::Png)
+pub fn landscape_png(world: &World, flights: &[Shown], title: &str) -> Result<Vec<u8>, String> {
+    flight_picture(world, flights, title, Format::Png)
 }
 
 /// The history picture's file name, without its extension.
@@ -63,7 +69,8 @@ pub const FITNESS_PNG: &str = "fitness.png";
 pub const LANDSCAPE_PNG: &str = "landscape.png";
 
 /// Draws both pictures of a run as PNG: its history, and its best chromosomes (best
-/// first) re-flown on the CPU reference over the landscape. Returns (file name, bytes).
+/// first; [`marks::run_drones`]) re-flown on the CPU reference over the landscape.
+/// Returns (file name, bytes).
 pub fn run_pictures(
     algorithm: &str,
     world: &World,
@@ -88,8 +95,8 @@ pub fn island_pictures(
 }
 
 /// Both pictures of a run, as `options` says: (file name, bytes) of the history picture
-/// and of the flight picture of `best` (best first), re-flown on the CPU reference;
-/// drones that fly identical paths are drawn once.
+/// and of the flight picture of `best` (best first), re-flown on the CPU reference and
+/// numbered and merged by [`marks::show`].
 pub fn pictures(
     algorithm: &str,
     world: &World,
@@ -117,32 +124,6 @@ pub fn pictures(
     } else {
         format!("{what}: average vs best {objective} ({n} drones, {generations} generations)")
     };
-    let tracks: Vec<Track> = best
-        .iter()
-        .enumerate()
-        .map(|(i, c)| {
-            let (r, path) = crate::eval::cpu::trace(world, c);
-            let e = crate::eval::Evaluation::of(world, c, r);
-            Track {
-                label: format!("#{} {objective} {:.1}", i + 1, e.fitness),
-                path,
-                end: r.end,
-            }
-        })
-        .collect();
-    let tracks = merge_identical(tracks);
-    // A run without physical constraints says so: its drones pass through the ground.
-    let land_title = format!(
-        "{}: the best drones' flights (heights {:.0} to {:.0} m{})",
-        world.source.short_name(),
-        f64::from(world.min_height) / 1000.0,
-        f64::from(world.max_height) / 1000.0,
-        if world.params.constraints == 0 {
-            "; constraints off: drones pass through the ground"
-        } else {
-            ""
-        }
-    );
     let ext = options.format.extension();
     Ok(vec![
         (
@@ -157,7 +138,32 @@ pub fn pictures(
         ),
         (
             format!("{LANDSCAPE}.{ext}"),
-            flight_picture(world, &tracks, &land_title, options.format)?,
+            run_flight_picture(algorithm, world, best, options.format)?.0,
         ),
     ])
+}
+
+/// The flight picture of a run of `algorithm` (its `landscape.png` or `.svg`): `drones`
+/// (best first; [`marks::run_drones`]) re-flown on the CPU reference, numbered and merged
+/// by [`marks::show`]; with what it drew.
+pub fn run_flight_picture(
+    algorithm: &str,
+    world: &World,
+    drones: &[crate::genome::Chromosome],
+    format: Format,
+) -> Result<(Vec<u8>, Drawn), String> {
+    let flights = marks::fly_and_show(world, objective(algorithm), drones);
+    // A run without physical constraints says so: its drones pass through the ground.
+    let title = format!(
+        "{}: the best drones' flights (heights {:.0} to {:.0} m{})",
+        world.source.short_name(),
+        f64::from(world.min_height) / 1000.0,
+        f64::from(world.max_height) / 1000.0,
+        if world.params.constraints == 0 {
+            "; constraints off: drones pass through the ground"
+        } else {
+            ""
+        }
+    );
+    flight_picture_drawn(world, &flights, &title, format)
 }

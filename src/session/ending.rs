@@ -77,16 +77,16 @@ pub(super) fn write(
     if plots {
         let histories: Vec<&[HistoryRow]> =
             whole.islands.iter().map(|s| s.history.as_slice()).collect();
+        // Both pictures show the same drones, numbered and merged alike: the final
+        // generation's best, led by the best drone where it is not among them.
+        let shown = crate::plot::marks::run_drones(Some(&best.chromosome), &top);
         for (name, png) in
-            crate::plot::island_pictures(cfg.algorithm.name(), world, &histories, &top)
+            crate::plot::island_pictures(cfg.algorithm.name(), world, &histories, &shown)
                 .map_err(|e| RunError::Output(format!("cannot draw the plots: {e}")))?
         {
             dir.write(name, &png)?;
         }
-        // The 3-D viewer of the best drone and the final generation's best.
-        let mut shown = vec![best.chromosome.clone()];
-        shown.extend(top.iter().cloned());
-        let page = crate::viewer::run_html(world, &shown)
+        let page = crate::viewer::run_html(world, cfg.algorithm.name(), &shown)
             .map_err(|e| RunError::Output(format!("cannot write the flight viewer: {e}")))?;
         dir.write(crate::viewer::FLIGHTS_HTML, page.as_bytes())?;
     }

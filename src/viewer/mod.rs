@@ -4,9 +4,11 @@
 //!
 //! The page holds the terrain as a surface in metres (decimated to at most
 //! [`MAX_TERRAIN_SIDE`] samples a side), the start, the target, the ceiling of the domain
-//! and every flight as a 3-D polyline, one colour per drone, its end marked by why it
-//! ended; hovering or clicking a point reads out its cycle, position, height above ground,
-//! power and integrity. The data sits in the page as one JSON block
+//! and every flight as a 3-D polyline, one colour per drone, darker as its integrity
+//! falls, its collisions and its end marked; hovering or clicking a point reads out its
+//! cycle, position, height above ground, power, integrity and collisions so far. The
+//! numbers, colours, merging of identical flights and symbols are [`crate::plot::marks`]'s,
+//! the ones the PNG and SVG pictures use. The data sits in the page as one JSON block
 //! (`<script type="application/json" id="flight-data">`, see [`PageData`]); its points are
 //! the states the CPU reference flies, the same ones `fly --trajectory` writes.
 
@@ -16,12 +18,12 @@ pub use page::{html, PLOTLY_VERSION};
 
 use serde::Serialize;
 
-use crate::eval::Evaluation;
-use crate::genome::program::{ProgramBatch, Programs};
 use crate::genome::Chromosome;
+use crate::plot::marks::{self, Mark, Shown};
 use crate::run::summary::end_name;
-use crate::world::drone::{start_drone, DroneState};
 use crate::world::World;
+
+pub use crate::plot::marks::trace_states;
 
 /// The viewer's file name in a run directory.
 pub const FLIGHTS_HTML: &str = "flights.html";
@@ -29,59 +31,48 @@ pub const FLIGHTS_HTML: &str = "flights.html";
 /// The most terrain samples a side the page holds; a larger grid is decimated.
 pub const MAX_TERRAIN_SIDE: usize = 256;
 
-/// One drone's flight to show: a legend label and its state at the start and after every
-/// control cycle.
-#[derive(Clone, Debug)]
-pub struct Flight {
-    /// Legend text.
-    pub label: String,
-    /// The state at cycle 0 (the start) and after each cycle; the last one says how the
-    /// flight ended.
-    pub states: Vec<DroneState>,
+/// `#rrggbb` of an RGB colour.
+fn hex((r, g, b): (u8, u8, u8)) -> String {
+    format!("#{r:02x}{g:02x}{b:02x}")
 }
 
-/// Flies `chromosome` on the CPU reference, keeping every state.
-pub fn trace_states(world: &World, chromosome: &Chromosome) -> (DroneState, Vec<DroneState>) {
-    let batch = ProgramBatch::new(chromosome.shape(), std::slice::from_ref(chromosome));
-    let mut states = vec![start_drone(&world.params)];
-    let r = crate::eval::cpu::fly(
-        &world.params,
-        &world.tables,
-        &world.heights,
-        batch.program(0),
-        &mut |s| states.push(*s),
-    );
-    (r, states)
+/// The `i`-th flight's colour, `#rrggbb`, and its darkest (a line's colour where its
+/// tint is 1; see [`marks::DARKEST`]).
+fn colours(i: usize) -> (String, String) {
+    let c = marks::colour(i);
+    let f = 1.0 - marks::DARKEST;
+    let d = |v: u8| (f64::from(v) * f).round() as u8;
+    (hex(c), hex((d(c.0), d(c.1), d(c.2))))
 }
 
-/// The flights of a run's chromosomes (best first), flown again on the CPU reference;
-/// chromosomes that fly identical paths are shown once, their label counting them.
-pub fn run_flights(world: &World, chromosomes: &[Chromosome]) -> Vec<Flight> {
-    let mut flights: Vec<Flight> = Vec::new();
-    let mut counts: Vec<usize> = Vec::new();
-    for c in chromosomes {
-        let (r, states) = trace_states(world, c);
-        if let Some(i) = flights.iter().position(|f| f.states == states) {
-            counts[i] += 1;
-            continue;
-        }
-        let e = Evaluation::of(world, c, r);
-        flights.push(Flight {
-            label: format!("#{} fitness {:.1}", flights.len() + 1, e.fitness),
-            states,
-        });
-        counts.push(1);
-    }
-    for (f, n) in flights.iter_mut().zip(counts) {
-        if n > 1 {
-            f.label.push_str(&format!(" (×{n} identical)"));
+/// One symbol the page draws, as its JSON block holds it.
+#[derive(Debug, Serialize)]
+pub struct Symbol {
+    /// plotly's marker symbol.
+    pub symbol: &'static str,
+    /// The legend's words.
+    pub legend: &'static str,
+}
+
+impl From<Mark> for Symbol {
+    fn from(m: Mark) -> Symbol {
+        Symbol {
+            symbol: m.shape.plotly(),
+            legend: m.legend,
         }
     }
-    flights
 }
 
-/// Drone colours, in order (the PNG pictures' palette).
-pub const PALETTE: [&str; 5] = ["#d62728", "#ff7f0e", "#9467bd", "#17becf", "#e377c2"];
+/// The symbols of the start, the target and a collision (or going into the ground).
+#[derive(Debug, Serialize)]
+pub struct Symbols {
+    /// The start.
+    pub start: Symbol,
+    /// The target.
+    pub target: Symbol,
+    /// A collision; without physical constraints, going into the ground.
+    pub hit: Symbol,
+}
 
 /// Everything the page draws, as its JSON block holds it. Lengths are metres.
 #[derive(Debug, Serialize)]
@@ -102,6 +93,8 @@ pub struct PageData {
     pub mover: Option<[f64; 4]>,
     /// The vertical exaggeration the page opens with.
     pub exaggeration: f64,
+    /// The symbols of the start, the target and a collision.
+    pub symbols: Symbols,
     /// One entry per flight, in order.
     pub flights: Vec<FlightData>,
 }
@@ -135,12 +128,24 @@ pub struct Domain {
 /// One flight's points, column by column (the values `fly --trajectory` writes).
 #[derive(Debug, Serialize)]
 pub struct FlightData {
+    /// The number of the first drone that flew it.
+    pub number: usize,
+    /// The numbers of every drone that flew it.
+    pub drones: Vec<usize>,
     /// Legend text.
     pub label: String,
     /// Its colour, `#rrggbb`.
-    pub colour: &'static str,
+    pub colour: String,
+    /// Its line's colour where its tint is 1.
+    pub dark: String,
     /// Why it ended (`lifespan`, `destroyed`, `left the domain`, …).
     pub end: &'static str,
+    /// The symbol of its end, and its legend.
+    pub end_symbol: Symbol,
+    /// The points (indices into the columns) where it collided.
+    pub hits: Vec<usize>,
+    /// How dark its line is at each point, 0 to 1.
+    pub tint: Vec<f64>,
     /// Control cycle of each point (0 is the start).
     pub cycle: Vec<u32>,
     /// Metres east.
@@ -204,7 +209,7 @@ pub fn opening_exaggeration(ratio: f64) -> f64 {
 }
 
 /// The page's data: the terrain and scenario of `world` and `flights`.
-pub fn page_data(world: &World, flights: &[Flight], title: &str) -> PageData {
+pub fn page_data(world: &World, flights: &[Shown], title: &str) -> PageData {
     let p = &world.params;
     let domain = Domain {
         x: m(p.domain_x),
@@ -216,22 +221,30 @@ pub fn page_data(world: &World, flights: &[Flight], title: &str) -> PageData {
     let exaggeration = opening_exaggeration(span / domain.x.max(domain.y).max(1.0));
     let flights = flights
         .iter()
-        .enumerate()
-        .map(|(i, f)| FlightData {
-            label: f.label.clone(),
-            colour: PALETTE[i % PALETTE.len()],
-            end: f.states.last().map_or("flying", |s| end_name(s.end)),
-            cycle: f.states.iter().map(|s| s.cycles).collect(),
-            x: f.states.iter().map(|s| m(s.x)).collect(),
-            y: f.states.iter().map(|s| m(s.y)).collect(),
-            z: f.states.iter().map(|s| m(s.z)).collect(),
-            above_ground: f
-                .states
-                .iter()
-                .map(|s| m(s.z - world.ground(s.x, s.y)))
-                .collect(),
-            power: f.states.iter().map(|s| m(s.power)).collect(),
-            integrity: f.states.iter().map(|s| m(s.integrity)).collect(),
+        .map(|f| {
+            let (colour, dark) = colours(f.colour);
+            FlightData {
+                number: f.number,
+                drones: f.drones.clone(),
+                label: f.label.clone(),
+                colour,
+                dark,
+                end: end_name(f.end),
+                end_symbol: f.end_mark().into(),
+                hits: f.hits.clone(),
+                tint: f.tint.clone(),
+                cycle: f.states.iter().map(|s| s.cycles).collect(),
+                x: f.states.iter().map(|s| m(s.x)).collect(),
+                y: f.states.iter().map(|s| m(s.y)).collect(),
+                z: f.states.iter().map(|s| m(s.z)).collect(),
+                above_ground: f
+                    .states
+                    .iter()
+                    .map(|s| m(s.z - world.ground(s.x, s.y)))
+                    .collect(),
+                power: f.states.iter().map(|s| m(s.power)).collect(),
+                integrity: f.states.iter().map(|s| m(s.integrity)).collect(),
+            }
         })
         .collect();
     PageData {
@@ -250,18 +263,29 @@ pub fn page_data(world: &World, flights: &[Flight], title: &str) -> PageData {
             ]
         }),
         exaggeration,
+        symbols: Symbols {
+            start: marks::START.into(),
+            target: marks::TARGET.into(),
+            hit: marks::hit_mark(world).into(),
+        },
         flights,
     }
 }
 
 /// The viewer page of `flights` over `world`: one self-contained HTML document.
-pub fn flights_html(world: &World, flights: &[Flight], title: &str) -> Result<String, String> {
+pub fn flights_html(world: &World, flights: &[Shown], title: &str) -> Result<String, String> {
     html(&page_data(world, flights, title))
 }
 
-/// The viewer of a run: its chromosomes (best first) flown again, as [`run_flights`].
-pub fn run_html(world: &World, chromosomes: &[Chromosome]) -> Result<String, String> {
-    let flights = run_flights(world, chromosomes);
+/// The viewer of a run of `algorithm` (`gep`, `clonal`, `clonalg`): its drones (best
+/// first; [`marks::run_drones`]) flown again and shown as [`marks::show`] shows them, as
+/// its `landscape.png` does.
+pub fn run_html(
+    world: &World,
+    algorithm: &str,
+    chromosomes: &[Chromosome],
+) -> Result<String, String> {
+    let flights = marks::fly_and_show(world, crate::plot::objective(algorithm), chromosomes);
     let title = format!(
         "{}: the best drones' flights (heights {:.0} to {:.0} m)",
         world.source.short_name(),

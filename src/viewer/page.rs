@@ -6,7 +6,8 @@ use super::PageData;
 /// The page template; `{{TITLE}}`, `{{DATA}}` and `{{PLOTLY}}` mark where the title (as
 /// HTML text), the data (JSON) and plotly.js go. Its script reads the data, draws the
 /// scene and writes what it found (WebGL, script errors, the traces drawn) into the
-/// elements `v-webgl`, `v-errors`, `v-plotted` and `v-flights`.
+/// elements `v-webgl`, `v-errors`, `v-plotted`, `v-flights` and `v-hits` (the collision
+/// markers drawn).
 static TEMPLATE: &str = include_str!("../../assets/viewer.html");
 
 /// plotly.js's gl3d bundle, minified (MIT; `assets/js/README.md` says where it is from).

@@ -1,5 +1,7 @@
 use super::*;
 use crate::genome::Shape;
+use crate::plot::marks::{fly_and_show, show, Drone};
+use crate::world::drone::DroneState;
 use crate::world::{ScenarioConfig, Weights};
 
 fn world(resolution: usize) -> World {
@@ -25,20 +27,26 @@ fn embedded(page: &str) -> serde_json::Value {
 #[test]
 fn the_page_holds_one_trace_per_flight_with_every_state() {
     let world = world(257);
-    let flights: Vec<Flight> = drones(4)
-        .iter()
-        .enumerate()
-        .map(|(i, c)| Flight {
-            label: format!("drone {i}"),
-            states: trace_states(&world, c).1,
-        })
-        .collect();
+    let flights = show(
+        &world,
+        "fitness",
+        drones(4)
+            .iter()
+            .enumerate()
+            .map(|(i, c)| Drone {
+                fitness: i as f64,
+                states: trace_states(&world, c).1,
+            })
+            .collect(),
+    );
     let page = flights_html(&world, &flights, "four drones").expect("a page");
     let data = embedded(&page);
     let shown = data["flights"].as_array().expect("flights");
     assert_eq!(shown.len(), flights.len());
     for (f, s) in flights.iter().zip(shown) {
         assert_eq!(s["label"], f.label.as_str());
+        assert_eq!(s["number"], f.number);
+        assert_eq!(s["end_symbol"]["symbol"], f.end_mark().shape.plotly());
         assert_eq!(s["end"], end_name(f.states.last().unwrap().end));
         let col = |name: &str| -> Vec<f64> {
             s[name]
@@ -94,20 +102,25 @@ fn the_terrain_is_decimated_to_256_a_side_with_its_edges() {
 fn run_flights_show_identical_paths_once() {
     let world = world(65);
     let c = drones(2);
-    let flights = run_flights(&world, &[c[0].clone(), c[0].clone(), c[1].clone()]);
+    let flights = fly_and_show(
+        &world,
+        "fitness",
+        &[c[0].clone(), c[0].clone(), c[1].clone()],
+    );
     let distinct = usize::from(trace_states(&world, &c[0]).1 != trace_states(&world, &c[1]).1);
     assert_eq!(flights.len(), 1 + distinct);
     assert!(flights[0].label.ends_with(if distinct == 1 {
-        "(×2 identical)"
+        "(also #2)"
     } else {
-        "(×3 identical)"
+        "(also #2, #3)"
     }));
+    assert_eq!(flights.last().unwrap().number, 3 - 2 * (1 - distinct));
 }
 
 #[test]
 fn a_title_cannot_break_out_of_the_page() {
     let world = world(65);
-    let flights = run_flights(&world, &drones(1));
+    let flights = fly_and_show(&world, "fitness", &drones(1));
     let page = flights_html(&world, &flights, "</script><script>alert(1)</script>").unwrap();
     assert!(!page.contains("<script>alert"));
     assert_eq!(
