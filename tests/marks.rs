@@ -256,6 +256,18 @@ fn every_picture_of_one_run_numbers_and_marks_its_drones_alike() {
     }
     let hits: usize = drawn.flights.iter().map(|d| d.map_hits).sum();
     assert!(hits > 0, "this run's drones collide");
+    // Each legend sits in the corner where it covers the fewest of the lines' points;
+    // on this run's altitude panel the flights fill the foot, so not the lower left.
+    for (what, at) in [
+        ("map", &drawn.map_legend_at),
+        ("panel", &drawn.panel_legend_at),
+    ] {
+        let at = at.as_ref().expect("a legend");
+        assert_eq!(at.covers, *at.each.iter().min().unwrap(), "{what}: {at:?}");
+    }
+    let panel = drawn.panel_legend_at.as_ref().unwrap();
+    assert!(panel.each[2] > panel.covers, "{panel:?}");
+    assert_ne!(panel.corner, immunooptidrone::plot::Corner::LowerLeft);
     assert_eq!(
         landscape_svg.matches("<circle").count(),
         expected_circles(hits)

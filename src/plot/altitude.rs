@@ -9,6 +9,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::canvas::{err, text_width, tick_label, ticks, x_area, DESC, LEGEND, TICK, TICK_MARK};
+use super::legend::{densify, emptiest_corner, line_sample, Corner};
 use super::marks::{self, Shown};
 use super::strokes::{colour, darken, mark_element, tinted_runs, Drawn};
 use crate::run::driver::end_name;
@@ -91,7 +92,7 @@ pub(super) fn altitude_panel<DB: DrawingBackend>(
         ))
         .map_err(err)?
         .label(ceiling_label.as_str())
-        .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 24, y)], BLACK.stroke_width(2)));
+        .legend(|(x, y)| line_sample((x, y), 24, Some((8, 5)), BLACK.stroke_width(2)));
     legend.push(ceiling_label);
     let floor = m(p.domain_z_min);
     if y.contains(&floor) {
@@ -105,9 +106,7 @@ pub(super) fn altitude_panel<DB: DrawingBackend>(
             ))
             .map_err(err)?
             .label(floor_label.as_str())
-            .legend(|(x, y)| {
-                PathElement::new(vec![(x, y), (x + 24, y)], BLACK.mix(0.5).stroke_width(2))
-            });
+            .legend(|(x, y)| line_sample((x, y), 24, Some((3, 4)), BLACK.stroke_width(2)));
         legend.push(floor_label);
     }
     for (i, f) in flights.iter().enumerate().rev() {
@@ -138,7 +137,11 @@ pub(super) fn altitude_panel<DB: DrawingBackend>(
                 .draw_series(LineSeries::new(run, darken(c, t).stroke_width(w)))
                 .map_err(err)?;
             if i == 0 && k == 0 {
-                let what = "drone's height (thick; darker as integrity falls)";
+                let what = if p.constraints != 0 {
+                    "drone's height (thick; darker as integrity falls)"
+                } else {
+                    "drone's height (thick; darker below the ground)"
+                };
                 s.label(what).legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 24, y)], grey.stroke_width(3))
                 });
@@ -208,13 +211,52 @@ pub(super) fn altitude_panel<DB: DrawingBackend>(
         .map_err(err)?;
         drawn.flights[i].end_label = text;
     }
+    // The legend in the corner it covers least of: the heights, the ground below them,
+    // the ceiling and the floor, the ends and their labels.
+    let (xr, yr) = (plot_area.0.clone(), plot_area.1.clone());
+    let px = |q: (u32, f64)| {
+        let (x, y) = chart.backend_coord(&q);
+        (x - xr.start, y - yr.start)
+    };
+    let mut points = Vec::new();
+    for f in flights {
+        let line = |h: &dyn Fn(&crate::world::drone::DroneState) -> f64| -> Vec<(i32, i32)> {
+            f.states
+                .iter()
+                .enumerate()
+                .map(|(k, s)| px((k as u32, h(s))))
+                .collect()
+        };
+        densify(&line(&|s| m(s.z)), &mut points);
+        densify(&line(&|s| m(world.ground(s.x, s.y))), &mut points);
+    }
+    for h in [ceiling, floor].into_iter().filter(|h| y.contains(h)) {
+        densify(&[px((0, h)), px((last as u32, h))], &mut points);
+    }
+    for &(a, b, c, d) in &placed {
+        let (ox, oy) = (
+            xr.start - area.get_base_pixel().0,
+            yr.start - area.get_base_pixel().1,
+        );
+        densify(&[(a - ox, b - oy), (c - ox, d - oy)], &mut points);
+    }
+    let dim = ((xr.end - xr.start) as u32, (yr.end - yr.start) as u32);
+    use Corner::*;
+    let place = emptiest_corner(
+        &drawn.panel_legend,
+        LEGEND,
+        dim,
+        &points,
+        [LowerLeft, UpperLeft, UpperRight, LowerRight],
+    );
     chart
         .configure_series_labels()
         .label_font(("sans-serif", LEGEND))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
-        .position(SeriesLabelPosition::LowerLeft)
+        .position(place.position())
         .draw()
         .map_err(err)?;
+    drawn.panel_legend_at = Some(place);
     Ok(())
 }

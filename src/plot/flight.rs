@@ -17,6 +17,7 @@ use super::canvas::{
     err, f64_labels, render, tick_label, ticks, widest, x_area, y_area, Format, Raster, DESC,
     LEGEND, TICK, TICK_MARK,
 };
+use super::legend::{densify, emptiest_corner, Corner};
 use super::marks::{self, Shown};
 use super::strokes::{colour, darken, mark_element, tinted_runs, Drawn, DrawnFlight};
 use super::terrain::{colour_bar, draw_raster, relief};
@@ -188,6 +189,7 @@ fn draw_all<DB: DrawingBackend>(
         .draw()
         .map_err(err)?;
 
+    let mut mover: Option<Vec<(f64, f64)>> = None;
     if p.move_present != 0 {
         let (cx, cy) = frame.at(p.move_cx, p.move_cy);
         let r = (
@@ -201,6 +203,7 @@ fn draw_all<DB: DrawingBackend>(
             })
             .collect();
         let c = RGBColor(90, 90, 200);
+        mover = Some(circle.clone());
         chart
             .draw_series(LineSeries::new(circle, c.stroke_width(1)))
             .map_err(err)?
@@ -209,13 +212,13 @@ fn draw_all<DB: DrawingBackend>(
         drawn.map_legend.push("moving object".into());
     }
     let width = |i: usize| if i == 0 { 3 } else { 2 };
-    let points =
+    let points_of =
         |f: &Shown| -> Vec<(f64, f64)> { f.states.iter().map(|s| frame.at(s.x, s.y)).collect() };
     // The legend lists the flights in order; the best is drawn again last, on top. A
     // line darkens where its integrity has fallen.
     for (i, f) in flights.iter().enumerate() {
         let (c, w) = (colour(i), width(i));
-        let runs = tinted_runs(&points(f), &f.tint);
+        let runs = tinted_runs(&points_of(f), &f.tint);
         for (k, (run, t)) in runs.iter().enumerate() {
             let s = chart
                 .draw_series(LineSeries::new(run.clone(), darken(c, *t).stroke_width(w)))
@@ -238,7 +241,7 @@ fn draw_all<DB: DrawingBackend>(
         drawn.map_legend.push(f.label.clone());
     }
     if let Some(f) = flights.first().filter(|_| flights.len() > 1) {
-        for (run, t) in tinted_runs(&points(f), &f.tint) {
+        for (run, t) in tinted_runs(&points_of(f), &f.tint) {
             chart
                 .draw_series(LineSeries::new(run, darken(colour(0), t).stroke_width(3)))
                 .map_err(err)?;
@@ -333,14 +336,43 @@ fn draw_all<DB: DrawingBackend>(
             .legend(move |(x, y)| TriangleMarker::new((x + 10, y), 6, star.stroke_width(2)));
         drawn.map_legend.push(what.into());
     }
+    // The legend in the corner it covers least of: the flights, the start, the target,
+    // the moving object.
+    let px = |q: (f64, f64)| {
+        let (x, y) = chart.backend_coord(&q);
+        (x - xr.start, y - yr.start)
+    };
+    let mut points = Vec::new();
+    for f in flights {
+        let line: Vec<(i32, i32)> = points_of(f).into_iter().map(px).collect();
+        densify(&line, &mut points);
+    }
+    points.push(px(start));
+    if p.heat_present != 0 {
+        points.push(px(frame.at(p.heat_x, p.heat_y)));
+    }
+    if let Some(c) = &mover {
+        let line: Vec<(i32, i32)> = c.iter().map(|&q| px(q)).collect();
+        densify(&line, &mut points);
+    }
+    let dim = ((xr.end - xr.start) as u32, (yr.end - yr.start) as u32);
+    use Corner::*;
+    let place = emptiest_corner(
+        &drawn.map_legend,
+        LEGEND,
+        dim,
+        &points,
+        [UpperLeft, UpperRight, LowerLeft, LowerRight],
+    );
     chart
         .configure_series_labels()
         .label_font(("sans-serif", LEGEND))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperLeft)
+        .position(place.position())
         .draw()
         .map_err(err)?;
+    drawn.map_legend_at = Some(place);
 
     // The colour bar, level with the map.
     let (lo, hi) = (

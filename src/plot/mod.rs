@@ -11,6 +11,7 @@ mod altitude;
 mod canvas;
 mod fitness;
 mod flight;
+mod legend;
 pub mod marks;
 mod strokes;
 mod terrain;
@@ -18,6 +19,7 @@ mod terrain;
 pub use canvas::{tick_label, Format};
 pub use fitness::{objective, Islands};
 pub use flight::{flight_picture, flight_picture_drawn};
+pub use legend::{Corner, Placement};
 pub use marks::Shown;
 pub use strokes::{Drawn, DrawnFlight};
 

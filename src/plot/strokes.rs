@@ -137,6 +137,10 @@ pub struct Drawn {
     pub map_legend: Vec<String>,
     /// The altitude panel's legend entries, in order.
     pub panel_legend: Vec<String>,
+    /// Where the map's legend went and what it covers there.
+    pub map_legend_at: Option<super::legend::Placement>,
+    /// Where the altitude panel's legend went and what it covers there.
+    pub panel_legend_at: Option<super::legend::Placement>,
 }
 
 /// One flight as the picture drew it.
