@@ -366,3 +366,73 @@ fn a_picture_says_when_constraints_were_off() {
         );
     }
 }
+
+/// `fitness.svg` draws the worst beside the average and best, the drones flown along the
+/// top (each generation tick's count from `history.csv`), the best drone's fitness
+/// components and the diversity columns, with every label clear of every tick.
+#[test]
+fn the_history_picture_has_the_worst_the_components_diversity_and_drones_flown() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("r");
+    let out_s = out.to_str().unwrap();
+    bin(&[
+        "run",
+        "--generations",
+        "30",
+        "--population",
+        "40",
+        "--seed",
+        "2",
+        "--backend",
+        "cpu",
+        "--quiet",
+        "--no-plots",
+        "--out",
+        out_s,
+    ]);
+    bin(&["plot", out_s, "--format", "svg"]);
+    let svg = std::fs::read_to_string(out.join("fitness.svg")).unwrap();
+    let all = check(
+        "fitness.svg",
+        &svg,
+        &[
+            "generation",
+            "fitness (lower is better)",
+            "drones flown",
+            "component (own units)",
+            "distinct flights",
+            "mean Hamming distance",
+        ],
+    );
+    let has = |s: &str| all.iter().any(|t| t.text == s);
+    for legend in [
+        "average",
+        "best",
+        "distance (m)",
+        "damage (%)",
+        "power used",
+        "cycles",
+    ] {
+        assert!(has(legend), "no {legend:?}");
+    }
+    assert!(has("worst") || has("worst (clipped at the top)"));
+    // The top axis: the drones flown by each generation that has a tick below.
+    let mut reader = csv::Reader::from_path(out.join("history.csv")).unwrap();
+    let headers = reader.headers().unwrap().clone();
+    let col = |n: &str| headers.iter().position(|h| h == n).unwrap();
+    let (g, e) = (col("generation"), col("evaluations"));
+    let mut checked = 0;
+    for row in reader.records() {
+        let row = row.unwrap();
+        let generation: u64 = row[g].parse().unwrap();
+        if generation.is_multiple_of(5) {
+            assert!(
+                has(&row[e]),
+                "no drones-flown tick {} at {generation}",
+                &row[e]
+            );
+            checked += 1;
+        }
+    }
+    assert_eq!(checked, 7);
+}

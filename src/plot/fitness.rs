@@ -1,6 +1,7 @@
-//! The history picture (the paper's Figures 5 and 8): the average and best of each
+//! The history picture (the paper's Figures 5 and 8): the average, best and worst of each
 //! generation, with the population on a second axis where it changes (clonal
-//! selection). An island run draws its best island and the median and quartiles of every
+//! selection) and the drones flown so far along the top; under it, the best drone's
+//! fitness components and the population's diversity ([`super::history_panels`]). An island run draws its best island and the median and quartiles of every
 //! island's best; [`Islands::Every`] draws each island in its own colour instead.
 
 use plotters::coord::ranged1d::Ranged;
@@ -12,6 +13,7 @@ use super::canvas::{
     err, f64_labels, tick_label, ticks, widest, x_area, y_area, DESC, LEGEND, TICK, TICKS,
     TICK_MARK,
 };
+use super::legend::{densify, emptiest_corner, line_sample, Corner};
 use crate::run::HistoryRow;
 
 /// How an island run's history is drawn.
@@ -75,8 +77,35 @@ fn quartiles(histories: &[&[HistoryRow]]) -> Vec<(u64, [f64; 3])> {
         .collect()
 }
 
-/// Draws the history picture of `histories` (one per island) onto `root`.
+/// Height of the main panel of the history picture, pixels; the lower panels take the
+/// rest.
+pub(super) const MAIN: u32 = 640;
+
+/// Draws the history picture of `histories` (one per island) onto `root`: the main panel
+/// and, under it, the components and diversity panels of the run (or the best island).
 pub(super) fn draw<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    histories: &[&[HistoryRow]],
+    algorithm: &str,
+    islands: Islands,
+    title: &str,
+) -> Result<(), String> {
+    let (top, bottom) = root.split_vertically(MAIN);
+    draw_main(&top, histories, algorithm, islands, title)?;
+    let (left, right) = bottom.split_horizontally(bottom.dim_in_pixel().0 / 2);
+    let (i, whose) = if histories.len() > 1 {
+        let i = best_island(histories);
+        (i, format!(" (best island, {i})"))
+    } else {
+        (0, String::new())
+    };
+    let history = histories.get(i).copied().unwrap_or_default();
+    super::history_panels::components(&left, history, &whose)?;
+    super::history_panels::diversity(&right, history, &whose)
+}
+
+/// The main panel: the objective per generation.
+fn draw_main<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     histories: &[&[HistoryRow]],
     algorithm: &str,
@@ -93,9 +122,18 @@ pub(super) fn draw<DB: DrawingBackend>(
     } else {
         (0.0, 1.0)
     };
+    // The worst, up to twice the average's span above it (clipped at the top beyond).
+    let worst_hi = all().map(|r| r.worst).fold(f64::NEG_INFINITY, f64::max);
+    let cap = hi + 2.0 * (hi - lo);
+    let hi = if worst_hi.is_finite() {
+        hi.max(worst_hi.min(cap))
+    } else {
+        hi
+    };
     let pad = (hi - lo) * 0.05;
     let y = (lo - pad).max(0.0)..hi + pad;
     let (_, y_step) = ticks(&y);
+    let y_range = y.clone();
     let pop_max = all().map(|r| r.population).max().unwrap_or(1);
     let varies = histories
         .iter()
@@ -120,15 +158,31 @@ pub(super) fn draw<DB: DrawingBackend>(
         // Room for the last x tick label, centred on the axis's end.
         widest(root, &x_labels) / 2 + 6
     };
+    // Drones flown by each generation (every island's), for the top axis.
+    let mut flown: Vec<(u64, u64)> = Vec::new();
+    for r in all() {
+        match flown.iter_mut().find(|f| f.0 == r.generation) {
+            Some(f) => f.1 += r.evaluations,
+            None => flown.push((r.generation, r.evaluations)),
+        }
+    }
+    let has_flown = flown.iter().any(|f| f.1 > 0);
+    let flown_at = |g: u64| -> String {
+        flown
+            .iter()
+            .find(|f| f.0 == g)
+            .map_or(String::new(), |f| f.1.to_string())
+    };
     let mut chart = ChartBuilder::on(root)
         .caption(title, ("sans-serif", 22))
         .margin(16)
+        .top_x_label_area_size(if has_flown { x_area() } else { 0 })
         .x_label_area_size(x_area())
         .y_label_area_size(y_area(widest(root, &f64_labels(&y))))
         .right_y_label_area_size(right)
         .build_cartesian_2d(0u64..last, y)
         .map_err(err)?
-        .set_secondary_coord(0u64..last, pop_range);
+        .set_secondary_coord(0u64..last, pop_range.clone());
     chart
         .configure_mesh()
         .x_desc("generation")
@@ -144,6 +198,11 @@ pub(super) fn draw<DB: DrawingBackend>(
         move |(x, y): (i32, i32)| PathElement::new(vec![(x, y), (x + 24, y)], c.stroke_width(w))
     };
     let (avg_color, best_color) = (RGBColor(31, 119, 180), RGBColor(214, 39, 40));
+    // The legend's entries, and the points (value pairs, on the primary axes or, for the
+    // population, the secondary ones) it should not cover.
+    let mut labels: Vec<String> = Vec::new();
+    let mut values: Vec<Vec<(u64, f64)>> = Vec::new();
+    let mut pops: Vec<Vec<(u64, f64)>> = Vec::new();
     let shown: Vec<usize> = if histories.len() == 1 || islands == Islands::Every {
         (0..histories.len()).collect()
     } else {
@@ -157,10 +216,11 @@ pub(super) fn draw<DB: DrawingBackend>(
         chart
             .draw_series(std::iter::once(Polygon::new(poly, band.filled())))
             .map_err(err)?
-            .label(format!(
-                "islands' best: quartiles ({} islands)",
-                histories.len()
-            ))
+            .label({
+                let l = format!("islands' best: quartiles ({} islands)", histories.len());
+                labels.push(l.clone());
+                l
+            })
             .legend(move |(x, y)| Rectangle::new([(x, y - 5), (x + 24, y + 5)], band.filled()));
         let median = RGBColor(120, 30, 30);
         chart
@@ -171,7 +231,10 @@ pub(super) fn draw<DB: DrawingBackend>(
                 median.stroke_width(2),
             ))
             .map_err(err)?
-            .label("islands' best: median")
+            .label({
+                labels.push("islands' best: median".into());
+                "islands' best: median"
+            })
             .legend(line(median, 2));
     }
     let single = shown.len() == 1;
@@ -200,8 +263,11 @@ pub(super) fn draw<DB: DrawingBackend>(
             ))
             .map_err(err)?;
         if named {
+            labels.push(avg_label.clone());
             s.label(avg_label).legend(line(a, avg_width));
         }
+        values.push(history.iter().map(|r| (r.generation, r.average)).collect());
+        values.push(history.iter().map(|r| (r.generation, r.best)).collect());
         let s = chart
             .draw_series(LineSeries::new(
                 history.iter().map(|r| (r.generation, r.best)),
@@ -209,19 +275,59 @@ pub(super) fn draw<DB: DrawingBackend>(
             ))
             .map_err(err)?;
         if named {
+            labels.push(best_label.clone());
             s.label(best_label).legend(line(b, 2));
         }
     }
-    if varies {
-        let pop_color = RGBColor(120, 120, 120);
+    if single {
+        let history = histories[shown[0]];
+        let worst = RGBColor(90, 90, 90);
+        let clipped = history.iter().any(|r| r.worst > cap);
+        values.push(
+            history
+                .iter()
+                .map(|r| (r.generation, r.worst.min(cap)))
+                .collect(),
+        );
         chart
-            .configure_secondary_axes()
-            .y_desc("population")
-            .set_all_tick_mark_size(TICK_MARK)
+            .draw_series(DashedLineSeries::new(
+                history.iter().map(|r| (r.generation, r.worst.min(cap))),
+                2,
+                3,
+                worst.stroke_width(2),
+            ))
+            .map_err(err)?
+            .label({
+                let l = if clipped {
+                    "worst (clipped at the top)"
+                } else {
+                    "worst"
+                };
+                labels.push(l.into());
+                l
+            })
+            .legend(move |(x, y)| line_sample((x, y), 24, Some((2, 3)), worst.stroke_width(2)));
+    }
+    if varies || has_flown {
+        let no_labels = |_: &usize| String::new();
+        let flown_label = |g: &u64| flown_at(*g);
+        let mut axes = chart.configure_secondary_axes();
+        axes.set_all_tick_mark_size(TICK_MARK)
             .label_style(("sans-serif", TICK))
             .axis_desc_style(("sans-serif", DESC))
-            .draw()
-            .map_err(err)?;
+            .x_label_formatter(&flown_label);
+        if has_flown {
+            axes.x_desc("drones flown");
+        }
+        if varies {
+            axes.y_desc("population");
+        } else {
+            axes.y_label_formatter(&no_labels);
+        }
+        axes.draw().map_err(err)?;
+    }
+    if varies {
+        let pop_color = RGBColor(120, 120, 120);
         for (k, &i) in shown.iter().enumerate() {
             let s = chart
                 .draw_secondary_series(LineSeries::new(
@@ -230,16 +336,50 @@ pub(super) fn draw<DB: DrawingBackend>(
                 ))
                 .map_err(err)?;
             if k == 0 {
+                labels.push("population".into());
                 s.label("population").legend(line(pop_color, 1));
             }
+            pops.push(
+                histories[i]
+                    .iter()
+                    .map(|r| (r.generation, r.population as f64))
+                    .collect(),
+            );
         }
     }
+    // The legend in the corner that covers the fewest of the lines' points.
+    let (xr, yr) = chart.plotting_area().get_pixel_range();
+    let (w, h) = (f64::from(xr.end - xr.start), f64::from(yr.end - yr.start));
+    let to_px = |(g, v): (u64, f64), r: &std::ops::Range<f64>| {
+        (
+            (g as f64 / last as f64 * w).round() as i32,
+            ((r.end - v) / (r.end - r.start) * h).round() as i32,
+        )
+    };
+    let mut pixels = Vec::new();
+    for line in &values {
+        let px: Vec<(i32, i32)> = line.iter().map(|&q| to_px(q, &y_range)).collect();
+        densify(&px, &mut pixels);
+    }
+    let pop_f = 0.0..pop_range.end as f64;
+    for line in &pops {
+        let px: Vec<(i32, i32)> = line.iter().map(|&q| to_px(q, &pop_f)).collect();
+        densify(&px, &mut pixels);
+    }
+    use Corner::*;
+    let place = emptiest_corner(
+        &labels,
+        LEGEND + 1,
+        (w as u32, h as u32),
+        &pixels,
+        [UpperRight, UpperLeft, LowerLeft, LowerRight],
+    );
     chart
         .configure_series_labels()
         .label_font(("sans-serif", LEGEND + 1))
         .background_style(WHITE.mix(0.85))
         .border_style(BLACK)
-        .position(SeriesLabelPosition::UpperRight)
+        .position(place.position())
         .draw()
         .map_err(err)?;
     Ok(())

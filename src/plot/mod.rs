@@ -11,6 +11,7 @@ mod altitude;
 mod canvas;
 mod fitness;
 mod flight;
+mod history_panels;
 mod legend;
 pub mod marks;
 mod strokes;
@@ -46,9 +47,9 @@ pub fn history_picture(
     format: Format,
 ) -> Result<Vec<u8>, String> {
     canvas::register_font();
-    canvas::render!(format, (1000, 640), None, |root| fitness::draw(
-        root, histories, algorithm, islands, title
-    ))
+    canvas::render!(format, (1000, fitness::MAIN + 340), None, |root| {
+        fitness::draw(root, histories, algorithm, islands, title)
+    })
 }
 
 /// Average versus best fitness per generation of a GEP run, as PNG.
