@@ -366,3 +366,91 @@ fn plot_rewrites_the_viewer_run_wrote() {
     ok(bin().arg("plot").arg(&out).output().unwrap());
     assert_eq!(std::fs::read(out.join("flights.html")).unwrap(), written);
 }
+
+/// Pixels of `shot` within 60 (summed over the channels) of colour `c`.
+fn pixels_near(shot: &image::RgbImage, c: (u8, u8, u8)) -> usize {
+    shot.pixels()
+        .filter(|p| {
+            let d = |a: u8, b: u8| (i32::from(a) - i32::from(b)).abs();
+            d(p.0[0], c.0) + d(p.0[1], c.1) + d(p.0[2], c.2) < 60
+        })
+        .count()
+}
+
+/// The failing case of issue 31: a 1 km search over a 12 km DEM of spiky relief
+/// (`fixtures/maps/geotiff/int16-spiky-12km.tif`, made by `make.sh` with GDAL). The page
+/// opens on the flights' box: plotly's live camera puts the start, the target and every
+/// point of every flight in the viewport, the flights' colours show in the screenshot, and
+/// each collision has its marker; its own data stays under 0.5 MB.
+#[test]
+fn on_a_spiky_12_km_dem_the_opening_view_shows_the_flights_start_and_target() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("dem");
+    let dem =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("fixtures/maps/geotiff/int16-spiky-12km.tif");
+    ok(bin()
+        .args([
+            "run",
+            "--quiet",
+            "--generations",
+            "3",
+            "--population",
+            "20",
+            "--seed",
+            "1",
+        ])
+        .arg("--landscape")
+        .arg(&dem)
+        .args(["--start", "5000,5000", "--target", "6000,5000", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap());
+    let page = out.join("flights.html");
+    let text = std::fs::read_to_string(&page).unwrap();
+    let open = r#"<script type="application/json" id="flight-data">"#;
+    let at = text.find(open).unwrap() + open.len();
+    let data_len = text[at..].find("</script>").unwrap();
+    assert!(
+        data_len < 500_000,
+        "the page's own data is {data_len} bytes"
+    );
+    let data = embedded(&page);
+    let frame = &data["frame"];
+    let width = frame["x"][1].as_f64().unwrap() - frame["x"][0].as_f64().unwrap();
+    assert!(
+        width < 2_000.0,
+        "the opening box is {width} m wide on a 12 km map"
+    );
+    let points: usize = data["flights"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["x"].as_array().unwrap().len())
+        .sum();
+    let hits: usize = data["flights"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f["hits"].as_array().unwrap().len())
+        .sum();
+    let Some(chromium) = chromium() else { return };
+    let began = Instant::now();
+    let shown = render(&chromium, &page, t.path());
+    let took = began.elapsed().as_secs_f64();
+    shown.assert_drawn();
+    assert_eq!(
+        shown.text("v-inview"),
+        format!("start yes, target yes, points {points} of {points}")
+    );
+    assert_eq!(shown.text("v-hits"), hits.to_string(), "collision markers");
+    // The first flight's colour (red), in the opening screenshot.
+    let red = pixels_near(&shown.shot, immunooptidrone::plot::marks::colour(0));
+    let _ = writeln!(
+        std::io::stderr(),
+        "spiky DEM page: {} bytes, data {data_len} bytes, drawn by headless Chromium in {took:.1} s; {red} red pixels",
+        text.len()
+    );
+    assert!(red > 150, "only {red} pixels of the first flight's colour");
+    let keep = Path::new(env!("CARGO_TARGET_TMPDIR")).join("viewer-spiky-dem.png");
+    shown.shot.save(&keep).unwrap();
+}

@@ -28,8 +28,12 @@ pub use crate::plot::marks::trace_states;
 /// The viewer's file name in a run directory.
 pub const FLIGHTS_HTML: &str = "flights.html";
 
-/// The most terrain samples a side the page holds; a larger grid is decimated.
-pub const MAX_TERRAIN_SIDE: usize = 256;
+/// The most terrain samples a side the page holds of the flights' box; a larger grid is
+/// decimated.
+pub const MAX_TERRAIN_SIDE: usize = 160;
+
+/// The most samples a side of the whole map's overview (drawn lighter, on request).
+pub const MAX_OVERVIEW_SIDE: usize = 64;
 
 /// `#rrggbb` of an RGB colour.
 fn hex((r, g, b): (u8, u8, u8)) -> String {
@@ -81,8 +85,12 @@ pub struct PageData {
     pub title: String,
     /// The plotly.js version drawing it.
     pub plotly: &'static str,
-    /// The terrain, decimated.
+    /// The terrain under the frame, decimated.
     pub terrain: Terrain,
+    /// The whole map, coarser, for the page's "whole map" control.
+    pub overview: Terrain,
+    /// The box the page opens on: the flights, the start and the target.
+    pub frame: Frame,
     /// The domain a drone must stay in.
     pub domain: Domain,
     /// The start, `[x, y, z]`.
@@ -91,7 +99,8 @@ pub struct PageData {
     pub target: Option<[f64; 3]>,
     /// The moving object's circle `[centre x, centre y, radius, height]`, if there is one.
     pub mover: Option<[f64; 4]>,
-    /// The vertical exaggeration the page opens with.
+    /// The vertical exaggeration the page opens with, derived from the frame
+    /// ([`opening_exaggeration`] of its heights over its longer side, at least ×1).
     pub exaggeration: f64,
     /// The symbols of the start, the target and a collision.
     pub symbols: Symbols,
@@ -110,6 +119,17 @@ pub struct Terrain {
     pub z: Vec<Vec<f64>>,
     /// The samples a side of the full grid `[w, h]`.
     pub grid: [u32; 2],
+}
+
+/// A box in metres: `[low, high]` east, north and up.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Frame {
+    /// East, metres.
+    pub x: [f64; 2],
+    /// North, metres.
+    pub y: [f64; 2],
+    /// Up, metres: the terrain under the box and the flights, not the domain's floor.
+    pub z: [f64; 2],
 }
 
 /// The domain's box.
@@ -179,9 +199,33 @@ fn spread(len: usize, n: usize) -> Vec<usize> {
 /// The terrain of `world`, decimated to at most [`MAX_TERRAIN_SIDE`] samples a side.
 pub fn terrain(world: &World) -> Terrain {
     let p = &world.params;
+    let whole = Frame {
+        x: [0.0, m(p.domain_x)],
+        y: [0.0, m(p.domain_y)],
+        z: [0.0, 0.0],
+    };
+    terrain_in(world, &whole, MAX_TERRAIN_SIDE)
+}
+
+/// The samples `lo ..= hi` (metres) of an axis of `n` samples `cell` mm apart, at most
+/// `side` of them, the box's edges included.
+fn samples(n: usize, cell: i32, [lo, hi]: [f64; 2], side: usize) -> Vec<usize> {
+    let c = m(cell).max(1e-9);
+    let first = ((lo / c).floor().max(0.0) as usize).min(n - 1);
+    let last = ((hi / c).ceil().max(0.0) as usize).min(n - 1).max(first);
+    let count = last - first + 1;
+    spread(count, count.min(side))
+        .into_iter()
+        .map(|k| first + k)
+        .collect()
+}
+
+/// The terrain of `world` under `frame`, at most `side` samples a side.
+pub fn terrain_in(world: &World, frame: &Frame, side: usize) -> Terrain {
+    let p = &world.params;
     let (w, h) = (p.grid_w as usize, p.grid_h as usize);
-    let xs = spread(w, w.min(MAX_TERRAIN_SIDE));
-    let ys = spread(h, h.min(MAX_TERRAIN_SIDE));
+    let xs = samples(w, p.cell_x, frame.x, side);
+    let ys = samples(h, p.cell_y, frame.y, side);
     let decimetres = |v: i32| (f64::from(v) / 100.0).round() / 10.0;
     Terrain {
         x: xs.iter().map(|&i| m(i as i32 * p.cell_x)).collect(),
@@ -208,6 +252,40 @@ pub fn opening_exaggeration(ratio: f64) -> f64 {
     (e * scale).round() / scale
 }
 
+/// The box the page opens on: every flight's points, the start and the target, with a
+/// margin of a tenth of its longer side (at least 30 m) within the domain; up, from the
+/// lowest terrain under it (or point) to the highest terrain or point, 5 % more each way.
+pub fn frame(world: &World, flights: &[Shown]) -> Frame {
+    let p = &world.params;
+    let mut pts: Vec<[f64; 3]> = vec![[m(p.start_x), m(p.start_y), m(p.start_z)]];
+    if p.heat_present != 0 {
+        pts.push([m(p.heat_x), m(p.heat_y), m(p.heat_z)]);
+    }
+    for f in flights {
+        pts.extend(f.states.iter().map(|s| [m(s.x), m(s.y), m(s.z)]));
+    }
+    let range = |k: usize| {
+        pts.iter().fold([f64::INFINITY, f64::NEG_INFINITY], |r, q| {
+            [r[0].min(q[k]), r[1].max(q[k])]
+        })
+    };
+    let (x, y) = (range(0), range(1));
+    let pad = (0.1 * (x[1] - x[0]).max(y[1] - y[0])).max(30.0);
+    let within = |r: [f64; 2], hi: f64| [(r[0] - pad).max(0.0), (r[1] + pad).min(hi)];
+    let (x, y) = (within(x, m(p.domain_x)), within(y, m(p.domain_y)));
+    let ground = terrain_in(world, &Frame { x, y, z: [0.0; 2] }, MAX_TERRAIN_SIDE);
+    let mut z = range(2);
+    for v in ground.z.iter().flatten() {
+        z = [z[0].min(*v), z[1].max(*v)];
+    }
+    let more = (0.05 * (z[1] - z[0])).max(1.0);
+    Frame {
+        x,
+        y,
+        z: [z[0] - more, z[1] + more],
+    }
+}
+
 /// The page's data: the terrain and scenario of `world` and `flights`.
 pub fn page_data(world: &World, flights: &[Shown], title: &str) -> PageData {
     let p = &world.params;
@@ -217,8 +295,12 @@ pub fn page_data(world: &World, flights: &[Shown], title: &str) -> PageData {
         floor: m(p.domain_z_min),
         ceiling: m(p.domain_z_max),
     };
-    let span = (domain.ceiling - m(world.min_height)).max(1.0);
-    let exaggeration = opening_exaggeration(span / domain.x.max(domain.y).max(1.0));
+    let frame = frame(world, flights);
+    let longer = (frame.x[1] - frame.x[0])
+        .max(frame.y[1] - frame.y[0])
+        .max(1.0);
+    // Never below true scale: a tall flight box does not flatten the relief.
+    let exaggeration = opening_exaggeration((frame.z[1] - frame.z[0]).max(1.0) / longer).max(1.0);
     let flights = flights
         .iter()
         .map(|f| {
@@ -250,7 +332,16 @@ pub fn page_data(world: &World, flights: &[Shown], title: &str) -> PageData {
     PageData {
         title: title.to_string(),
         plotly: PLOTLY_VERSION,
-        terrain: terrain(world),
+        terrain: terrain_in(world, &frame, MAX_TERRAIN_SIDE),
+        overview: {
+            let whole = Frame {
+                x: [0.0, domain.x],
+                y: [0.0, domain.y],
+                z: [0.0; 2],
+            };
+            terrain_in(world, &whole, MAX_OVERVIEW_SIDE)
+        },
+        frame,
         domain,
         start: [m(p.start_x), m(p.start_y), m(p.start_z)],
         target: (p.heat_present != 0).then(|| [m(p.heat_x), m(p.heat_y), m(p.heat_z)]),

@@ -6,8 +6,10 @@ use super::PageData;
 /// The page template; `{{TITLE}}`, `{{DATA}}` and `{{PLOTLY}}` mark where the title (as
 /// HTML text), the data (JSON) and plotly.js go. Its script reads the data, draws the
 /// scene and writes what it found (WebGL, script errors, the traces drawn) into the
-/// elements `v-webgl`, `v-errors`, `v-plotted`, `v-flights` and `v-hits` (the collision
-/// markers drawn).
+/// elements `v-webgl`, `v-errors`, `v-plotted`, `v-flights`, `v-hits` (the collision
+/// markers drawn) and `v-inview` (whether the start, the target and the flights' points
+/// lie in the opening view, as plotly's camera projects them); `{{SIZE}}` gets the
+/// page's size.
 static TEMPLATE: &str = include_str!("../../assets/viewer.html");
 
 /// plotly.js's gl3d bundle, minified (MIT; `assets/js/README.md` says where it is from).
@@ -62,18 +64,29 @@ fn fill(template: &str, values: &[(&str, &str)]) -> Result<String, String> {
     Ok(out)
 }
 
-/// The page of `data`: one self-contained HTML document.
+/// The page of `data`: one self-contained HTML document, its footer stating its size.
 pub fn html(data: &PageData) -> Result<String, String> {
     let json =
         serde_json::to_string(data).map_err(|e| format!("cannot encode the flights: {e}"))?;
-    fill(
+    let json = escape_script_json(&json);
+    let mark = "\u{1}SIZE\u{1}";
+    let page = fill(
         TEMPLATE,
         &[
             ("TITLE", &escape_html(&data.title)),
-            ("DATA", &escape_script_json(&json)),
+            ("DATA", &json),
             ("PLOTLY", PLOTLY),
+            ("SIZE", mark),
         ],
-    )
+    )?;
+    let mb = |n: usize| n as f64 / 1e6;
+    let size = format!(
+        "{:.2} MB: plotly.js {:.2} MB, the flights and terrain {:.0} kB",
+        mb(page.len() - mark.len() + 60),
+        mb(PLOTLY.len()),
+        json.len() as f64 / 1e3
+    );
+    Ok(page.replacen(mark, &size, 1))
 }
 
 #[cfg(test)]

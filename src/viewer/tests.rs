@@ -78,23 +78,57 @@ fn the_page_holds_one_trace_per_flight_with_every_state() {
 }
 
 #[test]
-fn the_terrain_is_decimated_to_256_a_side_with_its_edges() {
+fn the_terrain_is_decimated_to_160_a_side_with_its_edges() {
     let world = world(257);
     let t = terrain(&world);
     assert_eq!(t.grid, [257, 257]);
-    assert_eq!((t.x.len(), t.y.len(), t.z.len()), (256, 256, 256));
-    assert!(t.z.iter().all(|row| row.len() == 256));
+    assert_eq!((t.x.len(), t.y.len(), t.z.len()), (160, 160, 160));
+    assert!(t.z.iter().all(|row| row.len() == 160));
     let p = &world.params;
     assert_eq!(t.x[0], 0.0);
     assert_eq!(*t.x.last().unwrap(), m(256 * p.cell_x));
     assert_eq!(*t.y.last().unwrap(), m(256 * p.cell_y));
     // The corner sample is the grid's corner, to 0.1 m.
-    assert!((t.z[255][255] - m(world.heights[257 * 257 - 1])).abs() <= 0.05);
+    assert!((t.z[159][159] - m(world.heights[257 * 257 - 1])).abs() <= 0.05);
     let small = terrain(&self::world(65));
     assert_eq!(
         (small.x.len(), small.y.len()),
         (65, 65),
         "a small grid is kept whole"
+    );
+}
+
+#[test]
+fn the_page_opens_on_the_flights_start_and_target() {
+    let world = world(257);
+    let flights = fly_and_show(&world, "fitness", &drones(3));
+    let data = page_data(&world, &flights, "framed");
+    let f = data.frame;
+    let inside = |q: [f64; 3]| {
+        (f.x[0]..=f.x[1]).contains(&q[0])
+            && (f.y[0]..=f.y[1]).contains(&q[1])
+            && (f.z[0]..=f.z[1]).contains(&q[2])
+    };
+    assert!(inside(data.start) && inside(data.target.unwrap()), "{f:?}");
+    for fl in &data.flights {
+        for k in 0..fl.x.len() {
+            assert!(inside([fl.x[k], fl.y[k], fl.z[k]]), "{f:?}");
+        }
+    }
+    // The terrain drawn is the frame's, and the z axis spans it, not the domain's floor.
+    let t = &data.terrain;
+    assert!(t.x[0] <= f.x[0] + 1e-9 && *t.x.last().unwrap() >= f.x[1] - m(world.params.cell_x));
+    assert!(t.z.iter().flatten().all(|v| (f.z[0]..=f.z[1]).contains(v)));
+    assert!(f.z[0] > data.domain.floor, "{f:?} {:?}", data.domain.floor);
+    assert!(
+        data.overview.x.len() <= MAX_OVERVIEW_SIDE
+            && *data.overview.x.last().unwrap() == data.domain.x
+    );
+    // The opening exaggeration is the frame's.
+    let longer = (f.x[1] - f.x[0]).max(f.y[1] - f.y[0]);
+    assert_eq!(
+        data.exaggeration,
+        opening_exaggeration((f.z[1] - f.z[0]) / longer).max(1.0)
     );
 }
 
@@ -145,7 +179,5 @@ fn the_opening_exaggeration_draws_the_height_at_a_third_of_the_side() {
     assert_eq!(opening_exaggeration(1e6), 0.02);
     let world = world(65);
     let data = page_data(&world, &[], "no flights");
-    let ratio = (data.domain.ceiling - m(world.min_height)) / data.domain.x.max(data.domain.y);
-    assert_eq!(data.exaggeration, opening_exaggeration(ratio));
     assert!(data.flights.is_empty() && data.target.is_some());
 }
