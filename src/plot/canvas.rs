@@ -46,8 +46,7 @@ impl Format {
     }
 }
 
-/// The embedded font (DejaVu Sans; licence in `assets/fonts/DejaVu-LICENSE.txt`).
-pub(super) static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+use super::glyphs::FONT;
 
 /// Registers [`FONT`] as plotters' `sans-serif`, once per process.
 pub(super) fn register_font() {
@@ -166,8 +165,10 @@ macro_rules! render {
             $crate::plot::Format::Png => {
                 let mut buf = vec![255u8; (size.0 * size.1 * 3) as usize];
                 {
-                    let $root = plotters::prelude::BitMapBackend::with_buffer(&mut buf, size)
-                        .into_drawing_area();
+                    let $root = $crate::plot::glyphs::Kerned(
+                        plotters::prelude::BitMapBackend::with_buffer(&mut buf, size),
+                    )
+                    .into_drawing_area();
                     $root
                         .fill(&plotters::prelude::WHITE)
                         .map_err($crate::plot::canvas::err)?;

@@ -4,13 +4,14 @@
 //! them ([`marks`]).
 //!
 //! Text is drawn with DejaVu Sans, embedded in the binary (`assets/fonts`), so no system
-//! fonts are needed; label areas are measured with it, so tick labels never overprint the
+//! fonts are needed (in PNG glyph by glyph as the font places them, `glyphs`); label areas are measured with it, so tick labels never overprint the
 //! axis labels. An SVG names the font `sans-serif` and embeds the shaded relief as a PNG.
 
 mod altitude;
 mod canvas;
 mod fitness;
 mod flight;
+mod glyphs;
 mod history_panels;
 mod legend;
 pub mod marks;
