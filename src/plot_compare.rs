@@ -8,6 +8,7 @@ use std::sync::Once;
 use plotters::prelude::*;
 use plotters::style::FontStyle;
 
+use crate::plot::Kerned;
 use crate::run::compare::Report;
 
 /// The embedded font, as [`crate::plot`] uses it.
@@ -36,7 +37,8 @@ pub fn convergence_png(report: &Report, title: &str) -> Result<Vec<u8>, String> 
     let size = (1000u32, 640u32);
     let mut buf = vec![255u8; (size.0 * size.1 * 3) as usize];
     {
-        let root = BitMapBackend::with_buffer(&mut buf, size).into_drawing_area();
+        // Text glyph by glyph as the font places them (plotters' own drops the side bearing).
+        let root = Kerned(BitMapBackend::with_buffer(&mut buf, size)).into_drawing_area();
         root.fill(&WHITE).map_err(err)?;
         let all = || bands.iter().flat_map(|b| b.points.iter());
         let lo = all().map(|p| p.1).fold(f64::INFINITY, f64::min);

@@ -12,6 +12,7 @@ mod canvas;
 mod fitness;
 mod flight;
 mod glyphs;
+pub use glyphs::Kerned;
 mod history_panels;
 mod legend;
 pub mod marks;
