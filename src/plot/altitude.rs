@@ -158,61 +158,9 @@ pub(super) fn altitude_panel<DB: DrawingBackend>(
             .map_err(err)?;
         drawn.flights[i].panel_hits = f.hits.len();
     }
-    // The ends, and their numbers and reasons beside them where they do not cover each
-    // other.
-    let mut placed: Vec<(i32, i32, i32, i32)> = Vec::new();
+    // The panel's lines as points (pixels from the plotting area's top left): what the
+    // end labels and the legend should cover least of.
     let plot_area = chart.plotting_area().get_pixel_range();
-    let font = ("sans-serif", LEGEND).into_font();
-    for (i, f) in flights.iter().enumerate() {
-        let Some(end) = f.states.last() else { continue };
-        let at = ((f.states.len() - 1) as u32, m(end.z));
-        let shape = f.end_mark().shape;
-        chart
-            .draw_series(std::iter::once(mark_element(
-                at,
-                shape,
-                6,
-                colour(i),
-                false,
-            )))
-            .map_err(err)?;
-        drawn.flights[i].panel_end = Some(shape);
-        let (x, y) = chart.backend_coord(&at);
-        let (bx, by) = area.get_base_pixel();
-        let (x, y) = (x - bx, y - by);
-        let text = format!("#{}: {}", f.number, end_name(f.end));
-        let w = text_width(area, &text, LEGEND) as i32;
-        let h = LEGEND as i32 + 2;
-        let left = x - 12 - w >= plot_area.0.start - bx;
-        let mut tx = if left { x - 12 - w } else { x + 12 };
-        tx = tx.max(plot_area.0.start - bx + 2);
-        // Below the marker, or above it near the foot of the panel; kept inside the plot.
-        let (top, foot) = (plot_area.1.start - by, plot_area.1.end - by);
-        let below = y + 6 + 2 * h <= foot;
-        let step = if below { h } else { -h };
-        let mut ty = if below { y + 6 } else { y - 6 - h };
-        let overlaps = |ty: i32, placed: &[(i32, i32, i32, i32)]| {
-            placed
-                .iter()
-                .any(|&(a, b, c, d)| tx < c && a < tx + w && ty < d && b < ty + h)
-        };
-        let mut tries = 0;
-        while overlaps(ty, &placed) && tries < 20 {
-            ty += step;
-            tries += 1;
-        }
-        let ty = ty.clamp(top + 2, (foot - h - 2).max(top + 2));
-        placed.push((tx, ty, tx + w, ty + h));
-        area.draw_text(
-            &text,
-            &font.color(&colour(i)).pos(Pos::new(HPos::Left, VPos::Top)),
-            (tx, ty),
-        )
-        .map_err(err)?;
-        drawn.flights[i].end_label = text;
-    }
-    // The legend in the corner it covers least of: the heights, the ground below them,
-    // the ceiling and the floor, the ends and their labels.
     let (xr, yr) = (plot_area.0.clone(), plot_area.1.clone());
     let px = |q: (u32, f64)| {
         let (x, y) = chart.backend_coord(&q);
@@ -233,11 +181,74 @@ pub(super) fn altitude_panel<DB: DrawingBackend>(
     for h in [ceiling, floor].into_iter().filter(|h| y.contains(h)) {
         densify(&[px((0, h)), px((last as u32, h))], &mut points);
     }
+    // The ends, and their numbers and reasons beside them: of the places left or right of
+    // the marker, above or below it (and further away in steps), the one that covers the
+    // fewest line points and no other label.
+    let (bx, by) = area.get_base_pixel();
+    let (ox, oy) = (xr.start - bx, yr.start - by);
+    let mut placed: Vec<(i32, i32, i32, i32)> = Vec::new();
+    let font = ("sans-serif", LEGEND).into_font();
+    for (i, f) in flights.iter().enumerate() {
+        let Some(end) = f.states.last() else { continue };
+        let at = ((f.states.len() - 1) as u32, m(end.z));
+        let shape = f.end_mark().shape;
+        chart
+            .draw_series(std::iter::once(mark_element(
+                at,
+                shape,
+                6,
+                colour(i),
+                false,
+            )))
+            .map_err(err)?;
+        drawn.flights[i].panel_end = Some(shape);
+        let (x, y) = chart.backend_coord(&at);
+        let (x, y) = (x - bx, y - by);
+        let text = format!("#{}: {}", f.number, end_name(f.end));
+        let w = text_width(area, &text, LEGEND) as i32;
+        let h = LEGEND as i32 + 2;
+        let (top, foot) = (yr.start - by, yr.end - by);
+        let (west, east) = (xr.start - bx, xr.end - bx);
+        let mut best: Option<(usize, (i32, i32))> = None;
+        for step in 0..6 {
+            for tx in [x - 12 - w, x + 12] {
+                for ty in [y + 6 + step * h, y - 6 - h - step * h] {
+                    if tx < west + 2 || tx + w > east - 2 || ty < top + 2 || ty + h > foot - 2 {
+                        continue;
+                    }
+                    let clash = placed
+                        .iter()
+                        .any(|&(a, b, c, d)| tx < c && a < tx + w && ty < d && b < ty + h);
+                    if clash {
+                        continue;
+                    }
+                    let covers = points
+                        .iter()
+                        .filter(|&&(px, py)| {
+                            let (px, py) = (px + ox, py + oy);
+                            px >= tx && px <= tx + w && py >= ty && py <= ty + h
+                        })
+                        .count();
+                    if best.is_none_or(|b| covers < b.0) {
+                        best = Some((covers, (tx, ty)));
+                    }
+                }
+            }
+        }
+        let (covers, (tx, ty)) = best.unwrap_or((usize::MAX, (west + 2, top + 2)));
+        placed.push((tx, ty, tx + w, ty + h));
+        area.draw_text(
+            &text,
+            &font.color(&colour(i)).pos(Pos::new(HPos::Left, VPos::Top)),
+            (tx, ty),
+        )
+        .map_err(err)?;
+        drawn.flights[i].end_label = text;
+        drawn.flights[i].end_label_covers = covers;
+    }
+    // The legend in the corner it covers least of: the heights, the ground below them,
+    // the ceiling and the floor, the ends and their labels.
     for &(a, b, c, d) in &placed {
-        let (ox, oy) = (
-            xr.start - area.get_base_pixel().0,
-            yr.start - area.get_base_pixel().1,
-        );
         densify(&[(a - ox, b - oy), (c - ox, d - oy)], &mut points);
     }
     let dim = ((xr.end - xr.start) as u32, (yr.end - yr.start) as u32);

@@ -160,6 +160,9 @@ pub struct DrawnFlight {
     pub panel_hits: usize,
     /// The label beside its end on the altitude panel (`#2: lifespan`).
     pub end_label: String,
+    /// How many points of the panel's lines (heights, ground, ceiling, floor) that label
+    /// covers where it was placed: the fewest of its candidate places.
+    pub end_label_covers: usize,
 }
 
 #[cfg(test)]
