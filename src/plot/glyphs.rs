@@ -16,7 +16,7 @@ use plotters_backend::{
 /// plotters knows as `sans-serif`.
 pub(super) static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
-/// A drawing backend whose text is drawn by [`draw_glyphs`].
+/// A drawing backend whose text is drawn by `draw_glyphs` (each glyph as the font places it).
 pub struct Kerned<DB>(pub DB);
 
 /// Draws `text` at `size` pixels with its baseline at `size / 2` below `pos` (plotters'
