@@ -322,7 +322,9 @@ fn draw_main<DB: DrawingBackend>(
         if varies {
             axes.y_desc("population");
         } else {
-            axes.y_label_formatter(&no_labels);
+            // A constant population has no axis of its own: no tick marks on the right.
+            axes.y_label_formatter(&no_labels)
+                .set_tick_mark_size(LabelAreaPosition::Right, 0);
         }
         axes.draw().map_err(err)?;
     }
