@@ -9,7 +9,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::canvas::{err, text_width, tick_label, ticks, x_area, DESC, LEGEND, TICK, TICK_MARK};
-use super::legend::{densify, emptiest_corner, line_sample, Corner};
+use super::legend::{densify, draw_legend, line_sample, Corner};
 use super::marks::{self, Shown};
 use super::strokes::{colour, darken, mark_element, tinted_runs, Drawn};
 use crate::run::driver::end_name;
@@ -251,23 +251,9 @@ pub(super) fn altitude_panel<DB: DrawingBackend>(
     for &(a, b, c, d) in &placed {
         densify(&[(a - ox, b - oy), (c - ox, d - oy)], &mut points);
     }
-    let dim = ((xr.end - xr.start) as u32, (yr.end - yr.start) as u32);
     use Corner::*;
-    let place = emptiest_corner(
-        &drawn.panel_legend,
-        LEGEND,
-        dim,
-        &points,
-        [LowerLeft, UpperLeft, UpperRight, LowerRight],
-    );
-    chart
-        .configure_series_labels()
-        .label_font(("sans-serif", LEGEND))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(place.position())
-        .draw()
-        .map_err(err)?;
+    let prefer = [LowerLeft, UpperLeft, UpperRight, LowerRight];
+    let place = draw_legend(&mut chart, &drawn.panel_legend, LEGEND, &points, prefer)?;
     drawn.panel_legend_at = Some(place);
     Ok(())
 }

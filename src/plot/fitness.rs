@@ -13,7 +13,7 @@ use super::canvas::{
     err, f64_labels, tick_label, ticks, widest, x_area, y_area, DESC, LEGEND, TICK, TICKS,
     TICK_MARK,
 };
-use super::legend::{densify, emptiest_corner, line_sample, Corner};
+use super::legend::{densify, draw_legend, line_sample, Corner};
 use crate::run::HistoryRow;
 
 /// How an island run's history is drawn.
@@ -369,21 +369,8 @@ fn draw_main<DB: DrawingBackend>(
         densify(&px, &mut pixels);
     }
     use Corner::*;
-    let place = emptiest_corner(
-        &labels,
-        LEGEND + 1,
-        (w as u32, h as u32),
-        &pixels,
-        [UpperRight, UpperLeft, LowerLeft, LowerRight],
-    );
-    chart
-        .configure_series_labels()
-        .label_font(("sans-serif", LEGEND + 1))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(place.position())
-        .draw()
-        .map_err(err)?;
+    let prefer = [UpperRight, UpperLeft, LowerLeft, LowerRight];
+    draw_legend(&mut chart, &labels, LEGEND + 1, &pixels, prefer)?;
     Ok(())
 }
 

@@ -17,7 +17,7 @@ use super::canvas::{
     err, f64_labels, render, tick_label, ticks, widest, x_area, y_area, Format, Raster, DESC,
     LEGEND, TICK, TICK_MARK,
 };
-use super::legend::{densify, emptiest_corner, Corner};
+use super::legend::{densify, draw_legend, Corner};
 use super::marks::{self, Shown};
 use super::strokes::{colour, darken, mark_element, tinted_runs, Drawn, DrawnFlight};
 use super::terrain::{colour_bar, draw_raster, relief};
@@ -355,23 +355,9 @@ fn draw_all<DB: DrawingBackend>(
         let line: Vec<(i32, i32)> = c.iter().map(|&q| px(q)).collect();
         densify(&line, &mut points);
     }
-    let dim = ((xr.end - xr.start) as u32, (yr.end - yr.start) as u32);
     use Corner::*;
-    let place = emptiest_corner(
-        &drawn.map_legend,
-        LEGEND,
-        dim,
-        &points,
-        [UpperLeft, UpperRight, LowerLeft, LowerRight],
-    );
-    chart
-        .configure_series_labels()
-        .label_font(("sans-serif", LEGEND))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(place.position())
-        .draw()
-        .map_err(err)?;
+    let prefer = [UpperLeft, UpperRight, LowerLeft, LowerRight];
+    let place = draw_legend(&mut chart, &drawn.map_legend, LEGEND, &points, prefer)?;
     drawn.map_legend_at = Some(place);
 
     // The colour bar, level with the map.

@@ -12,7 +12,7 @@ use super::canvas::{
     err, f64_labels, tick_label, ticks, widest, x_area, y_area, DESC, LEGEND, TICK, TICKS,
     TICK_MARK,
 };
-use super::legend::{densify, emptiest_corner, line_sample, Corner};
+use super::legend::{densify, draw_legend, line_sample, Corner};
 use crate::run::HistoryRow;
 
 /// A line of a panel: its legend, colour, dash and points.
@@ -152,23 +152,9 @@ fn panel<DB: DrawingBackend>(
             .collect();
         densify(&px, &mut pixels);
     }
-    let dim = ((xr.end - xr.start) as u32, (yr.end - yr.start) as u32);
     use Corner::*;
-    let place = emptiest_corner(
-        &labels,
-        LEGEND,
-        dim,
-        &pixels,
-        [UpperRight, UpperLeft, LowerRight, LowerLeft],
-    );
-    chart
-        .configure_series_labels()
-        .label_font(("sans-serif", LEGEND))
-        .background_style(WHITE.mix(0.85))
-        .border_style(BLACK)
-        .position(place.position())
-        .draw()
-        .map_err(err)?;
+    let prefer = [UpperRight, UpperLeft, LowerRight, LowerLeft];
+    draw_legend(&mut chart, &labels, LEGEND, &pixels, prefer)?;
     Ok(())
 }
 

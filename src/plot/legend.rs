@@ -122,6 +122,29 @@ pub fn emptiest_corner(
     }
 }
 
+/// Draws `chart`'s series labels (text `size` pixels) in the corner of its plotting area
+/// where they cover the fewest of `points` ([`emptiest_corner`]), and returns where.
+pub fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    labels: &[String],
+    size: u32,
+    points: &[(i32, i32)],
+    prefer: [Corner; 4],
+) -> Result<Placement, String> {
+    let (xr, yr) = chart.plotting_area().get_pixel_range();
+    let dim = ((xr.end - xr.start) as u32, (yr.end - yr.start) as u32);
+    let place = emptiest_corner(labels, size, dim, points, prefer);
+    chart
+        .configure_series_labels()
+        .label_font(("sans-serif", size))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .position(place.position())
+        .draw()
+        .map_err(|e| format!("drawing failed: {e:?}"))?;
+    Ok(place)
+}
+
 /// A legend's line sample: `len` pixels from `at`, solid, or dashed `(on, off)` pixels
 /// as the line it stands for.
 pub struct LineSample {

@@ -294,21 +294,18 @@ fn rewrite(t: Tree, facts: &mut Facts, fixed: &mut Vec<Fixed>) -> Tree {
                 (zero(), rewrite(d, facts, fixed))
             }
         }
-        None => {
-            let (c, d) = match key {
-                Some((x, y)) => {
-                    facts.push((x, y, true));
-                    let c = rewrite(c, facts, fixed);
-                    facts.pop();
-                    facts.push((x, y, false));
-                    let d = rewrite(d, facts, fixed);
-                    facts.pop();
-                    (c, d)
-                }
-                None => (rewrite(c, facts, fixed), rewrite(d, facts, fixed)),
-            };
-            (c, d)
-        }
+        None => match key {
+            Some((x, y)) => {
+                facts.push((x, y, true));
+                let c = rewrite(c, facts, fixed);
+                facts.pop();
+                facts.push((x, y, false));
+                let d = rewrite(d, facts, fixed);
+                facts.pop();
+                (c, d)
+            }
+            None => (rewrite(c, facts, fixed), rewrite(d, facts, fixed)),
+        },
     };
     Tree::Node(f, Box::new([a, b, c, d]), decision.map(|d| d.0))
 }

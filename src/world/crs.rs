@@ -86,7 +86,7 @@ pub fn from_keys(k: &GeoKeys) -> Result<Crs, String> {
         // No model type: geographic only if it names a geographic CRS and no projected one.
         _ => k.geographic_type.is_some() && k.projected_type.is_none(),
     };
-    let (units_key, code_key, kind, code, default) = if geographic {
+    let (units_key, code_key, kind, code, key_unit) = if geographic {
         let key = k.angular_units;
         (
             "GeogAngularUnits",
@@ -107,7 +107,7 @@ pub fn from_keys(k: &GeoKeys) -> Result<Crs, String> {
     };
     let code = named(code);
     let entry = code.map(|c| registry_crs(c, kind, code_key)).transpose()?;
-    let horizontal = if let Some(u) = default {
+    let horizontal = if let Some(u) = key_unit {
         let x = registry_unit(u, geographic, &format!("its {units_key} key"))?;
         Unit {
             name: x.name.into(),
