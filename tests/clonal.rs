@@ -5,8 +5,8 @@ use std::collections::HashSet;
 
 use immunooptidrone::algo::clonal::{Clonal, ClonalConfig, PopulationRule};
 use immunooptidrone::algo::operators::Alphabet;
-use immunooptidrone::algo::{Algorithm, Context, Streams};
-use immunooptidrone::eval::CpuEvaluator;
+use immunooptidrone::algo::{step, Population, Streams};
+use immunooptidrone::eval::{CpuEvaluator, EvalError, EvaluatorExt};
 use immunooptidrone::genome::kexpr::parse_chromosome;
 use immunooptidrone::run::paper::{TABLE2, TABLE3};
 use immunooptidrone::run::reproduce::{csv, markdown, reproduce, rows, Design, Tables};
@@ -17,20 +17,23 @@ fn bookkeeping(rule: PopulationRule) {
     let world = World::build(&ScenarioConfig::default(), false, Weights::default()).unwrap();
     let mut eval = CpuEvaluator::new();
     let shape = immunooptidrone::genome::Shape::new(20, 6).unwrap();
-    let mut ctx = Context::new(&world, &mut eval, Streams::new(5), shape);
+    let streams = Streams::new(5);
+    let mut fly =
+        |g: &immunooptidrone::genome::store::Genomes| eval.evaluate_programs(&world, g.shape(), g);
     let config = ClonalConfig {
         population_rule: rule,
         clone_rate: 0.2,
         ..ClonalConfig::default()
     };
     let mut alg = Clonal::new(config.clone(), Alphabet::default(), 30);
-    let mut pop = alg.init(&mut ctx).unwrap();
+    let mut pop = Population::new(shape);
+    step::<EvalError>(&mut alg, 0, &mut pop, streams, &mut fly).unwrap();
     for g in 1..=12 {
         let before: HashSet<u64> = pop.ids.iter().copied().collect();
         assert_eq!(before.len(), pop.len(), "ids are unique");
         let size = pop.len();
         let (best_before, best_fitness) = (pop.best().id, pop.best().eval.fitness);
-        alg.step(g, &mut pop, &mut ctx).unwrap();
+        step(&mut alg, g, &mut pop, streams, &mut fly).unwrap();
         assert!(pop.best().eval.fitness <= best_fitness);
         let b = &alg.last;
         // The best ⌊size/portion⌋ were cloned, each numClones times.

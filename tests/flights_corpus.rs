@@ -28,8 +28,8 @@
 //! flights_corpus cpu` writes those tables into the files instead (pinning new flights:
 //! record once, check the numbers against the flight's intent, commit).
 //!
-//! The lockstep coordinator's flight path (`run::lockstep::fly_batches`: each lane's batch
-//! deposited, one call per landscape, each lane answered with its slice) flies the corpus
+//! The driver's flight path (`run::flights::fly_batches`: each lane's batch
+//! joined, one call per landscape, each lane answered with its slice) flies the corpus
 //! as one lane per flight.
 
 mod common;
@@ -473,7 +473,7 @@ fn cpu_mixed() {
 /// Flies every flight as a lane of a lockstep phase (one batch per flight).
 fn fly_lockstep(eval: &mut dyn Evaluator, flights: &[Flight]) -> Vec<Evaluation> {
     let programs: Vec<ProgramBatch> = flights.iter().map(Flight::programs).collect();
-    let batches: Vec<(Part<'_>, &ProgramBatch)> = flights
+    let batches: Vec<(Part<'_>, &dyn Programs)> = flights
         .iter()
         .zip(&programs)
         .map(|(f, p)| {
@@ -482,11 +482,11 @@ fn fly_lockstep(eval: &mut dyn Evaluator, flights: &[Flight]) -> Vec<Evaluation>
                     world: &f.world,
                     shape: f.chromosome.shape(),
                 },
-                p,
+                p as &dyn Programs,
             )
         })
         .collect();
-    let results = immunooptidrone::run::lockstep::fly_batches(eval, &batches)
+    let results = immunooptidrone::run::flights::fly_batches(eval, &batches)
         .unwrap_or_else(|e| panic!("the lockstep phase on {}: {e}", eval.backend()));
     flights
         .iter()

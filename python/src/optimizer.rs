@@ -77,9 +77,6 @@ impl PyOptimizer {
         let mut guard = self.lock();
         let at: &mut AskTell = &mut guard;
         let asked = py.detach(|| at.ask().map(<[_]>::to_vec));
-        if let Some(f) = at.failure() {
-            return Err(value_error(f.to_string()));
-        }
         match asked {
             Some(c) => Ok(Some(genomes_dict(py, &c, at.config().shape(), true)?)),
             None => Ok(None),
@@ -150,11 +147,7 @@ impl PyOptimizer {
             .collect();
         let mut guard = self.lock();
         let at: &mut AskTell = &mut guard;
-        py.detach(|| at.tell(evals)).map_err(value_error)?;
-        if let Some(f) = at.failure() {
-            return Err(value_error(f.to_string()));
-        }
-        Ok(())
+        py.detach(|| at.tell(evals)).map_err(value_error)
     }
 
     /// The last complete generation (`None` before generation 0 is told).

@@ -41,8 +41,8 @@ use super::clonal::MAX_CLONES_PER_GENERATION;
 use super::operators::{self, Alphabet};
 use super::rng::Op;
 use super::survivors::{assemble, merge};
-use super::{initial_population, Algorithm, Context, Population};
-use crate::eval::EvalError;
+use super::{Algorithm, Ask, Initial, Population, Streams};
+use crate::eval::Evaluation;
 use crate::genome::store::{after_mutation_by, Genomes, Origin, SEGMENT};
 
 /// CLONALG's settings, named as in de Castro and Von Zuben's paper.
@@ -165,6 +165,40 @@ pub struct Clonalg {
     /// Stores reused from generation to generation: clones, new antibodies, the edited
     /// population, the next population.
     spare: Option<[Genomes; 4]>,
+    /// Generation 0.
+    initial: Initial,
+    /// Where the generation in progress stands.
+    phase: Phase,
+}
+
+/// Where a CLONALG generation stands between its asks and its tells.
+#[derive(Clone, Debug, Default)]
+enum Phase {
+    /// Between generations.
+    #[default]
+    Idle,
+    /// The `d` new antibodies of receptor editing (in `work.fresh`) are asked for.
+    Editing(Work),
+    /// The clones (in `work.clones`) are asked for.
+    Cloning(Work),
+    /// Told: the population is the new generation.
+    Complete,
+}
+
+/// A CLONALG generation's stores and what it knows so far.
+#[derive(Clone, Debug)]
+struct Work {
+    clones: Genomes,
+    fresh: Genomes,
+    /// The population after receptor editing (its stores reused when there is none).
+    edited: Population,
+    next: Genomes,
+    /// The first id the generation hands out.
+    first_id: u64,
+    /// New antibodies of receptor editing.
+    d: usize,
+    /// Each clone's parent, an index into the (edited) population.
+    parents: Vec<usize>,
 }
 
 impl Clonalg {
@@ -175,6 +209,8 @@ impl Clonalg {
             alphabet,
             p_size,
             spare: None,
+            initial: Initial::default(),
+            phase: Phase::Idle,
         }
     }
 
@@ -188,7 +224,7 @@ impl Clonalg {
         pop: &Population,
         selected: &[usize],
         first_id: u64,
-        ctx: &Context<'_>,
+        streams: Streams,
         out: &mut Genomes,
     ) -> Vec<usize> {
         let counts = self.config.clone_counts(self.p_size, selected.len());
@@ -201,7 +237,6 @@ impl Clonalg {
         let worst = pop.worst();
         let shape = pop.genomes.shape();
         let genes = shape.genes();
-        let streams = ctx.streams;
         let source = &pop.genomes;
         let parents_ref = &parents;
         out.rebuild(&Genomes::segment_lens(parents.len()), |_, first, w| {
@@ -248,80 +283,140 @@ impl Clonalg {
     }
 }
 
+/// An empty population over `genomes`' store.
+fn empty(genomes: Genomes) -> Population {
+    Population {
+        genomes,
+        ids: Vec::new(),
+        evals: Vec::new(),
+        next_id: 0,
+    }
+}
+
+impl Clonalg {
+    /// Starts a generation: step 1's new antibodies, when there are any, into
+    /// `work.fresh`.
+    fn start(&mut self, generation: u64, pop: &Population, streams: Streams) -> Phase {
+        let shape = pop.genomes.shape();
+        let [clones, mut fresh, edited, next] = self
+            .spare
+            .take()
+            .filter(|s| s[0].shape() == shape)
+            .unwrap_or_else(|| [0, 1, 2, 3].map(|_| Genomes::new(shape)));
+        let first_id = pop.next_id;
+        // 1. Receptor editing: d new random antibodies replace the worst.
+        let d = self.config.d.min(pop.len() - 1);
+        if d > 0 {
+            super::random_genomes(streams, &self.alphabet, generation, first_id, d, &mut fresh);
+        }
+        let work = Work {
+            clones,
+            fresh,
+            edited: empty(edited),
+            next,
+            first_id,
+            d,
+            parents: Vec::new(),
+        };
+        if d > 0 {
+            Phase::Editing(work)
+        } else {
+            self.clone_phase(generation, pop, streams, work)
+        }
+    }
+
+    /// Steps 2–4: selects the n best of the (edited) population, clones and
+    /// hypermutates them into `work.clones`.
+    fn clone_phase(
+        &self,
+        generation: u64,
+        pop: &Population,
+        streams: Streams,
+        mut work: Work,
+    ) -> Phase {
+        let ab = if work.d > 0 { &work.edited } else { pop };
+        // 2. Select the n best.
+        let ranked = ab.ranked();
+        let selected = &ranked[..self.config.n.min(ranked.len())];
+        // 3–4. Clone in proportion to rank, hypermutate in inverse proportion to
+        // affinity; they are evaluated next.
+        let clone_first = work.first_id + work.d as u64;
+        work.parents = self.hypermutate(
+            generation,
+            ab,
+            selected,
+            clone_first,
+            streams,
+            &mut work.clones,
+        );
+        Phase::Cloning(work)
+    }
+}
+
 impl Algorithm for Clonalg {
     fn name(&self) -> &'static str {
         "clonalg"
     }
 
-    fn init(&mut self, ctx: &mut Context<'_>) -> Result<Population, EvalError> {
-        initial_population(ctx, &self.alphabet, self.p_size)
+    fn ask(&mut self, generation: u64, pop: &Population, streams: Streams) -> Ask<'_> {
+        if generation == 0 {
+            let shape = pop.genomes.shape();
+            return self
+                .initial
+                .ask(streams, &self.alphabet, shape, self.p_size);
+        }
+        self.phase = match std::mem::take(&mut self.phase) {
+            Phase::Idle => self.start(generation, pop, streams),
+            Phase::Editing(w) if !w.edited.is_empty() => {
+                self.clone_phase(generation, pop, streams, w)
+            }
+            Phase::Complete => return Ask::Complete,
+            p => p,
+        };
+        match &self.phase {
+            Phase::Editing(w) => Ask::Fly(&w.fresh),
+            Phase::Cloning(w) => Ask::Fly(&w.clones),
+            _ => unreachable!("set above"),
+        }
     }
 
-    fn step(
-        &mut self,
-        generation: u64,
-        pop: &mut Population,
-        ctx: &mut Context<'_>,
-    ) -> Result<(), EvalError> {
-        let shape = pop.genomes.shape();
-        let [mut clones, mut fresh, edited, next] = self
-            .spare
-            .take()
-            .filter(|s| s[0].shape() == shape)
-            .unwrap_or_else(|| [0, 1, 2, 3].map(|_| Genomes::new(shape)));
-        let empty = |genomes| Population {
-            genomes,
-            ids: Vec::new(),
-            evals: Vec::new(),
-            next_id: 0,
-        };
-        let first_id = pop.next_id;
-        // 1. Receptor editing: d new random antibodies replace the worst.
-        let d = self.config.d.min(pop.len() - 1);
-        let mut edited = empty(edited);
-        if d > 0 {
-            super::random_genomes(
-                ctx.streams,
-                &self.alphabet,
-                generation,
-                first_id,
-                d,
-                &mut fresh,
-            );
-            let fresh_evals = ctx.evaluate_genomes(&fresh)?;
-            let ranked = merge(pop, &[], first_id);
-            assemble(
-                pop,
-                &ranked[..pop.len() - d],
-                (&clones, &[]),
-                (&fresh, fresh_evals, first_id),
-                &mut edited,
-            );
+    fn tell(&mut self, pop: &mut Population, evaluations: Vec<Evaluation>) {
+        if self.initial.in_progress() {
+            return self.initial.tell(pop, evaluations);
         }
-        let ab: &Population = if d > 0 { &edited } else { pop };
-        // 2. Select the n best.
-        let ranked = ab.ranked();
-        let selected = &ranked[..self.config.n.min(ranked.len())];
-        // 3–4. Clone in proportion to rank, hypermutate in inverse proportion to
-        // affinity, then evaluate.
-        let clone_first = first_id + d as u64;
-        let parents = self.hypermutate(generation, ab, selected, clone_first, ctx, &mut clones);
-        let clone_evals = ctx.evaluate_genomes(&clones)?;
-        // 5. Re-select the best N of the antibodies and their clones. `pop` is changed only
-        // now that every evaluation of the step has succeeded, so a failed step leaves it
-        // as it was.
-        let merged = merge(ab, &clone_evals, clone_first);
-        let mut out = empty(next);
-        assemble(
-            ab,
-            &merged[..ab.len()],
-            (&clones, &clone_evals),
-            (&fresh, Vec::new(), clone_first + parents.len() as u64),
-            &mut out,
-        );
-        std::mem::swap(pop, &mut out);
-        self.spare = Some([clones, fresh, edited.genomes, out.genomes]);
-        Ok(())
+        match std::mem::take(&mut self.phase) {
+            Phase::Editing(mut w) if w.edited.is_empty() => {
+                let ranked = merge(pop, &[], w.first_id);
+                assemble(
+                    pop,
+                    &ranked[..pop.len() - w.d],
+                    (&w.clones, &[]),
+                    (&w.fresh, evaluations, w.first_id),
+                    &mut w.edited,
+                );
+                self.phase = Phase::Editing(w);
+            }
+            Phase::Cloning(w) => {
+                // 5. Re-select the best N of the antibodies and their clones. `pop` is
+                // changed only now that every evaluation of the step has succeeded, so a
+                // failed step leaves it as it was.
+                let ab: &Population = if w.d > 0 { &w.edited } else { pop };
+                let clone_first = w.first_id + w.d as u64;
+                let merged = merge(ab, &evaluations, clone_first);
+                let mut out = empty(w.next);
+                assemble(
+                    ab,
+                    &merged[..ab.len()],
+                    (&w.clones, &evaluations),
+                    (&w.fresh, Vec::new(), clone_first + w.parents.len() as u64),
+                    &mut out,
+                );
+                std::mem::swap(pop, &mut out);
+                self.spare = Some([w.clones, w.fresh, w.edited.genomes, out.genomes]);
+                self.phase = Phase::Complete;
+            }
+            p => self.phase = p,
+        }
     }
 }
 

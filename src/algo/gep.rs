@@ -20,8 +20,8 @@ use serde::{Deserialize, Serialize};
 use super::operators::{self, Alphabet, Recombination, Transposition};
 use super::rng::Op;
 use super::selection::{roulette_weight, Wheel};
-use super::{initial_population, Algorithm, Context, Population};
-use crate::eval::{EvalError, Evaluation};
+use super::{Algorithm, Ask, Initial, Population, Streams};
+use crate::eval::Evaluation;
 use crate::genome::packed::Packed;
 use crate::genome::store::{after_mutation_by, after_recombination_by, Genomes, Origin, SEGMENT};
 
@@ -91,6 +91,22 @@ pub struct Gep {
     pub population: usize,
     /// The children's store, reused from generation to generation.
     children: Option<Genomes>,
+    /// Generation 0.
+    initial: Initial,
+    /// Where the generation in progress stands.
+    phase: Phase,
+}
+
+/// Where a GEP generation stands between its ask and its tell.
+#[derive(Clone, Debug, Default)]
+enum Phase {
+    /// Between generations.
+    #[default]
+    Idle,
+    /// The children (in `children`) are asked for; each family's parents.
+    Asked(Vec<usize>),
+    /// Told: the population is the new generation.
+    Complete,
 }
 
 impl Gep {
@@ -101,15 +117,16 @@ impl Gep {
             alphabet,
             population,
             children: None,
+            initial: Initial::default(),
+            phase: Phase::Idle,
         }
     }
 
     /// The parents of generation `generation`: `n` spins of the wheel over `pop`, two a
     /// family (one for the last family when `n` is odd), family `f`'s from its stream
     /// ([`Op::Select`], `f`), which then goes on to breed the family ([`Gep::breed`]).
-    pub fn parents(&self, generation: u64, pop: &Population, ctx: &Context<'_>) -> Vec<usize> {
+    pub fn parents(&self, generation: u64, pop: &Population, streams: Streams) -> Vec<usize> {
         let wheel = Wheel::new(pop.evals.iter().map(|e| roulette_weight(e.fitness)));
-        let streams = ctx.streams;
         let n = pop.len();
         let mut parents = vec![0; n];
         parents.par_chunks_mut(2).enumerate().for_each(|(f, fam)| {
@@ -131,13 +148,12 @@ impl Gep {
         generation: u64,
         pop: &Population,
         parents: &[usize],
-        ctx: &Context<'_>,
+        streams: Streams,
         out: &mut Genomes,
     ) {
         let cfg = &self.config;
         let shape = pop.genomes.shape();
         let genes = shape.genes();
-        let streams = ctx.streams;
         let source = &pop.genomes;
         out.rebuild(&Genomes::segment_lens(parents.len()), |_, first, w| {
             let len = (parents.len() - first).min(SEGMENT);
@@ -211,26 +227,45 @@ impl Algorithm for Gep {
         "gep"
     }
 
-    fn init(&mut self, ctx: &mut Context<'_>) -> Result<Population, EvalError> {
-        initial_population(ctx, &self.alphabet, self.population)
+    fn ask(&mut self, generation: u64, pop: &Population, streams: Streams) -> Ask<'_> {
+        if generation == 0 {
+            let shape = pop.genomes.shape();
+            return self
+                .initial
+                .ask(streams, &self.alphabet, shape, self.population);
+        }
+        match self.phase {
+            Phase::Idle => {
+                let shape = pop.genomes.shape();
+                let parents = self.parents(generation, pop, streams);
+                let mut kids = self
+                    .children
+                    .take()
+                    .filter(|k| k.shape() == shape)
+                    .unwrap_or_else(|| Genomes::new(shape));
+                self.breed(generation, pop, &parents, streams, &mut kids);
+                self.children = Some(kids);
+                self.phase = Phase::Asked(parents);
+            }
+            Phase::Asked(_) => {}
+            Phase::Complete => {
+                self.phase = Phase::Idle;
+                return Ask::Complete;
+            }
+        }
+        Ask::Fly(self.children.as_ref().expect("bred above"))
     }
 
-    fn step(
-        &mut self,
-        generation: u64,
-        pop: &mut Population,
-        ctx: &mut Context<'_>,
-    ) -> Result<(), EvalError> {
+    fn tell(&mut self, pop: &mut Population, kid_evals: Vec<Evaluation>) {
+        if self.initial.in_progress() {
+            return self.initial.tell(pop, kid_evals);
+        }
+        let Phase::Asked(parents) = std::mem::replace(&mut self.phase, Phase::Complete) else {
+            self.phase = Phase::Idle;
+            return;
+        };
+        let mut kids = self.children.take().expect("asked");
         let n = pop.len();
-        let shape = pop.genomes.shape();
-        let parents = self.parents(generation, pop, ctx);
-        let mut kids = self
-            .children
-            .take()
-            .filter(|k| k.shape() == shape)
-            .unwrap_or_else(|| Genomes::new(shape));
-        self.breed(generation, pop, &parents, ctx, &mut kids);
-        let kid_evals = ctx.evaluate_genomes(&kids)?;
         let first_kid = pop.take_ids(n);
 
         // Parent-offspring competition, family by family: the strong parent (a copy, with
@@ -310,6 +345,5 @@ impl Algorithm for Gep {
         pop.ids = ids;
         pop.evals = evals;
         self.children = Some(kids);
-        Ok(())
     }
 }

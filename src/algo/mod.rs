@@ -1,10 +1,11 @@
 //! The algorithms: canonical GEP ([`gep`]), ImmunoOptiDrone's clonal selection
 //! ([`clonal`]) and de Castro and Von Zuben's CLONALG ([`clonalg`]), with their operators. Algorithms are generic over the
-//! [`crate::eval::Evaluator`] boundary and never touch wgpu.
+//! never see an evaluator, and never touch wgpu.
 //!
-//! An algorithm implements one step (argmin's shape): given the population of generation
-//! g − 1 it produces generation g. The driver in [`crate::run`] owns the generation count,
-//! the observers and the checkpoints.
+//! An algorithm is an ask/tell state machine ([`Algorithm`]): given the population of
+//! generation g − 1 it asks for the flights of the chromosomes it bred and, told them,
+//! produces generation g. The driver in [`crate::run`] owns the generation count, flies
+//! every lane's asks together, and keeps the observers and the checkpoints.
 
 pub mod clonal;
 pub mod clonalg;
@@ -14,13 +15,10 @@ pub mod rng;
 pub mod selection;
 mod survivors;
 
-use crate::eval::{EvalError, Evaluation, Evaluator, EvaluatorExt};
+use crate::eval::Evaluation;
 use crate::genome::{Chromosome, Shape};
-use crate::world::World;
 
 pub use rng::Streams;
-
-use std::time::{Duration, Instant};
 
 use rayon::prelude::*;
 
@@ -142,130 +140,107 @@ impl Population {
     }
 }
 
-/// What an algorithm step may use.
-pub struct Context<'a> {
-    /// The world the drones fly in.
-    pub world: &'a World,
-    /// The backend.
-    pub evaluator: &'a mut dyn Evaluator,
-    /// The run's random streams.
-    pub streams: Streams,
-    /// The chromosome shape.
-    pub shape: Shape,
-    /// Drone evaluations through [`Context::evaluate`] so far.
-    pub drone_evals: u64,
-    /// Node evaluations (ORF-counted) through [`Context::evaluate`] so far.
-    pub node_evals: u64,
-    /// Node evaluations of live genes only (genes compiled away not counted).
-    pub executed_node_evals: u64,
-    /// Time spent in evaluator calls.
-    pub eval_time: Duration,
-    /// Where the fitness comes from instead of the evaluator, if from outside (ask/tell,
-    /// [`crate::run::asktell`]); `None`: the evaluator flies the drones.
-    pub external: Option<&'a mut dyn External>,
-    /// The lowest fitness flown through this context.
-    best_flown: f64,
-    /// Drones flown since the last [`Context::take_minima`].
-    since_take: u64,
-    /// The drones since the last [`Context::take_minima`] that flew lower than every drone
-    /// before them: (their 1-based place among those drones, their fitness).
-    minima: Vec<(u64, f64)>,
+/// What an algorithm asks for: the next batch of chromosomes to fly, or that the
+/// generation is complete.
+#[derive(Debug)]
+pub enum Ask<'a> {
+    /// Fly these, in this order, and [`Algorithm::tell`] their evaluations.
+    Fly(&'a Genomes),
+    /// The generation is complete: the last tell wrote it into the population.
+    Complete,
 }
 
-/// Evaluations from outside the engine: each evaluation phase's chromosomes handed to a
-/// caller, who answers with their evaluations, in order (ask/tell).
-pub trait External {
-    /// The evaluations of `chromosomes`, one each, in their order.
-    fn evaluate(&mut self, chromosomes: Vec<Chromosome>) -> Result<Vec<Evaluation>, EvalError>;
-}
-
-impl<'a> Context<'a> {
-    /// A context with its counters at zero.
-    pub fn new(
-        world: &'a World,
-        evaluator: &'a mut dyn Evaluator,
-        streams: Streams,
-        shape: Shape,
-    ) -> Self {
-        Context {
-            world,
-            evaluator,
-            streams,
-            shape,
-            drone_evals: 0,
-            node_evals: 0,
-            executed_node_evals: 0,
-            eval_time: Duration::ZERO,
-            external: None,
-            best_flown: f64::INFINITY,
-            since_take: 0,
-            minima: Vec::new(),
-        }
-    }
-
-    fn count(&mut self, evals: &[Evaluation], t: Instant) {
-        self.eval_time += t.elapsed();
-        for e in evals {
-            self.since_take += 1;
-            if e.fitness < self.best_flown {
-                self.best_flown = e.fitness;
-                self.minima.push((self.since_take, e.fitness));
-            }
-        }
-        self.drone_evals += evals.len() as u64;
-        self.node_evals += evals.iter().map(|e| e.nodes).sum::<u64>();
-        self.executed_node_evals += evals.iter().map(|e| e.executed_nodes).sum::<u64>();
-    }
-
-    /// The drones flown since the last call that flew lower than every drone flown
-    /// through this context before them, in the order they flew: (their 1-based place
-    /// among the drones flown since the last call, their fitness). The fixed-budget
-    /// record of a run ([`crate::run::RunState::improvements`]) is made of them.
-    pub fn take_minima(&mut self) -> Vec<(u64, f64)> {
-        self.since_take = 0;
-        std::mem::take(&mut self.minima)
-    }
-
-    /// Evaluates chromosomes as one batch.
-    pub fn evaluate(&mut self, chromosomes: &[Chromosome]) -> Result<Vec<Evaluation>, EvalError> {
-        let t = Instant::now();
-        let evals = match &mut self.external {
-            Some(x) => x.evaluate(chromosomes.to_vec())?,
-            None => self.evaluator.evaluate(self.world, chromosomes)?,
-        };
-        self.count(&evals, t);
-        Ok(evals)
-    }
-
-    /// Evaluates a store's chromosomes, through their kept programs, as one batch.
-    pub fn evaluate_genomes(&mut self, genomes: &Genomes) -> Result<Vec<Evaluation>, EvalError> {
-        let t = Instant::now();
-        let evals = match &mut self.external {
-            Some(x) => x.evaluate((0..genomes.len()).map(|d| genomes.chromosome(d)).collect())?,
-            None => self
-                .evaluator
-                .evaluate_programs(self.world, genomes.shape(), genomes)?,
-        };
-        self.count(&evals, t);
-        Ok(evals)
-    }
-}
-
-/// An evolutionary algorithm over drone chromosomes.
-pub trait Algorithm {
+/// An evolutionary algorithm over drone chromosomes, as a state machine that asks for
+/// flights and is told them: it never sees an evaluator. One generation is a sequence of
+/// [`Algorithm::ask`]s, each answered by one [`Algorithm::tell`], until `ask` says the
+/// generation is complete (GEP asks once a generation, clonal selection and CLONALG
+/// twice, generation 0 once). What it bred between an ask and its tell stays in the
+/// algorithm; the population changes only at the tell that completes the generation, so
+/// a generation abandoned halfway (a backend fault) leaves it as it was.
+pub trait Algorithm: Send {
     /// `gep`, `clonal` or `clonalg`.
     fn name(&self) -> &'static str;
 
-    /// The random, evaluated population of generation 0.
-    fn init(&mut self, ctx: &mut Context<'_>) -> Result<Population, EvalError>;
+    /// The next batch of generation `generation`, bred from `pop` (generation
+    /// `generation − 1`; empty, and unread, for generation 0) and what this generation
+    /// was told so far, drawing from `streams`; [`Ask::Complete`] once the generation is
+    /// complete, after which the next ask begins the next generation. Asking again before
+    /// telling returns the same batch. Every ask of a generation is given the same
+    /// `generation`, `pop` and `streams`.
+    fn ask(&mut self, generation: u64, pop: &Population, streams: Streams) -> Ask<'_>;
 
-    /// Turns generation `generation − 1` into generation `generation`.
-    fn step(
+    /// The evaluations of the batch the last ask returned, one per chromosome in its
+    /// order. The tell that completes the generation writes it into `pop`.
+    fn tell(&mut self, pop: &mut Population, evaluations: Vec<Evaluation>);
+}
+
+/// Steps `alg` through one generation, every batch evaluated by `evaluate`: for tests and
+/// tools that hold one population, not a run (the run's one generation loop is
+/// [`crate::run::driver`]'s).
+pub fn step<E>(
+    alg: &mut dyn Algorithm,
+    generation: u64,
+    pop: &mut Population,
+    streams: Streams,
+    evaluate: &mut dyn FnMut(&Genomes) -> Result<Vec<Evaluation>, E>,
+) -> Result<(), E> {
+    loop {
+        let evaluations = match alg.ask(generation, pop, streams) {
+            Ask::Fly(batch) => evaluate(batch)?,
+            Ask::Complete => return Ok(()),
+        };
+        alg.tell(pop, evaluations);
+    }
+}
+
+/// Generation 0 of every algorithm: `n` random members with ids `0 … n − 1`, flown as
+/// one batch.
+#[derive(Clone, Debug, Default)]
+struct Initial {
+    /// The random chromosomes, once asked for.
+    asked: Option<Genomes>,
+    /// Told: the population is written.
+    told: bool,
+}
+
+impl Initial {
+    fn ask(
         &mut self,
-        generation: u64,
-        pop: &mut Population,
-        ctx: &mut Context<'_>,
-    ) -> Result<(), EvalError>;
+        streams: Streams,
+        alphabet: &operators::Alphabet,
+        shape: Shape,
+        n: usize,
+    ) -> Ask<'_> {
+        if self.told {
+            *self = Initial::default();
+            return Ask::Complete;
+        }
+        let genomes = self.asked.get_or_insert_with(|| {
+            let mut g = Genomes::new(shape);
+            random_genomes(streams, alphabet, 0, 0, n, &mut g);
+            g
+        });
+        Ask::Fly(genomes)
+    }
+
+    /// Whether generation 0 is in progress (asked for, or told and not yet completed).
+    fn in_progress(&self) -> bool {
+        self.asked.is_some() || self.told
+    }
+
+    fn tell(&mut self, pop: &mut Population, evaluations: Vec<Evaluation>) {
+        let Some(genomes) = self.asked.take() else {
+            return;
+        };
+        let n = genomes.len();
+        *pop = Population {
+            genomes,
+            ids: (0..n as u64).collect(),
+            evals: evaluations,
+            next_id: n as u64,
+        };
+        self.told = true;
+    }
 }
 
 /// Fills `out` with `n` random chromosomes for `generation`, the `i`-th drawn from the
@@ -298,18 +273,4 @@ pub fn random_genomes(
             w.push(&a, &origins, None);
         }
     });
-}
-
-/// Generation 0: `n` random members with ids `0 … n − 1`, evaluated as one batch.
-pub fn initial_population(
-    ctx: &mut Context<'_>,
-    alphabet: &operators::Alphabet,
-    n: usize,
-) -> Result<Population, EvalError> {
-    let mut pop = Population::new(ctx.shape);
-    random_genomes(ctx.streams, alphabet, 0, 0, n, &mut pop.genomes);
-    pop.evals = ctx.evaluate_genomes(&pop.genomes)?;
-    pop.ids = (0..n as u64).collect();
-    pop.next_id = n as u64;
-    Ok(pop)
 }

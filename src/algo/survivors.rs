@@ -10,7 +10,7 @@ use crate::genome::store::{Genomes, SEGMENT};
 
 /// Where a member of the merged set is: the population (0) or the clones (1), and its
 /// index there.
-#[derive(Clone, Copy)]
+#[derive(Clone, Copy, Debug)]
 pub(super) struct Entry {
     pub(super) fitness: f64,
     pub(super) id: u64,

@@ -1,82 +1,34 @@
 //! Ask/tell: a run whose fitness comes from outside the engine, for a caller that keeps
 //! the loop (a Python optimiser's `ask()` and `tell()`).
 //!
-//! As in lockstep's rendezvous (`lockstep::Proxy`), the algorithm steps on a thread of
-//! its own and blocks at every evaluation phase: [`AskTell::ask`] hands the caller that
-//! phase's chromosomes, [`AskTell::tell`] answers with their evaluations and lets the
-//! algorithm go on to the next phase. GEP evaluates once a generation; clonal selection
-//! and CLONALG twice (the clones and the fresh lymphocytes, in their order); generation 0
-//! once. The generations follow the driver's loop ([`super::driver::execute_into`]): the
-//! same streams from the config's seed, the same budget check, so that evaluations equal
-//! to a flight's give the populations of a run, bit for bit.
-
-use std::sync::mpsc::{channel, sync_channel, Receiver, Sender, SyncSender};
-use std::thread::JoinHandle;
+//! It is the driver's phases ([`super::driver::Driver`]) over one lane, with the caller
+//! in the evaluator's place: [`AskTell::ask`] hands the caller an evaluation phase's
+//! chromosomes, [`AskTell::tell`] answers with their evaluations and moves the driver on
+//! to its next phase (recording a generation when one completes). GEP asks once a
+//! generation; clonal selection and CLONALG twice (the clones and the fresh lymphocytes,
+//! in their order); generation 0 once. The same streams from the config's seed and the
+//! same budget check as a run, so that evaluations equal to a flight's give the
+//! populations of a run, bit for bit.
 
 use super::config::RunConfig;
-use super::driver::{algorithm, budget_spent, RunState};
+use super::driver::{Driver, RunState};
+use super::timings::Timings;
 use super::RunError;
-use crate::algo::{Context, External, Streams};
-use crate::eval::{EvalError, Evaluation, Evaluator, MixedBatch};
+use crate::algo::Streams;
+use crate::eval::Evaluation;
 use crate::genome::Chromosome;
-use crate::layout::DroneResult;
 use crate::world::World;
-
-/// What the algorithm's thread tells the caller.
-enum Up {
-    /// An evaluation phase: these chromosomes need evaluations.
-    Ask(Vec<Chromosome>),
-    /// A generation is complete.
-    Generation(Box<RunState>),
-    /// The run is over: its generations are done, its budget spent, or it failed.
-    End(Option<String>),
-}
-
-/// The evaluator an ask/tell run never flies with: every drone is evaluated outside.
-struct Nowhere;
-
-impl Evaluator for Nowhere {
-    fn backend(&self) -> &'static str {
-        "external"
-    }
-    fn adapter(&self) -> String {
-        "the ask/tell caller".into()
-    }
-    fn fly_mixed(&mut self, _batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
-        Err(EvalError::Backend(
-            "an ask/tell run flies nothing itself".into(),
-        ))
-    }
-}
-
-/// The algorithm thread's side of the rendezvous.
-struct Teller {
-    up: SyncSender<Up>,
-    answers: Receiver<Vec<Evaluation>>,
-}
-
-impl External for Teller {
-    fn evaluate(&mut self, chromosomes: Vec<Chromosome>) -> Result<Vec<Evaluation>, EvalError> {
-        let gone = || EvalError::Backend("the ask/tell caller stopped".into());
-        self.up.send(Up::Ask(chromosomes)).map_err(|_| gone())?;
-        self.answers.recv().map_err(|_| gone())
-    }
-}
 
 /// A run driven by its caller's evaluations: [`AskTell::ask`], then [`AskTell::tell`],
 /// until `ask` returns `None`.
 pub struct AskTell {
     cfg: RunConfig,
     world: World,
-    up: Receiver<Up>,
-    answers: Sender<Vec<Evaluation>>,
+    driver: Driver,
     /// The chromosomes asked for and not yet told.
     asked: Option<Vec<Chromosome>>,
-    /// The last complete generation.
-    state: Option<RunState>,
-    /// Why the run ended, once it has: `None` for its end, or its failure.
-    ended: Option<Option<String>>,
-    thread: Option<JoinHandle<()>>,
+    /// Whether the run is over.
+    over: bool,
 }
 
 impl AskTell {
@@ -86,30 +38,14 @@ impl AskTell {
         cfg.validate()
             .map_err(|m| RunError::Other(format!("invalid config: {m}")))?;
         let world = cfg.world()?;
-        let (up_tx, up) = sync_channel(0);
-        let (answers, answers_rx) = channel();
-        let thread_cfg = cfg.clone();
-        let thread_world = world.clone();
-        let thread = std::thread::Builder::new()
-            .name("asktell".into())
-            .spawn(move || {
-                let teller = Teller {
-                    up: up_tx.clone(),
-                    answers: answers_rx,
-                };
-                let end = drive(&thread_cfg, &thread_world, teller, &up_tx).err();
-                let _ = up_tx.send(Up::End(end));
-            })
-            .map_err(|e| RunError::Other(format!("cannot start the ask/tell thread: {e}")))?;
+        let mut driver = Driver::new(false);
+        driver.push(cfg.clone(), Streams::new(cfg.seed), None);
         Ok(AskTell {
             cfg,
             world,
-            up,
-            answers,
+            driver,
             asked: None,
-            state: None,
-            ended: None,
-            thread: Some(thread),
+            over: false,
         })
     }
 
@@ -124,23 +60,32 @@ impl AskTell {
     }
 
     /// The chromosomes the next evaluation phase needs evaluated, or `None` once the run
-    /// is over (its generations flown or its budget spent; [`AskTell::failure`] says
-    /// whether it failed). Asking again before telling returns the same chromosomes.
+    /// is over (its generations flown or its budget spent). Asking again before telling
+    /// returns the same chromosomes.
     pub fn ask(&mut self) -> Option<&[Chromosome]> {
-        while self.asked.is_none() && self.ended.is_none() {
-            match self.up.recv() {
-                Ok(Up::Ask(c)) => self.asked = Some(c),
-                Ok(Up::Generation(s)) => self.state = Some(*s),
-                Ok(Up::End(e)) => self.ended = Some(e),
-                Err(_) => self.ended = Some(Some("the ask/tell thread stopped".into())),
+        while self.asked.is_none() && !self.over {
+            if self.driver.begin().is_none() {
+                self.over = true;
+                break;
+            }
+            let asked = self.driver.ask();
+            match asked.first() {
+                Some(a) => {
+                    let g = a.genomes;
+                    self.asked = Some((0..g.len()).map(|d| g.chromosome(d)).collect());
+                }
+                None => {
+                    drop(asked);
+                    self.driver.record(Timings::default());
+                }
             }
         }
         self.asked.as_deref()
     }
 
     /// Answers the chromosomes of the last [`AskTell::ask`] with their evaluations, one
-    /// each, in order; then waits for the step to reach its next phase or its end, so
-    /// that [`AskTell::state`] is current.
+    /// each, in order; then moves on to the next phase or the run's end, so that
+    /// [`AskTell::state`] is current.
     pub fn tell(&mut self, evaluations: Vec<Evaluation>) -> Result<(), RunError> {
         let Some(asked) = &self.asked else {
             return Err(RunError::Other(
@@ -160,83 +105,20 @@ impl AskTell {
             )));
         }
         self.asked = None;
-        self.answers
-            .send(evaluations)
-            .map_err(|_| RunError::Other("the ask/tell thread stopped".into()))?;
+        self.driver.tell(vec![evaluations])?;
         self.ask();
         Ok(())
     }
 
     /// The last complete generation's state (none before generation 0 is told).
     pub fn state(&self) -> Option<&RunState> {
-        self.state.as_ref()
+        self.driver.state(0)
     }
 
     /// Whether the run is over.
     pub fn is_over(&self) -> bool {
-        self.ended.is_some()
+        self.over
     }
-
-    /// Why the run failed, if it did.
-    pub fn failure(&self) -> Option<&str> {
-        self.ended.as_ref().and_then(|e| e.as_deref())
-    }
-}
-
-impl Drop for AskTell {
-    fn drop(&mut self) {
-        // Closing the answers ends the thread at its next phase; a thread waiting to
-        // report a generation is released by the receiver's drop.
-        let (tx, _) = channel();
-        drop(std::mem::replace(&mut self.answers, tx));
-        let (_, rx) = sync_channel(0);
-        drop(std::mem::replace(&mut self.up, rx));
-        if let Some(t) = self.thread.take() {
-            let _ = t.join();
-        }
-    }
-}
-
-/// The driver's loop with the caller's evaluations.
-fn drive(
-    cfg: &RunConfig,
-    world: &World,
-    mut teller: Teller,
-    up: &SyncSender<Up>,
-) -> Result<(), String> {
-    let mut nowhere = Nowhere;
-    let mut alg = algorithm(cfg);
-    let streams = Streams::new(cfg.seed);
-    let mut ctx = Context::new(world, &mut nowhere, streams, cfg.shape());
-    ctx.external = Some(&mut teller);
-    let stopped = || "the ask/tell caller stopped".to_string();
-    let population = alg.init(&mut ctx).map_err(|e| e.to_string())?;
-    let mut state = RunState::initial(
-        population,
-        ctx.drone_evals,
-        ctx.node_evals,
-        None,
-        &ctx.take_minima(),
-    );
-    state.record_diversity(streams);
-    up.send(Up::Generation(Box::new(state.clone())))
-        .map_err(|_| stopped())?;
-    while state.generation < cfg.generations && !budget_spent(cfg, &state) {
-        let (drones, nodes) = (ctx.drone_evals, ctx.node_evals);
-        let g = state.generation + 1;
-        alg.step(g, &mut state.population, &mut ctx)
-            .map_err(|e| e.to_string())?;
-        state.advance(
-            ctx.drone_evals - drones,
-            ctx.node_evals - nodes,
-            None,
-            &ctx.take_minima(),
-        );
-        state.record_diversity(streams);
-        up.send(Up::Generation(Box::new(state.clone())))
-            .map_err(|_| stopped())?;
-    }
-    Ok(())
 }
 
 #[cfg(test)]
@@ -285,7 +167,6 @@ mod tests {
                     got.push(at.state().unwrap().population.clone());
                 }
             }
-            assert!(at.failure().is_none());
             assert_eq!(asks, 1 + phases * 4, "{algorithm:?}");
             assert_eq!(got, want, "{algorithm:?}");
         }

@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use super::config::{AlgorithmKind, RunConfig, MAX_GENERATIONS};
 use super::estimate::{adjust_family, Paired, Verdict};
-use super::lockstep::{run_all, Lane};
+use super::execute::{run_all, Lane};
 use super::state::RunState;
 use super::stats::ALPHA;
 use super::RunError;

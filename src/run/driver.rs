@@ -1,36 +1,32 @@
-//! The generation loop of one population: builds the algorithm for a config and runs it
-//! generation after generation, recording the history and telling an observer (the run
-//! lifecycle's checkpoints, files and progress, [`crate::session`]).
+//! The driver: any number of lanes (populations, each with its config, algorithm and
+//! random streams) advanced generation by generation, every lane's ask of an evaluation
+//! phase flown together, and the one generation loop ([`generations`]) that a single run,
+//! the islands, `reproduce` and `compare` all go through.
 //!
-//! Nothing here knows which backend evaluates: the loop takes any
-//! [`crate::eval::Evaluator`].
+//! A generation is [`Driver::begin`], then [`Driver::ask`] and [`Driver::tell`] until the
+//! ask is empty, then [`Driver::record`]. The loop flies each ask in one evaluator call
+//! per landscape ([`super::flights`]); an ask/tell caller ([`super::asktell`]) answers it
+//! instead. A lane's population changes only when its generation completes, so a
+//! generation abandoned halfway (a backend fault) leaves every lane at its last complete
+//! generation. Nothing here knows which backend evaluates, and nothing here writes a
+//! file: the caller's [`Hooks`] see every generation.
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 use super::config::{AlgorithmKind, RunConfig};
 use super::timings::Timings;
+use super::RunError;
 use crate::algo::clonal::Clonal;
 use crate::algo::clonalg::Clonalg;
 use crate::algo::gep::Gep;
-use crate::algo::{Algorithm, Context, Streams};
-use crate::eval::Evaluator;
+use crate::algo::{Algorithm, Ask, Population, Streams};
+use crate::eval::{Evaluation, Evaluator, Part};
+use crate::genome::program::Programs;
+use crate::genome::store::Genomes;
 use crate::world::World;
 
 pub use super::state::{history_csv, HistoryRow, IslandsState, RunState, HISTORY_HEADER};
 pub use super::summary::{end_name, FunctionResult, Summary};
-
-/// Told about every generation as it completes.
-pub trait Observer {
-    /// Generation `state.generation` is complete.
-    fn generation(&mut self, state: &RunState) -> Result<(), super::RunError>;
-}
-
-impl<F: FnMut(&RunState) -> Result<(), super::RunError>> Observer for F {
-    fn generation(&mut self, state: &RunState) -> Result<(), super::RunError> {
-        self(state)
-    }
-}
 
 /// The algorithm a config asks for.
 pub fn algorithm(cfg: &RunConfig) -> Box<dyn Algorithm> {
@@ -47,93 +43,412 @@ pub fn algorithm(cfg: &RunConfig) -> Box<dyn Algorithm> {
     }
 }
 
-/// Runs `cfg` from its initial population (or from `resume`) until generation
-/// `cfg.generations`, until `cfg.max_evaluations` drones have been flown, or until `stop`
-/// is raised; the last two are checked after each generation, so the generation that
-/// crosses the budget completes.
-pub fn execute(
-    cfg: &RunConfig,
-    world: &World,
-    evaluator: &mut dyn Evaluator,
-    resume: Option<RunState>,
-    stop: &AtomicBool,
-    observer: &mut dyn Observer,
-) -> Result<RunState, super::RunError> {
-    let mut state = resume;
-    execute_into(cfg, world, evaluator, &mut state, stop, observer)?;
-    Ok(state.expect("a run that succeeds has a state"))
-}
-
-/// [`execute`], keeping the state in `state`: when a generation fails (a backend fault),
-/// `state` still holds the last complete generation, so that it can be checkpointed and
-/// continued on another backend.
-pub fn execute_into(
-    cfg: &RunConfig,
-    world: &World,
-    evaluator: &mut dyn Evaluator,
-    state: &mut Option<RunState>,
-    stop: &AtomicBool,
-    observer: &mut dyn Observer,
-) -> Result<(), super::RunError> {
-    let mut alg = algorithm(cfg);
-    let streams = Streams::new(cfg.seed);
-    let mut ctx = Context::new(world, evaluator, streams, cfg.shape());
-    if state.is_none() {
-        let t = Instant::now();
-        let population = alg.init(&mut ctx)?;
-        let timings = Timings {
-            evaluation_s: ctx.eval_time.as_secs_f64(),
-            host_s: (t.elapsed() - ctx.eval_time).as_secs_f64(),
-            output_s: 0.0,
-        };
-        let s = state.insert(RunState::initial(
-            population,
-            ctx.drone_evals,
-            ctx.node_evals,
-            Some(timings),
-            &ctx.take_minima(),
-        ));
-        s.record_diversity(streams);
-        observe(observer, s)?;
-    }
-    let state = state.as_mut().expect("set above");
-    while state.generation < cfg.generations
-        && !budget_spent(cfg, state)
-        && !stop.load(Ordering::SeqCst)
-    {
-        let t = Instant::now();
-        let (drones, nodes, eval_time) = (ctx.drone_evals, ctx.node_evals, ctx.eval_time);
-        let g = state.generation + 1;
-        alg.step(g, &mut state.population, &mut ctx)?;
-        let evaluation = ctx.eval_time - eval_time;
-        state.advance(
-            ctx.drone_evals - drones,
-            ctx.node_evals - nodes,
-            Some(Timings {
-                evaluation_s: evaluation.as_secs_f64(),
-                host_s: (t.elapsed() - evaluation).as_secs_f64(),
-                output_s: 0.0,
-            }),
-            &ctx.take_minima(),
-        );
-        state.record_diversity(streams);
-        observe(observer, state)?;
-    }
-    Ok(())
-}
-
 /// Whether the run has flown the `max_evaluations` drones it may.
 pub fn budget_spent(cfg: &RunConfig, state: &RunState) -> bool {
     cfg.max_evaluations
         .is_some_and(|max| state.evaluations >= max)
 }
 
-/// Tells the observer, and counts its time as the generation's output time.
-fn observe(observer: &mut dyn Observer, state: &mut RunState) -> Result<(), super::RunError> {
-    let t = Instant::now();
-    let r = observer.generation(state);
-    if let Some(row) = state.timings.last_mut() {
-        row.timings.output_s += t.elapsed().as_secs_f64();
+/// What a lane has flown since its last recorded generation.
+#[derive(Clone, Debug)]
+struct Tally {
+    drones: u64,
+    nodes: u64,
+    /// The lowest fitness the lane flew since the driver began.
+    best_flown: f64,
+    /// The drones since the last record that flew lower than every drone before them:
+    /// (their 1-based place among those drones, their fitness).
+    minima: Vec<(u64, f64)>,
+}
+
+impl Tally {
+    fn new() -> Tally {
+        Tally {
+            drones: 0,
+            nodes: 0,
+            best_flown: f64::INFINITY,
+            minima: Vec::new(),
+        }
     }
-    r
+
+    fn count(&mut self, evals: &[Evaluation]) {
+        for e in evals {
+            self.drones += 1;
+            if e.fitness < self.best_flown {
+                self.best_flown = e.fitness;
+                self.minima.push((self.drones, e.fitness));
+            }
+            self.nodes += e.nodes;
+        }
+    }
+}
+
+/// One lane of a driver.
+struct Lane {
+    cfg: RunConfig,
+    streams: Streams,
+    alg: Box<dyn Algorithm>,
+    /// The last complete generation; `None` before generation 0 is.
+    state: Option<RunState>,
+    /// Generation 0's population while it is made.
+    fresh: Population,
+    /// Whether the lane takes part in the generation in progress.
+    stepping: bool,
+    /// Whether its part of the generation in progress is complete.
+    complete: bool,
+    /// Whether its last ask awaits its tell.
+    asked: bool,
+    tally: Tally,
+}
+
+impl Lane {
+    /// The generation the lane steps next, if it has one due: its config's generations
+    /// not all flown, its budget not spent.
+    fn due(&self) -> Option<u64> {
+        match &self.state {
+            None => Some(0),
+            Some(s) => (s.generation < self.cfg.generations && !budget_spent(&self.cfg, s))
+                .then_some(s.generation + 1),
+        }
+    }
+}
+
+/// One lane's batch of an evaluation phase.
+pub struct Asked<'a> {
+    /// The lane.
+    pub lane: usize,
+    /// The chromosomes to fly, with their compiled programs.
+    pub genomes: &'a Genomes,
+}
+
+/// Lanes advanced in lockstep, generation by generation, through their algorithms' asks
+/// and tells.
+pub struct Driver {
+    lanes: Vec<Lane>,
+    /// The generation in progress.
+    current: Option<u64>,
+    /// Whether each lane's state records its generations' timings (a single run's do;
+    /// islands keep theirs in the run's [`IslandsState`]).
+    timed: bool,
+}
+
+impl Driver {
+    /// A driver of no lanes; `timed`: whether the lanes' states record timings.
+    pub fn new(timed: bool) -> Driver {
+        Driver {
+            lanes: Vec::new(),
+            current: None,
+            timed,
+        }
+    }
+
+    /// Adds a lane of `cfg` drawing from `streams`, from its initial population or from
+    /// `state`; returns its index.
+    pub fn push(&mut self, cfg: RunConfig, streams: Streams, state: Option<RunState>) -> usize {
+        let shape = cfg.shape();
+        self.lanes.push(Lane {
+            alg: algorithm(&cfg),
+            cfg,
+            streams,
+            state,
+            fresh: Population::new(shape),
+            stepping: false,
+            complete: false,
+            asked: false,
+            tally: Tally::new(),
+        });
+        self.lanes.len() - 1
+    }
+
+    /// Lanes.
+    pub fn len(&self) -> usize {
+        self.lanes.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.lanes.is_empty()
+    }
+
+    /// Lane `i`'s config.
+    pub fn config(&self, i: usize) -> &RunConfig {
+        &self.lanes[i].cfg
+    }
+
+    /// Lane `i`'s random streams.
+    pub fn streams(&self, i: usize) -> Streams {
+        self.lanes[i].streams
+    }
+
+    /// Lane `i`'s last complete generation.
+    pub fn state(&self, i: usize) -> Option<&RunState> {
+        self.lanes[i].state.as_ref()
+    }
+
+    /// Lane `i`'s last complete generation, to change between generations.
+    pub fn state_mut(&mut self, i: usize) -> Option<&mut RunState> {
+        self.lanes[i].state.as_mut()
+    }
+
+    /// Every lane's last complete generation, in lane order.
+    pub fn states(&self) -> impl Iterator<Item = Option<&RunState>> {
+        self.lanes.iter().map(|l| l.state.as_ref())
+    }
+
+    /// Every lane's last complete generation, lent out (every lane has one): give them
+    /// back with [`Driver::put_states`] before the next generation.
+    pub fn take_states(&mut self) -> Vec<RunState> {
+        self.lanes
+            .iter_mut()
+            .filter_map(|l| l.state.take())
+            .collect()
+    }
+
+    /// Gives back the states [`Driver::take_states`] lent, in lane order.
+    pub fn put_states(&mut self, states: Vec<RunState>) {
+        for (l, s) in self.lanes.iter_mut().zip(states) {
+            l.state = Some(s);
+        }
+    }
+
+    /// Every lane's last complete generation, ending the driver.
+    pub fn into_states(self) -> Vec<Option<RunState>> {
+        self.lanes.into_iter().map(|l| l.state).collect()
+    }
+
+    /// Whether any lane has a complete generation.
+    pub fn started(&self) -> bool {
+        self.lanes.iter().any(|l| l.state.is_some())
+    }
+
+    /// The generation in progress, if one is.
+    pub fn current(&self) -> Option<u64> {
+        self.current
+    }
+
+    /// Whether lane `i` takes part in the generation in progress.
+    pub fn stepping(&self, i: usize) -> bool {
+        self.lanes[i].stepping
+    }
+
+    /// Drones flown by every lane together, as of their last complete generations.
+    pub fn flown(&self) -> u64 {
+        self.states().flatten().map(|s| s.evaluations).sum()
+    }
+
+    /// Begins the next generation of every lane that has one due (the earliest such
+    /// generation, should lanes differ), or goes on with the one in progress; `None` when
+    /// no lane has a generation due.
+    pub fn begin(&mut self) -> Option<u64> {
+        if self.current.is_some() {
+            return self.current;
+        }
+        let g = self.lanes.iter().filter_map(Lane::due).min()?;
+        for l in &mut self.lanes {
+            l.stepping = l.due() == Some(g);
+            l.complete = false;
+        }
+        self.current = Some(g);
+        self.current
+    }
+
+    /// The next evaluation phase of the generation in progress: the batch of every
+    /// stepping lane whose generation is not yet complete, in lane order; empty once every
+    /// lane's is (or none is in progress). Asking again before telling returns the same
+    /// batches.
+    pub fn ask(&mut self) -> Vec<Asked<'_>> {
+        let Some(g) = self.current else {
+            return Vec::new();
+        };
+        let mut out = Vec::new();
+        for (i, l) in self.lanes.iter_mut().enumerate() {
+            if !l.stepping || l.complete {
+                continue;
+            }
+            let pop = l.state.as_ref().map_or(&l.fresh, |s| &s.population);
+            match l.alg.ask(g, pop, l.streams) {
+                Ask::Fly(genomes) => {
+                    l.asked = true;
+                    out.push(Asked { lane: i, genomes });
+                }
+                Ask::Complete => l.complete = true,
+            }
+        }
+        out
+    }
+
+    /// Answers the last [`Driver::ask`]: each asked lane's evaluations, in its order.
+    pub fn tell(&mut self, evaluations: Vec<Vec<Evaluation>>) -> Result<(), RunError> {
+        let asked: Vec<usize> = (0..self.lanes.len())
+            .filter(|&i| self.lanes[i].asked)
+            .collect();
+        if asked.is_empty() {
+            return Err(RunError::Other(
+                "tell without an ask: ask for the chromosomes to evaluate first".into(),
+            ));
+        }
+        if evaluations.len() != asked.len() {
+            return Err(RunError::Other(format!(
+                "told the evaluations of {} lanes; {} were asked",
+                evaluations.len(),
+                asked.len()
+            )));
+        }
+        for (&i, evals) in asked.iter().zip(evaluations) {
+            let l = &mut self.lanes[i];
+            l.tally.count(&evals);
+            l.asked = false;
+            let pop = match &mut l.state {
+                Some(s) => &mut s.population,
+                None => &mut l.fresh,
+            };
+            l.alg.tell(pop, evals);
+        }
+        Ok(())
+    }
+
+    /// Lane `i`'s population of the generation in progress, complete and not yet
+    /// recorded: the island model's migration changes it here.
+    pub fn completed_population(&mut self, i: usize) -> &mut Population {
+        let l = &mut self.lanes[i];
+        match &mut l.state {
+            Some(s) => &mut s.population,
+            None => &mut l.fresh,
+        }
+    }
+
+    /// Records the generation in progress, complete in every stepping lane: its history
+    /// row, best, counts and diversity columns, and (in a timed driver) `timings`. Returns
+    /// the time the diversity columns took.
+    pub fn record(&mut self, timings: Timings) -> Duration {
+        let Some(g) = self.current.take() else {
+            return Duration::ZERO;
+        };
+        let timings = self.timed.then_some(timings);
+        let mut spent = Duration::ZERO;
+        for l in self.lanes.iter_mut().filter(|l| l.stepping) {
+            debug_assert!(l.complete, "lane's generation {g} complete");
+            let best_flown = l.tally.best_flown;
+            let Tally {
+                drones,
+                nodes,
+                minima,
+                ..
+            } = std::mem::replace(
+                &mut l.tally,
+                Tally {
+                    best_flown,
+                    ..Tally::new()
+                },
+            );
+            match &mut l.state {
+                None => {
+                    let pop = std::mem::replace(&mut l.fresh, Population::new(l.cfg.shape()));
+                    l.state = Some(RunState::initial(pop, drones, nodes, timings, &minima));
+                }
+                Some(s) => s.advance(drones, nodes, timings, &minima),
+            }
+            spent += l
+                .state
+                .as_mut()
+                .expect("set above")
+                .record_diversity(l.streams);
+            l.stepping = false;
+        }
+        spent
+    }
+
+    /// Adds `output` to the output time of each lane's last recorded generation (in a
+    /// timed driver).
+    fn add_output(&mut self, output: Duration) {
+        if !self.timed {
+            return;
+        }
+        for l in &mut self.lanes {
+            if let Some(row) = l.state.as_mut().and_then(|s| s.timings.last_mut()) {
+                row.timings.output_s += output.as_secs_f64();
+            }
+        }
+    }
+}
+
+/// What the generation loop tells its caller, and asks it.
+pub trait Hooks {
+    /// Before each generation but generation 0: whether to go on (false: stop, as on a
+    /// signal).
+    fn proceed(&mut self, _driver: &Driver) -> Result<bool, RunError> {
+        Ok(true)
+    }
+
+    /// Generation `generation` is bred and flown in every stepping lane, not yet
+    /// recorded: the island model migrates here.
+    fn settle(&mut self, _generation: u64, _driver: &mut Driver) -> Result<(), RunError> {
+        Ok(())
+    }
+
+    /// Generation `generation` is recorded in every stepping lane; `timings` are its
+    /// evaluation, host and diversity times. The time this takes counts as the
+    /// generation's output time.
+    fn recorded(
+        &mut self,
+        generation: u64,
+        driver: &mut Driver,
+        timings: Timings,
+    ) -> Result<(), RunError>;
+}
+
+/// The generation loop: advances every lane of `driver` generation after generation
+/// until none has one due or `hooks` says stop, each evaluation phase's asks flown in one
+/// evaluator call per landscape, lane `i` in `worlds[i]`. Returns the evaluator calls
+/// made. When a generation fails, every lane is still at its last complete generation.
+pub fn generations(
+    driver: &mut Driver,
+    worlds: &[&World],
+    evaluator: &mut dyn Evaluator,
+    hooks: &mut dyn Hooks,
+) -> Result<u64, RunError> {
+    let mut calls = 0;
+    loop {
+        if driver.started() && !hooks.proceed(driver)? {
+            return Ok(calls);
+        }
+        let Some(g) = driver.begin() else {
+            return Ok(calls);
+        };
+        let t = Instant::now();
+        let mut evaluation = Duration::ZERO;
+        loop {
+            let asked = driver.ask();
+            if asked.is_empty() {
+                break;
+            }
+            let batches: Vec<(Part<'_>, &dyn Programs)> = asked
+                .iter()
+                .map(|a| {
+                    let part = Part {
+                        world: worlds[a.lane],
+                        shape: a.genomes.shape(),
+                    };
+                    (part, a.genomes as &dyn Programs)
+                })
+                .collect();
+            let e = Instant::now();
+            let evals = super::flights::evaluate_batches(evaluator, &batches, &mut calls);
+            evaluation += e.elapsed();
+            drop(batches);
+            drop(asked);
+            driver.tell(evals?)?;
+        }
+        hooks.settle(g, driver)?;
+        let mut timings = Timings {
+            evaluation_s: evaluation.as_secs_f64(),
+            host_s: (t.elapsed() - evaluation).as_secs_f64(),
+            output_s: 0.0,
+        };
+        timings.output_s = driver.record(timings).as_secs_f64();
+        let t = Instant::now();
+        let r = hooks.recorded(g, driver, timings);
+        driver.add_output(t.elapsed());
+        r?;
+    }
 }

@@ -1,5 +1,5 @@
 //! The island model: `count` populations of `pSize` each ([`IslandsConfig`]), stepped in
-//! lockstep ([`super::lockstep`]: one evaluator call per evaluation phase for all of
+//! lockstep (by [`super::driver`]: one evaluator call per evaluation phase for all of
 //! them), that after generations K, 2K, … send copies of their best M along a topology.
 //!
 //! A migration is decided from the populations at the end of generation g, before any
@@ -23,7 +23,7 @@ use std::time::Instant;
 use rand::RngExt;
 
 use super::config::{IslandsConfig, RunConfig, Topology};
-use super::lockstep::{with_lockstep, Lane, Lockstep};
+use super::driver::{generations, Driver, Hooks};
 use super::state::RunState;
 pub use super::state::{combined_row, island_history_csv, IslandsState, ISLAND_HISTORY_HEADER};
 use super::timings::{TimingRow, Timings};
@@ -189,14 +189,96 @@ impl Exchange for InProcess {
     }
 }
 
+/// The island model's hooks: the migration after each generation, the stop agreed between
+/// processes, and the whole run's state gathered for the observer.
+struct Islands<'a> {
+    cfg: &'a RunConfig,
+    streams: Streams,
+    exchange: &'a mut dyn Exchange,
+    state: &'a mut Option<IslandsState>,
+    view: &'a mut Option<IslandsState>,
+    stop: &'a AtomicBool,
+    every: u64,
+    observer: &'a mut dyn FnMut(&IslandsState, bool) -> Result<(), RunError>,
+    /// The stop agreed after the last generation, not yet acted on.
+    agreed: Option<bool>,
+    /// Whether the last report was full.
+    last_full: bool,
+    place: Gathered,
+}
+
+impl Islands<'_> {
+    fn any_stop(&mut self) -> Result<bool, RunError> {
+        self.exchange.any_stop(self.stop.load(Ordering::SeqCst))
+    }
+}
+
+impl Hooks for Islands<'_> {
+    fn proceed(&mut self, _driver: &Driver) -> Result<bool, RunError> {
+        let stopping = match self.agreed.take() {
+            Some(s) => s,
+            None => self.any_stop()?,
+        };
+        Ok(!stopping)
+    }
+
+    fn settle(&mut self, g: u64, driver: &mut Driver) -> Result<(), RunError> {
+        if !migrates_after(&self.cfg.islands, g) {
+            return Ok(());
+        }
+        let plan = migration_plan(&self.cfg.islands, self.streams, g);
+        let out = (0..driver.len())
+            .map(|k| emigrants(driver.completed_population(k), self.cfg.islands.migrants))
+            .collect();
+        let incoming = self.exchange.migrate(&plan, out)?;
+        for (k, inc) in incoming.into_iter().enumerate() {
+            immigrate(driver.completed_population(k), inc);
+        }
+        Ok(())
+    }
+
+    fn recorded(&mut self, g: u64, driver: &mut Driver, timings: Timings) -> Result<(), RunError> {
+        let t = Instant::now();
+        let local = self.exchange.local();
+        let islands = driver.take_states();
+        let row = TimingRow {
+            generation: g,
+            timings,
+        };
+        let stopping = if g == 0 { false } else { self.any_stop()? };
+        let s = match self.state.as_mut() {
+            Some(s) => {
+                s.generation = g;
+                s.islands = islands;
+                s.timings.push(row);
+                s
+            }
+            None => self.state.insert(IslandsState {
+                generation: g,
+                first: local.start,
+                islands,
+                timings: vec![row],
+            }),
+        };
+        let full = g == 0 || stopping || g.is_multiple_of(self.every) || g == self.cfg.generations;
+        if g > 0 {
+            self.agreed = Some(stopping);
+        }
+        self.last_full = full;
+        let place = report(self.exchange, s, full, self.view, &mut *self.observer, t);
+        driver.put_states(std::mem::take(&mut s.islands));
+        self.place = place?;
+        Ok(())
+    }
+}
+
 /// Runs an island config from its initial populations (or from `state`) to generation
 /// `cfg.generations`, or until `stop` is raised (checked after each generation, agreed
 /// between processes). `observer` sees the whole run's state after every generation,
 /// where the run directory is written, with whether it is full (populations current:
 /// every `every` generations, at a stop and at the end). Returns, there, the final
 /// whole state's [`Gathered`] place (`view` holds it for [`Gathered::View`]). When a
-/// generation fails, the state's populations are gone: the last full state observed
-/// (the last checkpoint) is what remains.
+/// generation fails, `state` is at the last complete generation.
 #[allow(clippy::too_many_arguments, reason = "the run's parts, each needed")]
 pub fn execute_islands(
     cfg: &RunConfig,
@@ -211,87 +293,62 @@ pub fn execute_islands(
 ) -> Result<Gathered, RunError> {
     let local = exchange.local();
     let streams = Streams::new(cfg.seed);
-    let lanes: Vec<Lane<'_>> = local
-        .clone()
-        .map(|i| Lane {
-            cfg: cfg.clone(),
-            world,
-            streams: streams.island(i as u64),
-        })
-        .collect();
-    let every = every.max(1);
-    with_lockstep(lanes, evaluator, |ls| {
-        let mut last_full = false;
-        let mut place = Gathered::Elsewhere;
-        if state.is_none() {
-            let t = Instant::now();
-            let all: Vec<usize> = (0..local.len()).collect();
-            let islands = ls
-                .init(&all)?
-                .into_iter()
-                .map(|s| {
-                    RunState::initial(
-                        s.population,
-                        s.evaluations,
-                        s.node_evaluations,
-                        None,
-                        &s.minima,
-                    )
-                })
-                .collect();
-            let evaluation = ls.eval_time();
-            let s = state.insert(IslandsState {
-                generation: 0,
-                first: local.start,
-                islands,
-                timings: vec![TimingRow {
-                    generation: 0,
-                    timings: Timings {
-                        evaluation_s: evaluation.as_secs_f64(),
-                        host_s: (t.elapsed() - evaluation).as_secs_f64(),
-                        output_s: 0.0,
-                    },
-                }],
-            });
-            place = report(streams, exchange, s, true, view, observer)?;
-            last_full = true;
-        }
-        let s = state.as_mut().expect("set above");
-        if !last_full {
-            // Resumed: where the run directory is written, start from the whole state.
-            place = exchange.gather(s, true, view)?;
-            last_full = true;
-        }
-        let mut stopping = exchange.any_stop(stop.load(Ordering::SeqCst))?;
-        while s.generation < cfg.generations && !stopping {
-            step_all(cfg, streams, ls, exchange, s)?;
-            stopping = exchange.any_stop(stop.load(Ordering::SeqCst))?;
-            last_full =
-                stopping || s.generation.is_multiple_of(every) || s.generation == cfg.generations;
-            place = report(streams, exchange, s, last_full, view, observer)?;
-        }
-        if last_full {
-            Ok(place)
-        } else {
-            exchange.gather(s, true, view)
-        }
-    })
+    let mut place = Gathered::Elsewhere;
+    if let Some(s) = state.as_mut() {
+        // Resumed: where the run directory is written, start from the whole state.
+        place = exchange.gather(s, true, view)?;
+    }
+    let mut driver = Driver::new(false);
+    let resumed: Vec<Option<RunState>> = match state.as_mut() {
+        Some(s) => std::mem::take(&mut s.islands)
+            .into_iter()
+            .map(Some)
+            .collect(),
+        None => vec![None; local.len()],
+    };
+    for (i, island) in local.clone().zip(resumed) {
+        driver.push(cfg.clone(), streams.island(i as u64), island);
+    }
+    let mut hooks = Islands {
+        cfg,
+        streams,
+        exchange,
+        state,
+        view,
+        stop,
+        every: every.max(1),
+        observer,
+        agreed: None,
+        last_full: true,
+        place,
+    };
+    let worlds = vec![world; local.len()];
+    let ran = generations(&mut driver, &worlds, evaluator, &mut hooks);
+    if let Some(s) = hooks.state.as_mut() {
+        s.islands = driver.take_states();
+    }
+    ran?;
+    if hooks.last_full {
+        Ok(hooks.place)
+    } else {
+        let s = hooks
+            .state
+            .as_mut()
+            .expect("a run that succeeds has a state");
+        hooks.exchange.gather(s, true, hooks.view)
+    }
 }
 
-/// Fills the local islands' diversity columns, gathers the state and tells the observer,
-/// timing all that as the generation's output.
+/// Gathers the state and tells the observer, timing all that (from `t`, with the
+/// diversity columns already in the row) as the generation's output.
 fn report(
-    streams: Streams,
     exchange: &mut dyn Exchange,
     s: &mut IslandsState,
     full: bool,
     view: &mut Option<IslandsState>,
     observer: &mut dyn FnMut(&IslandsState, bool) -> Result<(), RunError>,
+    t: Instant,
 ) -> Result<Gathered, RunError> {
-    let t = Instant::now();
-    for (k, island) in s.islands.iter_mut().enumerate() {
-        island.record_diversity(streams.island((s.first + k) as u64));
-    }
     let place = exchange.gather(s, full, view)?;
     match place {
         Gathered::Here => observer(s, full)?,
@@ -308,62 +365,4 @@ fn report(
         row.timings.output_s += t.elapsed().as_secs_f64();
     }
     Ok(place)
-}
-
-/// Steps every local island one generation, then migrates if one is due.
-fn step_all(
-    cfg: &RunConfig,
-    streams: Streams,
-    ls: &mut Lockstep<'_, '_>,
-    exchange: &mut dyn Exchange,
-    s: &mut IslandsState,
-) -> Result<(), RunError> {
-    let t = Instant::now();
-    let eval0 = ls.eval_time();
-    let g = s.generation + 1;
-    let shape = cfg.shape();
-    let going: Vec<(usize, Population)> = s
-        .islands
-        .iter_mut()
-        .enumerate()
-        .map(|(k, i)| {
-            (
-                k,
-                std::mem::replace(&mut i.population, Population::new(shape)),
-            )
-        })
-        .collect();
-    let stepped = ls.step(g, going)?;
-    let mut counts = Vec::with_capacity(stepped.len());
-    let mut pops: Vec<Population> = Vec::with_capacity(stepped.len());
-    for st in stepped {
-        counts.push((st.evaluations, st.node_evaluations, st.minima));
-        pops.push(st.population);
-    }
-    if migrates_after(&cfg.islands, g) {
-        let plan = migration_plan(&cfg.islands, streams, g);
-        let out = pops
-            .iter()
-            .map(|p| emigrants(p, cfg.islands.migrants))
-            .collect();
-        let incoming = exchange.migrate(&plan, out)?;
-        for (p, inc) in pops.iter_mut().zip(incoming) {
-            immigrate(p, inc);
-        }
-    }
-    for ((island, p), (e, n, minima)) in s.islands.iter_mut().zip(pops).zip(counts) {
-        island.population = p;
-        island.advance(e, n, None, &minima);
-    }
-    s.generation = g;
-    let evaluation = ls.eval_time() - eval0;
-    s.timings.push(TimingRow {
-        generation: g,
-        timings: Timings {
-            evaluation_s: evaluation.as_secs_f64(),
-            host_s: (t.elapsed() - evaluation).as_secs_f64(),
-            output_s: 0.0,
-        },
-    });
-    Ok(())
 }

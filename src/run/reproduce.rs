@@ -18,8 +18,9 @@ use serde::Serialize;
 
 pub use super::conclusions::{conclusions, Conclusion};
 use super::config::MAX_GENERATIONS;
-use super::driver::{execute, RunState};
-use super::lockstep::{run_all, Lane};
+use super::driver::RunState;
+use super::execute::execute;
+use super::execute::{run_all, Lane};
 use super::paper::{TABLE2, TABLE3};
 pub use super::results::{RowResult, SeedResult};
 use super::stats::ALPHA;

@@ -33,7 +33,8 @@ pub use observe::{
 pub use setup::{new_dir, open_resume, resolved, resume_islands_state, Resumed};
 
 use crate::eval::{EvalError, Evaluator};
-use crate::run::driver::{budget_spent, execute_into};
+use crate::run::driver::budget_spent;
+use crate::run::execute::execute_into;
 use crate::run::islands::{execute_islands, Exchange, Gathered, InProcess};
 use crate::run::output::RunDir;
 use crate::run::{IslandsState, RunConfig, RunError, RunState, Summary};

@@ -30,184 +30,17 @@
 //! or dropped; [`Bookkeeping`] records it by id.
 
 use rand::RngExt;
-use serde::{Deserialize, Serialize};
+
+mod config;
+
+pub use config::*;
 
 use super::operators::{self, Alphabet, Recombination};
 use super::rng::Op;
-use super::survivors::{assemble, merge};
-use super::{initial_population, Algorithm, Context, Population};
-use crate::eval::EvalError;
+use super::survivors::{assemble, merge, Entry};
+use super::{Algorithm, Ask, Initial, Population, Streams};
+use crate::eval::Evaluation;
 use crate::genome::store::{after_mutation_by, after_recombination_by, Genomes, Origin, SEGMENT};
-
-/// Most clones one generation may make.
-pub const MAX_CLONES_PER_GENERATION: u64 = 10_000_000;
-
-/// How equation 5's clone count is applied.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum CloneCount {
-    /// numClones clones of every selected lymphocyte (default).
-    PerSelected,
-    /// numClones clones in all, dealt round-robin over the selected, best first.
-    Total,
-}
-
-/// How the population size evolves.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum PopulationRule {
-    /// The best `pSize + m` survive, m the clones that beat their parent, at most
-    /// `2·pSize` (default).
-    Fluctuating,
-    /// The size stays `pSize`.
-    Fixed,
-}
-
-/// How equation 6's value is read.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum MutationUnits {
-    /// As the per-allele probability itself (default): 0.40 at affinity 1909 with
-    /// mFactor 12.
-    Probability,
-    /// As a percentage, as Figure 7 calls it: divided by 100, so 0.0040 at affinity 1909
-    /// with mFactor 12.
-    Percent,
-}
-
-impl crate::names::Named for MutationUnits {
-    const WHAT: &'static str = "reading of equation 6";
-    const ALL: &'static [MutationUnits] = &[MutationUnits::Probability, MutationUnits::Percent];
-    fn name(self) -> &'static str {
-        MutationUnits::name(self)
-    }
-}
-
-crate::by_name!(MutationUnits);
-
-impl MutationUnits {
-    /// The name in configs and reports.
-    pub fn name(self) -> &'static str {
-        match self {
-            MutationUnits::Probability => "probability",
-            MutationUnits::Percent => "percent",
-        }
-    }
-}
-
-/// Clonal selection's settings; the keys follow Table 3.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct ClonalConfig {
-    /// `portion`: the best `size / portion` lymphocytes are selected for cloning.
-    pub portion: usize,
-    /// `mFactor` (equation 6's `mRate`): the divisor of the hypermutation rate.
-    #[serde(rename = "mFactor", alias = "mRate")]
-    pub m_factor: f64,
-    /// `cRate`: clones per selected lymphocyte as a fraction of pSize (equation 5).
-    #[serde(rename = "cRate")]
-    pub clone_rate: f64,
-    /// Per selected lymphocyte or in total.
-    pub clones: CloneCount,
-    /// Fluctuating or fixed population size.
-    pub population_rule: PopulationRule,
-    /// New random lymphocytes per generation; none: `round(pSize · cRate)`, at least 1.
-    pub replace: Option<usize>,
-    /// The affinity at which hypermutation stops: the 600 of equation 6.
-    pub affinity_scale: f64,
-    /// Whether equation 6's value is a probability or a percentage.
-    pub mutation_units: MutationUnits,
-}
-
-impl Default for ClonalConfig {
-    /// Table 3, Test 2.
-    fn default() -> Self {
-        ClonalConfig {
-            portion: 4,
-            m_factor: 12.0,
-            clone_rate: 0.1,
-            clones: CloneCount::PerSelected,
-            population_rule: PopulationRule::Fluctuating,
-            replace: None,
-            affinity_scale: 600.0,
-            mutation_units: MutationUnits::Probability,
-        }
-    }
-}
-
-impl ClonalConfig {
-    /// Checks the settings, naming the first bad one.
-    pub fn validate(&self, p_size: usize) -> Result<(), String> {
-        if self.portion == 0 || self.portion > p_size.max(1) {
-            return Err(format!(
-                "portion = {} is out of range: it must be 1 to pSize ({p_size})",
-                self.portion
-            ));
-        }
-        if !(self.m_factor.is_finite() && self.m_factor > 0.0) {
-            return Err(format!(
-                "mFactor = {} must be a positive number",
-                self.m_factor
-            ));
-        }
-        if !(self.clone_rate.is_finite() && self.clone_rate > 0.0 && self.clone_rate <= 10.0) {
-            return Err(format!(
-                "cRate = {} must be above 0 and at most 10",
-                self.clone_rate
-            ));
-        }
-        if !(self.affinity_scale.is_finite() && self.affinity_scale > 0.0) {
-            return Err(format!(
-                "affinity_scale = {} must be a positive number",
-                self.affinity_scale
-            ));
-        }
-        let per_generation = match self.clones {
-            CloneCount::PerSelected => {
-                (2 * p_size / self.portion).max(1) as u64 * self.num_clones(p_size) as u64
-            }
-            CloneCount::Total => self.num_clones(p_size) as u64,
-        };
-        if per_generation > MAX_CLONES_PER_GENERATION {
-            return Err(format!(
-                "up to {per_generation} clones a generation (⌊2·pSize / portion⌋ × round(pSize · cRate)) exceeds the limit of {MAX_CLONES_PER_GENERATION}; lower cRate or use clones = \"total\""
-            ));
-        }
-        if let Some(r) = self.replace {
-            if r >= p_size {
-                return Err(format!("replace = {r} must be below pSize ({p_size})"));
-            }
-        }
-        Ok(())
-    }
-
-    /// Equation 5: clones per selected lymphocyte (or in total), at least 1.
-    pub fn num_clones(&self, p_size: usize) -> usize {
-        ((p_size as f64 * self.clone_rate).round() as usize).max(1)
-    }
-
-    /// Equation 6 (divided by 100 under [`MutationUnits::Percent`]) clamped to [0, 1]:
-    /// the hypermutation rate of a clone of a lymphocyte with this affinity, used by its
-    /// mutation, recombination and transposition alike.
-    pub fn mutation_rate(&self, affinity: f64) -> f64 {
-        let mut r = (affinity / self.affinity_scale - 1.0).powi(2) / self.m_factor;
-        if self.mutation_units == MutationUnits::Percent {
-            r /= 100.0;
-        }
-        if r.is_nan() {
-            1.0
-        } else {
-            r.clamp(0.0, 1.0)
-        }
-    }
-
-    /// Lymphocytes replaced by new random ones each generation.
-    pub fn replacements(&self, p_size: usize) -> usize {
-        self.replace
-            .unwrap_or_else(|| self.num_clones(p_size))
-            .min(p_size.saturating_sub(1))
-    }
-}
 
 /// What happened to each lymphocyte in the last generation, by id.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -242,6 +75,45 @@ pub struct Clonal {
     /// Stores reused from generation to generation: clones, new lymphocytes, the next
     /// population.
     spare: Option<[Genomes; 3]>,
+    /// Generation 0.
+    initial: Initial,
+    /// Where the generation in progress stands.
+    phase: Phase,
+}
+
+/// Where a clonal-selection generation stands between its asks and its tells.
+#[derive(Clone, Debug, Default)]
+enum Phase {
+    /// Between generations.
+    #[default]
+    Idle,
+    /// The clones (`spare[0]`) are asked for.
+    Clones(Cloned),
+    /// The new random lymphocytes (`spare[1]`) are asked for.
+    Fresh(Cloned, Merged),
+    /// Told: the population is the new generation.
+    Complete,
+}
+
+/// The clones of a generation: whose they are and, once told, how they flew.
+#[derive(Clone, Debug)]
+struct Cloned {
+    /// The first clone's id.
+    first_id: u64,
+    /// Each clone's parent (an index into the population).
+    parents: Vec<usize>,
+    /// What the generation did so far.
+    book: Bookkeeping,
+    /// The clones' evaluations, once told.
+    evals: Option<Vec<Evaluation>>,
+}
+
+/// The population and the clones merged and cut: the first `kept` survive.
+#[derive(Clone, Debug)]
+struct Merged {
+    merged: Vec<Entry>,
+    kept: usize,
+    fresh_first: u64,
 }
 
 /// One piece of cloning work: one clone, or two sibling clones that recombine.
@@ -299,6 +171,8 @@ impl Clonal {
             p_size,
             last: Bookkeeping::default(),
             spare: None,
+            initial: Initial::default(),
+            phase: Phase::Idle,
         }
     }
 
@@ -324,14 +198,13 @@ impl Clonal {
         pop: &Population,
         selected: &[usize],
         first_id: u64,
-        ctx: &Context<'_>,
+        streams: Streams,
         out: &mut Genomes,
     ) -> Vec<usize> {
         let counts = self.clone_counts(selected.len());
         let (units, lens, firsts) = units(&counts);
         let shape = pop.genomes.shape();
         let genes = shape.genes();
-        let streams = ctx.streams;
         let source = &pop.genomes;
         let cfg = &self.config;
         out.rebuild(&lens, |k, _, w| {
@@ -401,24 +274,11 @@ impl Clonal {
     }
 }
 
-impl Algorithm for Clonal {
-    fn name(&self) -> &'static str {
-        "clonal"
-    }
-
-    fn init(&mut self, ctx: &mut Context<'_>) -> Result<Population, EvalError> {
-        initial_population(ctx, &self.alphabet, self.p_size)
-    }
-
-    fn step(
-        &mut self,
-        generation: u64,
-        pop: &mut Population,
-        ctx: &mut Context<'_>,
-    ) -> Result<(), EvalError> {
-        let cfg = self.config.clone();
+impl Clonal {
+    /// Steps 1–3: selects, clones and hypermutates into `spare[0]`.
+    fn clone_phase(&mut self, generation: u64, pop: &Population, streams: Streams) -> Cloned {
         let shape = pop.genomes.shape();
-        let [mut clones, mut fresh, next] = self
+        let mut spare = self
             .spare
             .take()
             .filter(|s| s[0].shape() == shape)
@@ -426,119 +286,142 @@ impl Algorithm for Clonal {
         let mut book = Bookkeeping::default();
         // 1. Select.
         let ranked = pop.ranked();
-        let n = (ranked.len() / cfg.portion).max(1);
+        let n = (ranked.len() / self.config.portion).max(1);
         let selected = &ranked[..n];
         book.cloned = selected.iter().map(|&i| pop.ids[i]).collect();
-        // 2–3. Clone and hypermutate, then evaluate.
+        // 2–3. Clone and hypermutate; they are evaluated next.
         let first_id = pop.next_id;
-        let parents = self.hypermutate(generation, pop, selected, first_id, ctx, &mut clones);
-        let clone_evals = ctx.evaluate_genomes(&clones)?;
+        let parents = self.hypermutate(generation, pop, selected, first_id, streams, &mut spare[0]);
+        self.spare = Some(spare);
+        Cloned {
+            first_id,
+            parents,
+            book,
+            evals: None,
+        }
+    }
+
+    /// Steps 4–5 up to the new lymphocytes: keeps the best of the population and the
+    /// evaluated clones, and breeds the lymphocytes that replace the worst into
+    /// `spare[1]`.
+    fn merge_phase(
+        &mut self,
+        generation: u64,
+        pop: &Population,
+        streams: Streams,
+        c: &mut Cloned,
+    ) -> Merged {
+        let cfg = &self.config;
+        let first_id = c.first_id;
+        let evals = c.evals.as_deref().expect("told");
         // Ids are handed out only once every evaluation of the step has succeeded, so a
         // failed step leaves `pop` as it was.
-        book.clones = (0..parents.len() as u64).map(|c| first_id + c).collect();
-        let matured = parents
+        c.book.clones = (0..c.parents.len() as u64).map(|i| first_id + i).collect();
+        let matured = c
+            .parents
             .iter()
-            .zip(&clone_evals)
+            .zip(evals)
             .filter(|(&p, e)| e.fitness < pop.evals[p].fitness)
             .count();
         // 4. Keep the best of the population and the clones.
-        let merged = merge(pop, &clone_evals, first_id);
+        let merged = merge(pop, evals, first_id);
         let r = cfg.replacements(self.p_size);
         let keep = match cfg.population_rule {
             PopulationRule::Fixed => self.p_size,
             PopulationRule::Fluctuating => (self.p_size + matured).min(2 * self.p_size),
         }
         .min(merged.len());
-        book.matured = matured;
-        book.dropped = merged[keep..].iter().map(|m| m.id).collect();
+        c.book.matured = matured;
+        c.book.dropped = merged[keep..].iter().map(|m| m.id).collect();
         // 5. Replace the worst with new random lymphocytes.
         let r = r.min(keep.saturating_sub(1));
         let kept = keep - r;
-        book.replaced = merged[kept..keep].iter().map(|m| m.id).collect();
-        book.kept = merged[..kept].iter().map(|m| m.id).collect();
-        let fresh_first = first_id + parents.len() as u64;
+        c.book.replaced = merged[kept..keep].iter().map(|m| m.id).collect();
+        c.book.kept = merged[..kept].iter().map(|m| m.id).collect();
+        let fresh_first = first_id + c.parents.len() as u64;
+        let spare = self.spare.as_mut().expect("cloned");
         super::random_genomes(
-            ctx.streams,
+            streams,
             &self.alphabet,
             generation,
             fresh_first,
             r,
-            &mut fresh,
+            &mut spare[1],
         );
-        let fresh_evals = ctx.evaluate_genomes(&fresh)?;
-        book.added = (0..r as u64).map(|i| fresh_first + i).collect();
-
-        let mut out = Population {
-            genomes: next,
-            ids: Vec::new(),
-            evals: Vec::new(),
-            next_id: 0,
-        };
-        assemble(
-            pop,
-            &merged[..kept],
-            (&clones, &clone_evals),
-            (&fresh, fresh_evals, fresh_first),
-            &mut out,
-        );
-        std::mem::swap(pop, &mut out);
-        self.spare = Some([clones, fresh, out.genomes]);
-        self.last = book;
-        Ok(())
+        c.book.added = (0..r as u64).map(|i| fresh_first + i).collect();
+        Merged {
+            merged,
+            kept,
+            fresh_first,
+        }
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
+impl Algorithm for Clonal {
+    fn name(&self) -> &'static str {
+        "clonal"
+    }
 
-    #[test]
-    fn equation_5_and_6_on_worked_values() {
-        let c = ClonalConfig::default();
-        assert_eq!(c.num_clones(30), 3); // 30 × 0.1
-        assert_eq!(c.num_clones(20), 2);
-        assert_eq!(
-            ClonalConfig {
-                clone_rate: 0.2,
-                ..c.clone()
+    fn ask(&mut self, generation: u64, pop: &Population, streams: Streams) -> Ask<'_> {
+        if generation == 0 {
+            let shape = pop.genomes.shape();
+            return self
+                .initial
+                .ask(streams, &self.alphabet, shape, self.p_size);
+        }
+        let which = match std::mem::take(&mut self.phase) {
+            Phase::Idle => {
+                self.phase = Phase::Clones(self.clone_phase(generation, pop, streams));
+                0
             }
-            .num_clones(30),
-            6
-        );
-        assert_eq!(
-            ClonalConfig {
-                clone_rate: 0.01,
-                ..c.clone()
+            Phase::Clones(mut c) if c.evals.is_some() => {
+                let m = self.merge_phase(generation, pop, streams, &mut c);
+                self.phase = Phase::Fresh(c, m);
+                1
             }
-            .num_clones(30),
-            1
-        );
-        // ((1200 / 600) − 1)² / 12 = 1/12.
-        assert!((c.mutation_rate(1200.0) - 1.0 / 12.0).abs() < 1e-15);
-        // Table 3 Test 2's best: 1909.05 / 600 = 3.18175; 2.18175² = 4.7600330625; / 12.
-        assert!((c.mutation_rate(1909.05) - 0.396_669_421_875).abs() < 1e-12);
-        assert_eq!(c.mutation_rate(600.0), 0.0);
-        // Clamped: ((3000 / 600) − 1)² / 12 = 16/12 > 1.
-        assert_eq!(c.mutation_rate(3000.0), 1.0);
-        // mFactor 20 at affinity 3000: 16/20.
-        let c20 = ClonalConfig {
-            m_factor: 20.0,
-            ..c
+            p @ Phase::Clones(_) => {
+                self.phase = p;
+                0
+            }
+            p @ Phase::Fresh(..) => {
+                self.phase = p;
+                1
+            }
+            Phase::Complete => return Ask::Complete,
         };
-        assert!((c20.mutation_rate(3000.0) - 0.8).abs() < 1e-15);
-        assert_eq!(c20.mutation_rate(f64::NAN), 1.0);
-        // Read as a percentage: a hundredth, then clamped.
-        let pct = ClonalConfig {
-            mutation_units: MutationUnits::Percent,
-            ..c20
-        };
-        assert_eq!(pct.mutation_rate(3000.0), c20.mutation_rate(3000.0) / 100.0);
-        assert!((pct.mutation_rate(3000.0) - 0.008).abs() < 1e-15);
-        // ((61200 / 600) − 1)² / 20 / 100 = 101² / 2000 > 1: clamped.
-        assert_eq!(pct.mutation_rate(61_200.0), 1.0);
-        // ((27000 / 600) − 1)² / 20 / 100 = 44² / 2000 = 0.968.
-        assert!((pct.mutation_rate(27_000.0) - 0.968).abs() < 1e-15);
-        assert_eq!(pct.mutation_rate(600.0), 0.0);
-        assert_eq!(pct.mutation_rate(f64::NAN), 1.0);
+        Ask::Fly(&self.spare.as_ref().expect("bred")[which])
+    }
+
+    fn tell(&mut self, pop: &mut Population, evaluations: Vec<Evaluation>) {
+        if self.initial.in_progress() {
+            return self.initial.tell(pop, evaluations);
+        }
+        match std::mem::take(&mut self.phase) {
+            Phase::Clones(mut c) => {
+                c.evals = Some(evaluations);
+                self.phase = Phase::Clones(c);
+            }
+            Phase::Fresh(c, m) => {
+                let [clones, fresh, next] = self.spare.take().expect("bred");
+                let mut out = Population {
+                    genomes: next,
+                    ids: Vec::new(),
+                    evals: Vec::new(),
+                    next_id: 0,
+                };
+                assemble(
+                    pop,
+                    &m.merged[..m.kept],
+                    (&clones, c.evals.as_deref().expect("told")),
+                    (&fresh, evaluations, m.fresh_first),
+                    &mut out,
+                );
+                std::mem::swap(pop, &mut out);
+                self.spare = Some([clones, fresh, out.genomes]);
+                self.last = c.book;
+                self.phase = Phase::Complete;
+            }
+            p => self.phase = p,
+        }
     }
 }
