@@ -10,8 +10,8 @@ use std::time::Instant;
 use immunooptidrone::eval::backend::{make_evaluator, BackendKind};
 use immunooptidrone::eval::fallback::Counting;
 use immunooptidrone::eval::Evaluator;
-use immunooptidrone::run::reproduce::{reproduce, rows, run_one, Design, Tables};
 use immunooptidrone::run::RunConfig;
+use immunooptidrone::study::reproduce::{reproduce, rows, run_one, Design, Tables};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();

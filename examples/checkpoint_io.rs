@@ -5,8 +5,8 @@
 use std::path::PathBuf;
 use std::time::Instant;
 
-use immunooptidrone::run::checkpoint;
-use immunooptidrone::run::output::RunDir;
+use immunooptidrone::persist::checkpoint;
+use immunooptidrone::persist::dir::RunDir;
 use immunooptidrone::run::RunConfig;
 use immunooptidrone::world::World;
 

@@ -5,12 +5,12 @@
 //! `cargo run --release --example session`
 
 use immunooptidrone::eval::CpuEvaluator;
-use immunooptidrone::run::paper::TABLE2;
 use immunooptidrone::run::RunError;
 use immunooptidrone::session::{
     self, EvaluatorSource, Events, Observer, ObserverMode, Outcome, Output, RunRequest, Snapshot,
     Start,
 };
+use immunooptidrone::study::paper::TABLE2;
 
 /// Prints every fifth generation.
 struct Progress;

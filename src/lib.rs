@@ -6,11 +6,14 @@
 //!
 //! ```text
 //! cli        the binary: parses flags into requests, prints progress and endings
-//! session    the run lifecycle: request, run directory, resume, observers, end files, MPI
-//! measure    cross-checks and benchmarks       plot, plot_compare   the pictures (PNG, SVG)
+//! study      the paper's tables, reproduce, compare, statistics, reports, the main job
+//! session    the run lifecycle: request, evaluator, single run or islands, outcome, MPI
+//! persist    every file a run writes: run directory and lock, checkpoint, history and
+//!            timings, writer thread, observers, end files; resume from a directory
+//! measure    cross-checks and benchmarks       plot   the pictures (PNG, SVG)
 //!            viewer the 3-D flight viewer, one self-contained HTML page
-//! run        configs, the paper's tables, generation loops, islands, lockstep,
-//!            checkpoints, statistics
+//! run        configs, run state, the driver (ask/tell lanes, the one generation
+//!            loop), islands
 //! algo       GEP, clonal selection, CLONALG
 //! eval       the batch evaluator boundary: CPU reference and GPU (wgpu)
 //! world      landscapes, drones, fitness
@@ -28,9 +31,10 @@ pub mod genome;
 pub mod layout;
 pub mod measure;
 pub mod names;
+pub mod persist;
 pub mod plot;
-pub mod plot_compare;
 pub mod run;
 pub mod session;
+pub mod study;
 pub mod viewer;
 pub mod world;

@@ -35,11 +35,17 @@ const MAX_LINES: usize = 600;
 const LAYERS: &[&[&str]] = &[
     // The binary's command line: parses and prints.
     &["cli"],
-    // The run lifecycle: requests, run directories, observers, end files, MPI.
+    // Studies over many runs: the paper's tables, reproduce, compare, statistics, reports,
+    // the main job.
+    &["study"],
+    // The run lifecycle: requests, the evaluator, single runs and islands, MPI.
     &["session"],
+    // Every file a run writes: run directory, lock, checkpoint, history, writer thread,
+    // observers, end files (which draw the plots and the viewer).
+    &["persist"],
     // Measurements, plots and the 3-D flight viewer of runs (all import `run`).
-    &["measure", "plot", "plot_compare", "viewer"],
-    // Configs, the paper's tables, the generation loops, checkpoints, statistics.
+    &["measure", "plot", "viewer"],
+    // Configs, run state, the driver and its one generation loop, islands, ask/tell.
     &["run"],
     &["algo"],
     &["eval"],

@@ -8,9 +8,9 @@ use immunooptidrone::algo::operators::Alphabet;
 use immunooptidrone::algo::{step, Population, Streams};
 use immunooptidrone::eval::{CpuEvaluator, EvalError, EvaluatorExt};
 use immunooptidrone::genome::kexpr::parse_chromosome;
-use immunooptidrone::run::paper::{TABLE2, TABLE3};
-use immunooptidrone::run::reproduce::{csv, markdown, reproduce, rows, Design, Tables};
 use immunooptidrone::run::{AlgorithmKind, RunConfig};
+use immunooptidrone::study::paper::{TABLE2, TABLE3};
+use immunooptidrone::study::reproduce::{csv, markdown, reproduce, rows, Design, Tables};
 use immunooptidrone::world::{ScenarioConfig, Weights, World};
 
 fn bookkeeping(rule: PopulationRule) {
@@ -128,7 +128,7 @@ fn function_run(
     };
     cfg.scenario.landscape = landscape.into();
     let world = World::build(&cfg.scenario, false, cfg.weights().unwrap()).unwrap();
-    let state = immunooptidrone::run::reproduce::run_one(&cfg, &mut CpuEvaluator::new()).unwrap();
+    let state = immunooptidrone::study::reproduce::run_one(&cfg, &mut CpuEvaluator::new()).unwrap();
     let r = state.best_ever.eval.result;
     let (value, point) = (world.value_at(r.x, r.y), world.to_function_coords(r.x, r.y));
     (state, value, point)
@@ -167,7 +167,7 @@ fn clonal_selection_reaches_rastrigins_central_basins() {
 
 #[test]
 fn the_report_carries_the_papers_numbers() {
-    // Typed in again from the paper's text, independently of src/run/paper.rs.
+    // Typed in again from the paper's text, independently of src/study/paper.rs.
     let table2 = [
         (1, 1836.56, 3204.14),
         (2, 1905.25, 2204.65),

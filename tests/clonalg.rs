@@ -4,9 +4,9 @@
 use std::collections::HashSet;
 
 use immunooptidrone::eval::CpuEvaluator;
-use immunooptidrone::run::paper::TABLE3;
-use immunooptidrone::run::reproduce::run_one;
 use immunooptidrone::run::{AlgorithmKind, RunConfig};
+use immunooptidrone::study::paper::TABLE3;
+use immunooptidrone::study::reproduce::run_one;
 
 /// Table 3 Test 2 (pSize 30, 20 genes, head 6, 50 generations, the default terrain) for
 /// `algorithm` and `seed`.

@@ -8,10 +8,10 @@ use immunooptidrone::eval::cpu::CpuEvaluator;
 use immunooptidrone::eval::fallback::Counting;
 use immunooptidrone::eval::EvaluatorExt;
 use immunooptidrone::run::asktell::AskTell;
-use immunooptidrone::run::compare::{compare as compare_runs, config_of, Request};
 use immunooptidrone::run::config::AlgorithmKind;
-use immunooptidrone::run::stats::signed_rank_greater;
 use immunooptidrone::run::RunConfig;
+use immunooptidrone::study::compare::{compare as compare_runs, config_of, Request};
+use immunooptidrone::study::stats::signed_rank_greater;
 use serde_json::Value;
 
 const BUDGET: u64 = 600;

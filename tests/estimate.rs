@@ -5,7 +5,7 @@
 //! interval, and R's `wilcox.test(conf.int = TRUE)` drops zeros and turns to a normal
 //! approximation with ties, so neither defines the values these cases check.
 
-use immunooptidrone::run::estimate::{hodges_lehmann, Paired};
+use immunooptidrone::study::estimate::{hodges_lehmann, Paired};
 
 /// (differences, estimate, interval, coverage, two-sided p), as the script prints them.
 type Case = (&'static [f64], f64, [f64; 2], f64, f64);

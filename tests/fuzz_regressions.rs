@@ -10,7 +10,8 @@ use immunooptidrone::eval::CpuEvaluator;
 
 use immunooptidrone::genome::karva::decode_gene;
 use immunooptidrone::genome::kexpr::{format_alleles, parse_alleles, parse_chromosome};
-use immunooptidrone::run::{checkpoint, execute, RunConfig, RunError, RunState};
+use immunooptidrone::persist::checkpoint;
+use immunooptidrone::run::{execute, RunConfig, RunError, RunState};
 use immunooptidrone::world::geotiff::parse_geotiff;
 use immunooptidrone::world::landscape::{parse_csv, parse_png, MAX_GRID_SIDE, MIN_GRID_SIDE};
 use immunooptidrone::world::World;

@@ -18,9 +18,9 @@
 
 use immunooptidrone::eval::{CpuEvaluator, EvaluatorExt};
 use immunooptidrone::measure::random_population;
-use immunooptidrone::run::paper::{TABLE2, TABLE3};
-use immunooptidrone::run::reproduce::{reproduce, run_one, Design, Eq6, SeedResult};
 use immunooptidrone::run::{AlgorithmKind, RunConfig};
+use immunooptidrone::study::paper::{TABLE2, TABLE3};
+use immunooptidrone::study::reproduce::{reproduce, run_one, Design, Eq6, SeedResult};
 use immunooptidrone::world::{Builtin, World};
 
 /// A value's bits and, for reading, its shortest decimal.

@@ -14,7 +14,8 @@ use immunooptidrone::eval::fallback::{FailAfter, Fallback};
 use immunooptidrone::eval::gpu::GpuLimits;
 use immunooptidrone::eval::{CpuEvaluator, EvalError, Evaluator, EvaluatorExt, MixedBatch};
 use immunooptidrone::layout::DroneResult;
-use immunooptidrone::run::driver::{history_csv, RunState};
+use immunooptidrone::persist::files::history_csv;
+use immunooptidrone::run::driver::RunState;
 use immunooptidrone::run::{execute, AlgorithmKind, RunConfig, RunError};
 use immunooptidrone::world::World;
 

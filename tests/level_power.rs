@@ -35,10 +35,10 @@
 
 use immunooptidrone::algo::Streams;
 use immunooptidrone::eval::CpuEvaluator;
-use immunooptidrone::run::estimate::{hodges_lehmann, ShiftModel, REPS, SHIFT_SEED};
 use immunooptidrone::run::execute::{run_all, Lane};
-use immunooptidrone::run::stats::{rank_sum_greater, signed_rank_two_sided, ALPHA};
 use immunooptidrone::run::RunConfig;
+use immunooptidrone::study::estimate::{hodges_lehmann, ShiftModel, REPS, SHIFT_SEED};
+use immunooptidrone::study::stats::{rank_sum_greater, signed_rank_two_sided, ALPHA};
 use immunooptidrone::world::World;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;

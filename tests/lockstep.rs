@@ -8,7 +8,7 @@ mod common;
 
 use immunooptidrone::eval::{CpuEvaluator, Evaluator, EvaluatorExt, MixedBatch, Part};
 use immunooptidrone::genome::program::{Nodes, ProgramBatch, Programs};
-use immunooptidrone::run::reproduce::{reproduce, rows, run_one, Design, SeedResult, Tables};
+use immunooptidrone::study::reproduce::{reproduce, rows, run_one, Design, SeedResult, Tables};
 use immunooptidrone::world::{ScenarioConfig, Weights, World};
 
 #[test]
@@ -242,8 +242,8 @@ fn a_mixed_batch_over_two_landscapes_is_refused() {
 
 #[test]
 fn the_fair_replicate_gives_every_run_one_budget_and_one_setting() {
-    use immunooptidrone::run::paper::{TABLE2, TABLE3};
-    use immunooptidrone::run::reproduce::fair_design;
+    use immunooptidrone::study::paper::{TABLE2, TABLE3};
+    use immunooptidrone::study::reproduce::fair_design;
     let configs: Vec<_> = [TABLE2[5].config(), TABLE3[1].config()]
         .into_iter()
         .map(|mut c| {

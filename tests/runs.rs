@@ -4,7 +4,8 @@
 use std::sync::atomic::AtomicBool;
 
 use immunooptidrone::eval::CpuEvaluator;
-use immunooptidrone::run::driver::{history_csv, RunState};
+use immunooptidrone::persist::files::history_csv;
+use immunooptidrone::run::driver::RunState;
 use immunooptidrone::run::{execute, AlgorithmKind, RunConfig, RunError};
 use immunooptidrone::world::World;
 

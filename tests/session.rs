@@ -9,8 +9,8 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use immunooptidrone::eval::CpuEvaluator;
-use immunooptidrone::run::checkpoint;
-use immunooptidrone::run::output::RunDir;
+use immunooptidrone::persist::checkpoint;
+use immunooptidrone::persist::dir::RunDir;
 use immunooptidrone::run::{RunConfig, RunState};
 use immunooptidrone::session::{
     self, EvaluatorSource, Events, Observer, ObserverMode, Outcome, Output, Quiet, RunRequest,
@@ -70,7 +70,7 @@ fn files(dir: &Path) -> BTreeMap<String, Vec<u8>> {
                 std::fs::read(e.path()).unwrap(),
             )
         })
-        .filter(|(name, _)| name != immunooptidrone::run::output::LOCK_FILE)
+        .filter(|(name, _)| name != immunooptidrone::persist::dir::LOCK_FILE)
         .collect()
 }
 

@@ -6,9 +6,9 @@
 use std::path::Path;
 
 use immunooptidrone::eval::CpuEvaluator;
-use immunooptidrone::run::checkpoint;
-use immunooptidrone::run::output::RunDir;
-use immunooptidrone::run::state::history_csv;
+use immunooptidrone::persist::checkpoint;
+use immunooptidrone::persist::dir::RunDir;
+use immunooptidrone::persist::files::history_csv;
 use immunooptidrone::run::{RunConfig, RunState};
 use immunooptidrone::session::{
     self, EvaluatorSource, Events, ObserverMode, Outcome, Output, RunRequest, Snapshot, Start,

@@ -121,9 +121,10 @@ fn bench_population(args: &BenchArgs) -> Result<BenchPopulation, CliError> {
             source: format!("random (seed {seed})"),
         });
     };
-    use crate::run::{checkpoint, output::RunDir, RunConfig};
+    use crate::persist::{checkpoint, dir::RunDir};
+    use crate::run::RunConfig;
     let run = RunDir::open(dir)?;
-    let cfg = RunConfig::load(&run.file("config.toml"))?;
+    let cfg = RunConfig::load(&run.file(crate::persist::files::CONFIG_FILE))?;
     cfg.validate()
         .map_err(|m| CliError::new(format!("invalid config in {}: {m}", dir.display())))?;
     let world = cfg.world()?;

@@ -1,6 +1,6 @@
 //! `immunooptidrone compare`: algorithms side by side on one scenario, every run in
 //! lockstep to the same budget of drones flown, tested pairwise by seed
-//! ([`crate::run::compare`]); writes `runs.csv`, `report.md`, `report.json` and
+//! ([`crate::study::compare`]); writes `runs.csv`, `report.md`, `report.json` and
 //! `convergence.png`.
 
 use std::path::PathBuf;
@@ -15,13 +15,13 @@ use crate::eval::backend::{make_evaluator, BackendKind};
 use crate::eval::fallback::Counting;
 use crate::eval::Evaluator;
 use crate::names::Named;
-use crate::run::compare::{
+use crate::persist::dir::{default_run_dir, RunDir};
+use crate::run::config::AlgorithmKind;
+use crate::run::RunConfig;
+use crate::study::compare::{
     compare as run_compare, config_of, family_size, Constraints, Report, Request,
 };
-use crate::run::config::AlgorithmKind;
-use crate::run::output::{default_run_dir, RunDir};
-use crate::run::stats::ALPHA;
-use crate::run::RunConfig;
+use crate::study::stats::ALPHA;
 
 /// Arguments of `compare`.
 #[derive(Debug, Args)]
@@ -173,7 +173,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
             c => format!("constraints {}", c.name()),
         }
     );
-    let png = crate::plot_compare::convergence_png(&report, &title)
+    let png = crate::study::plot_compare::convergence_png(&report, &title)
         .map_err(|e| CliError::new(format!("cannot draw convergence.png: {e}")))?;
     dir.write("convergence.png", &png)?;
     if args.json {

@@ -1,33 +1,20 @@
-//! The main job, `immunooptidrone` with no subcommand: the paper in miniature on the
-//! default terrain. GEP (Table 2, Test 6) and ImmunoOptiDrone (Table 3, Test 2) run seed
-//! 1 with run directories (for the plots), then both over seeds 1 to 10 in lockstep, in
-//! the paper's design and in a fair replicate (one budget of drones flown, constraints
-//! on for both), and the paper's four conclusions are tested over those 10 seeds in each,
-//! as `reproduce` tests them.
+//! The main job, `immunooptidrone` with no subcommand, as the command line prints it:
+//! what it runs and tests is [`crate::study::main_job`].
 
 use super::out::outln;
 use super::run::{run_request, RunArgs};
 use super::CliError;
 use crate::eval::backend::make_evaluator;
-use crate::run::output::{default_run_dir, write_atomic};
-use crate::run::paper::{reported, TABLE2, TABLE3};
-use crate::run::reproduce::{fair_design, markdown, reproduce, survival_lines, Design};
+use crate::persist::dir::default_run_dir;
 use crate::session::{Output, Start};
-
-/// Seeds the conclusions are tested over.
-pub const SEEDS: u64 = 10;
+use crate::study::main_job::{self, MainRun, SEEDS};
+use crate::study::paper::reported;
+use crate::study::reproduce::survival_lines;
 
 /// Runs the main job.
 pub fn default_experiment() -> Result<(), CliError> {
     let root = default_run_dir("default", 1);
-    let runs = [
-        ("GEP, Table 2 Test 6", TABLE2[5].config(), "gep"),
-        (
-            "ImmunoOptiDrone, Table 3 Test 2",
-            TABLE3[1].config(),
-            "clonal",
-        ),
-    ];
+    let runs = main_job::runs();
     outln!("ImmunoOptiDrone: the paper in miniature, on the default search-and-rescue terrain");
     let args = RunArgs {
         quiet: true,
@@ -35,7 +22,12 @@ pub fn default_experiment() -> Result<(), CliError> {
         ..RunArgs::default()
     };
     let mut done = Vec::new();
-    for (name, cfg, sub) in &runs {
+    for MainRun {
+        name,
+        config: cfg,
+        folder: sub,
+    } in &runs
+    {
         outln!(
             "running {name} ({} drones, {} generations, physical constraints {}), seed 1 …",
             cfg.population,
@@ -103,26 +95,16 @@ pub fn default_experiment() -> Result<(), CliError> {
         );
     }
 
-    // The conclusions over 10 seeds, every run in lockstep. The two rows have different
-    // chromosome shapes, so their runs of one seed share no draws; the tests pair them by
-    // seed all the same, as `reproduce` does.
     outln!();
     outln!("running both over seeds 1 to {SEEDS} in lockstep …");
     let (mut evaluator, note) = make_evaluator(args.backend)?;
     if let Some(n) = note {
         eprintln!("note: {n}");
     }
-    let configs: Vec<_> = runs.iter().map(|r| r.1.clone()).collect();
+    let configs: Vec<_> = runs.iter().map(|r| r.config.clone()).collect();
     let mut reports = Vec::new();
-    for design in [Design::Paper, fair_design(&configs)] {
-        let report = reproduce(
-            &configs,
-            SEEDS,
-            1,
-            design,
-            evaluator.as_mut(),
-            &mut |_, _| {},
-        )?;
+    for design in main_job::designs(&configs) {
+        let report = main_job::conclusions(&configs, design, evaluator.as_mut())?;
         outln!();
         outln!("{}:", report.design.describe());
         for l in report.table_lines() {
@@ -141,8 +123,7 @@ pub fn default_experiment() -> Result<(), CliError> {
         outln!("{l}");
     }
     let md = root.join("report.md");
-    write_atomic(&md, markdown(&[&reports[0], &reports[1]]).as_bytes())
-        .map_err(|e| CliError::new(format!("cannot write {}: {e}", md.display())))?;
+    main_job::write_report(&md, &[&reports[0], &reports[1]])?;
     outln!();
     outln!(
         "evaluated on {} ({}); {} evaluator calls for the {} runs of the tests; seed 1's run directories: {} and {}; the tests' report: {}",

@@ -10,9 +10,9 @@ use super::out::outln;
 use super::CliError;
 use crate::genome::kexpr::parse_chromosome;
 use crate::genome::Chromosome;
-use crate::run::output::RunDir;
+use crate::persist::dir::RunDir;
+use crate::persist::files::{BEST_FILE, CONFIG_FILE, HISTORY_FILE, TOP_FILE};
 use crate::run::{HistoryRow, RunConfig};
-use crate::session::TOP_FILE;
 
 /// Arguments of `plot`.
 #[derive(Debug, Args)]
@@ -35,9 +35,9 @@ pub struct PlotArgs {
 /// Runs `plot`.
 pub fn plot(args: &PlotArgs) -> Result<(), CliError> {
     let dir = RunDir::open(&args.run_dir)?;
-    let cfg = RunConfig::load(&dir.file("config.toml"))?;
+    let cfg = RunConfig::load(&dir.file(CONFIG_FILE))?;
     let world = cfg.world()?;
-    let history_path = dir.file("history.csv");
+    let history_path = dir.file(HISTORY_FILE);
     let mut reader = csv::Reader::from_path(&history_path)
         .map_err(|e| CliError::new(format!("cannot read {}: {e}", history_path.display())))?;
     let bad =
@@ -74,7 +74,7 @@ pub fn plot(args: &PlotArgs) -> Result<(), CliError> {
             history_path.display()
         )));
     }
-    let (best_path, top_path) = (dir.file("best.kexpr"), dir.file(TOP_FILE));
+    let (best_path, top_path) = (dir.file(BEST_FILE), dir.file(TOP_FILE));
     if !best_path.exists() && !top_path.exists() {
         return Err(CliError::new(format!(
             "{} holds no {TOP_FILE} or best.kexpr",

@@ -10,8 +10,8 @@ use super::out::outln;
 use super::progress::Progress;
 use super::CliError;
 use crate::eval::backend::{make_evaluator, BackendKind};
-use crate::run::output::{default_run_dir, RunDir};
-use crate::run::reproduce::{
+use crate::persist::dir::{default_run_dir, RunDir};
+use crate::study::reproduce::{
     csv, fair_design, markdown, reproduce as run_rows, rows, survival_lines, Design, Eq6, Tables,
 };
 

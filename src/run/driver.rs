@@ -25,7 +25,7 @@ use crate::genome::program::Programs;
 use crate::genome::store::Genomes;
 use crate::world::World;
 
-pub use super::state::{history_csv, HistoryRow, IslandsState, RunState, HISTORY_HEADER};
+pub use super::state::{HistoryRow, IslandsState, RunState};
 pub use super::summary::{end_name, FunctionResult, Summary};
 
 /// The algorithm a config asks for.

@@ -25,7 +25,7 @@ use rand::RngExt;
 use super::config::{IslandsConfig, RunConfig, Topology};
 use super::driver::{generations, Driver, Hooks};
 use super::state::RunState;
-pub use super::state::{combined_row, island_history_csv, IslandsState, ISLAND_HISTORY_HEADER};
+pub use super::state::{combined_row, IslandsState};
 use super::timings::{TimingRow, Timings};
 use super::RunError;
 use crate::algo::rng::Op;

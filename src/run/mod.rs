@@ -1,25 +1,16 @@
-//! Runs: configs (TOML plus flags), the generation loop driver and its observers, run
-//! directories. This layer does not know which backend evaluates.
+//! Runs: configs (TOML plus flags), what a run has so far (its state, history rows,
+//! timings, summary), and the driver that steps any number of lanes through the one
+//! generation loop (a single run, islands, many runs side by side, ask/tell). This layer
+//! does not know which backend evaluates, and writes no file: [`crate::persist`] does.
 
 pub mod asktell;
-pub mod by_seed;
-pub mod checkpoint;
-pub mod compare;
-pub mod compare_report;
-pub mod conclusions;
 pub mod config;
 pub mod diversity;
 pub mod driver;
-pub mod estimate;
 pub mod execute;
 pub mod flights;
 pub mod islands;
-pub mod output;
-pub mod paper;
-pub mod reproduce;
-pub mod results;
 pub mod state;
-pub mod stats;
 pub mod summary;
 pub mod timings;
 

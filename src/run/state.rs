@@ -67,43 +67,6 @@ impl HistoryRow {
     }
 }
 
-/// The header of `history.csv`.
-pub const HISTORY_HEADER: &str =
-    "generation,population,best,average,worst,best_distance,best_health,best_power,best_cycles,evaluations,distinct_flights,mean_hamming";
-
-/// `history.csv`: a header and one line per generation, floats in shortest round-trip form.
-pub fn history_csv(rows: &[HistoryRow]) -> String {
-    let mut s = String::from(HISTORY_HEADER);
-    s.push('\n');
-    for r in rows {
-        s.push_str(&r.csv_line());
-    }
-    s
-}
-
-impl HistoryRow {
-    /// The row's fields as a `history.csv` line (with its newline); a diversity column
-    /// the row lacks (a row of a format 4 or 3 checkpoint) is an empty cell.
-    pub fn csv_line(&self) -> String {
-        let or_empty = |v: Option<String>| v.unwrap_or_default();
-        format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
-            self.generation,
-            self.population,
-            self.best,
-            self.average,
-            self.worst,
-            self.best_distance,
-            self.best_health,
-            self.best_power,
-            self.best_cycles,
-            self.evaluations,
-            or_empty(self.distinct_flights.map(|d| d.to_string())),
-            or_empty(self.mean_hamming.map(|h| h.to_string())),
-        )
-    }
-}
-
 /// Everything a run has so far: enough to continue it exactly.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunState {
@@ -132,7 +95,7 @@ pub struct RunState {
 impl RunState {
     /// The state of a run at generation 0, whose initial population took `evaluations`
     /// drone and `node_evaluations` node evaluations (and `timings`, where recorded), and
-    /// whose drones flew these `minima` ([`crate::algo::Context::take_minima`]).
+    /// whose drones flew these `minima` (counted by the driver, [`crate::run::driver`]).
     pub fn initial(
         population: Population,
         evaluations: u64,
@@ -220,7 +183,7 @@ impl RunState {
     }
 
     /// Records the next generation, whose population is already in `self.population`,
-    /// and whose drones flew these `minima` ([`crate::algo::Context::take_minima`]).
+    /// and whose drones flew these `minima` (counted by the driver, [`crate::run::driver`]).
     pub fn advance(
         &mut self,
         evaluations: u64,
@@ -373,23 +336,6 @@ impl IslandsState {
             .expect("one island at least");
         (self.first + i, s.population.best())
     }
-}
-
-/// The header of an island run's `history.csv`.
-pub const ISLAND_HISTORY_HEADER: &str = "island,generation,population,best,average,worst,best_distance,best_health,best_power,best_cycles,evaluations,distinct_flights,mean_hamming";
-
-/// An island run's `history.csv`: one line per island per generation (generation 0
-/// included), by generation and then island, floats in shortest round-trip form.
-pub fn island_history_csv(islands: &[RunState]) -> String {
-    let mut s = String::from(ISLAND_HISTORY_HEADER);
-    s.push('\n');
-    let generations = islands.iter().map(|i| i.history.len()).min().unwrap_or(0);
-    for g in 0..generations {
-        for (i, island) in islands.iter().enumerate() {
-            s.push_str(&format!("{i},{}", island.history[g].csv_line()));
-        }
-    }
-    s
 }
 
 #[cfg(test)]

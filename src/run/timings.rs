@@ -50,26 +50,6 @@ pub struct TimingRow {
     pub timings: Timings,
 }
 
-/// The file of per-generation timings in a run directory.
-pub const TIMINGS_FILE: &str = "timings.csv";
-
-/// The header of `timings.csv`.
-pub const TIMINGS_HEADER: &str = "generation,evaluation_s,host_s,output_s";
-
-/// `timings.csv`: a header and one line per generation.
-pub fn timings_csv(rows: &[TimingRow]) -> String {
-    let mut s = String::from(TIMINGS_HEADER);
-    s.push('\n');
-    for r in rows {
-        let t = &r.timings;
-        s.push_str(&format!(
-            "{},{:.6},{:.6},{:.6}\n",
-            r.generation, t.evaluation_s, t.host_s, t.output_s
-        ));
-    }
-    s
-}
-
 /// The sum over rows, with the share the host takes, as `summary.json` reports it.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TimingSummary {

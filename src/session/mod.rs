@@ -15,36 +15,29 @@
 //! returns an [`Outcome`]: finished, budget spent, interrupted or faulted (a backend
 //! failure, after checkpointing the last complete generation).
 
-mod ending;
 #[cfg(feature = "mpi")]
 pub mod mpi;
-mod observe;
-mod setup;
-mod writer;
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
-pub use observe::{
-    CheckpointWriter, HistoryWriter, Observer, ObserverMode, Snapshot, DEFAULT_CHECKPOINT_EVERY,
+pub use crate::persist::files::{TOP, TOP_FILE};
+pub use crate::persist::observe::{
+    CheckpointWriter, Events, HistoryWriter, Observer, ObserverMode, Quiet, Snapshot, Started,
+    DEFAULT_CHECKPOINT_EVERY,
 };
-pub use setup::{new_dir, open_resume, resolved, resume_islands_state, Resumed};
+pub use crate::persist::setup::{new_dir, open_resume, resolved, resume_islands_state, Resumed};
+use crate::persist::{ending, observe};
 
 use crate::eval::{EvalError, Evaluator};
+use crate::persist::dir::RunDir;
 use crate::run::driver::budget_spent;
 use crate::run::execute::execute_into;
 use crate::run::islands::{execute_islands, Exchange, Gathered, InProcess};
-use crate::run::output::RunDir;
 use crate::run::{IslandsState, RunConfig, RunError, RunState, Summary};
 use crate::world::World;
-
-/// How many of the final generation's best chromosomes `top.kexpr` keeps (and the
-/// landscape picture draws).
-pub const TOP: usize = 5;
-/// The file of the final generation's best chromosomes, best first, one per line.
-pub const TOP_FILE: &str = "top.kexpr";
 
 /// A stop asked for by the caller (Ctrl-C, SIGTERM, a binding's interrupt): the run
 /// finishes the generation in flight, persists it and returns [`Outcome::Interrupted`].
@@ -237,36 +230,6 @@ impl<'a> RunRequest<'a> {
             observers: Vec::new(),
         }
     }
-}
-
-/// What a run's caller hears while it runs. Every method has a default that does nothing.
-pub trait Events {
-    /// The run is set up and about to step.
-    fn started(&mut self, _run: &Started<'_>) {}
-    /// A generation is complete (every generation, in every mode).
-    fn generation(&mut self, _snapshot: &Snapshot<'_>) {}
-    /// Something the user should know (a backend fallback, say).
-    fn note(&mut self, _text: &str) {}
-    /// The run is over and its end files are written (not called when interrupted).
-    fn finished(&mut self, _summary: &Summary, _world: &World, _dir: Option<&Path>) {}
-}
-
-/// Events nobody listens to.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct Quiet;
-
-impl Events for Quiet {}
-
-/// What a run is, as it starts.
-pub struct Started<'a> {
-    /// The resolved config.
-    pub config: &'a RunConfig,
-    /// Its world.
-    pub world: &'a World,
-    /// What evaluates.
-    pub adapter: String,
-    /// The generation it resumes from, if it does.
-    pub resumed_at: Option<u64>,
 }
 
 /// How a run ended.

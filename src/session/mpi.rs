@@ -25,9 +25,10 @@ use super::{
 };
 use crate::algo::Member;
 use crate::eval::gpu::GPU_INDEX_ENV;
-use crate::run::checkpoint::{self, member_record, record_member, MemberRecord};
+use crate::persist::checkpoint::{self, member_record, record_member, MemberRecord};
+use crate::persist::dir::RunDir;
+use crate::persist::files::CHECKPOINT_FILE;
 use crate::run::islands::{senders, Exchange, Gathered, IslandsState};
-use crate::run::output::RunDir;
 use crate::run::{HistoryRow, RunConfig, RunError};
 use crate::world::World;
 
@@ -351,7 +352,7 @@ fn run_rank(
     let resume = if ck.is_empty() {
         None
     } else {
-        let states = checkpoint::decode_islands(&ck, "checkpoint.zst", &cfg, &land)?;
+        let states = checkpoint::decode_islands(&ck, CHECKPOINT_FILE, &cfg, &land)?;
         if states.len() != n {
             return Err(RunError::Checkpoint(format!(
                 "the checkpoint holds {} islands; the config has {n}",

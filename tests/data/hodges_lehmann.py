@@ -2,7 +2,7 @@
 """Independent reference values for tests/estimate.rs: the Hodges-Lehmann estimate of
 paired differences, its exact interval, and the two-sided Wilcoxon signed-rank p-value,
 computed by brute force (every sign pattern enumerated) in plain Python, sharing no code
-with src/run/estimate.rs or src/run/stats.rs.
+with src/study/estimate.rs or src/study/stats.rs.
 
 Definitions (docs/model.md, "The paper's conclusions as tests"):
 - estimate: the median of the n(n+1)/2 Walsh averages (d_i + d_j)/2, i <= j, every

@@ -13,11 +13,10 @@ use std::path::PathBuf;
 use serde::{Deserialize, Serialize};
 
 use super::frame::{read_up_to, Failure, CHECKPOINT_FILE, VERSION};
-use crate::run::output::RunDir;
+use crate::persist::dir::RunDir;
 use crate::run::state::HistoryRow;
 
-/// The file name of format version 1's JSON checkpoints, which this build refuses.
-pub const OLD_CHECKPOINT_FILE: &str = "checkpoint.json";
+pub use crate::persist::files::OLD_CHECKPOINT_FILE;
 /// The single-population format before islands (version 3, whose history rows already
 /// count the drones flown), still read.
 pub const SINGLE_VERSION: u32 = 3;

@@ -1,5 +1,5 @@
 //! Fair comparisons of algorithms on one scenario: every algorithm over the same seeds,
-//! all runs in lockstep ([`super::lockstep`]), each stopped by the same budget of drones
+//! all runs in lockstep ([`crate::run::driver`]), each stopped by the same budget of drones
 //! flown (generations are no fair budget: the algorithms fly different numbers of drones
 //! a generation), one constraints setting for all unless asked otherwise, and pairwise
 //! tests with the seed as the unit ([`super::by_seed`]: runs of one seed and shape start
@@ -7,16 +7,16 @@
 
 use serde::Serialize;
 
-use super::config::{AlgorithmKind, RunConfig, MAX_GENERATIONS};
 use super::estimate::{adjust_family, Paired, Verdict};
-use super::execute::{run_all, Lane};
-use super::state::RunState;
 use super::stats::ALPHA;
-use super::RunError;
 use crate::algo::Streams;
 use crate::eval::fallback::Counting;
 use crate::eval::{same_landscape, Evaluator};
 use crate::names::Named;
+use crate::run::config::{AlgorithmKind, RunConfig, MAX_GENERATIONS};
+use crate::run::execute::{run_all, Lane};
+use crate::run::state::RunState;
+use crate::run::RunError;
 use crate::world::World;
 
 /// Which physical constraints the algorithms fly with.
@@ -81,7 +81,7 @@ pub struct Run {
     pub best_at_budget: f64,
     /// The mean fitness of the last generation completed within the budget.
     pub average: f64,
-    /// Distinct final fitness values in that generation ([`super::diversity`]).
+    /// Distinct final fitness values in that generation ([`crate::run::diversity`]).
     pub distinct_flights: Option<u64>,
     /// The mean Hamming distance of that generation's sampled pairs.
     pub mean_hamming: Option<f64>,

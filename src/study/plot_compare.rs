@@ -1,4 +1,4 @@
-//! `convergence.png` of a comparison ([`crate::run::compare`]): the best fitness so far
+//! `convergence.png` of a comparison ([`crate::study::compare`]): the best fitness so far
 //! against drones flown, one colour per algorithm, its median over the seeds as a line and
 //! its quartiles as a band. Drones flown, not generations, is the axis: it is the budget
 //! every run of a comparison gets.
@@ -9,10 +9,10 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 
 use crate::plot::Kerned;
-use crate::run::compare::Report;
+use crate::study::compare::Report;
 
 /// The embedded font, as [`crate::plot`] uses it.
-static FONT: &[u8] = include_bytes!("../assets/fonts/DejaVuSans.ttf");
+static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 /// Budgets the band is evaluated at.
 const STEPS: u64 = 200;

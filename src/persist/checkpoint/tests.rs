@@ -438,7 +438,7 @@ fn formats_5_4_and_3_read_with_improvements_from_the_history_and_resume_exactly(
         let again = encode(&cfg, &world, &back);
         assert_eq!(&again[8..12], &VERSION.to_le_bytes());
         assert_eq!(&decode(&again, "ck", &cfg, &world).unwrap(), want);
-        let text = crate::run::state::history_csv(&back.history);
+        let text = crate::persist::files::history_csv(&back.history);
         assert_eq!(
             text.lines().nth(1).unwrap().ends_with(",,"),
             version < 5,

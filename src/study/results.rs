@@ -5,9 +5,9 @@
 use serde::Serialize;
 
 use super::compare::{quantile, sorted, COLLAPSED};
-use super::config::{AlgorithmKind, RunConfig};
-use super::state::RunState;
 use crate::algo::clonal::MutationUnits;
+use crate::run::config::{AlgorithmKind, RunConfig};
+use crate::run::state::RunState;
 
 /// One seed's run of a row.
 #[derive(Clone, Debug, PartialEq, Serialize)]
@@ -24,7 +24,7 @@ pub struct SeedResult {
     pub average_0: f64,
     /// Final population size.
     pub population: usize,
-    /// Distinct final fitness values in the final population ([`super::diversity`]).
+    /// Distinct final fitness values in the final population ([`crate::run::diversity`]).
     pub distinct_flights: Option<u64>,
     /// The final population's mean Hamming distance over sampled pairs.
     pub mean_hamming: Option<f64>,

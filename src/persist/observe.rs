@@ -1,18 +1,18 @@
 //! Persistence and progress as observers of one loop, each with a cadence
 //! ([`ObserverMode`], after argmin's): the checkpoint writer, the `history.csv` and
-//! `timings.csv` writer, the caller's [`super::Events`] and the caller's own observers all
+//! `timings.csv` writer, the caller's [`Events`] and the caller's own observers all
 //! see the same [`Snapshot`] after every generation.
 
+use std::path::Path;
 use std::sync::Arc;
 
+use super::checkpoint;
+use super::dir::RunDir;
+use super::files::{history_csv, island_history_csv, timings_csv, HISTORY_FILE, TIMINGS_FILE};
 use super::writer::{self, Background};
-use super::Events;
-use crate::run::checkpoint;
-use crate::run::islands::{combined_row, island_history_csv};
-use crate::run::output::RunDir;
-use crate::run::state::history_csv;
-use crate::run::timings::{timings_csv, TimingRow, TIMINGS_FILE};
-use crate::run::{HistoryRow, IslandsState, RunConfig, RunError, RunState};
+use crate::run::islands::combined_row;
+use crate::run::timings::TimingRow;
+use crate::run::{HistoryRow, IslandsState, RunConfig, RunError, RunState, Summary};
 use crate::world::World;
 
 /// The checkpoint cadence of `run` without `--checkpoint-every`.
@@ -158,7 +158,7 @@ pub struct HistoryWriter<'a> {
 impl Observer for HistoryWriter<'_> {
     fn observe(&mut self, s: &Snapshot<'_>) -> Result<(), RunError> {
         let (history, timings) = history_files(s);
-        self.dir.write("history.csv", history.as_bytes())?;
+        self.dir.write(HISTORY_FILE, history.as_bytes())?;
         self.dir.write(TIMINGS_FILE, timings.as_bytes())?;
         Ok(())
     }
@@ -177,7 +177,7 @@ pub fn persist(dir: &RunDir, world: &World, s: &Snapshot<'_>) -> Result<(), RunE
 
 /// Every observer of a run, and what decides whether each is due. The checkpoint and the
 /// history files are written by a [`Background`] thread, off the loop's path.
-pub(super) struct Watchers<'a> {
+pub(crate) struct Watchers<'a> {
     checkpoint: Option<(ObserverMode, CheckpointWriter<'a>)>,
     history: Option<(ObserverMode, HistoryWriter<'a>)>,
     extra: Vec<(ObserverMode, Box<dyn Observer + 'a>)>,
@@ -190,7 +190,7 @@ pub(super) struct Watchers<'a> {
 }
 
 impl<'a> Watchers<'a> {
-    pub(super) fn new(
+    pub(crate) fn new(
         world: &'a World,
         dir: Option<&'a RunDir>,
         checkpoint: ObserverMode,
@@ -220,17 +220,17 @@ impl<'a> Watchers<'a> {
 
     /// The last generation whose checkpoint was handed to the writer (landed once the
     /// writer has been waited for).
-    pub(super) fn last_saved(&self) -> Option<u64> {
+    pub(crate) fn last_saved(&self) -> Option<u64> {
         self.checkpoint.as_ref().and_then(|(_, c)| c.last)
     }
 
     /// The writer, with whatever it still writes; the observers are dropped.
-    pub(super) fn detach(self) -> Background {
+    pub(crate) fn detach(self) -> Background {
         self.writer
     }
 
     /// Tells every observer due about `s`, and the events.
-    pub(super) fn see(
+    pub(crate) fn see(
         &mut self,
         s: &Snapshot<'_>,
         events: &mut dyn Events,
@@ -275,7 +275,7 @@ impl<'a> Watchers<'a> {
                     writer::give_back(&spare, states);
                 }
                 if let Some((history, timings)) = files {
-                    dir.write("history.csv", history.as_bytes())?;
+                    dir.write(HISTORY_FILE, history.as_bytes())?;
                     dir.write(TIMINGS_FILE, timings.as_bytes())?;
                 }
                 Ok(())
@@ -303,4 +303,34 @@ fn history_files(s: &Snapshot<'_>) -> (String, String) {
         many => island_history_csv(many),
     };
     (history, timings_csv(s.timings))
+}
+
+/// What a run's caller hears while it runs. Every method has a default that does nothing.
+pub trait Events {
+    /// The run is set up and about to step.
+    fn started(&mut self, _run: &Started<'_>) {}
+    /// A generation is complete (every generation, in every mode).
+    fn generation(&mut self, _snapshot: &Snapshot<'_>) {}
+    /// Something the user should know (a backend fallback, say).
+    fn note(&mut self, _text: &str) {}
+    /// The run is over and its end files are written (not called when interrupted).
+    fn finished(&mut self, _summary: &Summary, _world: &World, _dir: Option<&Path>) {}
+}
+
+/// Events nobody listens to.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Quiet;
+
+impl Events for Quiet {}
+
+/// What a run is, as it starts.
+pub struct Started<'a> {
+    /// The resolved config.
+    pub config: &'a RunConfig,
+    /// Its world.
+    pub world: &'a World,
+    /// What evaluates.
+    pub adapter: String,
+    /// The generation it resumes from, if it does.
+    pub resumed_at: Option<u64>,
 }

@@ -23,10 +23,10 @@ use crate::genome::store::Genomes;
 use crate::run::{RunError, RunState};
 
 /// One generation's output.
-pub(super) type Job = Box<dyn FnOnce() -> Result<(), RunError> + Send>;
+pub(crate) type Job = Box<dyn FnOnce() -> Result<(), RunError> + Send>;
 
 /// The writer thread and the jobs given to it that have not been waited for.
-pub(super) struct Background {
+pub(crate) struct Background {
     jobs: Option<SyncSender<Job>>,
     results: Receiver<Result<(), RunError>>,
     thread: Option<JoinHandle<()>>,
@@ -37,7 +37,7 @@ pub(super) struct Background {
 
 impl Background {
     /// Starts the thread (or, where it cannot start, a writer that runs jobs at once).
-    pub(super) fn new() -> Background {
+    pub(crate) fn new() -> Background {
         let (jobs, inbox) = sync_channel::<Job>(1);
         let (outbox, results) = channel();
         let thread = std::thread::Builder::new()
@@ -60,7 +60,7 @@ impl Background {
     }
 
     /// Waits until every job given so far has landed; the first failure among them.
-    pub(super) fn wait(&mut self) -> Result<(), RunError> {
+    pub(crate) fn wait(&mut self) -> Result<(), RunError> {
         let mut first = Ok(());
         while self.outstanding > 0 {
             let r = self.results.recv().unwrap_or_else(|_| {
@@ -79,7 +79,7 @@ impl Background {
 
     /// Waits for the job before (returning its failure, if any), then hands `job` to the
     /// thread.
-    pub(super) fn submit(&mut self, job: Job) -> Result<(), RunError> {
+    pub(crate) fn submit(&mut self, job: Job) -> Result<(), RunError> {
         self.wait()?;
         let Some(jobs) = &self.jobs else {
             return job();
@@ -100,7 +100,7 @@ impl Background {
     /// A copy of `states` for a job to write, made in buffers an earlier job gave back
     /// where there are some. Call it after [`Background::wait`] (or [`Background::submit`]
     /// of the job before), so that no job still reads them.
-    pub(super) fn copy(&self, states: &[RunState]) -> Vec<RunState> {
+    pub(crate) fn copy(&self, states: &[RunState]) -> Vec<RunState> {
         let mut pool = self.spare.lock().unwrap_or_else(|p| p.into_inner());
         states
             .iter()
@@ -115,7 +115,7 @@ impl Background {
     }
 
     /// Where a job gives its copies back for the next copy to reuse.
-    pub(super) fn spare(&self) -> Arc<Mutex<Vec<RunState>>> {
+    pub(crate) fn spare(&self) -> Arc<Mutex<Vec<RunState>>> {
         Arc::clone(&self.spare)
     }
 }
@@ -136,7 +136,7 @@ impl Drop for Background {
 /// population stores: those share their buffers with the loop's (copy on write,
 /// [`Genomes`]'s `Clone`), and are let go here so that the loop finds them its own again
 /// when it next breeds into them, and copies nothing.
-pub(super) fn give_back(spare: &Mutex<Vec<RunState>>, mut states: Vec<RunState>) {
+pub(crate) fn give_back(spare: &Mutex<Vec<RunState>>, mut states: Vec<RunState>) {
     for s in &mut states {
         let shape = s.population.genomes.shape();
         s.population.genomes = Genomes::new(shape);
@@ -149,7 +149,7 @@ pub(super) fn give_back(spare: &Mutex<Vec<RunState>>, mut states: Vec<RunState>)
 
 /// Makes `dst` a copy of `src`, reusing `dst`'s buffers; the population store is shared,
 /// not copied (copy on write).
-pub(super) fn copy_state(dst: &mut RunState, src: &RunState) {
+pub(crate) fn copy_state(dst: &mut RunState, src: &RunState) {
     // Destructured so that a field added to either type is not forgotten here.
     let RunState {
         generation,

@@ -4,18 +4,18 @@
 
 use std::time::Instant;
 
+use super::dir::RunDir;
+use super::files::{BEST_FILE, SUMMARY_FILE, TOP, TOP_FILE};
 use super::observe::{persist, Snapshot};
-use super::{TOP, TOP_FILE};
 use crate::eval::Evaluator;
 use crate::genome::kexpr::format_chromosome;
 use crate::genome::Chromosome;
-use crate::run::output::RunDir;
 use crate::run::{HistoryRow, IslandsState, RunConfig, RunError, Summary};
 use crate::world::World;
 
 /// The summary of the whole run (a single run's own; an island run's over its combined
 /// rows).
-pub(super) fn summary(
+pub(crate) fn summary(
     cfg: &RunConfig,
     world: &World,
     evaluator: &dyn Evaluator,
@@ -28,7 +28,7 @@ pub(super) fn summary(
 
 /// The final generation's best over every island: by fitness, then island, then id (a
 /// single run's ranking).
-pub(super) fn top(whole: &IslandsState) -> Vec<Chromosome> {
+pub(crate) fn top(whole: &IslandsState) -> Vec<Chromosome> {
     let mut all: Vec<(f64, usize, u64, usize)> = whole
         .islands
         .iter()
@@ -51,7 +51,7 @@ pub(super) fn top(whole: &IslandsState) -> Vec<Chromosome> {
 /// Writes the end files: checkpoint, history and timings, `best.kexpr`, `top.kexpr`,
 /// `summary.json` and, if `plots`, the pictures of every island's history and the flight
 /// viewer (`flights.html`).
-pub(super) fn write(
+pub(crate) fn write(
     dir: &RunDir,
     cfg: &RunConfig,
     world: &World,
@@ -62,7 +62,7 @@ pub(super) fn write(
     persist(dir, world, &Snapshot::islands(cfg, whole, true))?;
     let best = whole.best_ever();
     dir.write(
-        "best.kexpr",
+        BEST_FILE,
         format!("{}\n", format_chromosome(&best.chromosome)).as_bytes(),
     )?;
     let top = top(whole);
@@ -73,7 +73,7 @@ pub(super) fn write(
     dir.write(TOP_FILE, text.as_bytes())?;
     let json = serde_json::to_string_pretty(summary)
         .map_err(|e| RunError::Output(format!("cannot write summary.json: {e}")))?;
-    dir.write("summary.json", format!("{json}\n").as_bytes())?;
+    dir.write(SUMMARY_FILE, format!("{json}\n").as_bytes())?;
     if plots {
         let histories: Vec<&[HistoryRow]> =
             whole.islands.iter().map(|s| s.history.as_slice()).collect();

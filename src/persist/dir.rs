@@ -17,34 +17,12 @@ use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
-use super::RunError;
-
-/// Files a run writes; a folder holding any of them is a run directory.
-pub const RUN_FILES: [&str; 5] = [
-    "config.toml",
-    "history.csv",
-    "best.kexpr",
-    "summary.json",
-    "checkpoint.zst",
-];
+use super::files::{OTHER_RUN_FILES, RUN_FILES};
+use crate::run::RunError;
 
 /// The lock file of a run directory (it holds the holder's pid and host; it is kept
 /// between runs).
 pub const LOCK_FILE: &str = ".immunooptidrone.lock";
-
-/// Files of an earlier run besides [`RUN_FILES`] that `--force` removes: timings, the
-/// final generation's best, the plots (PNG, and SVG from `plot --format svg`), the flight
-/// viewer and a format version 1 checkpoint.
-const OTHER_RUN_FILES: [&str; 8] = [
-    "timings.csv",
-    "top.kexpr",
-    "fitness.png",
-    "landscape.png",
-    "flights.html",
-    "fitness.svg",
-    "landscape.svg",
-    "checkpoint.json",
-];
 
 /// Writes `bytes` to `path` atomically: temporary file, flush, fsync, rename.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {

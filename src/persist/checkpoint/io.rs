@@ -10,9 +10,9 @@ use super::frame::{
     check_trailer, header_version, open_body, read_up_to, write_framed, Failure, CHECKPOINT_FILE,
 };
 use super::legacy::{check_version, refuse_v1, v1_in};
+use crate::persist::dir::RunDir;
 use crate::run::config::RunConfig;
 use crate::run::driver::RunState;
-use crate::run::output::RunDir;
 use crate::run::timings::TimingRow;
 use crate::run::RunError;
 use crate::world::World;

@@ -17,17 +17,17 @@ use std::sync::atomic::AtomicBool;
 use serde::Serialize;
 
 pub use super::conclusions::{conclusions, Conclusion};
-use super::config::MAX_GENERATIONS;
-use super::driver::RunState;
-use super::execute::execute;
-use super::execute::{run_all, Lane};
 use super::paper::{TABLE2, TABLE3};
 pub use super::results::{RowResult, SeedResult};
 use super::stats::ALPHA;
-use super::{AlgorithmKind, RunConfig, RunError};
 use crate::algo::clonal::MutationUnits;
 use crate::algo::Streams;
 use crate::eval::{same_landscape, Evaluator};
+use crate::run::config::MAX_GENERATIONS;
+use crate::run::driver::RunState;
+use crate::run::execute::execute;
+use crate::run::execute::{run_all, Lane};
+use crate::run::{AlgorithmKind, RunConfig, RunError};
 use crate::world::World;
 
 /// Which tables to run.
@@ -224,7 +224,7 @@ pub fn run_one(cfg: &RunConfig, evaluator: &mut dyn Evaluator) -> Result<RunStat
 }
 
 /// Runs every row over seeds `first_seed ..` (`seeds` of them) under `design`, all rows
-/// and seeds in lockstep ([`super::lockstep`]): each evaluation phase of every run is one
+/// and seeds in lockstep ([`crate::run::driver`]): each evaluation phase of every run is one
 /// evaluator call. `progress(done, total)` counts runs, in proportion to the generations
 /// flown.
 pub fn reproduce(

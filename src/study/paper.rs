@@ -1,8 +1,8 @@
 //! The paper's Tables 2 and 3: the configurations and the results it reports, and the
 //! run configs that reproduce each row.
 
-use super::config::{AlgorithmKind, PaperRow, RunConfig};
 use crate::algo::operators::{Recombination, Transposition};
+use crate::run::config::{AlgorithmKind, PaperRow, RunConfig};
 
 /// One row of Table 2 (canonical GEP, 30 drones, 50 generations).
 #[derive(Clone, Copy, Debug, PartialEq)]

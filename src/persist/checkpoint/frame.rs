@@ -8,8 +8,8 @@ use std::io::{self, BufReader, Read, Seek, SeekFrom, Write};
 use serde::{Deserialize, Serialize};
 use xxhash_rust::xxh3::Xxh3;
 
-/// The checkpoint's file name in a run directory.
-pub const CHECKPOINT_FILE: &str = "checkpoint.zst";
+pub use crate::persist::files::CHECKPOINT_FILE;
+
 /// The first bytes of a checkpoint.
 pub const MAGIC: [u8; 8] = *b"IODCKPT\0";
 /// The format version written.

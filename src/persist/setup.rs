@@ -3,8 +3,9 @@
 
 use std::path::{Path, PathBuf};
 
+use super::dir::{default_run_dir, RunDir};
+use super::files::CONFIG_FILE;
 use crate::run::driver::budget_spent;
-use crate::run::output::{default_run_dir, RunDir};
 use crate::run::{IslandsState, RunConfig, RunError, RunState};
 use crate::world::{Source, World};
 
@@ -31,7 +32,7 @@ pub fn resolved(cfg: &RunConfig) -> Result<(RunConfig, World), RunError> {
 pub fn new_dir(cfg: &RunConfig, path: Option<PathBuf>, force: bool) -> Result<RunDir, RunError> {
     let out = path.unwrap_or_else(|| default_run_dir(cfg.algorithm.name(), cfg.seed));
     let dir = RunDir::create(&out, force)?;
-    dir.write("config.toml", cfg.to_toml().as_bytes())?;
+    dir.write(CONFIG_FILE, cfg.to_toml().as_bytes())?;
     Ok(dir)
 }
 
@@ -59,7 +60,7 @@ pub fn open_resume(
     max_evaluations: Option<u64>,
 ) -> Result<Resumed, RunError> {
     let dir = RunDir::open_to_write(path)?;
-    let file = dir.file("config.toml");
+    let file = dir.file(CONFIG_FILE);
     if std::fs::read_to_string(&file).is_ok_and(|t| t.trim().is_empty()) {
         return Err(RunError::Other(format!(
             "cannot resume {}: its config.toml is empty, and the run cannot continue without the config it was written with",
@@ -84,9 +85,9 @@ pub fn open_resume(
         ..cfg.clone()
     };
     let states = if cfg.islands.count > 1 {
-        crate::run::checkpoint::load_islands(&dir, &as_written, &world)?
+        crate::persist::checkpoint::load_islands(&dir, &as_written, &world)?
     } else {
-        vec![crate::run::checkpoint::load(&dir, &as_written, &world)?]
+        vec![crate::persist::checkpoint::load(&dir, &as_written, &world)?]
     };
     let done = states.first().map_or(0, |s| s.generation);
     if cfg.generations < done {
@@ -107,7 +108,7 @@ pub fn open_resume(
         }
     }
     if generations.is_some() || max_evaluations.is_some() {
-        dir.write("config.toml", cfg.to_toml().as_bytes())?;
+        dir.write(CONFIG_FILE, cfg.to_toml().as_bytes())?;
     }
     Ok(Resumed {
         dir,
