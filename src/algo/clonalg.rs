@@ -163,8 +163,8 @@ pub struct Clonalg {
     /// The population size N (pSize).
     pub p_size: usize,
     /// Stores reused from generation to generation: clones, new antibodies, the edited
-    /// population, the next population.
-    spare: Option<[Genomes; 4]>,
+    /// population.
+    spare: Option<[Genomes; 3]>,
     /// Generation 0.
     initial: Initial,
     /// Where the generation in progress stands.
@@ -192,7 +192,6 @@ struct Work {
     fresh: Genomes,
     /// The population after receptor editing (its stores reused when there is none).
     edited: Population,
-    next: Genomes,
     /// The first id the generation hands out.
     first_id: u64,
     /// New antibodies of receptor editing.
@@ -298,11 +297,11 @@ impl Clonalg {
     /// `work.fresh`.
     fn start(&mut self, generation: u64, pop: &Population, streams: Streams) -> Phase {
         let shape = pop.genomes.shape();
-        let [clones, mut fresh, edited, next] = self
+        let [clones, mut fresh, edited] = self
             .spare
             .take()
             .filter(|s| s[0].shape() == shape)
-            .unwrap_or_else(|| [0, 1, 2, 3].map(|_| Genomes::new(shape)));
+            .unwrap_or_else(|| [0, 1, 2].map(|_| Genomes::new(shape)));
         let first_id = pop.next_id;
         // 1. Receptor editing: d new random antibodies replace the worst.
         let d = self.config.d.min(pop.len() - 1);
@@ -313,7 +312,6 @@ impl Clonalg {
             clones,
             fresh,
             edited: empty(edited),
-            next,
             first_id,
             d,
             parents: Vec::new(),
@@ -380,9 +378,9 @@ impl Algorithm for Clonalg {
         }
     }
 
-    fn tell(&mut self, pop: &mut Population, evaluations: Vec<Evaluation>) {
+    fn tell(&mut self, pop: &Population, next: &mut Population, evaluations: Vec<Evaluation>) {
         if self.initial.in_progress() {
-            return self.initial.tell(pop, evaluations);
+            return self.initial.tell(next, evaluations);
         }
         match std::mem::take(&mut self.phase) {
             Phase::Editing(mut w) if w.edited.is_empty() => {
@@ -403,16 +401,14 @@ impl Algorithm for Clonalg {
                 let ab: &Population = if w.d > 0 { &w.edited } else { pop };
                 let clone_first = w.first_id + w.d as u64;
                 let merged = merge(ab, &evaluations, clone_first);
-                let mut out = empty(w.next);
                 assemble(
                     ab,
                     &merged[..ab.len()],
                     (&w.clones, &evaluations),
                     (&w.fresh, Vec::new(), clone_first + w.parents.len() as u64),
-                    &mut out,
+                    next,
                 );
-                std::mem::swap(pop, &mut out);
-                self.spare = Some([w.clones, w.fresh, w.edited.genomes, out.genomes]);
+                self.spare = Some([w.clones, w.fresh, w.edited.genomes]);
                 self.phase = Phase::Complete;
             }
             p => self.phase = p,

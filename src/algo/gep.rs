@@ -256,9 +256,9 @@ impl Algorithm for Gep {
         Ask::Fly(self.children.as_ref().expect("bred above"))
     }
 
-    fn tell(&mut self, pop: &mut Population, kid_evals: Vec<Evaluation>) {
+    fn tell(&mut self, pop: &Population, next: &mut Population, kid_evals: Vec<Evaluation>) {
         if self.initial.in_progress() {
-            return self.initial.tell(pop, kid_evals);
+            return self.initial.tell(next, kid_evals);
         }
         let Phase::Asked(parents) = std::mem::replace(&mut self.phase, Phase::Complete) else {
             self.phase = Phase::Idle;
@@ -266,7 +266,14 @@ impl Algorithm for Gep {
         };
         let mut kids = self.children.take().expect("asked");
         let n = pop.len();
-        let first_kid = pop.take_ids(n);
+        // The children's ids from the population's counter on, then fresh ids handed
+        // out as copies are chosen.
+        let first_kid = pop.next_id;
+        let mut next_id = first_kid + n as u64;
+        let mut take_id = || {
+            next_id += 1;
+            next_id - 1
+        };
 
         // Parent-offspring competition, family by family: the strong parent (a copy, with
         // a new id if it already survived in an earlier family) then the best child.
@@ -289,7 +296,7 @@ impl Algorithm for Gep {
                 } else {
                     p
                 };
-                let id = if used[s] { pop.take_id() } else { pop.ids[s] };
+                let id = if used[s] { take_id() } else { pop.ids[s] };
                 used[s] = true;
                 ids.push(id);
                 evals.push(pop.evals[s]);
@@ -334,16 +341,17 @@ impl Algorithm for Gep {
                     .expect("non-empty");
                 kids.replace(worst, &pop.genomes, elite);
                 ids[worst] = if used[elite] {
-                    pop.take_id()
+                    take_id()
                 } else {
                     pop.ids[elite]
                 };
                 evals[worst] = pop.evals[elite];
             }
         }
-        std::mem::swap(&mut pop.genomes, &mut kids);
-        pop.ids = ids;
-        pop.evals = evals;
-        self.children = Some(kids);
+        let spare = std::mem::replace(&mut next.genomes, kids);
+        next.ids = ids;
+        next.evals = evals;
+        next.next_id = next_id;
+        self.children = Some(spare);
     }
 }

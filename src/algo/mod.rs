@@ -155,8 +155,9 @@ pub enum Ask<'a> {
 /// [`Algorithm::ask`]s, each answered by one [`Algorithm::tell`], until `ask` says the
 /// generation is complete (GEP asks once a generation, clonal selection and CLONALG
 /// twice, generation 0 once). What it bred between an ask and its tell stays in the
-/// algorithm; the population changes only at the tell that completes the generation, so
-/// a generation abandoned halfway (a backend fault) leaves it as it was.
+/// algorithm; the population it breeds from is never changed: the tell that completes
+/// the generation writes the new one elsewhere, so a generation abandoned halfway (a
+/// backend fault, in this lane or in another lane flown with it) leaves it as it was.
 pub trait Algorithm: Send {
     /// `gep`, `clonal` or `clonalg`.
     fn name(&self) -> &'static str;
@@ -170,8 +171,10 @@ pub trait Algorithm: Send {
     fn ask(&mut self, generation: u64, pop: &Population, streams: Streams) -> Ask<'_>;
 
     /// The evaluations of the batch the last ask returned, one per chromosome in its
-    /// order. The tell that completes the generation writes it into `pop`.
-    fn tell(&mut self, pop: &mut Population, evaluations: Vec<Evaluation>);
+    /// order. `pop` is the population every ask of the generation was given. The tell
+    /// that completes the generation writes it into `next`, whose contents (a population
+    /// the caller no longer needs, or an empty one of the shape) it may reuse.
+    fn tell(&mut self, pop: &Population, next: &mut Population, evaluations: Vec<Evaluation>);
 }
 
 /// Steps `alg` through one generation, every batch evaluated by `evaluate`: for tests and
@@ -184,12 +187,16 @@ pub fn step<E>(
     streams: Streams,
     evaluate: &mut dyn FnMut(&Genomes) -> Result<Vec<Evaluation>, E>,
 ) -> Result<(), E> {
+    let mut next = Population::new(pop.genomes.shape());
     loop {
         let evaluations = match alg.ask(generation, pop, streams) {
             Ask::Fly(batch) => evaluate(batch)?,
-            Ask::Complete => return Ok(()),
+            Ask::Complete => {
+                std::mem::swap(pop, &mut next);
+                return Ok(());
+            }
         };
-        alg.tell(pop, evaluations);
+        alg.tell(pop, &mut next, evaluations);
     }
 }
 
@@ -228,12 +235,12 @@ impl Initial {
         self.asked.is_some() || self.told
     }
 
-    fn tell(&mut self, pop: &mut Population, evaluations: Vec<Evaluation>) {
+    fn tell(&mut self, next: &mut Population, evaluations: Vec<Evaluation>) {
         let Some(genomes) = self.asked.take() else {
             return;
         };
         let n = genomes.len();
-        *pop = Population {
+        *next = Population {
             genomes,
             ids: (0..n as u64).collect(),
             evals: evaluations,

@@ -424,9 +424,17 @@ mod tests {
 
     #[test]
     fn a_lock_file_naming_an_ended_process_is_stale() {
-        let mut child = std::process::Command::new("true").spawn().unwrap();
-        let ended = child.id();
-        child.wait().unwrap();
+        // A shell that prints its pid and ends: by the time its output is read, the pid
+        // names an ended process.
+        let out = std::process::Command::new("sh")
+            .args(["-c", "echo $$"])
+            .output()
+            .unwrap();
+        let ended: u32 = String::from_utf8(out.stdout)
+            .unwrap()
+            .trim()
+            .parse()
+            .unwrap();
         let here = host();
         assert!(!names_an_ended_process(&format!(
             "pid {} on {here}",

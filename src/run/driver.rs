@@ -6,12 +6,15 @@
 //! A generation is [`Driver::begin`], then [`Driver::ask`] and [`Driver::tell`] until the
 //! ask is empty, then [`Driver::record`]. The loop flies each ask in one evaluator call
 //! per landscape ([`super::flights`]); an ask/tell caller ([`super::asktell`]) answers it
-//! instead. A lane's population changes only when its generation completes, so a
-//! generation abandoned halfway (a backend fault) leaves every lane at its last complete
-//! generation. Nothing here knows which backend evaluates, and nothing here writes a
+//! instead. A lane's state changes only when the generation is recorded (its algorithm
+//! writes the new population into a slot of its own until then), so a generation
+//! abandoned halfway (a backend fault) leaves every lane at its last complete
+//! generation, even a lane whose own phases were all flown. Nothing here knows which backend evaluates, and nothing here writes a
 //! file: the caller's [`Hooks`] see every generation.
 
 use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
 
 use super::config::{AlgorithmKind, RunConfig};
 use super::timings::Timings;
@@ -90,14 +93,20 @@ struct Lane {
     alg: Box<dyn Algorithm>,
     /// The last complete generation; `None` before generation 0 is.
     state: Option<RunState>,
-    /// Generation 0's population while it is made.
-    fresh: Population,
+    /// Where the generation in progress is written: the state's population takes its
+    /// place when the generation is recorded, and this slot gets the one before (for the
+    /// algorithm to reuse), so the state stays whole until then.
+    next: Population,
+    /// The (empty) population generation 0 breeds from.
+    empty: Population,
     /// Whether the lane takes part in the generation in progress.
     stepping: bool,
     /// Whether its part of the generation in progress is complete.
     complete: bool,
     /// Whether its last ask awaits its tell.
     asked: bool,
+    /// How many chromosomes that ask holds.
+    asked_len: usize,
     tally: Tally,
 }
 
@@ -151,10 +160,12 @@ impl Driver {
             cfg,
             streams,
             state,
-            fresh: Population::new(shape),
+            next: Population::new(shape),
+            empty: Population::new(shape),
             stepping: false,
             complete: false,
             asked: false,
+            asked_len: 0,
             tally: Tally::new(),
         });
         self.lanes.len() - 1
@@ -255,26 +266,32 @@ impl Driver {
     /// The next evaluation phase of the generation in progress: the batch of every
     /// stepping lane whose generation is not yet complete, in lane order; empty once every
     /// lane's is (or none is in progress). Asking again before telling returns the same
-    /// batches.
+    /// batches. The lanes breed in parallel.
     pub fn ask(&mut self) -> Vec<Asked<'_>> {
         let Some(g) = self.current else {
             return Vec::new();
         };
-        let mut out = Vec::new();
-        for (i, l) in self.lanes.iter_mut().enumerate() {
-            if !l.stepping || l.complete {
-                continue;
-            }
-            let pop = l.state.as_ref().map_or(&l.fresh, |s| &s.population);
-            match l.alg.ask(g, pop, l.streams) {
-                Ask::Fly(genomes) => {
-                    l.asked = true;
-                    out.push(Asked { lane: i, genomes });
+        self.lanes
+            .par_iter_mut()
+            .enumerate()
+            .filter_map(|(i, l)| {
+                if !l.stepping || l.complete {
+                    return None;
                 }
-                Ask::Complete => l.complete = true,
-            }
-        }
-        out
+                let pop = l.state.as_ref().map_or(&l.empty, |s| &s.population);
+                match l.alg.ask(g, pop, l.streams) {
+                    Ask::Fly(genomes) => {
+                        l.asked = true;
+                        l.asked_len = genomes.len();
+                        Some(Asked { lane: i, genomes })
+                    }
+                    Ask::Complete => {
+                        l.complete = true;
+                        None
+                    }
+                }
+            })
+            .collect()
     }
 
     /// Answers the last [`Driver::ask`]: each asked lane's evaluations, in its order.
@@ -294,68 +311,83 @@ impl Driver {
                 asked.len()
             )));
         }
+        if let Some((&i, e)) = asked
+            .iter()
+            .zip(&evaluations)
+            .find(|(&i, e)| e.len() != self.lanes[i].asked_len)
+        {
+            return Err(RunError::Other(format!(
+                "told {} evaluations for lane {i}'s {} chromosomes",
+                e.len(),
+                self.lanes[i].asked_len
+            )));
+        }
+        let mut told: Vec<Option<Vec<Evaluation>>> = vec![None; self.lanes.len()];
         for (&i, evals) in asked.iter().zip(evaluations) {
-            let l = &mut self.lanes[i];
+            told[i] = Some(evals);
+        }
+        self.lanes.par_iter_mut().zip(told).for_each(|(l, evals)| {
+            let Some(evals) = evals else {
+                return;
+            };
             l.tally.count(&evals);
             l.asked = false;
-            let pop = match &mut l.state {
-                Some(s) => &mut s.population,
-                None => &mut l.fresh,
-            };
-            l.alg.tell(pop, evals);
-        }
+            let pop = l.state.as_ref().map_or(&l.empty, |s| &s.population);
+            l.alg.tell(pop, &mut l.next, evals);
+        });
         Ok(())
     }
 
     /// Lane `i`'s population of the generation in progress, complete and not yet
     /// recorded: the island model's migration changes it here.
     pub fn completed_population(&mut self, i: usize) -> &mut Population {
-        let l = &mut self.lanes[i];
-        match &mut l.state {
-            Some(s) => &mut s.population,
-            None => &mut l.fresh,
-        }
+        &mut self.lanes[i].next
     }
 
     /// Records the generation in progress, complete in every stepping lane: its history
-    /// row, best, counts and diversity columns, and (in a timed driver) `timings`. Returns
-    /// the time the diversity columns took.
+    /// row, best, counts and diversity columns, and (in a timed driver) `timings`, the
+    /// lanes in parallel. Returns the time it took.
     pub fn record(&mut self, timings: Timings) -> Duration {
         let Some(g) = self.current.take() else {
             return Duration::ZERO;
         };
+        let t = Instant::now();
         let timings = self.timed.then_some(timings);
-        let mut spent = Duration::ZERO;
-        for l in self.lanes.iter_mut().filter(|l| l.stepping) {
-            debug_assert!(l.complete, "lane's generation {g} complete");
-            let best_flown = l.tally.best_flown;
-            let Tally {
-                drones,
-                nodes,
-                minima,
-                ..
-            } = std::mem::replace(
-                &mut l.tally,
-                Tally {
-                    best_flown,
-                    ..Tally::new()
-                },
-            );
-            match &mut l.state {
-                None => {
-                    let pop = std::mem::replace(&mut l.fresh, Population::new(l.cfg.shape()));
-                    l.state = Some(RunState::initial(pop, drones, nodes, timings, &minima));
+        self.lanes
+            .par_iter_mut()
+            .filter(|l| l.stepping)
+            .for_each(|l| {
+                debug_assert!(l.complete, "lane's generation {g} complete");
+                let best_flown = l.tally.best_flown;
+                let Tally {
+                    drones,
+                    nodes,
+                    minima,
+                    ..
+                } = std::mem::replace(
+                    &mut l.tally,
+                    Tally {
+                        best_flown,
+                        ..Tally::new()
+                    },
+                );
+                match &mut l.state {
+                    None => {
+                        let pop = std::mem::replace(&mut l.next, Population::new(l.cfg.shape()));
+                        l.state = Some(RunState::initial(pop, drones, nodes, timings, &minima));
+                    }
+                    Some(s) => {
+                        std::mem::swap(&mut s.population, &mut l.next);
+                        s.advance(drones, nodes, timings, &minima);
+                    }
                 }
-                Some(s) => s.advance(drones, nodes, timings, &minima),
-            }
-            spent += l
-                .state
-                .as_mut()
-                .expect("set above")
-                .record_diversity(l.streams);
-            l.stepping = false;
-        }
-        spent
+                l.state
+                    .as_mut()
+                    .expect("set above")
+                    .record_diversity(l.streams);
+                l.stepping = false;
+            });
+        t.elapsed()
     }
 
     /// Adds `output` to the output time of each lane's last recorded generation (in a

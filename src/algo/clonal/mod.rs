@@ -72,9 +72,8 @@ pub struct Clonal {
     pub p_size: usize,
     /// What the last step did.
     pub last: Bookkeeping,
-    /// Stores reused from generation to generation: clones, new lymphocytes, the next
-    /// population.
-    spare: Option<[Genomes; 3]>,
+    /// Stores reused from generation to generation: clones, new lymphocytes.
+    spare: Option<[Genomes; 2]>,
     /// Generation 0.
     initial: Initial,
     /// Where the generation in progress stands.
@@ -282,7 +281,7 @@ impl Clonal {
             .spare
             .take()
             .filter(|s| s[0].shape() == shape)
-            .unwrap_or_else(|| [0, 1, 2].map(|_| Genomes::new(shape)));
+            .unwrap_or_else(|| [0, 1].map(|_| Genomes::new(shape)));
         let mut book = Bookkeeping::default();
         // 1. Select.
         let ranked = pop.ranked();
@@ -392,9 +391,9 @@ impl Algorithm for Clonal {
         Ask::Fly(&self.spare.as_ref().expect("bred")[which])
     }
 
-    fn tell(&mut self, pop: &mut Population, evaluations: Vec<Evaluation>) {
+    fn tell(&mut self, pop: &Population, next: &mut Population, evaluations: Vec<Evaluation>) {
         if self.initial.in_progress() {
-            return self.initial.tell(pop, evaluations);
+            return self.initial.tell(next, evaluations);
         }
         match std::mem::take(&mut self.phase) {
             Phase::Clones(mut c) => {
@@ -402,22 +401,14 @@ impl Algorithm for Clonal {
                 self.phase = Phase::Clones(c);
             }
             Phase::Fresh(c, m) => {
-                let [clones, fresh, next] = self.spare.take().expect("bred");
-                let mut out = Population {
-                    genomes: next,
-                    ids: Vec::new(),
-                    evals: Vec::new(),
-                    next_id: 0,
-                };
+                let [clones, fresh] = self.spare.as_ref().expect("bred");
                 assemble(
                     pop,
                     &m.merged[..m.kept],
-                    (&clones, c.evals.as_deref().expect("told")),
-                    (&fresh, evaluations, m.fresh_first),
-                    &mut out,
+                    (clones, c.evals.as_deref().expect("told")),
+                    (fresh, evaluations, m.fresh_first),
+                    next,
                 );
-                std::mem::swap(pop, &mut out);
-                self.spare = Some([clones, fresh, out.genomes]);
                 self.last = c.book;
                 self.phase = Phase::Complete;
             }
