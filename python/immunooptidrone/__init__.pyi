@@ -269,9 +269,10 @@ class Run:
         """Notes from the run (a backend fallback)."""
 
 class Optimizer:
-    """Ask/tell: an evolution whose fitness the caller computes. The algorithm steps on
-    a thread of its own and stops at each evaluation phase: GEP has one a generation,
-    ``clonal`` and ``clonalg`` two (the clones, then the fresh ones); generation 0 one.
+    """Ask/tell: an evolution whose fitness the caller computes: the run's driver, each
+    ``ask()`` one of its evaluation phases (no thread runs behind it): GEP has one a
+    generation, ``clonal`` and ``clonalg`` two (the clones, then the fresh ones);
+    generation 0 one.
     With the fitness of ``Evaluator.fly`` on ``world``, the populations equal ``Run``'s
     with the same config and seed."""
 
@@ -293,6 +294,10 @@ class Optimizer:
         NaN refused) and optionally their (n, 4) components."""
     def population(self) -> Population:
         """The last complete generation."""
+    @property
+    def phase(self) -> Optional[tuple[int, int]]:
+        """The generation and the evaluation phase (from 0) of the genomes asked for;
+        ``None`` before the first ``ask()`` and once the run is over."""
     @property
     def generation(self) -> Optional[int]:
         """The last complete generation's number."""

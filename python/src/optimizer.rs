@@ -1,4 +1,5 @@
-//! `Optimizer`: ask/tell over `run::asktell`, for a fitness computed outside the engine.
+//! `Optimizer`: ask/tell over `run::asktell` (the run's driver, its phases answered by
+//! the caller), for a fitness computed outside the engine.
 
 use std::sync::Mutex;
 
@@ -148,6 +149,13 @@ impl PyOptimizer {
         let mut guard = self.lock();
         let at: &mut AskTell = &mut guard;
         py.detach(|| at.tell(evals)).map_err(value_error)
+    }
+
+    /// The driver's phase of the genomes asked for: `(generation, phase)`, the phase from
+    /// 0 within its generation; `None` before the first `ask()` and once the run is over.
+    #[getter]
+    fn phase(&self) -> Option<(u64, usize)> {
+        self.lock().phase()
     }
 
     /// The last complete generation (`None` before generation 0 is told).

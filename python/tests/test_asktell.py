@@ -19,17 +19,20 @@ def test_ask_tell_equals_run(algorithm, phases, small_config):
     ev = iod.Evaluator("cpu")
     opt = iod.Optimizer(config=str(cfg), seed=9)
     assert opt.algorithm == algorithm
-    got, asks = [], 0
+    got, asks, phases_seen = [], 0, []
+    assert opt.phase is None
     while (asked := opt.ask()) is not None:
         asks += 1
+        phases_seen.append(opt.phase)
         r = ev.fly(opt.world, asked["alleles"], head=opt.head, constants=asked["constants"])
         assert ev.fly(opt.world, asked["kexpr"], head=opt.head)["fitness"].tolist() == r["fitness"].tolist()
         before = opt.generation
         opt.tell(r["fitness"], r["components"])
         if opt.generation != before:
             got.append(opt.population())
-    assert opt.done
+    assert opt.done and opt.phase is None
     assert asks == 1 + phases * 6
+    assert phases_seen == [(0, 0)] + [(g, k) for g in range(1, 7) for k in range(phases)]
     assert len(got) == len(want) == 7
     for g, w in zip(got, want):
         assert g["kexpr"] == w["kexpr"]

@@ -27,6 +27,8 @@ pub struct AskTell {
     driver: Driver,
     /// The chromosomes asked for and not yet told.
     asked: Option<Vec<Chromosome>>,
+    /// The generation and the evaluation phase (from 0) of the last ask.
+    phase: Option<(u64, usize)>,
     /// Whether the run is over.
     over: bool,
 }
@@ -45,6 +47,7 @@ impl AskTell {
             world,
             driver,
             asked: None,
+            phase: None,
             over: false,
         })
     }
@@ -64,15 +67,20 @@ impl AskTell {
     /// returns the same chromosomes.
     pub fn ask(&mut self) -> Option<&[Chromosome]> {
         while self.asked.is_none() && !self.over {
-            if self.driver.begin().is_none() {
+            let Some(generation) = self.driver.begin() else {
                 self.over = true;
+                self.phase = None;
                 break;
-            }
+            };
             let asked = self.driver.ask();
             match asked.first() {
                 Some(a) => {
                     let g = a.genomes;
                     self.asked = Some((0..g.len()).map(|d| g.chromosome(d)).collect());
+                    self.phase = Some(match self.phase {
+                        Some((at, k)) if at == generation => (generation, k + 1),
+                        _ => (generation, 0),
+                    });
                 }
                 None => {
                     drop(asked);
@@ -108,6 +116,14 @@ impl AskTell {
         self.driver.tell(vec![evaluations])?;
         self.ask();
         Ok(())
+    }
+
+    /// The driver's phase the chromosomes of the last [`AskTell::ask`] belong to: their
+    /// generation and its evaluation phase, from 0 (GEP has one a generation, clonal
+    /// selection and CLONALG two, generation 0 one); `None` before the first ask and once
+    /// the run is over.
+    pub fn phase(&self) -> Option<(u64, usize)> {
+        self.phase
     }
 
     /// The last complete generation's state (none before generation 0 is told).
@@ -157,10 +173,11 @@ mod tests {
             })
             .unwrap();
             let mut at = AskTell::new(cfg.clone()).unwrap();
-            let (mut got, mut asks) = (Vec::new(), 0);
+            let (mut got, mut asks, mut seen) = (Vec::new(), 0, Vec::new());
             while let Some(c) = at.ask() {
                 let c = c.to_vec();
                 asks += 1;
+                seen.push(at.phase().unwrap());
                 let before = at.state().map(|s| s.generation);
                 at.tell(cpu.evaluate(&world, &c).unwrap()).unwrap();
                 if at.state().map(|s| s.generation) != before {
@@ -168,6 +185,11 @@ mod tests {
                 }
             }
             assert_eq!(asks, 1 + phases * 4, "{algorithm:?}");
+            let want_seen: Vec<(u64, usize)> = std::iter::once((0, 0))
+                .chain((1..=4).flat_map(|g| (0..phases).map(move |k| (g, k))))
+                .collect();
+            assert_eq!(seen, want_seen, "{algorithm:?}");
+            assert_eq!(at.phase(), None);
             assert_eq!(got, want, "{algorithm:?}");
         }
     }
