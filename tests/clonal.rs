@@ -5,13 +5,37 @@ use std::collections::HashSet;
 
 use immunooptidrone::algo::clonal::{Clonal, ClonalConfig, PopulationRule};
 use immunooptidrone::algo::operators::Alphabet;
-use immunooptidrone::algo::{step, Population, Streams};
+use immunooptidrone::algo::{Algorithm, Ask, Population, Streams};
 use immunooptidrone::eval::{CpuEvaluator, EvalError, EvaluatorExt};
 use immunooptidrone::genome::kexpr::parse_chromosome;
+use immunooptidrone::genome::store::Genomes;
 use immunooptidrone::run::{AlgorithmKind, RunConfig};
 use immunooptidrone::study::paper::{TABLE2, TABLE3};
 use immunooptidrone::study::reproduce::{csv, markdown, reproduce, rows, Design, Tables};
 use immunooptidrone::world::{ScenarioConfig, Weights, World};
+
+/// Steps `alg` through generation `generation`, every batch it asks for evaluated by
+/// `evaluate`: the driver's phases for one population held here, so that the test can
+/// read the algorithm's bookkeeping.
+fn step(
+    alg: &mut dyn Algorithm,
+    generation: u64,
+    pop: &mut Population,
+    streams: Streams,
+    evaluate: &mut dyn FnMut(&Genomes) -> Result<Vec<immunooptidrone::eval::Evaluation>, EvalError>,
+) -> Result<(), EvalError> {
+    let mut next = Population::new(pop.genomes.shape());
+    loop {
+        let evaluations = match alg.ask(generation, pop, streams) {
+            Ask::Fly(batch) => evaluate(batch)?,
+            Ask::Complete => {
+                std::mem::swap(pop, &mut next);
+                return Ok(());
+            }
+        };
+        alg.tell(pop, &mut next, evaluations);
+    }
+}
 
 fn bookkeeping(rule: PopulationRule) {
     let world = World::build(&ScenarioConfig::default(), false, Weights::default()).unwrap();
@@ -27,7 +51,7 @@ fn bookkeeping(rule: PopulationRule) {
     };
     let mut alg = Clonal::new(config.clone(), Alphabet::default(), 30);
     let mut pop = Population::new(shape);
-    step::<EvalError>(&mut alg, 0, &mut pop, streams, &mut fly).unwrap();
+    step(&mut alg, 0, &mut pop, streams, &mut fly).unwrap();
     for g in 1..=12 {
         let before: HashSet<u64> = pop.ids.iter().copied().collect();
         assert_eq!(before.len(), pop.len(), "ids are unique");

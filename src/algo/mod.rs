@@ -177,29 +177,6 @@ pub trait Algorithm: Send {
     fn tell(&mut self, pop: &Population, next: &mut Population, evaluations: Vec<Evaluation>);
 }
 
-/// Steps `alg` through one generation, every batch evaluated by `evaluate`: for tests and
-/// tools that hold one population, not a run (the run's one generation loop is
-/// [`crate::run::driver`]'s).
-pub fn step<E>(
-    alg: &mut dyn Algorithm,
-    generation: u64,
-    pop: &mut Population,
-    streams: Streams,
-    evaluate: &mut dyn FnMut(&Genomes) -> Result<Vec<Evaluation>, E>,
-) -> Result<(), E> {
-    let mut next = Population::new(pop.genomes.shape());
-    loop {
-        let evaluations = match alg.ask(generation, pop, streams) {
-            Ask::Fly(batch) => evaluate(batch)?,
-            Ask::Complete => {
-                std::mem::swap(pop, &mut next);
-                return Ok(());
-            }
-        };
-        alg.tell(pop, &mut next, evaluations);
-    }
-}
-
 /// Generation 0 of every algorithm: `n` random members with ids `0 … n − 1`, flown as
 /// one batch.
 #[derive(Clone, Debug, Default)]
