@@ -240,12 +240,14 @@ impl Hooks for Islands<'_> {
     fn recorded(&mut self, g: u64, driver: &mut Driver, timings: Timings) -> Result<(), RunError> {
         let t = Instant::now();
         let local = self.exchange.local();
+        // Agreed before the states are lent out, so that a failure here leaves them in
+        // the driver.
+        let stopping = if g == 0 { false } else { self.any_stop()? };
         let islands = driver.take_states();
         let row = TimingRow {
             generation: g,
             timings,
         };
-        let stopping = if g == 0 { false } else { self.any_stop()? };
         let s = match self.state.as_mut() {
             Some(s) => {
                 s.generation = g;
