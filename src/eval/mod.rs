@@ -5,8 +5,9 @@
 //! the node evaluations performed. A backend implements one flight entry point, the mixed
 //! batch ([`Evaluator::fly_mixed`]); flying one population, the shape check and the
 //! scoring are built on it once ([`EvaluatorExt`], [`score`]), so a wrapper (the fall back
-//! to the CPU, the fault injection, the lockstep rendezvous) forwards that one method.
-//! Algorithms are generic over [`Evaluator`], so every algorithm runs on every backend;
+//! to the CPU, the fault injection, the call counter) forwards that one method.
+//! Algorithms never see an evaluator (they ask for flights and are told them); the run's
+//! driver flies every lane's asks through one, so every algorithm runs on every backend;
 //! only `gpu` (the wgpu host side) touches wgpu.
 
 pub mod backend;
