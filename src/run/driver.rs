@@ -181,24 +181,9 @@ impl Driver {
         self.lanes.is_empty()
     }
 
-    /// Lane `i`'s config.
-    pub fn config(&self, i: usize) -> &RunConfig {
-        &self.lanes[i].cfg
-    }
-
-    /// Lane `i`'s random streams.
-    pub fn streams(&self, i: usize) -> Streams {
-        self.lanes[i].streams
-    }
-
     /// Lane `i`'s last complete generation.
     pub fn state(&self, i: usize) -> Option<&RunState> {
         self.lanes[i].state.as_ref()
-    }
-
-    /// Lane `i`'s last complete generation, to change between generations.
-    pub fn state_mut(&mut self, i: usize) -> Option<&mut RunState> {
-        self.lanes[i].state.as_mut()
     }
 
     /// Every lane's last complete generation, in lane order.
@@ -230,16 +215,6 @@ impl Driver {
     /// Whether any lane has a complete generation.
     pub fn started(&self) -> bool {
         self.lanes.iter().any(|l| l.state.is_some())
-    }
-
-    /// The generation in progress, if one is.
-    pub fn current(&self) -> Option<u64> {
-        self.current
-    }
-
-    /// Whether lane `i` takes part in the generation in progress.
-    pub fn stepping(&self, i: usize) -> bool {
-        self.lanes[i].stepping
     }
 
     /// Drones flown by every lane together, as of their last complete generations.
@@ -467,8 +442,6 @@ pub fn generations(
             let e = Instant::now();
             let evals = super::flights::evaluate_batches(evaluator, &batches, &mut calls);
             evaluation += e.elapsed();
-            drop(batches);
-            drop(asked);
             driver.tell(evals?)?;
         }
         hooks.settle(g, driver)?;
