@@ -7,8 +7,8 @@
 
 use std::time::Instant;
 
-use immunooptidrone::eval::backend::{make_evaluator, BackendKind};
-use immunooptidrone::eval::fallback::Counting;
+use immunooptidrone::eval::backend::{Backend, BackendKind, Placement};
+use immunooptidrone::eval::doubles::Counting;
 use immunooptidrone::eval::Evaluator;
 use immunooptidrone::run::RunConfig;
 use immunooptidrone::study::reproduce::{reproduce, rows, run_one, Design, Tables};
@@ -19,7 +19,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seeds: u64 = args.get(1).map_or(Ok(3), |s| s.parse())?;
     let backend: BackendKind = args.get(2).map_or("cpu", String::as_str).parse()?;
     let configs = rows(tables);
-    let mut ev = Counting::new(make_evaluator(backend)?.0);
+    let mut ev = Counting::counting(Backend::open(backend, Placement::default())?.evaluator);
     let t = Instant::now();
     for cfg in &configs {
         for seed in 1..=seeds {
@@ -33,7 +33,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         }
     }
     let (one_calls, one_s) = (ev.calls(), t.elapsed().as_secs_f64());
-    (ev.single, ev.mixed) = (0, 0);
+    (ev.layer.single, ev.layer.mixed) = (0, 0);
     let t = Instant::now();
     let report = reproduce(&configs, seeds, 1, Design::Paper, &mut ev, &mut |_, _| {})?;
     let (lock_s, lock_calls) = (t.elapsed().as_secs_f64(), ev.calls());

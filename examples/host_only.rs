@@ -10,7 +10,7 @@
 //! `cargo run --release --example host_only -- [N] [gep|clonal|both] [generations, 2]`
 use std::sync::atomic::AtomicBool;
 
-use immunooptidrone::eval::{EvalError, Evaluator, MixedBatch};
+use immunooptidrone::eval::{EvalError, Evaluator, Flights, MixedBatch};
 use immunooptidrone::layout::DroneResult;
 use immunooptidrone::run::{AlgorithmKind, RunConfig, RunState};
 
@@ -26,24 +26,26 @@ impl Evaluator for Hashed {
         "hash of the program (no flight)".into()
     }
 
-    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Flights, EvalError> {
         let p = batch.programs;
-        Ok((0..p.len())
-            .map(|d| {
-                let h = p
-                    .program(d)
-                    .iter()
-                    .fold(0x9e37_79b9u32, |h, &w| h.rotate_left(5) ^ w)
-                    .wrapping_mul(0x85eb_ca6b);
-                let mut r = <DroneResult as bytemuck::Zeroable>::zeroed();
-                r.x = (h % 200_000) as i32;
-                r.y = (h >> 8 & 0xffff) as i32;
-                r.power = (h >> 4 & 0x3ff) as i32;
-                r.cycles = 1 + (h & 0x7f);
-                r.end = 1;
-                r
-            })
-            .collect())
+        Ok(Flights::untimed(
+            (0..p.len())
+                .map(|d| {
+                    let h = p
+                        .program(d)
+                        .iter()
+                        .fold(0x9e37_79b9u32, |h, &w| h.rotate_left(5) ^ w)
+                        .wrapping_mul(0x85eb_ca6b);
+                    let mut r = <DroneResult as bytemuck::Zeroable>::zeroed();
+                    r.x = (h % 200_000) as i32;
+                    r.y = (h >> 8 & 0xffff) as i32;
+                    r.power = (h >> 4 & 0x3ff) as i32;
+                    r.cycles = 1 + (h & 0x7f);
+                    r.end = 1;
+                    r
+                })
+                .collect(),
+        ))
     }
 }
 

@@ -14,7 +14,7 @@
 use std::sync::atomic::AtomicBool;
 use std::time::Instant;
 
-use immunooptidrone::eval::backend::{make_evaluator, BackendKind};
+use immunooptidrone::eval::backend::{Backend, BackendKind, Placement};
 use immunooptidrone::run::driver::RunState;
 use immunooptidrone::run::{execute, AlgorithmKind, RunConfig, RunError};
 use immunooptidrone::world::World;
@@ -69,10 +69,12 @@ fn main() {
         cfg.weights().unwrap(),
     )
     .unwrap();
-    let (mut eval, _) = make_evaluator(backend).unwrap_or_else(|e| {
-        eprintln!("error: {e}");
-        std::process::exit(1)
-    });
+    let mut eval = Backend::open(backend, Placement::default())
+        .map(|b| b.evaluator)
+        .unwrap_or_else(|e| {
+            eprintln!("error: {e}");
+            std::process::exit(1)
+        });
     println!(
         "soak: {} × {} drones, {} generations on {} ({})",
         algorithm.name(),

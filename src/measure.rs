@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 use crate::algo::operators::Alphabet;
 use crate::algo::rng::{Op, Streams};
 use crate::eval::gpu::GpuEvaluator;
-use crate::eval::{CpuEvaluator, EvalError, Evaluator, EvaluatorExt};
+use crate::eval::{CpuEvaluator, EvalError, Evaluator, EvaluatorExt, FlightHook};
 use crate::genome::program::{ProgramBatch, Programs};
 use crate::genome::{Chromosome, Shape};
 use crate::layout::DroneResult;
@@ -229,7 +229,7 @@ fn median_f64(mut xs: Vec<f64>) -> f64 {
 /// Times `e` on `population`: compiled once (as a run keeps its programs), one untimed
 /// warm-up (uploads, buffers, pipelines), then `repeats` (at least one) timed evaluations,
 /// of which the row reports the median. The warm-up's results are compared with
-/// `reference` where given, and returned.
+/// `reference` where given, and returned. Every flight's progress is told to `hook`.
 pub fn bench(
     e: &mut dyn Evaluator,
     world: &World,
@@ -237,17 +237,18 @@ pub fn bench(
     population: &[Chromosome],
     repeats: usize,
     reference: Option<&[DroneResult]>,
+    hook: Option<&FlightHook>,
 ) -> Result<(BenchRow, Vec<DroneResult>), EvalError> {
     crate::eval::same_shape(shape, population)?;
     let batch = ProgramBatch::new(shape, population);
-    let results = e.fly_programs(world, shape, &batch)?;
+    let results = e.flights(world, shape, &batch, hook)?.results;
     let mut times = Vec::with_capacity(repeats.max(1));
     let mut kernels = Vec::with_capacity(repeats.max(1));
     for _ in 0..repeats.max(1) {
         let t = Instant::now();
-        let again = e.fly_programs(world, shape, &batch)?;
+        let again = e.flights(world, shape, &batch, hook)?;
         times.push(t.elapsed());
-        kernels.extend(e.kernel_seconds());
+        kernels.extend(again.kernel_seconds);
         std::hint::black_box(again);
     }
     let timestamps = kernels.len() == times.len();
@@ -292,6 +293,7 @@ pub fn bench_wgpu(
     reference: &[DroneResult],
     interleave: Option<usize>,
     cycles: &[u32],
+    hook: Option<&FlightHook>,
 ) -> Result<(Vec<BenchRow>, Vec<String>), EvalError> {
     let name = e.backend();
     let mut notes = Vec::new();
@@ -330,7 +332,7 @@ pub fn bench_wgpu(
             ));
         }
         let before = e.uploaded_bytes();
-        let (mut row, _) = bench(e, world, shape, population, repeats, Some(reference))?;
+        let (mut row, _) = bench(e, world, shape, population, repeats, Some(reference), hook)?;
         // The warm-up and every timed repeat upload the same programs.
         let bytes = e.uploaded_bytes() - before;
         row.upload_bytes_per_drone =
@@ -491,7 +493,8 @@ mod tests {
         let world = World::build(&ScenarioConfig::default(), true, Weights::default()).unwrap();
         let s = Shape::new(4, 3).unwrap();
         let pop = random_population(s, 50, 3);
-        let (row, results) = bench(&mut CpuEvaluator::new(), &world, s, &pop, 2, None).unwrap();
+        let (row, results) =
+            bench(&mut CpuEvaluator::new(), &world, s, &pop, 2, None, None).unwrap();
         let cycles: u64 = results.iter().map(|r| u64::from(r.cycles)).sum();
         assert!(cycles > 0);
         let ratio = row.drone_cycles_per_s / row.drone_evals_per_s;
@@ -501,7 +504,16 @@ mod tests {
         assert!(row.matches_cpu);
         let mut wrong = results.clone();
         wrong[0].cycles += 1;
-        let (row, _) = bench(&mut CpuEvaluator::new(), &world, s, &pop, 1, Some(&wrong)).unwrap();
+        let (row, _) = bench(
+            &mut CpuEvaluator::new(),
+            &world,
+            s,
+            &pop,
+            1,
+            Some(&wrong),
+            None,
+        )
+        .unwrap();
         assert!(!row.matches_cpu);
     }
 }

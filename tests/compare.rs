@@ -5,7 +5,7 @@ use std::path::Path;
 use std::process::Command;
 
 use immunooptidrone::eval::cpu::CpuEvaluator;
-use immunooptidrone::eval::fallback::Counting;
+use immunooptidrone::eval::doubles::Counting;
 use immunooptidrone::eval::EvaluatorExt;
 use immunooptidrone::run::asktell::AskTell;
 use immunooptidrone::run::config::AlgorithmKind;
@@ -305,7 +305,7 @@ fn best_at_budget_is_the_best_of_the_first_drones_flown_one_by_one() {
             max_evaluations: N,
             constraints: None,
         };
-        let mut evaluator = Counting::new(CpuEvaluator::new());
+        let mut evaluator = Counting::counting(CpuEvaluator::new());
         let report = compare_runs(&req, &mut evaluator, &mut |_, _| {}).unwrap();
         assert_eq!(report.runs.len(), 3);
         for run in &report.runs {

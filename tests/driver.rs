@@ -9,7 +9,7 @@ mod common;
 use std::sync::atomic::AtomicBool;
 
 use immunooptidrone::algo::Streams;
-use immunooptidrone::eval::fallback::FailAfter;
+use immunooptidrone::eval::doubles::FailAfter;
 use immunooptidrone::eval::{CpuEvaluator, EvaluatorExt};
 use immunooptidrone::run::driver::{generations, Driver, Hooks};
 use immunooptidrone::run::execute::{run_all, Lane};
@@ -72,7 +72,11 @@ fn mixed_lanes_give_each_run_alone_in_two_calls_a_generation() {
     let mut ev = common::counting();
     let mut seen = Vec::new();
     let (states, calls) = run_all(lanes, &mut ev, &mut |g, flown| seen.push((g, flown))).unwrap();
-    assert_eq!(calls, ev.single + ev.mixed, "every call counted");
+    assert_eq!(
+        calls,
+        ev.layer.single + ev.layer.mixed,
+        "every call counted"
+    );
     let last = cfgs.iter().map(|c| c.generations).max().unwrap();
     assert!(
         calls <= 1 + 2 * last,
@@ -151,11 +155,7 @@ fn a_failed_generation_leaves_every_lane_whole_and_the_run_goes_on() {
     let want: Vec<RunState> = cfgs.iter().map(|c| untimed(alone(c, &world))).collect();
     // Call 1 is generation 0; calls 2 and 3 generation 1; call 5 is generation 2's second
     // phase: the clonal lanes have flown their clones and fail on the fresh ones.
-    let mut failing = FailAfter {
-        inner: CpuEvaluator::new(),
-        n: 5,
-        calls: 0,
-    };
+    let mut failing = FailAfter::failing_on(5, CpuEvaluator::new());
     let mut driver = Driver::new(false);
     for c in &cfgs {
         driver.push(c.clone(), Streams::new(c.seed), None);

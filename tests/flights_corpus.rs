@@ -232,8 +232,10 @@ fn fly_each(eval: &mut dyn Evaluator, flights: &[Flight]) -> Vec<Evaluation> {
                     parts: &parts,
                     part_of: &[0],
                     programs: &programs,
+                    hook: None,
                 })
-                .unwrap_or_else(|e| panic!("{} on {}: {e}", f.label(), eval.backend()));
+                .unwrap_or_else(|e| panic!("{} on {}: {e}", f.label(), eval.backend()))
+                .results;
             assert_eq!(r.len(), 1, "{}: one result", f.label());
             Evaluation::with_nodes(&f.world, r[0], programs.nodes(0))
         })
@@ -286,6 +288,7 @@ fn fly_mixed(eval: &mut dyn Evaluator, flights: &[Flight]) -> (Vec<Evaluation>, 
                 parts: &parts,
                 part_of: &part_of,
                 programs: &programs,
+                hook: None,
             })
             .unwrap_or_else(|e| {
                 panic!(
@@ -294,7 +297,8 @@ fn fly_mixed(eval: &mut dyn Evaluator, flights: &[Flight]) -> (Vec<Evaluation>, 
                     first.world.config.landscape,
                     eval.backend()
                 )
-            });
+            })
+            .results;
         assert_eq!(results.len(), group.len(), "one result per drone");
         for (k, &i) in group.iter().enumerate() {
             out[i] = Some(Evaluation::with_nodes(

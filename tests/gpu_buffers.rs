@@ -9,6 +9,7 @@ mod common;
 use common::{crosscheck, fixture_map, population, scenario, shape, world};
 use immunooptidrone::eval::gpu::GpuLimits;
 use immunooptidrone::eval::{Evaluator, EvaluatorExt};
+use immunooptidrone::genome::program::ProgramBatch;
 use immunooptidrone::layout::WORKGROUP_SIZE;
 use immunooptidrone::measure::bench;
 
@@ -157,8 +158,8 @@ fn a_binding_too_small_for_one_chromosome_is_an_error() {
 }
 
 /// Kernel time by timestamp queries: none before a batch or after a refused one; with
-/// them, the dispatches' time of the last batch, summed over its chunks and within its
-/// wall time; without them (left unused here, as on an adapter that has none), none, and
+/// them, the dispatches' time of the batch, in the call's answer, summed over its chunks
+/// and within its wall time; without them (left unused here, as on an adapter that has none), none, and
 /// `bench` rows say so.
 #[test]
 fn kernel_time_comes_from_timestamps_where_the_adapter_has_them() {
@@ -171,29 +172,29 @@ fn kernel_time_comes_from_timestamps_where_the_adapter_has_them() {
     let sar = world(&scenario("sar"), true);
     let s = shape(20, 6);
     let pop = population(s, 350, 81); // several chunks of at most 40 000 bytes
-    assert_eq!(gpu.kernel_seconds(), None);
+    let fly = |gpu: &mut immunooptidrone::eval::gpu::GpuEvaluator, pop: &[_]| {
+        gpu.flights(&sar, s, &ProgramBatch::new(s, pop), None)
+            .unwrap()
+            .kernel_seconds
+    };
     let t = std::time::Instant::now();
-    gpu.fly(&sar, s, &pop).unwrap();
+    let kernel = fly(&mut gpu, &pop);
     let wall = t.elapsed().as_secs_f64();
     assert!(chunks_within(&gpu, (0, 0), 40_000) > 1);
     if gpu.has_timestamps() {
-        let k = gpu.kernel_seconds().expect("a kernel time with timestamps");
+        let k = kernel.expect("a kernel time with timestamps");
         assert!(k > 0.0 && k <= wall, "kernel {k} s of {wall} s");
         // A batch of 10 drones flies in less device time than one of 350.
-        gpu.fly(&sar, s, &pop[..10]).unwrap();
-        let small = gpu.kernel_seconds().unwrap();
+        let small = fly(&mut gpu, &pop[..10]).unwrap();
         assert!(
             small > 0.0 && small < k,
             "{small} s for 10 drones, {k} s for 350"
         );
     } else {
-        assert_eq!(gpu.kernel_seconds(), None);
+        assert_eq!(kernel, None);
     }
-    // A refused batch leaves no kernel time behind.
-    let mut mixed = population(s, 3, 82);
-    mixed.extend(population(shape(20, 5), 1, 83));
-    assert!(gpu.fly(&sar, s, &mixed).is_err());
-    assert_eq!(gpu.kernel_seconds(), None);
+    // An empty batch flies no kernel.
+    assert_eq!(fly(&mut gpu, &[]), None);
 
     let Some(mut plain) = common::software_with_limits(GpuLimits {
         no_timestamps: true,
@@ -202,11 +203,11 @@ fn kernel_time_comes_from_timestamps_where_the_adapter_has_them() {
         return;
     };
     assert!(!plain.has_timestamps());
-    let (row, _) = bench(&mut plain, &sar, s, &pop[..50], 1, None).unwrap();
+    let (row, _) = bench(&mut plain, &sar, s, &pop[..50], 1, None, None).unwrap();
     assert_eq!((row.kernel_s, row.timestamps), (None, false));
-    assert_eq!(plain.kernel_seconds(), None);
+    assert_eq!(fly(&mut plain, &pop[..50]), None);
     if gpu.has_timestamps() {
-        let (row, _) = bench(&mut gpu, &sar, s, &pop[..50], 1, None).unwrap();
+        let (row, _) = bench(&mut gpu, &sar, s, &pop[..50], 1, None, None).unwrap();
         assert!(row.timestamps);
         assert!(
             row.kernel_s.is_some_and(|k| k > 0.0 && k <= row.seconds),

@@ -10,10 +10,12 @@ use std::sync::atomic::AtomicBool;
 
 use common::{population, scenario, shape, world};
 use immunooptidrone::eval::backend::INJECT_FAULT_ENV;
-use immunooptidrone::eval::fallback::{FailAfter, Fallback};
+use immunooptidrone::eval::doubles::FailAfter;
+use immunooptidrone::eval::fallback::Fallback;
 use immunooptidrone::eval::gpu::GpuLimits;
-use immunooptidrone::eval::{CpuEvaluator, EvalError, Evaluator, EvaluatorExt, MixedBatch};
-use immunooptidrone::layout::DroneResult;
+use immunooptidrone::eval::{
+    CpuEvaluator, EvalError, Evaluator, EvaluatorExt, Flights, MixedBatch,
+};
 use immunooptidrone::persist::files::history_csv;
 use immunooptidrone::run::driver::RunState;
 use immunooptidrone::run::{execute, AlgorithmKind, RunConfig, RunError};
@@ -54,11 +56,7 @@ fn a_fault_mid_run_falls_back_to_the_cpu_without_a_trace() {
         let Some(gpu) = common::software() else {
             return;
         };
-        let mut eval = Fallback::new(Box::new(FailAfter {
-            inner: gpu,
-            n: 4,
-            calls: 0,
-        }));
+        let mut eval = Fallback::new(Box::new(FailAfter::failing_on(4, gpu)));
         let got = run(&cfg, &mut eval);
         assert!(eval.fault().unwrap().contains("injected fault"));
         assert_eq!(eval.backend(), "cpu");
@@ -161,7 +159,7 @@ impl Evaluator for Refuses {
     fn adapter(&self) -> String {
         "refuses".into()
     }
-    fn fly_mixed(&mut self, _: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+    fn fly_mixed(&mut self, _: &MixedBatch<'_>) -> Result<Flights, EvalError> {
         self.calls += 1;
         Err((self.error)())
     }
@@ -174,11 +172,7 @@ fn only_a_lost_device_falls_back() {
     let pop = population(s, 30, 1);
     let want = CpuEvaluator::new().fly(&w, s, &pop).unwrap();
     // The injected fault is a lost device, and the fall back flies the batch on the CPU.
-    let mut lost = FailAfter {
-        inner: CpuEvaluator::new(),
-        n: 1,
-        calls: 0,
-    };
+    let mut lost = FailAfter::failing_on(1, CpuEvaluator::new());
     assert!(matches!(
         lost.fly(&w, s, &pop),
         Err(EvalError::DeviceLost(_))

@@ -74,7 +74,7 @@ fn run_islands(cfg: &RunConfig) -> (IslandsState, Vec<IslandsState>, u64) {
         },
     )
     .unwrap();
-    (state.unwrap(), seen, ev.mixed + ev.single)
+    (state.unwrap(), seen, ev.layer.mixed + ev.layer.single)
 }
 
 fn plain(cfg: &RunConfig) -> RunState {

@@ -21,8 +21,11 @@ fn reproduce_all_matches_each_row_alone_within_the_call_bound() {
     let seeds = 2;
     let mut ev = common::counting();
     let report = reproduce(&configs, seeds, 1, Design::Paper, &mut ev, &mut |_, _| {}).unwrap();
-    assert_eq!(report.evaluator_calls, ev.mixed);
-    assert_eq!(ev.single, 0, "every flight goes through the mixed batch");
+    assert_eq!(report.evaluator_calls, ev.layer.mixed);
+    assert_eq!(
+        ev.layer.single, 0,
+        "every flight goes through the mixed batch"
+    );
     assert!(
         report.evaluator_calls <= 2 * (generations + 1),
         "{} calls for {} runs of {generations} generations",
@@ -133,8 +136,10 @@ fn check_mixed(ev: &mut dyn Evaluator) {
             parts: &parts,
             part_of: &part_of,
             programs: &joined,
+            hook: None,
         })
-        .unwrap();
+        .unwrap()
+        .results;
     for (d, r) in got.iter().enumerate() {
         let p = &parts[part_of[d] as usize];
         let alone = CpuEvaluator::new()
@@ -158,8 +163,10 @@ fn check_mixed(ev: &mut dyn Evaluator) {
             parts: &parts,
             part_of: &other,
             programs: &joined,
+            hook: None,
         })
-        .unwrap();
+        .unwrap()
+        .results;
     assert_ne!(got, swapped);
 }
 
@@ -196,6 +203,7 @@ fn a_mixed_batch_is_one_pass_of_dispatches_on_software() {
         parts: &parts,
         part_of: &part_of,
         programs: &joined,
+        hook: None,
     };
     let before = ev.slices_flown();
     ev.fly_mixed(&mixed).unwrap();
@@ -234,6 +242,7 @@ fn a_mixed_batch_over_two_landscapes_is_refused() {
             parts: &parts,
             part_of: &[0, 1],
             programs: &batch,
+            hook: None,
         })
         .unwrap_err()
         .to_string();

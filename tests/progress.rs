@@ -10,6 +10,7 @@ use std::sync::{Arc, Mutex};
 
 use immunooptidrone::eval::gpu::GpuLimits;
 use immunooptidrone::eval::{CpuEvaluator, Evaluator, EvaluatorExt, FlightHook};
+use immunooptidrone::genome::program::ProgramBatch;
 use immunooptidrone::world::ScenarioConfig;
 
 type Calls = Arc<Mutex<Vec<(u64, u64)>>>;
@@ -33,13 +34,14 @@ fn check_hook(e: &mut dyn Evaluator, sizes: &[usize]) -> Vec<usize> {
     let mut per_batch = Vec::new();
     for (k, &n) in sizes.iter().enumerate() {
         let pop = common::population(shape, n, 40 + k as u64);
-        e.set_flight_hook(None);
-        let plain = e.fly(&world, shape, &pop).unwrap();
+        let batch = ProgramBatch::new(shape, &pop);
+        let plain = e.fly_programs(&world, shape, &batch).unwrap();
         let (hook, calls) = recorder();
-        e.set_flight_hook(Some(hook));
-        let hooked = e.fly(&world, shape, &pop).unwrap();
-        e.set_flight_hook(None);
-        assert_eq!(hooked, plain, "a hook changed the flights of {n} drones");
+        let hooked = e.flights(&world, shape, &batch, Some(&hook)).unwrap();
+        assert_eq!(
+            hooked.results, plain,
+            "a hook changed the flights of {n} drones"
+        );
         let calls = calls.lock().unwrap().clone();
         if n == 0 {
             assert!(calls.is_empty(), "{calls:?}");
@@ -57,7 +59,6 @@ fn check_hook(e: &mut dyn Evaluator, sizes: &[usize]) -> Vec<usize> {
         }
         per_batch.push(calls.len());
     }
-    // Without a hook, nothing is reported (the last batch flew unhooked above).
     per_batch
 }
 
@@ -84,6 +85,59 @@ fn a_software_adapter_reports_each_chunk_and_reaches_the_total_once() {
     let chunks = (gpu.dispatch_counts().0 - before) / 2;
     assert!(chunks > 1, "{chunks} chunks");
     assert_eq!(calls[1] as u64, chunks);
+}
+
+/// Every wrapper there is (the call counter, the injected fault before it fires, the
+/// perturbation, the progress reporter, `auto`'s fall back) hands the batch's hook to the
+/// evaluator it wraps and its kernel time back, since both travel with the call: the
+/// hook's calls and the kernel time are those of the evaluator alone.
+#[test]
+fn every_wrapper_carries_the_hook_in_and_the_kernel_time_out() {
+    use immunooptidrone::eval::doubles::{Count, FailOn, Perturbation};
+    use immunooptidrone::eval::fallback::Fallback;
+    use immunooptidrone::eval::{Reporting, Wrapped};
+
+    let world = common::world(&ScenarioConfig::default(), true);
+    let shape = common::shape(10, 5);
+    let pop = common::population(shape, 900, 7);
+    let batch = ProgramBatch::new(shape, &pop);
+    let Some(gpu) = common::software() else {
+        return;
+    };
+    let mut bare = common::software().expect("a second software adapter");
+    let (hook, calls) = recorder();
+    let want = bare.flights(&world, shape, &batch, Some(&hook)).unwrap();
+    let want_calls = calls.lock().unwrap().len();
+    assert!(want_calls >= 1);
+    let timed = want.kernel_seconds.is_some();
+    let wrapped: Vec<Box<dyn Evaluator + Send>> = vec![
+        Box::new(Wrapped::new(Count::default(), common::software().unwrap())),
+        Box::new(Wrapped::new(
+            FailOn { n: 2, calls: 0 },
+            common::software().unwrap(),
+        )),
+        Box::new(Wrapped::new(
+            Perturbation { drone: 0 },
+            common::software().unwrap(),
+        )),
+        Box::new(Wrapped::new(Reporting(recorder().0), gpu)),
+        Box::new(Fallback::new(Box::new(common::software().unwrap()))),
+    ];
+    for mut e in wrapped {
+        let (hook, calls) = recorder();
+        let got = e.flights(&world, shape, &batch, Some(&hook)).unwrap();
+        assert_eq!(got.results[1..], want.results[1..], "{}", e.adapter());
+        assert_eq!(
+            calls.lock().unwrap().len(),
+            want_calls,
+            "the hook of the batch reached the backend through the wrapper"
+        );
+        assert_eq!(
+            got.kernel_seconds.is_some(),
+            timed,
+            "the kernel time came back"
+        );
+    }
 }
 
 fn run(args: &[&str]) -> Output {

@@ -5,13 +5,12 @@
 use std::sync::Mutex;
 use std::time::Instant;
 
-use immunooptidrone::eval::gpu::{AdapterChoice, GpuEvaluator};
-use immunooptidrone::eval::{score, CpuEvaluator, EvalError, Evaluation, EvaluatorExt};
+use immunooptidrone::eval::backend::{Backend, Placement};
+use immunooptidrone::eval::{score, EvalError, Evaluation, EvaluatorExt};
 use immunooptidrone::genome::program::{ProgramBatch, Programs};
 use immunooptidrone::genome::Shape;
-use immunooptidrone::layout::DroneResult;
 use immunooptidrone::measure::random_population;
-use immunooptidrone::world::{metres, position_mm, World};
+use immunooptidrone::world::{metres, position_mm};
 use numpy::ndarray::Array2;
 use numpy::IntoPyArray;
 use pyo3::prelude::*;
@@ -19,91 +18,8 @@ use pyo3::types::PyDict;
 
 use crate::arrays::{chromosomes, genomes_dict};
 use crate::config::PyWorld;
+use crate::run::backend_kind;
 use crate::value_error;
-
-/// The backend an `Evaluator` flies on.
-enum Backend {
-    Cpu(CpuEvaluator),
-    /// A wgpu adapter; with `fallback` (`auto`), a lost device turns into the CPU.
-    Gpu {
-        gpu: Box<GpuEvaluator>,
-        fallback: bool,
-    },
-}
-
-impl Backend {
-    fn open(kind: &str) -> PyResult<(Backend, Option<String>)> {
-        let gpu = |c: AdapterChoice| GpuEvaluator::new(c).map(Box::new).map_err(value_error);
-        Ok(match kind {
-            "cpu" => (Backend::Cpu(CpuEvaluator::new()), None),
-            "gpu" => (
-                Backend::Gpu {
-                    gpu: gpu(AdapterChoice::Hardware)?,
-                    fallback: false,
-                },
-                None,
-            ),
-            "software" => (
-                Backend::Gpu {
-                    gpu: gpu(AdapterChoice::Software)?,
-                    fallback: false,
-                },
-                None,
-            ),
-            "auto" => match GpuEvaluator::new(AdapterChoice::Hardware) {
-                Ok(g) => (
-                    Backend::Gpu {
-                        gpu: Box::new(g),
-                        fallback: true,
-                    },
-                    None,
-                ),
-                Err(e) => (
-                    Backend::Cpu(CpuEvaluator::new()),
-                    Some(format!("no hardware GPU ({e}); evaluating on the CPU")),
-                ),
-            },
-            other => {
-                return Err(value_error(format!(
-                    "unknown backend '{other}' (expected one of: auto, cpu, gpu, software)"
-                )))
-            }
-        })
-    }
-
-    fn fly(
-        &mut self,
-        world: &World,
-        shape: Shape,
-        batch: &dyn Programs,
-    ) -> Result<Vec<DroneResult>, EvalError> {
-        match self {
-            Backend::Cpu(c) => c.fly_programs(world, shape, batch),
-            Backend::Gpu { gpu, fallback } => match gpu.fly_programs(world, shape, batch) {
-                Err(e) if *fallback && e.is_device_lost() => {
-                    eprintln!("warning: the GPU failed ({e}); evaluating on the CPU from now on");
-                    *self = Backend::Cpu(CpuEvaluator::new());
-                    self.fly(world, shape, batch)
-                }
-                r => r,
-            },
-        }
-    }
-
-    fn name(&self) -> &'static str {
-        match self {
-            Backend::Cpu(_) => "cpu",
-            Backend::Gpu { gpu, .. } => immunooptidrone::eval::Evaluator::backend(&**gpu),
-        }
-    }
-
-    fn adapter(&self) -> String {
-        match self {
-            Backend::Cpu(c) => immunooptidrone::eval::Evaluator::adapter(c),
-            Backend::Gpu { gpu, .. } => immunooptidrone::eval::Evaluator::adapter(&**gpu),
-        }
-    }
-}
 
 /// Genomes parsed and compiled once, for flying again and again (`compile`).
 #[pyclass(name = "Programs", module = "immunooptidrone", frozen)]
@@ -185,7 +101,9 @@ pub fn compile(
 
 /// What an `Evaluator` holds.
 struct Inner {
-    backend: Backend,
+    /// The backend's evaluator ([`Backend::open`]: `auto` falls back to the CPU when its
+    /// GPU is lost).
+    backend: Box<dyn immunooptidrone::eval::Evaluator + Send>,
     timings: Vec<(&'static str, f64)>,
 }
 
@@ -204,11 +122,13 @@ impl PyEvaluator {
     #[new]
     #[pyo3(signature = (backend = "auto"))]
     fn new(py: Python<'_>, backend: &str) -> PyResult<PyEvaluator> {
-        let kind = backend.to_string();
-        let (backend, note) = py.detach(move || Backend::open(&kind))?;
+        let kind = backend_kind(backend)?;
+        let Backend { evaluator, note } = py
+            .detach(move || Backend::open(kind, Placement::default()))
+            .map_err(value_error)?;
         Ok(PyEvaluator {
             inner: Mutex::new(Inner {
-                backend,
+                backend: evaluator,
                 timings: Vec::new(),
             }),
             note,
@@ -218,7 +138,7 @@ impl PyEvaluator {
     /// `cpu`, `software` or `gpu`.
     #[getter]
     fn backend(&self) -> String {
-        self.lock().backend.name().into()
+        self.lock().backend.backend().into()
     }
 
     /// What runs the flights (thread count, or the wgpu adapter's name).
@@ -273,7 +193,9 @@ impl PyEvaluator {
         let (evals, flight_s, score_s) = py
             .detach(|| {
                 let t = Instant::now();
-                let results = inner.backend.fly(world, programs.shape, &programs.batch)?;
+                let results = inner
+                    .backend
+                    .fly_programs(world, programs.shape, &programs.batch)?;
                 let flight_s = t.elapsed().as_secs_f64();
                 let t = Instant::now();
                 let evals = score(world, &programs.batch, results);
@@ -294,7 +216,11 @@ impl PyEvaluator {
 
     fn __repr__(&self) -> String {
         let i = self.lock();
-        format!("Evaluator({:?}: {})", i.backend.name(), i.backend.adapter())
+        format!(
+            "Evaluator({:?}: {})",
+            i.backend.backend(),
+            i.backend.adapter()
+        )
     }
 }
 

@@ -7,7 +7,7 @@ use std::sync::Mutex;
 use std::time::Duration;
 
 use immunooptidrone::algo::Population;
-use immunooptidrone::eval::backend::{make_evaluator_on, BackendKind};
+use immunooptidrone::eval::backend::BackendKind;
 use immunooptidrone::run::{HistoryRow, RunConfig, Summary};
 use immunooptidrone::session::{
     self, EvaluatorSource, Events, ObserverMode, Outcome, Output, RunRequest, Snapshot, Start,
@@ -76,7 +76,7 @@ impl Events for Forward {
     fn finished(&mut self, _summary: &Summary, _world: &World, _dir: Option<&std::path::Path>) {}
 }
 
-fn backend_kind(name: &str) -> PyResult<BackendKind> {
+pub(crate) fn backend_kind(name: &str) -> PyResult<BackendKind> {
     Ok(match name {
         "auto" => BackendKind::Auto,
         "cpu" => BackendKind::Cpu,
@@ -136,10 +136,7 @@ impl PyRun {
                     stop: thread_stop.clone(),
                 };
                 let ran = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-                    let mut r = RunRequest::new(
-                        start,
-                        EvaluatorSource::make(move |p| make_evaluator_on(kind, p.gpu_index)),
-                    );
+                    let mut r = RunRequest::new(start, EvaluatorSource::backend(kind, None));
                     let every = ObserverMode::Every(checkpoint_every);
                     r.checkpoint = every;
                     r.history = every;

@@ -12,7 +12,7 @@ use super::progress::Progress;
 use super::CliError;
 use crate::eval::backend::BackendKind;
 use crate::eval::gpu::{adapter_available, AdapterChoice, GpuEvaluator};
-use crate::eval::{CpuEvaluator, Evaluator};
+use crate::eval::{CpuEvaluator, Evaluator, FlightHook};
 use crate::genome::{Chromosome, Shape};
 use crate::measure::{self, random_population};
 use crate::world::{ScenarioConfig, Weights, World};
@@ -262,17 +262,21 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
 }
 
 /// Shows the stage of `e`'s flights: `flights` of `n` drones each, of which `warm_ups`
-/// untimed; on a terminal, the bar follows each chunk `e` flies.
-fn flights(progress: &Progress, e: &mut dyn Evaluator, flights: usize, warm_ups: usize, n: usize) {
+/// untimed; on a terminal, the hook that makes the bar follow each chunk `e` flies.
+fn flights(
+    progress: &Progress,
+    e: &dyn Evaluator,
+    flights: usize,
+    warm_ups: usize,
+    n: usize,
+) -> Option<FlightHook> {
     let stage = format!(
         "{} ({}): {flights} flights of {n} drones ({warm_ups} untimed)",
         e.backend(),
         e.adapter()
     );
     progress.stage(&stage, 0, (flights * n) as u64, "drones");
-    if progress.is_bar() {
-        e.set_flight_hook(Some(progress.flight_hook()));
-    }
+    progress.is_bar().then(|| progress.flight_hook())
 }
 
 /// Times wgpu evaluator `e` ([`measure::bench_wgpu`]) as `args` say, adding its rows to
@@ -292,9 +296,9 @@ fn flights_wgpu(
     all: &mut Vec<measure::BenchRow>,
 ) -> Result<Vec<String>, CliError> {
     let rows = args.cycles_per_dispatch.len().max(1);
-    flights(
+    let hook = flights(
         progress,
-        &mut e,
+        &e,
         (1 + args.repeats.max(1)) * rows,
         rows,
         population.len(),
@@ -308,6 +312,7 @@ fn flights_wgpu(
         reference,
         args.interleave,
         &args.cycles_per_dispatch,
+        hook.as_ref(),
     )?;
     all.extend(rows);
     Ok(said)
@@ -337,8 +342,16 @@ fn measure_all(
     }
 
     let mut cpu = CpuEvaluator::new();
-    flights(progress, &mut cpu, 1 + args.repeats.max(1), 1, n);
-    let (row, reference) = measure::bench(&mut cpu, world, shape, population, args.repeats, None)?;
+    let hook = flights(progress, &cpu, 1 + args.repeats.max(1), 1, n);
+    let (row, reference) = measure::bench(
+        &mut cpu,
+        world,
+        shape,
+        population,
+        args.repeats,
+        None,
+        hook.as_ref(),
+    )?;
     all.push(row);
     for (i, choice) in choices.into_iter().enumerate() {
         if let Some(e) = named.get_mut(i).and_then(Option::take) {

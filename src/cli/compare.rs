@@ -11,8 +11,8 @@ use super::out::outln;
 use super::progress::Progress;
 use super::run::ScenarioArgs;
 use super::CliError;
-use crate::eval::backend::{make_evaluator, BackendKind};
-use crate::eval::fallback::Counting;
+use crate::eval::backend::{Backend, BackendKind, Placement};
+use crate::eval::doubles::Counting;
 use crate::eval::Evaluator;
 use crate::names::Named;
 use crate::persist::dir::{default_run_dir, RunDir};
@@ -121,11 +121,11 @@ pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
         .clone()
         .unwrap_or_else(|| default_run_dir("compare", 1));
     let dir = RunDir::create(&out, args.force)?;
-    let (evaluator, note) = make_evaluator(args.backend)?;
+    let (evaluator, note) = Backend::open(args.backend, Placement::default())?.into_parts();
     if let Some(n) = note {
         eprintln!("note: {n}");
     }
-    let mut counting = Counting::new(evaluator);
+    let mut counting = Counting::counting(evaluator);
     let say = |text: &str| {
         if args.json {
             eprintln!("{text}");

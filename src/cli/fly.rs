@@ -13,7 +13,7 @@ use super::out::outln;
 use super::run::ScenarioArgs;
 use super::verify::OnOff;
 use super::CliError;
-use crate::eval::backend::{make_evaluator, BackendKind};
+use crate::eval::backend::{Backend, BackendKind, Placement};
 use crate::eval::{Evaluation, EvaluatorExt};
 use crate::genome::kexpr::parse_chromosome;
 use crate::genome::program::{ProgramBatch, Programs};
@@ -236,7 +236,7 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
     let chromosomes = read_chromosomes(&args.chromosomes, head)?;
 
     // Evaluate with the chosen backend, in groups of one shape.
-    let (mut evaluator, note) = make_evaluator(args.backend)?;
+    let (mut evaluator, note) = Backend::open(args.backend, Placement::default())?.into_parts();
     if let Some(n) = note {
         eprintln!("note: {n}");
     }

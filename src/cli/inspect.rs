@@ -66,26 +66,6 @@ struct Report {
     fits_gpu: bool,
 }
 
-/// The largest texture side of the adapter the GPU backend would use (a hardware one
-/// before a software one), if wgpu sees any.
-fn adapter_texture_limit() -> Option<(u32, String)> {
-    if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
-        // Lavapipe complains without one; a private folder quietens it.
-        let dir = std::env::temp_dir().join("immunooptidrone-inspect-runtime");
-        if std::fs::create_dir_all(&dir).is_ok() {
-            std::env::set_var("XDG_RUNTIME_DIR", &dir);
-        }
-    }
-    let instance =
-        wgpu::Instance::new(wgpu::InstanceDescriptor::new_without_display_handle_from_env());
-    let adapters = pollster::block_on(instance.enumerate_adapters(wgpu::Backends::all()));
-    let pick = adapters
-        .iter()
-        .find(|a| a.get_info().device_type != wgpu::DeviceType::Cpu)
-        .or_else(|| adapters.first())?;
-    Some((pick.limits().max_texture_dimension_2d, pick.get_info().name))
-}
-
 /// Runs `inspect`.
 pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
     let source = Source::parse(&args.map)?;
@@ -107,7 +87,7 @@ pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
         e => e,
     })?;
     let p = &world.params;
-    let (limit, adapter) = match adapter_texture_limit() {
+    let (limit, adapter) = match crate::eval::gpu::texture_limit() {
         Some((l, name)) => (l, Some(name)),
         None => (MAX_GRID_SIDE as u32, None),
     };

@@ -4,7 +4,7 @@
 use super::out::outln;
 use super::run::{run_request, RunArgs};
 use super::CliError;
-use crate::eval::backend::make_evaluator;
+use crate::eval::backend::{Backend, Placement};
 use crate::persist::dir::default_run_dir;
 use crate::session::{Output, Start};
 use crate::study::main_job::{self, MainRun, SEEDS};
@@ -97,7 +97,7 @@ pub fn default_experiment() -> Result<(), CliError> {
 
     outln!();
     outln!("running both over seeds 1 to {SEEDS} in lockstep …");
-    let (mut evaluator, note) = make_evaluator(args.backend)?;
+    let (mut evaluator, note) = Backend::open(args.backend, Placement::default())?.into_parts();
     if let Some(n) = note {
         eprintln!("note: {n}");
     }

@@ -9,7 +9,7 @@ use clap::Args;
 use super::out::outln;
 use super::progress::Progress;
 use super::CliError;
-use crate::eval::backend::{make_evaluator, BackendKind};
+use crate::eval::backend::{Backend, BackendKind, Placement};
 use crate::persist::dir::{default_run_dir, RunDir};
 use crate::study::reproduce::{
     csv, fair_design, markdown, reproduce as run_rows, rows, survival_lines, Design, Eq6, Tables,
@@ -61,7 +61,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
         .clone()
         .unwrap_or_else(|| default_run_dir("reproduce", 1));
     let dir = RunDir::create(&out, args.force)?;
-    let (mut evaluator, note) = make_evaluator(args.backend)?;
+    let (mut evaluator, note) = Backend::open(args.backend, Placement::default())?.into_parts();
     let progress = Progress::new("reproduce", false).with_tenths();
     if let Some(n) = note {
         progress.println(&format!("note: {n}"));

@@ -10,7 +10,7 @@ use super::out::{outln, EXIT_CLOSED, SIGPIPE};
 use super::run_bar::RunBar;
 use super::verify::OnOff;
 use super::CliError;
-use crate::eval::backend::{make_evaluator_on, BackendKind};
+use crate::eval::backend::BackendKind;
 use crate::eval::FlightHook;
 use crate::run::config::{AlgorithmKind, Topology};
 use crate::run::{RunConfig, Summary};
@@ -221,15 +221,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
 /// The request `args` make of `start`: the backend's evaluator, the checkpoint cadence,
 /// plots, the process's signal flag, MPI; the evaluator reports its chunks to `hook`.
 fn request(start: Start, args: &RunArgs, hook: Option<FlightHook>) -> RunRequest<'static> {
-    let backend = args.backend;
-    let mut r = RunRequest::new(
-        start,
-        EvaluatorSource::make(move |place| {
-            let (mut e, note) = make_evaluator_on(backend, place.gpu_index)?;
-            e.set_flight_hook(hook.clone());
-            Ok((e, note))
-        }),
-    );
+    let mut r = RunRequest::new(start, EvaluatorSource::backend(args.backend, hook));
     let every = ObserverMode::Every(args.checkpoint_every.max(1));
     r.checkpoint = every;
     r.history = every;

@@ -87,7 +87,10 @@ pub fn verify(args: &VerifyArgs) -> Result<(), CliError> {
         .ok()
         .and_then(|v| v.parse().ok())
     {
-        gpu = Box::new(crate::eval::fallback::Perturb { inner: gpu, drone });
+        gpu = Box::new(crate::eval::Wrapped::new(
+            crate::eval::doubles::Perturbation { drone },
+            gpu,
+        ));
     }
     let population = random_population(shape, args.population, args.seed);
     let check = crosscheck(&mut *gpu, &world, shape, &population)?;

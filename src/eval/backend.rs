@@ -1,6 +1,10 @@
-//! Choosing a backend: `auto`, `cpu`, `gpu` or `software`.
+//! The one door to a backend: [`Backend::open`] turns `auto`, `cpu`, `gpu` or `software`
+//! and where to open it ([`Placement`]) into an evaluator, with `auto`'s choice and its
+//! fall back to the CPU written here alone. The command line, the Python package, a run's
+//! session and `inspect` all open backends through it.
 
-use super::fallback::{FailAfter, Fallback};
+use super::doubles::FailAfter;
+use super::fallback::Fallback;
 use super::gpu::{AdapterChoice, GpuEvaluator};
 use super::{CpuEvaluator, EvalError, Evaluator};
 
@@ -47,16 +51,12 @@ crate::by_name!(BackendKind);
 /// software adapter.
 pub const INJECT_FAULT_ENV: &str = "IMMUNOOPTIDRONE_INJECT_GPU_FAULT";
 
-fn injected(g: GpuEvaluator) -> Box<dyn Evaluator> {
+fn injected(g: GpuEvaluator) -> Box<dyn Evaluator + Send> {
     match std::env::var(INJECT_FAULT_ENV)
         .ok()
         .and_then(|v| v.parse::<usize>().ok())
     {
-        Some(n) => Box::new(FailAfter {
-            inner: g,
-            n: n.max(1),
-            calls: 0,
-        }),
+        Some(n) => Box::new(FailAfter::failing_on(n, g)),
         None => Box::new(g),
     }
 }
@@ -66,34 +66,59 @@ fn injected(g: GpuEvaluator) -> Box<dyn Evaluator> {
 /// by one degree), so that the comparison is seen to catch it.
 pub const INJECT_DIFFERENCE_ENV: &str = "IMMUNOOPTIDRONE_INJECT_RESULT_DIFFERENCE";
 
-/// An evaluator of `kind`, and a note for the user when `auto` found no hardware GPU.
-///
-/// With `auto` and a hardware GPU, a GPU fault later in the run becomes a warning and the
-/// rest of the run is evaluated on the CPU ([`Fallback`]); with `gpu` or `software` it is
-/// an error.
-pub fn make_evaluator(
-    kind: BackendKind,
-) -> Result<(Box<dyn Evaluator>, Option<String>), EvalError> {
-    make_evaluator_on(kind, None)
+/// Where a backend is opened: which of this machine's hardware GPUs.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Placement {
+    /// The hardware GPU to open, by its index among the best kind of this machine's (an
+    /// MPI rank's local rank, say); `None`: as [`crate::eval::gpu::GPU_INDEX_ENV`] says,
+    /// else the best.
+    pub gpu_index: Option<usize>,
 }
 
-/// [`make_evaluator`], opening hardware GPU `gpu_index` of this machine's (see
-/// [`crate::eval::gpu::GPU_INDEX_ENV`]; `None`: as that variable says, else the best).
-pub fn make_evaluator_on(
-    kind: BackendKind,
-    gpu_index: Option<usize>,
-) -> Result<(Box<dyn Evaluator>, Option<String>), EvalError> {
-    let hardware = || GpuEvaluator::on_index(AdapterChoice::Hardware, gpu_index);
-    match kind {
-        BackendKind::Cpu => Ok((Box::new(CpuEvaluator::new()), None)),
-        BackendKind::Auto => match hardware() {
-            Ok(g) => Ok((Box::new(Fallback::new(injected(g))), None)),
-            Err(e) => Ok((
-                Box::new(CpuEvaluator::new()),
-                Some(format!("no hardware GPU ({e}); evaluating on the CPU")),
-            )),
-        },
-        BackendKind::Gpu => Ok((injected(hardware()?), None)),
-        BackendKind::Software => Ok((injected(GpuEvaluator::new(AdapterChoice::Software)?), None)),
+/// An opened backend: its evaluator, and a note for the user when `auto` found no
+/// hardware GPU.
+pub struct Backend {
+    /// The evaluator. With `auto` and a hardware GPU, a GPU fault later in the run becomes
+    /// a warning and the rest of the run is evaluated on the CPU ([`Fallback`]); with
+    /// `gpu` or `software` it is an error.
+    pub evaluator: Box<dyn Evaluator + Send>,
+    /// Why `auto` evaluates on the CPU, if it does.
+    pub note: Option<String>,
+}
+
+impl std::fmt::Debug for Backend {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Backend")
+            .field("backend", &self.evaluator.backend())
+            .field("adapter", &self.evaluator.adapter())
+            .field("note", &self.note)
+            .finish()
+    }
+}
+
+impl Backend {
+    /// Opens a backend of `kind` at `placement`. `cpu` always opens; `gpu` and `software`
+    /// fail when there is no such adapter; `auto` opens a hardware GPU if there is one and
+    /// the CPU otherwise, saying why in [`Backend::note`].
+    pub fn open(kind: BackendKind, placement: Placement) -> Result<Backend, EvalError> {
+        let hardware = || GpuEvaluator::on_index(AdapterChoice::Hardware, placement.gpu_index);
+        let (evaluator, note): (Box<dyn Evaluator + Send>, _) = match kind {
+            BackendKind::Cpu => (Box::new(CpuEvaluator::new()), None),
+            BackendKind::Auto => match hardware() {
+                Ok(g) => (Box::new(Fallback::new(injected(g))), None),
+                Err(e) => (
+                    Box::new(CpuEvaluator::new()),
+                    Some(format!("no hardware GPU ({e}); evaluating on the CPU")),
+                ),
+            },
+            BackendKind::Gpu => (injected(hardware()?), None),
+            BackendKind::Software => (injected(GpuEvaluator::new(AdapterChoice::Software)?), None),
+        };
+        Ok(Backend { evaluator, note })
+    }
+
+    /// The evaluator and the note.
+    pub fn into_parts(self) -> (Box<dyn Evaluator + Send>, Option<String>) {
+        (self.evaluator, self.note)
     }
 }

@@ -23,7 +23,7 @@
 use rayon::prelude::*;
 
 use super::progress::Flown;
-use super::{EvalError, Evaluator, FlightHook, MixedBatch};
+use super::{EvalError, Evaluator, Flights, MixedBatch};
 use crate::genome::program::{ProgramBatch, Programs, DRONE_HEADER_WORDS};
 use crate::genome::Chromosome;
 use crate::layout::*;
@@ -42,7 +42,6 @@ pub const REG_FILE: usize = 256;
 pub struct CpuEvaluator {
     threads: Option<usize>,
     pool: Option<rayon::ThreadPool>,
-    hook: Option<FlightHook>,
 }
 
 impl CpuEvaluator {
@@ -60,7 +59,6 @@ impl CpuEvaluator {
         Ok(CpuEvaluator {
             threads: Some(threads),
             pool: Some(pool),
-            hook: None,
         })
     }
 
@@ -150,23 +148,19 @@ impl Evaluator for CpuEvaluator {
 
     /// A one-part batch flies as [`fly_batch`] (no per-drone part lookup), any other as
     /// [`fly_mixed_batch`].
-    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Flights, EvalError> {
         batch.check()?;
-        let flown = self.hook.as_ref().map(|h| h.batch(batch.programs.len()));
+        let flown = batch.hook.map(|h| h.batch(batch.programs.len()));
         let fly = || match batch.parts {
             [part] if batch.is_single() => {
                 fly_batch_counted(part.world, batch.programs, flown.as_ref())
             }
             _ => fly_mixed_counted(batch, flown.as_ref()),
         };
-        Ok(match &self.pool {
+        Ok(Flights::untimed(match &self.pool {
             Some(pool) => pool.install(fly),
             None => fly(),
-        })
-    }
-
-    fn set_flight_hook(&mut self, hook: Option<FlightHook>) {
-        self.hook = hook;
+        }))
     }
 }
 

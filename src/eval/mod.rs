@@ -3,18 +3,24 @@
 //! One [`EvaluatorExt::evaluate`] call flies a whole population and returns, per drone,
 //! the final state, each component of equation 4, the fitness, the control cycles used and
 //! the node evaluations performed. A backend implements one flight entry point, the mixed
-//! batch ([`Evaluator::fly_mixed`]); flying one population, the shape check and the
-//! scoring are built on it once ([`EvaluatorExt`], [`score`]), so a wrapper (the fall back
-//! to the CPU, the fault injection, the call counter) forwards that one method.
-//! Algorithms never see an evaluator (they ask for flights and are told them); the run's
-//! driver flies every lane's asks through one, so every algorithm runs on every backend;
-//! only `gpu` (the wgpu host side) touches wgpu.
+//! batch ([`Evaluator::fly_mixed`]): the progress hook travels in the batch
+//! ([`MixedBatch::hook`]) and the kernel time in the answer ([`Flights`]), so nothing a
+//! call needs or yields lives in the evaluator between calls. Flying one population, the
+//! shape check and the scoring are built on it once ([`EvaluatorExt`], [`score`]); a
+//! wrapper (the call counter, the fault injection, the progress reporter) is a [`Layer`]
+//! and implements that one method alone ([`layer`], [`doubles`]). A backend is opened
+//! through one door, [`backend::Backend::open`], which holds the choice and the fall back
+//! to the CPU ([`fallback`]). Algorithms never see an evaluator (they ask for flights and
+//! are told them); the run's driver flies every lane's asks through one, so every
+//! algorithm runs on every backend; only `gpu` (the wgpu host side) touches wgpu.
 
 pub mod backend;
 pub mod cpu;
+pub mod doubles;
 pub mod fallback;
 pub mod gene_trace;
 pub mod gpu;
+pub mod layer;
 pub mod progress;
 
 use rayon::prelude::*;
@@ -25,6 +31,7 @@ use crate::layout::DroneResult;
 use crate::world::{Components, World};
 
 pub use cpu::CpuEvaluator;
+pub use layer::{Layer, Reporting, Wrapped};
 pub use progress::FlightHook;
 
 /// Why a batch could not be evaluated.
@@ -120,7 +127,8 @@ pub struct Part<'a> {
 /// Drones of several populations (different seeds, configs, algorithms or shapes) on one
 /// landscape, flown in one evaluator call ([`Evaluator::fly_mixed`]). Drone `d` belongs to
 /// part `part_of[d]`; in a one-part batch ([`MixedBatch::single`]), `part_of` may be empty
-/// and every drone belongs to part 0.
+/// and every drone belongs to part 0. The batch carries the hook its progress is told to,
+/// if any, so that every wrapper hands it on with the batch.
 #[derive(Clone, Copy)]
 pub struct MixedBatch<'a> {
     /// The populations.
@@ -130,6 +138,9 @@ pub struct MixedBatch<'a> {
     pub part_of: &'a [u32],
     /// The drones' compiled programs, each carrying its own gene records.
     pub programs: &'a dyn Programs,
+    /// Told the batch's progress after every chunk the backend flies ([`progress`]);
+    /// `None`: no counting at all. The results do not depend on it.
+    pub hook: Option<&'a FlightHook>,
 }
 
 impl<'a> MixedBatch<'a> {
@@ -140,7 +151,13 @@ impl<'a> MixedBatch<'a> {
             parts,
             part_of: &[],
             programs,
+            hook: None,
         }
+    }
+
+    /// The same batch, its progress told to `hook` (`None`: not told).
+    pub fn with_hook(self, hook: Option<&'a FlightHook>) -> MixedBatch<'a> {
+        MixedBatch { hook, ..self }
     }
 
     /// Whether every drone belongs to the one part there is, with no per-drone index
@@ -208,10 +225,34 @@ pub fn same_landscape(a: &World, b: &World) -> bool {
             && a.heights == b.heights)
 }
 
+/// What one [`Evaluator::fly_mixed`] call answers: every drone's final state, in the
+/// batch's order, and what the device measured of the call.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Flights {
+    /// Each drone's final state.
+    pub results: Vec<DroneResult>,
+    /// Seconds the device spent in the call's flight dispatches, measured by GPU
+    /// timestamp queries (no compile, upload or readback); `None` where the backend does
+    /// not record it (the CPU, an adapter without timestamp queries) and for an empty
+    /// batch.
+    pub kernel_seconds: Option<f64>,
+}
+
+impl Flights {
+    /// Results with no kernel time (the CPU's).
+    pub fn untimed(results: Vec<DroneResult>) -> Flights {
+        Flights {
+            results,
+            kernel_seconds: None,
+        }
+    }
+}
+
 /// A backend that flies whole populations: one flight entry point, the mixed batch
 /// ([`Evaluator::fly_mixed`]), and what the backend is. Flying a single population,
 /// compiling chromosomes, checking their shape and scoring the flights are built on it
-/// once, for every backend and wrapper, by [`EvaluatorExt`].
+/// once, for every backend and wrapper, by [`EvaluatorExt`]. Nothing of a call is kept
+/// for a later one: the hook comes with the batch and the kernel time with the answer.
 pub trait Evaluator {
     /// `cpu`, `software` or `gpu`.
     fn backend(&self) -> &'static str;
@@ -220,30 +261,30 @@ pub trait Evaluator {
     fn adapter(&self) -> String;
 
     /// Flies every drone of a mixed batch to the end of its life, each in its own part's
-    /// world (the landscape shared), sized for the batch's [`MixedBatch::envelope`]. The
-    /// results equal flying each part alone. A one-part batch ([`MixedBatch::single`]) is
-    /// a single population.
-    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError>;
-
-    /// Seconds the device spent in the flight dispatches of the last call to
-    /// [`Evaluator::fly_mixed`], measured by GPU timestamp queries (no compile, upload or
-    /// readback); `None` after a refused call, and where the backend does not record it
-    /// (the CPU, an adapter without timestamp queries).
-    fn kernel_seconds(&self) -> Option<f64> {
-        None
-    }
-
-    /// Reports each batch's progress to `hook` from now on (`None`: stops), after every
-    /// chunk the backend evaluates ([`progress`]); the results do not change. A backend
-    /// that cannot report ignores it (the default); a wrapper hands it to the evaluator it
-    /// wraps.
-    fn set_flight_hook(&mut self, _hook: Option<FlightHook>) {}
+    /// world (the landscape shared), sized for the batch's [`MixedBatch::envelope`],
+    /// telling the batch's [`MixedBatch::hook`] after each chunk. The results equal
+    /// flying each part alone. A one-part batch ([`MixedBatch::single`]) is a single
+    /// population.
+    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Flights, EvalError>;
 }
 
 /// What every [`Evaluator`] does through its one entry point: fly a single population
 /// (compiled or not, its shape checked), and score the flights. Implemented for every
 /// evaluator; bring it into scope to call `ev.fly(world, shape, population)`.
 pub trait EvaluatorExt: Evaluator {
+    /// Flies every compiled drone (all of `shape`) to the end of its life as a one-part
+    /// mixed batch, its progress told to `hook`: the results and the kernel time.
+    fn flights(
+        &mut self,
+        world: &World,
+        shape: Shape,
+        batch: &dyn Programs,
+        hook: Option<&FlightHook>,
+    ) -> Result<Flights, EvalError> {
+        let parts = [Part { world, shape }];
+        self.fly_mixed(&MixedBatch::single(&parts, batch).with_hook(hook))
+    }
+
     /// Flies every compiled drone (all of `shape`) to the end of its life: a one-part
     /// mixed batch.
     fn fly_programs(
@@ -252,24 +293,18 @@ pub trait EvaluatorExt: Evaluator {
         shape: Shape,
         batch: &dyn Programs,
     ) -> Result<Vec<DroneResult>, EvalError> {
-        let parts = [Part { world, shape }];
-        self.fly_mixed(&MixedBatch::single(&parts, batch))
+        Ok(self.flights(world, shape, batch, None)?.results)
     }
 
     /// Compiles and flies chromosomes that must all have `shape`. A population of another
-    /// shape is refused ([`same_shape`]) before anything flies; the evaluator is handed an
-    /// empty batch instead, so that its [`Evaluator::kernel_seconds`] reports no kernel
-    /// time for the refused call.
+    /// shape is refused ([`same_shape`]) before anything flies.
     fn fly(
         &mut self,
         world: &World,
         shape: Shape,
         population: &[Chromosome],
     ) -> Result<Vec<DroneResult>, EvalError> {
-        if let Err(e) = same_shape(shape, population) {
-            let _ = self.fly_programs(world, shape, &ProgramBatch::new(shape, &[]));
-            return Err(e);
-        }
+        same_shape(shape, population)?;
         self.fly_programs(world, shape, &ProgramBatch::new(shape, population))
     }
 
@@ -321,13 +356,7 @@ impl<E: Evaluator + ?Sized> Evaluator for Box<E> {
     fn adapter(&self) -> String {
         (**self).adapter()
     }
-    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
+    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Flights, EvalError> {
         (**self).fly_mixed(batch)
-    }
-    fn kernel_seconds(&self) -> Option<f64> {
-        (**self).kernel_seconds()
-    }
-    fn set_flight_hook(&mut self, hook: Option<FlightHook>) {
-        (**self).set_flight_hook(hook)
     }
 }

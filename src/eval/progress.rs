@@ -1,5 +1,5 @@
-//! Progress of a batch in flight, for a display: an evaluator with a [`FlightHook`]
-//! ([`super::Evaluator::set_flight_hook`]) tells it how many drones of the batch it is
+//! Progress of a batch in flight, for a display: an evaluator flying a batch with a
+//! [`FlightHook`] ([`super::MixedBatch::hook`]) tells it how many drones of the batch it is
 //! flying have landed, after each chunk it evaluates (a rayon chunk on the CPU, a
 //! dispatched chunk on a GPU). Nothing else changes: the results are the same with a hook
 //! or without, and an evaluator without one does no counting at all.

@@ -70,11 +70,14 @@ fn fly_joined(
         // One lane: a single population's batch, as flying it alone would be.
         part_of.clear();
     }
-    evaluator.fly_mixed(&MixedBatch {
-        parts: &parts,
-        part_of: &part_of,
-        programs: &joined,
-    })
+    Ok(evaluator
+        .fly_mixed(&MixedBatch {
+            parts: &parts,
+            part_of: &part_of,
+            programs: &joined,
+            hook: None,
+        })?
+        .results)
 }
 
 /// Flies batches as one evaluation phase flies its lanes' asks: grouped by landscape, one

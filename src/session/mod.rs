@@ -31,7 +31,8 @@ pub use crate::persist::observe::{
 pub use crate::persist::setup::{new_dir, open_resume, resolved, resume_islands_state, Resumed};
 use crate::persist::{ending, observe};
 
-use crate::eval::{EvalError, Evaluator};
+use crate::eval::backend::{Backend, BackendKind};
+use crate::eval::{EvalError, Evaluator, FlightHook, Reporting};
 use crate::persist::dir::RunDir;
 use crate::run::driver::budget_spent;
 use crate::run::execute::execute_into;
@@ -86,13 +87,9 @@ impl StopFlag {
     }
 }
 
-/// Where the session's evaluator should run, for a caller that makes one per process.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct Placement {
-    /// The GPU this process should open (an MPI rank's local rank), where the caller has
-    /// not chosen one itself.
-    pub gpu_index: Option<usize>,
-}
+/// Where the session's evaluator should run, for a caller that makes one per process
+/// (an MPI rank's local rank as its GPU, where the caller has not chosen one itself).
+pub use crate::eval::backend::Placement;
 
 /// An evaluator made on demand, with a note for the user (a fallback taken, say).
 pub type Made<'a> = (Box<dyn Evaluator + 'a>, Option<String>);
@@ -111,6 +108,15 @@ impl<'a> EvaluatorSource<'a> {
         make: impl FnOnce(Placement) -> Result<Made<'a>, EvalError> + 'a,
     ) -> EvaluatorSource<'a> {
         EvaluatorSource::Make(Box::new(make))
+    }
+
+    /// A backend of `kind` opened when the run starts, where the session places it
+    /// ([`Backend::open`]), every batch's progress told to `hook`.
+    pub fn backend(kind: BackendKind, hook: Option<FlightHook>) -> EvaluatorSource<'a> {
+        EvaluatorSource::make(move |place| {
+            let b = Backend::open(kind, place)?;
+            Ok((Reporting::wrap(hook, b.evaluator), b.note))
+        })
     }
 }
 

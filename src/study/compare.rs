@@ -10,7 +10,7 @@ use serde::Serialize;
 use super::estimate::{adjust_family, Paired, Verdict};
 use super::stats::ALPHA;
 use crate::algo::Streams;
-use crate::eval::fallback::Counting;
+use crate::eval::doubles::Counting;
 use crate::eval::{same_landscape, Evaluator};
 use crate::names::Named;
 use crate::run::config::{AlgorithmKind, RunConfig, MAX_GENERATIONS};
@@ -180,7 +180,7 @@ pub struct Report {
     /// The significance level.
     pub alpha: f64,
     /// Evaluator calls for the whole comparison (counted by
-    /// [`crate::eval::fallback::Counting`]): at most two a generation and one for
+    /// [`crate::eval::doubles::Counting`]): at most two a generation and one for
     /// generation 0, whatever the algorithms and seeds.
     pub evaluator_calls: u64,
     /// Generations of the longest run.

@@ -109,9 +109,9 @@ pub fn crosscheck(gpu: &mut GpuEvaluator, world: &World, population: &[Chromosom
 }
 
 /// A CPU evaluator that counts its calls.
-pub type Counting = immunooptidrone::eval::fallback::Counting<immunooptidrone::eval::CpuEvaluator>;
+pub type Counting = immunooptidrone::eval::doubles::Counting<immunooptidrone::eval::CpuEvaluator>;
 
 /// A counting CPU evaluator.
 pub fn counting() -> Counting {
-    Counting::new(immunooptidrone::eval::CpuEvaluator::new())
+    Counting::counting(immunooptidrone::eval::CpuEvaluator::new())
 }

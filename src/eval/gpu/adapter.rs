@@ -164,6 +164,22 @@ pub fn list_adapters() -> Vec<AdapterSummary> {
         .collect()
 }
 
+/// The largest texture side, and the name, of the adapter a wgpu backend would open (the
+/// best hardware one, else the best software one), without opening a device; `None`
+/// where wgpu sees no adapter.
+pub fn texture_limit() -> Option<(u32, String)> {
+    let adapters = enumerate(&instance());
+    let best = |choice: AdapterChoice| {
+        adapters
+            .iter()
+            .filter_map(|a| choice.rank(&a.get_info()).map(|r| (r, a)))
+            .min_by_key(|(r, _)| *r)
+            .map(|(_, a)| a)
+    };
+    let pick = best(AdapterChoice::Hardware).or_else(|| best(AdapterChoice::Software))?;
+    Some((pick.limits().max_texture_dimension_2d, pick.get_info().name))
+}
+
 /// Whether an adapter of `choice` exists, without opening a device.
 pub fn adapter_available(choice: AdapterChoice) -> bool {
     enumerate(&instance())

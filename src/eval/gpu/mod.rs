@@ -2,7 +2,7 @@
 //!
 //! The shader is the WGSL twin of the CPU reference ([`super::cpu`], `world::drone`,
 //! `world::fixed`): one invocation per drone flies a slice of the drone's life and writes
-//! its state; the final [`DroneResult`] equals the CPU's bit for bit. It
+//! its state; the final [`crate::layout::DroneResult`] equals the CPU's bit for bit. It
 //! reads the programs compiled by [`crate::genome::program`] (kept with each chromosome,
 //! live words only), behind a per-drone offset table and interleaved in groups of
 //! [`GpuEvaluator::interleave`] drones, word by word, so that the lanes of a group read
@@ -51,7 +51,8 @@ use std::fmt;
 use std::sync::{Arc, Mutex};
 
 pub use adapter::{
-    adapter_available, list_adapters, pick_adapter, AdapterChoice, AdapterSummary, GPU_INDEX_ENV,
+    adapter_available, list_adapters, pick_adapter, texture_limit, AdapterChoice, AdapterSummary,
+    GPU_INDEX_ENV,
 };
 pub use batch::lay_out_chunk;
 pub use limits::{
@@ -64,10 +65,9 @@ pub use shader::{
     SHADER_SOURCE, SLICE_ENTRY_POINTS,
 };
 
-use super::{EvalError, Evaluator, FlightHook, MixedBatch};
-use crate::genome::program::Programs;
+use super::{EvalError, Evaluator, Flights, MixedBatch};
 use crate::genome::Shape;
-use crate::layout::{DroneResult, FlightParams, DRONE_PART_SHIFT};
+use crate::layout::{FlightParams, DRONE_PART_SHIFT};
 use crate::world::World;
 use errors::Faults;
 use resources::{BindGroups, Layouts, PopulationBuffers, Timestamps, WorldOnDevice};
@@ -113,10 +113,6 @@ pub struct GpuEvaluator {
     timestamps: Option<Timestamps>,
     /// Nanoseconds of kernel time of the batch being flown, summed over its chunks.
     kernel_ns: f64,
-    /// Seconds of kernel time of the last batch flown.
-    last_kernel: Option<f64>,
-    /// Told after each chunk ([`Evaluator::set_flight_hook`]).
-    hook: Option<FlightHook>,
 }
 
 impl fmt::Debug for GpuEvaluator {
@@ -187,8 +183,8 @@ impl GpuEvaluator {
         self.uploaded_bytes
     }
 
-    /// Whether the adapter has timestamp queries, so that [`Evaluator::kernel_seconds`]
-    /// measures each batch's dispatches.
+    /// Whether the adapter has timestamp queries, so that each batch's [`Flights`] carries
+    /// the time of its dispatches.
     pub fn has_timestamps(&self) -> bool {
         self.timestamps.is_some()
     }
@@ -203,25 +199,16 @@ impl Evaluator for GpuEvaluator {
         self.adapter_summary().to_string()
     }
 
-    fn kernel_seconds(&self) -> Option<f64> {
-        self.last_kernel
-    }
-
-    /// Told once a chunk's results are read back (a batch of one chunk reports once, at
-    /// its end).
-    fn set_flight_hook(&mut self, hook: Option<FlightHook>) {
-        self.hook = hook;
-    }
-
     /// Every drone of the mixed batch in the same dispatches, each with its part's flight
     /// parameters (one copy of each distinct set on the device, indexed from the drone's
     /// header word), sized for the batch's envelope shape. A one-part batch is uploaded
-    /// with no part in the drones' header words, as a single population always was.
-    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Vec<DroneResult>, EvalError> {
-        self.last_kernel = None;
+    /// with no part in the drones' header words, as a single population always was. The
+    /// hook is told once a chunk's results are read back (a batch of one chunk reports
+    /// once, at its end).
+    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Flights, EvalError> {
         batch.check()?;
         let Some(first) = batch.parts.first() else {
-            return Ok(Vec::new());
+            return Ok(Flights::default());
         };
         let shape = batch.envelope()?;
         let mut params: Vec<FlightParams> = Vec::new();
@@ -244,26 +231,27 @@ impl Evaluator for GpuEvaluator {
             )));
         }
         let part_of: Vec<u32> = batch.part_of.iter().map(|&p| index[p as usize]).collect();
-        self.fly_parts(first.world, &params, &part_of, shape, batch.programs)
+        self.fly_parts(first.world, &params, &part_of, shape, batch)
     }
 }
 
 impl GpuEvaluator {
     /// Flies `batch` over `world`'s landscape, drone `d` with the flight parameters
-    /// `params[part_of[d]]` (`params[0]` for all where `part_of` is empty).
+    /// `params[part_of[d]]` (`params[0]` for all where `part_of` is empty), telling the
+    /// mixed batch's hook after each chunk.
     fn fly_parts(
         &mut self,
         world: &World,
         params: &[FlightParams],
         part_of: &[u32],
         shape: Shape,
-        batch: &dyn Programs,
-    ) -> Result<Vec<DroneResult>, EvalError> {
-        self.last_kernel = None;
+        mixed: &MixedBatch<'_>,
+    ) -> Result<Flights, EvalError> {
+        let batch = mixed.programs;
         self.kernel_ns = 0.0;
         self.check_faults()?;
         if batch.is_empty() {
-            return Ok(Vec::new());
+            return Ok(Flights::default());
         }
         self.upload_world(world)?;
         self.upload_params(params)?;
@@ -274,8 +262,7 @@ impl GpuEvaluator {
         let mut next = std::mem::take(&mut self.scratch_next);
         lay_out_chunk(batch, part_of, chunks[0], g, &mut words);
         let lifespan = params.iter().map(|p| p.lifespan).max().unwrap_or(0);
-        let hook = self.hook.clone();
-        let flown = hook.as_ref().map(|h| h.batch(batch.len()));
+        let flown = mixed.hook.map(|h| h.batch(batch.len()));
         let mut result = Ok(());
         for (i, &(start, end)) in chunks.iter().enumerate() {
             let mapped = match self.submit_chunk(shape, lifespan, end - start, &words) {
@@ -300,7 +287,9 @@ impl GpuEvaluator {
         self.scratch_next = next;
         result?;
         self.check_faults()?;
-        self.last_kernel = self.timestamps.as_ref().map(|_| self.kernel_ns * 1e-9);
-        Ok(out)
+        Ok(Flights {
+            results: out,
+            kernel_seconds: self.timestamps.as_ref().map(|_| self.kernel_ns * 1e-9),
+        })
     }
 }

@@ -126,8 +126,6 @@ impl GpuEvaluator {
             uploaded_bytes: 0,
             timestamps,
             kernel_ns: 0.0,
-            last_kernel: None,
-            hook: None,
         };
         e.interleave = if e.is_cpu_adapter() {
             DEFAULT_INTERLEAVE_CPU
