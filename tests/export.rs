@@ -318,10 +318,50 @@ fn export_simplifies_fixed_tests_and_genes_that_face_what_the_scenario_lacks() {
         .contains("gene 1: I(x, y, movement_angle->face the moving object"));
 }
 
+/// The trajectory's `actions` of each drone's cycle N are the actions of the gene trace's
+/// rows of that cycle, joined gene by gene, in the same words (issue 34: one recorder).
+fn same_actions(trajectory: &Path, gene_trace: &Path) {
+    use std::collections::BTreeMap;
+    let mut want: BTreeMap<(String, String), Vec<String>> = BTreeMap::new();
+    let mut g = csv::Reader::from_path(gene_trace).unwrap();
+    let h: Vec<String> = g.headers().unwrap().iter().map(String::from).collect();
+    let col = |name: &str| h.iter().position(|x| x == name).unwrap();
+    for row in g.records().map(Result::unwrap) {
+        let actions = want
+            .entry((row[col("drone")].into(), row[col("cycle")].into()))
+            .or_default();
+        actions.extend(
+            row[col("actions")]
+                .split(';')
+                .filter(|a| !a.is_empty())
+                .map(String::from),
+        );
+    }
+    let mut t = csv::Reader::from_path(trajectory).unwrap();
+    let h: Vec<String> = t.headers().unwrap().iter().map(String::from).collect();
+    let tcol = |name: &str| h.iter().position(|x| x == name).unwrap();
+    let mut rows = 0;
+    for row in t.records().map(Result::unwrap) {
+        let key = (
+            row[tcol("drone")].to_string(),
+            row[tcol("cycle")].to_string(),
+        );
+        let got: Vec<&str> = row[tcol("actions")]
+            .split(';')
+            .filter(|a| !a.is_empty())
+            .collect();
+        let want = want.get(&key).cloned().unwrap_or_default();
+        assert_eq!(got, want, "drone {} cycle {}", key.0, key.1);
+        rows += 1;
+    }
+    assert!(rows > 1, "{rows} trajectory rows");
+}
+
 #[test]
 fn the_gene_trace_says_which_branch_each_test_took_and_which_actions_changed_nothing() {
     let tmp = tempfile::tempdir().unwrap();
     let trace = tmp.path().join("genes.csv");
+    let path = tmp.path().join("path.csv");
     // Gene 1 always faces the moving object (velocity >= 0), which a blind movement
     // sensor never sees; gene 2 accelerates while altitude <= velocity, else turns right.
     let cfg = tmp.path().join("blind.toml");
@@ -336,8 +376,11 @@ fn the_gene_trace_says_which_branch_each_test_took_and_which_actions_changed_not
         "cpu",
         "--gene-trace",
         trace.to_str().unwrap(),
+        "--trajectory",
+        path.to_str().unwrap(),
         "Gk(0)hl Ickkf",
     ]));
+    same_actions(&path, &trace);
     let mut r = csv::Reader::from_path(&trace).unwrap();
     let header: Vec<String> = r.headers().unwrap().iter().map(String::from).collect();
     assert_eq!(

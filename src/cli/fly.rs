@@ -3,9 +3,7 @@
 //! cycle by cycle (`--trajectory`), a picture of the flights (`--picture`) and a 3-D
 //! viewer of them (`--html`).
 
-use std::cell::RefCell;
-use std::fmt::Write as _;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use clap::Args;
 
@@ -14,15 +12,9 @@ use super::run::ScenarioArgs;
 use super::verify::OnOff;
 use super::CliError;
 use crate::eval::backend::{Backend, BackendKind, Placement};
-use crate::eval::{Evaluation, EvaluatorExt};
-use crate::genome::kexpr::parse_chromosome;
-use crate::genome::program::{ProgramBatch, Programs};
-use crate::genome::Chromosome;
-use crate::layout::*;
 use crate::run::driver::end_name;
 use crate::run::RunConfig;
-use crate::world::drone::{DroneState, Senses};
-use crate::world::World;
+use crate::session::fly::{read_controllers, Overrides, Reflown};
 
 /// Arguments of `fly`.
 #[derive(Debug, Args)]
@@ -88,115 +80,10 @@ struct FlightReport {
     position: [f64; 3],
 }
 
-/// The header of `--trajectory`.
-pub const TRAJECTORY_HEADER: &str =
-    "drone,cycle,x,y,z,heading,speed,power,integrity,actions,ground,above_ground";
-
-/// The name of the action of terminal `op` in a true or false position, if it did
-/// anything that cycle.
-fn action_name(op: u32, truth: bool, sn: &Senses) -> Option<&'static str> {
-    Some(match (op, truth) {
-        (OP_L, true) => "ascend",
-        (OP_L, false) => "descend",
-        (OP_F, true) => "rotate left",
-        (OP_F, false) => "rotate right",
-        (OP_K, true) => "accelerate",
-        (OP_K, false) => "decelerate",
-        (OP_GT | OP_IT, true) if sn.heat_found => "face the heat source",
-        (OP_H | OP_J, true) if sn.move_found => "face the moving object",
-        _ => return None,
-    })
-}
-
-/// One cycle of a flight: the state after it and the actions taken during it.
-struct Cycle {
-    state: DroneState,
-    actions: Vec<&'static str>,
-}
-
-/// Flies one chromosome on the CPU reference, recording every cycle's state and actions.
-fn trace_actions(world: &World, c: &Chromosome) -> (DroneState, Vec<Cycle>) {
-    let batch = ProgramBatch::new(c.shape(), std::slice::from_ref(c));
-    let mut cycles = vec![Cycle {
-        state: crate::world::drone::start_drone(&world.params),
-        actions: Vec::new(),
-    }];
-    // Actions gather during a cycle; the step closes it.
-    let pending: RefCell<Vec<&'static str>> = RefCell::new(Vec::new());
-    let mut on_act = |op: u32, truth: bool, sn: &Senses| {
-        if let Some(a) = action_name(op, truth, sn) {
-            pending.borrow_mut().push(a);
-        }
-    };
-    let mut on_step = |s: &DroneState| {
-        cycles.push(Cycle {
-            state: *s,
-            actions: pending.take(),
-        });
-    };
-    let r = crate::eval::cpu::fly_observed(
-        &world.params,
-        &world.tables,
-        &world.heights,
-        batch.program(0),
-        &mut on_act,
-        &mut on_step,
-    );
-    (r, cycles)
-}
-
-/// A file's K-expressions, each with its line number (1-based).
-pub(super) type KexprLines = Vec<(usize, String)>;
-
-/// The K-expressions a file named by `spec` holds (blank lines and `#` comments skipped),
-/// or `None` when `spec` is a K-expression itself. A directory, or a missing file named
-/// like a path, is refused in one line.
-pub(super) fn kexpr_file(spec: &str) -> Result<Option<(&Path, KexprLines)>, CliError> {
-    let path = Path::new(spec);
-    if path.is_dir() {
-        return Err(CliError::new(format!(
-            "{spec} is a directory, not a K-expression or a file of them (a run's best.kexpr or top.kexpr, say)"
-        )));
-    }
-    if !path.is_file() {
-        // No K-expression holds a '/' or ends in a file extension.
-        let looks_like_a_path = spec.contains('/')
-            || spec.contains('\\')
-            || [".kexpr", ".txt", ".csv"].iter().any(|x| spec.ends_with(x));
-        if looks_like_a_path {
-            return Err(CliError::new(format!("{spec}: no such file")));
-        }
-        return Ok(None);
-    }
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| CliError::new(format!("cannot read {}: {e}", path.display())))?;
-    let lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
-        .map(|(i, l)| (i + 1, l.trim().to_string()))
-        .collect();
-    Ok(Some((path, lines)))
-}
-
-fn read_chromosomes(spec: &str, head: usize) -> Result<Vec<Chromosome>, CliError> {
-    let Some((path, lines)) = kexpr_file(spec)? else {
-        return Ok(vec![parse_chromosome(spec.trim(), head)
-            .map_err(|e| CliError::new(format!("bad K-expression: {e}")))?]);
-    };
-    if lines.is_empty() {
-        return Err(CliError::new(format!(
-            "{} holds no K-expression",
-            path.display()
-        )));
-    }
-    lines
-        .iter()
-        .map(|(n, line)| {
-            parse_chromosome(line, head)
-                .map_err(|e| CliError::new(format!("{} line {n}: {e}", path.display())))
-        })
-        .collect()
+/// Writes `bytes` to `path`, or says in one line why not.
+fn write(path: &std::path::Path, bytes: impl AsRef<[u8]>) -> Result<(), CliError> {
+    std::fs::write(path, bytes)
+        .map_err(|e| CliError::new(format!("cannot write {}: {e}", path.display())))
 }
 
 /// Runs `fly`.
@@ -214,142 +101,43 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
             ))
         }
     };
-    if let Some(l) = &args.landscape {
-        cfg.scenario.landscape = l.clone();
-        // Another map: how the config read its own map says nothing about this one.
-        let s = &mut cfg.scenario;
-        s.extent = None;
-        s.cell_size = None;
-        s.vertical_scale = None;
-        s.height_scale = None;
-        s.height_offset = None;
-        s.mover = None;
-    }
+    let overrides = Overrides {
+        landscape: args.landscape.clone(),
+        constraints: args.constraints.map(|c| c == OnOff::On),
+    };
+    overrides.apply(&mut cfg);
     args.scenario.apply(&mut cfg);
-    if let Some(c) = args.constraints {
-        cfg.scenario.physical_constraints = Some(c == OnOff::On);
-    }
-    let world = cfg.world()?;
-    if let Some(w) = world.reach_warning() {
-        eprintln!("{w}");
-    }
-    let chromosomes = read_chromosomes(&args.chromosomes, head)?;
-
-    // Evaluate with the chosen backend, in groups of one shape.
+    let controllers = read_controllers(&args.chromosomes, head).map_err(CliError::new)?;
     let (mut evaluator, note) = Backend::open(args.backend, Placement::default())?.into_parts();
     if let Some(n) = note {
         eprintln!("note: {n}");
     }
-    let mut evals: Vec<Option<Evaluation>> = vec![None; chromosomes.len()];
-    let mut shapes: Vec<_> = chromosomes.iter().map(|c| c.shape()).collect();
-    shapes.dedup();
-    for shape in shapes {
-        let idx: Vec<usize> = (0..chromosomes.len())
-            .filter(|&i| chromosomes[i].shape() == shape && evals[i].is_none())
-            .collect();
-        let group: Vec<Chromosome> = idx.iter().map(|&i| chromosomes[i].clone()).collect();
-        for (i, e) in idx
-            .iter()
-            .zip(evaluator.evaluate(&world, &group).map_err(CliError::new)?)
-        {
-            evals[*i] = Some(e);
-        }
+    let record = args.trajectory.is_some() || args.picture.is_some() || args.html.is_some();
+    let (flown, differs) = Reflown::fly(&cfg, &controllers, &mut *evaluator, record)?;
+    let world = &flown.world;
+    if let Some(w) = world.reach_warning() {
+        eprintln!("{w}");
     }
-    let evals: Vec<Evaluation> = evals.into_iter().map(|e| e.expect("evaluated")).collect();
-
-    let need_paths = args.trajectory.is_some() || args.picture.is_some() || args.html.is_some();
-    let paths: Vec<Vec<Cycle>> = if need_paths {
-        chromosomes
-            .iter()
-            .zip(&evals)
-            .map(|(c, e)| {
-                let (r, cycles) = trace_actions(&world, c);
-                if r != e.result {
-                    log::warn!(
-                        "the CPU reference's flight differs from the {} backend's",
-                        evaluator.backend()
-                    );
-                }
-                cycles
-            })
-            .collect()
-    } else {
-        Vec::new()
-    };
-
+    if let Some(w) = differs {
+        log::warn!("{w}");
+    }
     if let Some(path) = &args.trajectory {
-        let mut text = String::from(TRAJECTORY_HEADER);
-        text.push('\n');
-        let m = |v: i32| f64::from(v) / 1000.0;
-        for (d, cycles) in paths.iter().enumerate() {
-            for s in cycles {
-                let st = &s.state;
-                let ground = world.ground(st.x, st.y);
-                let _ = writeln!(
-                    text,
-                    "{},{},{},{},{},{},{},{},{},{},{},{}",
-                    d + 1,
-                    st.cycles,
-                    m(st.x),
-                    m(st.y),
-                    m(st.z),
-                    st.heading,
-                    m(st.velocity),
-                    m(st.power),
-                    m(st.integrity),
-                    s.actions.join(";"),
-                    m(ground),
-                    m(st.z - ground)
-                );
-            }
-        }
-        std::fs::write(path, text)
-            .map_err(|e| CliError::new(format!("cannot write {}: {e}", path.display())))?;
+        write(path, flown.trajectory())?;
     }
     if let Some(path) = &args.gene_trace {
-        super::gene_trace::write(path, &world, &chromosomes)?;
+        super::gene_trace::write(path, world, &controllers)?;
     }
-    // The picture and the viewer show the same flights, numbered by drone (the
-    // trajectory's `drone`) and merged alike.
-    let objective = crate::plot::objective(cfg.algorithm.name());
-    let shown = crate::plot::marks::show(
-        &world,
-        objective,
-        paths
-            .iter()
-            .zip(&evals)
-            .map(|(cycles, e)| crate::plot::marks::Drone {
-                fitness: e.fitness,
-                states: cycles.iter().map(|c| c.state).collect(),
-            })
-            .collect(),
-    );
-    let flights = |n: usize| format!("{n} flight{}", if n == 1 { "" } else { "s" });
     if let Some(path) = &args.picture {
-        let title = format!(
-            "{}: {} (heights {:.0} to {:.0} m)",
-            world.source.short_name(),
-            flights(paths.len()),
-            f64::from(world.min_height) / 1000.0,
-            f64::from(world.max_height) / 1000.0
-        );
         let format = args
             .format
             .unwrap_or_else(|| crate::plot::Format::of_path(path));
-        let bytes = crate::plot::flight_picture(&world, &shown, &title, format)
-            .map_err(|e| CliError::new(format!("cannot draw the picture: {e}")))?;
-        std::fs::write(path, bytes)
-            .map_err(|e| CliError::new(format!("cannot write {}: {e}", path.display())))?;
+        write(path, flown.picture(format).map_err(CliError::new)?)?;
     }
-
     if let Some(path) = &args.html {
-        let title = format!("{}: {}", world.source.short_name(), flights(paths.len()));
-        let page = crate::viewer::flights_html(&world, &shown, &title)
-            .map_err(|e| CliError::new(format!("cannot write the viewer: {e}")))?;
-        std::fs::write(path, page)
-            .map_err(|e| CliError::new(format!("cannot write {}: {e}", path.display())))?;
+        write(path, flown.html().map_err(CliError::new)?)?;
     }
 
+    let evals = &flown.evaluations;
     let reports: Vec<FlightReport> = evals
         .iter()
         .map(|e| FlightReport {
@@ -383,7 +171,7 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
                 "off"
             }
         );
-        for (i, (r, e)) in reports.iter().zip(&evals).enumerate() {
+        for (i, (r, e)) in reports.iter().zip(evals).enumerate() {
             outln!(
                 "drone {}: fitness {:.4} = {}; ended: {} at ({:.1}, {:.1}, {:.1}) m after {} cycles",
                 i + 1,

@@ -1,5 +1,7 @@
-//! The gene trace: for every control cycle and every gene of one drone's flight, the
-//! sensor snapshot the gene read and the actions it chose (`fly --gene-trace`).
+//! The flight recorder: for every control cycle of one drone's flight, the state after it
+//! (`fly --trajectory`) and, for every gene, the sensor snapshot the gene read and the
+//! actions it chose (`fly --gene-trace`). Both files name a cycle's actions from the same
+//! record ([`Trace::actions`]), in the words of [`crate::world::terminals::action_name`].
 //!
 //! It comes from the CPU reference flight itself ([`super::cpu::fly_genes`], whose hooks
 //! cost nothing when off), not from a second simulator. A gene compiled away (it cannot
@@ -12,7 +14,7 @@ use super::cpu::fly_genes;
 use crate::genome::program::{compile_gene, ProgramBatch, Programs};
 use crate::genome::{Chromosome, Symbol};
 use crate::layout::{DroneResult, NUM_SENSORS};
-use crate::world::drone::Senses;
+use crate::world::drone::{start_drone, DroneState, Senses};
 use crate::world::terminals::action_name;
 use crate::world::World;
 
@@ -69,8 +71,40 @@ impl Recorder {
     }
 }
 
+/// One drone's flight, cycle by cycle ([`trace`]).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trace {
+    /// The final state.
+    pub result: DroneResult,
+    /// The state at the start (`states[0]`) and after every cycle (`states[n]` after
+    /// cycle n).
+    pub states: Vec<DroneState>,
+    /// Every gene's turn in every cycle, cycle by cycle.
+    pub genes: Vec<GeneRow>,
+}
+
+impl Trace {
+    /// The actions chosen during cycle `cycle` (1-based; none for cycle 0, the start),
+    /// gene by gene, in the order performed.
+    pub fn actions(&self, cycle: u32) -> Vec<&'static str> {
+        let from = self.genes.partition_point(|r| r.cycle < cycle);
+        self.genes[from..]
+            .iter()
+            .take_while(|r| r.cycle == cycle)
+            .flat_map(|r| r.actions.iter().copied())
+            .collect()
+    }
+}
+
 /// Flies `chromosome` on the CPU reference and records its gene trace.
 pub fn gene_trace(world: &World, chromosome: &Chromosome) -> (DroneResult, Vec<GeneRow>) {
+    let t = trace(world, chromosome);
+    (t.result, t.genes)
+}
+
+/// Flies `chromosome` on the CPU reference and records every cycle: its state and every
+/// gene's turn.
+pub fn trace(world: &World, chromosome: &Chromosome) -> Trace {
     let batch = ProgramBatch::new(chromosome.shape(), std::slice::from_ref(chromosome));
     let mut scratch = Vec::new();
     let live = chromosome
@@ -86,6 +120,7 @@ pub fn gene_trace(world: &World, chromosome: &Chromosome) -> (DroneResult, Vec<G
         next: 0,
         rows: Vec::new(),
     });
+    let mut states = vec![start_drone(&world.params)];
     let r = fly_genes(
         &world.params,
         &world.tables,
@@ -109,9 +144,13 @@ pub fn gene_trace(world: &World, chromosome: &Chromosome) -> (DroneResult, Vec<G
                 }
             }
         },
-        &mut |_| {},
+        &mut |s: &DroneState| states.push(*s),
     );
-    (r, rec.into_inner().rows)
+    Trace {
+        result: r,
+        states,
+        genes: rec.into_inner().rows,
+    }
 }
 
 #[cfg(test)]

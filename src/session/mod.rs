@@ -15,6 +15,7 @@
 //! returns an [`Outcome`]: finished, budget spent, interrupted or faulted (a backend
 //! failure, after checkpointing the last complete generation).
 
+pub mod fly;
 #[cfg(feature = "mpi")]
 pub mod mpi;
 
