@@ -60,9 +60,8 @@ pub struct BenchArgs {
     /// `--population` on the CPU).
     #[arg(long)]
     pub no_host: bool,
-    /// Print the rates as JSON.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::flags::JsonFlag,
 }
 
 /// `1.23 G`, `456 k`: three significant digits and an SI prefix.
@@ -167,7 +166,7 @@ pub fn bench(args: &BenchArgs) -> Result<(), CliError> {
     let (all, notes, host) = measured?;
 
     let cpu_rate = all[0].drone_evals_per_s;
-    if args.json {
+    if args.print.json {
         let results: Vec<Value> = all
             .iter()
             .map(|r| {

@@ -11,7 +11,7 @@ use super::out::outln;
 use super::progress::Progress;
 use super::run::ScenarioArgs;
 use super::CliError;
-use crate::eval::backend::{Backend, BackendKind, Placement};
+use crate::eval::backend::{Backend, Placement};
 use crate::eval::doubles::Counting;
 use crate::eval::Evaluator;
 use crate::names::Named;
@@ -57,22 +57,12 @@ pub struct CompareArgs {
     /// paper's way). Default: the config's `[scenario] physical_constraints`, else on.
     #[arg(long, value_parser = super::named::<Constraints>())]
     pub constraints: Option<Constraints>,
-    /// Where to evaluate: `auto`, a hardware GPU if there is one (falling back to the CPU,
-    /// with a warning, if it fails mid-run), else the CPU; `cpu`, the reference; `gpu`, a
-    /// hardware GPU (an error without one); `software`, the shader on a CPU adapter.
-    /// Every backend gives the same results.
-    #[arg(long, value_parser = super::named::<BackendKind>(), default_value = "auto")]
-    pub backend: BackendKind,
-    /// Where to write runs.csv, report.md, report.json and convergence.png; default: a
-    /// new folder under `runs/`.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Overwrite an existing report directory.
-    #[arg(long)]
-    pub force: bool,
-    /// Print the report as JSON on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub backend: super::flags::BackendFlag,
+    #[command(flatten)]
+    pub output: super::flags::OutFlags,
+    #[command(flatten)]
+    pub print: super::flags::JsonFlag,
 }
 
 /// Runs `compare`.
@@ -117,17 +107,18 @@ pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
         eprintln!("{w}");
     }
     let out = args
+        .output
         .out
         .clone()
         .unwrap_or_else(|| default_run_dir("compare", 1));
-    let dir = RunDir::create(&out, args.force)?;
-    let (evaluator, note) = Backend::open(args.backend, Placement::default())?.into_parts();
+    let dir = RunDir::create(&out, args.output.force)?;
+    let (evaluator, note) = Backend::open(args.backend.kind, Placement::default())?.into_parts();
     if let Some(n) = note {
         eprintln!("note: {n}");
     }
     let mut counting = Counting::counting(evaluator);
     let say = |text: &str| {
-        if args.json {
+        if args.print.json {
             eprintln!("{text}");
         } else {
             outln!("{text}");
@@ -176,7 +167,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
     let png = crate::study::plot_compare::convergence_png(&report, &title)
         .map_err(|e| CliError::new(format!("cannot draw convergence.png: {e}")))?;
     dir.write("convergence.png", &png)?;
-    if args.json {
+    if args.print.json {
         outln!("{json}");
         return Ok(());
     }

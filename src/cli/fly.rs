@@ -11,7 +11,7 @@ use super::out::outln;
 use super::run::ScenarioArgs;
 use super::verify::OnOff;
 use super::CliError;
-use crate::eval::backend::{Backend, BackendKind, Placement};
+use crate::eval::backend::{Backend, Placement};
 use crate::run::driver::end_name;
 use crate::run::RunConfig;
 use crate::session::fly::{read_controllers, Overrides, Reflown};
@@ -38,16 +38,10 @@ pub struct FlyArgs {
     /// selection and CLONALG).
     #[arg(long, value_enum)]
     pub constraints: Option<OnOff>,
-    /// Where to evaluate: `auto`, a hardware GPU if there is one (falling back to the CPU,
-    /// with a warning, if it fails mid-run), else the CPU; `cpu`, the reference; `gpu`, a
-    /// hardware GPU (an error without one); `software`, the shader on a CPU adapter
-    /// (lavapipe, llvmpipe). Every backend gives the same results.
-    /// The trajectory, picture and viewer always come from the CPU reference.
-    #[arg(long, value_parser = super::named::<BackendKind>(), default_value = "auto")]
-    pub backend: BackendKind,
-    /// Print `{"drones": [{"fitness", "components", "end", "position"}, …]}`.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub backend: super::flags::BackendFlag,
+    #[command(flatten)]
+    pub print: super::flags::JsonFlag,
     /// Write every drone's path, one row per drone per cycle (cycle 0 is the start).
     #[arg(long, value_name = "FILE.csv")]
     pub trajectory: Option<PathBuf>,
@@ -108,7 +102,8 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
     overrides.apply(&mut cfg);
     args.scenario.apply(&mut cfg);
     let controllers = read_controllers(&args.chromosomes, head).map_err(CliError::new)?;
-    let (mut evaluator, note) = Backend::open(args.backend, Placement::default())?.into_parts();
+    let (mut evaluator, note) =
+        Backend::open(args.backend.kind, Placement::default())?.into_parts();
     if let Some(n) = note {
         eprintln!("note: {n}");
     }
@@ -147,7 +142,7 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
             position: crate::world::metres(crate::world::position_mm(&e.result)).to_array(),
         })
         .collect();
-    if args.json {
+    if args.print.json {
         let v = serde_json::json!({ "drones": reports });
         outln!(
             "{}",

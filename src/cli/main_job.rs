@@ -97,7 +97,8 @@ pub fn default_experiment() -> Result<(), CliError> {
 
     outln!();
     outln!("running both over seeds 1 to {SEEDS} in lockstep …");
-    let (mut evaluator, note) = Backend::open(args.backend, Placement::default())?.into_parts();
+    let (mut evaluator, note) =
+        Backend::open(args.backend.kind, Placement::default())?.into_parts();
     if let Some(n) = note {
         eprintln!("note: {n}");
     }

@@ -9,6 +9,7 @@ mod bench;
 mod compare;
 mod decode;
 mod export;
+mod flags;
 mod fly;
 mod gene_trace;
 mod gpu;
@@ -85,9 +86,15 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 enum Command {
     /// Runs one experiment (GEP, clonal selection or CLONALG) and writes a run directory.
+    ///
+    /// With `--json`, prints the summary (what `summary.json` holds) on stdout.
     Run(run::RunArgs),
     /// Flies chromosomes (a K-expression, or a file of one per line) and reports each
     /// flight; writes its path and a picture on request.
+    ///
+    /// With `--json`, prints `{"drones": [{"fitness", "components", "end", "position"},
+    /// …]}`. The trajectory, picture and viewer always come from the CPU reference,
+    /// whatever `--backend` flies the reported flights.
     Fly(fly::FlyArgs),
     /// Prints what the project makes of a map: grid, extent and heights in metres,
     /// nodata filled, CRS and origin, whether it fits the GPU.
@@ -99,8 +106,12 @@ enum Command {
     Export(export::ExportArgs),
     /// Flies random chromosomes on the CPU reference and on a wgpu backend and compares
     /// every result bit for bit.
+    ///
+    /// With `--json`, prints the comparison: the counts, the adapters and every mismatch.
     Verify(verify::VerifyArgs),
     /// Measures drone, node and drone-cycle evaluations per second on every backend.
+    ///
+    /// With `--json`, prints the rates, one row per backend, and the host's figures.
     Bench(bench::BenchArgs),
     /// Lists the adapters wgpu sees.
     Adapters,
@@ -108,10 +119,15 @@ enum Command {
     /// best drones' flights.
     Plot(plot::PlotArgs),
     /// Runs the paper's Tables 2 and 3 over several seeds and checks its conclusions.
+    ///
+    /// Writes report.md, report.csv and report.json in `--out`; with `--json`, prints the
+    /// report on stdout too.
     Reproduce(reproduce::ReproduceArgs),
     /// Compares algorithms on one scenario: every run in lockstep to the same budget of
     /// drones flown, tested pairwise by seed; writes runs.csv, report.md, report.json and
     /// convergence.png.
+    ///
+    /// With `--json`, prints the report on stdout too.
     Compare(compare::CompareArgs),
 }
 

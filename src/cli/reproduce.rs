@@ -2,14 +2,12 @@
 //! side by side with its numbers, and its conclusions tested, in the paper's design and
 //! in a fair replicate beside it (one budget of drones flown, one constraints setting).
 
-use std::path::PathBuf;
-
 use clap::Args;
 
 use super::out::outln;
 use super::progress::Progress;
 use super::CliError;
-use crate::eval::backend::{Backend, BackendKind, Placement};
+use crate::eval::backend::{Backend, Placement};
 use crate::persist::dir::{default_run_dir, RunDir};
 use crate::study::reproduce::{
     csv, fair_design, markdown, reproduce as run_rows, rows, survival_lines, Design, Eq6, Tables,
@@ -31,21 +29,12 @@ pub struct ReproduceArgs {
     /// (each clonal row run under each, and the report says whether the verdicts differ).
     #[arg(long, value_parser = super::named::<Eq6>(), default_value = "both")]
     pub eq6: Eq6,
-    /// Where to evaluate: `auto`, a hardware GPU if there is one (falling back to the CPU,
-    /// with a warning, if it fails mid-run), else the CPU; `cpu`, the reference; `gpu`, a
-    /// hardware GPU (an error without one); `software`, the shader on a CPU adapter
-    /// (lavapipe, llvmpipe). Every backend gives the same results.
-    #[arg(long, value_parser = super::named::<BackendKind>(), default_value = "auto")]
-    pub backend: BackendKind,
-    /// Where to write report.md, report.csv and report.json; default: a new folder under `runs/`.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Overwrite an existing report directory.
-    #[arg(long)]
-    pub force: bool,
-    /// Print the report as JSON on stdout.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub backend: super::flags::BackendFlag,
+    #[command(flatten)]
+    pub output: super::flags::OutFlags,
+    #[command(flatten)]
+    pub print: super::flags::JsonFlag,
 }
 
 /// Runs `reproduce`.
@@ -57,11 +46,13 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
         )));
     }
     let out = args
+        .output
         .out
         .clone()
         .unwrap_or_else(|| default_run_dir("reproduce", 1));
-    let dir = RunDir::create(&out, args.force)?;
-    let (mut evaluator, note) = Backend::open(args.backend, Placement::default())?.into_parts();
+    let dir = RunDir::create(&out, args.output.force)?;
+    let (mut evaluator, note) =
+        Backend::open(args.backend.kind, Placement::default())?.into_parts();
     let progress = Progress::new("reproduce", false).with_tenths();
     if let Some(n) = note {
         progress.println(&format!("note: {n}"));
@@ -99,7 +90,7 @@ pub fn reproduce(args: &ReproduceArgs) -> Result<(), CliError> {
     }))
     .map_err(CliError::new)?;
     dir.write("report.json", format!("{json}\n").as_bytes())?;
-    if args.json {
+    if args.print.json {
         outln!("{json}");
         return Ok(());
     }

@@ -10,7 +10,6 @@ use super::out::{outln, EXIT_CLOSED, SIGPIPE};
 use super::run_bar::RunBar;
 use super::verify::OnOff;
 use super::CliError;
-use crate::eval::backend::BackendKind;
 use crate::eval::FlightHook;
 use crate::run::config::{AlgorithmKind, Topology};
 use crate::run::{RunConfig, Summary};
@@ -54,21 +53,12 @@ pub struct RunArgs {
     /// default: the config's, else on for GEP and off for clonal selection and CLONALG.
     #[arg(long, value_enum)]
     pub constraints: Option<OnOff>,
-    /// Where to evaluate: `auto`, a hardware GPU if there is one (falling back to the CPU,
-    /// with a warning, if it fails mid-run), else the CPU; `cpu`, the reference; `gpu`, a
-    /// hardware GPU (an error without one); `software`, the shader on a CPU adapter
-    /// (lavapipe, llvmpipe). Every backend gives the same results.
-    #[arg(long, value_parser = super::named::<BackendKind>(), default_value = "auto")]
-    pub backend: BackendKind,
-    /// The run directory; default: a new folder under `runs/`.
-    #[arg(long)]
-    pub out: Option<PathBuf>,
-    /// Overwrite the run files of an existing run directory.
-    #[arg(long)]
-    pub force: bool,
-    /// Print the summary as JSON on stdout (progress and logs go to stderr).
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub backend: super::flags::BackendFlag,
+    #[command(flatten)]
+    pub output: super::flags::OutFlags,
+    #[command(flatten)]
+    pub print: super::flags::JsonFlag,
     /// Print nothing but errors (and the JSON summary with --json).
     #[arg(long)]
     pub quiet: bool,
@@ -210,8 +200,8 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
         None => Start::New {
             config: resolve_config(args)?,
             output: Output::Dir {
-                path: args.out.clone(),
-                force: args.force,
+                path: args.output.out.clone(),
+                force: args.output.force,
             },
         },
     };
@@ -221,7 +211,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
 /// The request `args` make of `start`: the backend's evaluator, the checkpoint cadence,
 /// plots, the process's signal flag, MPI; the evaluator reports its chunks to `hook`.
 fn request(start: Start, args: &RunArgs, hook: Option<FlightHook>) -> RunRequest<'static> {
-    let mut r = RunRequest::new(start, EvaluatorSource::backend(args.backend, hook));
+    let mut r = RunRequest::new(start, EvaluatorSource::backend(args.backend.kind, hook));
     let every = ObserverMode::Every(args.checkpoint_every.max(1));
     r.checkpoint = every;
     r.history = every;
@@ -233,7 +223,7 @@ fn request(start: Start, args: &RunArgs, hook: Option<FlightHook>) -> RunRequest
 
 /// Runs `start` as `args` say, printing as they say, and maps the outcome to an exit.
 pub(super) fn run_request(start: Start, args: &RunArgs) -> Result<RunResult, CliError> {
-    let mut printer = Printer::new(args.quiet, args.json);
+    let mut printer = Printer::new(args.quiet, args.print.json);
     let hook = printer.bar.as_ref().map(RunBar::flight_hook);
     let result = super::out::during_run(signals(), || {
         session::run(request(start, args, hook), &mut printer)

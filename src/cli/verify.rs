@@ -51,9 +51,8 @@ pub struct VerifyArgs {
     /// Head length of every gene.
     #[arg(long, default_value_t = 6)]
     pub head: usize,
-    /// Print the report as JSON.
-    #[arg(long)]
-    pub json: bool,
+    #[command(flatten)]
+    pub print: super::flags::JsonFlag,
 }
 
 fn result_json(r: &DroneResult) -> Value {
@@ -106,7 +105,7 @@ pub fn verify(args: &VerifyArgs) -> Result<(), CliError> {
             "wgpu": result_json(&m.got),
         })
     });
-    if args.json {
+    if args.print.json {
         let report = json!({
             "compared": check.compared,
             "mismatches": mismatched.len(),
