@@ -4,7 +4,9 @@
 //! It is the driver's phases ([`super::driver::Driver`]) over one lane, with the caller
 //! in the evaluator's place: [`AskTell::ask`] hands the caller an evaluation phase's
 //! chromosomes, [`AskTell::tell`] answers with their evaluations and moves the driver on
-//! to its next phase (recording a generation when one completes). GEP asks once a
+//! to its next phase (recording a generation when one completes). Exactly one tell
+//! answers each ask: a tell without one, or a second tell of the same ask, is refused,
+//! and so is a fitness or a component that is NaN or infinite. GEP asks once a
 //! generation; clonal selection and CLONALG twice (the clones and the fresh lymphocytes,
 //! in their order); generation 0 once. The same streams from the config's seed and the
 //! same budget check as a run, so that evaluations equal to a flight's give the
@@ -25,8 +27,11 @@ pub struct AskTell {
     cfg: RunConfig,
     world: World,
     driver: Driver,
-    /// The chromosomes asked for and not yet told.
+    /// The chromosomes of the phase in progress, not yet told.
     asked: Option<Vec<Chromosome>>,
+    /// Whether the caller has asked for them (a tell answers an ask, not the phase
+    /// prepared after the last tell).
+    handed: bool,
     /// The generation and the evaluation phase (from 0) of the last ask.
     phase: Option<(u64, usize)>,
     /// Whether the run is over.
@@ -47,6 +52,7 @@ impl AskTell {
             world,
             driver,
             asked: None,
+            handed: false,
             phase: None,
             over: false,
         })
@@ -66,6 +72,13 @@ impl AskTell {
     /// is over (its generations flown or its budget spent). Asking again before telling
     /// returns the same chromosomes.
     pub fn ask(&mut self) -> Option<&[Chromosome]> {
+        self.prepare();
+        self.handed = self.asked.is_some();
+        self.asked.as_deref()
+    }
+
+    /// Moves the driver on to the next phase that needs evaluations, or the run's end.
+    fn prepare(&mut self) {
         while self.asked.is_none() && !self.over {
             let Some(generation) = self.driver.begin() else {
                 self.over = true;
@@ -88,17 +101,21 @@ impl AskTell {
                 }
             }
         }
-        self.asked.as_deref()
     }
 
     /// Answers the chromosomes of the last [`AskTell::ask`] with their evaluations, one
     /// each, in order; then moves on to the next phase or the run's end, so that
-    /// [`AskTell::state`] is current.
+    /// [`AskTell::state`] is current. Refused (nothing changes): a tell without an ask, a
+    /// second tell of one ask, a wrong count, and a fitness or component that is NaN or
+    /// infinite (a negative one is taken: lower is better, below zero too).
     pub fn tell(&mut self, evaluations: Vec<Evaluation>) -> Result<(), RunError> {
-        let Some(asked) = &self.asked else {
-            return Err(RunError::Other(
-                "tell without an ask: call ask() for the chromosomes to evaluate first".into(),
-            ));
+        let asked = match &self.asked {
+            Some(a) if self.handed => a,
+            _ => {
+                return Err(RunError::Other(
+                    "tell without an ask: each tell answers one ask(); call ask() for the chromosomes to evaluate first".into(),
+                ))
+            }
         };
         if evaluations.len() != asked.len() {
             return Err(RunError::Other(format!(
@@ -107,14 +124,25 @@ impl AskTell {
                 asked.len()
             )));
         }
-        if let Some(i) = evaluations.iter().position(|e| e.fitness.is_nan()) {
-            return Err(RunError::Other(format!(
-                "the fitness of chromosome {i} is NaN"
-            )));
+        for (i, e) in evaluations.iter().enumerate() {
+            let c = e.components;
+            let values = [
+                ("fitness", e.fitness),
+                ("distance", c.distance),
+                ("health", c.health),
+                ("power", c.power),
+                ("cycles", c.cycles),
+            ];
+            if let Some((what, v)) = values.into_iter().find(|(_, v)| !v.is_finite()) {
+                return Err(RunError::Other(format!(
+                    "the {what} of chromosome {i} is {v}: fitness and components must be finite numbers"
+                )));
+            }
         }
         self.asked = None;
+        self.handed = false;
         self.driver.tell(vec![evaluations])?;
-        self.ask();
+        self.prepare();
         Ok(())
     }
 
@@ -195,7 +223,7 @@ mod tests {
     }
 
     #[test]
-    fn a_wrong_count_or_a_nan_is_refused() {
+    fn a_wrong_count_a_nan_or_an_infinity_is_refused() {
         let mut at = AskTell::new(small(AlgorithmKind::Gep)).unwrap();
         assert!(at.tell(Vec::new()).is_err());
         let n = at.ask().unwrap().len();
@@ -206,8 +234,36 @@ mod tests {
         e[0].fitness = f64::NAN;
         assert!(at.tell(e.clone()).is_err());
         e[0].fitness = 1.0;
+        for bad in [f64::INFINITY, f64::NEG_INFINITY] {
+            e[2].fitness = bad;
+            let m = at.tell(e.clone()).unwrap_err().to_string();
+            assert!(m.contains("chromosome 2"), "{m}");
+            e[2].fitness = 1.0;
+            e[3].components.health = bad;
+            let m = at.tell(e.clone()).unwrap_err().to_string();
+            assert!(m.contains("health of chromosome 3"), "{m}");
+            e[3].components.health = 0.0;
+        }
         assert_eq!(e.len(), n);
         at.tell(e).unwrap();
         assert_eq!(at.state().unwrap().generation, 0);
+    }
+
+    #[test]
+    fn one_tell_answers_one_ask() {
+        let mut at = AskTell::new(small(AlgorithmKind::Gep)).unwrap();
+        let c = at.ask().unwrap().to_vec();
+        let mut cpu = CpuEvaluator::new();
+        let e = cpu.evaluate(at.world(), &c).unwrap();
+        at.tell(e.clone()).unwrap();
+        assert_eq!(at.state().unwrap().generation, 0);
+        let before = at.state().unwrap().clone();
+        // A second tell of the same ask would score chromosomes never asked for.
+        let m = at.tell(e).unwrap_err().to_string();
+        assert!(m.contains("tell without an ask"), "{m}");
+        assert_eq!(at.state().unwrap(), &before);
+        let c = at.ask().unwrap().to_vec();
+        at.tell(cpu.evaluate(at.world(), &c).unwrap()).unwrap();
+        assert_eq!(at.state().unwrap().generation, 1);
     }
 }
