@@ -479,6 +479,34 @@ mod tests {
     }
 
     #[test]
+    fn a_pair_of_the_wrong_length_is_refused() {
+        for (text, needle) in [
+            (
+                "[scenario]\nstart = [100, 120, 999]",
+                "line 2, column 9: scenario.start must be [x, y], 2 numbers; got 3 values",
+            ),
+            (
+                "[scenario]\ntarget = [5.0]",
+                "scenario.target must be [x, y], 2 numbers; got 1 value",
+            ),
+            (
+                "[scenario]\nlandscape = \"sar\"\nextent = []",
+                "scenario.extent must be [x, y], 2 numbers; got 0 values",
+            ),
+            (
+                "[scenario.mover]\ncenter = [1, 2, 3]\nradius = 5\nspeed = 1",
+                "scenario.mover.center must be [x, y], 2 numbers; got 3 values",
+            ),
+        ] {
+            let e = RunConfig::from_toml(text, None).unwrap_err().to_string();
+            assert!(e.contains(needle), "{text:?}: {e}");
+            assert!(!e.contains('\n'), "{e}");
+        }
+        let c = RunConfig::from_toml("[scenario]\nstart = [100, 120.5]", None).unwrap();
+        assert_eq!(c.scenario.start, Some([100.0, 120.5]));
+    }
+
+    #[test]
     fn paper_keys_are_accepted() {
         let c = RunConfig::from_toml(
             "pSize = 20\nnGenes = 20\nhLength = 6\nalgorithm = \"clonal\"\n[clonal]\nportion = 5\nmRate = 14\ncRate = 0.3\n[gep]\nrOp = \"One Point\"\ntOp = \"Root\"",

@@ -62,6 +62,7 @@ impl Goal {
 #[serde(deny_unknown_fields)]
 pub struct MoverConfig {
     /// Centre of the circle, metres.
+    #[serde(deserialize_with = "center_xy")]
     pub center: [f64; 2],
     /// Radius of the circle, metres (at most 2000).
     pub radius: f64,
@@ -89,6 +90,7 @@ pub struct ScenarioConfig {
     pub landscape: String,
     /// Horizontal extent `[x, y]` of the landscape, metres: from the first to the last
     /// sample centre. Not for a GeoTIFF, whose georeferencing fixes it.
+    #[serde(deserialize_with = "extent_xy")]
     pub extent: Option<[f64; 2]>,
     /// Metres between neighbouring sample centres of a PNG or CSV map (instead of
     /// `extent`).
@@ -110,12 +112,14 @@ pub struct ScenarioConfig {
     /// Samples per side of a built-in landscape's grid.
     pub resolution: usize,
     /// Start position `[x, y]`, metres.
+    #[serde(deserialize_with = "start_xy")]
     pub start: Option<[f64; 2]>,
     /// Start altitude above the ground, metres.
     pub start_altitude: f64,
     /// Start heading, whole degrees counter-clockwise from +x.
     pub start_heading: i32,
     /// Target (the heat source) `[x, y]`, metres; none for pure function optimisation.
+    #[serde(deserialize_with = "target_xy")]
     pub target: Option<[f64; 2]>,
     /// Target altitude above the ground, metres.
     pub target_altitude: f64,
@@ -198,6 +202,43 @@ impl Default for ScenarioConfig {
             vertical_margin: 100.0,
         }
     }
+}
+
+/// An `[x, y]` pair of the config, `key` naming it: exactly two numbers, so that a third
+/// value is refused rather than dropped.
+fn xy<E: serde::de::Error>(key: &str, v: Vec<f64>) -> Result<[f64; 2], E> {
+    <[f64; 2]>::try_from(v.as_slice()).map_err(|_| {
+        E::custom(format!(
+            "{key} must be [x, y], 2 numbers; got {} value{}",
+            v.len(),
+            if v.len() == 1 { "" } else { "s" }
+        ))
+    })
+}
+
+fn center_xy<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[f64; 2], D::Error> {
+    xy("scenario.mover.center", Vec::deserialize(d)?)
+}
+
+fn optional_xy<'de, D: serde::Deserializer<'de>>(
+    key: &str,
+    d: D,
+) -> Result<Option<[f64; 2]>, D::Error> {
+    Option::<Vec<f64>>::deserialize(d)?
+        .map(|v| xy(key, v))
+        .transpose()
+}
+
+fn extent_xy<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
+    optional_xy("scenario.extent", d)
+}
+
+fn start_xy<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
+    optional_xy("scenario.start", d)
+}
+
+fn target_xy<'de, D: serde::Deserializer<'de>>(d: D) -> Result<Option<[f64; 2]>, D::Error> {
+    optional_xy("scenario.target", d)
 }
 
 /// Largest lifespan, in control cycles.
