@@ -2,7 +2,9 @@
 runs and ask/tell, with the same answers bit for bit as the command line.
 
 Every bad input raises ``ValueError`` with the command line's one-line message; no call
-raises ``PanicException``. Allele codes are the opcodes: ``ALPHABET[code]`` is the
+raises ``PanicException``. ``Evaluator``, ``Run`` and ``Optimizer`` may be shared
+between threads: their locks are taken with the GIL released, so a thread reading one
+never waits on another that flies. Allele codes are the opcodes: ``ALPHABET[code]`` is the
 symbol (``l f k a b c d e g h i j x`` = 0-12, ``I`` = 13, ``G`` = 14).
 """
 
@@ -179,7 +181,11 @@ def kexpr(
 class Evaluator:
     """Flies populations on a backend: ``"auto"`` (a hardware GPU if there is one, else
     the CPU; a lost GPU falls back to the CPU), ``"cpu"``, ``"software"`` (wgpu on a CPU
-    adapter) or ``"gpu"``. Every backend gives the same results, bit for bit."""
+    adapter) or ``"gpu"``. Every backend gives the same results, bit for bit.
+
+    One evaluator may be shared between threads: their flights take turns on the
+    backend, chunk by chunk, and reading ``last_timings``, ``backend``, ``adapter`` or
+    ``repr()`` never waits on a flight."""
 
     note: Optional[str]
     """Why ``auto`` evaluates on the CPU, if it does."""
@@ -205,7 +211,10 @@ class Evaluator:
         """Flies every genome in ``world`` to the end of its life, the GIL released.
         ``genomes``: K-expression strings, a (n, L) uint8 allele array (with optional
         float64 ``constants``), both with ``head``, or ``Programs``. One call flies one
-        shape."""
+        shape.
+
+        The drones fly in chunks (the results equal one flight of them all, bit for
+        bit); Ctrl-C stops the call between chunks and raises ``KeyboardInterrupt``."""
 
 class Run:
     """A run of a config, as ``immunooptidrone run`` makes it, on a thread of its own.
@@ -214,7 +223,8 @@ class Run:
     ``seed``, ``generations``, ``max_evaluations`` override it, as the flags do. With
     ``out``, it writes the same run directory as the command line (``force`` overwrites
     one). Iterating yields one ``Record`` per generation, generation 0 first; the run
-    waits for each to be taken. Set-up errors raise ``ValueError`` here."""
+    waits for each to be taken. Set-up errors raise ``ValueError`` here. Another thread
+    may read ``outcome``, ``generation``, ``notes`` and the rest while one iterates."""
 
     dir: Optional[str]
     """The run directory, if it has one."""

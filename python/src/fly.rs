@@ -2,7 +2,7 @@
 //! `compile` (`Programs`: genomes parsed and compiled once, as `bench` and a run keep
 //! them), `random_genomes` (the population `bench` draws) and `kexpr` (codes to text).
 
-use std::sync::Mutex;
+use std::sync::{Mutex, MutexGuard};
 use std::time::Instant;
 
 use immunooptidrone::eval::gpu::{AdapterChoice, GpuEvaluator};
@@ -18,6 +18,7 @@ use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
 use crate::arrays::{chromosomes, genomes_dict};
+use crate::chunks::{fly_in_chunks, Part};
 use crate::config::PyWorld;
 use crate::value_error;
 
@@ -183,17 +184,25 @@ pub fn compile(
     compile_programs(py, &genomes, Some(head), constants.as_ref())
 }
 
-/// What an `Evaluator` holds.
-struct Inner {
-    backend: Backend,
+/// What an `Evaluator` tells about itself and its last `fly`: kept apart from the
+/// backend, so that reading it never waits on a thread that flies.
+#[derive(Clone)]
+struct Info {
+    name: &'static str,
+    adapter: String,
     timings: Vec<(&'static str, f64)>,
 }
 
 /// Flies populations on a backend: `"auto"` (a hardware GPU if there is one, else the
 /// CPU; a lost GPU falls back to the CPU), `"cpu"`, `"software"` or `"gpu"`.
+///
+/// Shared between threads, flights take turns on the backend, a chunk at a time. Every
+/// lock is taken with the GIL released, so that no thread holding the GIL waits on one
+/// that flies (which needs the GIL back to return).
 #[pyclass(name = "Evaluator", module = "immunooptidrone", frozen)]
 pub struct PyEvaluator {
-    inner: Mutex<Inner>,
+    backend: Mutex<Backend>,
+    info: Mutex<Info>,
     /// Why `auto` evaluates on the CPU, if it does.
     #[pyo3(get)]
     note: Option<String>,
@@ -206,40 +215,44 @@ impl PyEvaluator {
     fn new(py: Python<'_>, backend: &str) -> PyResult<PyEvaluator> {
         let kind = backend.to_string();
         let (backend, note) = py.detach(move || Backend::open(&kind))?;
+        let info = Info {
+            name: backend.name(),
+            adapter: backend.adapter(),
+            timings: Vec::new(),
+        };
         Ok(PyEvaluator {
-            inner: Mutex::new(Inner {
-                backend,
-                timings: Vec::new(),
-            }),
+            backend: Mutex::new(backend),
+            info: Mutex::new(info),
             note,
         })
     }
 
     /// `cpu`, `software` or `gpu`.
     #[getter]
-    fn backend(&self) -> String {
-        self.lock().backend.name().into()
+    fn backend(&self, py: Python<'_>) -> String {
+        self.info(py).name.into()
     }
 
     /// What runs the flights (thread count, or the wgpu adapter's name).
     #[getter]
-    fn adapter(&self) -> String {
-        self.lock().backend.adapter()
+    fn adapter(&self, py: Python<'_>) -> String {
+        self.info(py).adapter
     }
 
     /// Seconds of the last `fly`'s parts: `parse_s` and `compile_s` (0 for `Programs`),
-    /// `flight_s` (the backend's flight call alone), `score_s` and `output_s`.
+    /// `flight_s` (the backend's flight calls alone), `score_s` and `output_s`.
     #[getter]
     fn last_timings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        for (k, v) in &self.lock().timings {
+        for (k, v) in self.info(py).timings {
             d.set_item(k, v)?;
         }
         Ok(d)
     }
 
     /// Flies every genome in `world` to the end of its life and returns a dict of
-    /// arrays, one entry per drone (see the stubs).
+    /// arrays, one entry per drone (see the stubs). It flies in chunks, the GIL
+    /// released, and stops between them on Ctrl-C (`KeyboardInterrupt`).
     #[pyo3(signature = (world, genomes, head = None, constants = None))]
     fn fly<'py>(
         &self,
@@ -250,6 +263,7 @@ impl PyEvaluator {
         constants: Option<Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let owned;
+        let fresh = !genomes.is_instance_of::<PyPrograms>();
         let programs: &PyPrograms = match genomes.cast::<PyPrograms>() {
             Ok(p) => {
                 owned = p.clone();
@@ -261,46 +275,66 @@ impl PyEvaluator {
                 owned.get()
             }
         };
-        let fresh = !genomes.is_instance_of::<PyPrograms>();
         let (parse_s, compile_s) = if fresh {
             (programs.parse_s, programs.compile_s)
         } else {
             (0.0, 0.0)
         };
         let world = &world.world;
-        let mut guard = self.lock();
-        let inner: &mut Inner = &mut guard;
-        let (evals, flight_s, score_s) = py
-            .detach(|| {
-                let t = Instant::now();
-                let results = inner.backend.fly(world, programs.shape, &programs.batch)?;
-                let flight_s = t.elapsed().as_secs_f64();
-                let t = Instant::now();
-                let evals = score(world, &programs.batch, results);
-                Ok::<_, EvalError>((evals, flight_s, t.elapsed().as_secs_f64()))
-            })
-            .map_err(value_error)?;
+        let (shape, batch) = (programs.shape, &programs.batch);
+        let fly_part = |range| {
+            let part = Part { batch, range };
+            self.lock_backend().fly(world, shape, &part)
+        };
+        let (results, flight_s) = fly_in_chunks(py, batch.len(), &fly_part)?;
+        let (evals, score_s) = py.detach(|| {
+            let t = Instant::now();
+            let evals = score(world, batch, results);
+            (evals, t.elapsed().as_secs_f64())
+        });
         let t = Instant::now();
         let d = flights_dict(py, &evals)?;
-        inner.timings = vec![
-            ("parse_s", parse_s),
-            ("compile_s", compile_s),
-            ("flight_s", flight_s),
-            ("score_s", score_s),
-            ("output_s", t.elapsed().as_secs_f64()),
-        ];
+        let output_s = t.elapsed().as_secs_f64();
+        py.detach(|| {
+            let (name, adapter) = {
+                let b = self.lock_backend();
+                (b.name(), b.adapter())
+            };
+            *lock(&self.info) = Info {
+                name,
+                adapter,
+                timings: vec![
+                    ("parse_s", parse_s),
+                    ("compile_s", compile_s),
+                    ("flight_s", flight_s),
+                    ("score_s", score_s),
+                    ("output_s", output_s),
+                ],
+            };
+        });
         Ok(d)
     }
 
-    fn __repr__(&self) -> String {
-        let i = self.lock();
-        format!("Evaluator({:?}: {})", i.backend.name(), i.backend.adapter())
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let i = self.info(py);
+        format!("Evaluator({:?}: {})", i.name, i.adapter)
     }
 }
 
+/// A lock, poisoned or not (a panic in a flight leaves its data usable).
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
 impl PyEvaluator {
-    fn lock(&self) -> std::sync::MutexGuard<'_, Inner> {
-        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    /// The backend; only with the GIL released (inside `py.detach`).
+    fn lock_backend(&self) -> MutexGuard<'_, Backend> {
+        lock(&self.backend)
+    }
+
+    /// What the evaluator tells, read with the GIL released.
+    fn info(&self, py: Python<'_>) -> Info {
+        py.detach(|| lock(&self.info).clone())
     }
 }
 

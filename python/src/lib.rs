@@ -2,12 +2,14 @@
 //! package): worlds, flying populations with NumPy arrays in and out, random genomes,
 //! runs over the library's run lifecycle (`session::run`) and ask/tell over
 //! `run::asktell`. Every error is a `ValueError` carrying the command line's one-line
-//! message; the GIL is released while drones fly and while a run steps.
+//! message; the GIL is released while drones fly and while a run steps, and every lock is
+//! taken with it released.
 
 use pyo3::exceptions::PyValueError;
 use pyo3::prelude::*;
 
 mod arrays;
+mod chunks;
 mod config;
 mod fly;
 mod optimizer;

@@ -19,13 +19,17 @@ use crate::value_error;
 /// An evolution whose fitness the caller computes: `ask()` the genomes of each
 /// evaluation phase, `tell(fitness)` their fitness (see the stubs).
 #[pyclass(name = "Optimizer", module = "immunooptidrone", frozen)]
+///
+/// Its lock is taken with the GIL released, so that a thread reading `phase` never waits
+/// on one asking or telling while holding the GIL.
 pub struct PyOptimizer {
     inner: Mutex<AskTell>,
 }
 
 impl PyOptimizer {
-    fn lock(&self) -> std::sync::MutexGuard<'_, AskTell> {
-        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    /// `f` of the ask/tell run, its lock taken with the GIL released.
+    fn with<R: Send>(&self, py: Python<'_>, f: impl FnOnce(&mut AskTell) -> R + Send) -> R {
+        py.detach(|| f(&mut self.inner.lock().unwrap_or_else(|p| p.into_inner())))
     }
 }
 
@@ -75,11 +79,12 @@ impl PyOptimizer {
     /// "constants"}`, or `None` once the run is over. Asking again before telling returns
     /// the same genomes.
     fn ask<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let mut guard = self.lock();
-        let at: &mut AskTell = &mut guard;
-        let asked = py.detach(|| at.ask().map(<[_]>::to_vec));
+        let asked = self.with(py, |at| {
+            let shape = at.config().shape();
+            at.ask().map(|c| (c.to_vec(), shape))
+        });
         match asked {
-            Some(c) => Ok(Some(genomes_dict(py, &c, at.config().shape(), true)?)),
+            Some((c, shape)) => Ok(Some(genomes_dict(py, &c, shape, true)?)),
             None => Ok(None),
         }
     }
@@ -146,79 +151,79 @@ impl PyOptimizer {
                 }
             })
             .collect();
-        let mut guard = self.lock();
-        let at: &mut AskTell = &mut guard;
-        py.detach(|| at.tell(evals)).map_err(value_error)
+        self.with(py, |at| at.tell(evals)).map_err(value_error)
     }
 
     /// The driver's phase of the genomes asked for: `(generation, phase)`, the phase from
     /// 0 within its generation; `None` before the first `ask()` and once the run is over.
     #[getter]
-    fn phase(&self) -> Option<(u64, usize)> {
-        self.lock().phase()
+    fn phase(&self, py: Python<'_>) -> Option<(u64, usize)> {
+        self.with(py, |at| at.phase())
     }
 
     /// The last complete generation (`None` before generation 0 is told).
     #[getter]
-    fn generation(&self) -> Option<u64> {
-        self.lock().state().map(|s| s.generation)
+    fn generation(&self, py: Python<'_>) -> Option<u64> {
+        self.with(py, |at| at.state().map(|s| s.generation))
     }
 
     /// The best genome so far, `{"kexpr", "fitness", "id"}` (`None` before generation 0).
     #[getter]
     fn best<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let at = self.lock();
-        let Some(s) = at.state() else {
+        let best = self.with(py, |at| {
+            at.state().map(|s| {
+                let b = &s.best_ever;
+                let text = immunooptidrone::genome::kexpr::format_chromosome(&b.chromosome);
+                (text, b.eval.fitness, b.id)
+            })
+        });
+        let Some((text, fitness, id)) = best else {
             return Ok(None);
         };
         let d = PyDict::new(py);
-        d.set_item(
-            "kexpr",
-            immunooptidrone::genome::kexpr::format_chromosome(&s.best_ever.chromosome),
-        )?;
-        d.set_item("fitness", s.best_ever.eval.fitness)?;
-        d.set_item("id", s.best_ever.id)?;
+        d.set_item("kexpr", text)?;
+        d.set_item("fitness", fitness)?;
+        d.set_item("id", id)?;
         Ok(Some(d))
     }
 
     /// Whether the run is over (its generations done, or its budget spent).
     #[getter]
-    fn done(&self) -> bool {
-        self.lock().is_over()
+    fn done(&self, py: Python<'_>) -> bool {
+        self.with(py, |at| at.is_over())
     }
 
     /// The last complete generation's genomes and fitness, as `Run.population()`.
     fn population<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let at = self.lock();
-        let s = at
-            .state()
+        let population = self
+            .with(py, |at| at.state().map(|s| s.population.clone()))
             .ok_or_else(|| value_error("no generation yet: ask() and tell() generation 0"))?;
-        populations_dict(py, std::slice::from_ref(&s.population))
+        populations_dict(py, std::slice::from_ref(&population))
     }
 
     /// The config's world, for flying the asked genomes with `Evaluator.fly`.
     #[getter]
-    fn world(&self) -> PyWorld {
+    fn world(&self, py: Python<'_>) -> PyWorld {
         PyWorld {
-            world: self.lock().world().clone(),
+            world: self.with(py, |at| at.world().clone()),
         }
     }
 
     /// Head length of the genomes.
     #[getter]
-    fn head(&self) -> usize {
-        self.lock().config().head
+    fn head(&self, py: Python<'_>) -> usize {
+        self.with(py, |at| at.config().head)
     }
 
     /// Genes per genome.
     #[getter]
-    fn genes(&self) -> usize {
-        self.lock().config().genes
+    fn genes(&self, py: Python<'_>) -> usize {
+        self.with(py, |at| at.config().genes)
     }
 
     /// `gep`, `clonal` or `clonalg`.
     #[getter]
-    fn algorithm(&self) -> &'static str {
-        self.lock().config().algorithm.name()
+    fn algorithm(&self, py: Python<'_>) -> &'static str {
+        self.with(py, |at| at.config().algorithm.name())
     }
 }

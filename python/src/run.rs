@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 use std::sync::mpsc::{sync_channel, Receiver, RecvTimeoutError, SyncSender};
-use std::sync::Mutex;
+use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::Duration;
 
 use immunooptidrone::algo::Population;
@@ -90,9 +90,9 @@ fn backend_kind(name: &str) -> PyResult<BackendKind> {
     })
 }
 
+/// What the run has told Python so far.
 struct State {
-    rx: Mutex<Receiver<Msg>>,
-    populations: Vec<Population>,
+    populations: Arc<Vec<Population>>,
     generation: Option<u64>,
     outcome: Option<String>,
     summary: Option<String>,
@@ -103,8 +103,13 @@ struct State {
 
 /// A run of a config, as `immunooptidrone run` makes it: iterate it for one record per
 /// generation (the initial population's first); see the stubs.
+///
+/// Every lock is taken with the GIL released: a thread that waits for the next generation
+/// holds the receiver's lock, never the state's, so that another thread reading `outcome`
+/// or `generation` never waits on it while holding the GIL.
 #[pyclass(name = "Run", module = "immunooptidrone", frozen)]
 pub struct PyRun {
+    rx: Mutex<Receiver<Msg>>,
     state: Mutex<State>,
     stop: StopFlag,
     /// The run directory, if it has one.
@@ -156,9 +161,9 @@ impl PyRun {
             })
             .map_err(|e| value_error(format!("cannot start the run's thread: {e}")))?;
         let run = PyRun {
+            rx: Mutex::new(rx),
             state: Mutex::new(State {
-                rx: Mutex::new(rx),
-                populations: Vec::new(),
+                populations: Arc::default(),
                 generation: None,
                 outcome: None,
                 summary: None,
@@ -170,34 +175,27 @@ impl PyRun {
             dir,
         };
         // Set-up errors (a config, a map, an existing run directory) raise here.
-        let mut s = run.lock();
-        while s.config.is_none() && !s.done {
-            match run.receive(py, &mut s)? {
-                Some(Msg::Started(c)) => s.config = Some(*c),
-                Some(m) => run.absorb(&mut s, m)?,
+        while run.with(py, |s| s.config.is_none() && !s.done) {
+            match run.receive(py)? {
+                Some(m) => run.absorb(py, m)?,
                 None => break,
             }
         }
-        drop(s);
         Ok(run)
     }
 
-    fn lock(&self) -> std::sync::MutexGuard<'_, State> {
-        self.state.lock().unwrap_or_else(|p| p.into_inner())
+    /// `f` of the state, its lock taken with the GIL released.
+    fn with<R: Send>(&self, py: Python<'_>, f: impl FnOnce(&mut State) -> R + Send) -> R {
+        py.detach(|| f(&mut lock(&self.state)))
     }
 
     /// The next message, the GIL released; Ctrl-C stops the run and raises.
-    fn receive(&self, py: Python<'_>, s: &mut State) -> PyResult<Option<Msg>> {
+    fn receive(&self, py: Python<'_>) -> PyResult<Option<Msg>> {
         loop {
-            let rx = &s.rx;
-            match py.detach(|| {
-                rx.lock()
-                    .unwrap_or_else(|p| p.into_inner())
-                    .recv_timeout(Duration::from_millis(100))
-            }) {
+            match py.detach(|| lock(&self.rx).recv_timeout(Duration::from_millis(100))) {
                 Ok(m) => return Ok(Some(m)),
                 Err(RecvTimeoutError::Disconnected) => {
-                    s.done = true;
+                    self.with(py, |s| s.done = true);
                     return Ok(None);
                 }
                 Err(RecvTimeoutError::Timeout) => {
@@ -210,40 +208,50 @@ impl PyRun {
         }
     }
 
-    /// Takes in a message other than a generation's.
-    fn absorb(&self, s: &mut State, m: Msg) -> PyResult<()> {
-        match m {
-            Msg::Started(c) => s.config = Some(*c),
-            Msg::Note(n) => {
-                eprintln!("note: {n}");
-                s.notes.push(n);
-            }
-            Msg::Generation(r) => {
-                s.generation = Some(r.row.generation);
-                if !r.populations.is_empty() {
-                    s.populations = r.populations;
-                }
-            }
-            Msg::End(Ok((outcome, summary))) => {
-                s.done = true;
-                s.outcome = Some(
-                    match outcome {
-                        Outcome::Finished => "finished",
-                        Outcome::BudgetSpent => "budget spent",
-                        Outcome::Interrupted { .. } => "interrupted",
-                        Outcome::Faulted { .. } => "faulted",
-                    }
-                    .into(),
-                );
-                s.summary = summary.and_then(|s| serde_json::to_string(&s).ok());
-            }
-            Msg::End(Err(e)) => {
-                s.done = true;
-                return Err(value_error(e));
+    /// Takes in a message.
+    fn absorb(&self, py: Python<'_>, m: Msg) -> PyResult<()> {
+        if let Msg::Note(n) = &m {
+            eprintln!("note: {n}");
+        }
+        self.with(py, |s| absorb(s, m))
+    }
+}
+
+/// Takes a message into the state; a failed run's error.
+fn absorb(s: &mut State, m: Msg) -> PyResult<()> {
+    match m {
+        Msg::Started(c) => s.config = Some(*c),
+        Msg::Note(n) => s.notes.push(n),
+        Msg::Generation(r) => {
+            s.generation = Some(r.row.generation);
+            if !r.populations.is_empty() {
+                s.populations = Arc::new(r.populations);
             }
         }
-        Ok(())
+        Msg::End(Ok((outcome, summary))) => {
+            s.done = true;
+            s.outcome = Some(
+                match outcome {
+                    Outcome::Finished => "finished",
+                    Outcome::BudgetSpent => "budget spent",
+                    Outcome::Interrupted { .. } => "interrupted",
+                    Outcome::Faulted { .. } => "faulted",
+                }
+                .into(),
+            );
+            s.summary = summary.and_then(|s| serde_json::to_string(&s).ok());
+        }
+        Msg::End(Err(e)) => {
+            s.done = true;
+            return Err(value_error(e));
+        }
     }
+    Ok(())
+}
+
+/// A lock, poisoned or not.
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
 }
 
 fn record<'py>(py: Python<'py>, r: &Record) -> PyResult<Bound<'py, PyDict>> {
@@ -334,15 +342,14 @@ impl PyRun {
     }
 
     fn __next__<'py>(&self, py: Python<'py>) -> PyResult<Option<Bound<'py, PyDict>>> {
-        let mut s = self.lock();
-        while !s.done {
-            match self.receive(py, &mut s)? {
+        while !self.with(py, |s| s.done) {
+            match self.receive(py)? {
                 Some(Msg::Generation(r)) => {
                     let d = record(py, &r)?;
-                    self.absorb(&mut s, Msg::Generation(r))?;
+                    self.absorb(py, Msg::Generation(r))?;
                     return Ok(Some(d));
                 }
-                Some(m) => self.absorb(&mut s, m)?,
+                Some(m) => self.absorb(py, m)?,
                 None => break,
             }
         }
@@ -353,9 +360,7 @@ impl PyRun {
     fn wait(&self, py: Python<'_>) -> PyResult<String> {
         while self.__next__(py)?.is_some() {}
         Ok(self
-            .lock()
-            .outcome
-            .clone()
+            .with(py, |s| s.outcome.clone())
             .unwrap_or_else(|| "ended".into()))
     }
 
@@ -368,43 +373,43 @@ impl PyRun {
     /// The genomes and fitness of the last generation iterated to (every island's,
     /// `island` telling which).
     fn population<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
-        let s = self.lock();
-        if s.populations.is_empty() {
+        let populations = self.with(py, |s| s.populations.clone());
+        if populations.is_empty() {
             return Err(value_error(
                 "no generation yet: iterate the run for its first",
             ));
         }
-        populations_dict(py, &s.populations)
+        populations_dict(py, &populations)
     }
 
     /// The last generation iterated to, if any.
     #[getter]
-    fn generation(&self) -> Option<u64> {
-        self.lock().generation
+    fn generation(&self, py: Python<'_>) -> Option<u64> {
+        self.with(py, |s| s.generation)
     }
 
     /// `None` while it runs; then `"finished"`, `"budget spent"`, `"interrupted"` or
     /// `"faulted"`.
     #[getter]
-    fn outcome(&self) -> Option<String> {
-        self.lock().outcome.clone()
+    fn outcome(&self, py: Python<'_>) -> Option<String> {
+        self.with(py, |s| s.outcome.clone())
     }
 
     /// What `summary.json` holds, as JSON text, once the run is over.
     #[getter]
-    fn summary_json(&self) -> Option<String> {
-        self.lock().summary.clone()
+    fn summary_json(&self, py: Python<'_>) -> Option<String> {
+        self.with(py, |s| s.summary.clone())
     }
 
     /// The resolved config, as TOML.
     #[getter]
-    fn config_toml(&self) -> Option<String> {
-        self.lock().config.as_ref().map(RunConfig::to_toml)
+    fn config_toml(&self, py: Python<'_>) -> Option<String> {
+        self.with(py, |s| s.config.as_ref().map(RunConfig::to_toml))
     }
 
     /// Notes from the run (a backend fallback).
     #[getter]
-    fn notes(&self) -> Vec<String> {
-        self.lock().notes.clone()
+    fn notes(&self, py: Python<'_>) -> Vec<String> {
+        self.with(py, |s| s.notes.clone())
     }
 }
