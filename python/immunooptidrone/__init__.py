@@ -22,6 +22,7 @@ except ImportError as _e:  # pragma: no cover - only without a built extension
 from ._native import (  # noqa: F401
     ALPHABET,
     END_REASONS,
+    MAX_TOTAL_ALLELES,
     Evaluator,
     Optimizer,
     Programs,
@@ -36,6 +37,7 @@ from ._native import (  # noqa: F401
 __all__ = [
     "ALPHABET",
     "END_REASONS",
+    "MAX_TOTAL_ALLELES",
     "Evaluator",
     "Optimizer",
     "Programs",

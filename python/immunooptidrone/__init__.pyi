@@ -2,7 +2,9 @@
 runs and ask/tell, with the same answers bit for bit as the command line.
 
 Every bad input raises ``ValueError`` with the command line's one-line message; no call
-raises ``PanicException``. ``Evaluator``, ``Run`` and ``Optimizer`` may be shared
+raises ``PanicException``. Sizes are checked before anything is allocated: at most
+``MAX_TOTAL_ALLELES`` (2**30) alleles in one call's genomes, as in a run.
+``Evaluator``, ``Run`` and ``Optimizer`` may be shared
 between threads: their locks are taken with the GIL released, so a thread reading one
 never waits on another that flies. Allele codes are the opcodes: ``ALPHABET[code]`` is the
 symbol (``l f k a b c d e g h i j x`` = 0-12, ``I`` = 13, ``G`` = 14).
@@ -18,6 +20,9 @@ __version__: str
 
 ALPHABET: str
 """The 15 symbols by allele code: ``ALPHABET[13] == "I"``."""
+
+MAX_TOTAL_ALLELES: int
+"""The most alleles one call's genomes may hold in all (n × L), as in a run: 2**30."""
 
 END_REASONS: list[str]
 """End reasons by code (the ``end`` array of a flight): ``flying``, ``lifespan``,
@@ -163,13 +168,15 @@ def compile(
     """Parses and compiles genomes with heads of ``head``: a list of K-expressions, or a
     (n, L) uint8 array of allele codes with optional (n, L) float64 constants read at the
     ``x`` positions (a bare ``x`` is 0). A function symbol in a tail, an unknown code, a
-    wrong length or a bad constant raises ``ValueError``."""
+    wrong length, a bad constant or more than ``2**30`` alleles in all raises
+    ``ValueError``."""
 
 def random_genomes(
     n: int, genes: int, head: int, seed: int = 1, strings: bool = False
 ) -> Genomes:
     """``n`` random genomes: the population ``immunooptidrone bench --population n
-    --genes genes --head head --seed seed`` flies."""
+    --genes genes --head head --seed seed`` flies. More than ``2**30`` alleles in all
+    (n × L) raises ``ValueError`` before anything is allocated."""
 
 def kexpr(
     alleles: npt.NDArray[np.uint8],
@@ -211,7 +218,7 @@ class Evaluator:
         """Flies every genome in ``world`` to the end of its life, the GIL released.
         ``genomes``: K-expression strings, a (n, L) uint8 allele array (with optional
         float64 ``constants``), both with ``head``, or ``Programs``. One call flies one
-        shape.
+        shape, at most ``2**30`` alleles in all.
 
         The drones fly in chunks (the results equal one flight of them all, bit for
         bit); Ctrl-C stops the call between chunks and raises ``KeyboardInterrupt``."""

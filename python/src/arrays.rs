@@ -8,6 +8,7 @@ use immunooptidrone::genome::kexpr::{
 };
 use immunooptidrone::genome::{Allele, Chromosome, Shape, Symbol};
 use immunooptidrone::layout::{MAX_CONST_MILLI, MILLI};
+use immunooptidrone::run::config::MAX_TOTAL_ALLELES;
 use numpy::ndarray::Array2;
 use numpy::{
     IntoPyArray, PyArray2, PyArrayMethods, PyReadonlyArray2, PyUntypedArray, PyUntypedArrayMethods,
@@ -47,31 +48,54 @@ pub fn chromosomes(
             "constants go with an allele array; K-expressions carry their own, in parentheses",
         ));
     }
-    let mut texts = Vec::new();
-    for (i, g) in genomes.try_iter()?.enumerate() {
-        let g = g?;
-        let t: String = g.extract().map_err(|_| {
-            value_error(format!(
-                "{GENOMES_ARE}; genome {i} is a {}",
-                g.get_type()
-                    .name()
-                    .map(|n| n.to_string())
-                    .unwrap_or_default()
-            ))
-        })?;
-        texts.push(t);
+    let items: Vec<Bound<'_, PyAny>> = genomes.try_iter()?.collect::<PyResult<_>>()?;
+    let strings = items
+        .iter()
+        .enumerate()
+        .map(|(i, g)| {
+            g.cast::<PyString>().map_err(|_| {
+                value_error(format!(
+                    "{GENOMES_ARE}; genome {i} is a {}",
+                    g.get_type()
+                        .name()
+                        .map(|n| n.to_string())
+                        .unwrap_or_default()
+                ))
+            })
+        })
+        .collect::<PyResult<Vec<_>>>()?;
+    let texts = strings
+        .iter()
+        .map(|s| s.to_str())
+        .collect::<PyResult<Vec<&str>>>()?;
+    let parse = |i: usize, t: &str| {
+        parse_chromosome(t.trim(), head).map_err(|e| format!("genome {i}: bad K-expression: {e}"))
+    };
+    // One call flies one shape: genome 0's length sizes them all, checked before the
+    // rest are parsed.
+    if let Some(first) = texts.first() {
+        let first = parse(0, first).map_err(value_error)?;
+        check_alleles(texts.len(), first.shape().len())?;
     }
     let out: Result<Vec<Chromosome>, String> = texts
         .par_iter()
         .enumerate()
-        .map(|(i, t)| {
-            parse_chromosome(t.trim(), head)
-                .map_err(|e| format!("genome {i}: bad K-expression: {e}"))
-        })
+        .map(|(i, t)| parse(i, t))
         .collect();
     let out = out.map_err(value_error)?;
     check_one_shape(&out)?;
     Ok(out)
+}
+
+/// Refuses `n` genomes of `len` alleles each beyond the engine's limit of
+/// `MAX_TOTAL_ALLELES` alleles in all (a run's, `bench`'s), before anything is allocated.
+pub fn check_alleles(n: usize, len: usize) -> PyResult<()> {
+    match n.checked_mul(len) {
+        Some(total) if total as u64 <= MAX_TOTAL_ALLELES => Ok(()),
+        _ => Err(value_error(format!(
+            "{n} genomes of {len} alleles exceed the limit of {MAX_TOTAL_ALLELES} alleles"
+        ))),
+    }
 }
 
 /// Refuses a population of several shapes: one call flies one.
@@ -121,6 +145,7 @@ fn from_codes(
         }));
     }
     let shape = Shape::new(len / gene_len, head).map_err(value_error)?;
+    check_alleles(n, len)?;
     let consts_ro: Option<PyReadonlyArray2<'_, f64>> = match constants {
         Some(c) if !c.is_none() => {
             let u = c.cast::<PyUntypedArray>().map_err(|_| {

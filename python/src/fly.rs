@@ -17,7 +17,7 @@ use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::arrays::{chromosomes, genomes_dict};
+use crate::arrays::{check_alleles, chromosomes, genomes_dict};
 use crate::chunks::{fly_in_chunks, Part};
 use crate::config::PyWorld;
 use crate::value_error;
@@ -384,13 +384,7 @@ pub fn random_genomes<'py>(
     strings: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let shape = Shape::new(genes, head).map_err(value_error)?;
-    if n as u64 * shape.len() as u64 > immunooptidrone::run::config::MAX_TOTAL_ALLELES {
-        return Err(value_error(format!(
-            "{n} genomes of {} alleles exceed the limit of {} alleles",
-            shape.len(),
-            immunooptidrone::run::config::MAX_TOTAL_ALLELES
-        )));
-    }
+    check_alleles(n, shape.len())?;
     let c = py.detach(|| random_population(shape, n, seed));
     genomes_dict(py, &c, shape, strings)
 }

@@ -45,6 +45,10 @@ fn _native(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(fly::kexpr, m)?)?;
     m.add("ALPHABET", ALPHABET)?;
     m.add("END_REASONS", END_REASONS.to_vec())?;
+    m.add(
+        "MAX_TOTAL_ALLELES",
+        immunooptidrone::run::config::MAX_TOTAL_ALLELES,
+    )?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     Ok(())
 }

@@ -1,0 +1,78 @@
+"""Inputs the engine refuses, or takes, cleanly (issue 35): each refusal one line of the
+right exception, raised before anything is allocated or flown."""
+
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+
+import immunooptidrone as iod
+
+from conftest import SMALL
+
+HEAD = 4
+L = HEAD + 3 * HEAD + 1
+
+
+def exactly(kind, fn, *args, **kwargs):
+    with pytest.raises(Exception) as e:
+        fn(*args, **kwargs)
+    assert type(e.value) is kind, f"{type(e.value).__name__}: {e.value}"
+    assert "\n" not in str(e.value)
+    return str(e.value)
+
+
+def run_limited(code, timeout=120):
+    """Runs `code` in a subprocess whose address space is capped at 4 GiB, so that an
+    allocation the engine should have refused aborts there rather than here."""
+    pre = textwrap.dedent("""
+        import resource
+        resource.setrlimit(resource.RLIMIT_AS, (4 << 30, 4 << 30))
+    """)
+    try:
+        p = subprocess.run([sys.executable, "-c", pre + textwrap.dedent(code)],
+                           capture_output=True, text=True, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        pytest.fail(f"the script ran past {timeout} s")
+    assert p.returncode == 0, f"exit {p.returncode}: {p.stderr[-2000:]}"
+    return p.stdout
+
+
+# Sizes
+
+
+def test_random_genomes_refuses_a_count_whose_alleles_overflow():
+    assert "limit" in exactly(ValueError, iod.random_genomes, 2**63, 20, 6)
+    out = run_limited("""
+        import immunooptidrone as iod
+        for n in [2**63, 2**64 - 1, 2**62 + 1, 2**30]:
+            try:
+                iod.random_genomes(n, 20, 6)
+            except ValueError as e:
+                print(type(e).__name__)
+    """)
+    assert out.split() == ["ValueError"] * 4
+
+
+def test_fly_compile_and_kexpr_refuse_too_many_alleles():
+    out = run_limited("""
+        import numpy as np
+        import immunooptidrone as iod
+        ev = iod.Evaluator("cpu")
+        world = iod.World.builtin("sar")
+        big = np.broadcast_to(np.zeros(500, dtype=np.uint8), (10**7, 500))
+        texts = ["l" * 500] * 10**7
+        for call in [lambda: ev.fly(world, big, head=6),
+                     lambda: ev.fly(world, texts, head=6),
+                     lambda: iod.compile(big, 6),
+                     lambda: iod.compile(texts, 6),
+                     lambda: iod.kexpr(big, 6)]:
+            try:
+                call()
+                print("flew")
+            except ValueError as e:
+                print("limit" in str(e))
+    """)
+    assert out.split() == ["True"] * 5
