@@ -97,7 +97,8 @@ class World:
 
     ``landscape`` is a built-in name (``sar``, ``rastrigin``, ``ackley``,
     ``himmelblau``, ``schwefel``) or a ``.tif``/``.png``/``.csv`` map; ``start`` and
-    ``target`` are ``(x, y)`` metres from the map's origin corner; ``goal`` is
+    ``target`` are ``(x, y)`` metres from the map's origin corner, exactly two numbers
+    (any other count raises ``ValueError``, as the config file's ``[scenario]`` does); ``goal`` is
     ``"target"``, ``"highest"`` or ``"lowest"`` (a target sets ``"target"`` unless
     ``goal`` says otherwise); ``weights`` a dict of ``dWeight``, ``hWeight``, ``pWeight``,
     ``cWeight``; any other key of a config's ``[scenario]`` table may be given by name.

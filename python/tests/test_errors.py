@@ -99,6 +99,7 @@ def test_a_missing_map_says_what_the_cli_says(tmp_path, cli):
 
 
 def test_bad_scenario_values(cli):
+    raises(iod.World, start=(100, 120, 999))
     raises(iod.World, lifespan=0)
     raises(iod.World, goal="sideways")
     raises(iod.World, weights={"zWeight": 1.0})

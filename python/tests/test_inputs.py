@@ -76,3 +76,16 @@ def test_fly_compile_and_kexpr_refuse_too_many_alleles():
                 print("limit" in str(e))
     """)
     assert out.split() == ["True"] * 5
+
+
+# Start and target
+
+
+def test_a_start_or_target_of_three_values_is_refused():
+    m = exactly(ValueError, iod.World, start=(100, 120, 999))
+    assert "start" in m and "2" in m
+    m = exactly(ValueError, iod.World, target=(100,))
+    assert "target" in m
+    m = exactly(ValueError, iod.Run, config={"scenario": {"start": [1.0, 2.0, 3.0]}}, backend="cpu")
+    assert "start" in m
+    assert iod.World(start=(100, 120)).start == (100.0, 120.0)
