@@ -29,6 +29,8 @@ END_REASONS: list[str]
 ``power exhausted``, ``destroyed``, ``target reached``, ``left the domain``."""
 
 Config = Union[str, PathLike[str], Mapping[str, Any], None]
+"""A config: a TOML path, a dict of its keys (NumPy scalars and arrays count as the
+Python numbers and lists they hold) or ``None`` (the default experiment's)."""
 
 class Genomes(TypedDict, total=False):
     """Genomes as arrays: ``alleles`` (n, L) uint8 allele codes, ``constants`` (n, L)

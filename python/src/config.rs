@@ -5,13 +5,19 @@ use std::path::PathBuf;
 
 use immunooptidrone::run::RunConfig;
 use immunooptidrone::world::World;
+use numpy::PyUntypedArray;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
 use crate::value_error;
 
-/// A Python value as TOML, `key` naming it in messages.
+/// A Python value as TOML, `key` naming it in messages. NumPy scalars (`np.int64(30)`,
+/// `np.float32(0.5)`, `np.bool_(True)`) count as the Python values they hold, and NumPy
+/// arrays as lists.
 fn to_toml(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
+    if let Some(plain) = numpy_as_python(v)? {
+        return to_toml(&plain, key);
+    }
     if v.is_instance_of::<PyBool>() {
         return Ok(toml::Value::Boolean(v.extract()?));
     }
@@ -56,6 +62,22 @@ fn to_toml(v: &Bound<'_, PyAny>, key: &str) -> PyResult<toml::Value> {
         "invalid config: {key} is a {}, which a config cannot hold",
         v.get_type().name()?
     )))
+}
+
+/// A NumPy scalar as the Python value it holds (`item()`), a NumPy array as a list
+/// (`tolist()`); `None` for anything else.
+fn numpy_as_python<'py>(v: &Bound<'py, PyAny>) -> PyResult<Option<Bound<'py, PyAny>>> {
+    if v.cast::<PyUntypedArray>().is_ok() {
+        return v.call_method0("tolist").map(Some);
+    }
+    let py = v.py();
+    let Ok(numpy) = py.import("numpy") else {
+        return Ok(None);
+    };
+    if v.is_instance(&numpy.getattr("generic")?)? {
+        return v.call_method0("item").map(Some);
+    }
+    Ok(None)
 }
 
 /// A config from a dict, as a config file with those keys would read.

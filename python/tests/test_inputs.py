@@ -89,3 +89,20 @@ def test_a_start_or_target_of_three_values_is_refused():
     m = exactly(ValueError, iod.Run, config={"scenario": {"start": [1.0, 2.0, 3.0]}}, backend="cpu")
     assert "start" in m
     assert iod.World(start=(100, 120)).start == (100.0, 120.0)
+
+
+# NumPy scalars
+
+
+def test_numpy_scalars_and_arrays_in_configs():
+    w = iod.World(lifespan=np.int64(50), start=np.array([100.0, 120.0]),
+                  weights={"dWeight": np.float32(0.5), "hWeight": np.float64(0.25)},
+                  max_speed=np.float32(3.0), constraints=np.bool_(False))
+    assert w.lifespan == 50 and w.start == (100.0, 120.0)
+    assert dict(w.weights)["dWeight"] == 0.5 and not w.constraints
+    opt = iod.Optimizer(config={"pSize": np.int64(30), "generations": np.uint8(2),
+                                "nGenes": np.int32(3), "hLength": np.int16(4)})
+    assert len(opt.ask()["kexpr"]) == 30 and opt.genes == 3
+    run = iod.Run(config={"pSize": np.int64(12), "nGenes": 2, "hLength": 3},
+                  generations=np.int64(1), seed=np.int64(4), backend="cpu", plots=False)
+    assert len(list(run)) == 2
