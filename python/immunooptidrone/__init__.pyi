@@ -1,8 +1,9 @@
 """The ImmunoOptiDrone engine from Python: worlds, flying populations with NumPy arrays,
 runs and ask/tell, with the same answers bit for bit as the command line.
 
-Every bad input raises ``ValueError`` with the command line's one-line message; no call
-raises ``PanicException``. Sizes are checked before anything is allocated: at most
+Every bad input raises ``ValueError`` with the command line's one-line message, and a
+file or directory that does not exist ``FileNotFoundError`` (an ``OSError``) with the
+same message; no call raises ``PanicException``. Sizes are checked before anything is allocated: at most
 ``MAX_TOTAL_ALLELES`` (2**30) alleles in one call's genomes, as in a run.
 ``Evaluator``, ``Run`` and ``Optimizer`` may be shared
 between threads: their locks are taken with the GIL released, so a thread reading one
@@ -98,9 +99,10 @@ class World:
     drones' physics and equation 4's weights.
 
     ``landscape`` is a built-in name (``sar``, ``rastrigin``, ``ackley``,
-    ``himmelblau``, ``schwefel``) or a ``.tif``/``.png``/``.csv`` map; ``start`` and
-    ``target`` are ``(x, y)`` metres from the map's origin corner, exactly two numbers
-    (any other count raises ``ValueError``, as the config file's ``[scenario]`` does); ``goal`` is
+    ``himmelblau``, ``schwefel``) or a ``.tif``/``.png``/``.csv`` map (a missing one
+    raises ``FileNotFoundError``); ``start`` and ``target`` are ``(x, y)`` metres from
+    the map's origin corner, exactly two numbers (any other count raises ``ValueError``,
+    as the config file's ``[scenario]`` does); ``goal`` is
     ``"target"``, ``"highest"`` or ``"lowest"`` (a target sets ``"target"`` unless
     ``goal`` says otherwise); ``weights`` a dict of ``dWeight``, ``hWeight``, ``pWeight``,
     ``cWeight``; any other key of a config's ``[scenario]`` table may be given by name.
@@ -233,7 +235,8 @@ class Run:
     ``seed``, ``generations``, ``max_evaluations`` override it, as the flags do. With
     ``out``, it writes the same run directory as the command line (``force`` overwrites
     one). Iterating yields one ``Record`` per generation, generation 0 first; the run
-    waits for each to be taken. Set-up errors raise ``ValueError`` here. Another thread
+    waits for each to be taken. Set-up errors raise ``ValueError`` here
+    (``FileNotFoundError`` for a missing config, map or run directory). Another thread
     may read ``outcome``, ``generation``, ``notes`` and the rest while one iterates."""
 
     dir: Optional[str]

@@ -9,7 +9,7 @@ use numpy::PyUntypedArray;
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 
-use crate::value_error;
+use crate::{error, value_error};
 
 /// A Python value as TOML, `key` naming it in messages. NumPy scalars (`np.int64(30)`,
 /// `np.float32(0.5)`, `np.bool_(True)`) count as the Python values they hold, and NumPy
@@ -105,7 +105,7 @@ pub fn config_of(config: Option<&Bound<'_, PyAny>>) -> PyResult<RunConfig> {
             let path: PathBuf = c.extract().map_err(|_| {
                 value_error("config must be a path to a TOML file, a dict of its keys, or None")
             })?;
-            RunConfig::load(&path).map_err(value_error)
+            RunConfig::load(&path).map_err(error)
         }
     }
 }
@@ -134,7 +134,7 @@ pub struct PyWorld {
 impl PyWorld {
     fn of_config(cfg: &RunConfig) -> PyResult<PyWorld> {
         Ok(PyWorld {
-            world: cfg.world().map_err(value_error)?,
+            world: cfg.world().map_err(error)?,
         })
     }
 }

@@ -2,10 +2,10 @@
 //! package): worlds, flying populations with NumPy arrays in and out, random genomes,
 //! runs over the library's run lifecycle (`session::run`) and ask/tell over
 //! `run::asktell`. Every error is a `ValueError` carrying the command line's one-line
-//! message; the GIL is released while drones fly and while a run steps, and every lock is
-//! taken with it released.
+//! message (a `FileNotFoundError` where a file does not exist); the GIL is released
+//! while drones fly and while a run steps, and every lock is taken with it released.
 
-use pyo3::exceptions::PyValueError;
+use pyo3::exceptions::{PyFileNotFoundError, PyValueError};
 use pyo3::prelude::*;
 
 mod arrays;
@@ -31,6 +31,30 @@ pub const END_REASONS: [&str; 6] = [
 /// A `ValueError` of a one-line message.
 pub(crate) fn value_error(e: impl std::fmt::Display) -> PyErr {
     PyValueError::new_err(e.to_string())
+}
+
+/// Whether an error, or one it comes of, is a file or directory that does not exist.
+pub(crate) fn is_not_found(e: &(dyn std::error::Error + 'static)) -> bool {
+    let mut at = Some(e);
+    while let Some(e) = at {
+        if e.downcast_ref::<std::io::Error>()
+            .is_some_and(|io| io.kind() == std::io::ErrorKind::NotFound)
+        {
+            return true;
+        }
+        at = e.source();
+    }
+    false
+}
+
+/// An engine error as Python's: `FileNotFoundError` (an `OSError`) where a file it needs
+/// does not exist, else `ValueError`; the one-line message either way.
+pub(crate) fn error(e: impl std::error::Error + 'static) -> PyErr {
+    if is_not_found(&e) {
+        PyFileNotFoundError::new_err(e.to_string())
+    } else {
+        value_error(e)
+    }
 }
 
 #[pymodule]

@@ -14,7 +14,7 @@ use pyo3::types::PyDict;
 
 use crate::arrays::{genomes_dict, populations_dict};
 use crate::config::PyWorld;
-use crate::value_error;
+use crate::{error, value_error};
 
 /// An evolution whose fitness the caller computes: `ask()` the genomes of each
 /// evaluation phase, `tell(fitness)` their fitness (see the stubs).
@@ -69,7 +69,7 @@ impl PyOptimizer {
                 "ask/tell drives a single population: set [islands] count = 1",
             ));
         }
-        let at = py.detach(move || AskTell::new(cfg)).map_err(value_error)?;
+        let at = py.detach(move || AskTell::new(cfg)).map_err(error)?;
         Ok(PyOptimizer {
             inner: Mutex::new(at),
         })

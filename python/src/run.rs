@@ -14,6 +14,7 @@ use immunooptidrone::session::{
     Started, StopFlag,
 };
 use immunooptidrone::world::World;
+use pyo3::exceptions::{PyFileNotFoundError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
@@ -31,8 +32,12 @@ enum Msg {
     Started(Box<RunConfig>),
     Note(String),
     Generation(Box<Record>),
-    End(Result<(Outcome, Option<Box<Summary>>), String>),
+    /// The run's end: its outcome and summary, or its error.
+    End(Result<(Outcome, Option<Box<Summary>>), Failure>),
 }
+
+/// Why a run failed: its error's message, and whether a file it needed does not exist.
+type Failure = (String, bool);
 
 /// The run thread's events: every generation sent to Python, which waits for it.
 struct Forward {
@@ -154,8 +159,8 @@ impl PyRun {
                 }));
                 let end = match ran {
                     Ok(Ok(r)) => Ok((r.outcome, r.summary.map(Box::new))),
-                    Ok(Err(e)) => Err(e.to_string()),
-                    Err(_) => Err("the run panicked".to_string()),
+                    Ok(Err(e)) => Err((e.to_string(), crate::is_not_found(&e))),
+                    Err(_) => Err(("the run panicked".to_string(), false)),
                 };
                 let _ = tx.send(Msg::End(end));
             })
@@ -241,9 +246,13 @@ fn absorb(s: &mut State, m: Msg) -> PyResult<()> {
             );
             s.summary = summary.and_then(|s| serde_json::to_string(&s).ok());
         }
-        Msg::End(Err(e)) => {
+        Msg::End(Err((e, not_found))) => {
             s.done = true;
-            return Err(value_error(e));
+            return Err(if not_found {
+                PyFileNotFoundError::new_err(e)
+            } else {
+                value_error(e)
+            });
         }
     }
     Ok(())
@@ -334,7 +343,23 @@ impl PyRun {
             generations,
             max_evaluations,
         };
-        PyRun::start(py, start, backend, checkpoint_every, plots, Some(path))
+        PyRun::start(
+            py,
+            start,
+            backend,
+            checkpoint_every,
+            plots,
+            Some(path.clone()),
+        )
+        .map_err(|e| {
+            // The library says "… is not a run directory"; where nothing is there at
+            // all, that is a missing directory.
+            if e.is_instance_of::<PyValueError>(py) && !path.exists() {
+                PyFileNotFoundError::new_err(e.value(py).to_string())
+            } else {
+                e
+            }
+        })
     }
 
     fn __iter__(slf: Bound<'_, Self>) -> Bound<'_, Self> {

@@ -22,13 +22,18 @@ def world():
     return iod.World.builtin("sar")
 
 
-def raises(fn, *args, **kwargs):
+def raises(fn, *args, _kind=ValueError, **kwargs):
     with pytest.raises(Exception) as e:
         fn(*args, **kwargs)
-    assert type(e.value) is ValueError, f"{type(e.value).__name__}: {e.value}"
+    assert type(e.value) is _kind, f"{type(e.value).__name__}: {e.value}"
     message = str(e.value)
     assert "\n" not in message
     return message
+
+
+def raises_missing(fn, *args, **kwargs):
+    """A file that does not exist: FileNotFoundError (an OSError), the same one line."""
+    return raises(fn, *args, _kind=FileNotFoundError, **kwargs)
 
 
 def test_a_bad_kexpression_says_what_the_cli_says(ev, world, cli):
@@ -94,8 +99,8 @@ def test_a_missing_map_says_what_the_cli_says(tmp_path, cli):
     missing = str(tmp_path / "nowhere.png")
     code, _, err = cli("fly", "--backend", "cpu", "--head", HEAD, "--landscape", missing, "a" * L, check=False)
     assert code != 0
-    assert raises(iod.World, landscape=missing) == cli_error(err)
-    assert raises(iod.Run, config={"scenario": {"landscape": missing}}, backend="cpu") == cli_error(err)
+    assert raises_missing(iod.World, landscape=missing) == cli_error(err)
+    assert raises_missing(iod.Run, config={"scenario": {"landscape": missing}}, backend="cpu") == cli_error(err)
 
 
 def test_bad_scenario_values(cli):
@@ -128,4 +133,4 @@ def test_an_existing_run_directory_is_refused(tmp_path, small_config, cli):
     code, _, err = cli("run", "--config", cfg, "--out", out, "--backend", "cpu", check=False)
     assert code != 0
     assert raises(iod.Run, config=str(cfg), out=str(out), backend="cpu") == cli_error(err)
-    raises(iod.Run.resume, str(tmp_path / "none"))
+    raises_missing(iod.Run.resume, str(tmp_path / "none"))

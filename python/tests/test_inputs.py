@@ -106,3 +106,25 @@ def test_numpy_scalars_and_arrays_in_configs():
     run = iod.Run(config={"pSize": np.int64(12), "nGenes": 2, "hLength": 3},
                   generations=np.int64(1), seed=np.int64(4), backend="cpu", plots=False)
     assert len(list(run)) == 2
+
+
+# Missing files
+
+
+def test_a_missing_file_raises_file_not_found(tmp_path, cli):
+    from conftest import cli_error
+
+    missing_map = str(tmp_path / "nowhere.png")
+    missing_toml = str(tmp_path / "nowhere.toml")
+    _, _, err = cli("fly", "--backend", "cpu", "--head", HEAD, "--landscape", missing_map, "a" * L,
+                    check=False)
+    assert exactly(FileNotFoundError, iod.World, landscape=missing_map) == cli_error(err)
+    assert exactly(FileNotFoundError, iod.Run, config={"scenario": {"landscape": missing_map}},
+                   backend="cpu") == cli_error(err)
+    _, _, err = cli("run", "--config", missing_toml, "--backend", "cpu", check=False)
+    assert exactly(FileNotFoundError, iod.World.from_config, missing_toml) == cli_error(err)
+    assert exactly(FileNotFoundError, iod.Run, config=missing_toml, backend="cpu") == cli_error(err)
+    assert exactly(FileNotFoundError, iod.Optimizer, config=missing_toml) == cli_error(err)
+    exactly(FileNotFoundError, iod.Run.resume, str(tmp_path / "none"))
+    with pytest.raises(OSError):
+        iod.World(landscape=missing_map)
