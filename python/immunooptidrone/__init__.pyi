@@ -313,8 +313,17 @@ class Optimizer:
         fitness: npt.NDArray[np.float64],
         components: Optional[npt.NDArray[np.float64]] = None,
     ) -> None:
-        """Answers the last ``ask()``: one float64 fitness per genome (lower is better,
-        NaN refused) and optionally their (n, 4) components."""
+        """Answers the last ``ask()``, once: one float64 fitness per genome (lower is
+        better) and optionally their (n, 4) components. A second ``tell`` of one
+        ``ask()``, a wrong length, and a NaN or ±inf fitness or component raise
+        ``ValueError`` naming the genome (nothing is told).
+
+        A negative fitness is taken and ranks below zero wherever genomes are compared
+        (the best ever, GEP's parent-offspring competition, the clonal algorithms'
+        survivors; CLONALG's mutation rates scale between the best and the worst). GEP's
+        roulette wheel, though, weighs a genome ``1 / (1 + max(f, 0))`` (equation 4 is
+        never negative), so every negative fitness weighs as 0 there: shift the fitness
+        to be at least 0 for the wheel to tell them apart."""
     def population(self) -> Population:
         """The last complete generation."""
     @property

@@ -89,9 +89,9 @@ impl PyOptimizer {
         }
     }
 
-    /// Answers the last `ask()`: a float64 array of one fitness per genome (lower is
-    /// better), and optionally the (n, 4) float64 components (distance, health, power,
-    /// cycles) that the generation records report.
+    /// Answers the last `ask()`, once: a float64 array of one fitness per genome (lower
+    /// is better; NaN and ±inf refused), and optionally the (n, 4) float64 components
+    /// (distance, health, power, cycles) that the generation records report.
     #[pyo3(signature = (fitness, components = None))]
     fn tell(
         &self,

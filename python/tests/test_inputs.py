@@ -128,3 +128,46 @@ def test_a_missing_file_raises_file_not_found(tmp_path, cli):
     exactly(FileNotFoundError, iod.Run.resume, str(tmp_path / "none"))
     with pytest.raises(OSError):
         iod.World(landscape=missing_map)
+
+
+# Ask/tell
+
+
+@pytest.fixture
+def opt(tmp_path):
+    p = tmp_path / "gep.toml"
+    p.write_text(SMALL.format(algorithm="gep"))
+    return iod.Optimizer(config=str(p))
+
+
+def test_one_tell_per_ask(opt):
+    n = len(opt.ask()["kexpr"])
+    opt.tell(np.zeros(n))
+    assert opt.generation == 0
+    m = exactly(ValueError, opt.tell, np.zeros(n))
+    assert "ask" in m
+    assert opt.generation == 0
+    n = len(opt.ask()["kexpr"])
+    opt.tell(np.zeros(n))
+    assert opt.generation == 1
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_a_non_finite_fitness_or_component_is_refused(opt, bad):
+    n = len(opt.ask()["kexpr"])
+    f = np.zeros(n)
+    f[3] = bad
+    m = exactly(ValueError, opt.tell, f)
+    assert "3" in m
+    c = np.zeros((n, 4))
+    c[5, 2] = bad
+    m = exactly(ValueError, opt.tell, np.zeros(n), components=c)
+    assert "5" in m
+    opt.tell(np.zeros(n))
+    assert opt.generation == 0
+
+
+def test_a_negative_fitness_is_taken(opt):
+    n = len(opt.ask()["kexpr"])
+    opt.tell(-np.arange(n, dtype=np.float64))
+    assert opt.best["fitness"] == -(n - 1)
