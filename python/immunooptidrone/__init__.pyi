@@ -222,8 +222,9 @@ class Evaluator:
     ) -> Flights:
         """Flies every genome in ``world`` to the end of its life, the GIL released.
         ``genomes``: K-expression strings, a (n, L) uint8 allele array (with optional
-        float64 ``constants``), both with ``head``, or ``Programs``. One call flies one
-        shape, at most ``2**30`` alleles in all.
+        float64 ``constants``), both with ``head``, or ``Programs`` (compiled with their
+        head and constants: ``head`` or ``constants`` with them raises ``ValueError``).
+        One call flies one shape, at most ``2**30`` alleles in all.
 
         The drones fly in chunks (the results equal one flight of them all, bit for
         bit); Ctrl-C stops the call between chunks and raises ``KeyboardInterrupt``."""

@@ -266,6 +266,7 @@ impl PyEvaluator {
         let fresh = !genomes.is_instance_of::<PyPrograms>();
         let programs: &PyPrograms = match genomes.cast::<PyPrograms>() {
             Ok(p) => {
+                refuse_for_programs(head, constants.as_ref())?;
                 owned = p.clone();
                 owned.get()
             }
@@ -319,6 +320,23 @@ impl PyEvaluator {
         let i = self.info(py);
         format!("Evaluator({:?}: {})", i.name, i.adapter)
     }
+}
+
+/// Refuses `head` and `constants` with `Programs`, whose genomes were read (with their
+/// head and constants) when compiled.
+fn refuse_for_programs(head: Option<usize>, constants: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+    let given = |what: &str| {
+        value_error(format!(
+            "{what} cannot apply to compiled programs: their genomes were read with their head and constants by compile(); fly them without it"
+        ))
+    };
+    if head.is_some() {
+        return Err(given("head"));
+    }
+    if constants.is_some_and(|c| !c.is_none()) {
+        return Err(given("constants"));
+    }
+    Ok(())
 }
 
 /// A lock, poisoned or not (a panic in a flight leaves its data usable).

@@ -171,3 +171,16 @@ def test_a_negative_fitness_is_taken(opt):
     n = len(opt.ask()["kexpr"])
     opt.tell(-np.arange(n, dtype=np.float64))
     assert opt.best["fitness"] == -(n - 1)
+
+
+# Compiled programs
+
+
+def test_head_or_constants_with_compiled_programs_are_refused():
+    ev = iod.Evaluator("cpu")
+    world = iod.World.builtin("sar")
+    g = iod.random_genomes(5, 2, HEAD)
+    p = iod.compile(g["alleles"], HEAD, g["constants"])
+    assert "compiled" in exactly(ValueError, ev.fly, world, p, head=HEAD)
+    assert "compiled" in exactly(ValueError, ev.fly, world, p, constants=g["constants"])
+    assert len(ev.fly(world, p)["fitness"]) == 5
