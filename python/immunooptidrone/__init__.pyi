@@ -3,12 +3,14 @@ runs and ask/tell, with the same answers bit for bit as the command line.
 
 Every bad input raises ``ValueError`` with the command line's one-line message, and a
 file or directory that does not exist ``FileNotFoundError`` (an ``OSError``) with the
-same message; no call raises ``PanicException``. Sizes are checked before anything is allocated: at most
-``MAX_TOTAL_ALLELES`` (2**30) alleles in one call's genomes, as in a run.
-``Evaluator``, ``Run`` and ``Optimizer`` may be shared
-between threads: their locks are taken with the GIL released, so a thread reading one
-never waits on another that flies. Allele codes are the opcodes: ``ALPHABET[code]`` is the
-symbol (``l f k a b c d e g h i j x`` = 0-12, ``I`` = 13, ``G`` = 14).
+same message; no call raises ``PanicException``. Sizes are checked before anything is
+allocated: at most ``MAX_TOTAL_ALLELES`` (2**30) alleles in one call's genomes, as in a
+run. ``Evaluator``, ``Run`` and ``Optimizer`` may be shared between threads: their
+locks are taken with the GIL released, so a thread reading one never waits on another
+that flies. The typed dicts below (``Genomes``, ``Flights``, ``Population``,
+``Record``) and the aliases ``Config`` and ``GenomeInput`` are importable at runtime
+too. Allele codes are the opcodes: ``ALPHABET[code]`` is the symbol (``l f k a b c d e
+g h i j x`` = 0-12, ``I`` = 13, ``G`` = 14).
 """
 
 from os import PathLike

@@ -184,3 +184,20 @@ def test_head_or_constants_with_compiled_programs_are_refused():
     assert "compiled" in exactly(ValueError, ev.fly, world, p, head=HEAD)
     assert "compiled" in exactly(ValueError, ev.fly, world, p, constants=g["constants"])
     assert len(ev.fly(world, p)["fitness"]) == 5
+
+
+# Typed dicts
+
+
+def test_the_typed_dicts_of_the_stubs_exist_at_runtime():
+    from immunooptidrone import Flights, Genomes, Population, Record  # noqa: F401
+
+    ev = iod.Evaluator("cpu")
+    g = iod.random_genomes(3, 2, HEAD, strings=True)
+    assert set(g) == set(Genomes.__annotations__)
+    assert set(ev.fly(iod.World.builtin("sar"), g["kexpr"], head=HEAD)) == set(Flights.__annotations__)
+    run = iod.Run(config={"pSize": 6, "nGenes": 2, "hLength": 3}, generations=1, backend="cpu",
+                  plots=False)
+    assert set(next(iter(run))) == set(Record.__annotations__)
+    assert set(run.population()) == set(Population.__annotations__)
+    assert Genomes.__total__ is False and Flights.__total__ is True
