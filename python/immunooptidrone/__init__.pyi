@@ -1,9 +1,16 @@
 """The ImmunoOptiDrone engine from Python: worlds, flying populations with NumPy arrays,
 runs and ask/tell, with the same answers bit for bit as the command line.
 
-Every bad input raises ``ValueError`` with the command line's one-line message; no call
-raises ``PanicException``. Allele codes are the opcodes: ``ALPHABET[code]`` is the
-symbol (``l f k a b c d e g h i j x`` = 0-12, ``I`` = 13, ``G`` = 14).
+Every bad input raises ``ValueError`` with the command line's one-line message, and a
+file or directory that does not exist ``FileNotFoundError`` (an ``OSError``) with the
+same message; no call raises ``PanicException``. Sizes are checked before anything is
+allocated: at most ``MAX_TOTAL_ALLELES`` (2**30) alleles in one call's genomes, as in a
+run. ``Evaluator``, ``Run`` and ``Optimizer`` may be shared between threads: their
+locks are taken with the GIL released, so a thread reading one never waits on another
+that flies. The typed dicts below (``Genomes``, ``Flights``, ``Population``,
+``Record``) and the aliases ``Config`` and ``GenomeInput`` are importable at runtime
+too. Allele codes are the opcodes: ``ALPHABET[code]`` is the symbol (``l f k a b c d e
+g h i j x`` = 0-12, ``I`` = 13, ``G`` = 14).
 """
 
 from os import PathLike
@@ -17,11 +24,16 @@ __version__: str
 ALPHABET: str
 """The 15 symbols by allele code: ``ALPHABET[13] == "I"``."""
 
+MAX_TOTAL_ALLELES: int
+"""The most alleles one call's genomes may hold in all (n × L), as in a run: 2**30."""
+
 END_REASONS: list[str]
 """End reasons by code (the ``end`` array of a flight): ``flying``, ``lifespan``,
 ``power exhausted``, ``destroyed``, ``target reached``, ``left the domain``."""
 
 Config = Union[str, PathLike[str], Mapping[str, Any], None]
+"""A config: a TOML path, a dict of its keys (NumPy scalars and arrays count as the
+Python numbers and lists they hold) or ``None`` (the default experiment's)."""
 
 class Genomes(TypedDict, total=False):
     """Genomes as arrays: ``alleles`` (n, L) uint8 allele codes, ``constants`` (n, L)
@@ -89,8 +101,10 @@ class World:
     drones' physics and equation 4's weights.
 
     ``landscape`` is a built-in name (``sar``, ``rastrigin``, ``ackley``,
-    ``himmelblau``, ``schwefel``) or a ``.tif``/``.png``/``.csv`` map; ``start`` and
-    ``target`` are ``(x, y)`` metres from the map's origin corner; ``goal`` is
+    ``himmelblau``, ``schwefel``) or a ``.tif``/``.png``/``.csv`` map (a missing one
+    raises ``FileNotFoundError``); ``start`` and ``target`` are ``(x, y)`` metres from
+    the map's origin corner, exactly two numbers (any other count raises ``ValueError``,
+    as the config file's ``[scenario]`` does); ``goal`` is
     ``"target"``, ``"highest"`` or ``"lowest"`` (a target sets ``"target"`` unless
     ``goal`` says otherwise); ``weights`` a dict of ``dWeight``, ``hWeight``, ``pWeight``,
     ``cWeight``; any other key of a config's ``[scenario]`` table may be given by name.
@@ -161,13 +175,15 @@ def compile(
     """Parses and compiles genomes with heads of ``head``: a list of K-expressions, or a
     (n, L) uint8 array of allele codes with optional (n, L) float64 constants read at the
     ``x`` positions (a bare ``x`` is 0). A function symbol in a tail, an unknown code, a
-    wrong length or a bad constant raises ``ValueError``."""
+    wrong length, a bad constant or more than ``2**30`` alleles in all raises
+    ``ValueError``."""
 
 def random_genomes(
     n: int, genes: int, head: int, seed: int = 1, strings: bool = False
 ) -> Genomes:
     """``n`` random genomes: the population ``immunooptidrone bench --population n
-    --genes genes --head head --seed seed`` flies."""
+    --genes genes --head head --seed seed`` flies. More than ``2**30`` alleles in all
+    (n × L) raises ``ValueError`` before anything is allocated."""
 
 def kexpr(
     alleles: npt.NDArray[np.uint8],
@@ -179,7 +195,11 @@ def kexpr(
 class Evaluator:
     """Flies populations on a backend: ``"auto"`` (a hardware GPU if there is one, else
     the CPU; a lost GPU falls back to the CPU), ``"cpu"``, ``"software"`` (wgpu on a CPU
-    adapter) or ``"gpu"``. Every backend gives the same results, bit for bit."""
+    adapter) or ``"gpu"``. Every backend gives the same results, bit for bit.
+
+    One evaluator may be shared between threads: their flights take turns on the
+    backend, chunk by chunk, and reading ``last_timings``, ``backend``, ``adapter`` or
+    ``repr()`` never waits on a flight."""
 
     note: Optional[str]
     """Why ``auto`` evaluates on the CPU, if it does."""
@@ -204,8 +224,12 @@ class Evaluator:
     ) -> Flights:
         """Flies every genome in ``world`` to the end of its life, the GIL released.
         ``genomes``: K-expression strings, a (n, L) uint8 allele array (with optional
-        float64 ``constants``), both with ``head``, or ``Programs``. One call flies one
-        shape."""
+        float64 ``constants``), both with ``head``, or ``Programs`` (compiled with their
+        head and constants: ``head`` or ``constants`` with them raises ``ValueError``).
+        One call flies one shape, at most ``2**30`` alleles in all.
+
+        The drones fly in chunks (the results equal one flight of them all, bit for
+        bit); Ctrl-C stops the call between chunks and raises ``KeyboardInterrupt``."""
 
 class Run:
     """A run of a config, as ``immunooptidrone run`` makes it, on a thread of its own.
@@ -214,7 +238,9 @@ class Run:
     ``seed``, ``generations``, ``max_evaluations`` override it, as the flags do. With
     ``out``, it writes the same run directory as the command line (``force`` overwrites
     one). Iterating yields one ``Record`` per generation, generation 0 first; the run
-    waits for each to be taken. Set-up errors raise ``ValueError`` here."""
+    waits for each to be taken. Set-up errors raise ``ValueError`` here
+    (``FileNotFoundError`` for a missing config, map or run directory). Another thread
+    may read ``outcome``, ``generation``, ``notes`` and the rest while one iterates."""
 
     dir: Optional[str]
     """The run directory, if it has one."""
@@ -290,8 +316,17 @@ class Optimizer:
         fitness: npt.NDArray[np.float64],
         components: Optional[npt.NDArray[np.float64]] = None,
     ) -> None:
-        """Answers the last ``ask()``: one float64 fitness per genome (lower is better,
-        NaN refused) and optionally their (n, 4) components."""
+        """Answers the last ``ask()``, once: one float64 fitness per genome (lower is
+        better) and optionally their (n, 4) components. A second ``tell`` of one
+        ``ask()``, a wrong length, and a NaN or ±inf fitness or component raise
+        ``ValueError`` naming the genome (nothing is told).
+
+        A negative fitness is taken and ranks below zero wherever genomes are compared
+        (the best ever, GEP's parent-offspring competition, the clonal algorithms'
+        survivors; CLONALG's mutation rates scale between the best and the worst). GEP's
+        roulette wheel, though, weighs a genome ``1 / (1 + max(f, 0))`` (equation 4 is
+        never negative), so every negative fitness weighs as 0 there: shift the fitness
+        to be at least 0 for the wheel to tell them apart."""
     def population(self) -> Population:
         """The last complete generation."""
     @property

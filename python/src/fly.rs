@@ -2,11 +2,11 @@
 //! `compile` (`Programs`: genomes parsed and compiled once, as `bench` and a run keep
 //! them), `random_genomes` (the population `bench` draws) and `kexpr` (codes to text).
 
-use std::sync::Mutex;
+use std::sync::{Mutex, MutexGuard};
 use std::time::Instant;
 
 use immunooptidrone::eval::backend::{Backend, Placement};
-use immunooptidrone::eval::{score, EvalError, Evaluation, EvaluatorExt};
+use immunooptidrone::eval::{score, Evaluation, Evaluator, EvaluatorExt};
 use immunooptidrone::genome::program::{ProgramBatch, Programs};
 use immunooptidrone::genome::Shape;
 use immunooptidrone::measure::random_population;
@@ -16,7 +16,8 @@ use numpy::IntoPyArray;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::arrays::{chromosomes, genomes_dict};
+use crate::arrays::{check_alleles, chromosomes, genomes_dict};
+use crate::chunks::{fly_in_chunks, Part};
 use crate::config::PyWorld;
 use crate::run::backend_kind;
 use crate::value_error;
@@ -99,19 +100,27 @@ pub fn compile(
     compile_programs(py, &genomes, Some(head), constants.as_ref())
 }
 
-/// What an `Evaluator` holds.
-struct Inner {
-    /// The backend's evaluator ([`Backend::open`]: `auto` falls back to the CPU when its
-    /// GPU is lost).
-    backend: Box<dyn immunooptidrone::eval::Evaluator + Send>,
+/// What an `Evaluator` tells about itself and its last `fly`: kept apart from the
+/// backend, so that reading it never waits on a thread that flies.
+#[derive(Clone)]
+struct Info {
+    name: &'static str,
+    adapter: String,
     timings: Vec<(&'static str, f64)>,
 }
 
 /// Flies populations on a backend: `"auto"` (a hardware GPU if there is one, else the
 /// CPU; a lost GPU falls back to the CPU), `"cpu"`, `"software"` or `"gpu"`.
+///
+/// Shared between threads, flights take turns on the backend, a chunk at a time. Every
+/// lock is taken with the GIL released, so that no thread holding the GIL waits on one
+/// that flies (which needs the GIL back to return).
 #[pyclass(name = "Evaluator", module = "immunooptidrone", frozen)]
 pub struct PyEvaluator {
-    inner: Mutex<Inner>,
+    /// The backend's evaluator ([`Backend::open`]: `auto` falls back to the CPU when its
+    /// GPU is lost).
+    backend: Mutex<Box<dyn Evaluator + Send>>,
+    info: Mutex<Info>,
     /// Why `auto` evaluates on the CPU, if it does.
     #[pyo3(get)]
     note: Option<String>,
@@ -123,43 +132,50 @@ impl PyEvaluator {
     #[pyo3(signature = (backend = "auto"))]
     fn new(py: Python<'_>, backend: &str) -> PyResult<PyEvaluator> {
         let kind = backend_kind(backend)?;
-        let Backend { evaluator, note } = py
+        let Backend {
+            evaluator: backend,
+            note,
+        } = py
             .detach(move || Backend::open(kind, Placement::default()))
             .map_err(value_error)?;
+        let info = Info {
+            name: backend.backend(),
+            adapter: backend.adapter(),
+            timings: Vec::new(),
+        };
         Ok(PyEvaluator {
-            inner: Mutex::new(Inner {
-                backend: evaluator,
-                timings: Vec::new(),
-            }),
+            backend: Mutex::new(backend),
+            info: Mutex::new(info),
             note,
         })
     }
 
     /// `cpu`, `software` or `gpu`.
     #[getter]
-    fn backend(&self) -> String {
-        self.lock().backend.backend().into()
+    fn backend(&self, py: Python<'_>) -> String {
+        self.info(py).name.into()
     }
 
     /// What runs the flights (thread count, or the wgpu adapter's name).
     #[getter]
-    fn adapter(&self) -> String {
-        self.lock().backend.adapter()
+    fn adapter(&self, py: Python<'_>) -> String {
+        self.info(py).adapter
     }
 
     /// Seconds of the last `fly`'s parts: `parse_s` and `compile_s` (0 for `Programs`),
-    /// `flight_s` (the backend's flight call alone), `score_s` and `output_s`.
+    /// `flight_s` (the backend's flight calls alone), `score_s` and `output_s`.
     #[getter]
     fn last_timings<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyDict>> {
         let d = PyDict::new(py);
-        for (k, v) in &self.lock().timings {
+        for (k, v) in self.info(py).timings {
             d.set_item(k, v)?;
         }
         Ok(d)
     }
 
     /// Flies every genome in `world` to the end of its life and returns a dict of
-    /// arrays, one entry per drone (see the stubs).
+    /// arrays, one entry per drone (see the stubs). It flies in chunks, the GIL
+    /// released, and stops between them on Ctrl-C (`KeyboardInterrupt`).
     #[pyo3(signature = (world, genomes, head = None, constants = None))]
     fn fly<'py>(
         &self,
@@ -170,8 +186,10 @@ impl PyEvaluator {
         constants: Option<Bound<'py, PyAny>>,
     ) -> PyResult<Bound<'py, PyDict>> {
         let owned;
+        let fresh = !genomes.is_instance_of::<PyPrograms>();
         let programs: &PyPrograms = match genomes.cast::<PyPrograms>() {
             Ok(p) => {
+                refuse_for_programs(head, constants.as_ref())?;
                 owned = p.clone();
                 owned.get()
             }
@@ -181,52 +199,83 @@ impl PyEvaluator {
                 owned.get()
             }
         };
-        let fresh = !genomes.is_instance_of::<PyPrograms>();
         let (parse_s, compile_s) = if fresh {
             (programs.parse_s, programs.compile_s)
         } else {
             (0.0, 0.0)
         };
         let world = &world.world;
-        let mut guard = self.lock();
-        let inner: &mut Inner = &mut guard;
-        let (evals, flight_s, score_s) = py
-            .detach(|| {
-                let t = Instant::now();
-                let results = inner
-                    .backend
-                    .fly_programs(world, programs.shape, &programs.batch)?;
-                let flight_s = t.elapsed().as_secs_f64();
-                let t = Instant::now();
-                let evals = score(world, &programs.batch, results);
-                Ok::<_, EvalError>((evals, flight_s, t.elapsed().as_secs_f64()))
-            })
-            .map_err(value_error)?;
+        let (shape, batch) = (programs.shape, &programs.batch);
+        let fly_part = |range| {
+            let part = Part { batch, range };
+            self.lock_backend().fly_programs(world, shape, &part)
+        };
+        let (results, flight_s) = fly_in_chunks(py, batch.len(), &fly_part)?;
+        let (evals, score_s) = py.detach(|| {
+            let t = Instant::now();
+            let evals = score(world, batch, results);
+            (evals, t.elapsed().as_secs_f64())
+        });
         let t = Instant::now();
         let d = flights_dict(py, &evals)?;
-        inner.timings = vec![
-            ("parse_s", parse_s),
-            ("compile_s", compile_s),
-            ("flight_s", flight_s),
-            ("score_s", score_s),
-            ("output_s", t.elapsed().as_secs_f64()),
-        ];
+        let output_s = t.elapsed().as_secs_f64();
+        py.detach(|| {
+            let (name, adapter) = {
+                let b = self.lock_backend();
+                (b.backend(), b.adapter())
+            };
+            *lock(&self.info) = Info {
+                name,
+                adapter,
+                timings: vec![
+                    ("parse_s", parse_s),
+                    ("compile_s", compile_s),
+                    ("flight_s", flight_s),
+                    ("score_s", score_s),
+                    ("output_s", output_s),
+                ],
+            };
+        });
         Ok(d)
     }
 
-    fn __repr__(&self) -> String {
-        let i = self.lock();
-        format!(
-            "Evaluator({:?}: {})",
-            i.backend.backend(),
-            i.backend.adapter()
-        )
+    fn __repr__(&self, py: Python<'_>) -> String {
+        let i = self.info(py);
+        format!("Evaluator({:?}: {})", i.name, i.adapter)
     }
 }
 
+/// Refuses `head` and `constants` with `Programs`, whose genomes were read (with their
+/// head and constants) when compiled.
+fn refuse_for_programs(head: Option<usize>, constants: Option<&Bound<'_, PyAny>>) -> PyResult<()> {
+    let given = |what: &str| {
+        value_error(format!(
+            "{what} cannot apply to compiled programs: their genomes were read with their head and constants by compile(); fly them without it"
+        ))
+    };
+    if head.is_some() {
+        return Err(given("head"));
+    }
+    if constants.is_some_and(|c| !c.is_none()) {
+        return Err(given("constants"));
+    }
+    Ok(())
+}
+
+/// A lock, poisoned or not (a panic in a flight leaves its data usable).
+fn lock<T>(m: &Mutex<T>) -> MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
 impl PyEvaluator {
-    fn lock(&self) -> std::sync::MutexGuard<'_, Inner> {
-        self.inner.lock().unwrap_or_else(|p| p.into_inner())
+    /// The backend; only with the GIL released (inside `py.detach`).
+    fn lock_backend(&self) -> MutexGuard<'_, Box<dyn Evaluator + Send>> {
+        lock(&self.backend)
+    }
+
+    /// What the evaluator tells, read with the GIL released.
+    fn info(&self, py: Python<'_>) -> Info {
+        py.detach(|| lock(&self.info).clone())
     }
 }
 
@@ -276,13 +325,7 @@ pub fn random_genomes<'py>(
     strings: bool,
 ) -> PyResult<Bound<'py, PyDict>> {
     let shape = Shape::new(genes, head).map_err(value_error)?;
-    if n as u64 * shape.len() as u64 > immunooptidrone::run::config::MAX_TOTAL_ALLELES {
-        return Err(value_error(format!(
-            "{n} genomes of {} alleles exceed the limit of {} alleles",
-            shape.len(),
-            immunooptidrone::run::config::MAX_TOTAL_ALLELES
-        )));
-    }
+    check_alleles(n, shape.len())?;
     let c = py.detach(|| random_population(shape, n, seed));
     genomes_dict(py, &c, shape, strings)
 }
