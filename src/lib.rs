@@ -7,6 +7,8 @@
 //! ```text
 //! cli        the binary: parses flags into requests, prints progress and endings
 //! study      the paper's tables, reproduce, compare, statistics, reports, the main job
+//! tools      every other command's work as a library call: fly, verify, bench,
+//!            inspect, export, decode, plot (beside study)
 //! session    the run lifecycle: request, evaluator, single run or islands, outcome, MPI
 //! persist    every file a run writes: run directory and lock, checkpoint, history and
 //!            timings, writer thread, observers, end files; resume from a directory
@@ -22,7 +24,9 @@
 //! names      the names of the enums configs and flags choose between
 //! ```
 //!
-//! Nothing below `cli` imports it; [`session`] is the API for driving a run.
+//! Nothing below `cli` imports it; [`session`] is the API for driving a run, [`study`]
+//! for studies over many runs and [`tools`] for the other commands: the command line
+//! parses flags into their requests and prints what they return.
 
 pub mod algo;
 pub mod cli;
@@ -36,5 +40,6 @@ pub mod plot;
 pub mod run;
 pub mod session;
 pub mod study;
+pub mod tools;
 pub mod viewer;
 pub mod world;

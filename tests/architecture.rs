@@ -36,8 +36,8 @@ const LAYERS: &[&[&str]] = &[
     // The binary's command line: parses and prints.
     &["cli"],
     // Studies over many runs: the paper's tables, reproduce, compare, statistics, reports,
-    // the main job.
-    &["study"],
+    // the main job; beside them, the other commands' work as library calls.
+    &["study", "tools"],
     // The run lifecycle: requests, the evaluator, single runs and islands, MPI.
     &["session"],
     // Every file a run writes: run directory, lock, checkpoint, history, writer thread,

@@ -59,7 +59,7 @@ pub struct ExportArgs {
 
 /// The chromosome text `spec` names: itself, or line `drone` of the file it names.
 fn chromosome_text(spec: &str, drone: u64) -> Result<(String, String), CliError> {
-    let Some((path, lines)) = crate::session::fly::kexpr_file(spec).map_err(CliError::new)? else {
+    let Some((path, lines)) = crate::tools::fly::kexpr_file(spec).map_err(CliError::new)? else {
         return Ok((spec.to_string(), "bad K-expression".into()));
     };
     match lines.get(drone as usize - 1) {

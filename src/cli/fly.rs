@@ -14,7 +14,7 @@ use super::CliError;
 use crate::eval::backend::{Backend, Placement};
 use crate::run::driver::end_name;
 use crate::run::RunConfig;
-use crate::session::fly::{read_controllers, Overrides, Reflown};
+use crate::tools::fly::{read_controllers, Overrides, Reflown};
 
 /// Arguments of `fly`.
 #[derive(Debug, Args)]

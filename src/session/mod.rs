@@ -15,7 +15,6 @@
 //! returns an [`Outcome`]: finished, budget spent, interrupted or faulted (a backend
 //! failure, after checkpointing the last complete generation).
 
-pub mod fly;
 #[cfg(feature = "mpi")]
 pub mod mpi;
 
