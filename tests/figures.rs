@@ -324,7 +324,24 @@ fn a_test_function_is_drawn_in_its_own_coordinates_with_its_optimum() {
         "--out",
         out_s,
     ]);
-    bin(&["plot", out_s, "--format", "svg"]);
+    // Standard output closed before `plot` prints: every file is still drawn and written
+    // (issue 35: `plot DIR | head -1` used to stop after the first), then it says so.
+    let mut child = Command::new(env!("CARGO_BIN_EXE_immunooptidrone"))
+        .env_remove("RUST_LOG")
+        .args(["plot", out_s, "--format", "svg"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    drop(child.stdout.take());
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(141), "{status:?}");
+    for f in ["fitness.svg", "landscape.svg", "flights.html"] {
+        assert!(
+            out.join(f).is_file(),
+            "{f} written before the closed stdout"
+        );
+    }
     let svg = std::fs::read_to_string(out.join("landscape.svg")).unwrap();
     let all = check("himmelblau", &svg, &["u", "v", "f(u, v)"]);
     assert!(all.iter().any(|t| t.text == "global optima"), "{all:?}");

@@ -4,3 +4,16 @@
 //! and a script can do what the binary does without it.
 
 pub mod fly;
+pub mod plot;
+
+/// Why a tool could not do its work: one line for the user.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct ToolError(pub String);
+
+impl ToolError {
+    /// An error saying `e`.
+    pub fn of(e: impl std::fmt::Display) -> ToolError {
+        ToolError(e.to_string())
+    }
+}
