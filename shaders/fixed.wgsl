@@ -1,7 +1,8 @@
 //! Integer arithmetic shared with the host: table reads, an integer square root, a
 //! table-driven `atan2` and angle wrapping.
 //!
-//! Twin: `src/world/fixed.rs`, the same functions under the same names, in the same order.
+//! Twin: `src/sim/fixed.rs`, the same functions under the same names, in the same order
+//! (the rule and its `// twin:` markers: `src/sim/mod.rs`).
 //! The Rust `Tables` methods `cos`, `sin` and `atan` are `tables_cos`, `tables_sin` and
 //! `tables_atan` here, reading the `tables` binding (built on the host by
 //! `Tables::new`), so `atan2_mdeg` has no `t` parameter. Only integer operations that

@@ -1,7 +1,8 @@
 //! The flight kernel: one invocation per drone and slice of its flight.
 //!
-//! Twin: `src/eval/cpu.rs` (`fly` and `eval_gene` there), the same functions under the same
-//! names with the same loop shape. Both interpret genes compiled by `genome::program`:
+//! Twin: `src/sim/fly.rs` (`fly` and `eval_gene` there), the same functions under the same
+//! names with the same loop shape; the functions that only schedule the GPU's work are
+//! marked `// twin: gpu-only` (the rule: `src/sim/mod.rs`). Both interpret genes compiled by `genome::program`:
 //! every value has a register (sensors, constants, function results) and each function is
 //! one word naming its four arguments' registers. Where the Rust takes a slice of a
 //! drone's program, here a program is named by `base`, the index of its word 0 in the

@@ -16,7 +16,8 @@
 //!            loop), islands
 //! algo       GEP, clonal selection, CLONALG
 //! eval       the batch evaluator boundary: CPU reference and GPU (wgpu)
-//! world      landscapes, drones, fitness
+//! world      landscapes, scenarios, fitness
+//! sim        the CPU twin of the shaders, file for file: fixed point, drone, flight
 //! genome     symbols, K-expressions, Karva, the population store
 //! layout     every type shared with the WGSL shaders
 //! names      the names of the enums configs and flags choose between
@@ -35,6 +36,7 @@ pub mod persist;
 pub mod plot;
 pub mod run;
 pub mod session;
+pub mod sim;
 pub mod study;
 pub mod viewer;
 pub mod world;

@@ -50,6 +50,9 @@ const LAYERS: &[&[&str]] = &[
     &["algo"],
     &["eval"],
     &["world"],
+    // The CPU twin of the shaders (`sim::fixed`, `drone`, `fly`): `world` builds its
+    // tables and senses the ground as the drones do.
+    &["sim"],
     &["genome"],
     &["layout", "names"],
 ];

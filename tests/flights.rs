@@ -4,10 +4,11 @@
 //! components and fitness) live in the flights corpus, `fixtures/flights/hand_worked.toml`,
 //! which `tests/flights_corpus.rs` flies on every engine.
 
-use immunooptidrone::eval::cpu::{eval_gene, trace};
+use immunooptidrone::eval::cpu::trace;
 use immunooptidrone::genome::kexpr::{parse_alleles, parse_chromosome};
 use immunooptidrone::genome::program::compile_gene;
-use immunooptidrone::world::drone::{read_sensors, start_drone, Senses};
+use immunooptidrone::sim::drone::{read_sensors, start_drone, Senses};
+use immunooptidrone::sim::fly::{eval_gene, REG_FILE};
 use immunooptidrone::world::{Goal, ScenarioConfig, Weights, World};
 
 /// A flat world at height 0: 11 × 11 samples over 100 m × 100 m (10 m cells).
@@ -68,7 +69,7 @@ fn figure_3_gene_acts_as_the_paper_describes() {
     let alleles = parse_alleles("IhIIG(25.1)jhhekccixhcifkcfab").unwrap();
     let mut gene = Vec::new();
     assert_eq!(compile_gene(&alleles, &mut gene), (17, true));
-    let mut regs = [0i32; immunooptidrone::eval::cpu::REG_FILE];
+    let mut regs = [0i32; REG_FILE];
     for (dist, want_heading) in [(40_000, 90), (25_100, 90), (20_000, 0)] {
         let sn = Senses {
             move_found: true,
@@ -78,7 +79,10 @@ fn figure_3_gene_acts_as_the_paper_describes() {
         };
         let mut s = start_drone(p);
         regs[..12].copy_from_slice(&read_sensors(&s, &sn));
-        assert_eq!(eval_gene(p, &gene, &sn, &mut s, &mut regs), gene.len());
+        assert_eq!(
+            eval_gene(p, &gene, &sn, &mut s, &mut regs, &mut |_, _, _| {}),
+            gene.len()
+        );
         // The readings stay those of the new state.
         assert_eq!(&regs[..12], &read_sensors(&s, &sn));
         assert_eq!(s.heading, want_heading, "movement {dist} mm away");

@@ -1,18 +1,18 @@
 //! The gene trace: for every control cycle and every gene of one drone's flight, the
 //! sensor snapshot the gene read and the actions it chose (`fly --gene-trace`).
 //!
-//! It comes from the CPU reference flight itself ([`super::cpu::fly_genes`], whose hooks
+//! It comes from the CPU reference flight itself ([`crate::sim::fly::fly`], whose hooks
 //! cost nothing when off), not from a second simulator. A gene compiled away (it cannot
 //! change any action) has no record there; its row reads the same snapshot as the next
 //! gene (nothing ran between them) and chose nothing.
 
 use std::cell::RefCell;
 
-use super::cpu::fly_genes;
 use crate::genome::program::{compile_gene, ProgramBatch, Programs};
 use crate::genome::{Chromosome, Symbol};
 use crate::layout::{DroneResult, NUM_SENSORS};
-use crate::world::drone::Senses;
+use crate::sim::drone::Senses;
+use crate::sim::fly::fly;
 use crate::world::terminals::action_name;
 use crate::world::World;
 
@@ -86,7 +86,7 @@ pub fn gene_trace(world: &World, chromosome: &Chromosome) -> (DroneResult, Vec<G
         next: 0,
         rows: Vec::new(),
     });
-    let r = fly_genes(
+    let r = fly(
         &world.params,
         &world.tables,
         &world.heights,
@@ -119,7 +119,7 @@ mod tests {
     use super::*;
     use crate::genome::kexpr::parse_chromosome;
     use crate::run::RunConfig;
-    use crate::world::drone::read_sensors;
+    use crate::sim::drone::read_sensors;
 
     #[test]
     fn every_gene_of_every_cycle_has_a_row_and_the_flight_is_unchanged() {
@@ -138,9 +138,9 @@ mod tests {
         );
         assert_eq!(r, plain);
         assert_eq!(rows.len(), 3 * r.cycles as usize);
-        let start = crate::world::drone::start_drone(&world.params);
+        let start = crate::sim::drone::start_drone(&world.params);
         let sn =
-            crate::world::drone::sense_cycle(&world.params, &world.tables, &world.heights, &start);
+            crate::sim::drone::sense_cycle(&world.params, &world.tables, &world.heights, &start);
         let first = read_sensors(&start, &sn);
         assert_eq!(rows[0].sensors, first);
         assert_eq!(rows[0].actions, vec!["accelerate"]);

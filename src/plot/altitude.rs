@@ -168,7 +168,7 @@ pub(super) fn altitude_panel<DB: DrawingBackend>(
     };
     let mut points = Vec::new();
     for f in flights {
-        let line = |h: &dyn Fn(&crate::world::drone::DroneState) -> f64| -> Vec<(i32, i32)> {
+        let line = |h: &dyn Fn(&crate::sim::drone::DroneState) -> f64| -> Vec<(i32, i32)> {
             f.states
                 .iter()
                 .enumerate()

@@ -16,7 +16,7 @@ use crate::eval::Evaluation;
 use crate::genome::program::{ProgramBatch, Programs};
 use crate::genome::Chromosome;
 use crate::layout::*;
-use crate::world::drone::{start_drone, DroneState};
+use crate::sim::drone::{start_drone, DroneState};
 use crate::world::World;
 
 /// Drone colours, in the order the flights are shown, as RGB.

@@ -1,7 +1,7 @@
 use super::*;
 use crate::genome::Shape;
 use crate::plot::marks::{fly_and_show, show, Drone};
-use crate::world::drone::DroneState;
+use crate::sim::drone::DroneState;
 use crate::world::{ScenarioConfig, Weights};
 
 fn world(resolution: usize) -> World {

@@ -1,5 +1,6 @@
-//! The drone world: landscapes, the scenario, drone state, sensors, actions, the step
-//! rule and the fitness of equation 4. This layer knows nothing about populations.
+//! The drone world: landscapes, the scenario and the fitness of equation 4; the drone's
+//! state, sensors, actions and step rule are the flight's, in [`crate::sim`]. This layer
+//! knows nothing about populations.
 //!
 //! Everything a flight computes is an integer (see `docs/model.md` and
 //! [`crate::layout::FlightParams`]), so the CPU reference and the shader agree bit for bit;
@@ -12,11 +13,9 @@ pub mod controller;
 pub mod controller_code;
 pub mod controller_eval;
 pub mod crs;
-pub mod drone;
 pub mod epsg;
 pub mod error;
 pub mod fitness;
-pub mod fixed;
 pub mod functions;
 pub mod geotiff;
 pub mod geotiff_meta;
@@ -34,3 +33,9 @@ pub use functions::Builtin;
 pub use landscape::Source;
 pub use scenario::{Goal, MapInfo, ScenarioConfig, Weights, World};
 pub use units::{metres, position_mm};
+
+/// The drone's state and senses under the path they had before [`crate::sim`] held them:
+/// `src/cli/fly.rs` still names them so. New code names [`crate::sim::drone`].
+pub mod drone {
+    pub use crate::sim::drone::{start_drone, DroneState, Senses};
+}

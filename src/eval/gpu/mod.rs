@@ -1,7 +1,7 @@
 //! The GPU evaluator: the wgpu host side of the flight shader in `shaders/`.
 //!
-//! The shader is the WGSL twin of the CPU reference ([`super::cpu`], `world::drone`,
-//! `world::fixed`): one invocation per drone flies a slice of the drone's life and writes
+//! The shader is the WGSL twin of the CPU reference ([`crate::sim`], which
+//! [`super::cpu`] flies): one invocation per drone flies a slice of the drone's life and writes
 //! its state; the final [`DroneResult`] equals the CPU's bit for bit. It
 //! reads the programs compiled by [`crate::genome::program`] (kept with each chromosome,
 //! live words only), behind a per-drone offset table and interleaved in groups of

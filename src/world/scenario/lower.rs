@@ -10,9 +10,9 @@ use super::schema::{check, check_map_keys, check_range, Goal, ScenarioConfig};
 use super::weights::Weights;
 use super::world::World;
 use crate::layout::FlightParams;
-use crate::world::drone::height_at;
+use crate::sim::drone::height_at;
+use crate::sim::fixed::{wrap_deg, Tables};
 use crate::world::error::WorldError;
-use crate::world::fixed::{wrap_deg, Tables};
 use crate::world::landscape::{Heightfield, Source};
 
 static NEXT_WORLD_ID: AtomicU64 = AtomicU64::new(1);

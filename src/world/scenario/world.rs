@@ -6,8 +6,8 @@ use super::maps::MapInfo;
 use super::schema::{Goal, ScenarioConfig};
 use super::weights::Weights;
 use crate::layout::FlightParams;
-use crate::world::drone::height_at;
-use crate::world::fixed::Tables;
+use crate::sim::drone::height_at;
+use crate::sim::fixed::Tables;
 use crate::world::functions::Builtin;
 use crate::world::landscape::Source;
 

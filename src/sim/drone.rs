@@ -1,8 +1,10 @@
 //! Drone state, sensors, actions and the step rule.
 //!
 //! Twin: `shaders/drone.wgsl` holds the same functions under the same names, in the same
-//! order; read them side by side. The index loops and explicit clamps are kept where
-//! iterators would be idiomatic, so that the two stay easy to compare.
+//! order (the rule: [`crate::sim`]); read them side by side. The index loops and explicit
+//! clamps are kept where iterators would be idiomatic, so that the two stay easy to
+//! compare. The functions here take the world's parameters `p`, the tables `t` and the
+//! heightmap `heights` as arguments where the shader reads its bindings.
 //!
 //! A control cycle (see `docs/model.md`): [`sense_cycle`] locates the heat source and the
 //! moving object; every gene, in order, reads the [`read_sensors`] snapshot of the state

@@ -1,10 +1,14 @@
 //! Integer arithmetic shared with the shader: the sine, cosine and arctangent tables, an
 //! integer square root, a table-driven `atan2` and angle wrapping.
 //!
-//! Twin: the functions of the same names in `shaders/fixed.wgsl`. Every function here uses
-//! only integer operations that WGSL defines identically (wrapping add and multiply,
+//! Twin: `shaders/fixed.wgsl`, the same functions under the same names, in the same order
+//! (the rule and its markers: [`crate::sim`]). The methods [`Tables::cos`],
+//! [`Tables::sin`] and [`Tables::atan`] are the shader's `tables_cos`, `tables_sin` and
+//! `tables_atan`, which read the `tables` binding instead of `self`. Every function here
+//! uses only integer operations that WGSL defines identically (wrapping add and multiply,
 //! division truncating toward zero, arithmetic right shift), so both sides agree bit for
-//! bit. The tables are built once, here on the host, and uploaded to the GPU.
+//! bit. The tables are built once, here on the host ([`Tables::new`]), and uploaded to the
+//! GPU.
 
 use crate::layout::{
     ATAN_STEPS, HEADING_STEPS, SENSOR_UNIT_MM, TABLES_LEN, TABLE_ATAN, TABLE_COS, TABLE_SIN,
@@ -20,6 +24,7 @@ pub struct Tables {
 }
 
 impl Tables {
+    // twin: cpu-only
     /// Builds the tables.
     pub fn new() -> Tables {
         let mut words = vec![0i32; TABLES_LEN as usize];
@@ -56,6 +61,7 @@ impl Tables {
 }
 
 impl Default for Tables {
+    // twin: cpu-only
     fn default() -> Self {
         Self::new()
     }
