@@ -89,6 +89,7 @@ fn atan2_mdeg(dy: i32, dx: i32) -> i32 {
     return wrap_mdeg(a);
 }
 
+// twin: gpu-only
 /// Rust's `a.rem_euclid(m)` for `m > 0`. The truncated remainder is spelled out with `/`
 /// (which truncates toward zero everywhere): GLSL leaves `%` of a negative operand
 /// undefined, and Mesa's GL driver computes it as if unsigned.

@@ -2,12 +2,12 @@
 //!
 //! Twin: `src/sim/fly.rs` (`fly` and `eval_gene` there), the same functions under the same
 //! names with the same loop shape; the functions that only schedule the GPU's work are
-//! marked `// twin: gpu-only` (the rule: `src/sim/mod.rs`). Both interpret genes compiled by `genome::program`:
-//! every value has a register (sensors, constants, function results) and each function is
-//! one word naming its four arguments' registers. Where the Rust takes a slice of a
-//! drone's program, here a program is named by `base`, the index of its word 0 in the
-//! `programs` binding; word `k` lies at `base + k * batch.interleave`. A gene is evaluated in two
-//! passes over its functions (see `docs/model.md`):
+//! marked `// twin: gpu-only` (the rule: `src/sim/mod.rs`). Both interpret genes compiled
+//! by `genome::program`: every value has a register (sensors, constants, function
+//! results) and each function is one word naming its four arguments' registers. Where the
+//! Rust takes a slice of a drone's program, here a program is named by `base`, the index
+//! of its word 0 in the `programs` binding; word `k` lies at `base + k * batch.interleave`.
+//! A gene is evaluated in two passes over its functions (see `docs/model.md`):
 //!
 //! 1. *values*, last function first: the sensor snapshot fills registers 0-11 and the
 //!    constants follow; each function compares its first two arguments and writes the
@@ -83,6 +83,7 @@ struct SliceQueue {
 /// that the queued dispatch that reads them as its arguments does not bind them).
 @group(2) @binding(0) var<storage, read_write> slice_args: array<u32, 3>;
 
+// twin: gpu-only
 /// Word `k` of the program of the drone whose word 0 is at `base`.
 fn prog_word(base: u32, k: u32) -> u32 {
     return programs[base + k * batch.interleave];
@@ -174,6 +175,7 @@ fn eval_gene(
     return first_site - at + (n_sites + 1u) / 2u;
 }
 
+// twin: gpu-only
 /// Drone `d` flown from its state in `results` for one slice, unless it has ended. The
 /// host clears `results` before a batch's first dispatch, so a state of 0 cycles is a
 /// drone not yet started; a finished drone is left as it is. Returns whether it is still
@@ -192,12 +194,14 @@ fn resume(d: u32) -> bool {
     return s.end == END_NONE;
 }
 
+// twin: gpu-only
 /// Index `(wg.y * groups_x + wg.x) * WORKGROUP_SIZE + local_index` of a possibly 2-D
 /// dispatch.
 fn flat_index(wg: vec3<u32>, groups_x: u32, local_index: u32) -> u32 {
     return (wg.y * groups_x + wg.x) * WORKGROUP_SIZE + local_index;
 }
 
+// twin: gpu-only
 /// Appends drone `d` to the half of the queue being filled.
 fn enqueue(d: u32) {
     let fill = slice.half ^ 1u;
@@ -205,6 +209,7 @@ fn enqueue(d: u32) {
     queue[fill * batch.n_drones + at] = d;
 }
 
+// twin: gpu-only
 /// Flies drone `d` (`flat_index`) for one slice, and with `QUEUE_SURVIVORS` queues it if
 /// still flying; invocations past the last drone return at once.
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -222,6 +227,7 @@ fn fly_drones(
     }
 }
 
+// twin: gpu-only
 /// A later slice, dispatched indirectly with `slice_args`: flies the drone at entry `i`
 /// (`flat_index`) of the half of the queue `next_slice` made current, and queues it
 /// again if still flying.
@@ -242,6 +248,7 @@ fn fly_queued_slice(
     }
 }
 
+// twin: gpu-only
 /// Between two slices: makes the half just filled current, empties the other for the
 /// next slice to fill, and writes the next dispatch's workgroup counts (at most
 /// `MAX_GROUPS_PER_DIM` along x, then rows of them along y).

@@ -15,11 +15,12 @@
 //! WGSL spelling of a method (`Tables::cos` is the shader's `tables_cos`). Test modules
 //! are not counted. A function with no twin is marked by the comment line
 //!
-//! - `// twin: gpu-only` in a shader: it exists only to schedule the GPU's work
+//! - `// twin: gpu-only` in a shader: it exists only on the GPU, to schedule its work
 //!   (`fly.wgsl`'s `prog_word`, `resume`, `flat_index`, `enqueue` and the entry points
-//!   `fly_drones`, `fly_queued_slice`, `next_slice`);
-//! - `// twin: cpu-only` in a Rust file: a host-only helper ([`fixed::Tables::new`],
-//!   which builds the tables the shader reads from a binding);
+//!   `fly_drones`, `fly_queued_slice`, `next_slice`) or to spell out what Rust's standard
+//!   library has (`fixed.wgsl`'s `rem_euclid`, Rust's `i32::rem_euclid`);
+//! - `// twin: cpu-only` in a Rust file: a host-only helper ([`fixed::Tables::new`] and
+//!   `Tables`'s `Default`, which build the tables the shader reads from a binding);
 //!
 //! placed among the lines directly above the `fn` (its doc comment and attributes), by
 //! convention first. A marked function must not appear on the other side at all. A
