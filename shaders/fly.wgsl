@@ -126,10 +126,10 @@ fn eval_gene(
     regs: ptr<function, array<i32, MAX_REGS>>,
 ) -> u32 {
     let header = prog_word(base, at);
-    let n_fn = header & 0xffu;
-    let n_const = (header >> 8u) & 0xffu;
-    let n_sites = (header >> 16u) & 0xffu;
-    let wide = n_fn > 16u;
+    let n_fn = (header >> RECORD_FNS_SHIFT) & RECORD_COUNT_MASK;
+    let n_const = (header >> RECORD_CONSTS_SHIFT) & RECORD_COUNT_MASK;
+    let n_sites = (header >> RECORD_SITES_SHIFT) & RECORD_COUNT_MASK;
+    let wide = n_fn > PATH_NARROW_FNS;
     let first_mask = at + 1u + n_fn;
     let first_const = first_mask + select(n_fn, 2u * n_fn, wide);
     let first_site = first_const + n_const;
@@ -143,18 +143,21 @@ fn eval_gene(
     while (j > 0u) {
         j -= 1u;
         let w = prog_word(base, at + 1u + j);
-        let truth = (*regs)[w & 0xffu] <= (*regs)[(w >> 8u) & 0xffu];
-        let taken = (w >> (24u - 8u * u32(truth))) & 0xffu;
+        let a = (w >> FN_ARG_A_SHIFT) & FN_ARG_MASK;
+        let b = (w >> FN_ARG_B_SHIFT) & FN_ARG_MASK;
+        let truth = (*regs)[a] <= (*regs)[b];
+        let shift = select(FN_ARG_FALSE_SHIFT, FN_ARG_TRUE_SHIFT, truth);
+        let taken = (w >> shift) & FN_ARG_MASK;
         (*regs)[results + j] = (*regs)[taken];
         cond |= u32(truth) << j;
     }
     // Pass 2: actions, in K-expression order. A site fires when every function on the
     // path to it took the branch the path goes through.
     for (var i = 0u; i < n_sites; i += 1u) {
-        let site = (prog_word(base, first_site + i / 2u) >> (16u * (i & 1u))) & 0xffffu;
-        let op = site & 0x1fu;
-        let f = (site >> 5u) & 0x1fu;
-        let want = (site >> 10u) & 1u;
+        let site = (prog_word(base, first_site + i / 2u) >> (SITE_BITS * (i & 1u))) & SITE_MASK;
+        let op = (site >> SITE_OP_SHIFT) & SITE_OP_MASK;
+        let f = (site >> SITE_FN_SHIFT) & SITE_FN_MASK;
+        let want = (site >> SITE_WANT_SHIFT) & SITE_WANT_MASK;
         var t: u32;
         var fm: u32;
         if (wide) {
@@ -162,8 +165,8 @@ fn eval_gene(
             fm = prog_word(base, first_mask + 2u * f + 1u);
         } else {
             let m = prog_word(base, first_mask + f);
-            t = m & 0xffffu;
-            fm = m >> 16u;
+            t = (m >> PATH_TRUE_SHIFT) & PATH_HALF_MASK;
+            fm = (m >> PATH_FALSE_SHIFT) & PATH_HALF_MASK;
         }
         let need_true = t | (want << f);
         let need_false = fm | ((want ^ 1u) << f);

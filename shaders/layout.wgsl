@@ -54,6 +54,40 @@ const MAX_GENE_LEN: u32 = MAX_HEAD * ARITY + 1u;
 /// Largest constant magnitude, in thousandths.
 const MAX_CONST_MILLI: i32 = 100000000;
 
+// ---- Gene records: the bit fields of `genome::program`'s words (see `layout.rs`) -------
+
+/// A record's header word, `F | C << 8 | S << 16`: where its counts of functions,
+/// constants and action sites start, and the bits of each.
+const RECORD_FNS_SHIFT: u32 = 0u;
+const RECORD_CONSTS_SHIFT: u32 = 8u;
+const RECORD_SITES_SHIFT: u32 = 16u;
+const RECORD_COUNT_MASK: u32 = 0xffu;
+/// A function's word, `a | b << 8 | c << 16 | d << 24`: where the registers of its two
+/// compared arguments, its true argument and its false argument start, and the bits of
+/// each.
+const FN_ARG_A_SHIFT: u32 = 0u;
+const FN_ARG_B_SHIFT: u32 = 8u;
+const FN_ARG_TRUE_SHIFT: u32 = 16u;
+const FN_ARG_FALSE_SHIFT: u32 = 24u;
+const FN_ARG_MASK: u32 = 0xffu;
+/// A function's path masks: one word `t | f << 16` in a record of at most
+/// `PATH_NARROW_FNS` functions (where each half starts, and its bits), else `t` and `f`
+/// in two words.
+const PATH_NARROW_FNS: u32 = 16u;
+const PATH_TRUE_SHIFT: u32 = 0u;
+const PATH_FALSE_SHIFT: u32 = 16u;
+const PATH_HALF_MASK: u32 = 0xffffu;
+/// An action site, `op | j << 5 | want << 10`, two to a word (`SITE_BITS` each): where
+/// its opcode, function number and `want` start, and the bits of each.
+const SITE_BITS: u32 = 16u;
+const SITE_MASK: u32 = 0xffffu;
+const SITE_OP_SHIFT: u32 = 0u;
+const SITE_OP_MASK: u32 = 0x1fu;
+const SITE_FN_SHIFT: u32 = 5u;
+const SITE_FN_MASK: u32 = 0x1fu;
+const SITE_WANT_SHIFT: u32 = 10u;
+const SITE_WANT_MASK: u32 = 1u;
+
 // ---- Fixed point ------------------------------------------------------------------------
 
 /// Fixed-point scale of every sensor value, constant and state component.

@@ -8,8 +8,10 @@
 //! ## Compiled genes
 //!
 //! Both evaluators read genes compiled by `genome::program`: a header word, one word per
-//! function naming its four arguments' registers, two path-mask words per function, the
-//! constants, and the action sites. Registers 0–11 are the sensor readings, indexed by
+//! function naming its four arguments' registers, the path masks of each function, the
+//! constants, and the action sites; the bit fields of those words are the `RECORD_*`,
+//! `FN_ARG_*`, `PATH_*` and `SITE_*` constants, which the compiler, `sim::fly` and
+//! `shaders/fly.wgsl` all use. Registers 0–11 are the sensor readings, indexed by
 //! the terminals' opcodes ([`OP_L`] … [`OP_J`]); the constants and the functions' results
 //! follow.
 
@@ -76,6 +78,55 @@ pub const MAX_HEAD: u32 = 32;
 pub const MAX_GENE_LEN: u32 = MAX_HEAD * ARITY + 1;
 /// Largest constant magnitude, in thousandths (|c| ≤ 100 000.000).
 pub const MAX_CONST_MILLI: i32 = 100_000_000;
+
+/// In a gene record's header word, `F | C << 8 | S << 16`: where its count of functions
+/// `F` starts. Each count is one byte ([`RECORD_COUNT_MASK`]).
+pub const RECORD_FNS_SHIFT: u32 = 0;
+/// In a gene record's header word: where its count of constants `C` starts.
+pub const RECORD_CONSTS_SHIFT: u32 = 8;
+/// In a gene record's header word: where its count of action sites `S` starts.
+pub const RECORD_SITES_SHIFT: u32 = 16;
+/// The bits of one count of a record's header, once shifted down.
+pub const RECORD_COUNT_MASK: u32 = 0xff;
+/// In a function's word, `a | b << 8 | c << 16 | d << 24` (its four arguments'
+/// registers, one byte each, [`FN_ARG_MASK`]): where the first compared argument starts.
+pub const FN_ARG_A_SHIFT: u32 = 0;
+/// In a function's word: where the second compared argument starts.
+pub const FN_ARG_B_SHIFT: u32 = 8;
+/// In a function's word: where the argument whose value a true comparison takes starts.
+pub const FN_ARG_TRUE_SHIFT: u32 = 16;
+/// In a function's word: where the argument whose value a false comparison takes starts.
+pub const FN_ARG_FALSE_SHIFT: u32 = 24;
+/// The bits of one argument's register, once shifted down.
+pub const FN_ARG_MASK: u32 = 0xff;
+/// Records of at most this many functions keep a function's two path masks in one word,
+/// `t | f << 16` (16 bits each, [`PATH_HALF_MASK`]); longer ones in two words, `t` then
+/// `f`.
+pub const PATH_NARROW_FNS: u32 = 16;
+/// In a one-word path mask: where the mask of ancestors whose true branch is on the path
+/// starts.
+pub const PATH_TRUE_SHIFT: u32 = 0;
+/// In a one-word path mask: where the mask of ancestors whose false branch is on the path
+/// starts.
+pub const PATH_FALSE_SHIFT: u32 = 16;
+/// The bits of one half of a one-word path mask, once shifted down.
+pub const PATH_HALF_MASK: u32 = 0xffff;
+/// Bits of one action site: two sites to a word, site `i` at `(i % 2) * SITE_BITS`.
+pub const SITE_BITS: u32 = 16;
+/// The bits of one action site, once shifted down: `op | j << 5 | want << 10`.
+pub const SITE_MASK: u32 = 0xffff;
+/// In an action site: where the sensor terminal's opcode starts.
+pub const SITE_OP_SHIFT: u32 = 0;
+/// The bits of a site's opcode, once shifted down.
+pub const SITE_OP_MASK: u32 = 0x1f;
+/// In an action site: where the number of the function whose argument it is starts.
+pub const SITE_FN_SHIFT: u32 = 5;
+/// The bits of a site's function number, once shifted down.
+pub const SITE_FN_MASK: u32 = 0x1f;
+/// In an action site: where its `want` bit starts (1: the function's true argument).
+pub const SITE_WANT_SHIFT: u32 = 10;
+/// The bits of a site's `want`, once shifted down.
+pub const SITE_WANT_MASK: u32 = 1;
 
 /// Fixed-point scale of every sensor value, constant and state component: thousandths.
 pub const MILLI: i32 = 1000;
@@ -271,8 +322,40 @@ pub struct DroneResult {
 const _: () = assert!(MAX_HEAD <= 32);
 // Register numbers fit a byte, and the register file holds every register.
 const _: () = assert!(NUM_SENSORS + 3 * MAX_HEAD + 1 + MAX_HEAD <= MAX_REGS && MAX_REGS <= 256);
-// A gene's action sites (at most two per function) fit its header's byte.
-const _: () = assert!(2 * MAX_HEAD <= 255);
+// A gene's action sites (at most two per function) fit its header's byte, and so do its
+// functions and constants (3h + 1).
+const _: () = assert!(2 * MAX_HEAD <= RECORD_COUNT_MASK && 3 * MAX_HEAD < RECORD_COUNT_MASK);
+const _: () = assert!(
+    RECORD_FNS_SHIFT + 8 <= RECORD_CONSTS_SHIFT
+        && RECORD_CONSTS_SHIFT + 8 <= RECORD_SITES_SHIFT
+        && RECORD_SITES_SHIFT + 8 <= 32
+        && RECORD_COUNT_MASK == 0xff
+);
+// Every register number fits an argument's byte.
+const _: () = assert!(MAX_REGS <= FN_ARG_MASK + 1 && FN_ARG_MASK == 0xff);
+const _: () = assert!(
+    FN_ARG_A_SHIFT + 8 <= FN_ARG_B_SHIFT
+        && FN_ARG_B_SHIFT + 8 <= FN_ARG_TRUE_SHIFT
+        && FN_ARG_TRUE_SHIFT + 8 <= FN_ARG_FALSE_SHIFT
+        && FN_ARG_FALSE_SHIFT + 8 <= 32
+);
+// A narrow record's masks fit a half word each.
+const _: () = assert!(
+    PATH_NARROW_FNS <= 16
+        && PATH_TRUE_SHIFT + 16 <= PATH_FALSE_SHIFT
+        && PATH_FALSE_SHIFT + 16 <= 32
+        && PATH_HALF_MASK == 0xffff
+);
+// A site's fields fit its bits: every sensor's opcode, every function's number.
+const _: () = assert!(
+    NUM_SENSORS <= SITE_OP_MASK + 1
+        && MAX_HEAD <= SITE_FN_MASK + 1
+        && SITE_OP_SHIFT + 5 <= SITE_FN_SHIFT
+        && SITE_FN_SHIFT + 5 <= SITE_WANT_SHIFT
+        && SITE_WANT_SHIFT < SITE_BITS
+        && 2 * SITE_BITS == 32
+        && SITE_MASK == (1 << SITE_BITS) - 1
+);
 
 #[cfg(test)]
 mod tests {

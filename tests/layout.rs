@@ -143,6 +143,27 @@ fn every_constant_matches_layout_rs() {
         MAX_HEAD,
         MAX_GENE_LEN,
         MAX_CONST_MILLI,
+        RECORD_FNS_SHIFT,
+        RECORD_CONSTS_SHIFT,
+        RECORD_SITES_SHIFT,
+        RECORD_COUNT_MASK,
+        FN_ARG_A_SHIFT,
+        FN_ARG_B_SHIFT,
+        FN_ARG_TRUE_SHIFT,
+        FN_ARG_FALSE_SHIFT,
+        FN_ARG_MASK,
+        PATH_NARROW_FNS,
+        PATH_TRUE_SHIFT,
+        PATH_FALSE_SHIFT,
+        PATH_HALF_MASK,
+        SITE_BITS,
+        SITE_MASK,
+        SITE_OP_SHIFT,
+        SITE_OP_MASK,
+        SITE_FN_SHIFT,
+        SITE_FN_MASK,
+        SITE_WANT_SHIFT,
+        SITE_WANT_MASK,
         MILLI,
         HEADING_STEPS,
         TRIG_SHIFT,
@@ -421,6 +442,16 @@ fn a_drifted_constant_or_member_is_caught() {
     let m = naga::front::wgsl::parse_str(&drifted).expect("parses");
     assert_eq!(wgsl_constants(&m)["MILLI"], (true, 1001));
     assert_ne!(i64::from(MILLI), 1001);
+    // A gene record's bit field too.
+    let line = "const SITE_FN_SHIFT: u32 = 5u;";
+    assert!(
+        SHADER_SOURCE.contains(line),
+        "the shader has no line `{line}`"
+    );
+    let drifted = SHADER_SOURCE.replace(line, "const SITE_FN_SHIFT: u32 = 6u;");
+    let m = naga::front::wgsl::parse_str(&drifted).expect("parses");
+    assert_eq!(wgsl_constants(&m)["SITE_FN_SHIFT"], (false, 6));
+    assert_ne!(i64::from(SITE_FN_SHIFT), 6);
     let swapped = SHADER_SOURCE.replacen("    x: i32,\n    y: i32,", "    y: i32,\n    x: i32,", 1);
     assert_ne!(swapped, SHADER_SOURCE);
     let m = naga::front::wgsl::parse_str(&swapped).expect("parses");

@@ -23,6 +23,9 @@
 //! | C | the constants, in thousandths (as `u32` bits) |
 //! | ⌈S/2⌉ | the action sites, in K-expression order, two per word (site `i` in the low half of word `i / 2` when `i` is even): `op \| j << 5 \| want << 10` |
 //!
+//! The bit fields of these words are named in [`crate::layout`] (`RECORD_*`, `FN_ARG_*`,
+//! `PATH_*`, `SITE_*`), which the shader shares and `tests/layout.rs` checks.
+//!
 //! Every function is compiled to the comparison `value(a) ≤ value(b)`: for G, whose test
 //! is `value(a) ≥ value(b)`, the first two arguments are stored swapped. (Both are value
 //! positions, with no actions, so swapping them changes nothing else.)
@@ -42,7 +45,12 @@
 //! segments that both evaluators read without a copy on the CPU.
 
 use super::{Allele, Chromosome, Shape, Symbol};
-use crate::layout::{ARITY, MAX_GENE_LEN, MAX_HEAD, NUM_SENSORS, OP_FIRST_FUNCTION};
+use crate::layout::{
+    ARITY, FN_ARG_A_SHIFT, FN_ARG_B_SHIFT, FN_ARG_FALSE_SHIFT, FN_ARG_TRUE_SHIFT, MAX_GENE_LEN,
+    MAX_HEAD, NUM_SENSORS, OP_FIRST_FUNCTION, PATH_FALSE_SHIFT, PATH_NARROW_FNS, PATH_TRUE_SHIFT,
+    RECORD_CONSTS_SHIFT, RECORD_COUNT_MASK, RECORD_FNS_SHIFT, RECORD_SITES_SHIFT, SITE_BITS,
+    SITE_FN_MASK, SITE_FN_SHIFT, SITE_OP_SHIFT, SITE_WANT_SHIFT,
+};
 
 /// Whether terminal `s` does something in a function's true (`truth`) or false argument
 /// (Table 1): `l f k` both ways, `g h i j` only when true.
@@ -58,9 +66,9 @@ pub const fn has_action(s: Symbol, truth: bool) -> bool {
 pub const DRONE_HEADER_WORDS: usize = crate::layout::DRONE_HEADER_WORDS as usize;
 
 /// Path-mask words per function for a record of `n_fn` functions: 1 (two 16-bit masks)
-/// up to 16 functions, else 2.
+/// up to [`PATH_NARROW_FNS`] functions, else 2.
 pub fn mask_words(n_fn: u32) -> u32 {
-    if n_fn <= 16 {
+    if n_fn <= PATH_NARROW_FNS {
         1
     } else {
         2
@@ -70,9 +78,9 @@ pub fn mask_words(n_fn: u32) -> u32 {
 /// Where the parts of a record with this header start, from the record's header word:
 /// (functions, path masks, constants, action sites, the record's length).
 pub fn record_parts(header: u32) -> (u32, u32, u32, u32, u32) {
-    let f = header & 0xff;
-    let c = (header >> 8) & 0xff;
-    let s = (header >> 16) & 0xff;
+    let f = (header >> RECORD_FNS_SHIFT) & RECORD_COUNT_MASK;
+    let c = (header >> RECORD_CONSTS_SHIFT) & RECORD_COUNT_MASK;
+    let s = (header >> RECORD_SITES_SHIFT) & RECORD_COUNT_MASK;
     let first_mask = 1 + f;
     let first_const = first_mask + mask_words(f) * f;
     let first_site = first_const + c;
@@ -169,7 +177,10 @@ pub fn compile_with(
                 };
                 masks[usize::from(v & !FUNC)] = m | branch;
             } else if slot >= 2 && u32::from(v) < NUM_SENSORS && ACTS[slot - 2] >> v & 1 == 1 {
-                sites[n_sites] = u16::from(v) | (j as u16) << 5 | u16::from(slot == 2) << 10;
+                sites[n_sites] = (u32::from(v) << SITE_OP_SHIFT
+                    | (j as u32) << SITE_FN_SHIFT
+                    | u32::from(slot == 2) << SITE_WANT_SHIFT)
+                    as u16;
                 n_sites += 1;
             }
         }
@@ -183,7 +194,7 @@ pub fn compile_with(
     // in order finds them all. The kept ones are renumbered in order. Sets of functions
     // are bits.
     let on_paths = sites[..n_sites].iter().fold(0u32, |acc, &site| {
-        let f = usize::from(site >> 5 & 0x1f);
+        let f = site_fn(site);
         acc | masks[f] as u32 | (masks[f] >> 32) as u32 | 1 << f
     });
     let (mut keep, mut value) = (0u32, 0u32);
@@ -254,7 +265,9 @@ pub fn compile_with(
     let base = out.len();
     out.resize(base + first_site + n_sites.div_ceil(2), 0);
     let rec = &mut out[base..];
-    rec[0] = kept as u32 | (n_const as u32) << 8 | (n_sites as u32) << 16;
+    rec[0] = (kept as u32) << RECORD_FNS_SHIFT
+        | (n_const as u32) << RECORD_CONSTS_SHIFT
+        | (n_sites as u32) << RECORD_SITES_SHIFT;
     for (k, j) in (0..n_fn).filter(|&j| keep >> j & 1 == 1).enumerate() {
         // Function j takes positions 4j + 1 … 4j + 4; G's first two are stored swapped
         // (see the module's notes).
@@ -265,10 +278,13 @@ pub fn compile_with(
         } else {
             (r0, r1)
         };
-        rec[1 + k] = r0 | r1 << 8 | register(val[a + 2]) << 16 | register(val[a + 3]) << 24;
+        rec[1 + k] = r0 << FN_ARG_A_SHIFT
+            | r1 << FN_ARG_B_SHIFT
+            | register(val[a + 2]) << FN_ARG_TRUE_SHIFT
+            | register(val[a + 3]) << FN_ARG_FALSE_SHIFT;
         let (t, f) = (bits(masks[j] as u32), bits((masks[j] >> 32) as u32));
         if m_words == 1 {
-            rec[first_mask + k] = t | f << 16;
+            rec[first_mask + k] = t << PATH_TRUE_SHIFT | f << PATH_FALSE_SHIFT;
         } else {
             rec[first_mask + 2 * k] = t;
             rec[first_mask + 2 * k + 1] = f;
@@ -282,17 +298,21 @@ pub fn compile_with(
         *w = constant(usize::from(p), c) as u32;
     }
     let site = |s: u16| -> u32 {
-        let f = usize::from(s >> 5 & 0x1f);
-        u32::from(s & !(0x1f << 5)) | number(f) << 5
+        u32::from(s) & !(SITE_FN_MASK << SITE_FN_SHIFT) | number(site_fn(s)) << SITE_FN_SHIFT
     };
     for (w, pair) in rec[first_site..].iter_mut().zip(sites[..n_sites].chunks(2)) {
-        *w = site(pair[0]) | pair.get(1).map_or(0, |&s| site(s) << 16);
+        *w = site(pair[0]) | pair.get(1).map_or(0, |&s| site(s) << SITE_BITS);
     }
     (len, true)
 }
 
 /// [`compile_gene`]'s tag for a function's value (its number below).
 const FUNC: u8 = 1 << 7;
+
+/// The function number of action site `site` (the bits [`SITE_FN_SHIFT`] up).
+fn site_fn(site: u16) -> usize {
+    (u32::from(site) >> SITE_FN_SHIFT & SITE_FN_MASK) as usize
+}
 
 /// [`has_action`] by opcode, as bits: in a true argument (`[0]`) and a false one (`[1]`).
 const ACTS: [u16; 2] = {

@@ -87,10 +87,10 @@ pub fn eval_gene<A: FnMut(u32, bool, &Senses)>(
     on_act: &mut A,
 ) -> usize {
     let header = gene[0];
-    let n_fn = header & 0xff;
-    let n_const = (header >> 8) & 0xff;
-    let n_sites = (header >> 16) & 0xff;
-    let wide = n_fn > 16;
+    let n_fn = (header >> RECORD_FNS_SHIFT) & RECORD_COUNT_MASK;
+    let n_const = (header >> RECORD_CONSTS_SHIFT) & RECORD_COUNT_MASK;
+    let n_sites = (header >> RECORD_SITES_SHIFT) & RECORD_COUNT_MASK;
+    let wide = n_fn > PATH_NARROW_FNS;
     let first_mask = 1 + n_fn;
     let first_const = first_mask + if wide { 2 * n_fn } else { n_fn };
     let first_site = first_const + n_const;
@@ -104,18 +104,25 @@ pub fn eval_gene<A: FnMut(u32, bool, &Senses)>(
     while j > 0 {
         j -= 1;
         let w = gene[(1 + j) as usize];
-        let truth = regs[(w & 0xff) as usize] <= regs[((w >> 8) & 0xff) as usize];
-        let taken = (w >> (24 - 8 * u32::from(truth))) & 0xff;
+        let a = (w >> FN_ARG_A_SHIFT) & FN_ARG_MASK;
+        let b = (w >> FN_ARG_B_SHIFT) & FN_ARG_MASK;
+        let truth = regs[a as usize] <= regs[b as usize];
+        let shift = if truth {
+            FN_ARG_TRUE_SHIFT
+        } else {
+            FN_ARG_FALSE_SHIFT
+        };
+        let taken = (w >> shift) & FN_ARG_MASK;
         regs[(results + j) as usize] = regs[taken as usize];
         cond |= u32::from(truth) << j;
     }
     // Pass 2: actions, in K-expression order. A site fires when every function on the
     // path to it took the branch the path goes through.
     for i in 0..n_sites {
-        let site = (gene[(first_site + i / 2) as usize] >> (16 * (i & 1))) & 0xffff;
-        let op = site & 0x1f;
-        let f = (site >> 5) & 0x1f;
-        let want = (site >> 10) & 1;
+        let site = (gene[(first_site + i / 2) as usize] >> (SITE_BITS * (i & 1))) & SITE_MASK;
+        let op = (site >> SITE_OP_SHIFT) & SITE_OP_MASK;
+        let f = (site >> SITE_FN_SHIFT) & SITE_FN_MASK;
+        let want = (site >> SITE_WANT_SHIFT) & SITE_WANT_MASK;
         let (t, fm) = if wide {
             (
                 gene[(first_mask + 2 * f) as usize],
@@ -123,7 +130,10 @@ pub fn eval_gene<A: FnMut(u32, bool, &Senses)>(
             )
         } else {
             let m = gene[(first_mask + f) as usize];
-            (m & 0xffff, m >> 16)
+            (
+                (m >> PATH_TRUE_SHIFT) & PATH_HALF_MASK,
+                (m >> PATH_FALSE_SHIFT) & PATH_HALF_MASK,
+            )
         };
         let need_true = t | want << f;
         let need_false = fm | (want ^ 1) << f;
