@@ -3,9 +3,10 @@
 //! Twin: `src/sim/drone.rs`, the same functions under the same names, in the same order
 //! (the rule: `src/sim/mod.rs`); read them side by side. The Rust functions take the
 //! world's parameters `p`, the tables `t` and the heightmap `heights` as arguments; here
-//! they are the module's bindings `params`, `tables` and `heights` (see `layout.wgsl`). `&DroneState` is a value and
-//! `&mut DroneState` a `ptr<function, DroneState>`; `reread_after`'s slice of the sensor
-//! registers is a pointer to the whole register file, of which it writes entries 0-11.
+//! they are the module's bindings `params`, `tables` and `heights` (see `layout.wgsl`).
+//! `&DroneState` is a value and `&mut DroneState` a `ptr<function, DroneState>`;
+//! `reread_after`'s slice of the sensor registers is a pointer to the whole register
+//! file, of which it writes entries 0-11.
 //!
 //! A control cycle: `sense_cycle` locates the heat source and the moving object; every
 //! gene, in order, reads the sensors (`read_sensors`, kept current by `reread_after`) of

@@ -3,8 +3,9 @@
 //! Twin: `src/layout.rs`. The same names, the same values, the same member order; the
 //! test `tests/layout.rs` parses this module with naga and checks every constant's value,
 //! every struct's size and every member's offset against the Rust side, so the two cannot
-//! drift apart silently. The host (`src/eval/gpu.rs`) concatenates `layout.wgsl`,
-//! `fixed.wgsl`, `drone.wgsl` and `fly.wgsl`, in this order, into one module.
+//! drift apart silently. The host (`src/eval/gpu/shader.rs`, `SHADER_SOURCE`)
+//! concatenates `layout.wgsl`, `fixed.wgsl`, `drone.wgsl` and `fly.wgsl`, in this order,
+//! into one module.
 
 // ---- Genes ------------------------------------------------------------------------------
 
