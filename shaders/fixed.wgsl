@@ -1,7 +1,8 @@
 //! Integer arithmetic shared with the host: table reads, an integer square root, a
 //! table-driven `atan2` and angle wrapping.
 //!
-//! Twin: `src/world/fixed.rs`, the same functions under the same names, in the same order.
+//! Twin: `src/sim/fixed.rs`, the same functions under the same names, in the same order
+//! (the rule and its `// twin:` markers: `src/sim/mod.rs`).
 //! The Rust `Tables` methods `cos`, `sin` and `atan` are `tables_cos`, `tables_sin` and
 //! `tables_atan` here, reading the `tables` binding (built on the host by
 //! `Tables::new`), so `atan2_mdeg` has no `t` parameter. Only integer operations that
@@ -88,6 +89,7 @@ fn atan2_mdeg(dy: i32, dx: i32) -> i32 {
     return wrap_mdeg(a);
 }
 
+// twin: gpu-only
 /// Rust's `a.rem_euclid(m)` for `m > 0`. The truncated remainder is spelled out with `/`
 /// (which truncates toward zero everywhere): GLSL leaves `%` of a negative operand
 /// undefined, and Mesa's GL driver computes it as if unsigned.

@@ -1,12 +1,13 @@
 //! The flight kernel: one invocation per drone and slice of its flight.
 //!
-//! Twin: `src/eval/cpu.rs` (`fly` and `eval_gene` there), the same functions under the same
-//! names with the same loop shape. Both interpret genes compiled by `genome::program`:
-//! every value has a register (sensors, constants, function results) and each function is
-//! one word naming its four arguments' registers. Where the Rust takes a slice of a
-//! drone's program, here a program is named by `base`, the index of its word 0 in the
-//! `programs` binding; word `k` lies at `base + k * batch.interleave`. A gene is evaluated in two
-//! passes over its functions (see `docs/model.md`):
+//! Twin: `src/sim/fly.rs` (`fly` and `eval_gene` there), the same functions under the same
+//! names with the same loop shape; the functions that only schedule the GPU's work are
+//! marked `// twin: gpu-only` (the rule: `src/sim/mod.rs`). Both interpret genes compiled
+//! by `genome::program`: every value has a register (sensors, constants, function
+//! results) and each function is one word naming its four arguments' registers. Where the
+//! Rust takes a slice of a drone's program, here a program is named by `base`, the index
+//! of its word 0 in the `programs` binding; word `k` lies at `base + k * batch.interleave`.
+//! A gene is evaluated in two passes over its functions (see `docs/model.md`):
 //!
 //! 1. *values*, last function first: the sensor snapshot fills registers 0-11 and the
 //!    constants follow; each function compares its first two arguments and writes the
@@ -82,6 +83,7 @@ struct SliceQueue {
 /// that the queued dispatch that reads them as its arguments does not bind them).
 @group(2) @binding(0) var<storage, read_write> slice_args: array<u32, 3>;
 
+// twin: gpu-only
 /// Word `k` of the program of the drone whose word 0 is at `base`.
 fn prog_word(base: u32, k: u32) -> u32 {
     return programs[base + k * batch.interleave];
@@ -124,10 +126,10 @@ fn eval_gene(
     regs: ptr<function, array<i32, MAX_REGS>>,
 ) -> u32 {
     let header = prog_word(base, at);
-    let n_fn = header & 0xffu;
-    let n_const = (header >> 8u) & 0xffu;
-    let n_sites = (header >> 16u) & 0xffu;
-    let wide = n_fn > 16u;
+    let n_fn = (header >> RECORD_FNS_SHIFT) & RECORD_COUNT_MASK;
+    let n_const = (header >> RECORD_CONSTS_SHIFT) & RECORD_COUNT_MASK;
+    let n_sites = (header >> RECORD_SITES_SHIFT) & RECORD_COUNT_MASK;
+    let wide = n_fn > PATH_NARROW_FNS;
     let first_mask = at + 1u + n_fn;
     let first_const = first_mask + select(n_fn, 2u * n_fn, wide);
     let first_site = first_const + n_const;
@@ -141,18 +143,21 @@ fn eval_gene(
     while (j > 0u) {
         j -= 1u;
         let w = prog_word(base, at + 1u + j);
-        let truth = (*regs)[w & 0xffu] <= (*regs)[(w >> 8u) & 0xffu];
-        let taken = (w >> (24u - 8u * u32(truth))) & 0xffu;
+        let a = (w >> FN_ARG_A_SHIFT) & FN_ARG_MASK;
+        let b = (w >> FN_ARG_B_SHIFT) & FN_ARG_MASK;
+        let truth = (*regs)[a] <= (*regs)[b];
+        let shift = select(FN_ARG_FALSE_SHIFT, FN_ARG_TRUE_SHIFT, truth);
+        let taken = (w >> shift) & FN_ARG_MASK;
         (*regs)[results + j] = (*regs)[taken];
         cond |= u32(truth) << j;
     }
     // Pass 2: actions, in K-expression order. A site fires when every function on the
     // path to it took the branch the path goes through.
     for (var i = 0u; i < n_sites; i += 1u) {
-        let site = (prog_word(base, first_site + i / 2u) >> (16u * (i & 1u))) & 0xffffu;
-        let op = site & 0x1fu;
-        let f = (site >> 5u) & 0x1fu;
-        let want = (site >> 10u) & 1u;
+        let site = (prog_word(base, first_site + i / 2u) >> (SITE_BITS * (i & 1u))) & SITE_MASK;
+        let op = (site >> SITE_OP_SHIFT) & SITE_OP_MASK;
+        let f = (site >> SITE_FN_SHIFT) & SITE_FN_MASK;
+        let want = (site >> SITE_WANT_SHIFT) & SITE_WANT_MASK;
         var t: u32;
         var fm: u32;
         if (wide) {
@@ -160,8 +165,8 @@ fn eval_gene(
             fm = prog_word(base, first_mask + 2u * f + 1u);
         } else {
             let m = prog_word(base, first_mask + f);
-            t = m & 0xffffu;
-            fm = m >> 16u;
+            t = (m >> PATH_TRUE_SHIFT) & PATH_HALF_MASK;
+            fm = (m >> PATH_FALSE_SHIFT) & PATH_HALF_MASK;
         }
         let need_true = t | (want << f);
         let need_false = fm | ((want ^ 1u) << f);
@@ -173,6 +178,7 @@ fn eval_gene(
     return first_site - at + (n_sites + 1u) / 2u;
 }
 
+// twin: gpu-only
 /// Drone `d` flown from its state in `results` for one slice, unless it has ended. The
 /// host clears `results` before a batch's first dispatch, so a state of 0 cycles is a
 /// drone not yet started; a finished drone is left as it is. Returns whether it is still
@@ -191,12 +197,14 @@ fn resume(d: u32) -> bool {
     return s.end == END_NONE;
 }
 
+// twin: gpu-only
 /// Index `(wg.y * groups_x + wg.x) * WORKGROUP_SIZE + local_index` of a possibly 2-D
 /// dispatch.
 fn flat_index(wg: vec3<u32>, groups_x: u32, local_index: u32) -> u32 {
     return (wg.y * groups_x + wg.x) * WORKGROUP_SIZE + local_index;
 }
 
+// twin: gpu-only
 /// Appends drone `d` to the half of the queue being filled.
 fn enqueue(d: u32) {
     let fill = slice.half ^ 1u;
@@ -204,6 +212,7 @@ fn enqueue(d: u32) {
     queue[fill * batch.n_drones + at] = d;
 }
 
+// twin: gpu-only
 /// Flies drone `d` (`flat_index`) for one slice, and with `QUEUE_SURVIVORS` queues it if
 /// still flying; invocations past the last drone return at once.
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -221,6 +230,7 @@ fn fly_drones(
     }
 }
 
+// twin: gpu-only
 /// A later slice, dispatched indirectly with `slice_args`: flies the drone at entry `i`
 /// (`flat_index`) of the half of the queue `next_slice` made current, and queues it
 /// again if still flying.
@@ -241,6 +251,7 @@ fn fly_queued_slice(
     }
 }
 
+// twin: gpu-only
 /// Between two slices: makes the half just filled current, empties the other for the
 /// next slice to fill, and writes the next dispatch's workgroup counts (at most
 /// `MAX_GROUPS_PER_DIM` along x, then rows of them along y).

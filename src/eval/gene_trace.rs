@@ -3,18 +3,18 @@
 //! actions it chose (`fly --gene-trace`). Both files name a cycle's actions from the same
 //! record ([`Trace::actions`]), in the words of [`crate::world::terminals::action_name`].
 //!
-//! It comes from the CPU reference flight itself ([`super::cpu::fly_genes`], whose hooks
+//! It comes from the CPU reference flight itself ([`crate::sim::fly::fly`], whose hooks
 //! cost nothing when off), not from a second simulator. A gene compiled away (it cannot
 //! change any action) has no record there; its row reads the same snapshot as the next
 //! gene (nothing ran between them) and chose nothing.
 
 use std::cell::RefCell;
 
-use super::cpu::fly_genes;
 use crate::genome::program::{compile_gene, ProgramBatch, Programs};
 use crate::genome::{Chromosome, Symbol};
 use crate::layout::{DroneResult, NUM_SENSORS};
-use crate::world::drone::{start_drone, DroneState, Senses};
+use crate::sim::drone::{start_drone, DroneState, Senses};
+use crate::sim::fly::fly;
 use crate::world::terminals::action_name;
 use crate::world::World;
 
@@ -121,7 +121,7 @@ pub fn trace(world: &World, chromosome: &Chromosome) -> Trace {
         rows: Vec::new(),
     });
     let mut states = vec![start_drone(&world.params)];
-    let r = fly_genes(
+    let r = fly(
         &world.params,
         &world.tables,
         &world.heights,
@@ -158,7 +158,7 @@ mod tests {
     use super::*;
     use crate::genome::kexpr::parse_chromosome;
     use crate::run::RunConfig;
-    use crate::world::drone::read_sensors;
+    use crate::sim::drone::read_sensors;
 
     #[test]
     fn every_gene_of_every_cycle_has_a_row_and_the_flight_is_unchanged() {
@@ -177,9 +177,9 @@ mod tests {
         );
         assert_eq!(r, plain);
         assert_eq!(rows.len(), 3 * r.cycles as usize);
-        let start = crate::world::drone::start_drone(&world.params);
+        let start = crate::sim::drone::start_drone(&world.params);
         let sn =
-            crate::world::drone::sense_cycle(&world.params, &world.tables, &world.heights, &start);
+            crate::sim::drone::sense_cycle(&world.params, &world.tables, &world.heights, &start);
         let first = read_sensors(&start, &sn);
         assert_eq!(rows[0].sensors, first);
         assert_eq!(rows[0].actions, vec!["accelerate"]);
