@@ -7,11 +7,7 @@ use clap::Args;
 
 use super::out::outln;
 use super::CliError;
-use crate::world::landscape::{MAX_GRID_SIDE, RESAMPLE_HINT};
-use crate::world::{ScenarioConfig, Source, Weights, World, WorldError};
-
-/// The way out named when a map is over [`MAX_GRID_SIDE`], under `inspect`.
-const INSPECT_RESAMPLE_HINT: &str = "; set [scenario] max_side in a config, or inspect --max-side here (at most 8192), to resample it, or cut it smaller with gdal_translate -outsize";
+use crate::tools::inspect::{Inspection, Request};
 
 /// Arguments of `inspect`.
 #[derive(Debug, Args)]
@@ -44,76 +40,22 @@ pub struct InspectArgs {
     pub negate_depths: bool,
 }
 
-/// What `inspect --json` prints.
-#[derive(Debug, serde::Serialize)]
-struct Report {
-    width: u32,
-    height: u32,
-    extent: [f64; 2],
-    min_height: f64,
-    max_height: f64,
-    nodata: usize,
-    /// Why the file's nodata value matches no sample, if its type cannot hold it.
-    nodata_unmatched: Option<&'static str>,
-    crs: Option<String>,
-    origin: Option<[f64; 2]>,
-    horizontal_unit: Option<crate::world::crs::Unit>,
-    scale: Option<f64>,
-    offset: Option<f64>,
-    vertical_unit: Option<String>,
-    metres_per_unit: Option<f64>,
-    depths_negated: Option<bool>,
-    fits_gpu: bool,
-}
-
-/// Runs `inspect`.
+/// Runs `inspect` ([`crate::tools::inspect`]).
 pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
-    let source = Source::parse(&args.map)?;
-    let cfg = ScenarioConfig {
-        landscape: args.map.clone(),
+    let Inspection {
+        report,
+        world,
+        kind,
+        limit,
+        adapter,
+    } = crate::tools::inspect::inspect(&Request {
+        map: args.map.clone(),
         max_side: args.max_side,
         cell_size: args.cell_size,
         height_scale: args.height_scale,
         height_offset: args.height_offset,
         negate_depths: args.negate_depths,
-        ..ScenarioConfig::default()
-    };
-    let world = World::build(&cfg, true, Weights::default()).map_err(|e| match e {
-        // The flag at hand, not only the config key.
-        WorldError::Heightmap { path, problem } => WorldError::Heightmap {
-            path,
-            problem: problem.replace(RESAMPLE_HINT, INSPECT_RESAMPLE_HINT),
-        },
-        e => e,
     })?;
-    let p = &world.params;
-    let (limit, adapter) = match crate::eval::gpu::texture_limit() {
-        Some((l, name)) => (l, Some(name)),
-        None => (MAX_GRID_SIDE as u32, None),
-    };
-    let map = world.map.clone();
-    let heights = map.as_ref().and_then(|m| m.heights.clone());
-    let report = Report {
-        width: p.grid_w,
-        height: p.grid_h,
-        extent: [
-            f64::from(p.domain_x) / 1000.0,
-            f64::from(p.domain_y) / 1000.0,
-        ],
-        min_height: f64::from(world.min_height) / 1000.0,
-        max_height: f64::from(world.max_height) / 1000.0,
-        nodata: map.as_ref().map_or(0, |m| m.nodata),
-        nodata_unmatched: map.as_ref().and_then(|m| m.nodata_unmatched),
-        crs: map.as_ref().and_then(|m| m.crs.clone()),
-        origin: map.as_ref().and_then(|m| m.origin),
-        horizontal_unit: map.as_ref().and_then(|m| m.horizontal_unit.clone()),
-        scale: heights.as_ref().map(|h| h.scale),
-        offset: heights.as_ref().map(|h| h.offset),
-        vertical_unit: heights.as_ref().and_then(|h| h.unit.clone()),
-        metres_per_unit: heights.as_ref().map(|h| h.metres_per_unit),
-        depths_negated: heights.as_ref().map(|h| h.depths_negated),
-        fits_gpu: p.grid_w <= limit && p.grid_h <= limit,
-    };
     if args.json {
         outln!(
             "{}",
@@ -121,12 +63,9 @@ pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
         );
         return Ok(());
     }
-    let kind = match source {
-        Source::Builtin(_) => "built-in landscape",
-        Source::Png(_) => "PNG heightmap",
-        Source::Csv(_) => "CSV grid",
-        Source::GeoTiff(_) => "GeoTIFF elevation model",
-    };
+    let p = &world.params;
+    let map = &world.map;
+    let heights = map.as_ref().and_then(|m| m.heights.as_ref());
     outln!("{} ({kind})", world.source);
     let resampled = map
         .as_ref()
@@ -151,7 +90,7 @@ pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
         report.extent[1]
     );
     outln!("heights: {} to {} m", report.min_height, report.max_height);
-    if let Some(h) = &heights {
+    if let Some(h) = heights {
         let unit = match (&h.unit, &h.unit_from) {
             (Some(u), Some(from)) => format!("{u} ({from}), {} m each", h.metres_per_unit),
             _ => "none named, metres assumed".into(),
@@ -165,7 +104,7 @@ pub fn inspect(args: &InspectArgs) -> Result<(), CliError> {
             outln!("vertical: the file holds depths (its vertical CRS's axis points down), negated into heights (negate_depths)");
         }
     }
-    if let Some(m) = &map {
+    if let Some(m) = map {
         outln!("nodata: {} cells filled from their neighbours", m.nodata);
         if let Some(why) = m.nodata_unmatched {
             outln!(

@@ -4,6 +4,7 @@
 //! and a script can do what the binary does without it.
 
 pub mod fly;
+pub mod inspect;
 pub mod plot;
 
 /// Why a tool could not do its work: one line for the user.
