@@ -4,8 +4,7 @@ use clap::Args;
 
 use super::out::outln;
 use super::CliError;
-use crate::genome::genes_text::parse_genes;
-use crate::genome::karva::{decode_gene, Decoded};
+use crate::genome::karva::Decoded;
 
 /// Arguments of `decode`.
 #[derive(Debug, Args)]
@@ -33,10 +32,7 @@ struct Numbered<'a> {
 
 /// Runs `decode`.
 pub fn decode(args: &DecodeArgs) -> Result<(), CliError> {
-    let genes: Vec<Decoded> = parse_genes(&args.kexpr, args.head)?
-        .iter()
-        .map(|g| decode_gene(g))
-        .collect::<Result<_, _>>()?;
+    let genes = crate::tools::controller::decode(&args.kexpr, args.head)?;
     if args.json {
         let text = if genes.len() == 1 {
             serde_json::to_string_pretty(&genes[0])

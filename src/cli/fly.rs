@@ -120,7 +120,7 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
         write(path, flown.trajectory())?;
     }
     if let Some(path) = &args.gene_trace {
-        super::gene_trace::write(path, world, &controllers)?;
+        crate::tools::gene_trace::write(path, world, &controllers)?;
     }
     if let Some(path) = &args.picture {
         let format = args

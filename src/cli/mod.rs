@@ -11,7 +11,6 @@ mod decode;
 mod export;
 mod flags;
 mod fly;
-mod gene_trace;
 mod gpu;
 mod inspect;
 mod main_job;

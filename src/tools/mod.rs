@@ -3,7 +3,9 @@
 //! what the command prints or writes, so that the command line only parses and prints,
 //! and a script can do what the binary does without it.
 
+pub mod controller;
 pub mod fly;
+pub mod gene_trace;
 pub mod inspect;
 pub mod plot;
 

@@ -7,7 +7,7 @@
 
 use std::path::Path;
 
-use super::CliError;
+use super::ToolError;
 use crate::eval::gene_trace::gene_trace;
 use crate::genome::Chromosome;
 use crate::world::controller::Controller;
@@ -25,15 +25,15 @@ pub fn header() -> Vec<&'static str> {
 }
 
 /// Flies every chromosome on the CPU reference and writes its gene trace to `path`.
-pub fn write(path: &Path, world: &World, chromosomes: &[Chromosome]) -> Result<(), CliError> {
+pub fn write(path: &Path, world: &World, chromosomes: &[Chromosome]) -> Result<(), ToolError> {
     let fail =
-        |e: &dyn std::fmt::Display| CliError::new(format!("cannot write {}: {e}", path.display()));
+        |e: &dyn std::fmt::Display| ToolError(format!("cannot write {}: {e}", path.display()));
     let mut w = csv::Writer::from_path(path).map_err(|e| fail(&e))?;
     w.write_record(header()).map_err(|e| fail(&e))?;
     for (d, c) in chromosomes.iter().enumerate() {
         let (_, rows) = gene_trace(world, c);
         let genes: Vec<_> = c.genes().map(<[_]>::to_vec).collect();
-        let view = Controller::new(&genes, Some(c.shape().head())).map_err(CliError::new)?;
+        let view = Controller::new(&genes, Some(c.shape().head())).map_err(ToolError::of)?;
         for r in rows {
             let mut rec = vec![(d + 1).to_string(), r.cycle.to_string(), r.gene.to_string()];
             rec.extend(r.sensors.iter().map(ToString::to_string));
