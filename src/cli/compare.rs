@@ -11,13 +11,13 @@ use super::out::outln;
 use super::progress::Progress;
 use super::run::ScenarioArgs;
 use super::CliError;
-use crate::eval::backend::{Backend, Placement};
 use crate::eval::doubles::Counting;
 use crate::eval::Evaluator;
 use crate::names::Named;
-use crate::persist::dir::{default_run_dir, RunDir};
 use crate::run::config::AlgorithmKind;
 use crate::run::RunConfig;
+use crate::session::{default_run_dir, RunDir};
+use crate::session::{Backend, Placement};
 use crate::study::compare::{
     compare as run_compare, config_of, family_size, Constraints, Report, Request,
 };

@@ -11,9 +11,8 @@ use super::out::outln;
 use super::run::ScenarioArgs;
 use super::verify::OnOff;
 use super::CliError;
-use crate::eval::backend::{Backend, Placement};
-use crate::run::driver::end_name;
 use crate::run::RunConfig;
+use crate::session::{Backend, Placement};
 use crate::tools::fly::{read_controllers, Overrides, Reflown};
 
 /// Arguments of `fly`.
@@ -63,15 +62,6 @@ pub struct FlyArgs {
     /// A K-expression, or a file of one per line (`best.kexpr`, `top.kexpr`).
     #[arg(value_name = "KEXPR_OR_FILE")]
     pub chromosomes: String,
-}
-
-/// One drone's flight, as `--json` prints it.
-#[derive(Debug, serde::Serialize)]
-struct FlightReport {
-    fitness: f64,
-    components: crate::world::Components,
-    end: &'static str,
-    position: [f64; 3],
 }
 
 /// Writes `bytes` to `path`, or says in one line why not.
@@ -132,16 +122,7 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
         write(path, flown.html().map_err(CliError::new)?)?;
     }
 
-    let evals = &flown.evaluations;
-    let reports: Vec<FlightReport> = evals
-        .iter()
-        .map(|e| FlightReport {
-            fitness: e.fitness,
-            components: e.components,
-            end: end_name(e.result.end),
-            position: crate::world::metres(crate::world::position_mm(&e.result)).to_array(),
-        })
-        .collect();
+    let reports = flown.reports();
     if args.print.json {
         let v = serde_json::json!({ "drones": reports });
         outln!(
@@ -166,7 +147,7 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
                 "off"
             }
         );
-        for (i, (r, e)) in reports.iter().zip(evals).enumerate() {
+        for (i, r) in reports.iter().enumerate() {
             outln!(
                 "drone {}: fitness {:.4} = {}; ended: {} at ({:.1}, {:.1}, {:.1}) m after {} cycles",
                 i + 1,
@@ -176,7 +157,7 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
                 r.position[0],
                 r.position[1],
                 r.position[2],
-                e.result.cycles
+                r.cycles
             );
         }
     }

@@ -4,8 +4,8 @@
 use super::out::outln;
 use super::run::{run_request, RunArgs};
 use super::CliError;
-use crate::eval::backend::{Backend, Placement};
-use crate::persist::dir::default_run_dir;
+use crate::session::default_run_dir;
+use crate::session::{Backend, Placement};
 use crate::session::{Output, Start};
 use crate::study::main_job::{self, MainRun, SEEDS};
 use crate::study::paper::reported;

@@ -11,7 +11,7 @@ use std::io::{IsTerminal, Write};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
-use crate::eval::FlightHook;
+use crate::session::FlightHook;
 
 /// How often a bar redraws at most.
 pub const REDRAW_EVERY: Duration = Duration::from_millis(100);

@@ -7,8 +7,8 @@ use clap::Args;
 use super::out::outln;
 use super::progress::Progress;
 use super::CliError;
-use crate::eval::backend::{Backend, Placement};
-use crate::persist::dir::{default_run_dir, RunDir};
+use crate::session::{default_run_dir, RunDir};
+use crate::session::{Backend, Placement};
 use crate::study::reproduce::{
     csv, fair_design, markdown, reproduce as run_rows, rows, survival_lines, Design, Eq6, Tables,
 };

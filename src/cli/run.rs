@@ -10,9 +10,9 @@ use super::out::{outln, EXIT_CLOSED, SIGPIPE};
 use super::run_bar::RunBar;
 use super::verify::OnOff;
 use super::CliError;
-use crate::eval::FlightHook;
 use crate::run::config::{AlgorithmKind, Topology};
 use crate::run::{RunConfig, Summary};
+use crate::session::FlightHook;
 use crate::session::{
     self, EvaluatorSource, Events, ObserverMode, Outcome, Output, RunRequest, RunResult, Snapshot,
     Start, Started, StopFlag,

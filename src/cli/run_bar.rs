@@ -12,7 +12,7 @@ use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
 use super::progress::{duration, eta, si, Throttle, REDRAW_EVERY, TICK_EVERY};
-use crate::eval::FlightHook;
+use crate::session::FlightHook;
 
 /// Bar steps per generation, so that the bar moves within one.
 const STEPS: u64 = 1000;

@@ -23,6 +23,12 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
+/// The door to a backend and the progress hook a caller gives a run's flights: what a
+/// caller needs to hand a run its evaluator ([`EvaluatorSource::backend`]).
+pub use crate::eval::backend::{Backend, BackendKind};
+pub use crate::eval::FlightHook;
+/// The run and report directories a caller creates or opens.
+pub use crate::persist::dir::{default_run_dir, RunDir};
 pub use crate::persist::files::{TOP, TOP_FILE};
 pub use crate::persist::observe::{
     CheckpointWriter, Events, HistoryWriter, Observer, ObserverMode, Quiet, Snapshot, Started,
@@ -31,9 +37,7 @@ pub use crate::persist::observe::{
 pub use crate::persist::setup::{new_dir, open_resume, resolved, resume_islands_state, Resumed};
 use crate::persist::{ending, observe};
 
-use crate::eval::backend::{Backend, BackendKind};
-use crate::eval::{EvalError, Evaluator, FlightHook, Reporting};
-use crate::persist::dir::RunDir;
+use crate::eval::{EvalError, Evaluator, Reporting};
 use crate::run::driver::budget_spent;
 use crate::run::execute::execute_into;
 use crate::run::islands::{execute_islands, Exchange, Gathered, InProcess};

@@ -172,6 +172,22 @@ pub fn trajectory_csv(world: &World, traces: &[Trace]) -> String {
     text
 }
 
+/// One drone's flight as `fly` reports it (`--json` prints every field but `cycles`).
+#[derive(Clone, Debug, PartialEq, serde::Serialize)]
+pub struct FlightReport {
+    /// Equation 4.
+    pub fitness: f64,
+    /// Its components.
+    pub components: crate::world::Components,
+    /// How the flight ended.
+    pub end: &'static str,
+    /// Where, in metres.
+    pub position: [f64; 3],
+    /// After how many control cycles.
+    #[serde(skip)]
+    pub cycles: u32,
+}
+
 /// Controllers flown again: the world, their evaluations on the backend and, where asked
 /// for, their flights as the CPU reference recorded them.
 #[derive(Debug)]
@@ -223,6 +239,20 @@ impl Reflown {
             },
             warning,
         ))
+    }
+
+    /// Each controller's flight as `fly` reports it.
+    pub fn reports(&self) -> Vec<FlightReport> {
+        self.evaluations
+            .iter()
+            .map(|e| FlightReport {
+                fitness: e.fitness,
+                components: e.components,
+                end: crate::run::driver::end_name(e.result.end),
+                position: crate::world::metres(crate::world::position_mm(&e.result)).to_array(),
+                cycles: e.result.cycles,
+            })
+            .collect()
     }
 
     /// The recorded flights as the picture and the viewer show them, numbered by drone
