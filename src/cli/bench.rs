@@ -6,7 +6,7 @@
 use clap::Args;
 use serde_json::{json, Value};
 
-use super::gpu::{check_population, shape_of, wgpu_choice};
+use super::gpu::refused;
 use super::out::outln;
 use super::progress::Progress;
 use super::CliError;
@@ -15,6 +15,7 @@ use crate::eval::gpu::{adapter_available, AdapterChoice, GpuEvaluator};
 use crate::eval::{CpuEvaluator, Evaluator, FlightHook};
 use crate::genome::{Chromosome, Shape};
 use crate::measure::{self, random_population};
+use crate::tools::gpu::{check_population, shape_of, wgpu_choice};
 use crate::world::{ScenarioConfig, Weights, World};
 
 /// Arguments of `bench`.
@@ -109,9 +110,9 @@ struct BenchPopulation {
 /// population of a run directory over the run's world.
 fn bench_population(args: &BenchArgs) -> Result<BenchPopulation, CliError> {
     let Some(dir) = &args.population_from else {
-        let shape = shape_of(args.genes.unwrap_or(20), args.head.unwrap_or(6))?;
+        let shape = shape_of(args.genes.unwrap_or(20), args.head.unwrap_or(6)).map_err(refused)?;
         let n = args.population.unwrap_or(10_000);
-        check_population(n, shape)?;
+        check_population(n, shape).map_err(refused)?;
         let seed = args.seed.unwrap_or(1);
         return Ok(BenchPopulation {
             world: World::build(&ScenarioConfig::default(), true, Weights::default())?,

@@ -1,19 +1,14 @@
 //! `immunooptidrone verify`: flies random chromosomes on the CPU reference and on a wgpu
-//! backend and compares every field of every final state ([`crate::measure::crosscheck`]).
+//! backend and compares every field of every final state; the work is
+//! [`crate::tools::verify`]'s, this module parses and prints.
 
 use clap::{Args, ValueEnum};
-use serde_json::{json, Value};
 
-use super::gpu::{check_population, shape_of, wgpu_choice};
+use super::gpu::refused;
 use super::out::outln;
 use super::CliError;
 use crate::eval::backend::BackendKind;
-use crate::eval::gpu::GpuEvaluator;
-use crate::eval::Evaluator;
-use crate::genome::kexpr::format_chromosome;
-use crate::layout::DroneResult;
-use crate::measure::{crosscheck, random_population, result_fields};
-use crate::world::{ScenarioConfig, Weights, World};
+use crate::tools::verify::{VerifyReport, VerifyRequest};
 
 /// Physical constraints on or off (`verify`, `run`, `fly`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
@@ -55,120 +50,59 @@ pub struct VerifyArgs {
     pub print: super::flags::JsonFlag,
 }
 
-fn result_json(r: &DroneResult) -> Value {
-    result_fields(r)
-        .into_iter()
-        .map(|(name, v)| (name.to_string(), json!(v)))
-        .collect::<serde_json::Map<_, _>>()
-        .into()
-}
-
 /// Runs `verify`.
 pub fn verify(args: &VerifyArgs) -> Result<(), CliError> {
-    let shape = shape_of(args.genes, args.head)?;
-    check_population(args.population, shape)?;
-    let cfg = ScenarioConfig {
+    let on = args.constraints == OnOff::On;
+    let report = crate::tools::verify::verify(&VerifyRequest {
+        population: args.population,
+        genes: args.genes,
+        head: args.head,
         landscape: args.landscape.clone(),
-        physical_constraints: Some(args.constraints == OnOff::On),
-        ..ScenarioConfig::default()
-    };
-    let world = World::build(&cfg, true, Weights::default())?;
-    let Some(choice) = wgpu_choice(args.backend) else {
-        return Err(CliError {
-            message: "verify compares a wgpu backend with the CPU reference: choose \
-                      --backend software or --backend gpu"
-                .into(),
-            code: 2,
-        });
-    };
-    let mut gpu: Box<dyn Evaluator> = Box::new(GpuEvaluator::new(choice)?);
-    if let Some(drone) = std::env::var(crate::eval::backend::INJECT_DIFFERENCE_ENV)
-        .ok()
-        .and_then(|v| v.parse().ok())
-    {
-        gpu = Box::new(crate::eval::Wrapped::new(
-            crate::eval::doubles::Perturbation { drone },
-            gpu,
-        ));
-    }
-    let population = random_population(shape, args.population, args.seed);
-    let check = crosscheck(&mut *gpu, &world, shape, &population)?;
-    let (cpu_time, gpu_time) = (check.cpu_seconds, check.other_seconds);
-    let mismatched = &check.mismatches;
-    let first = mismatched.first().map(|m| {
-        json!({
-            "index": m.index,
-            "chromosome": format_chromosome(&population[m.index]),
-            "head": shape.head(),
-            "fields": m.fields,
-            "cpu": result_json(&m.want),
-            "wgpu": result_json(&m.got),
-        })
-    });
+        constraints: on,
+        seed: args.seed,
+        backend: args.backend,
+    })
+    .map_err(refused)?;
     if args.print.json {
-        let report = json!({
-            "compared": check.compared,
-            "mismatches": mismatched.len(),
-            "backend": gpu.backend(),
-            "adapter": gpu.adapter(),
-            "landscape": args.landscape,
-            "constraints": args.constraints == OnOff::On,
-            "seed": args.seed,
-            "genes": shape.genes(),
-            "head": shape.head(),
-            "cpu_seconds": cpu_time,
-            "wgpu_seconds": gpu_time,
-            "first_mismatch": first,
-        });
-        outln!("{report:#}");
+        outln!("{:#}", report.json());
     } else {
-        outln!(
-            "verify: {} random chromosomes ({} genes, head {}, seed {}) on {}, physical \
-             constraints {}",
-            check.compared,
-            shape.genes(),
-            shape.head(),
-            args.seed,
-            args.landscape,
-            if args.constraints == OnOff::On {
-                "on"
-            } else {
-                "off"
-            }
-        );
-        outln!("  cpu       {:<48} {:>8.2} s", check.cpu_adapter, cpu_time);
-        outln!(
-            "  {:<9} {:<48} {:>8.2} s",
-            gpu.backend(),
-            gpu.adapter(),
-            gpu_time
-        );
-        outln!(
-            "compared {}, mismatches {}",
-            check.compared,
-            mismatched.len()
-        );
-        if let Some(m) = mismatched.first() {
-            let i = m.index;
-            outln!("first mismatch: drone {i}");
-            outln!(
-                "  chromosome (head {}): {}",
-                shape.head(),
-                format_chromosome(&population[i])
-            );
-            outln!("  fields differing: {}", m.fields.join(", "));
-            outln!("  cpu:       {:?}", m.want);
-            outln!("  {:<9}  {:?}", format!("{}:", gpu.backend()), m.got);
-        }
+        print_text(&report);
     }
-    if mismatched.is_empty() {
+    if report.mismatches == 0 {
         Ok(())
     } else {
         Err(CliError::new(format!(
             "{} of {} drones differ between the CPU reference and {}",
-            mismatched.len(),
-            check.compared,
-            gpu.backend()
+            report.mismatches, report.compared, report.backend
         )))
+    }
+}
+
+/// Prints `report` as text.
+fn print_text(r: &VerifyReport) {
+    outln!(
+        "verify: {} random chromosomes ({} genes, head {}, seed {}) on {}, physical \
+         constraints {}",
+        r.compared,
+        r.genes,
+        r.head,
+        r.seed,
+        r.landscape,
+        if r.constraints { "on" } else { "off" }
+    );
+    outln!("  cpu       {:<48} {:>8.2} s", r.cpu_adapter, r.cpu_seconds);
+    outln!(
+        "  {:<9} {:<48} {:>8.2} s",
+        r.backend,
+        r.adapter,
+        r.wgpu_seconds
+    );
+    outln!("compared {}, mismatches {}", r.compared, r.mismatches);
+    if let Some(m) = &r.first_mismatch {
+        outln!("first mismatch: drone {}", m.index);
+        outln!("  chromosome (head {}): {}", r.head, m.chromosome);
+        outln!("  fields differing: {}", m.fields.join(", "));
+        outln!("  cpu:       {:?}", m.cpu);
+        outln!("  {:<9}  {:?}", format!("{}:", r.backend), m.wgpu);
     }
 }

@@ -4,3 +4,5 @@
 //! and a script can do what the binary does without it.
 
 pub mod fly;
+pub mod gpu;
+pub mod verify;
