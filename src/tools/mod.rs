@@ -3,6 +3,7 @@
 //! what the command prints or writes, so that the command line only parses and prints,
 //! and a script can do what the binary does without it.
 
+pub mod bench;
 pub mod fly;
 pub mod gpu;
 pub mod verify;
