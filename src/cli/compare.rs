@@ -11,8 +11,6 @@ use super::out::outln;
 use super::progress::Progress;
 use super::run::ScenarioArgs;
 use super::CliError;
-use crate::eval::doubles::Counting;
-use crate::eval::Evaluator;
 use crate::names::Named;
 use crate::run::config::AlgorithmKind;
 use crate::run::RunConfig;
@@ -116,7 +114,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
     if let Some(n) = note {
         eprintln!("note: {n}");
     }
-    let mut counting = Counting::counting(evaluator);
+    let mut evaluator = evaluator;
     let say = |text: &str| {
         if args.print.json {
             eprintln!("{text}");
@@ -135,12 +133,12 @@ pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
         req.first_seed,
         req.seeds_range().end(),
         req.max_evaluations,
-        counting.adapter()
+        evaluator.adapter()
     ));
     let progress = Progress::new("compare", false).with_tenths();
     let budget = req.algorithms.len() as u64 * req.seeds * req.max_evaluations;
     progress.stage("runs in lockstep", 0, budget, "drones");
-    let report = run_compare(&req, &mut counting, &mut |_, flown| {
+    let report = run_compare(&req, &mut *evaluator, &mut |_, flown| {
         progress.update(flown.min(budget));
     });
     progress.finish();

@@ -3,9 +3,9 @@
 
 use std::path::PathBuf;
 
-use clap::Args;
+use clap::{Args, ValueEnum};
 
-use crate::eval::backend::BackendKind;
+use crate::session::BackendKind;
 
 /// `--backend`: where a command flies its drones.
 #[derive(Clone, Copy, Debug, Default, Args)]
@@ -45,4 +45,13 @@ pub struct JsonFlag {
     /// command's help says what it holds.
     #[arg(long)]
     pub json: bool,
+}
+
+/// Physical constraints on or off (`verify`, `run`, `fly`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum OnOff {
+    /// Collisions damage the drone.
+    On,
+    /// Drones fly through the terrain.
+    Off,
 }

@@ -7,9 +7,9 @@ use std::path::PathBuf;
 
 use clap::Args;
 
+use super::flags::OnOff;
 use super::out::outln;
 use super::run::ScenarioArgs;
-use super::verify::OnOff;
 use super::CliError;
 use crate::run::RunConfig;
 use crate::session::{Backend, Placement};

@@ -6,9 +6,9 @@ use std::sync::OnceLock;
 
 use clap::Args;
 
+use super::flags::OnOff;
 use super::out::{outln, EXIT_CLOSED, SIGPIPE};
 use super::run_bar::RunBar;
-use super::verify::OnOff;
 use super::CliError;
 use crate::run::config::{AlgorithmKind, Topology};
 use crate::run::{RunConfig, Summary};

@@ -349,6 +349,18 @@ pub fn score(world: &World, batch: &dyn Programs, results: Vec<DroneResult>) -> 
         .collect()
 }
 
+impl<E: Evaluator + ?Sized> Evaluator for &mut E {
+    fn backend(&self) -> &'static str {
+        (**self).backend()
+    }
+    fn adapter(&self) -> String {
+        (**self).adapter()
+    }
+    fn fly_mixed(&mut self, batch: &MixedBatch<'_>) -> Result<Flights, EvalError> {
+        (**self).fly_mixed(batch)
+    }
+}
+
 impl<E: Evaluator + ?Sized> Evaluator for Box<E> {
     fn backend(&self) -> &'static str {
         (**self).backend()

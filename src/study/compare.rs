@@ -241,11 +241,12 @@ pub fn setting(req: &Request) -> Constraints {
 /// `progress(generation, drones)` is called after each generation of the lockstep, with
 /// the drones flown so far by every run together (of `algorithms × seeds ×
 /// max_evaluations`, overshoot aside).
-pub fn compare<E: Evaluator>(
+pub fn compare(
     req: &Request,
-    evaluator: &mut Counting<E>,
+    evaluator: &mut dyn Evaluator,
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Report, RunError> {
+    let mut evaluator = Counting::counting(evaluator);
     if req.algorithms.is_empty() || req.seeds == 0 {
         return Err(RunError::Other(
             "a comparison needs an algorithm and a seed at least".into(),
@@ -286,9 +287,8 @@ pub fn compare<E: Evaluator>(
             });
         }
     }
-    let calls_before = evaluator.calls();
-    let (states, lockstep_calls) = run_all(lanes, evaluator, progress)?;
-    let evaluator_calls = evaluator.calls() - calls_before;
+    let (states, lockstep_calls) = run_all(lanes, &mut evaluator, progress)?;
+    let evaluator_calls = evaluator.calls();
     debug_assert_eq!(evaluator_calls, lockstep_calls);
     let mut runs = Vec::with_capacity(states.len());
     let mut states = states.into_iter();

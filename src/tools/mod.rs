@@ -3,11 +3,14 @@
 //! what the command prints or writes, so that the command line only parses and prints,
 //! and a script can do what the binary does without it.
 
+pub mod bench;
 pub mod controller;
 pub mod fly;
 pub mod gene_trace;
+pub mod gpu;
 pub mod inspect;
 pub mod plot;
+pub mod verify;
 
 /// Why a tool could not do its work: one line for the user.
 #[derive(Debug, thiserror::Error)]
