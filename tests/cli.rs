@@ -150,6 +150,14 @@ fn invalid_configs_are_refused() {
         &run(&["run", "--config", "/nonexistent/x.toml"]),
         "cannot read config",
     );
+    // A config larger than any config (issue 35: /dev/zero was read to 4 GB before "out
+    // of memory") is refused after 16 MiB, on every command that takes one.
+    for cmd in [
+        &["run", "--config", "/dev/zero"][..],
+        &["fly", "--config", "/dev/zero", "Ilfka"],
+    ] {
+        assert_refused(&run(cmd), "larger than 16 MiB");
+    }
 }
 
 #[test]
@@ -187,23 +195,47 @@ fn broken_heightmaps_are_refused() {
     image::GrayImage::new(1, 1).save(&one).unwrap();
     let mut cases = cases;
     cases.push((rgb.display().to_string(), "grayscale"));
+    // An unknown critical chunk whose type is not text (issue 35: its raw bytes reached
+    // the terminal): named, escaped.
+    let chunk = |kind: &[u8], data: &[u8]| {
+        let mut c = (data.len() as u32).to_be_bytes().to_vec();
+        c.extend(kind);
+        c.extend(data);
+        let mut crc = flate2::Crc::new();
+        crc.update(kind);
+        crc.update(data);
+        c.extend(crc.sum().to_be_bytes());
+        c
+    };
+    let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+    png.extend(chunk(b"IHDR", &[0, 0, 0, 4, 0, 0, 0, 4, 8, 0, 0, 0, 0]));
+    png.extend(chunk(&[1, 2, 0xff, 0xfe], b"junk"));
+    png.extend(chunk(b"IEND", b""));
+    cases.push((write(t.path(), "chunk.png", &png), "broken PNG"));
     cases.push((one.display().to_string(), "below the minimum of 2"));
     for (map, needle) in cases {
         let out = t.path().join("out").display().to_string();
-        assert_refused(
-            &run(&[
-                "run",
-                "--landscape",
-                &map,
-                "--out",
-                &out,
-                "--backend",
-                "cpu",
-                "--generations",
-                "1",
-            ]),
-            needle,
-        );
+        let refused = run(&[
+            "run",
+            "--landscape",
+            &map,
+            "--out",
+            &out,
+            "--backend",
+            "cpu",
+            "--generations",
+            "1",
+        ]);
+        assert_refused(&refused, needle);
+        if map.ends_with("chunk.png") {
+            let err = String::from_utf8_lossy(&refused.stderr);
+            assert!(
+                err.trim_end()
+                    .chars()
+                    .all(|c| c == ' ' || c.is_ascii_graphic()),
+                "printable ASCII only: {err:?}"
+            );
+        }
     }
 }
 
@@ -404,6 +436,10 @@ fn usage_errors_exit_2() {
     let out = run(&["run", "--max-evaluations", "0"]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--max-evaluations"));
+    // `bench --repeats 0` used to time one repetition in silence.
+    let out = run(&["bench", "--repeats", "0"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--repeats"));
 }
 
 #[test]

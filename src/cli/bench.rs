@@ -30,8 +30,8 @@ pub struct BenchArgs {
     /// `--population N`, its first N members.
     #[arg(long, value_name = "RUN_DIR", conflicts_with = "seed")]
     pub population_from: Option<std::path::PathBuf>,
-    /// Timed repetitions per backend, after one untimed warm-up.
-    #[arg(long, default_value_t = 3)]
+    /// Timed repetitions per backend, after one untimed warm-up (at least 1).
+    #[arg(long, default_value_t = 3, value_parser = clap::builder::RangedU64ValueParser::<usize>::new().range(1..))]
     pub repeats: usize,
     /// The seed of the random chromosomes [default: 1].
     #[arg(long)]

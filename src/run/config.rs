@@ -248,6 +248,11 @@ impl Default for RunConfig {
     }
 }
 
+/// The most bytes of a config file read ([`RunConfig::load`]): 16 MiB. A config is a few
+/// kilobytes of TOML; anything larger (`/dev/zero`, a map given as a config) is refused
+/// in one line before it fills the memory.
+pub const MAX_CONFIG_BYTES: u64 = 16 << 20;
+
 /// Why a config is unusable.
 #[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
@@ -317,10 +322,26 @@ impl RunConfig {
 
     /// Reads a TOML file.
     pub fn load(path: &Path) -> Result<RunConfig, ConfigError> {
-        let text = std::fs::read_to_string(path).map_err(|source| ConfigError::Read {
+        use std::io::Read as _;
+        let failed = |source| ConfigError::Read {
             path: path.display().to_string(),
             source,
-        })?;
+        };
+        let mut text = String::new();
+        std::fs::File::open(path)
+            .map_err(failed)?
+            .take(MAX_CONFIG_BYTES + 1)
+            .read_to_string(&mut text)
+            .map_err(failed)?;
+        if text.len() as u64 > MAX_CONFIG_BYTES {
+            return Err(failed(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!(
+                    "larger than {} MiB, which no config is (a config is a small TOML file)",
+                    MAX_CONFIG_BYTES >> 20
+                ),
+            )));
+        }
         Self::from_toml(&text, Some(path))
     }
 
@@ -475,6 +496,20 @@ mod tests {
             let e = RunConfig::from_toml(text, None).unwrap_err().to_string();
             assert!(e.contains(needle), "{text:?}: {e}");
             assert!(!e.contains('\n'), "{e}");
+        }
+    }
+
+    #[test]
+    fn a_huge_weight_is_named_in_a_short_line() {
+        for (w, shown) in [("-1e308", "-1e308"), ("1e300", "1e300"), ("2e6", "2000000")] {
+            let text = format!("[fitness]\ndWeight = {w}\nhWeight = 1\npWeight = 1\ncWeight = 1");
+            let c = RunConfig::from_toml(&text, None).unwrap();
+            let e = c.world().unwrap_err().to_string();
+            assert!(
+                e.contains(&format!("dWeight = {shown} is out of range")),
+                "{e}"
+            );
+            assert!(e.len() < 160, "{e}");
         }
     }
 

@@ -196,7 +196,7 @@ pub fn parse_png_raw(bytes: &[u8], limit: usize) -> Result<(Heightfield, f64), S
     if !bytes.starts_with(b"\x89PNG\r\n\x1a\n") {
         return Err("not a PNG file (no PNG signature)".into());
     }
-    let bad = |e: image::ImageError| format!("broken PNG: {e}");
+    let bad = |e: image::ImageError| format!("broken PNG: {}", printable(&e.to_string()));
     let decoder = image::codecs::png::PngDecoder::new(std::io::Cursor::new(bytes)).map_err(bad)?;
     let (w, h) = decoder.dimensions();
     for (what, side) in [("width", w as usize), ("height", h as usize)] {
@@ -348,6 +348,18 @@ fn north_up(w: usize, h: usize, values: Vec<f64>) -> Heightfield {
         samples.extend_from_slice(row);
     }
     Heightfield { w, h, samples }
+}
+
+/// `text` with every character but printable ASCII escaped: a decoder's message may quote
+/// the file's own bytes (a chunk type), which a terminal must not receive raw.
+fn printable(text: &str) -> String {
+    text.chars()
+        .map(|c| match c {
+            ' ' | '!'..='~' => c.to_string(),
+            c if (c as u32) < 0x100 => format!("\\x{:02x}", c as u32),
+            c => c.escape_unicode().to_string(),
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -424,6 +424,19 @@ pub(super) fn check(ok: bool, msg: impl FnOnce() -> String) -> Result<(), WorldE
 /// `Ok` if `v` is finite and within `lo ..= hi`.
 pub(super) fn check_range(name: &str, v: f64, lo: f64, hi: f64) -> Result<(), WorldError> {
     check(v.is_finite() && v >= lo && v <= hi, || {
-        format!("{name} = {v} is out of range: it must be between {lo} and {hi}")
+        format!(
+            "{name} = {} is out of range: it must be between {lo} and {hi}",
+            shown(v)
+        )
     })
+}
+
+/// `v` as a message shows it: as written for everyday magnitudes, in scientific notation
+/// beyond them (`-1e308`, not 309 digits).
+fn shown(v: f64) -> String {
+    if v == 0.0 || !v.is_finite() || (1e-6..1e15).contains(&v.abs()) {
+        v.to_string()
+    } else {
+        format!("{v:e}")
+    }
 }
