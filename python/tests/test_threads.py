@@ -143,7 +143,11 @@ def test_ctrl_c_stops_a_long_fly():
     # A world where drones live long (100 000 cycles), and a population whose flight
     # takes about two minutes on this machine, timed on a sample first.
     code = textwrap.dedent("""
-        import sys, time
+        import signal, sys, time
+        # Ctrl-C as at a terminal: a process started in the background by a
+        # non-interactive shell (as CI may run the tests) inherits SIGINT ignored, and
+        # Python then installs no KeyboardInterrupt handler of its own.
+        signal.signal(signal.SIGINT, signal.default_int_handler)
         import immunooptidrone as iod
 
         ev = iod.Evaluator("cpu")
