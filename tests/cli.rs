@@ -548,6 +548,67 @@ fn fly_names_a_missing_file_or_a_directory() {
     assert_eq!(err.lines().count(), 1, "{err}");
 }
 
+/// `-` is standard input, and pipes, FIFOs and devices are read as files are (issue 35:
+/// `fly /dev/stdin` and `export /dev/fd/63` said "no such file"); a device that never
+/// ends is refused after 64 MiB.
+#[test]
+fn k_expressions_come_from_standard_input_pipes_and_fifos() {
+    use std::io::Write as _;
+    use std::process::Stdio;
+    let piped = |args: &[&str], input: &'static [u8]| {
+        let mut child = bin()
+            .args(args)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let mut stdin = child.stdin.take().unwrap();
+        std::thread::spawn(move || stdin.write_all(input));
+        child.wait_with_output().unwrap()
+    };
+    let two = b"# two controllers\nGk(0)hl Ickkf\n\nIlfka Ickkf\n";
+    for spec in ["-", "/dev/stdin"] {
+        let o = piped(&["fly", "--head", "1", "--backend", "cpu", spec], two);
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(
+            o.status.success(),
+            "{spec}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(out.starts_with("2 drones on "), "{spec}: {out}");
+    }
+    let o = piped(&["export", "--head", "1", "--drone", "2", "-"], two);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = piped(&["fly", "--head", "1", "-"], b"Gk(0)hl Qxxxx\n");
+    assert_refused(&o, "standard input line 1");
+
+    let t = tempfile::tempdir().unwrap();
+    let fifo = t.path().join("controllers");
+    let made = Command::new("mkfifo").arg(&fifo).status().unwrap();
+    assert!(made.success());
+    let writer = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || std::fs::write(fifo, two))
+    };
+    let o = bin()
+        .args(["export", "--head", "1"])
+        .arg(&fifo)
+        .output()
+        .unwrap();
+    writer.join().unwrap().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(
+        String::from_utf8_lossy(&o.stdout).contains("gene"),
+        "the first controller exported"
+    );
+
+    assert_refused(
+        &run(&["fly", "--head", "1", "/dev/zero"]),
+        "larger than 64 MiB",
+    );
+}
+
 /// A run's closing lines name the pictures it wrote, and none with --no-plots.
 #[test]
 fn a_run_names_the_pictures_it_wrote() {

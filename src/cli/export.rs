@@ -16,7 +16,8 @@ use crate::tools::controller::{Export, Format};
 /// Arguments of `export`.
 #[derive(Debug, Args)]
 pub struct ExportArgs {
-    /// A K-expression, or a file of one per line (`best.kexpr`, `top.kexpr`).
+    /// A K-expression, or a file of one per line (`best.kexpr`, `top.kexpr`; a pipe or FIFO
+    /// too), or `-` for standard input.
     #[arg(value_name = "KEXPR_OR_FILE")]
     pub kexpr: String,
     /// Head length: the text must then be whole genes of h + 3h + 1 symbols. Without it,

@@ -59,7 +59,8 @@ pub struct FlyArgs {
     /// (`.svg`, else PNG).
     #[arg(long, value_parser = super::named::<crate::plot::Format>())]
     pub format: Option<crate::plot::Format>,
-    /// A K-expression, or a file of one per line (`best.kexpr`, `top.kexpr`).
+    /// A K-expression, or a file of one per line (`best.kexpr`, `top.kexpr`; a pipe or FIFO
+    /// too), or `-` for standard input.
     #[arg(value_name = "KEXPR_OR_FILE")]
     pub chromosomes: String,
 }

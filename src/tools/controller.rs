@@ -76,14 +76,13 @@ pub struct Export {
 /// The chromosome text `spec` names: itself, or line `drone` of the file it names, and
 /// where it came from (for messages).
 fn chromosome_text(spec: &str, drone: u64) -> Result<(String, String), ToolError> {
-    let Some((path, lines)) = super::fly::kexpr_file(spec).map_err(ToolError::of)? else {
+    let Some((name, lines)) = super::fly::kexpr_file(spec).map_err(ToolError::of)? else {
         return Ok((spec.to_string(), "bad K-expression".into()));
     };
     match lines.get(drone.max(1) as usize - 1) {
-        Some((n, l)) => Ok((l.clone(), format!("{} line {n}", path.display()))),
+        Some((n, l)) => Ok((l.clone(), format!("{name} line {n}"))),
         None => Err(ToolError(format!(
-            "{} holds {} K-expression(s), so there is no drone {drone}",
-            path.display(),
+            "{name} holds {} K-expression(s), so there is no drone {drone}",
             lines.len()
         ))),
     }

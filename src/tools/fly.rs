@@ -55,55 +55,85 @@ pub struct ReadError(pub String);
 /// A file's K-expressions, each with its line number (1-based).
 pub type KexprLines = Vec<(usize, String)>;
 
-/// The K-expressions a file named by `spec` holds (blank lines and `#` comments skipped),
-/// or `None` when `spec` is a K-expression itself. A directory, or a missing file named
-/// like a path, is refused in one line.
-pub fn kexpr_file(spec: &str) -> Result<Option<(&Path, KexprLines)>, ReadError> {
-    let path = Path::new(spec);
-    if path.is_dir() {
+/// The most bytes of a file of K-expressions read ([`kexpr_file`]): 64 MiB, a million
+/// controllers of the longest genes; anything larger (`/dev/zero`, say) is refused.
+pub const MAX_KEXPR_BYTES: u64 = 64 << 20;
+
+/// All of `from` as text, `name` naming it in messages, at most [`MAX_KEXPR_BYTES`].
+fn read_capped(from: impl std::io::Read, name: &str) -> Result<String, ReadError> {
+    use std::io::Read as _;
+    let mut text = String::new();
+    from.take(MAX_KEXPR_BYTES + 1)
+        .read_to_string(&mut text)
+        .map_err(|e| ReadError(format!("cannot read {name}: {e}")))?;
+    if text.len() as u64 > MAX_KEXPR_BYTES {
         return Err(ReadError(format!(
-            "{spec} is a directory, not a K-expression or a file of them (a run's best.kexpr or top.kexpr, say)"
+            "{name} is larger than {} MiB, which no file of K-expressions is",
+            MAX_KEXPR_BYTES >> 20
         )));
     }
-    if !path.is_file() {
-        // No K-expression holds a '/' or ends in a file extension.
-        let looks_like_a_path = spec.contains('/')
-            || spec.contains('\\')
-            || [".kexpr", ".txt", ".csv"].iter().any(|x| spec.ends_with(x));
-        if looks_like_a_path {
-            return Err(ReadError(format!("{spec}: no such file")));
+    Ok(text)
+}
+
+/// The K-expressions a file named by `spec` holds (blank lines and `#` comments skipped),
+/// with the name messages give it, or `None` when `spec` is a K-expression itself. `-`
+/// is standard input; pipes, FIFOs and devices (`/dev/stdin`, `/dev/fd/N`) are read as
+/// files are. A directory, or a missing file named like a path, is refused in one line.
+pub fn kexpr_file(spec: &str) -> Result<Option<(String, KexprLines)>, ReadError> {
+    let (name, text) = if spec == "-" {
+        let name = "standard input".to_string();
+        let text = read_capped(std::io::stdin().lock(), &name)?;
+        (name, text)
+    } else {
+        let path = Path::new(spec);
+        match std::fs::metadata(path) {
+            Ok(m) if m.is_dir() => {
+                return Err(ReadError(format!(
+                    "{spec} is a directory, not a K-expression or a file of them (a run's best.kexpr or top.kexpr, say)"
+                )))
+            }
+            Ok(_) => {
+                let name = path.display().to_string();
+                let file = std::fs::File::open(path)
+                    .map_err(|e| ReadError(format!("cannot read {name}: {e}")))?;
+                let text = read_capped(file, &name)?;
+                (name, text)
+            }
+            Err(_) => {
+                // No K-expression holds a '/' or ends in a file extension.
+                let looks_like_a_path = spec.contains('/')
+                    || spec.contains('\\')
+                    || [".kexpr", ".txt", ".csv"].iter().any(|x| spec.ends_with(x));
+                if looks_like_a_path {
+                    return Err(ReadError(format!("{spec}: no such file")));
+                }
+                return Ok(None);
+            }
         }
-        return Ok(None);
-    }
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| ReadError(format!("cannot read {}: {e}", path.display())))?;
+    };
     let lines = text
         .lines()
         .enumerate()
         .filter(|(_, l)| !l.trim().is_empty() && !l.trim_start().starts_with('#'))
         .map(|(i, l)| (i + 1, l.trim().to_string()))
         .collect();
-    Ok(Some((path, lines)))
+    Ok(Some((name, lines)))
 }
 
 /// The controllers `spec` names, with heads of `head`: a K-expression, or a file of one
 /// per line ([`kexpr_file`]). Every bad line is refused with its file and line number.
 pub fn read_controllers(spec: &str, head: usize) -> Result<Vec<Chromosome>, ReadError> {
-    let Some((path, lines)) = kexpr_file(spec)? else {
+    let Some((name, lines)) = kexpr_file(spec)? else {
         return Ok(vec![parse_chromosome(spec.trim(), head)
             .map_err(|e| ReadError(format!("bad K-expression: {e}")))?]);
     };
     if lines.is_empty() {
-        return Err(ReadError(format!(
-            "{} holds no K-expression",
-            path.display()
-        )));
+        return Err(ReadError(format!("{name} holds no K-expression")));
     }
     lines
         .iter()
         .map(|(n, line)| {
-            parse_chromosome(line, head)
-                .map_err(|e| ReadError(format!("{} line {n}: {e}", path.display())))
+            parse_chromosome(line, head).map_err(|e| ReadError(format!("{name} line {n}: {e}")))
         })
         .collect()
 }
