@@ -39,9 +39,21 @@ fn read(p: &Path) -> String {
 /// Starts a run, waits until it has written a checkpoint past generation 3, and stops it
 /// with `signal` (or SIGKILL); returns the process's output.
 fn interrupt(algorithm: &str, generations: &str, dir: &Path, signal: &str) -> Output {
+    interrupt_with(algorithm, generations, dir, signal, &[])
+}
+
+/// [`interrupt`], the run given `extra` flags too.
+fn interrupt_with(
+    algorithm: &str,
+    generations: &str,
+    dir: &Path,
+    signal: &str,
+    extra: &[&str],
+) -> Output {
     let d = dir.display().to_string();
     let mut child = bin()
         .args(args(algorithm, generations, &d))
+        .args(extra)
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
@@ -101,6 +113,25 @@ fn uninterrupted(algorithm: &str, generations: &str, dir: &Path) -> PathBuf {
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     dir.to_path_buf()
+}
+
+/// An interrupted `run --json` prints its summary on stdout, as a finished one does
+/// (issue 35: it printed nothing), the same as its `summary.json`.
+#[test]
+fn an_interrupted_json_run_prints_its_summary() {
+    let t = tempfile::tempdir().unwrap();
+    let part = t.path().join("part");
+    let out = interrupt_with("gep", "800", &part, "-INT", &["--json"]);
+    assert_eq!(
+        out.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let printed: serde_json::Value = serde_json::from_slice(&out.stdout)
+        .unwrap_or_else(|e| panic!("{e}: {:?}", String::from_utf8_lossy(&out.stdout)));
+    let file: serde_json::Value = serde_json::from_str(&read(&part.join("summary.json"))).unwrap();
+    assert_eq!(printed, file);
 }
 
 fn killed_and_resumed_matches(algorithm: &str, generations: &str) {

@@ -235,6 +235,18 @@ pub(super) fn run_request(start: Start, args: &RunArgs) -> Result<RunResult, Cli
         .as_deref()
         .map(|d| d.display().to_string())
         .unwrap_or_default();
+    // An interrupted run wrote its summary too: `--json` prints it, as for a finished one
+    // (the line on stderr says how it stopped), unless standard output is what closed.
+    if let (true, Outcome::Interrupted { signal, .. }, Some(s)) =
+        (args.print.json, &result.outcome, &result.summary)
+    {
+        if *signal != Some(SIGPIPE) {
+            outln!(
+                "{}",
+                serde_json::to_string_pretty(s).map_err(CliError::new)?
+            );
+        }
+    }
     match &result.outcome {
         // The run is complete, but its output was cut short.
         Outcome::Finished | Outcome::BudgetSpent if super::out::closed() => Err(CliError {
