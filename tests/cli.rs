@@ -609,6 +609,67 @@ fn k_expressions_come_from_standard_input_pipes_and_fifos() {
     );
 }
 
+/// `plot` and `fly --config RUN/config.toml` fly a run's drones again on its map: a map
+/// edited since the run (its fingerprint in `summary.json`) is refused, or with
+/// `--changed-map` warned of (issue 35: they re-flew in silence, best 0.0000 in the run,
+/// 9.7300 re-flown).
+#[test]
+fn a_map_changed_since_the_run_is_refused_where_its_drones_fly_again() {
+    let t = tempfile::tempdir().unwrap();
+    let map = t.path().join("basin.csv");
+    let fixture = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/maps/basin.csv");
+    std::fs::copy(fixture, &map).unwrap();
+    let dir = t.path().join("run");
+    let (map_s, dir_s) = (map.to_str().unwrap(), dir.to_str().unwrap());
+    let o = run(&[
+        "run",
+        "--landscape",
+        map_s,
+        "--generations",
+        "2",
+        "--population",
+        "8",
+        "--backend",
+        "cpu",
+        "--quiet",
+        "--no-plots",
+        "--out",
+        dir_s,
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let summary = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    assert!(
+        summary.contains("\"landscape_fingerprint\": \"xxh3:"),
+        "{summary}"
+    );
+    let config = dir.join("config.toml").display().to_string();
+    let best = dir.join("best.kexpr").display().to_string();
+    let fly = |extra: &[&str]| {
+        let mut a = vec!["fly", "--config", &config, "--backend", "cpu"];
+        a.extend(extra);
+        a.push(&best);
+        run(&a)
+    };
+    // The map as it was: no complaint.
+    assert!(run(&["plot", dir_s]).status.success());
+    assert!(fly(&[]).status.success());
+    // One height edited.
+    let text = std::fs::read_to_string(&map).unwrap();
+    let (first, rest) = text.split_once(',').unwrap();
+    let edited = format!("{},{rest}", first.trim().parse::<f64>().unwrap() + 7.0);
+    std::fs::write(&map, edited).unwrap();
+    assert_refused(&run(&["plot", dir_s]), "is not the one the run");
+    assert_refused(&fly(&[]), "--changed-map");
+    for o in [
+        run(&["plot", dir_s, "--changed-map"]),
+        fly(&["--changed-map"]),
+    ] {
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(o.status.success(), "{err}");
+        assert!(err.starts_with("warning: the map "), "{err}");
+    }
+}
+
 /// A run's closing lines name the pictures it wrote, and none with --no-plots.
 #[test]
 fn a_run_names_the_pictures_it_wrote() {

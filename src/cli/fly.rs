@@ -59,6 +59,11 @@ pub struct FlyArgs {
     /// (`.svg`, else PNG).
     #[arg(long, value_parser = super::named::<crate::plot::Format>())]
     pub format: Option<crate::plot::Format>,
+    /// Fly a run's drones (`--config RUN/config.toml`) even if its map changed since the
+    /// run (a warning says their flights differ from the run's); without it, a changed map
+    /// is refused.
+    #[arg(long)]
+    pub changed_map: bool,
     /// A K-expression, or a file of one per line (`best.kexpr`, `top.kexpr`; a pipe or FIFO
     /// too), or `-` for standard input.
     #[arg(value_name = "KEXPR_OR_FILE")]
@@ -99,13 +104,23 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
         eprintln!("note: {n}");
     }
     let record = args.trajectory.is_some() || args.picture.is_some() || args.html.is_some();
-    let (flown, differs) = Reflown::fly(&cfg, &controllers, &mut *evaluator, record)?;
+    // A run's config flies its drones on the run's map: checked, unless another map is
+    // asked for.
+    let run = match (&args.config, &args.landscape) {
+        (Some(p), None) => p.parent().map(|d| (d, args.changed_map)),
+        _ => None,
+    };
+    let (flown, warnings) = Reflown::fly(&cfg, &controllers, &mut *evaluator, record, run)?;
     let world = &flown.world;
     if let Some(w) = world.reach_warning() {
         eprintln!("{w}");
     }
-    if let Some(w) = differs {
-        log::warn!("{w}");
+    for w in warnings {
+        if w.starts_with("warning: ") {
+            eprintln!("{w}");
+        } else {
+            log::warn!("{w}");
+        }
     }
     if let Some(path) = &args.trajectory {
         write(path, flown.trajectory())?;

@@ -25,17 +25,26 @@ pub struct PlotArgs {
     /// islands' median and quartiles.
     #[arg(long)]
     pub every_island: bool,
+    /// Draw the run's drones even if its map changed since the run (they then fly
+    /// otherwise than they did, and a warning says so); without it, a changed map is
+    /// refused.
+    #[arg(long)]
+    pub changed_map: bool,
 }
 
 /// Runs `plot`: every file is drawn and written before the first name is printed.
 pub fn plot(args: &PlotArgs) -> Result<(), CliError> {
-    let written = crate::tools::plot::plot(&crate::tools::plot::Request {
+    let plotted = crate::tools::plot::plot(&crate::tools::plot::Request {
         run_dir: args.run_dir.clone(),
         html: args.html.clone(),
         format: args.format,
         every_island: args.every_island,
+        changed_map: args.changed_map,
     })?;
-    for path in written {
+    if let Some(w) = plotted.warning {
+        eprintln!("{w}");
+    }
+    for path in plotted.written {
         outln!("{}", path.display());
     }
     Ok(())

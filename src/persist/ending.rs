@@ -23,7 +23,59 @@ pub(crate) fn summary(
     started: Instant,
 ) -> Summary {
     let elapsed = started.elapsed().as_secs_f64();
-    Summary::of(cfg, world, evaluator, &whole.combined(cfg), elapsed)
+    Summary {
+        landscape_fingerprint: Some(fingerprint_text(world)),
+        ..Summary::of(cfg, world, evaluator, &whole.combined(cfg), elapsed)
+    }
+}
+
+/// The landscape's fingerprint as `summary.json` holds it: `xxh3:` and 16 hex digits
+/// ([`super::checkpoint::landscape_fingerprint`]).
+pub fn fingerprint_text(world: &World) -> String {
+    format!(
+        "xxh3:{:016x}",
+        super::checkpoint::landscape_fingerprint(world)
+    )
+}
+
+/// Checks that `world`'s landscape is the one the run in `dir` flew over, as its
+/// `summary.json` records it: `Ok(None)` where it is (or the summary records none, as an
+/// older version's does), `Ok(Some(warning))` where it changed and `allow` says to go on,
+/// and an error saying so where it changed and `allow` does not.
+pub fn check_landscape(
+    dir: &std::path::Path,
+    world: &World,
+    allow: bool,
+) -> Result<Option<String>, String> {
+    let path = dir.join(SUMMARY_FILE);
+    let Ok(text) = std::fs::read_to_string(&path) else {
+        return Ok(None);
+    };
+    let recorded = serde_json::from_str::<serde_json::Value>(&text)
+        .ok()
+        .and_then(|v| v.get("landscape_fingerprint")?.as_str().map(String::from));
+    let Some(recorded) = recorded else {
+        return Ok(None);
+    };
+    let now = fingerprint_text(world);
+    if recorded == now {
+        return Ok(None);
+    }
+    let what = format!(
+        "the map {} is not the one the run in {} flew over (its fingerprint was {recorded}, it is {now}): \
+         its drones' flights would differ from the run's",
+        world.config.landscape,
+        dir.display()
+    );
+    if allow {
+        Ok(Some(format!(
+            "warning: {what}; drawn on the map as it is now (--changed-map)"
+        )))
+    } else {
+        Err(format!(
+            "{what}; pass --changed-map to fly them on it anyway"
+        ))
+    }
 }
 
 /// The final generation's best over every island: by fitness, then island, then id (a

@@ -85,6 +85,12 @@ pub struct Summary {
     pub elapsed_s: f64,
     /// Where the time went, summed over the run (a resumed run's earlier part included).
     pub timings: TimingSummary,
+    /// The fingerprint of the landscape the run flew over (its grid and every height,
+    /// `xxh3:` and 16 hex digits), so that a command flying the run's drones again can
+    /// tell an edited map; absent in summaries of older versions and outside a run
+    /// directory.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub landscape_fingerprint: Option<String>,
 }
 
 fn one() -> usize {
@@ -156,6 +162,7 @@ impl Summary {
             node_evaluations: state.node_evaluations,
             elapsed_s,
             timings: TimingSummary::of(&state.timings),
+            landscape_fingerprint: None,
         }
     }
 }

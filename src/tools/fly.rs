@@ -234,15 +234,27 @@ pub struct Reflown {
 
 impl Reflown {
     /// Flies `controllers` in `cfg`'s world on `evaluator`, recording their flights on the
-    /// CPU reference too when `record_paths`. Returns the flights and, when a recorded
-    /// flight's end differs from the backend's, a warning (a twin out of step).
+    /// CPU reference too when `record_paths`. With `run`, the run directory the config
+    /// came from and whether a changed map is allowed, the map is first checked against
+    /// the one the run flew over ([`crate::persist::ending::check_landscape`]): refused
+    /// where it changed, unless allowed. Returns the flights and the warnings for the
+    /// user: a changed map allowed, a recorded flight whose end differs from the
+    /// backend's (a twin out of step).
     pub fn fly(
         cfg: &RunConfig,
         controllers: &[Chromosome],
         evaluator: &mut dyn Evaluator,
         record_paths: bool,
-    ) -> Result<(Reflown, Option<String>), RunError> {
+        run: Option<(&Path, bool)>,
+    ) -> Result<(Reflown, Vec<String>), RunError> {
         let world = cfg.world()?;
+        let mut warnings = Vec::new();
+        if let Some((dir, allow)) = run {
+            warnings.extend(
+                crate::persist::ending::check_landscape(dir, &world, allow)
+                    .map_err(RunError::Other)?,
+            );
+        }
         let evaluations = evaluate(evaluator, &world, controllers)?;
         let traces = if record_paths {
             record(&world, controllers)
@@ -253,12 +265,12 @@ impl Reflown {
             .iter()
             .zip(&evaluations)
             .any(|(t, e)| t.result != e.result);
-        let warning = differs.then(|| {
-            format!(
+        if differs {
+            warnings.push(format!(
                 "the CPU reference's flight differs from the {} backend's",
                 evaluator.backend()
-            )
-        });
+            ));
+        }
         let objective = crate::plot::objective(cfg.algorithm.name());
         Ok((
             Reflown {
@@ -267,7 +279,7 @@ impl Reflown {
                 evaluations,
                 traces,
             },
-            warning,
+            warnings,
         ))
     }
 

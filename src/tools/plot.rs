@@ -25,6 +25,19 @@ pub struct Request {
     /// An island run: every island's average and best, not the best island and the
     /// islands' median and quartiles.
     pub every_island: bool,
+    /// Draw the run's drones even on a map that changed since the run (with a warning);
+    /// otherwise a changed map is refused ([`crate::persist::ending::check_landscape`]).
+    pub changed_map: bool,
+}
+
+/// What [`plot`] did: the files written, in order, and a warning for the user (the map
+/// changed since the run, with [`Request::changed_map`]).
+#[derive(Clone, Debug, Default)]
+pub struct Plotted {
+    /// The files written.
+    pub written: Vec<PathBuf>,
+    /// Said before the files are listed.
+    pub warning: Option<String>,
 }
 
 /// The histories of `history.csv` at `path`: one per island (one for a single
@@ -84,11 +97,14 @@ fn read_controllers(path: &Path, head: usize) -> Result<Vec<Chromosome>, ToolErr
 }
 
 /// Draws the pictures and the viewer of `req`'s run directory, writes them all, and
-/// returns the files written, in order.
-pub fn plot(req: &Request) -> Result<Vec<PathBuf>, ToolError> {
+/// returns the files written, in order. A map that changed since the run (its
+/// fingerprint in `summary.json`) is refused, or warned of with [`Request::changed_map`].
+pub fn plot(req: &Request) -> Result<Plotted, ToolError> {
     let dir = RunDir::open(&req.run_dir).map_err(ToolError::of)?;
     let cfg = RunConfig::load(&dir.file(CONFIG_FILE)).map_err(ToolError::of)?;
     let world = cfg.world().map_err(ToolError::of)?;
+    let warning = crate::persist::ending::check_landscape(dir.path(), &world, req.changed_map)
+        .map_err(ToolError)?;
     let histories = read_histories(&dir.file(HISTORY_FILE))?;
     let (best_path, top_path) = (dir.file(BEST_FILE), dir.file(TOP_FILE));
     if !best_path.exists() && !top_path.exists() {
@@ -133,5 +149,5 @@ pub fn plot(req: &Request) -> Result<Vec<PathBuf>, ToolError> {
             written.push(dir.file(crate::viewer::FLIGHTS_HTML));
         }
     }
-    Ok(written)
+    Ok(Plotted { written, warning })
 }
