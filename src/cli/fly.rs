@@ -110,17 +110,13 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
         (Some(p), None) => p.parent().map(|d| (d, args.changed_map)),
         _ => None,
     };
-    let (flown, warnings) = Reflown::fly(&cfg, &controllers, &mut *evaluator, record, run)?;
+    let (flown, changed_map) = Reflown::fly(&cfg, &controllers, &mut *evaluator, record, run)?;
     let world = &flown.world;
     if let Some(w) = world.reach_warning() {
         eprintln!("{w}");
     }
-    for w in warnings {
-        if w.starts_with("warning: ") {
-            eprintln!("{w}");
-        } else {
-            log::warn!("{w}");
-        }
+    if let Some(w) = changed_map {
+        eprintln!("{w}");
     }
     if let Some(path) = &args.trajectory {
         write(path, flown.trajectory())?;

@@ -237,24 +237,22 @@ impl Reflown {
     /// CPU reference too when `record_paths`. With `run`, the run directory the config
     /// came from and whether a changed map is allowed, the map is first checked against
     /// the one the run flew over ([`crate::persist::ending::check_landscape`]): refused
-    /// where it changed, unless allowed. Returns the flights and the warnings for the
-    /// user: a changed map allowed, a recorded flight whose end differs from the
-    /// backend's (a twin out of step).
+    /// where it changed, unless allowed. Returns the flights and the warning for the user
+    /// when a changed map was allowed. A recorded flight whose end differs from the
+    /// backend's (a twin out of step) is logged (`log::warn!`).
     pub fn fly(
         cfg: &RunConfig,
         controllers: &[Chromosome],
         evaluator: &mut dyn Evaluator,
         record_paths: bool,
         run: Option<(&Path, bool)>,
-    ) -> Result<(Reflown, Vec<String>), RunError> {
+    ) -> Result<(Reflown, Option<String>), RunError> {
         let world = cfg.world()?;
-        let mut warnings = Vec::new();
-        if let Some((dir, allow)) = run {
-            warnings.extend(
-                crate::persist::ending::check_landscape(dir, &world, allow)
-                    .map_err(RunError::Other)?,
-            );
-        }
+        let warning = match run {
+            Some((dir, allow)) => crate::persist::ending::check_landscape(dir, &world, allow)
+                .map_err(RunError::Other)?,
+            None => None,
+        };
         let evaluations = evaluate(evaluator, &world, controllers)?;
         let traces = if record_paths {
             record(&world, controllers)
@@ -266,10 +264,10 @@ impl Reflown {
             .zip(&evaluations)
             .any(|(t, e)| t.result != e.result);
         if differs {
-            warnings.push(format!(
+            log::warn!(
                 "the CPU reference's flight differs from the {} backend's",
                 evaluator.backend()
-            ));
+            );
         }
         let objective = crate::plot::objective(cfg.algorithm.name());
         Ok((
@@ -279,7 +277,7 @@ impl Reflown {
                 evaluations,
                 traces,
             },
-            warnings,
+            warning,
         ))
     }
 
