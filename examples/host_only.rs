@@ -86,14 +86,21 @@ fn main() {
             &mut count,
         )
         .expect("the run");
-        let host: f64 = s.timings.iter().skip(1).map(|r| r.timings.host_s).sum();
+        let host: f64 = s
+            .timings
+            .rows()
+            .held()
+            .iter()
+            .skip(1)
+            .map(|r| r.timings.host_s)
+            .sum();
         let drones = s.evaluations - first.unwrap_or(0);
         println!(
             "{} n={n} host_us_per_evaluated_drone={:.3} best={} history_sum={}",
             alg.name(),
             host * 1e6 / drones.max(1) as f64,
             s.best_ever.eval.fitness,
-            s.history.iter().map(|h| h.average).sum::<f64>()
+            s.history.held().iter().map(|h| h.average).sum::<f64>()
         );
     }
 }

@@ -380,13 +380,12 @@ pub fn host_figures(cfg: &RunConfig) -> Result<HostFigures, RunError> {
         &AtomicBool::new(false),
         &mut sizes,
     )?;
-    let host: f64 = state.timings.iter().skip(1).map(|r| r.timings.host_s).sum();
+    // An in-memory run holds every row.
+    let rows = state.timings.rows().held();
+    let host: f64 = rows.iter().skip(1).map(|r| r.timings.host_s).sum();
     let drones = state.evaluations - first.unwrap_or(0);
     // Generation g (g ≥ 1) breeds from the members generation g − 1 left.
-    let bred: u64 = members
-        .iter()
-        .take(state.timings.len().saturating_sub(1))
-        .sum();
+    let bred: u64 = members.iter().take(rows.len().saturating_sub(1)).sum();
     Ok(HostFigures {
         us_per_drone: host * 1e6 / drones.max(1) as f64,
         us_per_population_drone: host * 1e6 / bred.max(1) as f64,

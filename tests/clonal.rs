@@ -166,7 +166,7 @@ fn clonal_selection_finds_himmelblaus_minimum() {
     for seed in 1..=8 {
         let (state, value, _) = function_run("himmelblau", seed, 60, 30);
         // Every run improves on its random start.
-        assert!(state.history.last().unwrap().best < state.history[0].best);
+        assert!(state.history.last().unwrap().best < state.history.first().unwrap().best);
         errors.push(value);
     }
     errors.sort_by(f64::total_cmp);

@@ -52,7 +52,7 @@ fn the_population_stays_psize_with_fresh_ids_and_the_best_never_worsens() {
     let mut cfg = test2(AlgorithmKind::Clonalg, 9);
     cfg.generations = 12;
     let s = run_one(&cfg, &mut CpuEvaluator::new()).unwrap();
-    for w in s.history.windows(2) {
+    for w in s.history.held().windows(2) {
         assert_eq!(w[1].population, 30);
         // The best survives re-selection (d < pSize keeps at least one).
         assert!(w[1].best <= w[0].best, "{:?}", s.history);

@@ -334,6 +334,7 @@ fn best_at_budget_is_the_best_of_the_first_drones_flown_one_by_one() {
             let state = at.state().unwrap();
             let within = state
                 .history
+                .held()
                 .iter()
                 .rev()
                 .find(|r| r.evaluations <= N)

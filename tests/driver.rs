@@ -44,7 +44,7 @@ fn alone(cfg: &RunConfig, world: &World) -> RunState {
 
 /// A state without its timings (a single run records them; lanes side by side do not).
 fn untimed(mut s: RunState) -> RunState {
-    s.timings.clear();
+    s.timings = Default::default();
     s
 }
 
@@ -168,7 +168,7 @@ fn a_failed_generation_leaves_every_lane_whole_and_the_run_goes_on() {
     for (s, w) in states.iter().zip(&want) {
         let s = s.as_ref().expect("generation 1 is complete");
         assert_eq!(s.generation, 1);
-        assert_eq!(s.history[..], w.history[..2]);
+        assert_eq!(s.history.held(), &w.history.held()[..2]);
     }
     let mut driver = Driver::new(false);
     for (c, s) in cfgs.iter().zip(states) {

@@ -11,7 +11,8 @@ use immunooptidrone::eval::CpuEvaluator;
 use immunooptidrone::genome::karva::decode_gene;
 use immunooptidrone::genome::kexpr::{format_alleles, parse_alleles, parse_chromosome};
 use immunooptidrone::persist::checkpoint;
-use immunooptidrone::run::{execute, RunConfig, RunError, RunState};
+use immunooptidrone::run::timings::TimingRow;
+use immunooptidrone::run::{execute, RunConfig, RunError, RunState, Timings};
 use immunooptidrone::world::geotiff::parse_geotiff;
 use immunooptidrone::world::landscape::{parse_csv, parse_png, MAX_GRID_SIDE, MIN_GRID_SIDE};
 use immunooptidrone::world::World;
@@ -144,11 +145,22 @@ fn checkpoint_seeds(cfg: &RunConfig, world: &World) -> Vec<(String, Vec<u8>)> {
         if [0, 2, 6].contains(&s.generation) {
             // Timings are wall-clock seconds; fixed ones keep the seeds reproducible.
             let mut s = s.clone();
-            for (k, row) in s.timings.iter_mut().enumerate() {
-                row.timings.evaluation_s = 0.5 * k as f64;
-                row.timings.host_s = 0.25;
-                row.timings.output_s = 0.125;
-            }
+            let fixed: Vec<TimingRow> = s
+                .timings
+                .rows()
+                .held()
+                .iter()
+                .enumerate()
+                .map(|(k, row)| TimingRow {
+                    generation: row.generation,
+                    timings: Timings {
+                        evaluation_s: 0.5 * k as f64,
+                        host_s: 0.25,
+                        output_s: 0.125,
+                    },
+                })
+                .collect();
+            s.timings = fixed.into();
             out.push((
                 format!("gen{}.zst", s.generation),
                 checkpoint::encode(cfg, world, &s),

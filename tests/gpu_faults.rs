@@ -60,7 +60,10 @@ fn a_fault_mid_run_falls_back_to_the_cpu_without_a_trace() {
         let got = run(&cfg, &mut eval);
         assert!(eval.fault().unwrap().contains("injected fault"));
         assert_eq!(eval.backend(), "cpu");
-        assert_eq!(history_csv(&got.history), history_csv(&reference.history));
+        assert_eq!(
+            history_csv(got.history.held()),
+            history_csv(reference.history.held())
+        );
         assert_eq!(
             got.evaluations, reference.evaluations,
             "nothing evaluated twice"

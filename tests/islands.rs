@@ -15,7 +15,7 @@ use immunooptidrone::run::config::{AlgorithmKind, IslandsConfig, Topology};
 use immunooptidrone::run::islands::{
     emigrants, execute_islands, immigrate, migration_plan, InProcess, IslandsState,
 };
-use immunooptidrone::run::{execute, RunConfig, RunError, RunState};
+use immunooptidrone::run::{execute, Keep, RunConfig, RunError, RunState};
 use immunooptidrone::world::World;
 
 fn config(
@@ -68,6 +68,7 @@ fn run_islands(cfg: &RunConfig) -> (IslandsState, Vec<IslandsState>, u64) {
         &mut None,
         &AtomicBool::new(false),
         1,
+        Keep::Every,
         &mut |s: &IslandsState, _| -> Result<(), RunError> {
             seen.push(s.clone());
             Ok(())

@@ -337,10 +337,10 @@ fn bad_checkpoints_are_refused() {
         (
             {
                 let mut v = original.clone();
-                v[8] = 7;
+                v[8] = 8;
                 v
             },
-            "format version 7, this build reads versions 3 to 6",
+            "format version 8, this build reads versions 3 to 7",
         ),
         (
             b"{\"hello\": 1}\n".to_vec(),
@@ -488,9 +488,9 @@ fn a_format_4_checkpoint_resumes_its_old_rows_with_empty_diversity_cells() {
         read(&old.join("best.kexpr")),
         read(&whole.join("best.kexpr"))
     );
-    // The checkpoint written is today's format (6), and resumes again.
+    // The checkpoint written is today's format (7), and resumes again.
     let ck = std::fs::read(old.join("checkpoint.zst")).unwrap();
-    assert_eq!(&ck[8..12], &6u32.to_le_bytes());
+    assert_eq!(&ck[8..12], &7u32.to_le_bytes());
     let o = resume_with(&old, &["--generations", "10"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(read(&old.join("history.csv"))
@@ -508,4 +508,53 @@ fn plot_reads_a_history_without_the_diversity_columns() {
     let o = bin().arg("plot").arg(&old).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(old.join("fitness.png").exists());
+}
+
+#[test]
+fn history_lines_past_the_checkpoint_are_cut_and_an_edited_history_is_refused() {
+    let t = tempfile::tempdir().unwrap();
+    let whole = uninterrupted("gep", "12", &t.path().join("whole"));
+    // A run killed between checkpoints leaves history.csv and timings.csv lines past
+    // its checkpoint (generation 8 here): the resume cuts them off and writes them again.
+    let cut = uninterrupted("gep", "8", &t.path().join("cut"));
+    let mut history = read(&cut.join("history.csv"));
+    let tail: String = read(&whole.join("history.csv"))
+        .lines()
+        .skip(10)
+        .map(|l| format!("{l}\n"))
+        .collect();
+    history.push_str(&tail);
+    history.push_str("11,30,half a line");
+    std::fs::write(cut.join("history.csv"), &history).unwrap();
+    let mut timings = read(&cut.join("timings.csv"));
+    timings.push_str("9,0.1,0.1,0.1\n");
+    std::fs::write(cut.join("timings.csv"), timings).unwrap();
+    let o = resume_with(&cut, &["--generations", "12"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for f in ["history.csv", "best.kexpr", "top.kexpr"] {
+        assert_eq!(read(&cut.join(f)), read(&whole.join(f)), "{f}");
+    }
+    let generations: Vec<String> = read(&cut.join("timings.csv"))
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap().to_string())
+        .collect();
+    assert_eq!(
+        generations,
+        (0..=12).map(|g| g.to_string()).collect::<Vec<_>>()
+    );
+    // An edited or shortened history.csv is not the one the checkpoint continues.
+    let good = read(&cut.join("history.csv"));
+    std::fs::write(cut.join("history.csv"), good.replacen(",", ";", 20)).unwrap();
+    refused(
+        &cut,
+        "its history.csv is not the one the checkpoint continues",
+    );
+    std::fs::write(cut.join("history.csv"), &good[..good.len() / 2]).unwrap();
+    refused(&cut, "its history.csv is shorter than the");
+    std::fs::remove_file(cut.join("history.csv")).unwrap();
+    let o = resume(&cut);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(1), "{err}");
+    assert!(err.contains("its history.csv cannot be read"), "{err}");
 }

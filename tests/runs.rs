@@ -39,7 +39,7 @@ fn run(cfg: &RunConfig, threads: usize) -> RunState {
 /// Every row of `s` has its diversity columns (so that comparing histories compares
 /// them), within their bounds.
 fn diversity_recorded(s: &RunState) {
-    for r in &s.history {
+    for r in s.history.held() {
         let distinct = r.distinct_flights.expect("recorded");
         let hamming = r.mean_hamming.expect("recorded");
         assert!(distinct >= 1 && distinct <= r.population as u64, "{r:?}");
@@ -70,13 +70,13 @@ fn populations_of_many_segments_run_the_same_on_any_thread_count() {
         let b = run(&cfg, 2);
         let c = run(&cfg, 4);
         assert_eq!(
-            history_csv(&a.history),
-            history_csv(&b.history),
+            history_csv(a.history.held()),
+            history_csv(b.history.held()),
             "{algorithm:?}"
         );
         assert_eq!(
-            history_csv(&a.history),
-            history_csv(&c.history),
+            history_csv(a.history.held()),
+            history_csv(c.history.held()),
             "{algorithm:?}"
         );
         assert_eq!(a.population, c.population, "{algorithm:?}");
@@ -101,8 +101,8 @@ fn same_seed_same_history_on_any_thread_count() {
         let a = run(&cfg, 1);
         let b = run(&cfg, 2);
         let c = run(&cfg, 3);
-        assert_eq!(history_csv(&a.history), history_csv(&b.history));
-        assert_eq!(history_csv(&a.history), history_csv(&c.history));
+        assert_eq!(history_csv(a.history.held()), history_csv(b.history.held()));
+        assert_eq!(history_csv(a.history.held()), history_csv(c.history.held()));
         assert_eq!(a.best_ever.chromosome, c.best_ever.chromosome);
         diversity_recorded(&a);
         let other = run(
@@ -112,7 +112,10 @@ fn same_seed_same_history_on_any_thread_count() {
             },
             2,
         );
-        assert_ne!(history_csv(&a.history), history_csv(&other.history));
+        assert_ne!(
+            history_csv(a.history.held()),
+            history_csv(other.history.held())
+        );
     }
 }
 
@@ -123,7 +126,7 @@ fn gep_improves_over_50_generations() {
         ..RunConfig::default()
     };
     let s = run(&cfg, 2);
-    let h = &s.history;
+    let h = s.history.held();
     assert_eq!(h.len(), 51);
     // Elitism: the best never gets worse; over 50 generations it improves, and the average
     // falls toward it.
@@ -148,7 +151,7 @@ fn gep_keeps_its_population_size_and_counts_evaluations() {
         ..RunConfig::default()
     };
     let s = run(&cfg, 2);
-    assert!(s.history.iter().all(|r| r.population == 7));
+    assert!(s.history.held().iter().all(|r| r.population == 7));
     // 7 initial drones and 7 children per generation.
     assert_eq!(s.evaluations, 7 * 6);
     assert!(s.node_evaluations > s.evaluations);

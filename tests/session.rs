@@ -81,7 +81,7 @@ fn states(dir: &Path) -> Vec<RunState> {
     let world = cfg.world().unwrap();
     let mut s = checkpoint::load_islands(&d, &cfg, &world).unwrap();
     for i in &mut s {
-        i.timings.clear();
+        i.timings = Default::default();
     }
     s
 }
@@ -287,7 +287,7 @@ fn a_run_in_memory_writes_nothing_and_observers_keep_their_cadence() {
     assert_eq!(tally.finished, 1);
     assert_eq!(*every.borrow(), vec![0, 3, 6]);
     // The best improves at generation 0 at least, and each time the history says so.
-    let history = &r.single().unwrap().history;
+    let history = r.single().unwrap().history.held();
     let mut want = Vec::new();
     let mut low = f64::INFINITY;
     for row in history {

@@ -9,7 +9,7 @@ use immunooptidrone::eval::CpuEvaluator;
 use immunooptidrone::persist::checkpoint;
 use immunooptidrone::persist::dir::RunDir;
 use immunooptidrone::persist::files::history_csv;
-use immunooptidrone::run::{RunConfig, RunState};
+use immunooptidrone::run::{execute, RunConfig, RunState};
 use immunooptidrone::session::{
     self, EvaluatorSource, Events, ObserverMode, Outcome, Output, RunRequest, Snapshot, Start,
     StopFlag,
@@ -30,7 +30,7 @@ fn saved(dir: &Path) -> RunState {
     let cfg = RunConfig::load(&d.file("config.toml")).unwrap();
     let world = cfg.world().unwrap();
     let mut s = checkpoint::load(&d, &cfg, &world).unwrap();
-    s.timings.clear();
+    s.timings = Default::default();
     s
 }
 
@@ -49,9 +49,12 @@ impl Events for Checker<'_> {
             // Generation g − 1's checkpoint and history have landed, whole.
             let before = saved(self.dir);
             assert_eq!(before.generation, s.generation - 1);
+            // The checkpoint holds the latest rows; history.csv every row up to its.
             let history = std::fs::read_to_string(self.dir.join("history.csv")).unwrap();
-            assert_eq!(history, history_csv(&before.history));
             assert_eq!(history.lines().count() as u64, 1 + s.generation);
+            let last = before.history.last().unwrap();
+            assert_eq!(history.lines().last().unwrap(), last.csv_line().trim_end());
+            assert_eq!(before.history.len() as u64, s.generation);
             self.checked.push(s.generation);
         }
         if s.generation == self.stop_at {
@@ -94,10 +97,23 @@ fn the_end_and_a_stop_wait_for_the_last_files() {
     assert_eq!(r.outcome, Outcome::Finished);
     assert_eq!(checked, [2, 3, 4, 5]);
     let mut end = r.single().unwrap().clone();
-    end.timings.clear();
+    end.timings = Default::default();
     assert_eq!(saved(&dir), end);
+    // history.csv is the whole run's, as a run in memory (holding every row) has it.
+    let mut cpu = CpuEvaluator::new();
+    let mut nothing = |_: &RunState| -> Result<(), immunooptidrone::run::RunError> { Ok(()) };
+    let stop = std::sync::atomic::AtomicBool::new(false);
+    let whole = execute(
+        &config(5),
+        &config(5).world().unwrap(),
+        &mut cpu,
+        None,
+        &stop,
+        &mut nothing,
+    )
+    .unwrap();
     let history = std::fs::read_to_string(dir.join("history.csv")).unwrap();
-    assert_eq!(history, history_csv(&end.history));
+    assert_eq!(history, history_csv(whole.history.whole().unwrap()));
 
     // Stopped after generation 3: its checkpoint is the last, and whole.
     let stopped = t.path().join("stop");
@@ -110,7 +126,9 @@ fn the_end_and_a_stop_wait_for_the_last_files() {
     let at3 = saved(&stopped);
     assert_eq!(at3.generation, 3);
     // The same run to generation 3 as the run to the end had at generation 3.
-    assert_eq!(at3.history[..], end.history[..4]);
+    assert_eq!(at3.history.last(), whole.history.get(3));
+    let history = std::fs::read_to_string(stopped.join("history.csv")).unwrap();
+    assert_eq!(history, history_csv(&whole.history.whole().unwrap()[..4]));
     let no_temp = std::fs::read_dir(&stopped)
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())

@@ -147,9 +147,7 @@ impl PyRun {
                 };
                 let ran = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
                     let mut r = RunRequest::new(start, EvaluatorSource::backend(kind, None));
-                    let every = ObserverMode::Every(checkpoint_every);
-                    r.checkpoint = every;
-                    r.history = every;
+                    r.checkpoint = ObserverMode::Every(checkpoint_every);
                     r.plots = plots;
                     r.stop = thread_stop;
                     session::run(r, &mut forward)

@@ -4,7 +4,7 @@
 use super::out::outln;
 use super::run::{run_request, RunArgs};
 use super::CliError;
-use crate::session::default_run_dir;
+use crate::session::{default_run_dir, read_histories, HISTORY_FILE};
 use crate::session::{Backend, Placement};
 use crate::session::{Output, Start};
 use crate::study::main_job::{self, MainRun, SEEDS};
@@ -46,8 +46,12 @@ pub fn default_experiment() -> Result<(), CliError> {
             .summary
             .clone()
             .expect("a finished run has a summary");
-        let state = result.single().expect("a single population").clone();
-        done.push((*name, cfg, summary, state));
+        // The run's history, as its directory holds it.
+        let dir = result.dir.as_deref().expect("a run with a directory");
+        let history = read_histories(&dir.join(HISTORY_FILE))
+            .map_err(CliError::new)?
+            .swap_remove(0);
+        done.push((*name, cfg, summary, history));
     }
     let (g, c) = (&done[0], &done[1]);
     outln!();
@@ -66,7 +70,7 @@ pub fn default_experiment() -> Result<(), CliError> {
         "average",
         "population"
     );
-    for (a, b) in g.3.history.iter().zip(&c.3.history) {
+    for (a, b) in g.3.iter().zip(&c.3) {
         outln!(
             "{:>4}  {:>11.2} {:>12.2}  {:>11.2} {:>12.2} {:>11}",
             a.generation,

@@ -212,9 +212,7 @@ pub fn run(args: &RunArgs) -> Result<(), CliError> {
 /// plots, the process's signal flag, MPI; the evaluator reports its chunks to `hook`.
 fn request(start: Start, args: &RunArgs, hook: Option<FlightHook>) -> RunRequest<'static> {
     let mut r = RunRequest::new(start, EvaluatorSource::backend(args.backend.kind, hook));
-    let every = ObserverMode::Every(args.checkpoint_every.max(1));
-    r.checkpoint = every;
-    r.history = every;
+    r.checkpoint = ObserverMode::Every(args.checkpoint_every.max(1));
     r.plots = !args.no_plots;
     r.stop = signals().clone();
     r.mpi = args.mpi;

@@ -309,6 +309,37 @@ impl RunDir {
         write_atomic_with(&p, fill)
             .map_err(|e| RunError::Output(format!("cannot write {}: {e}", p.display())))
     }
+
+    /// Appends `bytes` to one file (which exists), in one write; not synced (see
+    /// [`RunDir::sync`]).
+    pub fn append(&self, name: &str, bytes: &[u8]) -> Result<(), RunError> {
+        let p = self.file(name);
+        fs::OpenOptions::new()
+            .append(true)
+            .open(&p)
+            .and_then(|mut f| f.write_all(bytes))
+            .map_err(|e| RunError::Output(format!("cannot append to {}: {e}", p.display())))
+    }
+
+    /// Cuts one file back to its first `len` bytes.
+    pub fn truncate(&self, name: &str, len: u64) -> Result<(), RunError> {
+        let p = self.file(name);
+        fs::OpenOptions::new()
+            .write(true)
+            .open(&p)
+            .and_then(|f| f.set_len(len).and_then(|()| f.sync_all()))
+            .map_err(|e| RunError::Output(format!("cannot cut back {}: {e}", p.display())))
+    }
+
+    /// Makes what was appended to one file durable.
+    pub fn sync(&self, name: &str) -> Result<(), RunError> {
+        let p = self.file(name);
+        fs::OpenOptions::new()
+            .append(true)
+            .open(&p)
+            .and_then(|f| f.sync_data())
+            .map_err(|e| RunError::Output(format!("cannot sync {}: {e}", p.display())))
+    }
 }
 
 /// A fresh directory under `runs/` for a run without `--out`:

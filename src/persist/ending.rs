@@ -5,7 +5,8 @@
 use std::time::Instant;
 
 use super::dir::RunDir;
-use super::files::{BEST_FILE, SUMMARY_FILE, TOP, TOP_FILE};
+use super::files::{read_histories, BEST_FILE, HISTORY_FILE, SUMMARY_FILE, TOP, TOP_FILE};
+use super::ledger::Ledger;
 use super::observe::{persist, Snapshot};
 use crate::eval::Evaluator;
 use crate::genome::kexpr::format_chromosome;
@@ -100,18 +101,20 @@ pub(crate) fn top(whole: &IslandsState) -> Vec<Chromosome> {
         .collect()
 }
 
-/// Writes the end files: checkpoint, history and timings, `best.kexpr`, `top.kexpr`,
-/// `summary.json` and, if `plots`, the pictures of every island's history and the flight
+/// Writes the end files: the last lines of `history.csv` and `timings.csv` (`ledger`'s),
+/// the checkpoint, `best.kexpr`, `top.kexpr`, `summary.json` and, if `plots`, the
+/// pictures of every island's history (read back from `history.csv`) and the flight
 /// viewer (`flights.html`).
 pub(crate) fn write(
     dir: &RunDir,
+    ledger: &mut Ledger,
     cfg: &RunConfig,
     world: &World,
     whole: &IslandsState,
     summary: &Summary,
     plots: bool,
 ) -> Result<(), RunError> {
-    persist(dir, world, &Snapshot::islands(cfg, whole, true))?;
+    persist(dir, world, ledger, &Snapshot::islands(cfg, whole, true))?;
     let best = whole.best_ever();
     dir.write(
         BEST_FILE,
@@ -127,8 +130,8 @@ pub(crate) fn write(
         .map_err(|e| RunError::Output(format!("cannot write summary.json: {e}")))?;
     dir.write(SUMMARY_FILE, format!("{json}\n").as_bytes())?;
     if plots {
-        let histories: Vec<&[HistoryRow]> =
-            whole.islands.iter().map(|s| s.history.as_slice()).collect();
+        let read = read_histories(&dir.file(HISTORY_FILE)).map_err(RunError::Output)?;
+        let histories: Vec<&[HistoryRow]> = read.iter().map(Vec::as_slice).collect();
         // Both pictures show the same drones, numbered and merged alike: the final
         // generation's best, led by the best drone where it is not among them.
         let shown = crate::plot::marks::run_drones(Some(&best.chromosome), &top);

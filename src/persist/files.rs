@@ -2,16 +2,19 @@
 //! and the text formats of `history.csv` and `timings.csv`. A run directory is a folder
 //! holding any of [`RUN_FILES`].
 
-use crate::run::state::{HistoryRow, RunState};
+use std::path::Path;
+
+use crate::run::state::HistoryRow;
 use crate::run::timings::TimingRow;
 
 /// The resolved config, written when the run starts ([`super::setup`]).
 pub const CONFIG_FILE: &str = "config.toml";
-/// One row per generation ([`history_csv`], [`island_history_csv`]), written with the
-/// checkpoint ([`super::observe::HistoryWriter`]) and at the end.
+/// One row per generation (one per island per generation in an island run), appended as
+/// generations complete ([`super::ledger`]).
 pub const HISTORY_FILE: &str = "history.csv";
-/// Where the time went, one row per generation ([`timings_csv`]), written with
-/// `history.csv`.
+/// Where the time went, one row per generation ([`TimingRow::csv_line`]), appended with
+/// `history.csv` (a generation's line one generation late, once its output time is
+/// complete).
 pub const TIMINGS_FILE: &str = "timings.csv";
 /// The checkpoint, everything needed to continue the run exactly ([`super::checkpoint`]),
 /// written every `--checkpoint-every` generations and at the end.
@@ -99,36 +102,58 @@ impl HistoryRow {
     }
 }
 
-/// The header of an island run's `history.csv`.
+/// The header of an island run's `history.csv` (one line per island per generation,
+/// generation 0 included, by generation and then island).
 pub const ISLAND_HISTORY_HEADER: &str = "island,generation,population,best,average,worst,best_distance,best_health,best_power,best_cycles,evaluations,distinct_flights,mean_hamming";
-
-/// An island run's `history.csv`: one line per island per generation (generation 0
-/// included), by generation and then island, floats in shortest round-trip form.
-pub fn island_history_csv(islands: &[RunState]) -> String {
-    let mut s = String::from(ISLAND_HISTORY_HEADER);
-    s.push('\n');
-    let generations = islands.iter().map(|i| i.history.len()).min().unwrap_or(0);
-    for g in 0..generations {
-        for (i, island) in islands.iter().enumerate() {
-            s.push_str(&format!("{i},{}", island.history[g].csv_line()));
-        }
-    }
-    s
-}
 
 /// The header of `timings.csv`.
 pub const TIMINGS_HEADER: &str = "generation,evaluation_s,host_s,output_s";
 
-/// `timings.csv`: a header and one line per generation.
-pub fn timings_csv(rows: &[TimingRow]) -> String {
-    let mut s = String::from(TIMINGS_HEADER);
-    s.push('\n');
-    for r in rows {
-        let t = &r.timings;
-        s.push_str(&format!(
+impl TimingRow {
+    /// The row as a `timings.csv` line (with its newline).
+    pub fn csv_line(&self) -> String {
+        let t = &self.timings;
+        format!(
             "{},{:.6},{:.6},{:.6}\n",
-            r.generation, t.evaluation_s, t.host_s, t.output_s
-        ));
+            self.generation, t.evaluation_s, t.host_s, t.output_s
+        )
     }
-    s
+}
+
+/// The histories of a run's `history.csv` at `path`: one per island (one for a single
+/// population's run).
+pub fn read_histories(path: &Path) -> Result<Vec<Vec<HistoryRow>>, String> {
+    let mut reader =
+        csv::Reader::from_path(path).map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+    let bad = |e: &dyn std::fmt::Display| format!("bad {}: {e}", path.display());
+    // An island run's history has its island first.
+    let headers = reader.headers().map_err(|e| bad(&e))?.clone();
+    let by_island = headers.get(0) == Some("island");
+    let skip = usize::from(by_island);
+    let row_headers: csv::StringRecord = headers.iter().skip(skip).collect();
+    let mut histories: Vec<Vec<HistoryRow>> = vec![Vec::new()];
+    for record in reader.records() {
+        let record = record.map_err(|e| bad(&e))?;
+        let island: usize = if by_island {
+            record
+                .get(0)
+                .and_then(|s| s.parse().ok())
+                .ok_or_else(|| bad(&"an island that is not a number"))?
+        } else {
+            0
+        };
+        if island >= 4096 {
+            return Err(bad(&format!("island {island}")));
+        }
+        let rest: csv::StringRecord = record.iter().skip(skip).collect();
+        let row: HistoryRow = rest.deserialize(Some(&row_headers)).map_err(|e| bad(&e))?;
+        if histories.len() <= island {
+            histories.resize(island + 1, Vec::new());
+        }
+        histories[island].push(row);
+    }
+    if histories.iter().any(|h| h.is_empty()) {
+        return Err(format!("{} holds no generations", path.display()));
+    }
+    Ok(histories)
 }

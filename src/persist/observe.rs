@@ -1,17 +1,17 @@
 //! Persistence and progress as observers of one loop, each with a cadence
-//! ([`ObserverMode`], after argmin's): the checkpoint writer, the `history.csv` and
-//! `timings.csv` writer, the caller's [`Events`] and the caller's own observers all
-//! see the same [`Snapshot`] after every generation.
+//! ([`ObserverMode`], after argmin's): the checkpoint, the lines appended to
+//! `history.csv` and `timings.csv` ([`Ledger`]), the caller's [`Events`] and the caller's
+//! own observers all see the same [`Snapshot`] after every generation.
 
 use std::path::Path;
 use std::sync::Arc;
 
 use super::checkpoint;
 use super::dir::RunDir;
-use super::files::{history_csv, island_history_csv, timings_csv, HISTORY_FILE, TIMINGS_FILE};
+use super::ledger::Ledger;
 use super::writer::{self, Background};
 use crate::run::islands::combined_row;
-use crate::run::timings::TimingRow;
+use crate::run::timings::TimingRows;
 use crate::run::{HistoryRow, IslandsState, RunConfig, RunError, RunState, Summary};
 use crate::world::World;
 
@@ -66,7 +66,7 @@ pub struct Snapshot<'a> {
     /// island run.
     pub islands: &'a [RunState],
     /// The run's timing rows, one per generation so far.
-    pub timings: &'a [TimingRow],
+    pub timings: &'a TimingRows,
     /// Whether the populations are current (between an MPI run's checkpoints only the
     /// history rows and counts are).
     pub full: bool,
@@ -125,61 +125,33 @@ pub trait Observer {
     fn observe(&mut self, snapshot: &Snapshot<'_>) -> Result<(), RunError>;
 }
 
-/// Writes `checkpoint.zst`.
-pub struct CheckpointWriter<'a> {
-    /// The run directory.
-    pub dir: &'a RunDir,
-    /// The world (its fingerprint goes into the checkpoint).
-    pub world: &'a World,
-    /// The last generation written.
-    pub last: Option<u64>,
-}
-
-impl Observer for CheckpointWriter<'_> {
-    fn needs_populations(&self) -> bool {
-        true
-    }
-
-    fn observe(&mut self, s: &Snapshot<'_>) -> Result<(), RunError> {
-        let islands: Vec<&RunState> = s.islands.iter().collect();
-        checkpoint::save_islands(self.dir, s.config, self.world, &islands, s.timings)?;
-        self.last = Some(s.generation);
-        Ok(())
-    }
-}
-
-/// Writes `history.csv` (one population's, or one line per island per generation) and
-/// `timings.csv`.
-pub struct HistoryWriter<'a> {
-    /// The run directory.
-    pub dir: &'a RunDir,
-}
-
-impl Observer for HistoryWriter<'_> {
-    fn observe(&mut self, s: &Snapshot<'_>) -> Result<(), RunError> {
-        let (history, timings) = history_files(s);
-        self.dir.write(HISTORY_FILE, history.as_bytes())?;
-        self.dir.write(TIMINGS_FILE, timings.as_bytes())?;
-        Ok(())
-    }
-}
-
-/// Writes every file of a run's state: checkpoint, history and timings.
-pub fn persist(dir: &RunDir, world: &World, s: &Snapshot<'_>) -> Result<(), RunError> {
-    CheckpointWriter {
-        dir,
-        world,
-        last: None,
-    }
-    .observe(s)?;
-    HistoryWriter { dir }.observe(s)
+/// Writes a run's state where it ends (the end of a run, a stop, a backend fault): queues
+/// the lines of `s` still to come, the last timing line included, appends them and writes
+/// the checkpoint that marks them.
+pub fn persist(
+    dir: &RunDir,
+    world: &World,
+    ledger: &mut Ledger,
+    s: &Snapshot<'_>,
+) -> Result<(), RunError> {
+    ledger.take(s.generation, s.islands, s.timings, true)?;
+    let marks = ledger.flush()()?;
+    Ledger::sync(dir)?;
+    let islands: Vec<&RunState> = s.islands.iter().collect();
+    checkpoint::save_islands(dir, s.config, world, &islands, s.timings, Some(marks))
 }
 
 /// Every observer of a run, and what decides whether each is due. The checkpoint and the
-/// history files are written by a [`Background`] thread, off the loop's path.
+/// lines of `history.csv` and `timings.csv` ([`Ledger`]) are written by a [`Background`]
+/// thread, off the loop's path.
 pub(crate) struct Watchers<'a> {
-    checkpoint: Option<(ObserverMode, CheckpointWriter<'a>)>,
-    history: Option<(ObserverMode, HistoryWriter<'a>)>,
+    /// The run directory and its appended files, where this process writes one.
+    files: Option<(&'a RunDir, Ledger)>,
+    world: &'a World,
+    checkpoint: ObserverMode,
+    history: ObserverMode,
+    /// The last generation whose checkpoint was handed to the writer.
+    last_saved: Option<u64>,
     extra: Vec<(ObserverMode, Box<dyn Observer + 'a>)>,
     /// The generation the run started or resumed from: the files already hold it.
     from: u64,
@@ -192,24 +164,18 @@ pub(crate) struct Watchers<'a> {
 impl<'a> Watchers<'a> {
     pub(crate) fn new(
         world: &'a World,
-        dir: Option<&'a RunDir>,
+        files: Option<(&'a RunDir, Ledger)>,
         checkpoint: ObserverMode,
         history: ObserverMode,
         from: u64,
         extra: Vec<(ObserverMode, Box<dyn Observer + 'a>)>,
     ) -> Watchers<'a> {
         Watchers {
-            checkpoint: dir.map(|dir| {
-                (
-                    checkpoint,
-                    CheckpointWriter {
-                        dir,
-                        world,
-                        last: None,
-                    },
-                )
-            }),
-            history: dir.map(|dir| (history, HistoryWriter { dir })),
+            files,
+            world,
+            checkpoint,
+            history,
+            last_saved: None,
             extra,
             from,
             best: f64::INFINITY,
@@ -221,12 +187,13 @@ impl<'a> Watchers<'a> {
     /// The last generation whose checkpoint was handed to the writer (landed once the
     /// writer has been waited for).
     pub(crate) fn last_saved(&self) -> Option<u64> {
-        self.checkpoint.as_ref().and_then(|(_, c)| c.last)
+        self.last_saved
     }
 
-    /// The writer, with whatever it still writes; the observers are dropped.
-    pub(crate) fn detach(self) -> Background {
-        self.writer
+    /// The writer, with whatever it still writes, and the appended files; the observers
+    /// are dropped.
+    pub(crate) fn detach(self) -> (Background, Option<Ledger>) {
+        (self.writer, self.files.map(|(_, l)| l))
     }
 
     /// Tells every observer due about `s`, and the events.
@@ -244,45 +211,37 @@ impl<'a> Watchers<'a> {
         self.writer.wait()?;
         events.generation(s);
         let fresh = s.generation > self.from;
-        let due = |mode: ObserverMode, o: &dyn Observer| {
-            fresh && mode.due(s.generation, new_best) && (s.full || !o.needs_populations())
-        };
-        let checkpoint = self.checkpoint.as_ref().filter(|(m, c)| due(*m, c));
-        let history = self.history.as_ref().filter(|(m, h)| due(*m, h));
-        if let Some(dir) = checkpoint
-            .map(|(_, c)| c.dir)
-            .or(history.map(|(_, h)| h.dir))
-        {
-            let files = history.is_some().then(|| history_files(s));
-            let saving = checkpoint.is_some();
-            let save = checkpoint.map(|(_, c)| {
-                let world = self
-                    .shared_world
-                    .get_or_insert_with(|| Arc::new(c.world.clone()));
-                (
-                    self.writer.copy(s.islands),
-                    s.config.clone(),
-                    Arc::clone(world),
-                    s.timings.to_vec(),
-                )
-            });
-            let (dir, spare) = (dir.clone(), self.writer.spare());
-            self.writer.submit(Box::new(move || {
-                if let Some((states, cfg, world, timings)) = save {
-                    let refs: Vec<&RunState> = states.iter().collect();
-                    checkpoint::save_islands(&dir, &cfg, &world, &refs, &timings)?;
-                    drop(refs);
-                    writer::give_back(&spare, states);
-                }
-                if let Some((history, timings)) = files {
-                    dir.write(HISTORY_FILE, history.as_bytes())?;
-                    dir.write(TIMINGS_FILE, timings.as_bytes())?;
-                }
-                Ok(())
-            }))?;
-            if saving {
-                if let Some((_, c)) = &mut self.checkpoint {
-                    c.last = Some(s.generation);
+        if let Some((dir, ledger)) = &mut self.files {
+            ledger.take(s.generation, s.islands, s.timings, false)?;
+            let saving = fresh && s.full && self.checkpoint.due(s.generation, new_best);
+            if saving || (fresh && self.history.due(s.generation, new_best)) {
+                let append = ledger.flush();
+                let save = saving.then(|| {
+                    let world = self
+                        .shared_world
+                        .get_or_insert_with(|| Arc::new(self.world.clone()));
+                    (
+                        self.writer.copy(s.islands),
+                        s.config.clone(),
+                        Arc::clone(world),
+                        s.timings.clone(),
+                    )
+                });
+                let (dir, spare) = ((*dir).clone(), self.writer.spare());
+                self.writer.submit(Box::new(move || {
+                    let marks = append()?;
+                    if let Some((states, cfg, world, timings)) = save {
+                        // The lines the checkpoint marks are on disk before it is.
+                        Ledger::sync(&dir)?;
+                        let refs: Vec<&RunState> = states.iter().collect();
+                        checkpoint::save_islands(&dir, &cfg, &world, &refs, &timings, Some(marks))?;
+                        drop(refs);
+                        writer::give_back(&spare, states);
+                    }
+                    Ok(())
+                }))?;
+                if saving {
+                    self.last_saved = Some(s.generation);
                 }
             }
         }
@@ -294,15 +253,6 @@ impl<'a> Watchers<'a> {
         }
         Ok(())
     }
-}
-
-/// The texts of `history.csv` and `timings.csv` for `s`, as [`HistoryWriter`] writes them.
-fn history_files(s: &Snapshot<'_>) -> (String, String) {
-    let history = match s.islands {
-        [one] => history_csv(&one.history),
-        many => island_history_csv(many),
-    };
-    (history, timings_csv(s.timings))
 }
 
 /// What a run's caller hears while it runs. Every method has a default that does nothing.

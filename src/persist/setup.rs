@@ -5,8 +5,9 @@ use std::path::{Path, PathBuf};
 
 use super::dir::{default_run_dir, RunDir};
 use super::files::CONFIG_FILE;
+use super::ledger::Ledger;
 use crate::run::driver::budget_spent;
-use crate::run::{IslandsState, RunConfig, RunError, RunState};
+use crate::run::{HistoryRow, IslandsState, RunConfig, RunError, RunState};
 use crate::world::{Source, World};
 
 /// The world of a config, and the config resolved against it (the scenario and weights
@@ -47,6 +48,9 @@ pub struct Resumed {
     pub world: World,
     /// The checkpoint's states, one per island.
     pub states: Vec<RunState>,
+    /// Its `history.csv` and `timings.csv`, checked against the checkpoint and cut back
+    /// to where it left them.
+    pub ledger: Ledger,
 }
 
 /// Opens the run directory at `path` to resume it (locking it), applies `generations` and
@@ -84,11 +88,14 @@ pub fn open_resume(
         generations: written.generations.max(cfg.generations),
         ..cfg.clone()
     };
-    let states = if cfg.islands.count > 1 {
-        crate::persist::checkpoint::load_islands(&dir, &as_written, &world)?
-    } else {
-        vec![crate::persist::checkpoint::load(&dir, &as_written, &world)?]
-    };
+    let (states, marks) = crate::persist::checkpoint::load_marked(&dir, &as_written, &world)?;
+    if cfg.islands.count == 1 && states.len() != 1 {
+        return Err(RunError::Checkpoint(format!(
+            "refusing checkpoint {}: it holds {} islands, not one population",
+            dir.file(super::files::CHECKPOINT_FILE).display(),
+            states.len()
+        )));
+    }
     let done = states.first().map_or(0, |s| s.generation);
     if cfg.generations < done {
         return Err(RunError::Other(format!(
@@ -107,6 +114,23 @@ pub fn open_resume(
             )));
         }
     }
+    // The files as the checkpoint left them: checked and cut back (format 7), or
+    // rewritten from the rows an older checkpoint holds.
+    let ledger = match marks {
+        Some(m) => Ledger::resumed(&dir, states.len(), done, m)?,
+        None => {
+            let histories: Option<Vec<&[HistoryRow]>> =
+                states.iter().map(|s| s.history.whole()).collect();
+            let histories = histories.ok_or_else(|| {
+                RunError::Checkpoint(format!(
+                    "cannot resume {}: its checkpoint holds neither every history row nor where history.csv stood",
+                    path.display()
+                ))
+            })?;
+            let timings = states[0].timings.rows().held();
+            Ledger::rebuilt(&dir, states.len(), &histories, timings)?
+        }
+    };
     if generations.is_some() || max_evaluations.is_some() {
         dir.write(CONFIG_FILE, cfg.to_toml().as_bytes())?;
     }
@@ -115,6 +139,7 @@ pub fn open_resume(
         config: cfg,
         world,
         states,
+        ledger,
     })
 }
 

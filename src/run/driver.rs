@@ -17,6 +17,7 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 
 use super::config::{AlgorithmKind, RunConfig};
+use super::rows::Keep;
 use super::timings::Timings;
 use super::RunError;
 use crate::algo::clonal::Clonal;
@@ -139,6 +140,8 @@ pub struct Driver {
     /// Whether each lane's state records its generations' timings (a single run's do;
     /// islands keep theirs in the run's [`IslandsState`]).
     timed: bool,
+    /// Which of their rows the lanes' states keep.
+    keep: Keep,
 }
 
 impl Driver {
@@ -148,13 +151,24 @@ impl Driver {
             lanes: Vec::new(),
             current: None,
             timed,
+            keep: Keep::Every,
         }
+    }
+
+    /// The driver, its lanes' states keeping `keep` of their rows (every row by default;
+    /// only the latest where a run directory's files hold the rest).
+    pub fn keeping(mut self, keep: Keep) -> Driver {
+        self.keep = keep;
+        self
     }
 
     /// Adds a lane of `cfg` drawing from `streams`, from its initial population or from
     /// `state`; returns its index.
-    pub fn push(&mut self, cfg: RunConfig, streams: Streams, state: Option<RunState>) -> usize {
+    pub fn push(&mut self, cfg: RunConfig, streams: Streams, mut state: Option<RunState>) -> usize {
         let shape = cfg.shape();
+        if let Some(s) = state.as_mut() {
+            s.keep(self.keep);
+        }
         self.lanes.push(Lane {
             alg: algorithm(&cfg),
             cfg,
@@ -328,6 +342,7 @@ impl Driver {
         };
         let t = Instant::now();
         let timings = self.timed.then_some(timings);
+        let keep = self.keep;
         self.lanes
             .par_iter_mut()
             .filter(|l| l.stepping)
@@ -349,7 +364,9 @@ impl Driver {
                 match &mut l.state {
                     None => {
                         let pop = std::mem::replace(&mut l.next, Population::new(l.cfg.shape()));
-                        l.state = Some(RunState::initial(pop, drones, nodes, timings, &minima));
+                        let mut s = RunState::initial(pop, drones, nodes, timings, &minima);
+                        s.keep(keep);
+                        l.state = Some(s);
                     }
                     Some(s) => {
                         std::mem::swap(&mut s.population, &mut l.next);
@@ -372,8 +389,8 @@ impl Driver {
             return;
         }
         for l in &mut self.lanes {
-            if let Some(row) = l.state.as_mut().and_then(|s| s.timings.last_mut()) {
-                row.timings.output_s += output.as_secs_f64();
+            if let Some(s) = l.state.as_mut() {
+                s.timings.add_output(None, output.as_secs_f64());
             }
         }
     }

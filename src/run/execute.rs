@@ -7,6 +7,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::config::RunConfig;
 use super::driver::{generations, Driver, Hooks};
+use super::rows::Keep;
 use super::state::RunState;
 use super::timings::Timings;
 use super::RunError;
@@ -39,7 +40,15 @@ pub fn execute(
     observer: &mut dyn Observer,
 ) -> Result<RunState, RunError> {
     let mut state = resume;
-    execute_into(cfg, world, evaluator, &mut state, stop, observer)?;
+    execute_into(
+        cfg,
+        world,
+        evaluator,
+        &mut state,
+        Keep::Every,
+        stop,
+        observer,
+    )?;
     Ok(state.expect("a run that succeeds has a state"))
 }
 
@@ -61,16 +70,17 @@ impl Hooks for Single<'_> {
 
 /// [`execute`], keeping the state in `state`: when a generation fails (a backend fault),
 /// `state` still holds the last complete generation, so that it can be checkpointed and
-/// continued on another backend.
+/// continued on another backend. The state keeps `keep` of its rows.
 pub fn execute_into(
     cfg: &RunConfig,
     world: &World,
     evaluator: &mut dyn Evaluator,
     state: &mut Option<RunState>,
+    keep: Keep,
     stop: &AtomicBool,
     observer: &mut dyn Observer,
 ) -> Result<(), RunError> {
-    let mut driver = Driver::new(true);
+    let mut driver = Driver::new(true).keeping(keep);
     driver.push(cfg.clone(), Streams::new(cfg.seed), state.take());
     let ran = generations(
         &mut driver,

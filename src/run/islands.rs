@@ -24,9 +24,10 @@ use rand::RngExt;
 
 use super::config::{IslandsConfig, RunConfig, Topology};
 use super::driver::{generations, Driver, Hooks};
+use super::rows::Keep;
 use super::state::RunState;
 pub use super::state::{combined_row, IslandsState};
-use super::timings::{TimingRow, Timings};
+use super::timings::{TimingRow, TimingRows, Timings};
 use super::RunError;
 use crate::algo::rng::Op;
 use crate::algo::{Member, Population, Streams};
@@ -199,6 +200,8 @@ struct Islands<'a> {
     view: &'a mut Option<IslandsState>,
     stop: &'a AtomicBool,
     every: u64,
+    /// Which of their rows the states keep.
+    keep: Keep,
     observer: &'a mut dyn FnMut(&IslandsState, bool) -> Result<(), RunError>,
     /// The stop agreed after the last generation, not yet acted on.
     agreed: Option<bool>,
@@ -255,12 +258,16 @@ impl Hooks for Islands<'_> {
                 s.timings.push(row);
                 s
             }
-            None => self.state.insert(IslandsState {
-                generation: g,
-                first: local.start,
-                islands,
-                timings: vec![row],
-            }),
+            None => {
+                let mut timings: TimingRows = vec![row].into();
+                timings.keep(self.keep);
+                self.state.insert(IslandsState {
+                    generation: g,
+                    first: local.start,
+                    islands,
+                    timings,
+                })
+            }
         };
         let full = g == 0 || stopping || g.is_multiple_of(self.every) || g == self.cfg.generations;
         if g > 0 {
@@ -280,7 +287,8 @@ impl Hooks for Islands<'_> {
 /// where the run directory is written, with whether it is full (populations current:
 /// every `every` generations, at a stop and at the end). Returns, there, the final
 /// whole state's [`Gathered`] place (`view` holds it for [`Gathered::View`]). When a
-/// generation fails, `state` is at the last complete generation.
+/// generation fails, `state` is at the last complete generation. The states keep `keep`
+/// of their rows.
 #[allow(clippy::too_many_arguments, reason = "the run's parts, each needed")]
 pub fn execute_islands(
     cfg: &RunConfig,
@@ -291,6 +299,7 @@ pub fn execute_islands(
     view: &mut Option<IslandsState>,
     stop: &AtomicBool,
     every: u64,
+    keep: Keep,
     observer: &mut dyn FnMut(&IslandsState, bool) -> Result<(), RunError>,
 ) -> Result<Gathered, RunError> {
     let local = exchange.local();
@@ -300,7 +309,10 @@ pub fn execute_islands(
         // Resumed: where the run directory is written, start from the whole state.
         place = exchange.gather(s, true, view)?;
     }
-    let mut driver = Driver::new(false);
+    if let Some(s) = state.as_mut() {
+        s.timings.keep(keep);
+    }
+    let mut driver = Driver::new(false).keeping(keep);
     let resumed: Vec<Option<RunState>> = match state.as_mut() {
         Some(s) => std::mem::take(&mut s.islands)
             .into_iter()
@@ -319,6 +331,7 @@ pub fn execute_islands(
         view,
         stop,
         every: every.max(1),
+        keep,
         observer,
         agreed: None,
         last_full: true,
@@ -357,14 +370,10 @@ fn report(
         Gathered::View => {
             let v = view.as_mut().expect("gathered");
             observer(v, full)?;
-            if let Some(row) = v.timings.last_mut() {
-                row.timings.output_s += t.elapsed().as_secs_f64();
-            }
+            v.timings.add_output(None, t.elapsed().as_secs_f64());
         }
         Gathered::Elsewhere => {}
     }
-    if let Some(row) = s.timings.last_mut() {
-        row.timings.output_s += t.elapsed().as_secs_f64();
-    }
+    s.timings.add_output(None, t.elapsed().as_secs_f64());
     Ok(place)
 }

@@ -10,15 +10,17 @@ pub mod driver;
 pub mod execute;
 pub mod flights;
 pub mod islands;
+pub mod rows;
 pub mod state;
 pub mod summary;
 pub mod timings;
 
 pub use config::{AlgorithmKind, ConfigError, RunConfig};
 pub use execute::execute;
+pub use rows::{Keep, Rows};
 pub use state::{HistoryRow, IslandsState, RunState};
 pub use summary::Summary;
-pub use timings::Timings;
+pub use timings::{TimingRows, Timings};
 
 /// Why a run failed.
 #[derive(Debug, thiserror::Error)]

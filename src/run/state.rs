@@ -6,7 +6,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::config::RunConfig;
-use super::timings::{TimingRow, Timings};
+use super::rows::{Keep, Rows};
+use super::timings::{TimingRow, TimingRows, Timings};
 use crate::algo::{Member, Population, Streams};
 
 /// One generation's line of `history.csv`.
@@ -74,8 +75,9 @@ pub struct RunState {
     pub generation: u64,
     /// Its population.
     pub population: Population,
-    /// One row per generation so far, from 0.
-    pub history: Vec<HistoryRow>,
+    /// One row per generation so far, from 0 (every one, or where a run directory's
+    /// `history.csv` holds them, generation 0's and the latest: [`Keep`]).
+    pub history: Rows<HistoryRow>,
     /// The best member seen in any generation.
     pub best_ever: Member,
     /// Drone evaluations so far.
@@ -83,8 +85,8 @@ pub struct RunState {
     /// Node evaluations so far.
     pub node_evaluations: u64,
     /// Where the time went, one row per generation so far (the last generation's output
-    /// time is added once its observer returns).
-    pub timings: Vec<TimingRow>,
+    /// time is added once its observer returns), and the sum over every generation.
+    pub timings: TimingRows,
     /// Every improvement of the lowest fitness flown, in the order the drones flew
     /// (within a generation, the order of its batches): (drones flown when it flew, this
     /// one included; its fitness). The fixed-budget view of the run
@@ -105,7 +107,7 @@ impl RunState {
     ) -> RunState {
         let mut s = RunState {
             generation: 0,
-            history: vec![HistoryRow::of(0, &population, evaluations)],
+            history: vec![HistoryRow::of(0, &population, evaluations)].into(),
             best_ever: population.best(),
             population,
             evaluations,
@@ -116,7 +118,8 @@ impl RunState {
                     timings,
                 })
                 .into_iter()
-                .collect(),
+                .collect::<Vec<_>>()
+                .into(),
             improvements: Vec::new(),
         };
         s.record_minima(0, minima);
@@ -142,10 +145,19 @@ impl RunState {
     }
 
     /// The history row of the last generation completed within the first `drones` drones
-    /// flown; none if generation 0 did not.
+    /// flown (among the rows held: every row unless the run keeps only the latest,
+    /// [`Keep`]); none if generation 0 did not.
     pub fn row_at(&self, drones: u64) -> Option<&HistoryRow> {
-        let k = self.history.partition_point(|r| r.evaluations <= drones);
-        k.checked_sub(1).map(|k| &self.history[k])
+        let held = self.history.held();
+        let k = held.partition_point(|r| r.evaluations <= drones);
+        k.checked_sub(1).map(|k| &held[k])
+    }
+
+    /// From now on, keeps only generation 0's rows and the latest ([`Keep::Latest`]: a
+    /// run directory's files hold the rest), or every row.
+    pub fn keep(&mut self, keep: Keep) {
+        self.history.keep(keep);
+        self.timings.keep(keep);
     }
 
     /// The improvements a history implies where no better record exists (a checkpoint
@@ -176,9 +188,7 @@ impl RunState {
             row.mean_hamming = Some(hamming);
         }
         let spent = t.elapsed();
-        if let Some(row) = self.timings.last_mut().filter(|r| r.generation == g) {
-            row.timings.output_s += spent.as_secs_f64();
-        }
+        self.timings.add_output(Some(g), spent.as_secs_f64());
         spent
     }
 
@@ -222,7 +232,7 @@ pub struct IslandsState {
     /// empty: the run's are in `timings`.
     pub islands: Vec<RunState>,
     /// Where the time went, one row per generation for the whole run.
-    pub timings: Vec<TimingRow>,
+    pub timings: TimingRows,
 }
 
 /// The history row summing several islands' rows of one generation: the lowest best
@@ -268,8 +278,9 @@ impl IslandsState {
             population: Population::new(cfg.shape()),
             improvements: match &self.islands[..] {
                 [one] => one.improvements.clone(),
-                // Islands fly side by side: generation by generation.
-                _ => RunState::improvements_of(&history),
+                // Islands fly side by side: generation by generation (over the rows
+                // held, every row unless only the latest are kept).
+                _ => RunState::improvements_of(history.held()),
             },
             history,
             best_ever: best.clone(),
@@ -306,18 +317,22 @@ impl IslandsState {
     }
 
     /// The combined row of every generation.
-    fn combined_history(&self) -> Vec<HistoryRow> {
-        (0..=self.generation as usize)
-            .map(|g| {
-                combined_row(
-                    &self
-                        .islands
-                        .iter()
-                        .map(|s| &s.history[g])
-                        .collect::<Vec<_>>(),
-                )
+    /// The combined row of every generation whose rows every island holds (every
+    /// generation, unless the islands keep only the latest).
+    fn combined_history(&self) -> Rows<HistoryRow> {
+        let first = &self.islands[0].history;
+        let rows: Vec<HistoryRow> = first
+            .held_indices()
+            .filter_map(|g| {
+                let rows: Option<Vec<&HistoryRow>> =
+                    self.islands.iter().map(|s| s.history.get(g)).collect();
+                rows.map(|r| combined_row(&r))
             })
-            .collect()
+            .collect();
+        match first.keeping() {
+            Keep::Every => rows.into(),
+            Keep::Latest => Rows::latest_of(rows, first.len()).unwrap_or_default(),
+        }
     }
 
     /// The best member of the final generation over all islands (lowest fitness, then

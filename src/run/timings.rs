@@ -11,6 +11,8 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::rows::{Keep, Rows};
+
 /// Seconds spent, by kind.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Timings {
@@ -64,17 +66,98 @@ pub struct TimingSummary {
 }
 
 impl TimingSummary {
-    /// The sum of `rows`.
-    pub fn of(rows: &[TimingRow]) -> TimingSummary {
-        let mut t = Timings::default();
-        for r in rows {
-            t.add(&r.timings);
-        }
+    /// The sum of a run's rows.
+    pub fn of(rows: &TimingRows) -> TimingSummary {
+        let t = rows.total();
         TimingSummary {
             evaluation_s: t.evaluation_s,
             host_s: t.host_s,
             output_s: t.output_s,
             host_fraction: t.host_fraction(),
         }
+    }
+}
+
+/// A run's timing rows ([`Rows`]: every one, or the first and the latest) and their sum
+/// over every generation, held or not.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TimingRows {
+    rows: Rows<TimingRow>,
+    total: Timings,
+}
+
+impl From<Vec<TimingRow>> for TimingRows {
+    /// Every row, held.
+    fn from(rows: Vec<TimingRow>) -> Self {
+        let mut total = Timings::default();
+        for r in &rows {
+            total.add(&r.timings);
+        }
+        TimingRows {
+            rows: rows.into(),
+            total,
+        }
+    }
+}
+
+impl TimingRows {
+    /// Rows read back (a checkpoint's) with the sum over every row.
+    pub fn from_parts(rows: Rows<TimingRow>, total: Timings) -> TimingRows {
+        TimingRows { rows, total }
+    }
+
+    /// Adds the next generation's row.
+    pub fn push(&mut self, row: TimingRow) {
+        self.total.add(&row.timings);
+        self.rows.push(row);
+    }
+
+    /// Adds `seconds` of output to the latest row, where it is generation `generation`'s
+    /// (any generation's if `None`).
+    pub fn add_output(&mut self, generation: Option<u64>, seconds: f64) {
+        if let Some(row) = self
+            .rows
+            .last_mut()
+            .filter(|r| generation.is_none_or(|g| r.generation == g))
+        {
+            row.timings.output_s += seconds;
+            self.total.output_s += seconds;
+        }
+    }
+
+    /// The rows.
+    pub fn rows(&self) -> &Rows<TimingRow> {
+        &self.rows
+    }
+
+    /// The latest row.
+    pub fn last(&self) -> Option<&TimingRow> {
+        self.rows.last()
+    }
+
+    /// Rows there have been.
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    /// Whether there have been none.
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+
+    /// The sum over every row.
+    pub fn total(&self) -> Timings {
+        self.total
+    }
+
+    /// Which rows it keeps from now on.
+    pub fn keep(&mut self, keep: Keep) {
+        self.rows.keep(keep);
+    }
+
+    /// Makes these a copy of `other`, reusing the buffer.
+    pub fn clone_from_rows(&mut self, other: &TimingRows) {
+        self.rows.clone_from_rows(&other.rows);
+        self.total = other.total;
     }
 }

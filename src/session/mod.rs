@@ -29,10 +29,10 @@ pub use crate::eval::backend::{Backend, BackendKind};
 pub use crate::eval::FlightHook;
 /// The run and report directories a caller creates or opens.
 pub use crate::persist::dir::{default_run_dir, RunDir};
-pub use crate::persist::files::{TOP, TOP_FILE};
+pub use crate::persist::files::{read_histories, HISTORY_FILE, TOP, TOP_FILE};
+use crate::persist::ledger::Ledger;
 pub use crate::persist::observe::{
-    CheckpointWriter, Events, HistoryWriter, Observer, ObserverMode, Quiet, Snapshot, Started,
-    DEFAULT_CHECKPOINT_EVERY,
+    Events, Observer, ObserverMode, Quiet, Snapshot, Started, DEFAULT_CHECKPOINT_EVERY,
 };
 pub use crate::persist::setup::{new_dir, open_resume, resolved, resume_islands_state, Resumed};
 use crate::persist::{ending, observe};
@@ -41,7 +41,7 @@ use crate::eval::{EvalError, Evaluator, Reporting};
 use crate::run::driver::budget_spent;
 use crate::run::execute::execute_into;
 use crate::run::islands::{execute_islands, Exchange, Gathered, InProcess};
-use crate::run::{IslandsState, RunConfig, RunError, RunState, Summary};
+use crate::run::{IslandsState, Keep, RunConfig, RunError, RunState, Summary};
 use crate::world::World;
 
 /// A stop asked for by the caller (Ctrl-C, SIGTERM, a binding's interrupt): the run
@@ -209,8 +209,8 @@ pub struct RunRequest<'a> {
     pub start: Start,
     /// When the checkpoint is written besides the end (`Every(10)` by default).
     pub checkpoint: ObserverMode,
-    /// When `history.csv` and `timings.csv` are written besides the end (with the
-    /// checkpoint by default).
+    /// When the lines of `history.csv` and `timings.csv` are appended besides the
+    /// checkpoint and the end (every generation by default).
     pub history: ObserverMode,
     /// Draw `fitness.png` and `landscape.png` and write `flights.html` at the end.
     pub plots: bool,
@@ -225,14 +225,14 @@ pub struct RunRequest<'a> {
 }
 
 impl<'a> RunRequest<'a> {
-    /// A request with the defaults: a checkpoint, history and timings every
-    /// [`DEFAULT_CHECKPOINT_EVERY`] generations, plots, no stop, in this process.
+    /// A request with the defaults: a checkpoint every [`DEFAULT_CHECKPOINT_EVERY`]
+    /// generations, history and timings lines every generation, plots, no stop, in this
+    /// process.
     pub fn new(start: Start, evaluator: EvaluatorSource<'a>) -> RunRequest<'a> {
-        let every = ObserverMode::Every(DEFAULT_CHECKPOINT_EVERY);
         RunRequest {
             start,
-            checkpoint: every,
-            history: every,
+            checkpoint: ObserverMode::Every(DEFAULT_CHECKPOINT_EVERY),
+            history: ObserverMode::Always,
             plots: true,
             evaluator,
             stop: StopFlag::new(),
@@ -334,6 +334,7 @@ pub fn run(request: RunRequest<'_>, events: &mut dyn Events) -> Result<RunResult
                 cfg: &cfg,
                 world: &world,
                 dir: dir.as_ref(),
+                ledger: None,
                 resume: None,
                 evaluator: held.get(),
                 note,
@@ -352,6 +353,7 @@ pub fn run(request: RunRequest<'_>, events: &mut dyn Events) -> Result<RunResult
                 config: cfg,
                 world,
                 states,
+                ledger,
             } = open_resume(&dir, generations, max_evaluations)?;
             let resume = if cfg.islands.count > 1 {
                 resume_islands_state(states, 0..cfg.islands.count)?
@@ -363,6 +365,7 @@ pub fn run(request: RunRequest<'_>, events: &mut dyn Events) -> Result<RunResult
                 cfg: &cfg,
                 world: &world,
                 dir: Some(&dir),
+                ledger: Some(ledger),
                 resume: Some(resume),
                 evaluator: held.get(),
                 note,
@@ -393,6 +396,8 @@ struct Drive<'a, 'e> {
     /// Where this process writes the run directory (`None`: in memory, or another rank
     /// of an MPI job writes it).
     dir: Option<&'a RunDir>,
+    /// Its appended files, resumed (`None`: new, made here where `dir` is written).
+    ledger: Option<Ledger>,
     resume: Option<IslandsState>,
     evaluator: &'a mut dyn Evaluator,
     note: Option<String>,
@@ -408,6 +413,7 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
         cfg,
         world,
         dir,
+        ledger,
         resume,
         evaluator,
         note,
@@ -415,6 +421,18 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
         settings,
         events,
     } = d;
+    let files = match (dir, ledger) {
+        (Some(d), Some(l)) => Some((d, l)),
+        (Some(d), None) => Some((d, Ledger::create(d, cfg.islands.count)?)),
+        (None, _) => None,
+    };
+    // Where a run directory's files hold the rows (on every rank of an MPI job), the
+    // states keep only the latest, so that a long run's memory stays flat.
+    let keep = if dir.is_some() || exchange.is_some() {
+        Keep::Latest
+    } else {
+        Keep::Every
+    };
     if let Some(n) = &note {
         events.note(n);
     }
@@ -434,27 +452,28 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
         stop,
         observers,
     } = settings;
-    let mut watch = observe::Watchers::new(world, dir, checkpoint, history, from, observers);
+    let mut watch = observe::Watchers::new(world, files, checkpoint, history, from, observers);
     let single = cfg.islands.count == 1 && exchange.is_none();
-    let (whole, mut writer) = if single {
+    let (whole, mut writer, mut ledger) = if single {
         let mut slot = resume.map(IslandsState::into_single);
         let ran = execute_into(
             cfg,
             world,
             evaluator,
             &mut slot,
+            keep,
             stop.flag(),
             &mut |s: &RunState| watch.see(&Snapshot::single(cfg, s), events),
         );
-        let mut writer = watch.detach();
+        let (mut writer, mut ledger) = watch.detach();
         if let Err(e) = ran {
             // A backend fault mid-run: the last complete generation is still whole, so
             // write it (every backend gives the same results) once the writer is done.
             writer.wait()?;
             return match (&e, slot) {
                 (RunError::Eval(_), Some(s)) if s.generation > from || from == 0 => {
-                    if let Some(dir) = dir {
-                        observe::persist(dir, world, &Snapshot::single(cfg, &s))?;
+                    if let (Some(dir), Some(ledger)) = (dir, ledger.as_mut()) {
+                        observe::persist(dir, world, ledger, &Snapshot::single(cfg, &s))?;
                     }
                     Ok(RunResult {
                         outcome: Outcome::Faulted {
@@ -473,6 +492,7 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
         (
             IslandsState::single(slot.expect("a run that succeeds has a state")),
             writer,
+            ledger,
         )
     } else {
         let mut in_process = InProcess {
@@ -493,10 +513,11 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
             &mut view,
             stop.flag(),
             checkpoint.gather_every(),
+            keep,
             &mut |s: &IslandsState, full: bool| watch.see(&Snapshot::islands(cfg, s, full), events),
         );
         let saved = watch.last_saved();
-        let mut writer = watch.detach();
+        let (mut writer, ledger) = watch.detach();
         writer.wait()?;
         let place = match ran {
             Ok(p) => p,
@@ -518,8 +539,12 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
             Err(e) => return Err(e),
         };
         match place {
-            Gathered::Here => (state.expect("a run that succeeds has a state"), writer),
-            Gathered::View => (view.expect("gathered"), writer),
+            Gathered::Here => (
+                state.expect("a run that succeeds has a state"),
+                writer,
+                ledger,
+            ),
+            Gathered::View => (view.expect("gathered"), writer, ledger),
             Gathered::Elsewhere => {
                 let local = state.expect("a run that succeeds has a state");
                 return Ok(RunResult {
@@ -536,9 +561,10 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
     let outcome = outcome(cfg, &whole, &stop);
     // The last generation's files land before the end files replace them.
     writer.wait()?;
-    if let Some(dir) = dir {
+    if let (Some(dir), Some(ledger)) = (dir, ledger.as_mut()) {
         ending::write(
             dir,
+            ledger,
             cfg,
             world,
             &whole,

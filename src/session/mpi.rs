@@ -28,8 +28,9 @@ use crate::eval::gpu::GPU_INDEX_ENV;
 use crate::persist::checkpoint::{self, member_record, record_member, MemberRecord};
 use crate::persist::dir::RunDir;
 use crate::persist::files::CHECKPOINT_FILE;
+use crate::persist::ledger::Ledger;
 use crate::run::islands::{senders, Exchange, Gathered, IslandsState};
-use crate::run::{HistoryRow, RunConfig, RunError};
+use crate::run::{HistoryRow, Keep, RunConfig, RunError, TimingRows};
 use crate::world::World;
 
 /// The islands of rank `rank` of `ranks`, for `n` islands.
@@ -221,8 +222,15 @@ impl Exchange for MpiExchange<'_> {
         let mine = if full {
             let islands: Vec<&crate::run::RunState> = local.islands.iter().collect();
             let mut out = Vec::new();
-            checkpoint::write_islands_to(&mut out, cfg, self.land, &islands, &[])
-                .map_err(mpi_error)?;
+            checkpoint::write_islands_to(
+                &mut out,
+                cfg,
+                self.land,
+                &islands,
+                &TimingRows::default(),
+                None,
+            )
+            .map_err(mpi_error)?;
             out
         } else {
             let latest: Vec<Latest> = local
@@ -246,6 +254,11 @@ impl Exchange for MpiExchange<'_> {
                     checkpoint::decode_islands(b, &format!("rank {r}'s islands"), cfg, self.land)
                         .map_err(|e| mpi_error(format!("rank {r}: {e}")))?,
                 );
+            }
+            // The run directory's files hold the rows: the view keeps the latest, as
+            // the ranks' own states do.
+            for island in &mut islands {
+                island.keep(Keep::Latest);
             }
             *view = Some(IslandsState {
                 generation: local.generation,
@@ -315,8 +328,7 @@ fn run_rank(
     let (start, evaluator, settings) = request.split();
     // Rank 0 resolves the config and the run directory (reading the checkpoint when
     // resuming); then every rank gets the config's TOML and the checkpoint's bytes.
-    let mut setup: Result<(String, Vec<u8>, Option<RunDir>), RunError> =
-        Err(RunError::Other("not set up".into()));
+    let mut setup: Result<Setup, RunError> = Err(RunError::Other("not set up".into()));
     if rank == 0 {
         setup = root_setup(&start);
     }
@@ -333,9 +345,9 @@ fn run_rank(
             }
         };
     }
-    let (toml, ck, dir) = match setup {
-        Ok((t, c, d)) => (t.into_bytes(), c, d),
-        Err(_) => (Vec::new(), Vec::new(), None),
+    let (toml, ck, dir, ledger) = match setup {
+        Ok((t, c, d, l)) => (t.into_bytes(), c, d, l),
+        Err(_) => (Vec::new(), Vec::new(), None, None),
     };
     let toml = broadcast_bytes(world, toml);
     let ck = broadcast_bytes(world, ck);
@@ -380,6 +392,7 @@ fn run_rank(
         cfg: &cfg,
         world: &land,
         dir: dir.as_ref(),
+        ledger,
         resume,
         evaluator: held.get(),
         note: if rank == 0 { note } else { None },
@@ -390,8 +403,11 @@ fn run_rank(
 }
 
 /// Rank 0's part of the setup: the resolved config's TOML, the checkpoint's bytes (empty
-/// for a new run) and the run directory.
-fn root_setup(start: &Start) -> Result<(String, Vec<u8>, Option<RunDir>), RunError> {
+/// for a new run), the run directory and, resumed, its appended files.
+type Setup = (String, Vec<u8>, Option<RunDir>, Option<Ledger>);
+
+/// Rank 0's part of the setup ([`Setup`]).
+fn root_setup(start: &Start) -> Result<Setup, RunError> {
     match start {
         Start::Resume {
             dir,
@@ -404,7 +420,7 @@ fn root_setup(start: &Start) -> Result<(String, Vec<u8>, Option<RunDir>), RunErr
             let ck = std::fs::read(&file).map_err(|e| {
                 RunError::Checkpoint(format!("cannot read checkpoint {}: {e}", file.display()))
             })?;
-            Ok((r.config.to_toml(), ck, Some(r.dir)))
+            Ok((r.config.to_toml(), ck, Some(r.dir), Some(r.ledger)))
         }
         Start::New { config, output } => {
             let (cfg, _) = resolved(config)?;
@@ -412,7 +428,7 @@ fn root_setup(start: &Start) -> Result<(String, Vec<u8>, Option<RunDir>), RunErr
                 Output::Nowhere => None,
                 Output::Dir { path, force } => Some(new_dir(&cfg, path.clone(), *force)?),
             };
-            Ok((cfg.to_toml(), Vec::new(), dir))
+            Ok((cfg.to_toml(), Vec::new(), dir, None))
         }
     }
 }

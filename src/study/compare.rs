@@ -341,7 +341,10 @@ impl Run {
     /// takes generation 0 as the last completed generation all the same.
     pub fn of(cfg: &RunConfig, seed: u64, s: &RunState, constraints: bool) -> Run {
         let budget = cfg.max_evaluations.unwrap_or(u64::MAX);
-        let row = s.row_at(budget).unwrap_or(&s.history[0]);
+        let row = s
+            .row_at(budget)
+            .or(s.history.first())
+            .expect("generation 0 is always recorded");
         let best = s.improvements.last().map_or(f64::INFINITY, |i| i.1);
         Run {
             algorithm: cfg.algorithm.name().into(),
@@ -363,7 +366,7 @@ impl Run {
             .into(),
             constraints,
             curve: s.improvements.clone(),
-            first_generation: s.history[0].evaluations,
+            first_generation: s.history.first().map_or(0, |r| r.evaluations),
         }
     }
 

@@ -71,7 +71,7 @@ impl SeedResult {
     /// The result of a finished run of `seed`.
     pub fn of(seed: u64, state: &RunState) -> SeedResult {
         let (first, last) = (
-            &state.history[0],
+            state.history.first().expect("generation 0"),
             state.history.last().expect("generation 0"),
         );
         SeedResult {
@@ -90,7 +90,7 @@ impl SeedResult {
     /// fitness among its first `drones` drones flown ([`RunState::best_at`]), its average
     /// and population those of its last generation completed within them.
     pub fn at_budget(seed: u64, state: &RunState, drones: u64) -> SeedResult {
-        let first = &state.history[0];
+        let first = state.history.first().expect("generation 0");
         let row = state.row_at(drones).unwrap_or(first);
         SeedResult {
             seed,

@@ -9,7 +9,7 @@ use super::ToolError;
 use crate::genome::kexpr::parse_chromosome;
 use crate::genome::Chromosome;
 use crate::persist::dir::RunDir;
-use crate::persist::files::{BEST_FILE, CONFIG_FILE, HISTORY_FILE, TOP_FILE};
+use crate::persist::files::{read_histories, BEST_FILE, CONFIG_FILE, HISTORY_FILE, TOP_FILE};
 use crate::plot::{Format, Islands, Options};
 use crate::run::{HistoryRow, RunConfig};
 
@@ -40,47 +40,6 @@ pub struct Plotted {
     pub warning: Option<String>,
 }
 
-/// The histories of `history.csv` at `path`: one per island (one for a single
-/// population), each at least one generation long.
-pub fn read_histories(path: &Path) -> Result<Vec<Vec<HistoryRow>>, ToolError> {
-    let mut reader = csv::Reader::from_path(path)
-        .map_err(|e| ToolError(format!("cannot read {}: {e}", path.display())))?;
-    let bad = |e: &dyn std::fmt::Display| ToolError(format!("bad {}: {e}", path.display()));
-    // An island run's history has its island first.
-    let headers = reader.headers().map_err(|e| bad(&e))?.clone();
-    let by_island = headers.get(0) == Some("island");
-    let skip = usize::from(by_island);
-    let row_headers: csv::StringRecord = headers.iter().skip(skip).collect();
-    let mut histories: Vec<Vec<HistoryRow>> = vec![Vec::new()];
-    for record in reader.records() {
-        let record = record.map_err(|e| bad(&e))?;
-        let island: usize = if by_island {
-            record
-                .get(0)
-                .and_then(|s| s.parse().ok())
-                .ok_or_else(|| bad(&"an island that is not a number"))?
-        } else {
-            0
-        };
-        if island >= 4096 {
-            return Err(bad(&format!("island {island}")));
-        }
-        let rest: csv::StringRecord = record.iter().skip(skip).collect();
-        let row: HistoryRow = rest.deserialize(Some(&row_headers)).map_err(|e| bad(&e))?;
-        if histories.len() <= island {
-            histories.resize(island + 1, Vec::new());
-        }
-        histories[island].push(row);
-    }
-    if histories.iter().any(|h| h.is_empty()) {
-        return Err(ToolError(format!(
-            "{} holds no generations",
-            path.display()
-        )));
-    }
-    Ok(histories)
-}
-
 /// The controllers of a run's `best.kexpr` or `top.kexpr` at `path`, with heads of `head`
 /// (none where the file does not exist).
 fn read_controllers(path: &Path, head: usize) -> Result<Vec<Chromosome>, ToolError> {
@@ -105,7 +64,7 @@ pub fn plot(req: &Request) -> Result<Plotted, ToolError> {
     let world = cfg.world().map_err(ToolError::of)?;
     let warning = crate::persist::ending::check_landscape(dir.path(), &world, req.changed_map)
         .map_err(ToolError)?;
-    let histories = read_histories(&dir.file(HISTORY_FILE))?;
+    let histories = read_histories(&dir.file(HISTORY_FILE)).map_err(ToolError)?;
     let (best_path, top_path) = (dir.file(BEST_FILE), dir.file(TOP_FILE));
     if !best_path.exists() && !top_path.exists() {
         return Err(ToolError(format!(

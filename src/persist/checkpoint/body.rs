@@ -14,13 +14,17 @@ use xxhash_rust::xxh3::Xxh3;
 use super::frame::{
     from_postcard, malformed, next_record, read_up_to, Failure, RecordWriter, RECORD_SLACK,
 };
-use super::legacy::{has_improvements_record, has_islands_record, rows_have_diversity, OldRow};
+use super::legacy::{
+    has_improvements_record, has_islands_record, holds_latest_rows, rows_have_diversity, OldRow,
+};
 use super::member::{
     member_record, population_of, record_alleles, record_member, stored_record, MemberRecord,
 };
+use crate::persist::ledger::Marks;
 use crate::run::config::RunConfig;
 use crate::run::driver::{HistoryRow, RunState};
-use crate::run::timings::TimingRow;
+use crate::run::rows::Rows;
+use crate::run::timings::{TimingRow, TimingRows, Timings};
 use crate::world::World;
 
 /// Most bytes one history row takes in postcard: three varints, seven f64 and the two
@@ -29,10 +33,32 @@ const HISTORY_ROW_MAX: usize = 3 * 10 + 7 * 8 + (1 + 10) + (1 + 8);
 /// Most bytes one timings row takes in postcard: a varint and three f64.
 const TIMING_ROW_MAX: usize = 10 + 3 * 8;
 
-/// The head record: everything but the members. Its history rows are `R`: today's, or
-/// [`OldRow`] in formats 3 and 4.
+/// The head record of format 7: everything but the members. Its rows are those the
+/// state holds (every row, or generation 0's and the latest, [`crate::run::Keep`]) with
+/// the count of every row, the sum of every timing row, and where the run directory's
+/// `history.csv` and `timings.csv` stood ([`Marks`]; none in a checkpoint written
+/// elsewhere than a run directory).
 #[derive(Serialize, Deserialize)]
-pub(super) struct Head<'a, R: Clone = HistoryRow> {
+pub(super) struct Head<'a> {
+    pub(super) config: Cow<'a, str>,
+    pub(super) generation: u64,
+    pub(super) next_id: u64,
+    pub(super) population: u64,
+    pub(super) history: Cow<'a, [HistoryRow]>,
+    pub(super) history_rows: u64,
+    pub(super) evaluations: u64,
+    pub(super) node_evaluations: u64,
+    pub(super) landscape: u64,
+    pub(super) timings: Cow<'a, [TimingRow]>,
+    pub(super) timing_rows: u64,
+    pub(super) timing_total: Timings,
+    pub(super) marks: Option<Marks>,
+}
+
+/// The head record of formats 3 to 6, holding every row. Its history rows are `R`:
+/// [`HistoryRow`] in formats 5 and 6, [`OldRow`] in formats 3 and 4.
+#[derive(Serialize, Deserialize)]
+pub(super) struct WholeHead<'a, R: Clone = HistoryRow> {
     pub(super) config: Cow<'a, str>,
     pub(super) generation: u64,
     pub(super) next_id: u64,
@@ -44,19 +70,25 @@ pub(super) struct Head<'a, R: Clone = HistoryRow> {
     pub(super) timings: Cow<'a, [TimingRow]>,
 }
 
-impl Head<'static, OldRow> {
-    /// The head with today's rows, their diversity columns empty.
-    fn upgrade(self) -> Head<'static> {
+impl<R: Clone> WholeHead<'static, R> {
+    /// The head in today's form, its rows made today's by `row`.
+    fn upgrade(self, row: impl Fn(&R) -> HistoryRow) -> Head<'static> {
+        let history: Vec<HistoryRow> = self.history.iter().map(row).collect();
+        let timings = TimingRows::from(self.timings.into_owned());
         Head {
             config: self.config,
             generation: self.generation,
             next_id: self.next_id,
             population: self.population,
-            history: Cow::Owned(self.history.iter().map(OldRow::upgrade).collect()),
+            history_rows: history.len() as u64,
+            history: Cow::Owned(history),
             evaluations: self.evaluations,
             node_evaluations: self.node_evaluations,
             landscape: self.landscape,
-            timings: self.timings,
+            timing_rows: timings.len() as u64,
+            timing_total: timings.total(),
+            timings: Cow::Owned(timings.rows().held().to_vec()),
+            marks: None,
         }
     }
 }
@@ -92,16 +124,18 @@ pub(super) fn identity(cfg: &RunConfig) -> String {
 }
 
 /// Writes the body of an island run's checkpoint (or, with one island, of a single
-/// population) as records to `z`: each island's state, and the run's timing rows in
-/// island 0's head.
+/// population) as records to `z`: each island's state, and the run's timing rows and the
+/// files' `marks` in island 0's head.
 pub(super) fn write_body(
     z: &mut dyn Write,
     records: &mut RecordWriter,
     cfg: &RunConfig,
     world: &World,
     islands: &[&RunState],
-    timings: &[TimingRow],
+    timings: &TimingRows,
+    marks: Option<Marks>,
 ) -> io::Result<()> {
+    let none = TimingRows::default();
     records.put(z, &(islands.len() as u64))?;
     let config = identity(cfg);
     let landscape = landscape_fingerprint(world);
@@ -112,11 +146,15 @@ pub(super) fn write_body(
             generation: state.generation,
             next_id: state.population.next_id,
             population: state.population.len() as u64,
-            history: Cow::Borrowed(&state.history),
+            history: Cow::Borrowed(state.history.held()),
+            history_rows: state.history.len() as u64,
             evaluations: state.evaluations,
             node_evaluations: state.node_evaluations,
             landscape,
-            timings: Cow::Borrowed(if i == 0 { timings } else { &[] }),
+            timings: Cow::Borrowed(if i == 0 { timings } else { &none }.rows().held()),
+            timing_rows: if i == 0 { timings } else { &none }.len() as u64,
+            timing_total: if i == 0 { timings } else { &none }.total(),
+            marks: if i == 0 { marks } else { None },
         };
         records.put(z, &head)?;
         for i in 0..state.population.len() {
@@ -165,7 +203,7 @@ pub(super) fn read_body(
     cfg: &RunConfig,
     world: &World,
     all_islands: bool,
-) -> Result<Vec<RunState>, Failure> {
+) -> Result<(Vec<RunState>, Option<Marks>), Failure> {
     let islands = cfg.islands.count as u64;
     let lead = u64::from(has_islands_record(version));
     let mut buf = Vec::new();
@@ -185,16 +223,19 @@ pub(super) fn read_body(
     }
     let mut left = count - lead;
     let mut states = Vec::with_capacity(n as usize);
+    let mut marks = None;
     for i in 0..n {
-        let (island, records) = read_island(z, &mut buf, version, cfg, world, i == 0, left)?;
+        let (island, marked, records) =
+            read_island(z, &mut buf, version, cfg, world, i == 0, left)?;
         left -= records;
         states.push(island);
+        marks = marks.or(marked);
     }
     let mut extra = [0u8; 1];
     if left != 0 || read_up_to(z, &mut extra).map_err(malformed)? != 0 {
         return Err("its body has more records than its trailer counts".into());
     }
-    Ok(states)
+    Ok((states, marks))
 }
 
 /// Refuses islands at different generations.
@@ -210,8 +251,9 @@ pub(super) fn check_islands_agree(states: &[RunState]) -> Result<(), Failure> {
 }
 
 /// Reads one island's records (its head, members and best) of the `left` records still
-/// in the body of format `version`; returns its state and the records read. `first`:
-/// island 0, whose head may hold the run's timing rows.
+/// in the body of format `version`; returns its state, the files' marks its head holds
+/// and the records read. `first`: island 0, whose head may hold the run's timing rows and
+/// the marks.
 fn read_island(
     z: &mut impl Read,
     buf: &mut Vec<u8>,
@@ -220,7 +262,7 @@ fn read_island(
     world: &World,
     first: bool,
     left: u64,
-) -> Result<(RunState, u64), Failure> {
+) -> Result<(RunState, Option<Marks>, u64), Failure> {
     let max_population = (cfg.population as u64).saturating_mul(2);
     let config = identity(cfg);
     let timing_rows = if first { TIMING_ROW_MAX } else { 0 };
@@ -231,10 +273,12 @@ fn read_island(
             .unwrap_or(usize::MAX)
             .saturating_mul(HISTORY_ROW_MAX + timing_rows);
     let bytes = next_record(z, buf, head_limit, "head record")?;
-    let head: Head<'static> = if rows_have_diversity(version) {
+    let head: Head<'static> = if holds_latest_rows(version) {
         from_postcard(bytes, "head record")?
+    } else if rows_have_diversity(version) {
+        from_postcard::<WholeHead<'static>>(bytes, "head record")?.upgrade(|r| *r)
     } else {
-        from_postcard::<Head<'static, OldRow>>(bytes, "head record")?.upgrade()
+        from_postcard::<WholeHead<'static, OldRow>>(bytes, "head record")?.upgrade(OldRow::upgrade)
     };
     if head.config != config {
         return Err(
@@ -248,10 +292,25 @@ fn read_island(
         )
         .into());
     }
-    if head.history.len() as u64 != head.generation + 1 {
-        return Err("its history and generation disagree".into());
+    let history = rows_of(
+        head.history.into_owned(),
+        head.history_rows,
+        head.generation,
+        true,
+    )
+    .ok_or("its history and generation disagree")?;
+    let timing_rows = rows_of(
+        head.timings.into_owned(),
+        head.timing_rows,
+        head.generation,
+        false,
+    )
+    .filter(|r| first || r.is_empty())
+    .ok_or("its timing rows and generation disagree")?;
+    if head.marks.is_some() && !first {
+        return Err("an island other than the first marks the run's files".into());
     }
-    let last = head.history.last().expect("generation + 1 rows");
+    let last = history.last().expect("generation + 1 rows");
     let tail = 2 + u64::from(has_improvements_record(version));
     if head.population == 0
         || head.population > max_population
@@ -299,7 +358,7 @@ fn read_island(
         }
         v
     } else {
-        RunState::improvements_of(&head.history)
+        RunState::improvements_of(history.held())
     };
     // Checked once the whole island has decoded (and zstd's content checksum has held up
     // to here), so that damage behind a forged checksum is not taken for an edited map.
@@ -314,13 +373,60 @@ fn read_island(
         RunState {
             generation: head.generation,
             population: population_of(&records, shape, world, head.next_id),
-            history: head.history.into_owned(),
+            history,
             best_ever,
             evaluations: head.evaluations,
             node_evaluations: head.node_evaluations,
-            timings: head.timings.into_owned(),
+            timings: TimingRows::from_parts(timing_rows, head.timing_total),
             improvements,
         },
+        head.marks,
         head.population + tail,
     ))
+}
+
+/// A row of either kind read back, with its generation.
+pub(super) trait Generation {
+    fn generation(&self) -> u64;
+}
+
+impl Generation for HistoryRow {
+    fn generation(&self) -> u64 {
+        self.generation
+    }
+}
+
+impl Generation for TimingRow {
+    fn generation(&self) -> u64 {
+        self.generation
+    }
+}
+
+/// The rows `held` of `total` read back at generation `generation`: every row, or
+/// generation 0's and the latest, ascending and ending at `generation`; none if they are
+/// not. `one_each`: one row per generation from 0 (history rows; timing rows may be fewer,
+/// none in an untimed island's, and older formats' may start later).
+fn rows_of<T: Generation>(
+    held: Vec<T>,
+    total: u64,
+    generation: u64,
+    one_each: bool,
+) -> Option<Rows<T>> {
+    let total = usize::try_from(total).ok()?;
+    let ascending = held
+        .windows(2)
+        .all(|w| w[0].generation() < w[1].generation());
+    let ends = held.last().is_none_or(|l| l.generation() == generation);
+    let starts = !one_each || held.first().is_some_and(|f| f.generation() == 0);
+    if !(ascending && ends && starts && total as u64 <= generation + 1) {
+        return None;
+    }
+    if held.len() == total {
+        let each = held
+            .iter()
+            .enumerate()
+            .all(|(i, r)| r.generation() == i as u64);
+        return (each || !one_each).then(|| held.into());
+    }
+    Rows::latest_of(held, total)
 }

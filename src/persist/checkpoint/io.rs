@@ -11,9 +11,10 @@ use super::frame::{
 };
 use super::legacy::{check_version, refuse_v1, v1_in};
 use crate::persist::dir::RunDir;
+use crate::persist::ledger::Marks;
 use crate::run::config::RunConfig;
 use crate::run::driver::RunState;
-use crate::run::timings::TimingRow;
+use crate::run::timings::TimingRows;
 use crate::run::RunError;
 use crate::world::World;
 
@@ -24,20 +25,22 @@ pub fn write_to(
     world: &World,
     state: &RunState,
 ) -> io::Result<()> {
-    write_islands_to(w, cfg, world, &[state], &state.timings)
+    write_islands_to(w, cfg, world, &[state], &state.timings, None)
 }
 
 /// Streams the checkpoint of an island run (or, with one island, of a single
-/// population) to `w`: each island's state, and the run's timing rows.
+/// population) to `w`: each island's state, the run's timing rows, and where the run
+/// directory's appended files stand (`marks`, where the checkpoint is a run directory's).
 pub fn write_islands_to(
     w: &mut dyn Write,
     cfg: &RunConfig,
     world: &World,
     islands: &[&RunState],
-    timings: &[TimingRow],
+    timings: &TimingRows,
+    marks: Option<Marks>,
 ) -> io::Result<()> {
     write_framed(w, |z, records| {
-        write_body(z, records, cfg, world, islands, timings)
+        write_body(z, records, cfg, world, islands, timings, marks)
     })
 }
 
@@ -48,16 +51,18 @@ pub fn encode(cfg: &RunConfig, world: &World, state: &RunState) -> Vec<u8> {
     out
 }
 
-/// Writes the checkpoint of an island run atomically, streaming it to disk.
+/// Writes the checkpoint of an island run atomically, streaming it to disk, with where
+/// the run directory's appended files stand (`marks`).
 pub fn save_islands(
     dir: &RunDir,
     cfg: &RunConfig,
     world: &World,
     islands: &[&RunState],
-    timings: &[TimingRow],
+    timings: &TimingRows,
+    marks: Option<Marks>,
 ) -> Result<(), RunError> {
     dir.write_with(CHECKPOINT_FILE, |w| {
-        write_islands_to(w, cfg, world, islands, timings)
+        write_islands_to(w, cfg, world, islands, timings, marks)
     })
 }
 
@@ -82,7 +87,7 @@ fn read_checked<R: Read + Seek>(
     cfg: &RunConfig,
     world: &World,
     all_islands: bool,
-) -> Result<Vec<RunState>, Failure> {
+) -> Result<(Vec<RunState>, Option<Marks>), Failure> {
     let len = r.seek(SeekFrom::End(0))?;
     r.seek(SeekFrom::Start(0))?;
     // Header: magic and version.
@@ -101,7 +106,7 @@ fn read_checked<R: Read + Seek>(
     if !rest.fill_buf()?.is_empty() {
         return Err("it has bytes between its body and its trailer".into());
     }
-    check_islands_agree(&states)?;
+    check_islands_agree(&states.0)?;
     Ok(states)
 }
 
@@ -138,7 +143,7 @@ pub fn read_islands_from<R: Read + Seek>(
     cfg: &RunConfig,
     world: &World,
 ) -> Result<Vec<RunState>, RunError> {
-    finish(read_checked(r, cfg, world, true), path)
+    finish(read_checked(r, cfg, world, true), path).map(|(states, _)| states)
 }
 
 /// Reads checkpoint bytes holding some of an island run's islands (one MPI rank's, as
@@ -153,6 +158,7 @@ pub fn decode_islands(
         read_checked(&mut io::Cursor::new(bytes), cfg, world, false),
         path,
     )
+    .map(|(states, _)| states)
 }
 
 /// Reads checkpoint bytes for `cfg` in `world`, checking everything before using anything.
@@ -186,6 +192,17 @@ pub fn load_islands(
     cfg: &RunConfig,
     world: &World,
 ) -> Result<Vec<RunState>, RunError> {
+    load_marked(dir, cfg, world).map(|(states, _)| states)
+}
+
+/// Loads the checkpoint of a run directory: every island's state (the run's timing rows
+/// in island 0's), and where it says the directory's appended files stood (none in a
+/// checkpoint of format 6 or before, which holds every row instead).
+pub fn load_marked(
+    dir: &RunDir,
+    cfg: &RunConfig,
+    world: &World,
+) -> Result<(Vec<RunState>, Option<Marks>), RunError> {
     let p = dir.file(CHECKPOINT_FILE);
     let path = p.display().to_string();
     let file = match std::fs::File::open(&p) {
@@ -204,10 +221,13 @@ pub fn load_islands(
             )))
         }
     };
-    read_islands_from(
-        &mut BufReader::with_capacity(1 << 20, file),
+    finish(
+        read_checked(
+            &mut BufReader::with_capacity(1 << 20, file),
+            cfg,
+            world,
+            true,
+        ),
         &path,
-        cfg,
-        world,
     )
 }

@@ -25,6 +25,9 @@ pub const UNDIVERSE_VERSION: u32 = 4;
 
 /// The format before the improvements record (version 5), still read.
 pub const UNIMPROVED_VERSION: u32 = 5;
+/// The last format version whose head records hold every history and timing row (version
+/// 7 holds generation 0's and the latest, and marks `history.csv` and `timings.csv`).
+pub const WHOLE_VERSION: u32 = 6;
 
 /// The first word of format version 1's text header.
 const V1_MAGIC: &[u8] = b"immunooptidrone-checkpoint ";
@@ -67,6 +70,13 @@ pub(super) fn rows_have_diversity(version: u32) -> bool {
 /// ([`crate::run::RunState::improvements_of`]).
 pub(super) fn has_improvements_record(version: u32) -> bool {
     version > UNIMPROVED_VERSION
+}
+
+/// Whether the head records of format `version` hold only the rows the state holds, the
+/// counts of every row and the run directory's files' marks (version 7 on); before, they
+/// hold every row.
+pub(super) fn holds_latest_rows(version: u32) -> bool {
+    version > WHOLE_VERSION
 }
 
 /// A history row of formats 3 and 4: today's without the diversity columns.

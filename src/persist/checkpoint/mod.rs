@@ -3,14 +3,16 @@
 //! The random streams are keyed by generation, individual and operator, so a run's whole
 //! future is fixed by its resolved config, its generation counter, its population (with
 //! each member's id and flight result) and its id counter. A checkpoint holds those, the
-//! history so far, the best member seen, the run's per-generation timing rows and a fingerprint of
-//! the landscape it flew over.
+//! history rows the state holds (generation 0's and the latest where the run directory's
+//! `history.csv` holds the rest) with the count of every row, the best member seen, the
+//! latest timing rows with their sum, where the run directory's appended files stood
+//! ([`crate::persist::ledger::Marks`]) and a fingerprint of the landscape it flew over.
 //!
-//! ## Format (version 6)
+//! ## Format (version 7)
 //!
 //! ```text
 //! header   8 bytes  magic "IODCKPT\0"
-//!          4 bytes  format version, u32 little-endian (6)
+//!          4 bytes  format version, u32 little-endian (7)
 //! body     one zstd frame (with zstd's own content checksum) of records, each a u32
 //!          little-endian length and a postcard value: the islands record (the island
 //!          count, 1 for a single-population run), then per island its head record, one
@@ -18,6 +20,11 @@
 //! trailer  8 bytes  xxh3-64 of the header and the body, u64 little-endian
 //!          8 bytes  the number of records, u64 little-endian
 //! ```
+//!
+//! Version 7's head record holds only the rows the state holds, the count of every row,
+//! the sum of every timing row and the marks of `history.csv` and `timings.csv` (island
+//! 0's); version 6's held every row and no marks, and is still read (a resume rewrites
+//! the two files from its rows).
 //!
 //! The improvements record (new in version 6) is the island's
 //! [`RunState::improvements`](crate::run::RunState::improvements): every drone that flew
@@ -70,8 +77,8 @@ mod tests;
 pub use body::landscape_fingerprint;
 pub use frame::{reseal, CHECKPOINT_FILE, HEADER_LEN, MAGIC, TRAILER_LEN, VERSION};
 pub use io::{
-    decode, decode_islands, encode, load, load_islands, read_from, read_islands_from, save,
-    save_islands, write_islands_to, write_to,
+    decode, decode_islands, encode, load, load_islands, load_marked, read_from, read_islands_from,
+    save, save_islands, write_islands_to, write_to,
 };
 pub use legacy::{OLD_CHECKPOINT_FILE, SINGLE_VERSION};
 pub use member::{member_record, record_alleles, record_member, stored_record, MemberRecord};

@@ -6,13 +6,13 @@ use std::borrow::Cow;
 use std::io::Write;
 use std::sync::atomic::AtomicBool;
 
-use super::body::{identity, Head};
+use super::body::{identity, WholeHead};
 use super::frame::RecordWriter;
 use super::legacy::OldRow;
 use super::*;
 use crate::eval::CpuEvaluator;
 use crate::genome::Symbol;
-use crate::run::timings::Timings;
+use crate::run::timings::{TimingRows, Timings};
 use crate::run::{execute, AlgorithmKind, RunConfig, RunError, RunState};
 use crate::world::World;
 
@@ -47,11 +47,13 @@ fn run(cfg: &RunConfig, world: &World) -> RunState {
         &mut nothing,
     )
     .unwrap();
-    s.timings[0].timings = Timings {
+    let mut rows = s.timings.rows().held().to_vec();
+    rows[0].timings = Timings {
         evaluation_s: 1.25,
         host_s: 0.5,
         output_s: 0.125,
     };
+    s.timings = TimingRows::from(rows);
     s
 }
 
@@ -85,7 +87,7 @@ fn round_trips_exactly_with_timings() {
         assert_eq!(count, state.population.len() as u64 + 4);
         let back = decode(&bytes, "ck", &cfg, &world).unwrap();
         assert_eq!(back, state);
-        assert_eq!(back.timings[0].timings.evaluation_s, 1.25);
+        assert_eq!(back.timings.rows().held()[0].timings.evaluation_s, 1.25);
         // Writing what was read gives the same bytes.
         assert_eq!(encode(&cfg, &world, &back), bytes);
     }
@@ -198,7 +200,7 @@ fn every_flipped_byte_and_every_truncation_is_refused() {
 
 /// Format 3 checkpoint bytes with a hand-made head record and `members` member records.
 fn crafted(
-    head: &Head<'_, OldRow>,
+    head: &WholeHead<'_, OldRow>,
     member: &MemberRecord,
     members: u64,
     frame_len: Option<u32>,
@@ -249,12 +251,12 @@ fn lengths_are_checked_against_the_config() {
     let state = run(&cfg, &world);
     let mut rec = MemberRecord::default();
     member_record(&state.best_ever, &mut rec);
-    let head = |population: u64| Head {
+    let head = |population: u64| WholeHead {
         config: Cow::Owned(identity(&cfg)),
         generation: state.generation,
         next_id: state.population.next_id,
         population,
-        history: Cow::Owned(state.history.iter().map(OldRow::of).collect()),
+        history: Cow::Owned(state.history.held().iter().map(OldRow::of).collect()),
         evaluations: 0,
         node_evaluations: 0,
         landscape: landscape_fingerprint(&world),
@@ -296,11 +298,11 @@ fn other_versions_configs_and_landscapes_are_refused() {
     let (cfg, world) = small(AlgorithmKind::Gep, 3, 5);
     let state = run(&cfg, &world);
     let bytes = encode(&cfg, &world, &state);
-    let mut v7 = bytes.clone();
-    v7[8] = 7;
-    let m = refusal(&v7, &cfg, &world);
+    let mut v8 = bytes.clone();
+    v8[8] = 8;
+    let m = refusal(&v8, &cfg, &world);
     assert!(
-        m.contains("format version 7, this build reads versions 3 to 6"),
+        m.contains("format version 8, this build reads versions 3 to 7"),
         "{m}"
     );
     let m = refusal(b"not a checkpoint at all", &cfg, &world);
@@ -364,8 +366,8 @@ fn old_format(version: u32, cfg: &RunConfig, world: &World, state: &RunState) ->
             world: &World,
             state: &'a RunState,
             history: Cow<'a, [R]>,
-        ) -> Head<'a, R> {
-            Head {
+        ) -> WholeHead<'a, R> {
+            WholeHead {
                 config: Cow::Owned(identity(cfg)),
                 generation: state.generation,
                 next_id: state.population.next_id,
@@ -374,17 +376,17 @@ fn old_format(version: u32, cfg: &RunConfig, world: &World, state: &RunState) ->
                 evaluations: state.evaluations,
                 node_evaluations: state.node_evaluations,
                 landscape: landscape_fingerprint(world),
-                timings: Cow::Borrowed(&state.timings),
+                timings: Cow::Borrowed(state.timings.rows().held()),
             }
         }
-        if version == 5 {
+        if version >= 5 {
             w.put(
                 z,
-                &head(cfg, world, state, Cow::Borrowed(&state.history[..])),
+                &head(cfg, world, state, Cow::Borrowed(state.history.held())),
             )
             .unwrap();
         } else {
-            let rows: Vec<OldRow> = state.history.iter().map(OldRow::of).collect();
+            let rows: Vec<OldRow> = state.history.held().iter().map(OldRow::of).collect();
             w.put(z, &head(cfg, world, state, Cow::Owned(rows)))
                 .unwrap();
         }
@@ -395,6 +397,9 @@ fn old_format(version: u32, cfg: &RunConfig, world: &World, state: &RunState) ->
         }
         member_record(&state.best_ever, &mut rec);
         w.put(z, &rec).unwrap();
+        if version >= 6 {
+            w.put(z, &state.improvements).unwrap();
+        }
     })
 }
 
@@ -404,27 +409,39 @@ fn formats_5_4_and_3_read_with_improvements_from_the_history_and_resume_exactly(
     let state = run(&cfg, &world);
     assert!(state
         .history
+        .held()
         .iter()
         .all(|r| r.distinct_flights.is_some() && r.mean_hamming.is_some()));
     // What an old checkpoint gives: the improvements generation by generation, and
     // before format 5 the diversity columns emptied.
     let mut coarse = state.clone();
-    coarse.improvements = RunState::improvements_of(&state.history);
+    coarse.improvements = RunState::improvements_of(state.history.held());
     assert_ne!(coarse.improvements, state.improvements);
     let mut emptied = coarse.clone();
-    for r in &mut emptied.history {
-        r.distinct_flights = None;
-        r.mean_hamming = None;
-    }
+    let rows: Vec<_> = emptied
+        .history
+        .held()
+        .iter()
+        .map(|r| crate::run::HistoryRow {
+            distinct_flights: None,
+            mean_hamming: None,
+            ..*r
+        })
+        .collect();
+    emptied.history = rows.into();
     let longer = RunConfig {
         generations: 7,
         ..cfg.clone()
     };
     let whole = run(&longer, &world);
-    for version in [5, 4, 3] {
+    for version in [6, 5, 4, 3] {
         let bytes = old_format(version, &cfg, &world, &state);
         let back = decode(&bytes, "ck", &cfg, &world).unwrap();
-        let want = if version == 5 { &coarse } else { &emptied };
+        let want = match version {
+            6 => &state,
+            5 => &coarse,
+            _ => &emptied,
+        };
         assert_eq!(&back, want, "format {version}");
         // Never earlier than the drones flew: at every budget the coarse best is no
         // better than the exact one.
@@ -438,7 +455,7 @@ fn formats_5_4_and_3_read_with_improvements_from_the_history_and_resume_exactly(
         let again = encode(&cfg, &world, &back);
         assert_eq!(&again[8..12], &VERSION.to_le_bytes());
         assert_eq!(&decode(&again, "ck", &cfg, &world).unwrap(), want);
-        let text = crate::persist::files::history_csv(&back.history);
+        let text = crate::persist::files::history_csv(back.history.held());
         assert_eq!(
             text.lines().nth(1).unwrap().ends_with(",,"),
             version < 5,
@@ -458,8 +475,43 @@ fn formats_5_4_and_3_read_with_improvements_from_the_history_and_resume_exactly(
         )
         .unwrap();
         let g = state.history.len();
-        assert_eq!(resumed.history[..g], want.history[..], "format {version}");
-        assert_eq!(resumed.history[g..], whole.history[g..], "format {version}");
+        let (rows, whole_rows) = (resumed.history.held(), whole.history.held());
+        assert_eq!(rows[..g], *want.history.held(), "format {version}");
+        assert_eq!(rows[g..], whole_rows[g..], "format {version}");
         assert_eq!(resumed.population, whole.population);
     }
+}
+
+#[test]
+fn format_7_holds_the_latest_rows_and_the_files_marks() {
+    let (cfg, world) = small(AlgorithmKind::Gep, 3, 5);
+    let mut state = run(&cfg, &world);
+    let every = state.clone();
+    state.keep(crate::run::Keep::Latest);
+    assert_eq!(state.history.held().len(), 3);
+    assert_eq!(state.history.len(), every.history.len());
+    // Round trip: the rows held and the counts of every row, the timings' sum kept.
+    let back = decode(&encode(&cfg, &world, &state), "ck", &cfg, &world).unwrap();
+    assert_eq!(back, state);
+    assert_eq!(back.timings.total(), every.timings.total());
+    // The marks of a run directory's files go with the checkpoint and come back.
+    let t = tempfile::tempdir().unwrap();
+    let dir = crate::persist::dir::RunDir::create(&t.path().join("run"), false).unwrap();
+    let marks = crate::persist::ledger::Marks {
+        history: crate::persist::ledger::FileMark {
+            rows: 5,
+            bytes: 900,
+            digest: 7,
+        },
+        timings: Default::default(),
+    };
+    save_islands(&dir, &cfg, &world, &[&state], &state.timings, Some(marks)).unwrap();
+    let (states, got) = load_marked(&dir, &cfg, &world).unwrap();
+    assert_eq!((states, got), (vec![state.clone()], Some(marks)));
+    // Rows that are neither every row nor the first and the latest are refused.
+    let mut gap = state.clone();
+    let held = gap.history.held().to_vec();
+    gap.history = crate::run::Rows::from(vec![held[0], held[2]]);
+    let m = refusal(&encode(&cfg, &world, &gap), &cfg, &world);
+    assert!(m.contains("history and generation disagree"), "{m}");
 }
