@@ -62,11 +62,12 @@ impl Evaluator for Fallback {
 }
 
 impl Fallback {
-    /// Warns that the primary backend failed with `e`, and drops it for the rest of the run.
+    /// Warns (a `log` warning) that the primary backend failed with `e`, and drops it for
+    /// the rest of the run.
     fn give_up(&mut self, e: EvalError) {
         if let Some(p) = self.primary.take() {
-            eprintln!(
-                "warning: the {} backend failed ({e}); evaluating on the CPU for the rest of the run",
+            log::warn!(
+                "the {} backend failed ({e}); evaluating on the CPU for the rest of the run",
                 p.backend()
             );
         }

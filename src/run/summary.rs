@@ -91,6 +91,10 @@ pub struct Summary {
     /// directory.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub landscape_fingerprint: Option<String>,
+    /// Why an interrupted run stopped, where the stop gave a reason (the command line's:
+    /// its standard output or error failed, which then cannot say so); absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub stopped: Option<String>,
 }
 
 fn one() -> usize {
@@ -163,6 +167,7 @@ impl Summary {
             elapsed_s,
             timings: TimingSummary::of(&state.timings),
             landscape_fingerprint: None,
+            stopped: None,
         }
     }
 }

@@ -20,7 +20,7 @@ pub mod mpi;
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 /// The door to a backend and the progress hook a caller gives a run's flights: what a
@@ -44,13 +44,14 @@ use crate::run::islands::{execute_islands, Exchange, Gathered, InProcess};
 use crate::run::{IslandsState, RunConfig, RunError, RunState, Summary};
 use crate::world::World;
 
-/// A stop asked for by the caller (Ctrl-C, SIGTERM, a binding's interrupt): the run
-/// finishes the generation in flight, persists it and returns [`Outcome::Interrupted`].
-/// Clones share the flag.
+/// A stop asked for by the caller (Ctrl-C, SIGTERM, a binding's interrupt, a failed
+/// output stream): the run finishes the generation in flight, persists it and returns
+/// [`Outcome::Interrupted`]. Clones share the flag.
 #[derive(Clone, Debug, Default)]
 pub struct StopFlag {
     raised: Arc<AtomicBool>,
     signal: Arc<AtomicUsize>,
+    reason: Arc<Mutex<Option<String>>>,
 }
 
 impl StopFlag {
@@ -65,6 +66,24 @@ impl StopFlag {
             self.signal.store(s as usize, Ordering::SeqCst);
         }
         self.raised.store(true, Ordering::SeqCst);
+    }
+
+    /// Raises the flag for `reason`, which an interrupted run's `summary.json` records as
+    /// `stopped` (the first reason given stays).
+    pub fn raise_because(&self, signal: Option<i32>, reason: String) {
+        self.reason
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .get_or_insert(reason);
+        self.raise(signal);
+    }
+
+    /// The reason the flag was raised for, if one was given.
+    pub fn reason(&self) -> Option<String> {
+        self.reason
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone()
     }
 
     /// Whether a stop was asked for.
@@ -532,8 +551,11 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
             }
         }
     };
-    let summary = ending::summary(cfg, world, &*evaluator, &whole, started);
+    let mut summary = ending::summary(cfg, world, &*evaluator, &whole, started);
     let outcome = outcome(cfg, &whole, &stop);
+    if matches!(outcome, Outcome::Interrupted { .. }) {
+        summary.stopped = stop.reason();
+    }
     // The last generation's files land before the end files replace them.
     writer.wait()?;
     if let Some(dir) = dir {

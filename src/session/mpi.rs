@@ -295,7 +295,13 @@ pub fn run(request: RunRequest<'_>, events: &mut dyn Events) -> Result<RunResult
     match run_rank(&world, request, events) {
         Ok(r) => Ok(r),
         Err(e) if size > 1 => {
-            eprintln!("error: rank {rank} of {size}: {}", one_line(&e));
+            // Never a panic, whatever stderr is: the job ends next.
+            use std::io::Write as _;
+            let _ = writeln!(
+                std::io::stderr(),
+                "error: rank {rank} of {size}: {}",
+                one_line(&e)
+            );
             world.abort(1)
         }
         Err(e) => Err(RunError::Other(format!("rank 0 of 1: {}", one_line(&e)))),
