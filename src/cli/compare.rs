@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::out::outln;
+use super::out::{errln, outln};
 use super::progress::Progress;
 use super::run::ScenarioArgs;
 use super::CliError;
@@ -93,7 +93,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
     };
     let pairs = req.algorithms.len() * req.algorithms.len().saturating_sub(1) / 2;
     if let Some(w) = Report::too_few_seeds(req.seeds, family_size(pairs), ALPHA) {
-        eprintln!("warning: {w}");
+        errln!("warning: {w}");
     }
     for &a in &req.algorithms {
         config_of(&req, a)
@@ -102,7 +102,7 @@ pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
     }
     let world = config_of(&req, req.algorithms[0]).world()?;
     if let Some(w) = world.reach_warning() {
-        eprintln!("{w}");
+        errln!("{w}");
     }
     let out = args
         .output
@@ -112,12 +112,12 @@ pub fn compare(args: &CompareArgs) -> Result<(), CliError> {
     let dir = RunDir::create(&out, args.output.force)?;
     let (evaluator, note) = Backend::open(args.backend.kind, Placement::default())?.into_parts();
     if let Some(n) = note {
-        eprintln!("note: {n}");
+        errln!("note: {n}");
     }
     let mut evaluator = evaluator;
     let say = |text: &str| {
         if args.print.json {
-            eprintln!("{text}");
+            errln!("{text}");
         } else {
             outln!("{text}");
         }

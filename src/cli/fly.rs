@@ -8,7 +8,7 @@ use std::path::PathBuf;
 use clap::Args;
 
 use super::flags::OnOff;
-use super::out::outln;
+use super::out::{errln, outln};
 use super::run::ScenarioArgs;
 use super::CliError;
 use crate::run::RunConfig;
@@ -101,7 +101,7 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
     let (mut evaluator, note) =
         Backend::open(args.backend.kind, Placement::default())?.into_parts();
     if let Some(n) = note {
-        eprintln!("note: {n}");
+        errln!("note: {n}");
     }
     let record = args.trajectory.is_some() || args.picture.is_some() || args.html.is_some();
     // A run's config flies its drones on the run's map: checked, unless another map is
@@ -113,10 +113,10 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
     let (flown, changed_map) = Reflown::fly(&cfg, &controllers, &mut *evaluator, record, run)?;
     let world = &flown.world;
     if let Some(w) = world.reach_warning() {
-        eprintln!("{w}");
+        errln!("{w}");
     }
     if let Some(w) = changed_map {
-        eprintln!("{w}");
+        errln!("{w}");
     }
     if let Some(path) = &args.trajectory {
         write(path, flown.trajectory())?;

@@ -1,7 +1,7 @@
 //! The main job, `immunooptidrone` with no subcommand, as the command line prints it:
 //! what it runs and tests is [`crate::study::main_job`].
 
-use super::out::outln;
+use super::out::{errln, outln};
 use super::run::{run_request, RunArgs};
 use super::CliError;
 use crate::session::default_run_dir;
@@ -100,7 +100,7 @@ pub fn default_experiment() -> Result<(), CliError> {
     let (mut evaluator, note) =
         Backend::open(args.backend.kind, Placement::default())?.into_parts();
     if let Some(n) = note {
-        eprintln!("note: {n}");
+        errln!("note: {n}");
     }
     let configs: Vec<_> = runs.iter().map(|r| r.config.clone()).collect();
     let mut reports = Vec::new();

@@ -2,8 +2,10 @@
 //!
 //! Exit codes: 0 on success, 2 on usage errors (clap's), 1 with one line on stderr for
 //! any other error, 130 when a run is interrupted by Ctrl-C (143 for SIGTERM) after its
-//! checkpoint is written, 141 when standard output closes (a run stops as on SIGTERM
-//! first).
+//! checkpoint is written, 141 when standard output or standard error closes and 74
+//! (`EX_IOERR`) when either is full or cannot be written otherwise (a run stops as on
+//! SIGTERM first; `src/cli/out.rs` has the details). A command that fails and cannot say
+//! so on stderr keeps its own code.
 
 mod bench;
 mod compare;
@@ -133,7 +135,10 @@ enum Command {
 /// Parses the arguments and runs the command.
 pub fn main() -> ExitCode {
     init_logging();
-    let cli = Cli::parse();
+    let cli = match Cli::try_parse() {
+        Ok(cli) => cli,
+        Err(e) => return out::clap_exit(&e),
+    };
     let result = match cli.command {
         None => main_job::default_experiment(),
         Some(Command::Run(args)) => run::run(&args),
@@ -148,24 +153,40 @@ pub fn main() -> ExitCode {
         Some(Command::Reproduce(args)) => reproduce::reproduce(&args),
         Some(Command::Compare(args)) => compare::compare(&args),
     };
+    // The last words go out if stderr still works; the command's code stands either way.
     match result {
-        Ok(()) => ExitCode::SUCCESS,
+        // A stream that failed after the work was done (a run's MPI rank but 0, say).
+        Ok(()) => out::failure().map_or(ExitCode::SUCCESS, |f| ExitCode::from(f.code())),
         Err(e) if e.code == 130 || e.code == 143 || e.code == out::EXIT_CLOSED => {
             if !e.message.is_empty() {
-                eprintln!("{}", e.message);
+                out::try_line(out::Stream::Err, format_args!("{}", e.message));
             }
             ExitCode::from(e.code)
         }
         Err(e) => {
-            eprintln!("error: {}", e.message);
+            out::try_line(out::Stream::Err, format_args!("error: {}", e.message));
             ExitCode::from(e.code)
         }
     }
 }
 
-/// Logs go to stderr at `warn`, with wgpu and naga quiet unless `RUST_LOG` asks for them.
+/// Logs go to stderr at `warn`, with wgpu and naga quiet unless `RUST_LOG` asks for them,
+/// through the one writer ([`out::Stderr`]: env_logger itself drops a failed write
+/// unseen), in colour on a terminal unless `NO_COLOR` is set or `RUST_LOG_STYLE` says
+/// otherwise.
 fn init_logging() {
+    use std::io::IsTerminal;
     let mut b = env_logger::Builder::new();
+    b.target(env_logger::Target::Pipe(Box::new(out::Stderr)));
+    let colour = std::io::stderr().is_terminal() && std::env::var_os("NO_COLOR").is_none();
+    b.write_style(if colour {
+        env_logger::WriteStyle::Always
+    } else {
+        env_logger::WriteStyle::Never
+    });
+    if let Ok(style) = std::env::var("RUST_LOG_STYLE") {
+        b.parse_write_style(&style);
+    }
     b.filter_level(log::LevelFilter::Warn)
         .filter_module("wgpu", log::LevelFilter::Error)
         .filter_module("wgpu_core", log::LevelFilter::Error)

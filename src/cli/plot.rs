@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 
-use super::out::outln;
+use super::out::{errln, outln};
 use super::CliError;
 
 /// Arguments of `plot`.
@@ -42,7 +42,7 @@ pub fn plot(args: &PlotArgs) -> Result<(), CliError> {
         changed_map: args.changed_map,
     })?;
     if let Some(w) = plotted.warning {
-        eprintln!("{w}");
+        errln!("{w}");
     }
     for path in plotted.written {
         outln!("{}", path.display());

@@ -5,12 +5,14 @@
 //! ([`status`]), redrawn at most ten times a second ([`Throttle`]) and every half second
 //! while nothing moves. A wgpu or CPU evaluator drives the current stage per evaluated
 //! chunk through [`Progress::flight_hook`]. `run`'s bar is its own ([`super::run_bar`]),
-//! built from the same parts.
+//! built from the same parts. Both write through the one writer ([`super::out`]): bars by
+//! [`super::out::bar`], lines by [`super::out::Stderr`].
 
 use std::io::{IsTerminal, Write};
 use std::sync::{Arc, Mutex, MutexGuard};
 use std::time::{Duration, Instant};
 
+use super::out::errln;
 use crate::session::FlightHook;
 
 /// How often a bar redraws at most.
@@ -167,9 +169,9 @@ impl Progress {
         let show = if quiet {
             Show::Nothing
         } else if std::io::stderr().is_terminal() {
-            Show::Bar(indicatif::ProgressBar::new(1))
+            Show::Bar(super::out::bar(1))
         } else {
-            Show::Lines(Box::new(std::io::stderr()))
+            Show::Lines(Box::new(super::out::Stderr))
         };
         Progress::showing(command, show)
     }
@@ -305,10 +307,10 @@ impl Progress {
     /// Prints `text` on stderr above the bar (or as a line).
     pub fn println(&self, text: &str) {
         match &self.bar {
-            Some(b) => b.suspend(|| eprintln!("{text}")),
+            Some(b) => b.suspend(|| errln!("{text}")),
             None => {
                 if !matches!(lock(&self.state).show, Show::Nothing) {
-                    eprintln!("{text}");
+                    errln!("{text}");
                 }
             }
         }

@@ -7,7 +7,7 @@ use std::sync::OnceLock;
 use clap::Args;
 
 use super::flags::OnOff;
-use super::out::{outln, EXIT_CLOSED, SIGPIPE};
+use super::out::{errln, outln, Stream};
 use super::run_bar::RunBar;
 use super::CliError;
 use crate::run::config::{AlgorithmKind, Topology};
@@ -236,36 +236,37 @@ pub(super) fn run_request(start: Start, args: &RunArgs) -> Result<RunResult, Cli
         .map(|d| d.display().to_string())
         .unwrap_or_default();
     // An interrupted run wrote its summary too: `--json` prints it, as for a finished one
-    // (the line on stderr says how it stopped), unless standard output is what closed.
-    if let (true, Outcome::Interrupted { signal, .. }, Some(s)) =
+    // (the line on stderr says how it stopped), unless standard output is what failed.
+    if let (true, Outcome::Interrupted { .. }, Some(s)) =
         (args.print.json, &result.outcome, &result.summary)
     {
-        if *signal != Some(SIGPIPE) {
+        if super::out::works(Stream::Out) {
             outln!(
                 "{}",
                 serde_json::to_string_pretty(s).map_err(CliError::new)?
             );
         }
     }
-    match &result.outcome {
+    // A failed stream stopped the run (or cut its output short): its code, and the reason
+    // on stderr if that works (a closed stream's reason alone is said without `error: `).
+    let failed = super::out::failure();
+    match (&result.outcome, failed) {
         // The run is complete, but its output was cut short.
-        Outcome::Finished | Outcome::BudgetSpent if super::out::closed() => Err(CliError {
-            message: String::new(),
-            code: EXIT_CLOSED,
+        (Outcome::Finished | Outcome::BudgetSpent, Some(f)) => Err(CliError {
+            message: if f.closed { String::new() } else { f.reason.clone() },
+            code: f.code(),
         }),
-        Outcome::Finished | Outcome::BudgetSpent => Ok(result),
+        (Outcome::Finished | Outcome::BudgetSpent, None) => Ok(result),
         // An MPI rank but 0 (no summary): rank 0 reports the stop, and its exit code.
-        Outcome::Interrupted { .. } if args.mpi && result.summary.is_none() => Ok(result),
-        Outcome::Interrupted {
-            signal: Some(SIGPIPE),
-            generation,
-        } => Err(CliError {
+        (Outcome::Interrupted { .. }, _) if args.mpi && result.summary.is_none() => Ok(result),
+        (Outcome::Interrupted { generation, .. }, Some(f)) => Err(CliError {
             message: format!(
-                "standard output closed: stopped after generation {generation}; checkpoint written; continue with: immunooptidrone run --resume {dir}"
+                "{}: stopped after generation {generation}; checkpoint written; continue with: immunooptidrone run --resume {dir}",
+                f.reason
             ),
-            code: EXIT_CLOSED,
+            code: f.code(),
         }),
-        Outcome::Interrupted { signal, generation } => {
+        (Outcome::Interrupted { signal, generation }, None) => {
             let (name, code) = match signal {
                 #[cfg(unix)]
                 Some(s) if *s == signal_hook::consts::SIGTERM => ("SIGTERM", 143),
@@ -278,7 +279,7 @@ pub(super) fn run_request(start: Start, args: &RunArgs) -> Result<RunResult, Cli
                 code,
             })
         }
-        Outcome::Faulted { generation, cause } => Err(CliError::new(format!(
+        (Outcome::Faulted { generation, cause }, _) => Err(CliError::new(format!(
             "{cause}; checkpoint of generation {generation} written; continue with: immunooptidrone run --resume {dir} --backend cpu"
         ))),
     }
@@ -304,7 +305,7 @@ impl Printer {
         }
         let emit = || {
             if self.json {
-                eprintln!("{text}");
+                errln!("{text}");
             } else {
                 outln!("{text}");
             }
@@ -372,7 +373,7 @@ impl Events for Printer {
         if let Some(w) = s.world.reach_warning() {
             // A warning is shown even when quiet.
             if self.quiet || self.json {
-                eprintln!("{w}");
+                errln!("{w}");
             } else {
                 self.line(&w);
             }

@@ -1,7 +1,7 @@
 //! `run`'s bar, on stderr when it is a terminal: the generations done of the run's, the
 //! time elapsed, the drones flown per second and the time left, moving within a generation
 //! that has flown for more than a second, per chunk the evaluator reports
-//! ([`RunBar::flight_hook`]).
+//! ([`RunBar::flight_hook`]). It draws through the one writer ([`super::out::bar`]).
 //!
 //! The time left is the drones left over the rate so far: the generations to go times the
 //! drones the last generation flew (before one is done, the batch in flight's), less what
@@ -187,7 +187,7 @@ impl RunBar {
                     let _ = w.write_str(&text);
                 },
             );
-        let bar = indicatif::ProgressBar::new(1);
+        let bar = super::out::bar(1);
         bar.set_style(style);
         self.bar = bar;
         self.redraw();
