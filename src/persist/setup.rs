@@ -3,6 +3,7 @@
 
 use std::path::{Path, PathBuf};
 
+use super::dir::fault::{self, Step};
 use super::dir::{default_run_dir, RunDir};
 use super::files::CONFIG_FILE;
 use crate::run::driver::budget_spent;
@@ -27,12 +28,14 @@ pub fn resolved(cfg: &RunConfig) -> Result<(RunConfig, World), RunError> {
     Ok((cfg, world))
 }
 
-/// Creates the run directory of a new run (`path`, or a new folder under `runs/`) and
-/// writes its config.
+/// Creates the run directory of a new run (`path`, or a new folder under `runs/`),
+/// marked unfinished until its first checkpoint ([`RunDir::create_run`]), and writes its
+/// config.
 pub fn new_dir(cfg: &RunConfig, path: Option<PathBuf>, force: bool) -> Result<RunDir, RunError> {
     let out = path.unwrap_or_else(|| default_run_dir(cfg.algorithm.name(), cfg.seed));
-    let dir = RunDir::create(&out, force)?;
+    let dir = RunDir::create_run(&out, force)?;
     dir.write(CONFIG_FILE, cfg.to_toml().as_bytes())?;
+    fault::reached(Step::ConfigWritten);
     Ok(dir)
 }
 

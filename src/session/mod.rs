@@ -27,6 +27,7 @@ use std::time::Instant;
 /// caller needs to hand a run its evaluator ([`EvaluatorSource::backend`]).
 pub use crate::eval::backend::{Backend, BackendKind};
 pub use crate::eval::FlightHook;
+use crate::persist::dir::fault::{self, Step};
 /// The run and report directories a caller creates or opens.
 pub use crate::persist::dir::{default_run_dir, RunDir};
 pub use crate::persist::files::{TOP, TOP_FILE};
@@ -329,6 +330,9 @@ pub fn run(request: RunRequest<'_>, events: &mut dyn Events) -> Result<RunResult
                 Output::Nowhere => None,
                 Output::Dir { path, force } => Some(new_dir(&cfg, path, force)?),
             };
+            if let Some(n) = dir.as_ref().and_then(RunDir::note) {
+                events.note(n);
+            }
             let (mut held, note) = Held::open(evaluator, Placement::default())?;
             drive(Drive {
                 cfg: &cfg,
@@ -444,7 +448,10 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
             evaluator,
             &mut slot,
             stop.flag(),
-            &mut |s: &RunState| watch.see(&Snapshot::single(cfg, s), events),
+            &mut |s: &RunState| {
+                flown(s.generation);
+                watch.see(&Snapshot::single(cfg, s), events)
+            },
         );
         let mut writer = watch.detach();
         if let Err(e) = ran {
@@ -493,7 +500,10 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
             &mut view,
             stop.flag(),
             checkpoint.gather_every(),
-            &mut |s: &IslandsState, full: bool| watch.see(&Snapshot::islands(cfg, s, full), events),
+            &mut |s: &IslandsState, full: bool| {
+                flown(s.generation);
+                watch.see(&Snapshot::islands(cfg, s, full), events)
+            },
         );
         let saved = watch.last_saved();
         let mut writer = watch.detach();
@@ -556,6 +566,14 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
         summary: Some(summary),
         state: Some(whole),
     })
+}
+
+/// Generation `generation`'s drones have flown: the fault hook's step
+/// `generation-0-flown` ([`fault`]), for tests.
+fn flown(generation: u64) {
+    if generation == 0 {
+        fault::reached(Step::Generation0Flown);
+    }
 }
 
 /// How a run whose loop returned ended.

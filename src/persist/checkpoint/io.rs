@@ -48,7 +48,8 @@ pub fn encode(cfg: &RunConfig, world: &World, state: &RunState) -> Vec<u8> {
     out
 }
 
-/// Writes the checkpoint of an island run atomically, streaming it to disk.
+/// Writes the checkpoint of an island run atomically, streaming it to disk; the first
+/// to land completes a new run's directory ([`RunDir::write_checkpoint_with`]).
 pub fn save_islands(
     dir: &RunDir,
     cfg: &RunConfig,
@@ -56,19 +57,19 @@ pub fn save_islands(
     islands: &[&RunState],
     timings: &[TimingRow],
 ) -> Result<(), RunError> {
-    dir.write_with(CHECKPOINT_FILE, |w| {
+    dir.write_checkpoint_with(CHECKPOINT_FILE, |w| {
         write_islands_to(w, cfg, world, islands, timings)
     })
 }
 
-/// Writes the checkpoint atomically, streaming it to disk.
+/// Writes the checkpoint atomically, streaming it to disk (as [`save_islands`]).
 pub fn save(
     dir: &RunDir,
     cfg: &RunConfig,
     world: &World,
     state: &RunState,
 ) -> Result<(), RunError> {
-    dir.write_with(CHECKPOINT_FILE, |w| write_to(w, cfg, world, state))
+    dir.write_checkpoint_with(CHECKPOINT_FILE, |w| write_to(w, cfg, world, state))
 }
 
 fn refuse(path: &str, why: impl std::fmt::Display) -> RunError {
@@ -188,7 +189,7 @@ pub fn load_islands(
 ) -> Result<Vec<RunState>, RunError> {
     let p = dir.file(CHECKPOINT_FILE);
     let path = p.display().to_string();
-    let file = match std::fs::File::open(&p) {
+    let file = match dir.open_read(CHECKPOINT_FILE) {
         Ok(f) => f,
         Err(e) if e.kind() == io::ErrorKind::NotFound => {
             if let Some((old, why)) = v1_in(dir) {
