@@ -2,7 +2,9 @@
 //! and `-n 3` give exactly the in-process run's history and best drone for the same seed
 //! and island count; a checkpoint written by 2 ranks resumes on 3; a rank's error ends
 //! the job with a line naming the rank; SIGTERM to rank 1 ends the job as SIGTERM to rank
-//! 0 would (exit 143, the interrupted line, a checkpoint that resumes).
+//! 0 would (exit 143, the interrupted line, a checkpoint that resumes); a job killed
+//! before its first checkpoint (rank 0 writes the directory) leaves it marked, and the
+//! same command runs it again without `--force`.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -138,6 +140,39 @@ fn a_checkpoint_of_two_ranks_resumes_on_three_and_in_process() {
             read(&part.join("best.kexpr")),
             read(&whole.join("best.kexpr"))
         );
+    }
+}
+
+#[test]
+fn a_job_killed_before_its_first_checkpoint_runs_again_without_force() {
+    let t = tempfile::tempdir().unwrap();
+    let local = t.path().join("local");
+    ok(&Command::new(BIN)
+        .args(common(&local, "3", "ring"))
+        .output()
+        .unwrap());
+    // Rank 0 makes the directory and writes its files: killed after its config, or
+    // after its first checkpoint's rename, it leaves the directory marked unfinished.
+    for step in ["config-written", "checkpoint-renamed"] {
+        let out = t.path().join(step);
+        let mut args = common(&out, "3", "ring");
+        args.insert(1, "--mpi".into());
+        let mut killed = Command::new("mpirun");
+        killed
+            .args(["--oversubscribe", "-n", "2", BIN])
+            .args(&args)
+            .env("OMPI_ALLOW_RUN_AS_ROOT", "1")
+            .env("OMPI_ALLOW_RUN_AS_ROOT_CONFIRM", "1")
+            .env("OMPI_MCA_rmaps_base_oversubscribe", "1")
+            .env("IMMUNOOPTIDRONE_FAULT_AT", step)
+            .env_remove("RUST_LOG");
+        assert!(!killed.output().unwrap().status.success(), "{step}");
+        assert!(out.join(".immunooptidrone.incomplete").exists(), "{step}");
+        ok(&mpirun(2, &args));
+        assert!(!out.join(".immunooptidrone.incomplete").exists(), "{step}");
+        for f in ["history.csv", "best.kexpr", "top.kexpr"] {
+            assert_eq!(read(&out.join(f)), read(&local.join(f)), "{step}: {f}");
+        }
     }
 }
 

@@ -337,6 +337,9 @@ fn run_rank(
         Ok((t, c, d)) => (t.into_bytes(), c, d),
         Err(_) => (Vec::new(), Vec::new(), None),
     };
+    if let Some(n) = dir.as_ref().and_then(RunDir::note) {
+        events.note(n);
+    }
     let toml = broadcast_bytes(world, toml);
     let ck = broadcast_bytes(world, ck);
     let toml = String::from_utf8(toml).map_err(|e| mpi_error(format!("the config: {e}")))?;
