@@ -31,7 +31,11 @@ pub(super) enum How {
 
 impl How {
     fn flags(self) -> OFlags {
-        let base = OFlags::CLOEXEC | OFlags::NOFOLLOW;
+        // A write never follows a symbolic link out of the directory.
+        let base = match self {
+            How::Read => OFlags::CLOEXEC,
+            _ => OFlags::CLOEXEC | OFlags::NOFOLLOW,
+        };
         base | match self {
             How::Read => OFlags::RDONLY,
             How::Update => OFlags::RDWR,
