@@ -80,15 +80,15 @@ impl Appended {
     /// The file as a checkpoint left it: its first `mark.bytes` bytes checked against the
     /// mark's digest, and any lines after them cut off.
     fn resumed(dir: &RunDir, name: &'static str, mark: FileMark) -> Result<Appended, RunError> {
-        let path = dir.file(name);
         let refuse = |why: String| {
             RunError::Checkpoint(format!(
                 "cannot resume {}: its {name} {why}; restore it, or start the run again with --force",
                 dir.path().display()
             ))
         };
-        let file =
-            std::fs::File::open(&path).map_err(|e| refuse(format!("cannot be read ({e})")))?;
+        let file = dir
+            .open_read(name)
+            .map_err(|e| refuse(format!("cannot be read ({e})")))?;
         let mut hash = Xxh3::new();
         let mut buf = vec![0u8; 1 << 16];
         let mut left = mark.bytes;

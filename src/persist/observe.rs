@@ -153,8 +153,9 @@ pub(crate) struct Watchers<'a> {
     /// The last generation whose checkpoint was handed to the writer.
     last_saved: Option<u64>,
     extra: Vec<(ObserverMode, Box<dyn Observer + 'a>)>,
-    /// The generation the run started or resumed from: the files already hold it.
-    from: u64,
+    /// The generation the run resumed from, whose files it already has (none for a new
+    /// run: its generation 0 is checkpointed, which completes its directory).
+    resumed_at: Option<u64>,
     best: f64,
     writer: Background,
     /// The world, shared with the writer thread (copied once, at the first checkpoint).
@@ -167,7 +168,7 @@ impl<'a> Watchers<'a> {
         files: Option<(&'a RunDir, Ledger)>,
         checkpoint: ObserverMode,
         history: ObserverMode,
-        from: u64,
+        resumed_at: Option<u64>,
         extra: Vec<(ObserverMode, Box<dyn Observer + 'a>)>,
     ) -> Watchers<'a> {
         Watchers {
@@ -177,7 +178,7 @@ impl<'a> Watchers<'a> {
             history,
             last_saved: None,
             extra,
-            from,
+            resumed_at,
             best: f64::INFINITY,
             writer: Background::new(),
             shared_world: None,
@@ -210,7 +211,7 @@ impl<'a> Watchers<'a> {
         // that job's copy of the states is free to reuse.
         self.writer.wait()?;
         events.generation(s);
-        let fresh = s.generation > self.from;
+        let fresh = self.resumed_at.is_none_or(|from| s.generation > from);
         if let Some((dir, ledger)) = &mut self.files {
             ledger.take(s.generation, s.islands, s.timings, false)?;
             let saving = fresh && s.full && self.checkpoint.due(s.generation, new_best);

@@ -28,6 +28,7 @@ use std::time::Instant;
 /// caller needs to hand a run its evaluator ([`EvaluatorSource::backend`]).
 pub use crate::eval::backend::{Backend, BackendKind};
 pub use crate::eval::FlightHook;
+use crate::persist::dir::fault::{self, Step};
 /// The run and report directories a caller creates or opens.
 pub use crate::persist::dir::{default_run_dir, RunDir};
 pub use crate::persist::files::{read_histories, HISTORY_FILE, TOP, TOP_FILE};
@@ -283,6 +284,9 @@ pub fn run(request: RunRequest<'_>, events: &mut dyn Events) -> Result<RunResult
                 Output::Nowhere => None,
                 Output::Dir { path, force } => Some(new_dir(&cfg, path, force)?),
             };
+            if let Some(n) = dir.as_ref().and_then(RunDir::note) {
+                events.note(n);
+            }
             let (mut held, note) = Held::open(evaluator, Placement::default())?;
             drive(Drive {
                 cfg: &cfg,
@@ -397,6 +401,7 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
         adapter: evaluator.adapter(),
         resumed_at: from,
     });
+    let resume_from = from;
     let from = from.unwrap_or(0);
     let started = Instant::now();
     let Settings {
@@ -406,7 +411,9 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
         stop,
         observers,
     } = settings;
-    let mut watch = observe::Watchers::new(world, files, checkpoint, history, from, observers);
+    let resumed_at = resume_from.is_some().then_some(from);
+    let mut watch =
+        observe::Watchers::new(world, files, checkpoint, history, resumed_at, observers);
     let single = cfg.islands.count == 1 && exchange.is_none();
     let (whole, mut writer, mut ledger) = if single {
         let mut slot = resume.map(IslandsState::into_single);
@@ -417,7 +424,10 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
             &mut slot,
             keep,
             stop.flag(),
-            &mut |s: &RunState| watch.see(&Snapshot::single(cfg, s), events),
+            &mut |s: &RunState| {
+                flown(s.generation);
+                watch.see(&Snapshot::single(cfg, s), events)
+            },
         );
         let (mut writer, mut ledger) = watch.detach();
         if let Err(e) = ran {
@@ -468,7 +478,10 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
             stop.flag(),
             checkpoint.gather_every(),
             keep,
-            &mut |s: &IslandsState, full: bool| watch.see(&Snapshot::islands(cfg, s, full), events),
+            &mut |s: &IslandsState, full: bool| {
+                flown(s.generation);
+                watch.see(&Snapshot::islands(cfg, s, full), events)
+            },
         );
         let saved = watch.last_saved();
         let (mut writer, ledger) = watch.detach();
@@ -539,6 +552,14 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
         summary: Some(summary),
         state: Some(whole),
     })
+}
+
+/// Generation `generation`'s drones have flown: the fault hook's step
+/// `generation-0-flown` ([`fault`]), for tests.
+fn flown(generation: u64) {
+    if generation == 0 {
+        fault::reached(Step::Generation0Flown);
+    }
 }
 
 /// How a run whose loop returned ended.

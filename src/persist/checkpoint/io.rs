@@ -52,7 +52,8 @@ pub fn encode(cfg: &RunConfig, world: &World, state: &RunState) -> Vec<u8> {
 }
 
 /// Writes the checkpoint of an island run atomically, streaming it to disk, with where
-/// the run directory's appended files stand (`marks`).
+/// the run directory's appended files stand (`marks`); the first to land completes a new
+/// run's directory ([`RunDir::write_checkpoint_with`]).
 pub fn save_islands(
     dir: &RunDir,
     cfg: &RunConfig,
@@ -61,19 +62,19 @@ pub fn save_islands(
     timings: &TimingRows,
     marks: Option<Marks>,
 ) -> Result<(), RunError> {
-    dir.write_with(CHECKPOINT_FILE, |w| {
+    dir.write_checkpoint_with(CHECKPOINT_FILE, |w| {
         write_islands_to(w, cfg, world, islands, timings, marks)
     })
 }
 
-/// Writes the checkpoint atomically, streaming it to disk.
+/// Writes the checkpoint atomically, streaming it to disk (as [`save_islands`]).
 pub fn save(
     dir: &RunDir,
     cfg: &RunConfig,
     world: &World,
     state: &RunState,
 ) -> Result<(), RunError> {
-    dir.write_with(CHECKPOINT_FILE, |w| write_to(w, cfg, world, state))
+    dir.write_checkpoint_with(CHECKPOINT_FILE, |w| write_to(w, cfg, world, state))
 }
 
 fn refuse(path: &str, why: impl std::fmt::Display) -> RunError {
@@ -205,7 +206,7 @@ pub fn load_marked(
 ) -> Result<(Vec<RunState>, Option<Marks>), RunError> {
     let p = dir.file(CHECKPOINT_FILE);
     let path = p.display().to_string();
-    let file = match std::fs::File::open(&p) {
+    let file = match dir.open_read(CHECKPOINT_FILE) {
         Ok(f) => f,
         Err(e) if e.kind() == io::ErrorKind::NotFound => {
             if let Some((old, why)) = v1_in(dir) {
