@@ -66,7 +66,7 @@ pub struct RunArgs {
     /// flight viewer (flights.html).
     #[arg(long)]
     pub no_plots: bool,
-    /// Write a checkpoint every N generations (and always at the end).
+    /// Write a checkpoint every N generations (and always at generation 0 and at the end).
     #[arg(long, default_value_t = 10, value_parser = clap::value_parser!(u64).range(1..))]
     pub checkpoint_every: u64,
     /// Continue the run in this directory from its checkpoint (with its own config;
