@@ -5,7 +5,7 @@ use std::sync::{Arc, Mutex};
 
 /// A stop asked for by the caller (Ctrl-C, SIGTERM, a binding's interrupt, a failed
 /// output stream): the run finishes the generation in flight, persists it and returns
-/// [`Outcome::Interrupted`]. Clones share the flag.
+/// [`Outcome::Interrupted`](super::Outcome::Interrupted). Clones share the flag.
 #[derive(Clone, Debug, Default)]
 pub struct StopFlag {
     raised: Arc<AtomicBool>,
