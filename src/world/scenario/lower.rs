@@ -18,7 +18,7 @@ use crate::world::landscape::{Heightfield, Source};
 static NEXT_WORLD_ID: AtomicU64 = AtomicU64::new(1);
 
 /// Metres as whole millimetres.
-fn mm(metres: f64) -> i32 {
+pub(super) fn mm(metres: f64) -> i32 {
     (metres * 1000.0).round() as i32
 }
 
@@ -99,24 +99,6 @@ impl World {
 
         cfg.check_ranges()?;
 
-        let in_domain = |name: &str, p: [f64; 2]| -> Result<(i32, i32), WorldError> {
-            let (x, y) = (p[0], p[1]);
-            let ok = x.is_finite()
-                && y.is_finite()
-                && x >= 0.0
-                && y >= 0.0
-                && mm(x) <= domain_x
-                && mm(y) <= domain_y;
-            check(ok, || {
-                format!(
-                    "{name} [{x}, {y}] lies off the map: positions are metres from its south-west corner, within [0, {}] × [0, {}]",
-                    f64::from(domain_x) / 1000.0,
-                    f64::from(domain_y) / 1000.0
-                )
-            })?;
-            Ok((mm(x), mm(y)))
-        };
-
         let mut p = FlightParams {
             grid_w: field.w as u32,
             grid_h: field.h as u32,
@@ -129,17 +111,6 @@ impl World {
             lifespan: cfg.lifespan,
             ..FlightParams::default()
         };
-        let start = *cfg
-            .start
-            .get_or_insert([f64::from(domain_x) * 0.0002, f64::from(domain_y) * 0.0002]);
-        let (sx, sy) = in_domain("start", start)?;
-        p.start_x = sx;
-        p.start_y = sy;
-        p.start_z = height_at(&p, &heights, sx, sy) + mm(cfg.start_altitude);
-        check(
-            p.start_z >= p.domain_z_min && p.start_z <= p.domain_z_max,
-            || "start_altitude puts the start outside the vertical domain".into(),
-        )?;
         p.start_heading = wrap_deg(cfg.start_heading);
         p.v_max = mm(cfg.max_speed);
         p.accel_step = mm(cfg.acceleration);
@@ -153,39 +124,9 @@ impl World {
         p.constraints = u32::from(constraints);
         p.damage_base = mm(cfg.collision_damage);
         p.damage_per_speed = mm(cfg.collision_damage_per_speed);
-
-        let goal = cfg.goal.expect("resolved");
-        if let Some(t) = cfg.target {
-            let (tx, ty) = in_domain("target", t)?;
-            p.heat_present = 1;
-            p.heat_x = tx;
-            p.heat_y = ty;
-            p.heat_z = height_at(&p, &heights, tx, ty) + mm(cfg.target_altitude);
-            p.heat_range = mm(cfg.heat_range);
-        } else {
-            check(goal != Goal::Target, || {
-                "goal = \"target\" needs a target [x, y]".into()
-            })?;
-        }
-        p.goal = goal.code();
-        p.reach = if goal == Goal::Target {
-            mm(cfg.reach)
-        } else {
-            0
-        };
-        if let Some(m) = &cfg.mover {
-            m.check()?;
-            p.move_present = 1;
-            p.move_cx = mm(m.center[0]);
-            p.move_cy = mm(m.center[1]);
-            p.move_radius = mm(m.radius);
-            p.move_speed = m.speed;
-            p.move_phase = wrap_deg(m.phase);
-            p.move_height = mm(m.height);
-            p.move_range = mm(cfg.movement_range);
-        }
+        place(&mut cfg, &mut p, &heights)?;
         Ok(World {
-            id: NEXT_WORLD_ID.fetch_add(1, Ordering::Relaxed),
+            id: next_world_id(),
             config: cfg,
             source,
             params: p,
@@ -197,6 +138,84 @@ impl World {
             map,
         })
     }
+}
+
+/// A new world id ([`World::id`]).
+pub(super) fn next_world_id() -> u64 {
+    NEXT_WORLD_ID.fetch_add(1, Ordering::Relaxed)
+}
+
+/// Places the scenario's start, target and moving object in `p`, whose domain and grid
+/// are set, over `heights`, and checks them: the start and target inside the domain, the
+/// start inside the vertical domain, a target for goal `target`, the mover's ranges. The
+/// one place these are lowered and checked, for the world's own scenario
+/// ([`World::build`]) and for each member of a scenario set ([`World::with_scenario`]).
+pub(super) fn place(
+    cfg: &mut ScenarioConfig,
+    p: &mut FlightParams,
+    heights: &[i32],
+) -> Result<(), WorldError> {
+    let (domain_x, domain_y) = (p.domain_x, p.domain_y);
+    let in_domain = |name: &str, p: [f64; 2]| -> Result<(i32, i32), WorldError> {
+        let (x, y) = (p[0], p[1]);
+        let ok = x.is_finite()
+            && y.is_finite()
+            && x >= 0.0
+            && y >= 0.0
+            && mm(x) <= domain_x
+            && mm(y) <= domain_y;
+        check(ok, || {
+            format!(
+                "{name} [{x}, {y}] lies off the map: positions are metres from its south-west corner, within [0, {}] × [0, {}]",
+                f64::from(domain_x) / 1000.0,
+                f64::from(domain_y) / 1000.0
+            )
+        })?;
+        Ok((mm(x), mm(y)))
+    };
+
+    let start = *cfg
+        .start
+        .get_or_insert([f64::from(domain_x) * 0.0002, f64::from(domain_y) * 0.0002]);
+    let (sx, sy) = in_domain("start", start)?;
+    p.start_x = sx;
+    p.start_y = sy;
+    p.start_z = height_at(p, heights, sx, sy) + mm(cfg.start_altitude);
+    check(
+        p.start_z >= p.domain_z_min && p.start_z <= p.domain_z_max,
+        || "start_altitude puts the start outside the vertical domain".into(),
+    )?;
+    let goal = cfg.goal.expect("resolved");
+    if let Some(t) = cfg.target {
+        let (tx, ty) = in_domain("target", t)?;
+        p.heat_present = 1;
+        p.heat_x = tx;
+        p.heat_y = ty;
+        p.heat_z = height_at(p, heights, tx, ty) + mm(cfg.target_altitude);
+        p.heat_range = mm(cfg.heat_range);
+    } else {
+        check(goal != Goal::Target, || {
+            "goal = \"target\" needs a target [x, y]".into()
+        })?;
+    }
+    p.goal = goal.code();
+    p.reach = if goal == Goal::Target {
+        mm(cfg.reach)
+    } else {
+        0
+    };
+    if let Some(m) = &cfg.mover {
+        m.check()?;
+        p.move_present = 1;
+        p.move_cx = mm(m.center[0]);
+        p.move_cy = mm(m.center[1]);
+        p.move_radius = mm(m.radius);
+        p.move_speed = m.speed;
+        p.move_phase = wrap_deg(m.phase);
+        p.move_height = mm(m.height);
+        p.move_range = mm(cfg.movement_range);
+    }
+    Ok(())
 }
 
 #[cfg(test)]

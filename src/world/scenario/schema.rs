@@ -206,7 +206,7 @@ impl Default for ScenarioConfig {
 
 /// An `[x, y]` pair of the config, `key` naming it: exactly two numbers, so that a third
 /// value is refused rather than dropped.
-fn xy<E: serde::de::Error>(key: &str, v: Vec<f64>) -> Result<[f64; 2], E> {
+pub(super) fn xy<E: serde::de::Error>(key: &str, v: Vec<f64>) -> Result<[f64; 2], E> {
     <[f64; 2]>::try_from(v.as_slice()).map_err(|_| {
         E::custom(format!(
             "{key} must be [x, y], 2 numbers; got {} value{}",
