@@ -33,6 +33,10 @@ pub enum Op {
     /// The pairs of members whose alleles `history.csv`'s diversity columns compare
     /// (drawn by the run layer; no operator's draws depend on it).
     Diversity = 10,
+    /// A config's random scenario sets (`[scenarios.train]`, `[scenarios.test]`), drawn
+    /// once before a run: generation 0, individual 0 for the training set, 1 for the test
+    /// set. No operator draws from it, so adding sets changes no other draw.
+    Scenarios = 11,
 }
 
 /// The run's seed, from which every stream is derived.

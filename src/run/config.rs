@@ -47,7 +47,7 @@ use crate::algo::clonalg::ClonalgConfig;
 use crate::algo::gep::GepConfig;
 use crate::algo::operators::Alphabet;
 use crate::genome::Shape;
-use crate::world::{ScenarioConfig, Source, Weights};
+use crate::world::{ScenarioConfig, ScenarioSets, Source, Weights};
 
 /// Largest population a config may ask for.
 pub const MAX_POPULATION: usize = 10_000_000;
@@ -138,6 +138,10 @@ pub struct RunConfig {
     pub clonalg: ClonalgConfig,
     /// The scenario.
     pub scenario: ScenarioConfig,
+    /// The training and test sets of scenarios on the scenario's map (left out of the
+    /// TOML when none is given, so that a config without them reads as before).
+    #[serde(skip_serializing_if = "ScenarioSets::is_empty")]
+    pub scenarios: ScenarioSets,
     /// Equation 4's weights; none: the goal's defaults ([`Weights::for_goal`]).
     pub fitness: Option<Weights>,
     /// The island model: one population unless `count` > 1 (left out of the TOML then,
@@ -242,6 +246,7 @@ impl Default for RunConfig {
             clonal: ClonalConfig::default(),
             clonalg: ClonalgConfig::default(),
             scenario: ScenarioConfig::default(),
+            scenarios: ScenarioSets::default(),
             fitness: None,
             islands: IslandsConfig::default(),
         }
@@ -388,6 +393,7 @@ impl RunConfig {
         }
         self.genome.validate()?;
         self.gep.validate()?;
+        self.scenarios.validate()?;
         match self.algorithm {
             AlgorithmKind::Gep => {}
             AlgorithmKind::Clonal => self.clonal.validate(self.population)?,

@@ -11,6 +11,7 @@ pub mod execute;
 pub mod flights;
 pub mod islands;
 pub mod rows;
+pub mod scenario_sets;
 pub mod state;
 pub mod summary;
 pub mod timings;

@@ -31,5 +31,7 @@ pub use error::WorldError;
 pub use fitness::Components;
 pub use functions::Builtin;
 pub use landscape::Source;
-pub use scenario::{Goal, MapInfo, ScenarioConfig, Weights, World};
+pub use scenario::{
+    Goal, MapInfo, RandomDraw, Scenario, ScenarioConfig, ScenarioSets, SetConfig, Weights, World,
+};
 pub use units::{metres, position_mm};

@@ -7,15 +7,21 @@
 //! - `weights`: [`Weights`], the weights of equation 4 and each goal's defaults;
 //! - `maps`: loading the landscape (a built-in or a map file) and [`MapInfo`];
 //! - `world`: [`World`] and its queries ([`World::value_at`], [`World::goal_extreme`], …);
-//! - `lower`: [`World::build`], the scenario lowered to [`crate::layout::FlightParams`].
+//! - `lower`: [`World::build`], the scenario lowered to [`crate::layout::FlightParams`];
+//! - `sets`: [`ScenarioSets`], the `[scenarios]` table's training and test sets, drawn
+//!   and lowered one scenario at a time ([`World::with_scenario`]).
 
 mod lower;
 mod maps;
 mod schema;
+mod sets;
 mod weights;
 mod world;
 
 pub use maps::MapInfo;
 pub use schema::{Goal, MoverConfig, ScenarioConfig, MAX_LIFESPAN};
+pub use sets::{
+    RandomDraw, Scenario, ScenarioSets, SetConfig, DRAW_TRIES_PER_SCENARIO, MAX_SET_SCENARIOS,
+};
 pub use weights::Weights;
 pub use world::World;
