@@ -431,9 +431,19 @@ impl RunConfig {
     }
 
     /// The world this config's drones fly in: its scenario, the algorithm's default
-    /// constraints and the weights of equation 4.
+    /// constraints and the weights of equation 4. A config with scenario sets has them
+    /// resolved here too ([`RunConfig::scenario_set`]), so that a set the map cannot hold
+    /// is refused in one line wherever the config's world is built.
     pub fn world(&self) -> Result<crate::world::World, crate::world::WorldError> {
-        crate::world::World::build(&self.scenario, self.default_constraints(), self.weights()?)
+        let world = crate::world::World::build(
+            &self.scenario,
+            self.default_constraints(),
+            self.weights()?,
+        )?;
+        if !self.scenarios.is_empty() {
+            self.scenario_set(&world)?;
+        }
+        Ok(world)
     }
 
     /// Equation 4's weights: the config's, or the defaults for the scenario's goal.

@@ -114,6 +114,18 @@ fn a_config_without_sets_is_the_config_of_before() {
 }
 
 #[test]
+fn a_resolved_config_of_an_earlier_build_reads_and_writes_byte_for_byte() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/fixtures/checkpoint-v4/config.toml"
+    );
+    let text = std::fs::read_to_string(path).unwrap();
+    let c = RunConfig::from_toml(&text, None).unwrap();
+    assert!(c.scenarios.is_empty());
+    assert_eq!(c.to_toml(), text);
+}
+
+#[test]
 fn sets_round_trip_through_toml() {
     let text = "seed = 5\n[scenarios.train]\nlist = [{ start = [100, 120.5], target = [600, 560] }, { start = [900, 900], target = [300.25, 200], mover = { center = [500, 500], radius = 20, speed = -4 } }]\n[scenarios.test]\nrandom = { count = 3, start_region = [0, 0, 1024, 1024], target_region = [100, 100, 900, 900], min_distance = 50 }\n";
     let c = cfg(text);
@@ -167,8 +179,10 @@ fn bad_sets_get_one_line() {
         ("[scenario]\nlandscape = \"rastrigin\"\n[scenarios.test]\nlist = [{ start = [5, 5], target = [6, 6] }]".into(), "need goal = \"target\""),
     ] {
         let c = cfg(&text);
-        let e = c.scenario_set(&c.world().unwrap()).unwrap_err().to_string();
+        let e = c.world().unwrap_err().to_string();
         assert!(e.contains(needle), "{text:?}: {e}");
+        let plain = RunConfig { scenarios: Default::default(), ..c.clone() }.world().unwrap();
+        assert_eq!(c.scenario_set(&plain).unwrap_err().to_string(), e);
         assert!(!e.contains('\n'), "{e}");
     }
 }
