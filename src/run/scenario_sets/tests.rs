@@ -38,8 +38,12 @@ fn every_drawn_scenario_keeps_the_rule() {
         let inside =
             |p: [f64; 2], r: [f64; 4]| p[0] >= r[0] && p[0] <= r[2] && p[1] >= r[1] && p[1] <= r[3];
         assert!(inside(sc.start, d.start_region) && inside(t, d.target_region));
-        let dist = (t[0] - sc.start[0]).hypot(t[1] - sc.start[1]);
-        assert!(dist >= d.min_distance && dist <= w.reach(), "{dist}");
+        let mm = |v: f64| (v * 1000.0).round() as i64;
+        let d2 = (mm(t[0]) - mm(sc.start[0])).pow(2) + (mm(t[1]) - mm(sc.start[1])).pow(2);
+        assert!(
+            d2 >= mm(d.min_distance).pow(2) && d2 <= mm(w.reach()).pow(2),
+            "{d2}"
+        );
         // Whole millimetres.
         for v in [sc.start[0], sc.start[1], t[0], t[1]] {
             assert_eq!((v * 1000.0).round() / 1000.0, v);

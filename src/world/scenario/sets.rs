@@ -311,7 +311,8 @@ impl World {
     /// millimetres) and is kept when it is *reachable*: the start and target pass the
     /// checks of [`World::scenario_params`] (on the map, start inside the vertical
     /// domain, distinct), their horizontal distance is at least `min_distance` and at
-    /// most [`World::reach`] (lifespan × top speed: a drone could fly there). At most
+    /// most [`World::reach`] (lifespan × top speed: a drone could fly there), compared in
+    /// whole millimetres squared (integers, the same on every platform). At most
     /// [`DRAW_TRIES_PER_SCENARIO`] × `count` candidates are tried; `key` names the draw
     /// in messages.
     pub fn draw_scenarios(
@@ -349,6 +350,12 @@ impl World {
                 d.min_distance
             )
         })?;
+        // Distances compared as integers (squared whole millimetres), so that every
+        // platform keeps the same candidates.
+        let (least, most) = (
+            i64::from(mm(d.min_distance)).pow(2),
+            i64::from(mm(reach)).pow(2),
+        );
         let tries = DRAW_TRIES_PER_SCENARIO * d.count;
         let mut out = Vec::with_capacity(d.count);
         for _ in 0..tries {
@@ -357,13 +364,13 @@ impl World {
             }
             let start = point_in(rng, &d.start_region);
             let target = point_in(rng, &d.target_region);
-            let dist = (target[0] - start[0]).hypot(target[1] - start[1]);
             let s = Scenario {
                 start,
                 target: Some(target),
                 mover: None,
             };
-            if dist >= d.min_distance && dist <= reach && self.scenario_params(&s).is_ok() {
+            let d2 = squared_mm(start, target);
+            if d2 >= least && d2 <= most && self.scenario_params(&s).is_ok() {
                 out.push(s);
             }
         }
@@ -377,6 +384,14 @@ impl World {
         })?;
         Ok(out)
     }
+}
+
+/// The squared horizontal distance from `a` to `b` (metres, on the millimetre grid), in
+/// square millimetres.
+fn squared_mm(a: [f64; 2], b: [f64; 2]) -> i64 {
+    let dx = i64::from(mm(b[0]) - mm(a[0]));
+    let dy = i64::from(mm(b[1]) - mm(a[1]));
+    dx * dx + dy * dy
 }
 
 /// Error `e` of scenario `i` (from 0) of set `name`, named.
