@@ -15,6 +15,7 @@ use crate::world::{Source, World};
 /// written back, a file landscape's path made absolute, so the resolved config works from
 /// anywhere).
 pub fn resolved(cfg: &RunConfig) -> Result<(RunConfig, World), RunError> {
+    cfg.refuse_unflown_sets()?;
     let world = cfg.world()?;
     let mut cfg = cfg.clone();
     cfg.scenario = world.config.clone();
@@ -75,6 +76,7 @@ pub fn open_resume(
         )));
     }
     let written = RunConfig::load(&file)?;
+    written.refuse_unflown_sets()?;
     let mut cfg = written.clone();
     if let Some(g) = generations {
         cfg.generations = g;

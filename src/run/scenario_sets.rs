@@ -42,6 +42,18 @@ impl RunConfig {
         let test = resolve("test", &self.scenarios.test)?;
         Ok(ScenarioSet { train, test })
     }
+
+    /// Refuses, in one line, to fly a config with scenario sets: this build reads and
+    /// checks them, but fitness over a set is not built yet (issue 36's next step), and a
+    /// run that flew `[scenario]` alone would say nothing of the sets it was given.
+    pub fn refuse_unflown_sets(&self) -> Result<(), super::RunError> {
+        if self.scenarios.is_empty() {
+            return Ok(());
+        }
+        Err(super::RunError::Other(
+            "this build reads and checks [scenarios.train] and [scenarios.test] but does not fly them yet (fitness over a scenario set is still to come); remove the [scenarios] tables to run [scenario]'s own start and target".into(),
+        ))
+    }
 }
 
 #[cfg(test)]
