@@ -143,16 +143,6 @@ impl<T> Rows<T> {
         let dropped = self.total - self.kept.len();
         (0..self.kept.len()).map(move |k| if k == 0 { 0 } else { k + dropped })
     }
-
-    /// Makes these a copy of `other`, reusing the buffer.
-    pub fn clone_from_rows(&mut self, other: &Rows<T>)
-    where
-        T: Clone,
-    {
-        self.kept.clone_from(&other.kept);
-        self.total = other.total;
-        self.keep = other.keep;
-    }
 }
 
 #[cfg(test)]

@@ -154,10 +154,4 @@ impl TimingRows {
     pub fn keep(&mut self, keep: Keep) {
         self.rows.keep(keep);
     }
-
-    /// Makes these a copy of `other`, reusing the buffer.
-    pub fn clone_from_rows(&mut self, other: &TimingRows) {
-        self.rows.clone_from_rows(&other.rows);
-        self.total = other.total;
-    }
 }
