@@ -335,7 +335,7 @@ fn unlinking_the_lock_file_lets_no_second_writer_in() {
 fn a_live_run_whose_directory_is_replaced_stops_and_writes_nothing_into_the_new_one() {
     let t = tempfile::tempdir().unwrap();
     let dir = t.path().join("run");
-    let old = t.path().join("run.old");
+    let old = t.path().join("run.new");
     let clean = t.path().join("clean");
     let second = |d: &Path| run_args(d, "3", "14", &[]);
     ok(&output(&second(&clean)));
@@ -346,8 +346,17 @@ fn a_live_run_whose_directory_is_replaced_stops_and_writes_nothing_into_the_new_
         &["--checkpoint-every", "1000000"],
     ));
     wait_for_lock(&dir, &mut live);
-    std::fs::rename(&dir, &old).unwrap();
-    std::fs::create_dir(&dir).unwrap();
+    // Swapped in one step (renameat2 RENAME_EXCHANGE): the run, which appends as it
+    // goes, never sees its path empty, only its own directory or the other one.
+    std::fs::create_dir(&old).unwrap();
+    rustix::fs::renameat_with(
+        rustix::fs::CWD,
+        &dir,
+        rustix::fs::CWD,
+        &old,
+        rustix::fs::RenameFlags::EXCHANGE,
+    )
+    .unwrap();
     // A second writer in the new directory, while the first still runs: a clean run.
     ok(&output(&second(&dir)));
     // The first, stopped, finds its directory replaced when it writes its files.
@@ -384,12 +393,22 @@ fn a_live_run_whose_directory_is_removed_stops_saying_so() {
         assert!(started.elapsed() < Duration::from_secs(30));
     }
     let stopped = ends(live);
-    one_line(
-        &stopped,
-        &[&format!(
-            "error: run directory {} was removed while this run was writing it; the run stops here",
-            dir.display()
-        )],
+    // `rm -rf` removes the files first: the run sees either its directory gone or one of
+    // its files gone from it, and says which; it never makes a file again in it.
+    let err = String::from_utf8_lossy(&stopped.stderr);
+    let gone = format!(
+        "error: run directory {} was removed while this run was writing it; the run stops here",
+        dir.display()
     );
+    let emptied = format!(
+        "error: run directory {}: files in it were removed while this run was writing its ",
+        dir.display()
+    );
+    let needle = if err.contains(&emptied) {
+        &emptied
+    } else {
+        &gone
+    };
+    one_line(&stopped, &[needle]);
     assert!(!dir.exists(), "nothing made again at its path");
 }

@@ -25,7 +25,8 @@ pub(super) enum How {
     Keep,
     /// To write it afresh: created, or emptied (a temporary).
     Fresh,
-    /// To append to it, created if missing.
+    /// To append to it (it must exist: a run never makes again a file removed under it,
+    /// which would keep `rm -rf` from removing the directory).
     Append,
 }
 
@@ -41,7 +42,7 @@ impl How {
             How::Update => OFlags::RDWR,
             How::Keep => OFlags::RDWR | OFlags::CREATE,
             How::Fresh => OFlags::WRONLY | OFlags::CREATE | OFlags::TRUNC,
-            How::Append => OFlags::WRONLY | OFlags::CREATE | OFlags::APPEND,
+            How::Append => OFlags::WRONLY | OFlags::APPEND,
         }
     }
 

@@ -339,6 +339,12 @@ impl RunDir {
         };
         match gone(&e) {
             Some(g) => RunError::Output(g.to_string()),
+            // A file the run made vanished: the directory is being emptied under it (as
+            // `rm -rf` does, files first) or tampered with.
+            None if e.kind() == io::ErrorKind::NotFound => RunError::Output(format!(
+                "run directory {}: files in it were removed while this run was writing its {name}; the run stops here",
+                self.path().display()
+            )),
             None => RunError::Output(format!("cannot {what} {}: {e}", self.file(name).display())),
         }
     }
@@ -402,7 +408,7 @@ impl RunDir {
         Ok(())
     }
 
-    /// Appends `bytes` to the file `name` (created if missing) in one write. Not fsynced:
+    /// Appends `bytes` to the file `name` (which must exist) in one write. Not fsynced:
     /// a crash may lose what was appended since the last atomic write of the run (its
     /// checkpoint), which a resume writes again.
     pub fn append(&self, name: &str, bytes: &[u8]) -> Result<(), RunError> {

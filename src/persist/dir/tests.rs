@@ -311,7 +311,17 @@ fn a_directory_removed_or_replaced_is_never_written() {
 fn append_read_and_truncate_go_through_the_descriptor() {
     let t = tempfile::tempdir().unwrap();
     let d = RunDir::create(&t.path().join("run"), false).unwrap();
-    d.append("history.csv", b"header\n").unwrap();
+    let e = d.append("history.csv", b"row 1\n").unwrap_err().to_string();
+    assert_eq!(
+        e,
+        format!(
+            "run directory {}: files in it were removed while this run was writing its history.csv; the run stops here",
+            d.path().display()
+        ),
+        "an append never makes the file"
+    );
+    assert!(!d.file("history.csv").exists());
+    d.write("history.csv", b"header\n").unwrap();
     d.append("history.csv", b"row 1\n").unwrap();
     let mut text = String::new();
     d.open_read("history.csv")
@@ -323,7 +333,7 @@ fn append_read_and_truncate_go_through_the_descriptor() {
     assert_eq!(fs::read(d.file("history.csv")).unwrap(), b"header\n");
     let e = d.truncate("missing.csv", 0).unwrap_err().to_string();
     assert!(
-        e.contains("cannot truncate") && e.contains("missing.csv"),
+        e.ends_with("writing its missing.csv; the run stops here"),
         "{e}"
     );
     assert!(d.open_read("missing.csv").is_err());
