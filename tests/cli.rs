@@ -706,22 +706,3 @@ fn a_run_names_the_pictures_it_wrote() {
         }
     }
 }
-
-/// A config with scenario sets is read and checked, but not run until fitness over a set
-/// exists (issue 36): refused in one line, no directory written.
-#[test]
-fn scenario_sets_are_not_flown_silently() {
-    let t = tempfile::tempdir().unwrap();
-    let out = t.path().join("run");
-    let o = run(&[
-        "run",
-        "--config",
-        "fixtures/scenarios/sar32.toml",
-        "--backend",
-        "cpu",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_refused(&o, "does not fly them yet");
-    assert!(!out.exists(), "nothing written");
-}

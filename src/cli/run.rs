@@ -446,15 +446,24 @@ fn print_summary(p: &Printer, s: &Summary, world: &World, dir: Option<&Path>) {
         s.best, s.average, s.worst, s.population
     ));
     let c = &s.best_components;
+    let formula = c.formula(&world.weights, world.config.goal.expect("resolved"));
+    let (fitness, ended) = match (s.train_scenarios, &s.aggregate) {
+        (k, Some(a)) if k > 1 => (
+            format!("the {a} over {k} training scenarios (mean components {formula})"),
+            "its first scenario ended",
+        ),
+        _ => (formula, "ended"),
+    };
     p.line(&format!(
-        "best drone: fitness {:.2} = {}; ended: {} at ({:.1}, {:.1}, {:.1}) m",
-        s.best_ever,
-        c.formula(&world.weights, world.config.goal.expect("resolved")),
-        s.best_end,
-        s.best_position[0],
-        s.best_position[1],
-        s.best_position[2]
+        "best drone: fitness {:.2} = {fitness}; {ended}: {} at ({:.1}, {:.1}, {:.1}) m",
+        s.best_ever, s.best_end, s.best_position[0], s.best_position[1], s.best_position[2]
     ));
+    if let Some(g) = &s.generalisation {
+        p.line(&format!(
+            "test set: the final best scores {:.2} on {} held-out scenarios against {:.2} in training (gap {:+.2}, {}), reaching {:.0} % of their targets",
+            g.best_test, g.test_scenarios, g.best_train, g.gap, g.aggregate, 100.0 * g.best_success
+        ));
+    }
     if let Some(f) = &s.function {
         p.line(&format!(
             "best point: ({:.4}, {:.4}), value {:.4}, optimum {:.4}, error {:.4}",
@@ -463,8 +472,13 @@ fn print_summary(p: &Printer, s: &Summary, world: &World, dir: Option<&Path>) {
     }
     p.line(&format!("best chromosome: {}", s.best_chromosome));
     p.line(&format!(
-        "{} drone evaluations{}, {} node evaluations; run directory: {}",
+        "{} {}{}, {} node evaluations; run directory: {}",
         s.evaluations,
+        if s.train_scenarios > 1 {
+            "flights (drone × training scenario)"
+        } else {
+            "drone evaluations"
+        },
         s.max_evaluations
             .map(|m| format!(" (budget {m})"))
             .unwrap_or_default(),

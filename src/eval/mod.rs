@@ -222,7 +222,7 @@ pub fn same_landscape(a: &World, b: &World) -> bool {
     a.id == b.id
         || ((p.grid_w, p.grid_h, p.cell_x, p.cell_y) == (q.grid_w, q.grid_h, q.cell_x, q.cell_y)
             && a.tables.words == b.tables.words
-            && a.heights == b.heights)
+            && (std::sync::Arc::ptr_eq(&a.heights, &b.heights) || a.heights == b.heights))
 }
 
 /// What one [`Evaluator::fly_mixed`] call answers: every drone's final state, in the

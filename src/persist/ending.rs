@@ -15,19 +15,26 @@ use crate::run::{HistoryRow, IslandsState, RunConfig, RunError, Summary};
 use crate::world::World;
 
 /// The summary of the whole run (a single run's own; an island run's over its combined
-/// rows).
+/// rows), with, where the config has a test set, the final generation's top five flown
+/// on it ([`crate::run::scenario_sets::Generalisation`]).
 pub(crate) fn summary(
     cfg: &RunConfig,
     world: &World,
-    evaluator: &dyn Evaluator,
+    evaluator: &mut dyn Evaluator,
     whole: &IslandsState,
     started: Instant,
-) -> Summary {
+) -> Result<Summary, RunError> {
+    let sets = cfg.set_worlds(world)?;
+    let generalisation = sets.generalisation(evaluator, &ranked(whole))?;
     let elapsed = started.elapsed().as_secs_f64();
-    Summary {
+    let k = sets.train.len();
+    Ok(Summary {
         landscape_fingerprint: Some(fingerprint_text(world)),
+        generalisation,
+        train_scenarios: k,
+        aggregate: (k > 1).then(|| sets.aggregate.name()),
         ..Summary::of(cfg, world, evaluator, &whole.combined(cfg), elapsed)
-    }
+    })
 }
 
 /// The landscape's fingerprint as `summary.json` holds it: `xxh3:` and 16 hex digits
@@ -82,6 +89,11 @@ pub fn check_landscape(
 /// The final generation's best over every island: by fitness, then island, then id (a
 /// single run's ranking).
 pub(crate) fn top(whole: &IslandsState) -> Vec<Chromosome> {
+    ranked(whole).into_iter().map(|(_, c)| c).collect()
+}
+
+/// [`top`], each with its fitness.
+fn ranked(whole: &IslandsState) -> Vec<(f64, Chromosome)> {
     let mut all: Vec<(f64, usize, u64, usize)> = whole
         .islands
         .iter()
@@ -97,7 +109,7 @@ pub(crate) fn top(whole: &IslandsState) -> Vec<Chromosome> {
     all.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
     all.iter()
         .take(TOP)
-        .map(|&(_, k, _, i)| whole.islands[k].population.genomes.chromosome(i))
+        .map(|&(f, k, _, i)| (f, whole.islands[k].population.genomes.chromosome(i)))
         .collect()
 }
 

@@ -69,6 +69,10 @@ pub const OTHER_RUN_FILES: [&str; 8] = [
 pub const HISTORY_HEADER: &str =
     "generation,population,best,average,worst,best_distance,best_health,best_power,best_cycles,evaluations,distinct_flights,mean_hamming";
 
+/// The columns a run with a test set adds to `history.csv`'s header: the best member's
+/// aggregate fitness on the test set and the share of its scenarios it reached.
+pub const TEST_COLUMNS: &str = ",test_fitness,test_success";
+
 /// `history.csv`: a header and one line per generation, floats in shortest round-trip form.
 pub fn history_csv(rows: &[HistoryRow]) -> String {
     let mut s = String::from(HISTORY_HEADER);
@@ -81,11 +85,17 @@ pub fn history_csv(rows: &[HistoryRow]) -> String {
 
 impl HistoryRow {
     /// The row's fields as a `history.csv` line (with its newline); a diversity column
-    /// the row lacks (a row of a format 4 or 3 checkpoint) is an empty cell.
+    /// the row lacks (a row of a format 4 or 3 checkpoint) is an empty cell; the test
+    /// columns ([`TEST_COLUMNS`]) are written where the row has them (a run with a test
+    /// set), and nothing where it has not.
     pub fn csv_line(&self) -> String {
         let or_empty = |v: Option<String>| v.unwrap_or_default();
+        let tests = match (self.test_fitness, self.test_success) {
+            (Some(f), Some(s)) => format!(",{f},{s}"),
+            _ => String::new(),
+        };
         format!(
-            "{},{},{},{},{},{},{},{},{},{},{},{}\n",
+            "{},{},{},{},{},{},{},{},{},{},{},{}{tests}\n",
             self.generation,
             self.population,
             self.best,

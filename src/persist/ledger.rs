@@ -23,7 +23,7 @@ use xxhash_rust::xxh3::Xxh3;
 
 use super::dir::RunDir;
 use super::files::{
-    HISTORY_FILE, HISTORY_HEADER, ISLAND_HISTORY_HEADER, TIMINGS_FILE, TIMINGS_HEADER,
+    HISTORY_FILE, HISTORY_HEADER, ISLAND_HISTORY_HEADER, TEST_COLUMNS, TIMINGS_FILE, TIMINGS_HEADER,
 };
 use crate::run::timings::{TimingRow, TimingRows};
 use crate::run::{HistoryRow, RunError, RunState};
@@ -164,9 +164,10 @@ pub struct Ledger {
 }
 
 impl Ledger {
-    /// The files of a new run: headers only. `islands`: the run's island count.
-    pub fn create(dir: &RunDir, islands: usize) -> Result<Ledger, RunError> {
-        Ledger::rebuilt(dir, islands, &[], &[])
+    /// The files of a new run: headers only. `islands`: the run's island count;
+    /// `tested`: whether it has a test set (its history has the test columns).
+    pub fn create(dir: &RunDir, islands: usize, tested: bool) -> Result<Ledger, RunError> {
+        Ledger::rebuilt(dir, islands, tested, &[], &[])
     }
 
     /// The files rewritten from every row (a new run's, with none; a run resumed from a
@@ -175,6 +176,7 @@ impl Ledger {
     pub fn rebuilt(
         dir: &RunDir,
         islands: usize,
+        tested: bool,
         histories: &[&[HistoryRow]],
         timings: &[TimingRow],
     ) -> Result<Ledger, RunError> {
@@ -184,6 +186,9 @@ impl Ledger {
         } else {
             HISTORY_HEADER
         });
+        if tested {
+            history.push_str(TEST_COLUMNS);
+        }
         history.push('\n');
         let generations = histories.iter().map(|h| h.len()).min().unwrap_or(0);
         for g in 0..generations {

@@ -15,8 +15,9 @@ use crate::world::{Source, World};
 /// written back, a file landscape's path made absolute, so the resolved config works from
 /// anywhere).
 pub fn resolved(cfg: &RunConfig) -> Result<(RunConfig, World), RunError> {
-    cfg.refuse_unflown_sets()?;
     let world = cfg.world()?;
+    // Every scenario of its sets listed on the map or drawn: refused now, not mid-run.
+    cfg.set_worlds(&world)?;
     let mut cfg = cfg.clone();
     cfg.scenario = world.config.clone();
     cfg.fitness = Some(world.weights);
@@ -76,7 +77,6 @@ pub fn open_resume(
         )));
     }
     let written = RunConfig::load(&file)?;
-    written.refuse_unflown_sets()?;
     let mut cfg = written.clone();
     if let Some(g) = generations {
         cfg.generations = g;
@@ -133,7 +133,13 @@ pub fn open_resume(
                 ))
             })?;
             let timings = states[0].timings.rows().held();
-            Ledger::rebuilt(&dir, states.len(), &histories, timings)?
+            Ledger::rebuilt(
+                &dir,
+                states.len(),
+                cfg.scenarios.test.is_some(),
+                &histories,
+                timings,
+            )?
         }
     };
     if generations.is_some() || max_evaluations.is_some() {

@@ -116,7 +116,11 @@ fn draw_main<DB: DrawingBackend>(
     let all = || histories.iter().flat_map(|h| h.iter());
     let last = all().map(|r| r.generation).max().unwrap_or(1).max(1);
     let lo = all().map(|r| r.best).fold(f64::INFINITY, f64::min);
-    let hi = all().map(|r| r.average).fold(f64::NEG_INFINITY, f64::max);
+    // The average and, in a run with a test set, the best's test fitness stay in view.
+    let hi = all()
+        .flat_map(|r| [Some(r.average), r.test_fitness])
+        .flatten()
+        .fold(f64::NEG_INFINITY, f64::max);
     let (lo, hi) = if lo.is_finite() && hi > lo {
         (lo, hi)
     } else {
@@ -280,6 +284,26 @@ fn draw_main<DB: DrawingBackend>(
         }
     }
     if single {
+        // A run with a test set: its best on the held-out scenarios, against its training
+        // fitness (the best line).
+        let history = histories[shown[0]];
+        let tested: Vec<(u64, f64)> = history
+            .iter()
+            .filter_map(|r| Some((r.generation, r.test_fitness?)))
+            .collect();
+        if !tested.is_empty() {
+            let green = RGBColor(44, 160, 44);
+            values.push(tested.clone());
+            let l = "best on the test set (held out)";
+            labels.push(l.into());
+            chart
+                .draw_series(LineSeries::new(tested, green.stroke_width(2)))
+                .map_err(err)?
+                .label(l)
+                .legend(line(green, 2));
+        }
+    }
+    if single {
         let history = histories[shown[0]];
         let worst = RGBColor(90, 90, 90);
         let clipped = history.iter().any(|r| r.worst > cap);
@@ -392,6 +416,8 @@ mod tests {
             evaluations: 0,
             distinct_flights: None,
             mean_hamming: None,
+            test_fitness: None,
+            test_success: None,
         }
     }
 

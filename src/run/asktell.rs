@@ -44,6 +44,11 @@ impl AskTell {
     pub fn new(cfg: RunConfig) -> Result<AskTell, RunError> {
         cfg.validate()
             .map_err(|m| RunError::Other(format!("invalid config: {m}")))?;
+        if !cfg.scenarios.is_empty() {
+            return Err(RunError::Other(
+                "ask/tell takes one evaluation a chromosome from its caller, so the config's [scenarios] sets would not be flown; remove them, or evaluate each chromosome over your own scenarios".into(),
+            ));
+        }
         let world = cfg.world()?;
         let mut driver = Driver::new(false);
         driver.push(cfg.clone(), Streams::new(cfg.seed), None);
@@ -247,6 +252,17 @@ mod tests {
         assert_eq!(e.len(), n);
         at.tell(e).unwrap();
         assert_eq!(at.state().unwrap().generation, 0);
+    }
+
+    #[test]
+    fn scenario_sets_are_refused_not_ignored() {
+        let cfg = RunConfig::from_toml(
+            "[scenarios.train]\nlist = [{ start = [100, 100], target = [600, 600] }]",
+            None,
+        )
+        .unwrap();
+        let m = AskTell::new(cfg).err().unwrap().to_string();
+        assert!(m.contains("[scenarios] sets would not be flown"), "{m}");
     }
 
     #[test]

@@ -18,6 +18,7 @@ use rayon::prelude::*;
 
 use super::config::{AlgorithmKind, RunConfig};
 use super::rows::Keep;
+use super::scenario_sets::{SetWorlds, TestScore};
 use super::timings::Timings;
 use super::RunError;
 use crate::algo::clonal::Clonal;
@@ -25,8 +26,9 @@ use crate::algo::clonalg::Clonalg;
 use crate::algo::gep::Gep;
 use crate::algo::{Algorithm, Ask, Population, Streams};
 use crate::eval::{Evaluation, Evaluator, Part};
-use crate::genome::program::Programs;
+use crate::genome::program::{ProgramBatch, Programs};
 use crate::genome::store::Genomes;
+use crate::genome::Shape;
 use crate::world::World;
 
 pub use super::state::{HistoryRow, IslandsState, RunState};
@@ -75,9 +77,11 @@ impl Tally {
         }
     }
 
-    fn count(&mut self, evals: &[Evaluation]) {
+    /// Counts `evals`, each of `flights` flights (its training scenarios): a drone's
+    /// place is the flights flown once its last scenario is.
+    fn count(&mut self, evals: &[Evaluation], flights: u64) {
         for e in evals {
-            self.drones += 1;
+            self.drones += flights;
             if e.fitness < self.best_flown {
                 self.best_flown = e.fitness;
                 self.minima.push((self.drones, e.fitness));
@@ -109,6 +113,11 @@ struct Lane {
     /// How many chromosomes that ask holds.
     asked_len: usize,
     tally: Tally,
+    /// Flights per drone evaluated: its training scenarios (1 until the loop knows
+    /// them, and for an ask/tell caller's evaluations).
+    flights: u64,
+    /// The test score of the generation in progress's best, for its history row.
+    test: Option<TestScore>,
 }
 
 impl Lane {
@@ -181,6 +190,8 @@ impl Driver {
             asked: false,
             asked_len: 0,
             tally: Tally::new(),
+            flights: 1,
+            test: None,
         });
         self.lanes.len() - 1
     }
@@ -319,7 +330,7 @@ impl Driver {
             let Some(evals) = evals else {
                 return;
             };
-            l.tally.count(&evals);
+            l.tally.count(&evals, l.flights);
             l.asked = false;
             let pop = l.state.as_ref().map_or(&l.empty, |s| &s.population);
             l.alg.tell(pop, &mut l.next, evals);
@@ -373,13 +384,56 @@ impl Driver {
                         s.advance(drones, nodes, timings, &minima);
                     }
                 }
-                l.state
-                    .as_mut()
-                    .expect("set above")
-                    .record_diversity(l.streams);
+                let s = l.state.as_mut().expect("set above");
+                if let (Some(t), Some(row)) = (l.test.take(), s.history.last_mut()) {
+                    row.test_fitness = Some(t.fitness);
+                    row.test_success = Some(t.success);
+                }
+                s.record_diversity(l.streams);
                 l.stepping = false;
             });
         t.elapsed()
+    }
+
+    /// The worlds each lane flies in, from its config and `worlds[lane]`, the lanes of one
+    /// world and one config sharing them ([`SetWorlds`]); each lane is told its flights
+    /// per drone. Returns the sets and each lane's index into them.
+    fn set_worlds(&mut self, worlds: &[&World]) -> Result<(Vec<SetWorlds>, Vec<usize>), RunError> {
+        let mut sets: Vec<SetWorlds> = Vec::new();
+        // The lane each set was made for.
+        let mut made_for: Vec<usize> = Vec::new();
+        let mut set_of = Vec::with_capacity(self.lanes.len());
+        for (i, l) in self.lanes.iter().enumerate() {
+            let same = made_for.iter().position(|&j| {
+                let c = &self.lanes[j].cfg;
+                worlds[j].id == worlds[i].id
+                    && c.seed == l.cfg.seed
+                    && c.scenarios == l.cfg.scenarios
+            });
+            set_of.push(match same {
+                Some(k) => k,
+                None => {
+                    sets.push(l.cfg.set_worlds(worlds[i])?);
+                    made_for.push(i);
+                    sets.len() - 1
+                }
+            });
+        }
+        for (l, &k) in self.lanes.iter_mut().zip(&set_of) {
+            l.flights = sets[k].flights();
+        }
+        Ok((sets, set_of))
+    }
+
+    /// The best member of each stepping lane's generation in progress, complete and not
+    /// yet recorded, for the lanes `with` keeps: (lane, member).
+    fn pending_bests(&self, with: impl Fn(usize) -> bool) -> Vec<(usize, crate::algo::Member)> {
+        self.lanes
+            .iter()
+            .enumerate()
+            .filter(|&(i, l)| l.stepping && with(i))
+            .map(|(i, l)| (i, l.next.best()))
+            .collect()
     }
 
     /// Adds `output` to the output time of each lane's last recorded generation (in a
@@ -423,14 +477,19 @@ pub trait Hooks {
 
 /// The generation loop: advances every lane of `driver` generation after generation
 /// until none has one due or `hooks` says stop, each evaluation phase's asks flown in one
-/// evaluator call per landscape, lane `i` in `worlds[i]`. Returns the evaluator calls
-/// made. When a generation fails, every lane is still at its last complete generation.
+/// evaluator call per landscape, lane `i` in `worlds[i]`: on every training scenario of
+/// its config's sets ([`SetWorlds`]; the world's own scenario alone where it names none),
+/// each drone's fitness the set's aggregate. Where a lane has a test set, the best of each
+/// of its generations then flies it (all lanes' in one more call) for the generation's
+/// history row; it is never told to the algorithm. Returns the evaluator calls made. When
+/// a generation fails, every lane is still at its last complete generation.
 pub fn generations(
     driver: &mut Driver,
     worlds: &[&World],
     evaluator: &mut dyn Evaluator,
     hooks: &mut dyn Hooks,
 ) -> Result<u64, RunError> {
+    let (sets, set_of) = driver.set_worlds(worlds)?;
     let mut calls = 0;
     loop {
         if driver.started() && !hooks.proceed(driver)? {
@@ -446,22 +505,30 @@ pub fn generations(
             if asked.is_empty() {
                 break;
             }
-            let batches: Vec<(Part<'_>, &dyn Programs)> = asked
+            let e = Instant::now();
+            let lanes: Vec<Flown<'_>> = asked
                 .iter()
                 .map(|a| {
-                    let part = Part {
-                        world: worlds[a.lane],
-                        shape: a.genomes.shape(),
-                    };
-                    (part, a.genomes as &dyn Programs)
+                    (
+                        &sets[set_of[a.lane]],
+                        a.genomes.shape(),
+                        a.genomes as &dyn Programs,
+                    )
                 })
                 .collect();
-            let e = Instant::now();
-            let evals = super::flights::evaluate_batches(evaluator, &batches, &mut calls);
+            let evals = fly_sets(evaluator, &lanes, |s| &s.train, &mut calls);
             evaluation += e.elapsed();
-            driver.tell(evals?)?;
+            let told = lanes
+                .iter()
+                .zip(evals?)
+                .map(|((set, _, _), per)| set.over_set(per))
+                .collect();
+            driver.tell(told)?;
         }
         hooks.settle(g, driver)?;
+        let e = Instant::now();
+        test_bests(driver, &sets, &set_of, evaluator, &mut calls)?;
+        evaluation += e.elapsed();
         let mut timings = Timings {
             evaluation_s: evaluation.as_secs_f64(),
             host_s: (t.elapsed() - evaluation).as_secs_f64(),
@@ -473,4 +540,59 @@ pub fn generations(
         driver.add_output(t.elapsed());
         r?;
     }
+}
+
+/// A lane's drones to fly: its sets, their shape and their programs.
+type Flown<'a> = (&'a SetWorlds, Shape, &'a dyn Programs);
+
+/// Flies each lane's drones on every world of `which` of its set, every lane and world in
+/// one evaluator call per landscape: per lane, its evaluations per world
+/// (`[world][drone]`), scored in each world.
+fn fly_sets<'w>(
+    evaluator: &mut dyn Evaluator,
+    lanes: &[Flown<'w>],
+    which: impl Fn(&'w SetWorlds) -> &'w [World],
+    calls: &mut u64,
+) -> Result<Vec<Vec<Vec<Evaluation>>>, RunError> {
+    let mut batches: Vec<(Part<'_>, &dyn Programs)> = Vec::new();
+    for &(set, shape, programs) in lanes {
+        for world in which(set) {
+            batches.push((Part { world, shape }, programs));
+        }
+    }
+    let mut evals = super::flights::evaluate_batches(evaluator, &batches, calls)?.into_iter();
+    Ok(lanes
+        .iter()
+        .map(|&(set, _, _)| evals.by_ref().take(which(set).len()).collect())
+        .collect())
+}
+
+/// Flies the best of each stepping lane's generation in progress on its test set (every
+/// lane's in one call per landscape), for the generation's history row.
+fn test_bests(
+    driver: &mut Driver,
+    sets: &[SetWorlds],
+    set_of: &[usize],
+    evaluator: &mut dyn Evaluator,
+    calls: &mut u64,
+) -> Result<(), RunError> {
+    let bests = driver.pending_bests(|i| !sets[set_of[i]].test.is_empty());
+    if bests.is_empty() {
+        return Ok(());
+    }
+    let programs: Vec<ProgramBatch> = bests
+        .iter()
+        .map(|(_, m)| ProgramBatch::new(m.chromosome.shape(), std::slice::from_ref(&m.chromosome)))
+        .collect();
+    let lanes: Vec<Flown<'_>> = bests
+        .iter()
+        .zip(&programs)
+        .map(|((i, m), p)| (&sets[set_of[*i]], m.chromosome.shape(), p as &dyn Programs))
+        .collect();
+    let evals = fly_sets(evaluator, &lanes, |s| &s.test, calls)?;
+    for ((i, _), per) in bests.iter().zip(evals) {
+        let per: Vec<Evaluation> = per.into_iter().map(|mut e| e.remove(0)).collect();
+        driver.lanes[*i].test = sets[set_of[*i]].test_score(&per);
+    }
+    Ok(())
 }

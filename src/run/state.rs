@@ -43,6 +43,13 @@ pub struct HistoryRow {
     /// in a row written before the column existed; see [`super::diversity`]).
     #[serde(default)]
     pub mean_hamming: Option<f64>,
+    /// The best member's aggregate fitness on the test set (empty without one, and in a
+    /// row written before the column existed; [`super::scenario_sets::TestScore`]).
+    #[serde(default)]
+    pub test_fitness: Option<f64>,
+    /// The share of the test scenarios the best member reached (empty without a test set).
+    #[serde(default)]
+    pub test_success: Option<f64>,
 }
 
 impl HistoryRow {
@@ -64,6 +71,8 @@ impl HistoryRow {
             evaluations,
             distinct_flights: None,
             mean_hamming: None,
+            test_fitness: None,
+            test_success: None,
         }
     }
 }
@@ -372,6 +381,8 @@ mod tests {
             evaluations: 40,
             distinct_flights: Some(distinct),
             mean_hamming: Some(hamming),
+            test_fitness: None,
+            test_success: None,
         };
         let (a, b, c) = (row(9.0, 4, 100.5), row(2.0, 1, 50.25), row(5.0, 4, 300.0));
         let r = combined_row(&[&a, &b, &c]);

@@ -95,10 +95,28 @@ pub struct Summary {
     /// its standard output or error failed, which then cannot say so); absent otherwise.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub stopped: Option<String>,
+    /// Training scenarios each drone flies (1 without `[scenarios.train]`, and in
+    /// summaries of earlier versions; written only when more): its fitness is their
+    /// aggregate, `evaluations` counts drone × training-scenario flights, and the best's
+    /// components are their means, its end and position its first scenario's.
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub train_scenarios: usize,
+    /// How a drone's fitness over its training scenarios is made (`mean`, `worst`,
+    /// `cvar 0.25`); absent where it flies one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub aggregate: Option<String>,
+    /// The final generation's best drones on the test set, where the config has one
+    /// (`[scenarios.test]`); absent otherwise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub generalisation: Option<super::scenario_sets::Generalisation>,
 }
 
 fn one() -> usize {
     1
+}
+
+fn is_one(n: &usize) -> bool {
+    *n == 1
 }
 
 /// The name of a flight's end reason.
@@ -168,6 +186,9 @@ impl Summary {
             timings: TimingSummary::of(&state.timings),
             landscape_fingerprint: None,
             stopped: None,
+            generalisation: None,
+            train_scenarios: 1,
+            aggregate: None,
         }
     }
 }

@@ -381,7 +381,10 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
     } = d;
     let files = match (dir, ledger) {
         (Some(d), Some(l)) => Some((d, l)),
-        (Some(d), None) => Some((d, Ledger::create(d, cfg.islands.count)?)),
+        (Some(d), None) => Some((
+            d,
+            Ledger::create(d, cfg.islands.count, cfg.scenarios.test.is_some())?,
+        )),
         (None, _) => None,
     };
     // Where a run directory's files hold the rows (on every rank of an MPI job), the
@@ -524,7 +527,7 @@ fn drive(d: Drive<'_, '_>) -> Result<RunResult, RunError> {
             }
         }
     };
-    let mut summary = ending::summary(cfg, world, &*evaluator, &whole, started);
+    let mut summary = ending::summary(cfg, world, &mut *evaluator, &whole, started)?;
     let outcome = outcome(cfg, &whole, &stop);
     if matches!(outcome, Outcome::Interrupted { .. }) {
         summary.stopped = stop.reason();

@@ -259,7 +259,6 @@ pub fn compare(
             let c = config_of(req, a);
             c.validate()
                 .map_err(|m| RunError::Other(format!("invalid config for {}: {m}", a.name())))?;
-            c.refuse_unflown_sets()?;
             Ok(c)
         })
         .collect::<Result<_, RunError>>()?;

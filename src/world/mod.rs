@@ -32,6 +32,7 @@ pub use fitness::Components;
 pub use functions::Builtin;
 pub use landscape::Source;
 pub use scenario::{
-    Goal, MapInfo, RandomDraw, Scenario, ScenarioConfig, ScenarioSets, SetConfig, Weights, World,
+    Aggregate, Goal, MapInfo, RandomDraw, Scenario, ScenarioConfig, ScenarioSets, SetConfig,
+    Weights, World,
 };
 pub use units::{metres, position_mm};

@@ -15,10 +15,12 @@ use super::frame::{
     from_postcard, malformed, next_record, read_up_to, Failure, RecordWriter, RECORD_SLACK,
 };
 use super::legacy::{
-    has_improvements_record, has_islands_record, holds_latest_rows, rows_have_diversity, OldRow,
+    has_improvements_record, has_islands_record, holds_latest_rows, rows_have_diversity,
+    rows_have_tests, OldRow, UntestedRow,
 };
 use super::member::{
     member_record, population_of, record_alleles, record_member, stored_record, MemberRecord,
+    ResultRecord,
 };
 use crate::persist::ledger::Marks;
 use crate::run::config::RunConfig;
@@ -27,24 +29,26 @@ use crate::run::rows::Rows;
 use crate::run::timings::{TimingRow, TimingRows, Timings};
 use crate::world::World;
 
-/// Most bytes one history row takes in postcard: three varints, seven f64 and the two
-/// diversity options (a tag and a varint, a tag and an f64).
-const HISTORY_ROW_MAX: usize = 3 * 10 + 7 * 8 + (1 + 10) + (1 + 8);
+/// Most bytes one history row takes in postcard: three varints, seven f64, the two
+/// diversity options (a tag and a varint, a tag and an f64) and the two test options
+/// (each a tag and an f64).
+const HISTORY_ROW_MAX: usize = 3 * 10 + 7 * 8 + (1 + 10) + (1 + 8) + 2 * (1 + 8);
 /// Most bytes one timings row takes in postcard: a varint and three f64.
 const TIMING_ROW_MAX: usize = 10 + 3 * 8;
 
-/// The head record of format 7: everything but the members. Its rows are those the
-/// state holds (every row, or generation 0's and the latest, [`crate::run::Keep`]) with
-/// the count of every row, the sum of every timing row, and where the run directory's
-/// `history.csv` and `timings.csv` stood ([`Marks`]; none in a checkpoint written
-/// elsewhere than a run directory).
+/// The head record of formats 7 and 8: everything but the members. Its rows are those
+/// the state holds (every row, or generation 0's and the latest, [`crate::run::Keep`])
+/// with the count of every row, the sum of every timing row, and where the run
+/// directory's `history.csv` and `timings.csv` stood ([`Marks`]; none in a checkpoint
+/// written elsewhere than a run directory). Its history rows are `R`: [`HistoryRow`] in
+/// format 8, [`UntestedRow`] (no test columns) in format 7.
 #[derive(Serialize, Deserialize)]
-pub(super) struct Head<'a> {
+pub(super) struct Head<'a, R: Clone = HistoryRow> {
     pub(super) config: Cow<'a, str>,
     pub(super) generation: u64,
     pub(super) next_id: u64,
     pub(super) population: u64,
-    pub(super) history: Cow<'a, [HistoryRow]>,
+    pub(super) history: Cow<'a, [R]>,
     pub(super) history_rows: u64,
     pub(super) evaluations: u64,
     pub(super) node_evaluations: u64,
@@ -56,9 +60,9 @@ pub(super) struct Head<'a> {
 }
 
 /// The head record of formats 3 to 6, holding every row. Its history rows are `R`:
-/// [`HistoryRow`] in formats 5 and 6, [`OldRow`] in formats 3 and 4.
+/// [`UntestedRow`] in formats 5 and 6, [`OldRow`] in formats 3 and 4.
 #[derive(Serialize, Deserialize)]
-pub(super) struct WholeHead<'a, R: Clone = HistoryRow> {
+pub(super) struct WholeHead<'a, R: Clone> {
     pub(super) config: Cow<'a, str>,
     pub(super) generation: u64,
     pub(super) next_id: u64,
@@ -93,6 +97,27 @@ impl<R: Clone> WholeHead<'static, R> {
     }
 }
 
+impl Head<'static, UntestedRow> {
+    /// The head of format 7 in today's form, its rows' test columns empty.
+    fn upgrade(self) -> Head<'static> {
+        Head {
+            config: self.config,
+            generation: self.generation,
+            next_id: self.next_id,
+            population: self.population,
+            history: Cow::Owned(self.history.iter().map(UntestedRow::upgrade).collect()),
+            history_rows: self.history_rows,
+            evaluations: self.evaluations,
+            node_evaluations: self.node_evaluations,
+            landscape: self.landscape,
+            timings: self.timings,
+            timing_rows: self.timing_rows,
+            timing_total: self.timing_total,
+            marks: self.marks,
+        }
+    }
+}
+
 /// A 64-bit fingerprint of the landscape's contents: the grid's dimensions, cell size and
 /// extent, and every height (xxh3-64). An edited map gives another fingerprint.
 pub fn landscape_fingerprint(world: &World) -> u64 {
@@ -105,7 +130,7 @@ pub fn landscape_fingerprint(world: &World) -> u64 {
     for v in [p.cell_x, p.cell_y, p.domain_x, p.domain_y] {
         h.update(&v.to_le_bytes());
     }
-    for v in &world.heights {
+    for v in world.heights.iter() {
         h.update(&v.to_le_bytes());
     }
     h.digest()
@@ -140,6 +165,9 @@ pub(super) fn write_body(
     let config = identity(cfg);
     let landscape = landscape_fingerprint(world);
     let mut rec = MemberRecord::default();
+    // A drone evaluated over a set of scenarios keeps its evaluation: its one flight
+    // result does not give it again.
+    let over_set = cfg.scenarios.train.is_some();
     for (i, state) in islands.iter().enumerate() {
         let head = Head {
             config: Cow::Borrowed(&config),
@@ -158,7 +186,7 @@ pub(super) fn write_body(
         };
         records.put(z, &head)?;
         for i in 0..state.population.len() {
-            stored_record(&state.population, i, &mut rec);
+            stored_record(&state.population, i, &mut rec, over_set);
             records.put(z, &rec)?;
         }
         member_record(&state.best_ever, &mut rec);
@@ -273,10 +301,13 @@ fn read_island(
             .unwrap_or(usize::MAX)
             .saturating_mul(HISTORY_ROW_MAX + timing_rows);
     let bytes = next_record(z, buf, head_limit, "head record")?;
-    let head: Head<'static> = if holds_latest_rows(version) {
+    let head: Head<'static> = if rows_have_tests(version) {
         from_postcard(bytes, "head record")?
+    } else if holds_latest_rows(version) {
+        from_postcard::<Head<'static, UntestedRow>>(bytes, "head record")?.upgrade()
     } else if rows_have_diversity(version) {
-        from_postcard::<WholeHead<'static>>(bytes, "head record")?.upgrade(|r| *r)
+        from_postcard::<WholeHead<'static, UntestedRow>>(bytes, "head record")?
+            .upgrade(UntestedRow::upgrade)
     } else {
         from_postcard::<WholeHead<'static, OldRow>>(bytes, "head record")?.upgrade(OldRow::upgrade)
     };
@@ -324,12 +355,26 @@ fn read_island(
         .into());
     }
     let shape = cfg.shape();
-    let member_limit = RECORD_SLACK + 10 + shape.len().div_ceil(2) + 5 * shape.len() + 10 * 5;
+    // The stored evaluation: a tag, five f64 and two varints.
+    let member_limit =
+        RECORD_SLACK + 10 + shape.len().div_ceil(2) + 5 * shape.len() + 10 * 5 + 1 + 5 * 8 + 20;
+    let over_set = cfg.scenarios.train.is_some();
     let mut read_record = |what: &str| -> Result<MemberRecord, Failure> {
         let bytes = next_record(z, buf, member_limit, what)?;
-        let rec: MemberRecord = from_postcard(bytes, what)?;
+        let rec: MemberRecord = if rows_have_tests(version) {
+            from_postcard(bytes, what)?
+        } else {
+            from_postcard::<ResultRecord>(bytes, what)?.into()
+        };
         // Checked as it is read, so that nothing is built from a bad record.
         record_alleles(&rec, shape, &mut Vec::new())?;
+        match &rec.eval {
+            Some(e) => drop(e.evaluation(rec.result)?),
+            None if over_set && what == "member record" => {
+                return Err("a member of a run over a scenario set has no stored evaluation".into())
+            }
+            None => {}
+        }
         Ok(rec)
     };
     // The records are compact (about as large as the store); the store is built from them

@@ -13,7 +13,7 @@ pub use crate::persist::files::CHECKPOINT_FILE;
 /// The first bytes of a checkpoint.
 pub const MAGIC: [u8; 8] = *b"IODCKPT\0";
 /// The format version written.
-pub const VERSION: u32 = 7;
+pub const VERSION: u32 = 8;
 /// Bytes of the uncompressed header: the magic and the version.
 pub const HEADER_LEN: usize = 12;
 /// Bytes of the trailer: the checksum and the record count.

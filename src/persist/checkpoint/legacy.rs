@@ -5,7 +5,8 @@
 //! islands (read: version 4's body without the islands record); version 4, whose history
 //! rows lack the diversity columns (read: those columns are empty in its rows); version
 //! 5, whose islands lack the improvements record (read: the improvements are taken from
-//! the history, generation by generation).
+//! the history, generation by generation); version 6, whose head records hold every row
+//! (read); version 7, whose history rows lack the test columns (read: empty).
 
 use std::io::BufReader;
 use std::path::PathBuf;
@@ -28,6 +29,8 @@ pub const UNIMPROVED_VERSION: u32 = 5;
 /// The last format version whose head records hold every history and timing row (version
 /// 7 holds generation 0's and the latest, and marks `history.csv` and `timings.csv`).
 pub const WHOLE_VERSION: u32 = 6;
+/// The last format whose history rows lack the test set's columns (version 7), still read.
+pub const UNTESTED_VERSION: u32 = 7;
 
 /// The first word of format version 1's text header.
 const V1_MAGIC: &[u8] = b"immunooptidrone-checkpoint ";
@@ -79,6 +82,71 @@ pub(super) fn holds_latest_rows(version: u32) -> bool {
     version > WHOLE_VERSION
 }
 
+/// Whether the history rows of format `version` hold the test columns (version 8 on).
+pub(super) fn rows_have_tests(version: u32) -> bool {
+    version > UNTESTED_VERSION
+}
+
+/// A history row of formats 5 to 7: today's without the test columns.
+#[derive(Clone, Serialize, Deserialize)]
+pub(super) struct UntestedRow {
+    generation: u64,
+    population: usize,
+    best: f64,
+    average: f64,
+    worst: f64,
+    best_distance: f64,
+    best_health: f64,
+    best_power: f64,
+    best_cycles: f64,
+    evaluations: u64,
+    distinct_flights: Option<u64>,
+    mean_hamming: Option<f64>,
+}
+
+impl UntestedRow {
+    /// The row, its test columns empty.
+    pub(super) fn upgrade(&self) -> HistoryRow {
+        HistoryRow {
+            distinct_flights: self.distinct_flights,
+            mean_hamming: self.mean_hamming,
+            ..OldRow::upgrade(&OldRow {
+                generation: self.generation,
+                population: self.population,
+                best: self.best,
+                average: self.average,
+                worst: self.worst,
+                best_distance: self.best_distance,
+                best_health: self.best_health,
+                best_power: self.best_power,
+                best_cycles: self.best_cycles,
+                evaluations: self.evaluations,
+            })
+        }
+    }
+
+    /// A row of today's in formats 5 to 7 (its test columns dropped), for tests that
+    /// write older checkpoints.
+    #[cfg(test)]
+    pub(super) fn of(r: &HistoryRow) -> UntestedRow {
+        let o = OldRow::of(r);
+        UntestedRow {
+            generation: o.generation,
+            population: o.population,
+            best: o.best,
+            average: o.average,
+            worst: o.worst,
+            best_distance: o.best_distance,
+            best_health: o.best_health,
+            best_power: o.best_power,
+            best_cycles: o.best_cycles,
+            evaluations: o.evaluations,
+            distinct_flights: r.distinct_flights,
+            mean_hamming: r.mean_hamming,
+        }
+    }
+}
+
 /// A history row of formats 3 and 4: today's without the diversity columns.
 #[derive(Clone, Serialize, Deserialize)]
 pub(super) struct OldRow {
@@ -110,6 +178,8 @@ impl OldRow {
             evaluations: self.evaluations,
             distinct_flights: None,
             mean_hamming: None,
+            test_fitness: None,
+            test_success: None,
         }
     }
 

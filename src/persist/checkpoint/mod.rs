@@ -81,4 +81,6 @@ pub use io::{
     save, save_islands, write_islands_to, write_to,
 };
 pub use legacy::{OLD_CHECKPOINT_FILE, SINGLE_VERSION};
-pub use member::{member_record, record_alleles, record_member, stored_record, MemberRecord};
+pub use member::{
+    member_record, record_alleles, record_member, stored_record, MemberRecord, StoredEval,
+};

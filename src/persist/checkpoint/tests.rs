@@ -6,9 +6,10 @@ use std::borrow::Cow;
 use std::io::Write;
 use std::sync::atomic::AtomicBool;
 
-use super::body::{identity, WholeHead};
+use super::body::{identity, Head, WholeHead};
 use super::frame::RecordWriter;
-use super::legacy::OldRow;
+use super::legacy::{OldRow, UntestedRow};
+use super::member::ResultRecord;
 use super::*;
 use crate::eval::CpuEvaluator;
 use crate::genome::Symbol;
@@ -214,7 +215,7 @@ fn crafted(
             None => w.put(z, head).unwrap(),
         }
         for _ in 0..members {
-            w.put(z, member).unwrap();
+            w.put(z, &ResultRecord::of(member)).unwrap();
         }
     })
 }
@@ -298,11 +299,11 @@ fn other_versions_configs_and_landscapes_are_refused() {
     let (cfg, world) = small(AlgorithmKind::Gep, 3, 5);
     let state = run(&cfg, &world);
     let bytes = encode(&cfg, &world, &state);
-    let mut v8 = bytes.clone();
-    v8[8] = 8;
-    let m = refusal(&v8, &cfg, &world);
+    let mut v9 = bytes.clone();
+    v9[8] = 9;
+    let m = refusal(&v9, &cfg, &world);
     assert!(
-        m.contains("format version 8, this build reads versions 3 to 7"),
+        m.contains("format version 9, this build reads versions 3 to 8"),
         "{m}"
     );
     let m = refusal(b"not a checkpoint at all", &cfg, &world);
@@ -344,7 +345,7 @@ fn other_versions_configs_and_landscapes_are_refused() {
         landscape_fingerprint(&edited),
         landscape_fingerprint(&world)
     );
-    edited.heights[17] += 1;
+    std::sync::Arc::make_mut(&mut edited.heights)[17] += 1;
     assert_ne!(
         landscape_fingerprint(&edited),
         landscape_fingerprint(&world)
@@ -353,14 +354,17 @@ fn other_versions_configs_and_landscapes_are_refused() {
     assert!(m.contains("the landscape sar has changed"), "{m}");
 }
 
-/// `state` as a checkpoint of format 5 (no improvements record), 4 (history rows without
-/// the diversity columns) or 3 (no islands record either), written by hand as those
-/// formats were.
+/// `state` as a checkpoint of format 7 (history rows without the test columns), 6 (every
+/// row in the head), 5 (no improvements record either), 4 (history rows without the
+/// diversity columns) or 3 (no islands record either), written by hand as those formats
+/// were.
 fn old_format(version: u32, cfg: &RunConfig, world: &World, state: &RunState) -> Vec<u8> {
     by_hand(version, 3, true, |z, w| {
         if version >= 4 {
             w.put(z, &1u64).unwrap();
         }
+        let untested =
+            || -> Vec<UntestedRow> { state.history.held().iter().map(UntestedRow::of).collect() };
         fn head<'a, R: Clone>(
             cfg: &RunConfig,
             world: &World,
@@ -379,12 +383,31 @@ fn old_format(version: u32, cfg: &RunConfig, world: &World, state: &RunState) ->
                 timings: Cow::Borrowed(state.timings.rows().held()),
             }
         }
-        if version >= 5 {
+        if version == 7 {
+            let h = head(cfg, world, state, Cow::Owned(untested()));
+            let timings = &state.timings;
             w.put(
                 z,
-                &head(cfg, world, state, Cow::Borrowed(state.history.held())),
+                &Head {
+                    config: h.config,
+                    generation: h.generation,
+                    next_id: h.next_id,
+                    population: h.population,
+                    history: h.history,
+                    history_rows: state.history.len() as u64,
+                    evaluations: h.evaluations,
+                    node_evaluations: h.node_evaluations,
+                    landscape: h.landscape,
+                    timings: h.timings,
+                    timing_rows: timings.len() as u64,
+                    timing_total: timings.total(),
+                    marks: None,
+                },
             )
             .unwrap();
+        } else if version >= 5 {
+            w.put(z, &head(cfg, world, state, Cow::Owned(untested())))
+                .unwrap();
         } else {
             let rows: Vec<OldRow> = state.history.held().iter().map(OldRow::of).collect();
             w.put(z, &head(cfg, world, state, Cow::Owned(rows)))
@@ -392,11 +415,11 @@ fn old_format(version: u32, cfg: &RunConfig, world: &World, state: &RunState) ->
         }
         let mut rec = MemberRecord::default();
         for i in 0..state.population.len() {
-            stored_record(&state.population, i, &mut rec);
-            w.put(z, &rec).unwrap();
+            stored_record(&state.population, i, &mut rec, false);
+            w.put(z, &ResultRecord::of(&rec)).unwrap();
         }
         member_record(&state.best_ever, &mut rec);
-        w.put(z, &rec).unwrap();
+        w.put(z, &ResultRecord::of(&rec)).unwrap();
         if version >= 6 {
             w.put(z, &state.improvements).unwrap();
         }
@@ -404,7 +427,7 @@ fn old_format(version: u32, cfg: &RunConfig, world: &World, state: &RunState) ->
 }
 
 #[test]
-fn formats_5_4_and_3_read_with_improvements_from_the_history_and_resume_exactly() {
+fn formats_7_to_3_read_with_improvements_from_the_history_and_resume_exactly() {
     let (cfg, world) = small(AlgorithmKind::Clonalg, 2, 4);
     let state = run(&cfg, &world);
     assert!(state
@@ -434,11 +457,11 @@ fn formats_5_4_and_3_read_with_improvements_from_the_history_and_resume_exactly(
         ..cfg.clone()
     };
     let whole = run(&longer, &world);
-    for version in [6, 5, 4, 3] {
+    for version in [7, 6, 5, 4, 3] {
         let bytes = old_format(version, &cfg, &world, &state);
         let back = decode(&bytes, "ck", &cfg, &world).unwrap();
         let want = match version {
-            6 => &state,
+            6 | 7 => &state,
             5 => &coarse,
             _ => &emptied,
         };

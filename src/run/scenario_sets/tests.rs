@@ -78,8 +78,9 @@ fn the_sets_stream_is_its_own() {
         let theirs: u64 = streams.rng(0, 0, op).random();
         assert_ne!(ours, theirs, "{op:?}");
     }
-    // Adding sets changes nothing of a run: its world and generation 0 are the same.
-    let plain = cfg("generations = 1\npSize = 8\nnGenes = 4\nhLength = 3");
+    // Adding sets changes no draw of a run: its world and generation 0's chromosomes are
+    // the same (their fitness is over the set).
+    let plain = cfg("generations = 0\npSize = 8\nnGenes = 4\nhLength = 3");
     let with = RunConfig {
         scenarios: cfg(SAR32).scenarios,
         ..plain.clone()
@@ -91,7 +92,7 @@ fn the_sets_stream_is_its_own() {
         let mut nothing = |_: &crate::run::RunState| -> Result<(), crate::run::RunError> { Ok(()) };
         let stop = std::sync::atomic::AtomicBool::new(false);
         let s = crate::run::execute(c, w, &mut eval, None, &stop, &mut nothing).unwrap();
-        format!("{:?}", s.history)
+        s.population.genomes.clone()
     };
     assert_eq!(run(&plain, &wa), run(&with, &wb));
 }

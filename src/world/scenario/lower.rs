@@ -130,7 +130,7 @@ impl World {
             config: cfg,
             source,
             params: p,
-            heights,
+            heights: heights.into(),
             tables: Tables::new(),
             weights,
             min_height,
@@ -312,7 +312,7 @@ mod tests {
         let w = World::build(&cfg, true, Weights::default()).unwrap();
         assert_eq!((w.params.cell_x, w.params.cell_y), (10_000, 10_000));
         assert_eq!((w.params.domain_x, w.params.domain_y), (160_000, 100_000));
-        for (a, b) in w.heights.iter().zip(&plain.heights) {
+        for (a, b) in w.heights.iter().zip(plain.heights.iter()) {
             assert_eq!(*a, 5000 + 2 * b);
         }
         // The resolved scenario (as a run writes it) builds the same world.

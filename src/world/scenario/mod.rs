@@ -8,9 +8,12 @@
 //! - `maps`: loading the landscape (a built-in or a map file) and [`MapInfo`];
 //! - `world`: [`World`] and its queries ([`World::value_at`], [`World::goal_extreme`], …);
 //! - `lower`: [`World::build`], the scenario lowered to [`crate::layout::FlightParams`];
+//! - `aggregate`: [`Aggregate`], a drone's fitness over a set from its fitness in each
+//!   scenario;
 //! - `sets`: [`ScenarioSets`], the `[scenarios]` table's training and test sets, drawn
 //!   and lowered one scenario at a time ([`World::with_scenario`]).
 
+mod aggregate;
 mod lower;
 mod maps;
 mod schema;
@@ -18,6 +21,7 @@ mod sets;
 mod weights;
 mod world;
 
+pub use aggregate::Aggregate;
 pub use maps::MapInfo;
 pub use schema::{Goal, MoverConfig, ScenarioConfig, MAX_LIFESPAN};
 pub use sets::{

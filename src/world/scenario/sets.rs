@@ -8,6 +8,7 @@
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
+use super::aggregate::Aggregate;
 use super::lower::{mm, next_world_id, place};
 use super::schema::{check, xy, Goal, MoverConfig};
 use super::world::World;
@@ -98,6 +99,9 @@ pub struct SetConfig {
 /// target), no `test` is no test set.
 ///
 /// ```toml
+/// [scenarios]
+/// aggregate = "mean"
+///
 /// [scenarios.train]
 /// list = [{ start = [250, 250], target = [600, 560] }, { start = [100, 900], target = [700, 300] }]
 ///
@@ -113,6 +117,13 @@ pub struct ScenarioSets {
     /// The test set (held out).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub test: Option<SetConfig>,
+    /// A drone's fitness over a set from its fitness in each scenario (default: the mean).
+    #[serde(default, skip_serializing_if = "is_mean")]
+    pub aggregate: Aggregate,
+}
+
+fn is_mean(a: &Aggregate) -> bool {
+    *a == Aggregate::Mean
 }
 
 impl ScenarioSets {
@@ -123,6 +134,7 @@ impl ScenarioSets {
 
     /// Checks what can be checked without the map, one line for the first fault.
     pub fn validate(&self) -> Result<(), String> {
+        self.aggregate.validate()?;
         for (name, set) in [("train", &self.train), ("test", &self.test)] {
             if let Some(set) = set {
                 set.validate(name)?;
@@ -245,8 +257,8 @@ impl World {
     }
 
     /// This world with `s`'s start, target and mover in place of its own
-    /// ([`World::scenario_params`]), under a new [`World::id`]. It copies the heightmap:
-    /// for many scenarios on a large map, prefer [`World::scenario_params`].
+    /// ([`World::scenario_params`]), under a new [`World::id`]. The heightmap is shared,
+    /// not copied: a set of scenarios on a large map costs its flight parameters alone.
     pub fn with_scenario(&self, s: &Scenario) -> Result<World, WorldError> {
         let (config, params) = self.placed(s)?;
         Ok(World {

@@ -23,8 +23,9 @@ pub struct World {
     pub source: Source,
     /// Integer parameters shared with the shader.
     pub params: FlightParams,
-    /// Heights in millimetres, `iy · w + ix`.
-    pub heights: Vec<i32>,
+    /// Heights in millimetres, `iy · w + ix`; shared, not copied, by the worlds of one
+    /// map's scenarios ([`World::with_scenario`]).
+    pub heights: std::sync::Arc<[i32]>,
     /// Lookup tables shared with the shader.
     pub tables: Tables,
     /// Weights of equation 4.

@@ -1,0 +1,174 @@
+//! Runs over scenario sets (`fixtures/scenarios/sar32.toml`: 32 training and 32 test
+//! scenarios on the built-in SAR map): each algorithm gives the same `history.csv`, test
+//! columns included, on `cpu` and `software`; killed and resumed, the same files as
+//! uninterrupted; and the summary reports the generalisation gap.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+const SAR32: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/scenarios/sar32.toml");
+
+fn bin() -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_immunooptidrone"));
+    c.env_remove("RUST_LOG");
+    c
+}
+
+fn ok(o: Output) -> Output {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    o
+}
+
+/// Runs sar32 with `algorithm` on `backend` for `generations`, 12 drones, into `out`.
+fn run(algorithm: &str, backend: &str, generations: &str, out: &Path) -> Output {
+    ok(bin()
+        .args(["run", "--config", SAR32, "--algorithm", algorithm])
+        .args(["--backend", backend, "--generations", generations])
+        .args(["--population", "12", "--quiet", "--no-plots", "--out"])
+        .arg(out)
+        .output()
+        .unwrap())
+}
+
+fn read(dir: &Path, file: &str) -> String {
+    std::fs::read_to_string(dir.join(file)).unwrap()
+}
+
+#[test]
+fn every_algorithm_flies_the_sets_alike_on_cpu_and_software() {
+    let t = tempfile::tempdir().unwrap();
+    let software = common::software().is_some();
+    for algorithm in ["gep", "clonal", "clonalg"] {
+        let cpu = t.path().join(format!("{algorithm}-cpu"));
+        run(algorithm, "cpu", "3", &cpu);
+        let history = read(&cpu, "history.csv");
+        assert!(
+            history
+                .lines()
+                .next()
+                .unwrap()
+                .ends_with(",mean_hamming,test_fitness,test_success"),
+            "{history}"
+        );
+        for line in history.lines().skip(1) {
+            let cells: Vec<&str> = line.split(',').collect();
+            let test: f64 = cells[cells.len() - 2].parse().unwrap();
+            let success: f64 = cells[cells.len() - 1].parse().unwrap();
+            assert!(test > 0.0 && (0.0..=1.0).contains(&success), "{line}");
+        }
+        // Evaluations count drone × training-scenario flights: 12 × 32 in generation 0.
+        let first: Vec<&str> = history.lines().nth(1).unwrap().split(',').collect();
+        assert_eq!(first[9], "384", "{algorithm}");
+        if software {
+            let sw = t.path().join(format!("{algorithm}-software"));
+            run(algorithm, "software", "3", &sw);
+            for file in ["history.csv", "best.kexpr", "top.kexpr"] {
+                assert_eq!(read(&cpu, file), read(&sw, file), "{algorithm}: {file}");
+            }
+        }
+    }
+}
+
+#[test]
+fn a_run_over_sets_resumes_to_the_uninterrupted_files() {
+    let t = tempfile::tempdir().unwrap();
+    for algorithm in ["gep", "clonalg"] {
+        let whole = t.path().join(format!("{algorithm}-whole"));
+        run(algorithm, "cpu", "4", &whole);
+        let part = t.path().join(format!("{algorithm}-part"));
+        run(algorithm, "cpu", "2", &part);
+        ok(bin()
+            .args(["run", "--resume"])
+            .arg(&part)
+            .args([
+                "--generations",
+                "4",
+                "--quiet",
+                "--no-plots",
+                "--backend",
+                "cpu",
+            ])
+            .output()
+            .unwrap());
+        for file in ["history.csv", "best.kexpr", "top.kexpr"] {
+            assert_eq!(read(&whole, file), read(&part, file), "{algorithm}: {file}");
+        }
+        let a: serde_json::Value = serde_json::from_str(&read(&whole, "summary.json")).unwrap();
+        let b: serde_json::Value = serde_json::from_str(&read(&part, "summary.json")).unwrap();
+        assert_eq!(a["generalisation"], b["generalisation"], "{algorithm}");
+    }
+}
+
+#[test]
+fn the_summary_reports_the_generalisation_gap() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("run");
+    let o = ok(bin()
+        .args([
+            "run",
+            "--config",
+            SAR32,
+            "--backend",
+            "cpu",
+            "--generations",
+            "2",
+        ])
+        .args(["--population", "12", "--no-plots", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap());
+    let s: serde_json::Value = serde_json::from_str(&read(&out, "summary.json")).unwrap();
+    assert_eq!(s["train_scenarios"], 32);
+    assert_eq!(s["aggregate"], "mean");
+    let g = &s["generalisation"];
+    assert_eq!(
+        (g["train_scenarios"].as_u64(), g["test_scenarios"].as_u64()),
+        (Some(32), Some(32))
+    );
+    let (train, test, gap) = (
+        g["best_train"].as_f64().unwrap(),
+        g["best_test"].as_f64().unwrap(),
+        g["gap"].as_f64().unwrap(),
+    );
+    assert_eq!(train, s["best"].as_f64().unwrap());
+    assert_eq!(gap, test - train);
+    assert_eq!(g["top"].as_array().unwrap().len(), 5);
+    // The last history row's test columns are the final best's.
+    let history = read(&out, "history.csv");
+    let last: Vec<&str> = history.lines().last().unwrap().split(',').collect();
+    assert_eq!(last[last.len() - 2].parse::<f64>().unwrap(), test);
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(text.contains("on 32 held-out scenarios"), "{text}");
+    assert!(
+        text.contains("flights (drone × training scenario)"),
+        "{text}"
+    );
+    // A run without sets has neither the columns nor the fields.
+    let plain = t.path().join("plain");
+    ok(bin()
+        .args([
+            "run",
+            "--backend",
+            "cpu",
+            "--generations",
+            "1",
+            "--population",
+            "8",
+        ])
+        .args(["--quiet", "--no-plots", "--out"])
+        .arg(&plain)
+        .output()
+        .unwrap());
+    assert!(read(&plain, "history.csv")
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with(",mean_hamming"));
+    let p = read(&plain, "summary.json");
+    assert!(
+        !p.contains("generalisation") && !p.contains("train_scenarios"),
+        "{p}"
+    );
+}
