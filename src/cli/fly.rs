@@ -1,7 +1,8 @@
 //! `immunooptidrone fly`: flies evolved controllers again, on their run's map or another,
 //! and reports each flight: its fitness and components, how and where it ended; its path
 //! cycle by cycle (`--trajectory`), a picture of the flights (`--picture`) and a 3-D
-//! viewer of them (`--html`).
+//! viewer of them (`--html`); or each controller on every scenario of the config's
+//! training and test sets, one CSV row per controller and scenario (`--scenarios`).
 
 use std::path::PathBuf;
 
@@ -59,6 +60,15 @@ pub struct FlyArgs {
     /// (`.svg`, else PNG).
     #[arg(long, value_parser = super::named::<crate::plot::Format>())]
     pub format: Option<crate::plot::Format>,
+    /// Fly every controller on every scenario of the config's sets (`[scenarios.train]`,
+    /// then `[scenarios.test]`; without `[scenarios.train]` the training set is the
+    /// config's own start and target) and write one row per controller and scenario:
+    /// controller,set,scenario,start_x,start_y,target_x,target_y,end,success,
+    /// distance,health,power,cycles,fitness (controller and scenario from 0). Prints each
+    /// controller's mean and worst fitness and successes per set. Not with --trajectory,
+    /// --picture, --html or --gene-trace.
+    #[arg(long, value_name = "FILE.csv")]
+    pub scenarios: Option<PathBuf>,
     /// Fly a run's drones (`--config RUN/config.toml`) even if its map changed since the
     /// run (a warning says their flights differ from the run's); without it, a changed map
     /// is refused.
@@ -68,6 +78,23 @@ pub struct FlyArgs {
     /// too), or `-` for standard input.
     #[arg(value_name = "KEXPR_OR_FILE")]
     pub chromosomes: String,
+}
+
+/// Refuses, in one line, the outputs `--scenarios` does not combine with.
+fn refuse_with_scenarios(args: &FlyArgs) -> Result<(), CliError> {
+    let other = [
+        ("--trajectory", args.trajectory.is_some()),
+        ("--picture", args.picture.is_some()),
+        ("--html", args.html.is_some()),
+        ("--gene-trace", args.gene_trace.is_some()),
+        ("--format", args.format.is_some()),
+    ];
+    match other.iter().find(|(_, given)| *given) {
+        Some((flag, _)) => Err(CliError::new(format!(
+            "--scenarios cannot be combined with {flag}: it flies many scenarios, and {flag} shows the flights of one; run fly again without --scenarios (with --start and --target for the scenario) for it"
+        ))),
+        None => Ok(()),
+    }
 }
 
 /// Writes `bytes` to `path`, or says in one line why not.
@@ -97,6 +124,9 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
     };
     overrides.apply(&mut cfg);
     args.scenario.apply(&mut cfg);
+    if args.scenarios.is_some() {
+        refuse_with_scenarios(args)?;
+    }
     let controllers = read_controllers(&args.chromosomes, head).map_err(CliError::new)?;
     let (mut evaluator, note) =
         Backend::open(args.backend.kind, Placement::default())?.into_parts();
@@ -110,6 +140,16 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
         (Some(p), None) => p.parent().map(|d| (d, args.changed_map)),
         _ => None,
     };
+    if let Some(path) = &args.scenarios {
+        return super::fly_sets::fly_sets(
+            &cfg,
+            &controllers,
+            &mut *evaluator,
+            run,
+            path,
+            args.print.json,
+        );
+    }
     let (flown, changed_map) = Reflown::fly(&cfg, &controllers, &mut *evaluator, record, run)?;
     let world = &flown.world;
     if let Some(w) = world.reach_warning() {

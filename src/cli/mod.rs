@@ -13,6 +13,7 @@ mod decode;
 mod export;
 mod flags;
 mod fly;
+mod fly_sets;
 mod gpu;
 mod inspect;
 mod main_job;

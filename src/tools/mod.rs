@@ -6,6 +6,7 @@
 pub mod bench;
 pub mod controller;
 pub mod fly;
+pub mod fly_scenarios;
 pub mod gene_trace;
 pub mod gpu;
 pub mod inspect;
