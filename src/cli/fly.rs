@@ -15,6 +15,7 @@ use super::CliError;
 use crate::run::RunConfig;
 use crate::session::{Backend, Placement};
 use crate::tools::fly::{read_controllers, Overrides, Reflown};
+use crate::tools::fly_scenarios::SetFlights;
 
 /// Arguments of `fly`.
 #[derive(Debug, Args)]
@@ -62,11 +63,12 @@ pub struct FlyArgs {
     pub format: Option<crate::plot::Format>,
     /// Fly every controller on every scenario of the config's sets (`[scenarios.train]`,
     /// then `[scenarios.test]`; without `[scenarios.train]` the training set is the
-    /// config's own start and target) and write one row per controller and scenario:
-    /// controller,set,scenario,start_x,start_y,target_x,target_y,end,success,
-    /// distance,health,power,cycles,fitness (controller and scenario from 0). Prints each
-    /// controller's mean and worst fitness and successes per set. Not with --trajectory,
-    /// --picture, --html or --gene-trace.
+    /// config's own start and target) and write one row per controller and scenario,
+    /// columns `controller` and `scenario` (from 0), `set` (train, test), `start_x`,
+    /// `start_y`, `target_x`, `target_y` (m), `end`, `success` (1: target reached),
+    /// `distance`, `health`, `power`, `cycles`, `fitness`. Prints each controller's mean
+    /// and worst fitness and successes per set. An existing file is replaced. Not with
+    /// --trajectory, --picture, --html, --gene-trace or --format.
     #[arg(long, value_name = "FILE.csv")]
     pub scenarios: Option<PathBuf>,
     /// Fly a run's drones (`--config RUN/config.toml`) even if its map changed since the
@@ -141,14 +143,11 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
         _ => None,
     };
     if let Some(path) = &args.scenarios {
-        return super::fly_sets::fly_sets(
-            &cfg,
-            &controllers,
-            &mut *evaluator,
-            run,
-            path,
-            args.print.json,
-        );
+        let (flown, changed_map) = SetFlights::fly(&cfg, &controllers, &mut *evaluator, run)?;
+        if let Some(w) = changed_map {
+            errln!("{w}");
+        }
+        return super::fly_sets::report(&flown, evaluator.backend(), path, args.print.json);
     }
     let (flown, changed_map) = Reflown::fly(&cfg, &controllers, &mut *evaluator, record, run)?;
     let world = &flown.world;

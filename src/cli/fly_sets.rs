@@ -1,32 +1,18 @@
-//! `immunooptidrone fly --scenarios FILE.csv`: every controller flown on every scenario of
-//! the config's training and test sets ([`crate::tools::fly_scenarios`]), the CSV written
-//! and one line per controller and set printed (`--json`: the same as JSON).
+//! `immunooptidrone fly --scenarios FILE.csv`: what it writes and prints once every
+//! controller has flown every scenario of the config's training and test sets
+//! ([`crate::tools::fly_scenarios`]): the CSV, and one line per controller and set
+//! (`--json`: the same as JSON).
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use super::out::{errln, outln};
 use super::CliError;
-use crate::eval::Evaluator;
-use crate::genome::Chromosome;
-use crate::run::RunConfig;
 use crate::tools::fly_scenarios::SetFlights;
 
-/// Flies `controllers` on `cfg`'s sets on `evaluator`, writes the CSV to `path` (replacing
-/// a file there, as `--trajectory` does) and prints the summaries. `run` is the run
-/// directory whose map is checked, with whether a changed one is allowed.
-pub fn fly_sets(
-    cfg: &RunConfig,
-    controllers: &[Chromosome],
-    evaluator: &mut dyn Evaluator,
-    run: Option<(&Path, bool)>,
-    path: &PathBuf,
-    json: bool,
-) -> Result<(), CliError> {
-    let (flown, changed_map) = SetFlights::fly(cfg, controllers, evaluator, run)?;
+/// Writes `flown`'s CSV to `path` (replacing a file there, as `--trajectory` does) and
+/// prints its summaries, `backend` naming the backend that flew them.
+pub fn report(flown: &SetFlights, backend: &str, path: &Path, json: bool) -> Result<(), CliError> {
     if let Some(w) = &flown.reach_warning {
-        errln!("{w}");
-    }
-    if let Some(w) = changed_map {
         errln!("{w}");
     }
     std::fs::write(path, flown.csv())
@@ -46,12 +32,11 @@ pub fn fly_sets(
         return Ok(());
     }
     let world = &flown.world;
-    let n = controllers.len();
+    let n = flown.controllers;
     outln!(
-        "{n} controller{} on {} ({}), {} training and {} test scenario{}, physical constraints {}: {}",
+        "{n} controller{} on {} ({backend}), {} training and {} test scenario{}, physical constraints {}: {}",
         if n == 1 { "" } else { "s" },
         world.source.short_name(),
-        evaluator.backend(),
         flown.counts[0],
         flown.counts[1],
         if flown.counts[1] == 1 { "" } else { "s" },

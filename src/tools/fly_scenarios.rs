@@ -67,6 +67,8 @@ pub struct SetSummary {
 pub struct SetFlights {
     /// The config's own world (its `[scenario]`).
     pub world: World,
+    /// How many controllers flew.
+    pub controllers: usize,
     /// The training and test scenarios' counts, in [`SETS`]' order.
     pub counts: [usize; 2],
     /// Every flight: by controller, then set (training first), then scenario.
@@ -198,6 +200,7 @@ impl SetFlights {
         Ok((
             SetFlights {
                 world,
+                controllers: controllers.len(),
                 counts: [sets.train.len(), sets.test.len()],
                 flights,
                 evaluator_calls: calls,
@@ -245,9 +248,8 @@ impl SetFlights {
     /// Each controller's flights on each non-empty set, summed up: by controller, then
     /// set (training first).
     pub fn summaries(&self) -> Vec<SetSummary> {
-        let controllers = self.flights.iter().map(|f| f.controller + 1).max();
         let mut out = Vec::new();
-        for c in 0..controllers.unwrap_or(0) {
+        for c in 0..self.controllers {
             for set in SETS {
                 let fs: Vec<&ScenarioFlight> = self
                     .flights
