@@ -428,3 +428,30 @@ fn the_library_call_flies_mixed_shapes_in_one_evaluator_call() {
         ]
     );
 }
+
+/// A listed scenario whose target is beyond the drone's reach is flown, and said so in
+/// one warning line naming it.
+#[test]
+fn a_target_beyond_reach_is_warned_of_by_name() {
+    let t = tempfile::tempdir().unwrap();
+    let kexprs = controllers(t.path());
+    let text = std::fs::read_to_string(SAR32).unwrap();
+    let head = text.split("[scenarios.train]").next().unwrap();
+    let config = t.path().join("far.toml");
+    std::fs::write(
+        &config,
+        format!("{head}[scenarios.test]\nlist = [{{ start = [300, 300], target = [600, 500] }}, {{ start = [10, 10], target = [1000, 1000] }}]\n"),
+    )
+    .unwrap();
+    let csv = t.path().join("s.csv");
+    let out = fly_scenarios(config.to_str().unwrap(), &kexprs, "cpu", &csv);
+    let text = ok(&out);
+    assert!(text.contains("1 training and 2 test scenarios"), "{text}");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.starts_with("warning: 1 scenario (test 1) has a target farther than a drone can fly"),
+        "{err}"
+    );
+    assert_eq!(rows(&std::fs::read_to_string(&csv).unwrap()).len(), 2 * 3);
+}

@@ -113,9 +113,10 @@ fn reach_warning(worlds: &[World], names: &[(&'static str, usize)]) -> Option<St
         0 => None,
         1 if worlds.len() == 1 => worlds[0].reach_warning(),
         n => Some(format!(
-            "warning: {n} scenario{} ({}) have a target farther than a drone can fly (its reach is {:.0} m): no flight can reach {}",
+            "warning: {n} scenario{} ({}) {} a target farther than a drone can fly (its reach is {:.0} m): no flight can reach {}",
             if n == 1 { "" } else { "s" },
             far.join(", "),
+            if n == 1 { "has" } else { "have" },
             worlds[0].reach(),
             if n == 1 { "it" } else { "them" }
         )),
