@@ -144,7 +144,7 @@ fn every_controller_flies_every_scenario_of_both_sets() {
         "{text}"
     );
     assert!(
-        lines[1].starts_with("controller 0 train: mean fitness "),
+        lines[1].starts_with("controller 0 train: fitness (mean) "),
         "{text}"
     );
     assert!(lines[4].starts_with("controller 1 test: "), "{text}");

@@ -172,3 +172,36 @@ fn the_summary_reports_the_generalisation_gap() {
         "{p}"
     );
 }
+
+#[test]
+fn fly_scenarios_gives_a_runs_best_its_training_and_test_fitness() {
+    let t = tempfile::tempdir().unwrap();
+    let out = t.path().join("run");
+    run("gep", "cpu", "3", &out);
+    let s: serde_json::Value = serde_json::from_str(&read(&out, "summary.json")).unwrap();
+    let g = &s["generalisation"];
+    let csv = t.path().join("flights.csv");
+    let o = ok(bin()
+        .args(["fly", "--config"])
+        .arg(out.join("config.toml"))
+        .args(["--backend", "cpu", "--json", "--scenarios"])
+        .arg(&csv)
+        .arg(out.join("top.kexpr"))
+        .output()
+        .unwrap());
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let sets = v["sets"].as_array().unwrap();
+    // Controller 0 of top.kexpr is the final best: its set fitness is the run's, bit for
+    // bit, on the training set and on the test set.
+    let of = |set: &str| {
+        sets.iter()
+            .find(|x| x["controller"] == 0 && x["set"] == set)
+            .unwrap()["fitness"]
+            .as_f64()
+            .unwrap()
+    };
+    assert_eq!(of("train"), g["best_train"].as_f64().unwrap());
+    assert_eq!(of("test"), g["best_test"].as_f64().unwrap());
+    let rows = std::fs::read_to_string(&csv).unwrap();
+    assert_eq!(rows.lines().count(), 1 + 5 * 64);
+}

@@ -49,9 +49,11 @@ pub fn report(flown: &SetFlights, backend: &str, path: &Path, json: bool) -> Res
     );
     for s in &summaries {
         outln!(
-            "controller {} {}: mean fitness {:.4}, worst {:.4}, target reached {} of {}",
+            "controller {} {}: fitness ({}) {:.4}, mean {:.4}, worst {:.4}, target reached {} of {}",
             s.controller,
             s.set,
+            flown.aggregate.name(),
+            s.fitness,
             s.mean_fitness,
             s.worst_fitness,
             s.successes,

@@ -15,7 +15,7 @@ use crate::genome::program::{ProgramBatch, Programs};
 use crate::genome::{Chromosome, Shape};
 use crate::layout::END_TARGET;
 use crate::run::{RunConfig, RunError};
-use crate::world::{Scenario, World};
+use crate::world::{Aggregate, Scenario, World};
 
 /// The header of the `--scenarios` CSV ([`SetFlights::csv`]).
 pub const SCENARIOS_HEADER: &str = "controller,set,scenario,start_x,start_y,target_x,target_y,end,success,distance,health,power,cycles,fitness";
@@ -54,6 +54,9 @@ pub struct SetSummary {
     pub set: &'static str,
     /// Scenarios flown.
     pub scenarios: usize,
+    /// The config's aggregate of the fitness over them ([`SetFlights::aggregate`]): the
+    /// fitness a run over this set gives the controller.
+    pub fitness: f64,
     /// Mean fitness over them.
     pub mean_fitness: f64,
     /// Worst (largest: fitness is minimised) fitness.
@@ -78,6 +81,9 @@ pub struct SetFlights {
     /// The reach warning for the scenarios whose target lies beyond the drone's reach,
     /// one line, or `None`.
     pub reach_warning: Option<String>,
+    /// The config's aggregate over a set (`[scenarios] aggregate`), which a run over the
+    /// training set minimises.
+    pub aggregate: Aggregate,
 }
 
 /// The distinct shapes of `controllers`, in the order they first appear, each with the
@@ -206,6 +212,7 @@ impl SetFlights {
                 flights,
                 evaluator_calls: calls,
                 reach_warning,
+                aggregate: cfg.scenarios.aggregate,
             },
             warning,
         ))
@@ -261,10 +268,12 @@ impl SetFlights {
                     continue;
                 }
                 let fitness = fs.iter().map(|f| f.evaluation.fitness);
+                let all: Vec<f64> = fitness.clone().collect();
                 out.push(SetSummary {
                     controller: c,
                     set,
                     scenarios: fs.len(),
+                    fitness: self.aggregate.of(&all),
                     mean_fitness: fitness.clone().sum::<f64>() / fs.len() as f64,
                     worst_fitness: fitness.fold(f64::NEG_INFINITY, f64::max),
                     successes: fs.iter().filter(|f| f.success()).count(),
