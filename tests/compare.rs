@@ -47,6 +47,7 @@ fn read_runs(path: &Path) -> Vec<Row> {
     assert_eq!(
         header,
         [
+            "contender",
             "algorithm",
             "seed",
             "best",
@@ -59,7 +60,9 @@ fn read_runs(path: &Path) -> Vec<Row> {
             "overshoot",
             "generations",
             "end",
-            "constraints"
+            "constraints",
+            "test_fitness",
+            "test_success"
         ]
     );
     let col = |name: &str| header.iter().position(|h| h == name).unwrap();
@@ -299,6 +302,7 @@ fn best_at_budget_is_the_best_of_the_first_drones_flown_one_by_one() {
                 ..RunConfig::default()
             },
             algorithms: vec![algorithm],
+            configs: Vec::new(),
             seeds: 3,
             first_seed: 5,
             max_evaluations: N,
@@ -357,5 +361,151 @@ fn best_at_budget_is_the_best_of_the_first_drones_flown_one_by_one() {
             at.sort_by(f64::total_cmp);
             assert_eq!(last.2, at[1], "the median of three runs");
         }
+    }
+}
+
+/// A config of the SAR map training on `train` random scenarios, tested on 8 shared ones.
+fn trained(dir: &Path, name: &str, train: usize) -> std::path::PathBuf {
+    let region =
+        "start_region = [50, 50, 974, 974], target_region = [50, 50, 974, 974], min_distance = 200";
+    let path = dir.join(format!("{name}.toml"));
+    std::fs::write(
+        &path,
+        format!(
+            "population = 12\n[scenario]\nlandscape = \"sar\"\nreach = 40.0\n[scenarios.train]\nrandom = {{ count = {train}, {region} }}\n[scenarios.test]\nrandom = {{ count = 8, {region}, seed = 5 }}\n"
+        ),
+    )
+    .unwrap();
+    path
+}
+
+#[test]
+fn configs_are_compared_as_algorithms_are_with_their_held_out_scores() {
+    let t = tempfile::tempdir().unwrap();
+    let (one, four) = (trained(t.path(), "one", 1), trained(t.path(), "four", 4));
+    let out = t.path().join("out");
+    let o = Command::new(env!("CARGO_BIN_EXE_immunooptidrone"))
+        .arg("compare")
+        .arg("--configs")
+        .arg(format!("{},{}", one.display(), four.display()))
+        .args([
+            "--seeds",
+            "6",
+            "--max-evaluations",
+            "480",
+            "--backend",
+            "cpu",
+            "--out",
+        ])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let report: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(report["compared"], "configs");
+    let names: Vec<&str> = report["algorithms"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|a| a["contender"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["one", "four"]);
+    // They train on different sets, so their training fitness is not comparable: one
+    // pair tested on the held-out fitness and success alone, the family of two.
+    let tests = report["tests"].as_array().unwrap();
+    let measures: Vec<&str> = tests
+        .iter()
+        .map(|t| t["measure"].as_str().unwrap())
+        .collect();
+    assert_eq!(measures, ["test_fitness", "test_success"]);
+    assert!(report["untested"]
+        .as_str()
+        .unwrap()
+        .contains("shown, not tested"));
+    let runs = report["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 12);
+    for r in runs {
+        assert_eq!(r["algorithm"], "gep");
+        // Every run to the same budget of flights: 12 drones × K scenarios a generation.
+        let k = if r["contender"] == "one" { 1 } else { 4 };
+        assert!(r["evaluations"].as_u64().unwrap() >= 480);
+        assert_eq!(r["evaluations"].as_u64().unwrap() % (12 * k), 0);
+        let success = r["test_success"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&success) && (success * 8.0).fract() == 0.0);
+        assert!(r["test_fitness"].as_f64().unwrap() > 0.0);
+    }
+    // The held-out differences, one per seed, are the runs' own.
+    let success = tests
+        .iter()
+        .find(|t| t["measure"] == "test_success")
+        .unwrap();
+    let d: Vec<f64> = success["differences"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let of = |name: &str, seed: u64| {
+        runs.iter()
+            .find(|r| r["contender"] == name && r["seed"] == seed)
+            .unwrap()["test_success"]
+            .as_f64()
+            .unwrap()
+    };
+    let want: Vec<f64> = (1..=6).map(|s| of("one", s) - of("four", s)).collect();
+    assert_eq!(d, want);
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(
+        md.contains("| config | constraints |") && md.contains("held-out success"),
+        "{md}"
+    );
+    assert!(md.contains("shown, not tested"), "{md}");
+    let text = std::fs::read_to_string(&one).unwrap();
+    let no_test = t.path().join("no-test.toml");
+    std::fs::write(&no_test, &text[..text.find("[scenarios.test]").unwrap()]).unwrap();
+
+    // Bad input: one config, a file twice, with --algorithms.
+    for (args, needle) in [
+        (
+            vec!["--configs".to_string(), one.display().to_string()],
+            "two configs at least",
+        ),
+        (
+            vec![
+                "--configs".to_string(),
+                format!("{},{}", one.display(), one.display()),
+            ],
+            "twice",
+        ),
+        (
+            vec![
+                "--configs".to_string(),
+                format!("{},{}", one.display(), four.display()),
+                "--algorithms".into(),
+                "gep".into(),
+            ],
+            "cannot be used with",
+        ),
+        (
+            vec![
+                "--configs".to_string(),
+                format!("{},{}", no_test.display(), four.display()),
+            ],
+            "share no test set",
+        ),
+    ] {
+        let o = Command::new(env!("CARGO_BIN_EXE_immunooptidrone"))
+            .arg("compare")
+            .args(&args)
+            .args(["--max-evaluations", "100", "--out"])
+            .arg(t.path().join("bad"))
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(
+            !o.status.success() && err.contains(needle),
+            "{args:?}: {err}"
+        );
     }
 }

@@ -4,7 +4,8 @@
 //! the job with a line naming the rank; SIGTERM to rank 1 ends the job as SIGTERM to rank
 //! 0 would (exit 143, the interrupted line, a checkpoint that resumes); a job killed
 //! before its first checkpoint (rank 0 writes the directory) leaves it marked, and the
-//! same command runs it again without `--force`.
+//! same command runs it again without `--force`; islands over scenario sets give the
+//! in-process run on two ranks.
 
 use std::path::Path;
 use std::process::{Command, Output};
@@ -278,4 +279,43 @@ fn sigterm_to_rank_1_stops_the_job_as_sigterm_to_rank_0_would() {
         .chain(["--quiet", "--no-plots", "--backend", "cpu"].map(String::from))
         .collect();
     ok(&mpirun(2, &resume));
+}
+
+#[test]
+fn islands_over_scenario_sets_give_the_in_process_run_on_two_ranks() {
+    // Migrants carry their evaluation over the set (a member record's stored evaluation):
+    // rank-to-rank migration and the gathered checkpoint keep each drone's aggregate.
+    let t = tempfile::tempdir().unwrap();
+    let sets = concat!(env!("CARGO_MANIFEST_DIR"), "/fixtures/scenarios/sar32.toml");
+    let with_sets = |out: &Path| {
+        let mut args = common(out, "4", "ring");
+        args.splice(1..1, ["--config".to_string(), sets.to_string()]);
+        args
+    };
+    let local = t.path().join("local");
+    ok(&Command::new(BIN).args(with_sets(&local)).output().unwrap());
+    let out = t.path().join("mpi2");
+    let mut args = with_sets(&out);
+    args.insert(1, "--mpi".into());
+    ok(&mpirun(2, &args));
+    let history = read(&local.join("history.csv"));
+    assert!(history
+        .lines()
+        .next()
+        .unwrap()
+        .ends_with(",test_fitness,test_success"));
+    for f in ["history.csv", "best.kexpr", "top.kexpr"] {
+        assert_eq!(read(&out.join(f)), read(&local.join(f)), "{f}");
+    }
+    let s: serde_json::Value = serde_json::from_str(&read(&out.join("summary.json"))).unwrap();
+    let l: serde_json::Value = serde_json::from_str(&read(&local.join("summary.json"))).unwrap();
+    for k in [
+        "best",
+        "best_ever",
+        "evaluations",
+        "generalisation",
+        "train_scenarios",
+    ] {
+        assert_eq!(s[k], l[k], "{k}");
+    }
 }

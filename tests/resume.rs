@@ -337,10 +337,10 @@ fn bad_checkpoints_are_refused() {
         (
             {
                 let mut v = original.clone();
-                v[8] = 8;
+                v[8] = 9;
                 v
             },
-            "format version 8, this build reads versions 3 to 7",
+            "format version 9, this build reads versions 3 to 8",
         ),
         (
             b"{\"hello\": 1}\n".to_vec(),
@@ -488,9 +488,9 @@ fn a_format_4_checkpoint_resumes_its_old_rows_with_empty_diversity_cells() {
         read(&old.join("best.kexpr")),
         read(&whole.join("best.kexpr"))
     );
-    // The checkpoint written is today's format (7), and resumes again.
+    // The checkpoint written is today's format (8), and resumes again.
     let ck = std::fs::read(old.join("checkpoint.zst")).unwrap();
-    assert_eq!(&ck[8..12], &7u32.to_le_bytes());
+    assert_eq!(&ck[8..12], &8u32.to_le_bytes());
     let o = resume_with(&old, &["--generations", "10"]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(read(&old.join("history.csv"))

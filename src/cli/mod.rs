@@ -125,9 +125,9 @@ enum Command {
     /// Writes report.md, report.csv and report.json in `--out`; with `--json`, prints the
     /// report on stdout too.
     Reproduce(reproduce::ReproduceArgs),
-    /// Compares algorithms on one scenario: every run in lockstep to the same budget of
-    /// drones flown, tested pairwise by seed; writes runs.csv, report.md, report.json and
-    /// convergence.png.
+    /// Compares algorithms on one scenario (or whole configs, `--configs`): every run in
+    /// lockstep to the same budget of drones flown, tested pairwise by seed; writes
+    /// runs.csv, report.md, report.json and convergence.png.
     ///
     /// With `--json`, prints the report on stdout too.
     Compare(compare::CompareArgs),

@@ -31,8 +31,9 @@ pub struct RunArgs {
     /// Generations after the initial population.
     #[arg(long)]
     pub generations: Option<u64>,
-    /// Stop once this many drones have been flown: checked after each generation, so
-    /// the generation that crosses N completes (the summary and history.csv report the
+    /// Stop once this many drones have been flown (flights, drone × training scenario,
+    /// for a config with `[scenarios.train]`): checked after each generation, so the
+    /// generation that crosses N completes (the summary and history.csv report the
     /// evaluations used).
     #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..))]
     pub max_evaluations: Option<u64>,
@@ -127,6 +128,11 @@ pub fn parse_point(text: &str) -> Result<[f64; 2], String> {
 }
 
 impl ScenarioArgs {
+    /// Whether any of the flags is given.
+    pub fn is_given(&self) -> bool {
+        self.start.is_some() || self.target.is_some() || self.goal.is_some()
+    }
+
     /// Applies the flags to a config's scenario.
     pub fn apply(&self, cfg: &mut RunConfig) {
         if let Some(s) = self.start {

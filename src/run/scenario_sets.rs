@@ -31,12 +31,16 @@ pub fn set_stream(streams: Streams, set: &str) -> crate::algo::rng::Rng {
 
 impl RunConfig {
     /// The config's scenario sets resolved on `world` (this config's [`RunConfig::world`]):
-    /// every listed scenario checked, every draw drawn from the run's seed. Without
-    /// `[scenarios.train]` the training set is the world's own scenario (the set of one).
+    /// every listed scenario checked, every draw drawn from the run's seed (or from its
+    /// own `seed`, where it gives one). Without `[scenarios.train]` the training set is
+    /// the world's own scenario (the set of one).
     pub fn scenario_set(&self, world: &World) -> Result<ScenarioSet, WorldError> {
-        let streams = Streams::new(self.seed);
         let resolve = |name: &str, set: &Option<crate::world::SetConfig>| match set {
-            Some(set) => world.resolve_set(name, set, &mut set_stream(streams, name)),
+            Some(set) => {
+                let seed = set.random.as_ref().and_then(|d| d.seed);
+                let streams = Streams::new(seed.unwrap_or(self.seed));
+                world.resolve_set(name, set, &mut set_stream(streams, name))
+            }
             None => Ok(Vec::new()),
         };
         let mut train = resolve("train", &self.scenarios.train)?;

@@ -1,4 +1,5 @@
-//! Fair comparisons of algorithms on one scenario: every algorithm over the same seeds,
+//! Fair comparisons of algorithms on one scenario (or of whole configs, [`Request::configs`],
+//! each with its own scenario and sets, scored on its test set too): every contender over the same seeds,
 //! all runs in lockstep ([`crate::run::driver`]), each stopped by the same budget of drones
 //! flown (generations are no fair budget: the algorithms fly different numbers of drones
 //! a generation), one constraints setting for all unless asked otherwise, and pairwise
@@ -12,64 +13,23 @@ use super::stats::ALPHA;
 use crate::algo::Streams;
 use crate::eval::doubles::Counting;
 use crate::eval::{same_landscape, Evaluator};
-use crate::names::Named;
-use crate::run::config::{AlgorithmKind, RunConfig, MAX_GENERATIONS};
+use crate::run::config::RunConfig;
 use crate::run::execute::{run_all, Lane};
 use crate::run::state::RunState;
 use crate::run::RunError;
 use crate::world::World;
 
-/// Which physical constraints the algorithms fly with.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Constraints {
-    /// Collision damage on for every algorithm.
-    On,
-    /// Off for every algorithm.
-    Off,
-    /// Each algorithm's own default, the paper's way: on for GEP, off for clonal
-    /// selection and CLONALG.
-    PerAlgorithm,
-}
-
-impl Named for Constraints {
-    const WHAT: &'static str = "constraints setting";
-    const ALL: &'static [Constraints] =
-        &[Constraints::On, Constraints::Off, Constraints::PerAlgorithm];
-    fn name(self) -> &'static str {
-        match self {
-            Constraints::On => "on",
-            Constraints::Off => "off",
-            Constraints::PerAlgorithm => "per-algorithm",
-        }
-    }
-}
-
-crate::by_name!(Constraints);
-
-/// What to compare.
-#[derive(Clone, Debug)]
-pub struct Request {
-    /// The scenario, sizes and operator settings every algorithm starts from (its
-    /// `algorithm`, `seed`, `generations` and `max_evaluations` are replaced).
-    pub base: RunConfig,
-    /// The algorithms, in report order (no repeats).
-    pub algorithms: Vec<AlgorithmKind>,
-    /// How many seeds: `first_seed ..= first_seed + seeds − 1`.
-    pub seeds: u64,
-    /// The first seed (1 by default; another range keeps seeds apart, e.g. those a
-    /// parameter was tuned on).
-    pub first_seed: u64,
-    /// The budget of every run, in drones flown.
-    pub max_evaluations: u64,
-    /// The constraints; `None`: the base config's `[scenario] physical_constraints` for
-    /// every algorithm, or on where it sets none.
-    pub constraints: Option<Constraints>,
-}
+pub use super::contenders::{
+    config_of, contenders, family_size, measures_of, setting, tested_measures, Constraints,
+    Request, MEASURES, TEST_MEASURES,
+};
 
 /// One run of a comparison.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct Run {
+    /// What it is a run of: its algorithm's name, or its config's where configs are
+    /// compared.
+    pub contender: String,
     /// The algorithm.
     pub algorithm: String,
     /// The seed.
@@ -98,6 +58,11 @@ pub struct Run {
     pub end: String,
     /// Whether its drones flew with physical constraints.
     pub constraints: bool,
+    /// The test-set fitness of the best member of the last generation completed within
+    /// the budget, where its config has a test set (`[scenarios.test]`).
+    pub test_fitness: Option<f64>,
+    /// The share of the test scenarios that member reached.
+    pub test_success: Option<f64>,
     /// Best so far against drones flown: each improvement, at the drone that made it
     /// ([`RunState::improvements`]).
     #[serde(skip)]
@@ -107,14 +72,14 @@ pub struct Run {
     pub first_generation: u64,
 }
 
-/// A pairwise test of two algorithms on one measure.
+/// A pairwise test of two contenders (algorithms or configs) on one measure.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct PairTest {
-    /// The first algorithm.
+    /// The first contender.
     pub a: String,
     /// The second.
     pub b: String,
-    /// `best_at_budget` or `average`.
+    /// One of [`MEASURES`], or of [`TEST_MEASURES`].
     pub measure: String,
     /// The test and its pairing.
     pub test: String,
@@ -123,16 +88,19 @@ pub struct PairTest {
     /// comparison's tests), the rank-biserial r of a − b (negative when `a` is lower,
     /// better, in most seeds), n, and for a test not shown the shift it could detect.
     pub comparison: Paired,
-    /// `a lower` or `b lower` (significant after Holm, the direction of the estimate),
-    /// or `not shown`.
+    /// `a lower` or `b lower` (significant after Holm, the direction of the estimate;
+    /// `a higher` or `b higher` for `test_success`, where higher is better), or `not
+    /// shown`.
     pub finding: String,
     /// The differences a − b, in seed order.
     pub differences: Vec<f64>,
 }
 
-/// One algorithm over its seeds.
+/// One contender (an algorithm, or a config) over its seeds.
 #[derive(Clone, Debug, PartialEq, Serialize)]
 pub struct AlgorithmSummary {
+    /// The contender: its algorithm's name, or its config's.
+    pub contender: String,
     /// The algorithm.
     pub algorithm: String,
     /// Whether it flew with physical constraints.
@@ -157,6 +125,10 @@ pub struct AlgorithmSummary {
     /// Whether its population collapsed: the median distinct flights at most
     /// [`COLLAPSED`] of the median population.
     pub collapsed: bool,
+    /// Median over its runs of the test-set fitness (with a test set).
+    pub test_fitness_median: Option<f64>,
+    /// Median over its runs of the share of the test scenarios reached (with a test set).
+    pub test_success_median: Option<f64>,
 }
 
 /// The share of a population at or below which its distinct flights mark it collapsed.
@@ -177,6 +149,8 @@ pub struct Report {
     pub max_evaluations: u64,
     /// The constraints setting: `on`, `off` or `per-algorithm`.
     pub constraints: Constraints,
+    /// What was compared: `algorithms` or `configs`.
+    pub compared: String,
     /// The significance level.
     pub alpha: f64,
     /// Evaluator calls for the whole comparison (counted by
@@ -187,34 +161,14 @@ pub struct Report {
     pub longest_generations: u64,
     /// Each algorithm.
     pub algorithms: Vec<AlgorithmSummary>,
-    /// Every pair of algorithms on the final best and the final average.
+    /// Every pair of contenders on each measure tested ([`measures_of`]).
     pub tests: Vec<PairTest>,
+    /// Why some measures are shown but not tested, where some are (configs that train
+    /// on different problems).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub untested: Option<String>,
     /// Every run, algorithm by algorithm, seed by seed.
     pub runs: Vec<Run>,
-}
-
-/// The config one algorithm's runs use.
-pub fn config_of(req: &Request, algorithm: AlgorithmKind) -> RunConfig {
-    let mut cfg = req.base.clone();
-    cfg.algorithm = algorithm;
-    cfg.scenario.physical_constraints = match req.constraints {
-        Some(Constraints::On) => Some(true),
-        Some(Constraints::Off) => Some(false),
-        Some(Constraints::PerAlgorithm) => None,
-        None => Some(req.base.scenario.physical_constraints.unwrap_or(true)),
-    };
-    cfg.max_evaluations = Some(req.max_evaluations);
-    // Every generation flies a drone at least, so only the budget stops a run.
-    cfg.generations = req.max_evaluations.min(MAX_GENERATIONS);
-    cfg.islands.count = 1;
-    cfg
-}
-
-impl Request {
-    /// The seeds, in order.
-    pub fn seeds_range(&self) -> std::ops::RangeInclusive<u64> {
-        self.first_seed..=self.first_seed + self.seeds.saturating_sub(1)
-    }
 }
 
 impl Report {
@@ -228,15 +182,6 @@ impl Report {
     }
 }
 
-/// The setting a request resolves to.
-pub fn setting(req: &Request) -> Constraints {
-    match req.constraints {
-        Some(c) => c,
-        None if req.base.scenario.physical_constraints == Some(false) => Constraints::Off,
-        None => Constraints::On,
-    }
-}
-
 /// Runs every algorithm over seeds `1 ..= seeds`, all in lockstep, each run to the budget.
 /// `progress(generation, drones)` is called after each generation of the lockstep, with
 /// the drones flown so far by every run together (of `algorithms × seeds ×
@@ -247,21 +192,17 @@ pub fn compare(
     progress: &mut dyn FnMut(u64, u64),
 ) -> Result<Report, RunError> {
     let mut evaluator = Counting::counting(evaluator);
-    if req.algorithms.is_empty() || req.seeds == 0 {
+    let named = contenders(req);
+    if named.is_empty() || req.seeds == 0 {
         return Err(RunError::Other(
-            "a comparison needs an algorithm and a seed at least".into(),
+            "a comparison needs an algorithm (or a config) and a seed at least".into(),
         ));
     }
-    let configs: Vec<RunConfig> = req
-        .algorithms
-        .iter()
-        .map(|&a| {
-            let c = config_of(req, a);
-            c.validate()
-                .map_err(|m| RunError::Other(format!("invalid config for {}: {m}", a.name())))?;
-            Ok(c)
-        })
-        .collect::<Result<_, RunError>>()?;
+    for (name, c) in &named {
+        c.validate()
+            .map_err(|m| RunError::Other(format!("invalid config for {name}: {m}")))?;
+    }
+    let configs: Vec<RunConfig> = named.iter().map(|(_, c)| c.clone()).collect();
     let mut worlds: Vec<World> = Vec::new();
     let mut world_of = Vec::with_capacity(configs.len());
     for cfg in &configs {
@@ -292,22 +233,24 @@ pub fn compare(
     debug_assert_eq!(evaluator_calls, lockstep_calls);
     let mut runs = Vec::with_capacity(states.len());
     let mut states = states.into_iter();
-    for (cfg, &w) in configs.iter().zip(&world_of) {
+    for ((name, cfg), &w) in named.iter().zip(&world_of) {
         for seed in req.seeds_range() {
-            let s = states.next().expect("one state per algorithm and seed");
-            runs.push(Run::of(cfg, seed, &s, worlds[w].params.constraints != 0));
+            let s = states.next().expect("one state per contender and seed");
+            let mut run = Run::of(cfg, seed, &s, worlds[w].params.constraints != 0);
+            run.contender = name.clone();
+            runs.push(run);
         }
     }
-    let algorithms = req
-        .algorithms
+    let algorithms = named
         .iter()
-        .map(|&a| AlgorithmSummary::of(a.name(), &runs))
+        .map(|(name, _)| AlgorithmSummary::of(name, &runs))
         .collect();
+    let (measures, untested) = measures_of(req, &named)?;
     let mut tests = Vec::new();
-    for (i, &a) in req.algorithms.iter().enumerate() {
-        for &b in &req.algorithms[i + 1..] {
-            for measure in MEASURES {
-                tests.push(PairTest::of(a.name(), b.name(), measure, &runs));
+    for (i, (a, _)) in named.iter().enumerate() {
+        for (b, _) in &named[i + 1..] {
+            for &measure in &measures {
+                tests.push(PairTest::of(a, b, measure, &runs));
             }
         }
     }
@@ -319,21 +262,20 @@ pub fn compare(
         first_seed: req.first_seed,
         max_evaluations: req.max_evaluations,
         constraints: setting(req),
+        compared: if req.configs.is_empty() {
+            "algorithms"
+        } else {
+            "configs"
+        }
+        .into(),
         alpha: ALPHA,
         evaluator_calls,
         longest_generations: runs.iter().map(|r| r.generations).max().unwrap_or(0),
         algorithms,
         tests,
+        untested,
         runs,
     })
-}
-
-/// The measures every pair is tested on.
-pub const MEASURES: [&str; 2] = ["best_at_budget", "average"];
-
-/// Tests of `pairs` pairs of algorithms on [`MEASURES`]: the family Holm corrects over.
-pub fn family_size(pairs: usize) -> usize {
-    pairs * MEASURES.len()
 }
 
 impl Run {
@@ -347,6 +289,7 @@ impl Run {
             .expect("generation 0 is always recorded");
         let best = s.improvements.last().map_or(f64::INFINITY, |i| i.1);
         Run {
+            contender: cfg.algorithm.name().into(),
             algorithm: cfg.algorithm.name().into(),
             seed,
             best,
@@ -365,6 +308,8 @@ impl Run {
             }
             .into(),
             constraints,
+            test_fitness: row.test_fitness,
+            test_success: row.test_success,
             curve: s.improvements.clone(),
             first_generation: s.history.first().map_or(0, |r| r.evaluations),
         }
@@ -395,8 +340,8 @@ pub fn sorted(mut v: Vec<f64>) -> Vec<f64> {
 }
 
 impl AlgorithmSummary {
-    fn of(algorithm: &str, runs: &[Run]) -> AlgorithmSummary {
-        let mine: Vec<&Run> = runs.iter().filter(|r| r.algorithm == algorithm).collect();
+    fn of(contender: &str, runs: &[Run]) -> AlgorithmSummary {
+        let mine: Vec<&Run> = runs.iter().filter(|r| r.contender == contender).collect();
         let n = mine.len().max(1) as f64;
         let best = sorted(mine.iter().map(|r| r.best_at_budget).collect());
         let average = sorted(mine.iter().map(|r| r.average).collect());
@@ -410,8 +355,16 @@ impl AlgorithmSummary {
         };
         let distinct = median_of(&|r| r.distinct_flights.map(|d| d as f64));
         let population = median_of(&|r| Some(r.population as f64));
+        let tested = |f: &dyn Fn(&Run) -> Option<f64>| {
+            let v: Option<Vec<f64>> = mine.iter().map(|r| f(r)).collect();
+            v.filter(|v| !v.is_empty())
+                .map(|v| quantile(&sorted(v), 0.5))
+        };
         AlgorithmSummary {
-            algorithm: algorithm.into(),
+            contender: contender.into(),
+            algorithm: mine.first().map_or(String::new(), |r| r.algorithm.clone()),
+            test_fitness_median: tested(&|r| r.test_fitness),
+            test_success_median: tested(&|r| r.test_success),
             constraints: mine.first().is_some_and(|r| r.constraints),
             runs: mine.len(),
             best_median: quantile(&best, 0.5),
@@ -428,23 +381,23 @@ impl AlgorithmSummary {
 }
 
 impl PairTest {
-    /// The test of `a` against `b` on `measure` (`best_at_budget` or `average`), paired
-    /// by seed, outside its family (see [`PairTest::adjust`]).
+    /// The test of `a` against `b` on `measure` (one of [`measures`]), paired by seed,
+    /// outside its family (see [`PairTest::adjust`]).
     pub fn of(a: &str, b: &str, measure: &str, runs: &[Run]) -> PairTest {
-        let value = |r: &Run| {
-            if measure == "average" {
-                r.average
-            } else {
-                r.best_at_budget
-            }
+        let value = |r: &Run| match measure {
+            "average" => Some(r.average),
+            "test_fitness" => r.test_fitness,
+            "test_success" => r.test_success,
+            _ => Some(r.best_at_budget),
         };
         let mut pairs: Vec<(u64, f64)> = runs
             .iter()
-            .filter(|r| r.algorithm == a)
+            .filter(|r| r.contender == a)
             .filter_map(|ra| {
-                runs.iter()
-                    .find(|rb| rb.algorithm == b && rb.seed == ra.seed)
-                    .map(|rb| (ra.seed, value(ra) - value(rb)))
+                let rb = runs
+                    .iter()
+                    .find(|rb| rb.contender == b && rb.seed == ra.seed)?;
+                Some((ra.seed, value(ra)? - value(rb)?))
             })
             .collect();
         pairs.sort_by_key(|p| p.0);
@@ -488,95 +441,19 @@ impl PairTest {
     }
 
     fn finding_of(&self) -> String {
+        // A success rate is better higher: a − b below zero is b's.
+        let (lower_a, lower_b) = if self.measure == "test_success" {
+            (format!("{} higher", self.b), format!("{} higher", self.a))
+        } else {
+            (format!("{} lower", self.a), format!("{} lower", self.b))
+        };
         match self.comparison.verdict(-1.0) {
-            Verdict::Supported => format!("{} lower", self.a),
-            Verdict::Contradicted => format!("{} lower", self.b),
+            Verdict::Supported => lower_a,
+            Verdict::Contradicted => lower_b,
             Verdict::NotShown => Verdict::NotShown.name().into(),
         }
     }
 }
 
 #[cfg(test)]
-mod tests {
-    use super::*;
-
-    fn run(algorithm: &str, seed: u64, best: f64, curve: Vec<(u64, f64)>) -> Run {
-        Run {
-            algorithm: algorithm.into(),
-            seed,
-            best,
-            best_at_budget: best,
-            average: best + 1.0,
-            distinct_flights: Some(3),
-            mean_hamming: Some(0.5),
-            population: 30,
-            evaluations: curve.last().map_or(0, |c| c.0),
-            overshoot: 0,
-            generations: curve.len() as u64 - 1,
-            end: "budget".into(),
-            constraints: true,
-            first_generation: curve.first().map_or(0, |c| c.0),
-            curve,
-        }
-    }
-
-    #[test]
-    fn quantiles_interpolate_linearly() {
-        let v = [1.0, 2.0, 4.0, 8.0];
-        assert_eq!(quantile(&v, 0.0), 1.0);
-        assert_eq!(quantile(&v, 1.0), 8.0);
-        assert_eq!(quantile(&v, 0.5), 3.0);
-        assert_eq!(quantile(&v, 0.25), 1.75);
-        assert!(quantile(&[], 0.5).is_nan());
-    }
-
-    #[test]
-    fn best_so_far_steps_at_each_improvement() {
-        let r = run("gep", 1, 3.0, vec![(10, 9.0), (20, 5.0), (30, 3.0)]);
-        assert_eq!(r.best_at(9), None);
-        assert_eq!(r.best_at(10), Some(9.0));
-        assert_eq!(r.best_at(29), Some(5.0));
-        assert_eq!(r.best_at(1000), Some(3.0));
-    }
-
-    #[test]
-    fn pair_tests_pair_by_seed_and_are_two_sided() {
-        // a is lower than b in every one of 10 seeds, whatever the order of the runs.
-        let mut runs: Vec<Run> = (1..=10)
-            .map(|s| run("a", s, s as f64, vec![(1, 0.0)]))
-            .collect();
-        runs.extend(
-            (1..=10)
-                .rev()
-                .map(|s| run("b", s, s as f64 + 0.5, vec![(1, 0.0)])),
-        );
-        let t = PairTest::of("a", "b", "best_at_budget", &runs);
-        let c = &t.comparison;
-        assert_eq!((c.n, c.nonzero), (10, 10));
-        assert_eq!(c.effect, -1.0);
-        assert!((c.p_raw - 2.0 / 1024.0).abs() < 1e-15, "{}", c.p_raw);
-        assert_eq!(c.value(), -0.5);
-        assert_eq!(t.finding, "a lower");
-        let back = PairTest::of("b", "a", "best_at_budget", &runs);
-        assert_eq!(
-            (back.comparison.effect, back.comparison.p_raw),
-            (1.0, c.p_raw)
-        );
-        assert_eq!(back.finding, "a lower");
-        // Unpaired, the values would interleave; paired, the difference is clear. And
-        // with no difference, p = 1.
-        let same = PairTest::of("a", "a", "best_at_budget", &runs);
-        assert_eq!((same.comparison.p_raw, same.comparison.nonzero), (1.0, 0));
-        assert_eq!(same.finding, "not shown");
-        // Six tests of this one: Holm multiplies the smallest by six, still below α;
-        // the one with no difference stays not shown and gets its detectable shift.
-        let mut family = vec![t.clone(), t.clone(), t.clone(), t.clone(), t, same];
-        PairTest::adjust(&mut family);
-        assert!((family[0].comparison.p_holm.unwrap() - 6.0 * 2.0 / 1024.0).abs() < 1e-12);
-        assert_eq!(family[0].finding, "a lower");
-        assert_eq!(family[5].comparison.p_holm, Some(1.0));
-        assert_eq!(family[5].finding, "not shown");
-        // All ten differences are 0: any shift would be detected.
-        assert_eq!(family[5].comparison.detectable_shift, Some(0.0));
-    }
-}
+mod tests;

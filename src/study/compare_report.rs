@@ -25,7 +25,7 @@ impl Report {
             .map(|a| {
                 format!(
                     "{} {}",
-                    a.algorithm,
+                    a.contender,
                     if a.constraints { "on" } else { "off" }
                 )
             })
@@ -36,23 +36,55 @@ impl Report {
                 each.join(", ")
             ),
             c => format!(
-                "physical constraints {} for every algorithm ({})",
+                "physical constraints {} for every {} ({})",
                 c.name(),
+                self.noun(),
                 each.join(", ")
             ),
         }
     }
 
+    /// The contenders' noun: `algorithm`, or `config` where configs are compared.
+    fn noun(&self) -> &'static str {
+        if self.compared == "configs" {
+            "config"
+        } else {
+            "algorithm"
+        }
+    }
+
     /// The summary table and the tests as text lines (terminal and `report.md`).
     pub fn lines(&self) -> Vec<String> {
+        let tested = self
+            .algorithms
+            .iter()
+            .any(|a| a.test_success_median.is_some());
+        let (test_head, test_rule) = if tested {
+            (
+                " held-out fitness: median | held-out success: median |",
+                "---|---|",
+            )
+        } else {
+            ("", "")
+        };
+        let per = if self.compared == "configs" {
+            "flights"
+        } else {
+            "drones"
+        };
         let mut out = vec![
-            "| algorithm | constraints | runs | best at budget: median (quartiles) | average: median | drones a generation | overshoot (mean, not counted) | distinct flights: median | mean Hamming: median |".to_string(),
-            "|---|---|---|---|---|---|---|---|---|".to_string(),
+            format!("| {} | constraints | runs | best at budget: median (quartiles) | average: median | {per} a generation | overshoot (mean, not counted) | distinct flights: median | mean Hamming: median |{test_head}", self.noun()),
+            format!("|---|---|---|---|---|---|---|---|---|{test_rule}"),
         ];
         for a in &self.algorithms {
+            let tests = match (a.test_fitness_median, a.test_success_median) {
+                (Some(f), Some(s)) if tested => format!(" {f:.2} | {:.1} % |", s * 100.0),
+                _ if tested => " — | — |".into(),
+                _ => String::new(),
+            };
             out.push(format!(
-                "| {} | {} | {} | {:.2} ({:.2} to {:.2}) | {:.2} | {:.1} | {:.1} | {:.0}{} | {:.2} |",
-                a.algorithm,
+                "| {} | {} | {} | {:.2} ({:.2} to {:.2}) | {:.2} | {:.1} | {:.1} | {:.0}{} | {:.2} |{tests}",
+                a.contender,
                 if a.constraints { "on" } else { "off" },
                 a.runs,
                 a.best_median,
@@ -125,16 +157,22 @@ impl Report {
     /// `report.md`.
     pub fn markdown(&self, config: &str) -> String {
         let mut s = format!(
-            "# ImmunoOptiDrone: {} compared\n\nConfig: {config}. Landscape: {}. Backend: {}. Seeds {} per algorithm; every run given the same budget of {} drones flown, its generation count raised out of the way; the generation that crosses the budget completes (the overshoot), but no drone past the budget counts; {}. All {} runs stepped in lockstep: {} evaluator calls, the longest run {} generations.\n\n\"best at budget\" is the lowest fitness among a run's first {} drones in the order they flew (the fixed-budget view of IOHprofiler and COCO), \"average\" the mean of its last generation completed within the budget (lower is better for both). Diversity is that generation's: its distinct final fitness values and the mean Hamming distance of sampled pairs of alleles; a population whose median distinct flights are at most {:.0} % of its members is marked collapsed.\n\n",
+            "# ImmunoOptiDrone: {} compared\n\nConfig: {config}. Landscape: {}. Backend: {}. Seeds {} per {}; every run given the same budget of {} {} flown, its generation count raised out of the way; the generation that crosses the budget completes (the overshoot), but no drone past the budget counts; {}. All {} runs stepped in lockstep: {} evaluator calls, the longest run {} generations.\n\n\"best at budget\" is the lowest fitness among a run's first {} drones in the order they flew (the fixed-budget view of IOHprofiler and COCO), \"average\" the mean of its last generation completed within the budget (lower is better for both). Diversity is that generation's: its distinct final fitness values and the mean Hamming distance of sampled pairs of alleles; a population whose median distinct flights are at most {:.0} % of its members is marked collapsed.\n\n",
             self.algorithms
                 .iter()
-                .map(|a| a.algorithm.as_str())
+                .map(|a| a.contender.as_str())
                 .collect::<Vec<_>>()
                 .join(", "),
             self.landscape,
             self.backend,
             self.seed_range(),
+            self.noun(),
             self.max_evaluations,
+            if self.compared == "configs" {
+                "flights (drone × training scenario)"
+            } else {
+                "drones"
+            },
             self.constraints_line(),
             self.runs.len(),
             self.evaluator_calls,
@@ -142,6 +180,19 @@ impl Report {
             self.max_evaluations,
             COLLAPSED * 100.0
         );
+        if self.compared == "configs" {
+            s.push_str("Configs are compared as algorithms are: each contender is a whole config (its algorithm, scenario, sizes and scenario sets) named by its file. A budget counts flights, drone × training scenario, so a config training on K scenarios flies K times fewer drones for the same budget.\n\n");
+        }
+        if let Some(note) = &self.untested {
+            s.push_str(&format!("**Not tested:** {note}.\n\n"));
+        }
+        if self
+            .algorithms
+            .iter()
+            .any(|a| a.test_success_median.is_some())
+        {
+            s.push_str("\"held-out fitness\" and \"held-out success\" score the best member of a run's last generation completed within the budget on its config's test set (`[scenarios.test]`, which never influences selection; a draw with its own `seed` is the same test set for every run compared): its fitness there (the config's aggregate, lower is better) and the share of the test scenarios whose flight ended at the target (higher is better: its findings read \"a higher\" or \"b higher\"). Where every contender has the same test set, both are tested in the same family.\n\n");
+        }
         s.push_str(&format!(
             "The tests take the seed as the unit: runs of one seed and chromosome shape start from the same generation-0 chromosomes (common random numbers), so each algorithm's run of seed s is paired with the other's run of seed s, and the differences a − b of the seeds are tested (Wilcoxon signed-rank, two-sided, exact up to 300 nonzero differences, zeros dropped). The estimate is the Hodges–Lehmann pseudomedian of a − b with its exact interval from the signed-rank distribution (its achieved coverage in brackets); r is the matched-pairs rank-biserial correlation of a − b (−1 when a is lower, better, in every seed); sd is the differences' sample standard deviation (n − 1). The {} tests are one family: their p-values are corrected by Holm's step-down method, and a finding (\"a lower\", \"b lower\") needs the adjusted p below α = {}; otherwise it is \"not shown\", which is no evidence of equality: the smallest p-value these seeds can reach is given, with the shift the test would detect with {:.0} % power at α/{} (the observed differences re-centred at their estimate, resampled with replacement, then shifted; 1000 samples from a fixed stream).\n\n",
             self.tests.len(),
@@ -181,7 +232,7 @@ impl Report {
                 let mine: Vec<&Run> = self
                     .runs
                     .iter()
-                    .filter(|r| r.algorithm == a.algorithm)
+                    .filter(|r| r.contender == a.contender)
                     .collect();
                 let points = (0..=steps)
                     .filter_map(|k| {
@@ -197,7 +248,7 @@ impl Report {
                     })
                     .collect();
                 Band {
-                    algorithm: a.algorithm.clone(),
+                    algorithm: a.contender.clone(),
                     points,
                 }
             })

@@ -8,11 +8,11 @@
 //! latest timing rows with their sum, where the run directory's appended files stood
 //! ([`crate::persist::ledger::Marks`]) and a fingerprint of the landscape it flew over.
 //!
-//! ## Format (version 7)
+//! ## Format (version 8)
 //!
 //! ```text
 //! header   8 bytes  magic "IODCKPT\0"
-//!          4 bytes  format version, u32 little-endian (7)
+//!          4 bytes  format version, u32 little-endian (8)
 //! body     one zstd frame (with zstd's own content checksum) of records, each a u32
 //!          little-endian length and a postcard value: the islands record (the island
 //!          count, 1 for a single-population run), then per island its head record, one
@@ -21,6 +21,10 @@
 //!          8 bytes  the number of records, u64 little-endian
 //! ```
 //!
+//! Version 8's history rows hold the test set's columns (`test_fitness`, `test_success`)
+//! and its member records an optional stored evaluation (a drone evaluated over a set of
+//! training scenarios, whose fitness its one flight result does not give again); version
+//! 7's lack both and are still read (empty columns, evaluations computed from the result).
 //! Version 7's head record holds only the rows the state holds, the count of every row,
 //! the sum of every timing row and the marks of `history.csv` and `timings.csv` (island
 //! 0's); version 6's held every row and no marks, and is still read (a resume rewrites
@@ -48,7 +52,8 @@
 //! ([`landscape_fingerprint`]) and the per-generation timing rows ([`TimingRow`](crate::run::timings::TimingRow)). A
 //! member record holds the id, the alleles' symbol opcodes packed two per byte (low nibble
 //! first, the population store's own packing), the constants of the `x` alleles in order
-//! (zigzag varints) and the flight result; see [`stored_record`], [`member_record`] and
+//! (zigzag varints), the flight result and, where stored, the evaluation ([`StoredEval`]);
+//! see [`stored_record`], [`member_record`] and
 //! [`record_alleles`].
 //!
 //! Writing streams the records through a buffered zstd encoder into a temporary file that
@@ -62,7 +67,7 @@
 //! One concern a file, each importing only those above it in this list:
 //! - `member`: the member codec ([`MemberRecord`]), shared with MPI migration;
 //! - `frame`: the file name, header, zstd body of records, trailer and checksum;
-//! - `legacy`: earlier formats (version 1's JSON refused, 2 refused, 3 and 4 read);
+//! - `legacy`: earlier formats (version 1's JSON refused, 2 refused, 3 to 7 read);
 //! - `body`: a run's state as records (the islands, head and member records);
 //! - `io`: whole checkpoints to and from streams, bytes and run directories.
 

@@ -28,6 +28,42 @@ fn the_same_seed_draws_the_same_sets_and_another_seed_others() {
 }
 
 #[test]
+fn a_draw_with_its_own_seed_is_the_same_for_every_run_seed() {
+    let shared = SAR32.replace(
+        "min_distance = 200 }\n",
+        "min_distance = 200, seed = 77 }\n",
+    );
+    let a = cfg(&shared);
+    let test = a.scenarios.test.as_ref().unwrap().random.as_ref().unwrap();
+    assert_eq!(
+        (
+            test.seed,
+            a.scenarios
+                .train
+                .as_ref()
+                .unwrap()
+                .random
+                .as_ref()
+                .unwrap()
+                .seed
+        ),
+        (Some(77), Some(77))
+    );
+    let b = RunConfig {
+        seed: 9,
+        ..a.clone()
+    };
+    assert_eq!(sets(&a), sets(&b), "the sets' own seed, not the run's");
+    // The same draws as a run of seed 77 without a seed of their own.
+    let c = RunConfig {
+        seed: 77,
+        ..cfg(SAR32)
+    };
+    assert_eq!(sets(&a), sets(&c));
+    assert_eq!(cfg(&a.to_toml()), a);
+}
+
+#[test]
 fn every_drawn_scenario_keeps_the_rule() {
     let c = cfg(SAR32);
     let w = c.world().unwrap();

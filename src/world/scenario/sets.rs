@@ -80,6 +80,10 @@ pub struct RandomDraw {
     /// distinct points).
     #[serde(default)]
     pub min_distance: f64,
+    /// The seed of the draw, where it is its own (none: the run's seed): the same set for
+    /// every seed of a study, a test set shared by every run compared.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub seed: Option<u64>,
 }
 
 /// One set: an explicit `list` of scenarios or a `random` draw, not both.
