@@ -273,6 +273,12 @@ fn record<'py>(py: Python<'py>, r: &Record) -> PyResult<Bound<'py, PyDict>> {
     d.set_item("evaluations", row.evaluations)?;
     d.set_item("distinct_flights", row.distinct_flights)?;
     d.set_item("mean_hamming", row.mean_hamming)?;
+    // A run with a test set (`[scenarios.test]`): its best's held-out scores, as
+    // `history.csv` has them.
+    if let (Some(f), Some(s)) = (row.test_fitness, row.test_success) {
+        d.set_item("test_fitness", f)?;
+        d.set_item("test_success", s)?;
+    }
     let [e, h, o] = r.timings.unwrap_or([f64::NAN; 3]);
     d.set_item("evaluation_s", e)?;
     d.set_item("host_s", h)?;

@@ -74,3 +74,19 @@ def test_a_dropped_run_stops(small_config):
     run = iod.Run(config=str(small_config()), backend="cpu", generations=1000)
     next(run)
     del run  # the thread stops at its next generation; nothing hangs
+
+
+def test_a_run_over_scenario_sets_reports_its_test_columns(tmp_path):
+    from conftest import FIXTURES
+
+    cfg = str(FIXTURES / "scenarios" / "sar32.toml")
+    run = iod.Run(config=cfg, backend="cpu", out=str(tmp_path / "py"), generations=2, plots=False)
+    records = list(run)
+    lines = (tmp_path / "py" / "history.csv").read_text().splitlines()
+    assert lines[0].endswith(",test_fitness,test_success")
+    for r, line in zip(records, lines[1:]):
+        cells = line.split(",")
+        assert r["test_fitness"] == float(cells[-2]) and r["test_success"] == float(cells[-1])
+    # Ask/tell takes one evaluation a chromosome: the sets would not be flown, so refused.
+    with pytest.raises(Exception, match="sets would not be flown"):
+        iod.Optimizer(config=cfg)

@@ -381,7 +381,7 @@ impl AlgorithmSummary {
 }
 
 impl PairTest {
-    /// The test of `a` against `b` on `measure` (one of [`measures`]), paired by seed,
+    /// The test of `a` against `b` on `measure` (one of [`measures_of`]'s), paired by seed,
     /// outside its family (see [`PairTest::adjust`]).
     pub fn of(a: &str, b: &str, measure: &str, runs: &[Run]) -> PairTest {
         let value = |r: &Run| match measure {

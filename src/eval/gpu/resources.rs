@@ -53,6 +53,11 @@ impl Timestamps {
 #[derive(Debug)]
 pub(super) struct WorldOnDevice {
     pub(super) id: u64,
+    /// Its heightmap, shared with every world of the same map's scenarios: a world of
+    /// another scenario on it finds its landscape already on the device.
+    pub(super) heights: std::sync::Arc<[i32]>,
+    /// Its tables.
+    pub(super) tables: Vec<i32>,
     pub(super) grid: (u32, u32),
     pub(super) texture: wgpu::Texture,
     pub(super) view: wgpu::TextureView,
@@ -115,9 +120,16 @@ impl GpuEvaluator {
     }
 
     /// Uploads `world`'s landscape (heightmap and tables) unless it is the one already on
-    /// the device; its flight parameters go up with each batch ([`Self::upload_params`]).
+    /// the device (the same world, or another scenario's world sharing its heightmap and
+    /// tables); its flight parameters go up with each batch ([`Self::upload_params`]).
     pub(super) fn upload_world(&mut self, world: &World) -> Result<(), EvalError> {
-        if self.world.as_ref().is_some_and(|w| w.id == world.id) {
+        let grid_of = |p: &crate::layout::FlightParams| (p.grid_w, p.grid_h);
+        if self.world.as_ref().is_some_and(|w| {
+            w.id == world.id
+                || (std::sync::Arc::ptr_eq(&w.heights, &world.heights)
+                    && w.grid == grid_of(&world.params)
+                    && w.tables == world.tables.words)
+        }) {
             return Ok(());
         }
         let p = &world.params;
@@ -187,6 +199,8 @@ impl GpuEvaluator {
                 );
                 WorldOnDevice {
                     id: world.id,
+                    heights: world.heights.clone(),
+                    tables: world.tables.words.clone(),
                     grid,
                     texture,
                     view,
