@@ -74,7 +74,7 @@ fn every_algorithm_flies_the_sets_alike_on_cpu_and_software() {
 #[test]
 fn a_run_over_sets_resumes_to_the_uninterrupted_files() {
     let t = tempfile::tempdir().unwrap();
-    for algorithm in ["gep", "clonalg"] {
+    for algorithm in ["gep", "clonal", "clonalg"] {
         let whole = t.path().join(format!("{algorithm}-whole"));
         run(algorithm, "cpu", "4", &whole);
         let part = t.path().join(format!("{algorithm}-part"));
@@ -204,4 +204,14 @@ fn fly_scenarios_gives_a_runs_best_its_training_and_test_fitness() {
     assert_eq!(of("test"), g["best_test"].as_f64().unwrap());
     let rows = std::fs::read_to_string(&csv).unwrap();
     assert_eq!(rows.lines().count(), 1 + 5 * 64);
+    // Plain fly on a config with sets says it flies [scenario]'s own start and target.
+    let o = ok(bin()
+        .args(["fly", "--config"])
+        .arg(out.join("config.toml"))
+        .args(["--backend", "cpu"])
+        .arg(out.join("best.kexpr"))
+        .output()
+        .unwrap());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("scenario sets are not flown here"), "{err}");
 }

@@ -128,6 +128,8 @@ pub fn fly(args: &FlyArgs) -> Result<(), CliError> {
     args.scenario.apply(&mut cfg);
     if args.scenarios.is_some() {
         refuse_with_scenarios(args)?;
+    } else if !cfg.scenarios.is_empty() {
+        errln!("note: the config's scenario sets are not flown here, only its [scenario]'s own start and target; fly --scenarios FILE.csv flies every scenario of them");
     }
     let controllers = read_controllers(&args.chromosomes, head).map_err(CliError::new)?;
     let (mut evaluator, note) =
