@@ -341,7 +341,17 @@ fn draw_main<DB: DrawingBackend>(
             .axis_desc_style(("sans-serif", DESC))
             .x_label_formatter(&flown_label);
         if has_flown {
-            axes.x_desc("drones flown");
+            // A run over K training scenarios flies each drone K times: generation 0
+            // flew its population K times over.
+            let k = histories
+                .first()
+                .and_then(|h| h.first())
+                .map_or(1, |r| r.evaluations / r.population.max(1) as u64);
+            axes.x_desc(if k > 1 {
+                "flights (drone × training scenario)"
+            } else {
+                "drones flown"
+            });
         }
         if varies {
             axes.y_desc("population");
