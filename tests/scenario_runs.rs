@@ -215,3 +215,35 @@ fn fly_scenarios_gives_a_runs_best_its_training_and_test_fitness() {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(err.contains("scenario sets are not flown here"), "{err}");
 }
+
+#[test]
+fn a_listed_scenario_beyond_reach_is_warned_of_by_name_when_the_run_starts() {
+    let t = tempfile::tempdir().unwrap();
+    let cfg = t.path().join("far.toml");
+    std::fs::write(
+        &cfg,
+        "population = 6\n[scenario]\nlandscape = \"sar\"\n[scenarios.train]\nlist = [{ start = [100, 100], target = [300, 300] }, { start = [10, 10], target = [1000, 1000] }]\n",
+    )
+    .unwrap();
+    let o = ok(bin()
+        .args(["run", "--config"])
+        .arg(&cfg)
+        .args([
+            "--backend",
+            "cpu",
+            "--generations",
+            "1",
+            "--quiet",
+            "--no-plots",
+            "--out",
+        ])
+        .arg(t.path().join("run"))
+        .output()
+        .unwrap());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(
+        err.contains("1 scenario (train 1) has a target farther"),
+        "{err}"
+    );
+}

@@ -374,7 +374,7 @@ impl Events for Printer {
             cfg.generations,
             on_off(s.world.params.constraints != 0),
         ));
-        if let Some(w) = s.world.reach_warning() {
+        if let Some(w) = crate::tools::fly_scenarios::run_reach_warning(cfg, s.world) {
             // A warning is shown even when quiet.
             if self.quiet || self.json {
                 errln!("{w}");

@@ -106,6 +106,22 @@ fn by_shape(controllers: &[Chromosome]) -> Vec<(Shape, Vec<usize>, ProgramBatch)
         .collect()
 }
 
+/// The one-line warning for a run of `cfg` on `world`: its own scenario's reach warning
+/// where it has no sets, else that of the scenarios of its sets whose target is beyond the
+/// drone's reach (a draw never keeps one; a listed scenario may be); `None` where none is.
+pub fn run_reach_warning(cfg: &RunConfig, world: &World) -> Option<String> {
+    if cfg.scenarios.is_empty() {
+        return world.reach_warning();
+    }
+    let sets = cfg.set_worlds(world).ok()?;
+    let names: Vec<(&'static str, usize)> = (0..sets.train.len())
+        .map(|i| ("train", i))
+        .chain((0..sets.test.len()).map(|i| ("test", i)))
+        .collect();
+    let worlds: Vec<World> = sets.train.into_iter().chain(sets.test).collect();
+    reach_warning(&worlds, &names)
+}
+
 /// The one-line warning for the scenarios of `worlds` (named `names`) whose target is
 /// beyond the drone's reach, or `None`.
 fn reach_warning(worlds: &[World], names: &[(&'static str, usize)]) -> Option<String> {
